@@ -1,0 +1,162 @@
+"""Metrics of one collision run, read from any time series (reference solver or co-simulation).
+
+Input: a pandas DataFrame (or mapping of equal-length arrays) with a time column ``t`` [s] and, by name, the
+signals of the FMU contract (fmus/README.md): ``F_contact``, ``F_robot`` [N], ``v_t`` [m/s], ``a_t`` [m/s^2],
+``x`` (slider coordinate, bi-stable only) [m], ``v_c`` [m/s], and optionally ``delta`` (penetration into the
+obstacle) [m], ``sensor``/``braking`` flags and the event-time signals ``t_sensor``, ``t_detect``, ``t_react``
+[s] (-1 before the event). Event-time signals, where present, are preferred over flags because they are located
+inside a step rather than at the next sample.
+
+Output keys (SI units; times relative to the contact onset except ``t_contact``):
+peak_contact_force, peak_robot_force, t_contact, t_detect, t_react, n_onsets, mode, t_backstop, v_t_min,
+a_t_min_g, a_t_max_g, stroke_exceeded.
+
+Bounces (``n_onsets``) are the rising edges of the contact force: after a slow re-contact the hysteresis term
+of eq 3 can cancel the elastic one while the tool is still inside the obstacle's deformation, so the tool leaves
+the surface (F_contact = 0) before the penetration delta is back to zero -- the force profile of Fig. 5b counts
+those as bounces too.
+
+Working modes (section 4.2): 1 -- the slider never reaches the back end-stop; 2 -- it reaches it after the robot
+stands still (commanded velocity back to zero after braking); 3 -- before. ``mode`` is None for the rigid
+end-effector (no slider).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+
+G = 9.80665  # m/s^2, standard gravity (accelerations in g)
+
+METRIC_KEYS = ("peak_contact_force", "peak_robot_force", "t_contact", "t_detect", "t_react", "n_onsets", "mode",
+               "t_backstop", "v_t_min", "a_t_min_g", "a_t_max_g", "stroke_exceeded")
+
+UNITS = {"peak_contact_force": "N", "peak_robot_force": "N", "t_contact": "s", "t_detect": "s", "t_react": "s",
+         "n_onsets": "", "mode": "", "t_backstop": "s", "v_t_min": "m/s", "a_t_min_g": "g", "a_t_max_g": "g",
+         "stroke_exceeded": ""}
+
+
+class MetricsError(ValueError):
+    """The time series lacks a signal the metrics need, or holds a non-finite value."""
+
+
+def _col(ts, name: str, required: bool = True):
+    if name in ts:
+        a = np.asarray(ts[name], dtype=float)
+        return a
+    if required:
+        raise MetricsError(f"time series has no column {name!r} (columns: {', '.join(map(str, ts))})")
+    return None
+
+
+def _first_crossing(t: np.ndarray, s: np.ndarray) -> float | None:
+    """Time the signal ``s`` first goes from <= 0 to > 0, linearly interpolated between samples."""
+    pos = s > 0
+    idx = np.flatnonzero(pos)
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    if i == 0:
+        return float(t[0])
+    s0, s1 = s[i - 1], s[i]
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (-s0) / (s1 - s0)) if s1 != s0 else float(t[i])
+
+
+def _event_time(t, ts, time_col: str, flag_col: str) -> float | None:
+    ev = _col(ts, time_col, required=False)
+    if ev is not None:
+        valid = ev[ev >= 0]
+        if valid.size:
+            return float(valid[-1])
+    flag = _col(ts, flag_col, required=False)
+    if flag is not None:
+        idx = np.flatnonzero(flag > 0.5)
+        if idx.size:
+            return float(t[idx[0]])
+    return None
+
+
+def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
+    """Metrics of a collision run (see module docstring). ``C2`` [m]: back end-stop distance (bi-stable only)."""
+    t = _col(ts, "t")
+    F_c = _col(ts, "F_contact")
+    F_r = _col(ts, "F_robot")
+    for name, a in (("t", t), ("F_contact", F_c), ("F_robot", F_r)):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise MetricsError(f"column {name!r} is not finite at t = {float(t[bad[0]]):.9g} s (row {int(bad[0])})")
+    delta = _col(ts, "delta", required=False)
+    touching = delta > 0 if delta is not None else F_c > 0
+    pushing = F_c > 0
+    onsets = np.flatnonzero(pushing[1:] & ~pushing[:-1]) + 1
+    n_onsets = int(onsets.size + (1 if pushing[0] else 0))
+    t_contact = _first_crossing(t, delta if delta is not None else F_c)
+    rel = (lambda v: None if v is None or t_contact is None else v - t_contact)
+
+    t_sensor = _event_time(t, ts, "t_sensor", "sensor")
+    t_react = _event_time(t, ts, "t_react", "braking")
+
+    x = _col(ts, "x", required=False)
+    bistable = x is not None and np.isfinite(x).any()
+    mode = t_backstop = stroke = None
+    if bistable:
+        if C2 is None:
+            raise MetricsError("metrics of a bi-stable run need the back end-stop distance C2")
+        back = x < -C2
+        t_backstop = _first_crossing(t, -C2 - x) if back.any() else None
+        stroke = bool(np.any(back & touching))
+        if t_backstop is None:
+            mode = 1
+        else:
+            t_still = _standstill_time(t, _col(ts, "v_c"), t_react)
+            mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
+    v_t = _col(ts, "v_t")
+    a_t = _col(ts, "a_t")
+    return {
+        "peak_contact_force": float(np.max(F_c)),
+        "peak_robot_force": float(np.max(np.abs(F_r))),
+        "t_contact": t_contact,
+        "t_detect": rel(t_sensor),
+        "t_react": rel(t_react),
+        "n_onsets": n_onsets,
+        "mode": mode,
+        "t_backstop": rel(t_backstop),
+        "v_t_min": float(np.min(v_t)),
+        "a_t_min_g": float(np.min(a_t)) / G,
+        "a_t_max_g": float(np.max(a_t)) / G,
+        "stroke_exceeded": stroke,
+    }
+
+
+def _standstill_time(t: np.ndarray, v_c: np.ndarray, t_react: float | None) -> float | None:
+    """First time after the reaction at which the commanded velocity is back to zero [s]."""
+    if t_react is None:
+        return None
+    idx = np.flatnonzero((t > t_react) & (np.abs(v_c) <= 1e-12))
+    return float(t[idx[0]]) if idx.size else None
+
+
+def format_table(metrics: dict) -> str:
+    """The metrics as an aligned two-column text table with units (times in ms where relative)."""
+    rows = []
+    for k in METRIC_KEYS:
+        v = metrics.get(k)
+        u = UNITS[k]
+        if isinstance(v, float) and u == "s" and k != "t_contact":
+            v, u = v * 1e3, "ms"
+        if isinstance(v, float):
+            txt = f"{v:.6g}"
+        else:
+            txt = "-" if v is None else str(v)
+        rows.append((k, txt, u))
+    w = max(len(r[0]) for r in rows)
+    return "\n".join(f"{k:<{w}}  {v:>12} {u}".rstrip() for k, v, u in rows)
+
+
+def relative_error(a: float, b: float) -> float:
+    """|a - b| / |b| (inf when b = 0 and a != b)."""
+    if b == 0:
+        return 0.0 if a == 0 else math.inf
+    return abs(a - b) / abs(b)

@@ -1,0 +1,257 @@
+"""Monolithic reference solver: robot, controller, end-effector and obstacle in one accurate adaptive integrator.
+
+The whole system of the paper (eqs 1-14) is integrated with scipy's DOP853 at tight tolerances. Integration stops
+and restarts at every switch: obstacle contact on/off, forward end-stop on/off, back end-stop on/off, sensor trip,
+end of the acceleration phase, reaction (braking start) and standstill. Contact onsets capture the approach
+velocity that fixes the hysteresis coefficient (eq 4). This is the truth that co-simulation is measured against.
+
+Each switch watches only the crossing away from the side it is on, so an event located a round-off before the
+switching surface cannot fire twice.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .controller import MotionLaw, controller_times
+from .end_effector import (back_stop_chi, bistable_forces, obstacle_chi, preload_slider_position,
+                           rigid_contact_force, rigid_robot_mass)
+from .params import Params
+from .robot import robot_acceleration
+from .scenarios import CONFIGURATIONS, Scenario
+
+COLUMNS = ("t", "x_c", "v_c", "acc_c", "x_r", "v_r", "a_r", "x_t", "v_t", "a_t", "x", "delta",
+           "F_b", "F_e", "F_f", "F_contact", "F_robot", "sensor", "braking", "t_sensor", "t_detect", "t_react")
+
+
+class SolverError(RuntimeError):
+    """The reference integration failed; the message names the time and the last switch."""
+
+
+@dataclass
+class ReferenceResult:
+    """Time series of a reference run (SI units, column names as in :data:`COLUMNS`) and its switch log."""
+
+    configuration: str
+    params: Params
+    columns: dict[str, np.ndarray]
+    events: list[tuple[float, str]]
+    stats: dict = field(default_factory=dict)
+
+    def to_pandas(self):
+        import pandas as pd
+        return pd.DataFrame(self.columns)
+
+    def event_times(self, name: str) -> list[float]:
+        return [t for t, n in self.events if n == name]
+
+
+class _Switch:
+    """A switching surface g(t, y) = 0 with the side (+1 / -1) the system is on."""
+
+    __slots__ = ("name", "g", "side", "on_rise", "on_fall", "once")
+
+    def __init__(self, name: str, g: Callable, side: int, on_rise=None, on_fall=None, once=False):
+        self.name, self.g, self.side = name, g, side
+        self.on_rise, self.on_fall, self.once = on_rise, on_fall, once
+
+    def event(self):
+        def f(t, y):
+            return self.g(t, y)
+        f.terminal = True
+        f.direction = -self.side
+        return f
+
+
+class _Model:
+    """Continuous dynamics, switches and discrete state of one configuration."""
+
+    def __init__(self, configuration: str, p: Params, reading: str, T_scan: float | None, phase: float):
+        if configuration not in CONFIGURATIONS:
+            raise ValueError(f"unknown configuration {configuration!r}; expected one of {CONFIGURATIONS}")
+        self.cfg, self.p = configuration, p
+        self.reading, self.T_scan, self.phase = reading, T_scan, phase
+        self.law = MotionLaw(p.a_c, p.V_c, p.d_c)
+        self.chi_c = 0.0
+        self.chi_be = 0.0
+        self.t_sensor = self.t_detect = self.t_react = -1.0
+        self.events: list[tuple[float, str]] = []
+        if configuration == "bistable":
+            x0 = preload_slider_position(p)
+            self.y0 = np.array([0.0, 0.0, x0 - p.C1, 0.0])
+            self.rhs = self._rhs_bistable
+            C1, C2, s = p.C1, p.C2, p.s_sensor
+            self.switches = [
+                _Switch("contact", lambda t, y: y[2] - p.x_o, -1, self._contact_on, self._contact_off),
+                _Switch("forward_stop", lambda t, y: y[2] - y[0], +1),  # x - C1 = x_t - x_r
+                _Switch("back_stop", lambda t, y: -C2 - (y[2] - y[0] + C1), -1, self._back_on, self._back_off),
+                _Switch("sensor", lambda t, y: (C1 - s) - (y[2] - y[0] + C1), -1, self._trip, once=True),
+            ]
+        else:
+            self.m = rigid_robot_mass(p)
+            self.y0 = np.array([0.0, 0.0])
+            self.rhs = self._rhs_rigid
+            self.switches = [
+                _Switch("contact", lambda t, y: y[0] - p.x_o, -1, self._contact_on, self._contact_off),
+                _Switch("sensor", lambda t, y: rigid_contact_force(p, y[0], y[1], self.chi_c) - p.F_threshold,
+                        -1, self._trip, once=True),
+            ]
+
+    # -- dynamics
+    def _rhs_bistable(self, t, y):
+        c = self.law.command(t)
+        f = bistable_forces(self.p, y[0], y[1], y[2], y[3], self.chi_c, self.chi_be)
+        a_r = robot_acceleration(c.x_c, c.v_c, y[0], y[1], f.F_robot, self.p.m_r, self.p.k_r, self.p.c_r)
+        return [y[1], a_r, y[3], f.a_t]
+
+    def _rhs_rigid(self, t, y):
+        c = self.law.command(t)
+        F_c = rigid_contact_force(self.p, y[0], y[1], self.chi_c)
+        return [y[1], robot_acceleration(c.x_c, c.v_c, y[0], y[1], F_c, self.m, self.p.k_r, self.p.c_r)]
+
+    # -- switch handlers (t, y at the switch)
+    def _tool_v(self, y):
+        return y[3] if self.cfg == "bistable" else y[1]
+
+    def _contact_on(self, t, y):
+        self.chi_c = obstacle_chi(self.p, self._tool_v(y))
+        self.events.append((t, "contact_on"))
+
+    def _contact_off(self, t, y):
+        self.events.append((t, "contact_off"))
+
+    def _back_on(self, t, y):
+        self.chi_be = back_stop_chi(self.p, -(y[3] - y[1]))
+        self.events.append((t, "back_stop_on"))
+
+    def _back_off(self, t, y):
+        self.events.append((t, "back_stop_off"))
+
+    def _trip(self, t, y):
+        self.t_sensor = t
+        self.t_detect, self.t_react = controller_times(t, self.p.DT, self.reading, self.T_scan, self.phase)
+        self.law.brake(self.t_react)
+        self.events.append((t, "sensor"))
+
+    def next_time_event(self, t: float) -> float:
+        later = [s for s in self.law.switch_times() if s > t * (1 + 1e-15) + 1e-15]
+        return min(later) if later else math.inf
+
+    # -- outputs
+    def outputs(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
+        p = self.p
+        n = len(t)
+        out = {k: np.empty(n) for k in COLUMNS}
+        out["t"][:] = t
+        for i in range(n):
+            ti = t[i]
+            c = self.law.command(ti)
+            out["x_c"][i], out["v_c"][i], out["acc_c"][i] = c
+            if self.cfg == "bistable":
+                x_r, v_r, x_t, v_t = Y[:, i]
+                f = bistable_forces(p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be)
+                a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, f.F_robot, p.m_r, p.k_r, p.c_r)
+                row = (x_r, v_r, a_r, x_t, v_t, f.a_t, f.x, x_t - p.x_o, f.F_b, f.F_e, f.F_f, f.F_contact, f.F_robot)
+            else:
+                x_r, v_r = Y[:, i]
+                F_c = rigid_contact_force(p, x_r, v_r, self.chi_c)
+                a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, F_c, self.m, p.k_r, p.c_r)
+                row = (x_r, v_r, a_r, x_r, v_r, a_r, math.nan, x_r - p.x_o, 0.0, 0.0, 0.0, F_c, F_c)
+            (out["x_r"][i], out["v_r"][i], out["a_r"][i], out["x_t"][i], out["v_t"][i], out["a_t"][i],
+             out["x"][i], out["delta"][i], out["F_b"][i], out["F_e"][i], out["F_f"][i], out["F_contact"][i],
+             out["F_robot"][i]) = row
+        out["sensor"][:] = (self.t_sensor >= 0) & (t >= self.t_sensor)
+        out["braking"][:] = (self.t_react >= 0) & (t >= self.t_react)
+        for k in ("t_sensor", "t_detect", "t_react"):
+            v = getattr(self, k)
+            out[k][:] = np.where((v >= 0) & (t >= v), v, -1.0)
+        return out
+
+
+def simulate(configuration: str, params: Params, stop_time: float, *, reading: str = "worst_case",
+             T_scan: float | None = None, scan_phase: float = 0.0, rtol: float = 1e-10, atol: float = 1e-13,
+             sample_interval: float = 1e-4, fine_interval: float = 1e-5, max_step: float = 1e-3,
+             include_steps: bool = True) -> ReferenceResult:
+    """Integrate the whole system from rest to ``stop_time`` [s].
+
+    ``configuration``: 'bistable' or 'rigid'. ``reading``: controller reading ('worst_case' or 'sampled' with
+    ``T_scan`` [s], default DT, and ``scan_phase`` [s]). Samples: every ``sample_interval`` [s], every switch and,
+    with ``include_steps``, every accepted solver step (dense where the dynamics are fast, so peaks are resolved).
+    While the tool touches the obstacle or the slider its back end-stop, samples come every ``fine_interval``
+    [s] instead, so that force peaks are resolved to well below 0.1%. ``max_step`` [s] bounds the solver step.
+    """
+    params.validate()
+    if not (stop_time > 0 and math.isfinite(stop_time)):
+        raise ValueError(f"stop_time must be a finite time > 0 s, got {stop_time!r}")
+    wall0 = time.perf_counter()
+    m = _Model(configuration, params, reading, T_scan, scan_phase)
+    t, y = 0.0, m.y0.copy()
+    for sw in m.switches:
+        g = sw.g(t, y)
+        sw.side = 1 if g > 0 else -1
+    chunks: list[dict[str, np.ndarray]] = []
+    n_segments = n_steps = 0
+    last_event_t, repeats = -1.0, 0
+    while t < stop_time:
+        t_next = min(m.next_time_event(t), stop_time)
+        active = [sw for sw in m.switches]
+        sol = solve_ivp(m.rhs, (t, t_next), y, method="DOP853", rtol=rtol, atol=atol, max_step=max_step,
+                        events=[sw.event() for sw in active], dense_output=True)
+        n_segments += 1
+        n_steps += len(sol.t) - 1
+        if sol.status == -1:
+            raise SolverError(f"reference integration failed at t = {sol.t[-1]:.9g} s: {sol.message} "
+                              f"(last switch: {m.events[-1] if m.events else 'none'})")
+        t_end = float(sol.t[-1])
+        # samples of this segment: grid points inside (t, t_end], solver steps, and the segment end
+        ts = np.arange(math.floor(t / sample_interval) + 1, math.floor(t_end / sample_interval) + 1) * sample_interval
+        if any(sw.side > 0 for sw in active if sw.name in ("contact", "back_stop")):
+            ts = np.concatenate([ts, np.arange(t, t_end, fine_interval)])
+        if include_steps:
+            ts = np.concatenate([ts, sol.t[1:]])
+        ts = np.unique(np.concatenate([ts, [t_end]] if t > 0 else [[0.0], ts, [t_end]]))
+        ts = ts[(ts >= (t if t == 0 else np.nextafter(t, np.inf))) & (ts <= t_end)]
+        Y = sol.sol(ts)
+        Y[:, -1] = sol.y[:, -1]
+        chunks.append(m.outputs(ts, Y))
+        y = sol.y[:, -1].copy()
+        if sol.status == 1:
+            fired = [i for i, te in enumerate(sol.t_events) if len(te)]
+            i = min(fired, key=lambda j: sol.t_events[j][0])
+            sw = active[i]
+            y = np.array(sol.y_events[i][0], dtype=float)
+            t_end = float(sol.t_events[i][0])
+            rising = sw.side < 0
+            sw.side = -sw.side
+            handler = sw.on_rise if rising else sw.on_fall
+            if handler is None:
+                m.events.append((t_end, f"{sw.name}_{'on' if rising else 'off'}"))
+            else:
+                handler(t_end, y)
+            if sw.once:
+                m.switches.remove(sw)
+            if t_end <= last_event_t + 1e-12:
+                repeats += 1
+                if repeats > 1000:
+                    raise SolverError(f"switch {sw.name!r} chatters at t = {t_end:.9g} s: no progress")
+            else:
+                repeats = 0
+            last_event_t = t_end
+        t = t_end
+    cols = {k: np.concatenate([c[k] for c in chunks]) for k in COLUMNS}
+    stats = {"segments": n_segments, "steps": n_steps, "samples": len(cols["t"]),
+             "wall_time_s": time.perf_counter() - wall0, "rtol": rtol, "atol": atol, "method": "DOP853",
+             "t_stop_motion": m.law.t_stop if m.law.t_stop != math.inf else None}
+    return ReferenceResult(configuration, params, cols, m.events, stats)
+
+
+def run_scenario(sc: Scenario, **kwargs) -> ReferenceResult:
+    """Run a named scenario (see :mod:`models.scenarios`) with the reference solver."""
+    return simulate(sc.configuration, sc.params, sc.stop_time, reading=kwargs.pop("reading", sc.controller),
+                    **kwargs)

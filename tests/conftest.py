@@ -1,0 +1,23 @@
+"""Shared fixtures: reference runs of the paper's scenarios are computed once per test session."""
+
+import functools
+
+import pytest
+
+
+@functools.lru_cache(maxsize=None)
+def _reference(name: str):
+    from harness.metrics import compute_metrics
+    from models.reference import run_scenario
+    from models.scenarios import scenario
+
+    sc = scenario(name)
+    res = run_scenario(sc)
+    df = res.to_pandas()
+    return sc, res, df, compute_metrics(df, C2=sc.params.C2)
+
+
+@pytest.fixture(scope="session")
+def reference():
+    """reference(name) -> (scenario, ReferenceResult, DataFrame, metrics), cached per session."""
+    return _reference

@@ -1,0 +1,47 @@
+"""The eecosim command line, run as a user runs it (a subprocess of the installed console script's module)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from harness.metrics import METRIC_KEYS
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_reference_json_has_the_metric_keys():
+    r = run("reference", "fig5", "--json", "--set", "DT=0.02")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    assert list(m) == list(METRIC_KEYS)
+    assert m["mode"] == 1
+    assert m["t_react"] - m["t_detect"] == pytest.approx(0.02, abs=1e-12)
+
+
+def test_reference_writes_results_and_figure(tmp_path):
+    out = tmp_path / "fig12"
+    r = run("reference", "fig12", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "peak_contact_force" in r.stdout and "mode" in r.stdout
+    for name in ("timeseries.csv", "metrics.json", "meta.json", "fig12.png"):
+        assert (out / name).stat().st_size > 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["params"]["V_c"] == 0.2 and meta["versions"]["numpy"]
+    assert json.loads((out / "metrics.json").read_text())["mode"] == 2
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (("reference", "fig5", "--set", "m_t=-1"), "parameter m_t must be > 0"),
+    (("reference", "fig5", "--set", "V_c"), "--set expects NAME=VALUE"),
+    (("reference", "fig5", "--set", "V_c=fast"), "--set V_c: value 'fast' is not a number"),
+    (("reference", "fig9"), "unknown scenario 'fig9'"),
+])
+def test_bad_input_one_clear_line(args, fragment):
+    r = run(*args)
+    assert r.returncode == 2
+    assert fragment in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

@@ -1,0 +1,71 @@
+"""Metrics on synthetic time series: each working mode, bounces, event-time columns, bad input."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.metrics import G, METRIC_KEYS, MetricsError, compute_metrics, format_table
+
+C2 = 0.015
+
+
+def series(x_of_t, contact_windows=((1.0, 1.003),), t_react=1.05, t_still=1.10):
+    t = np.linspace(0.9, 1.5, 6001)
+    F_c = np.zeros_like(t)
+    for a, b in contact_windows:
+        w = (t > a) & (t < b)
+        F_c[w] = 100 * np.sin(np.pi * (t[w] - a) / (b - a))
+    v_c = np.where(t < t_react, 0.2, np.clip(0.2 - 2 * (t - t_react), 0, None))
+    v_c[t >= t_still] = 0.0
+    return pd.DataFrame({"t": t, "F_contact": F_c, "F_robot": np.cos(t), "v_t": -t, "a_t": 3 * G * np.sin(t),
+                         "x": x_of_t(t), "v_c": v_c, "t_react": np.where(t >= t_react, t_react, -1.0),
+                         "t_sensor": np.where(t >= 1.02, 1.02, -1.0)})
+
+
+def test_mode1_when_backstop_never_reached():
+    m = compute_metrics(series(lambda t: 0.01 + 0 * t), C2=C2)
+    assert m["mode"] == 1 and m["t_backstop"] is None
+    assert m["t_contact"] == pytest.approx(1.0, abs=1e-4)
+    assert m["t_detect"] == pytest.approx(0.02, abs=1e-4)
+    assert m["t_react"] == pytest.approx(0.05, abs=1e-4)
+
+
+def test_mode2_backstop_after_standstill():
+    m = compute_metrics(series(lambda t: 0.015 - 0.2 * (t - 1.0)), C2=C2)  # x = -C2 at t = 1.15 > 1.10
+    assert m["mode"] == 2
+    assert m["t_backstop"] == pytest.approx(0.15, abs=1e-4)
+
+
+def test_mode3_backstop_while_robot_moves():
+    m = compute_metrics(series(lambda t: 0.015 - 0.5 * (t - 1.0)), C2=C2)  # x = -C2 at t = 1.06 < 1.10
+    assert m["mode"] == 3
+    assert m["t_backstop"] == pytest.approx(0.06, abs=1e-4)
+
+
+def test_bounces_peaks_and_accelerations():
+    m = compute_metrics(series(lambda t: 0.01 + 0 * t, ((1.0, 1.003), (1.01, 1.012), (1.02, 1.021))), C2=C2)
+    assert m["n_onsets"] == 3
+    assert m["peak_contact_force"] == pytest.approx(100, rel=1e-3)
+    assert m["peak_robot_force"] == pytest.approx(np.cos(0.9), rel=1e-12)  # |cos t| on [0.9, 1.5]
+    assert set(m) == set(METRIC_KEYS)
+    assert "peak_contact_force" in format_table(m)
+
+
+def test_flags_used_without_event_time_columns():
+    df = series(lambda t: 0.01 + 0 * t).drop(columns=["t_react", "t_sensor"])
+    df["sensor"] = (df.t >= 1.02).astype(float)
+    df["braking"] = (df.t >= 1.05).astype(float)
+    m = compute_metrics(df, C2=C2)
+    assert m["t_detect"] == pytest.approx(0.02, abs=2e-4)
+    assert m["t_react"] == pytest.approx(0.05, abs=2e-4)
+
+
+def test_missing_column_and_nan_are_named():
+    df = series(lambda t: 0.01 + 0 * t)
+    with pytest.raises(MetricsError, match="no column 'F_robot'"):
+        compute_metrics(df.drop(columns=["F_robot"]), C2=C2)
+    df.loc[100, "F_contact"] = np.nan
+    with pytest.raises(MetricsError, match="'F_contact' is not finite at t = 0.91"):
+        compute_metrics(df, C2=C2)
+    with pytest.raises(MetricsError, match="need the back end-stop distance C2"):
+        compute_metrics(series(lambda t: 0.01 + 0 * t))

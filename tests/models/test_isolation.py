@@ -1,0 +1,21 @@
+"""models/ (but the scipy reference solver) imports nothing beyond the standard library, so FMUs can bundle it."""
+
+import subprocess
+import sys
+
+BLOCKER = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {'numpy', 'scipy', 'pandas', 'fmpy', 'pythonfmu', 'matplotlib'}:
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Block())
+import models.params, models.mechanism, models.contact, models.end_effector, models.robot
+import models.controller, models.scenarios
+print('ok')
+"""
+
+
+def test_models_need_only_the_standard_library():
+    r = subprocess.run([sys.executable, "-c", BLOCKER], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
