@@ -1,0 +1,79 @@
+"""FMU class RigidEndEffector: the tool bolted to the flange with a force sensor (section 3, case 1).
+
+Inputs: flange position ``x_r`` [m] and velocity ``v_r`` [m/s]. Outputs: contact force ``F_contact`` [N], equal
+to the force on the flange ``F_robot`` (positive pushing the robot back), its step average ``F_robot_avg``,
+penetration ``delta`` [m], force sensor ``sensor`` (F_contact > F_threshold, latched) and ``t_sensor`` [s]. The tool
+mass belongs to the robot plant (Robot parameter ``m_t``). Stepping: :class:`fmus.stepping.RigidStepper`.
+"""
+
+from __future__ import annotations
+
+from pythonfmu import DefaultExperiment
+from pythonfmu.variables import Boolean
+
+from fmus._base import GuardedSlave
+from fmus.stepping import RigidStepper
+from models.params import ParameterError, description, unit
+from models.scenarios import scenario
+
+PARAMETERS = ("k_c", "e_c", "x_o", "F_threshold")
+_DEFAULT = scenario("fig4")
+
+
+class RigidEndEffector(GuardedSlave):
+    """Rigid end-effector with a force sensor (FMI 2.0 co-simulation)."""
+
+    author = "eecosim"
+    description = ("Rigid end-effector (tool bolted to the flange) against a fixed obstacle: Hertz contact with "
+                   "hysteresis damping and a force sensor with a threshold. Inputs x_r, v_r; output F_robot = "
+                   "F_contact pushes the robot back.")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.stop_time, step_size=1e-4)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        p = _DEFAULT.params
+        for name in PARAMETERS:
+            self.parameter(name, float(getattr(p, name)), unit(name), description(name))
+        self.parameter("h_max", 1e-5, "s", "upper bound of the internal integration substep")
+        self.input("x_r", 0.0, "m", "robot flange position (= tool position)")
+        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r (t - t_n) in a step)")
+        self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
+                                         "(= F_contact)")
+        self.output("F_robot_avg", 0.0, "N", "F_robot averaged over the last communication step (impulse / step)")
+        self.output("F_contact", 0.0, "N", "contact force between tool and obstacle (>= 0)")
+        self.output("delta", 0.0, "m", "penetration of the tool into the obstacle x_r - x_o (> 0 in contact)")
+        self.output("sensor", False, None, "force sensor: F_contact exceeded F_threshold (latched)", kind=Boolean)
+        self.output("t_sensor", -1.0, "s", "simulation time at which the sensor tripped (-1 before)", discrete=True)
+        self._model = RigidStepper(p, self.h_max)
+        self._model.start(0.0, self.x_r, self.v_r)
+        self._write(0.0)
+
+    def _initialize(self, start_time: float) -> None:
+        try:
+            p = _DEFAULT.params.replace(**{name: getattr(self, name) for name in PARAMETERS})
+        except ParameterError as exc:
+            self._fail(str(exc))
+        if not self.h_max > 0:
+            self._fail(f"Variable h_max: expected a substep bound > 0 s but was {self.h_max!r}")
+        self._model = RigidStepper(p, self.h_max)
+        self._model.start(start_time, self.x_r, self.v_r)
+        self._write(start_time)
+        self.F_robot_avg = self.F_robot
+
+    def _step(self, t: float, h: float) -> None:
+        self._model.advance(t, h, self.x_r, self.v_r)
+        self._write(t + h)
+        self.F_robot_avg = self._model.F_robot_avg
+
+    def _write(self, t: float) -> None:
+        m = self._model
+        F = m.force(t)
+        self.F_robot = self.F_contact = F
+        self.delta = m._flange(t) - m.p.x_o
+        self.sensor, self.t_sensor = m.sensor, m.t_sensor
+
+    def _hidden_state(self) -> list:
+        return self._model.state()
+
+    def _restore_hidden_state(self, s: list) -> None:
+        self._model.set_state(s)

@@ -1,0 +1,180 @@
+"""Fixed-substep RK4 integrator with event location inside the step (the FMUs' physics integrator).
+
+The state ``y`` is a plain list of floats, time ``t`` in seconds. The right-hand side ``rhs(t, y) -> list`` gives
+dy/dt. The interval asked for is cut at the given breakpoints (time events: kinks of the motion law) and each piece
+into equal substeps no longer than ``h_max`` [s].
+
+Switches are scalar functions ``g(t, y)`` whose sign change marks a state event (contact onset, end-stop
+engagement, sensor trip). Each switch remembers the side it is on (+1: g > 0, -1: g <= 0). After every substep all
+active switches are evaluated; if any changed side, the earliest crossing is located by bisection on the substep
+(each trial point is one RK4 step from the substep start) until the bracket is shorter than ``t_tol`` [s]. The
+integrator stops at the right end of the bracket (on the new side, so the event cannot fire twice), flips the
+side, calls ``on_event(switch, t, y, rising)`` (which may return a modified state and change the discrete state
+the right-hand side reads, e.g. capture a hysteresis coefficient) and restarts from there. A switch with
+``once=True`` is deactivated after its first firing (a latched sensor).
+
+A crossing and re-crossing within one substep (a graze shorter than ``h_max``) is not seen; bound ``h_max`` below
+the shortest contact of interest.
+
+Pure Python with ``math`` only: this is the FMUs' hot loop, so it allocates a few short lists per substep and no
+numpy scalars.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Iterable, Sequence
+
+Vector = list
+
+
+class Switch:
+    """A switching function ``g(t, y)`` [any unit], its current side (+1 / -1) and whether it is still watched."""
+
+    __slots__ = ("name", "g", "side", "active", "once")
+
+    def __init__(self, name: str, g: Callable[[float, Sequence[float]], float], once: bool = False):
+        self.name = name
+        self.g = g
+        self.side = -1
+        self.active = True
+        self.once = once
+
+    def crossed(self, t: float, y: Sequence[float]) -> bool:
+        """True if ``g(t, y)`` lies on the other side than :attr:`side`."""
+        return (self.g(t, y) > 0.0) != (self.side > 0)
+
+    def __repr__(self) -> str:
+        return f"Switch({self.name!r}, side={self.side:+d}, active={self.active})"
+
+
+class EventIntegrator:
+    """RK4 with substep <= ``h_max`` [s] and switches located to ``t_tol`` [s].
+
+    ``on_event(switch, t, y, rising) -> y`` handles a crossing (``rising``: g went from <= 0 to > 0). Counters
+    :attr:`n_substeps`, :attr:`n_rhs` and :attr:`n_events` are kept for diagnostics.
+    """
+
+    def __init__(self, rhs: Callable[[float, Sequence[float]], Vector], switches: Iterable[Switch] = (),
+                 on_event: Callable | None = None, h_max: float = 1e-5, t_tol: float = 1e-12):
+        if not (h_max > 0 and math.isfinite(h_max)):
+            raise ValueError(f"h_max must be a finite time > 0 s, got {h_max!r}")
+        if not t_tol > 0:
+            raise ValueError(f"t_tol must be > 0 s, got {t_tol!r}")
+        self.rhs = rhs
+        self.switches = list(switches)
+        self.on_event = on_event
+        self.h_max = h_max
+        self.t_tol = t_tol
+        self.n_substeps = 0
+        self.n_rhs = 0
+        self.n_events = 0
+
+    # -- state of the switches (for FMU get/set state)
+    def state(self) -> list:
+        """Sides, active flags and counters as a flat list of numbers (restorable with :meth:`set_state`)."""
+        s = [self.n_substeps, self.n_rhs, self.n_events]
+        for sw in self.switches:
+            s.append(sw.side)
+            s.append(1 if sw.active else 0)
+        return s
+
+    def set_state(self, s: Sequence) -> None:
+        self.n_substeps, self.n_rhs, self.n_events = int(s[0]), int(s[1]), int(s[2])
+        for i, sw in enumerate(self.switches):
+            sw.side = int(s[3 + 2 * i])
+            sw.active = bool(s[4 + 2 * i])
+
+    def init_sides(self, t: float, y: Sequence[float]) -> None:
+        """Set every switch's side from ``g(t, y)`` (no event fires)."""
+        for sw in self.switches:
+            sw.side = 1 if sw.g(t, y) > 0.0 else -1
+
+    # -- one RK4 step
+    def rk4(self, t: float, y: Sequence[float], h: float) -> Vector:
+        """One classical Runge-Kutta step of size ``h`` [s] from (t, y)."""
+        f = self.rhs
+        hh = 0.5 * h
+        k1 = f(t, y)
+        k2 = f(t + hh, [a + hh * b for a, b in zip(y, k1)])
+        k3 = f(t + hh, [a + hh * b for a, b in zip(y, k2)])
+        k4 = f(t + h, [a + h * b for a, b in zip(y, k3)])
+        self.n_rhs += 4
+        h6 = h / 6.0
+        return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+
+    # -- events
+    def _any_crossed(self, t: float, y: Sequence[float]) -> bool:
+        for sw in self.switches:
+            if sw.active and sw.crossed(t, y):
+                return True
+        return False
+
+    def _fire(self, t: float, y: Vector) -> Vector:
+        """Handle every active switch crossed at (t, y); returns the (possibly updated) state."""
+        fired = [sw for sw in self.switches if sw.active and sw.crossed(t, y)]
+        for sw in fired:
+            rising = sw.side < 0
+            sw.side = -sw.side
+            if sw.once:
+                sw.active = False
+            self.n_events += 1
+            if self.on_event is not None:
+                new = self.on_event(sw, t, y, rising)
+                if new is not None:
+                    y = list(new)
+        if fired:
+            # the discrete update may move a switching surface: re-read the sides (no second firing)
+            for sw in self.switches:
+                if sw.active:
+                    sw.side = 1 if sw.g(t, y) > 0.0 else -1
+        return y
+
+    def check(self, t: float, y: Sequence[float]) -> Vector:
+        """Fire the switches already crossed at (t, y), e.g. after a jump of an input between steps."""
+        y = list(y)
+        if self._any_crossed(t, y):
+            y = self._fire(t, y)
+        return y
+
+    def _substep(self, t: float, y: Vector, t_end: float) -> tuple[float, Vector]:
+        """Integrate from t to t_end (one substep), stopping at every located event; returns (t_end, y)."""
+        while True:
+            h = t_end - t
+            if h <= 0.0:
+                return t_end, y
+            y_new = self.rk4(t, y, h)
+            self.n_substeps += 1
+            if not self._any_crossed(t_end, y_new):
+                return t_end, y_new
+            lo, hi, y_hi = 0.0, h, y_new
+            while hi - lo > self.t_tol:
+                mid = 0.5 * (lo + hi)
+                if mid <= lo or mid >= hi:
+                    break
+                y_mid = self.rk4(t, y, mid)
+                if self._any_crossed(t + mid, y_mid):
+                    hi, y_hi = mid, y_mid
+                else:
+                    lo = mid
+            t_ev = t_end if hi == h else t + hi
+            y = self._fire(t_ev, y_hi)
+            t = t_ev
+
+    def advance(self, t0: float, y: Sequence[float], t1: float, breakpoints: Iterable[float] = ()) -> Vector:
+        """Integrate from ``t0`` to ``t1`` [s]; returns y(t1). Substeps end exactly on breakpoints in (t0, t1)."""
+        y = self.check(t0, y)
+        cuts = sorted(b for b in breakpoints if t0 < b < t1)
+        a = t0
+        for b in cuts + [t1]:
+            span = b - a
+            if span <= 0.0:
+                continue
+            n = max(1, math.ceil(span / self.h_max - 1e-9))
+            H = span / n
+            t = a
+            for k in range(n):
+                t_end = b if k == n - 1 else a + (k + 1) * H
+                t, y = self._substep(t, y, t_end)
+            a = b
+        return y

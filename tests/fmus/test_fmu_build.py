@@ -1,0 +1,137 @@
+"""The build: valid, self-describing, self-contained FMUs with a manifest; rebuilt only when stale."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+import zipfile
+from xml.etree import ElementTree
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmus.build import FMUS, build_all, ensure_fmus, source_hash
+
+EE_PARAMS = {"N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be", "e_be", "k_fe", "c_fe", "mu", "v0",
+             "x_o", "s_sensor"}
+CONTRACT = {
+    "BistableEndEffector": {
+        "parameter": EE_PARAMS | {"h_max"},
+        "input": {"x_r", "v_r"},
+        "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "x_t", "v_t", "a_t", "x", "delta"},
+    },
+    "RigidEndEffector": {
+        "parameter": {"k_c", "e_c", "x_o", "F_threshold", "h_max"},
+        "input": {"x_r", "v_r"},
+        "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "delta"},
+    },
+    "Robot": {
+        "parameter": {"m_r", "k_r", "c_r", "m_t", "a_c", "d_c", "V_c", "DT", "reading", "T_scan", "scan_phase",
+                      "h_max"},
+        "input": {"F_robot", "sensor", "t_sensor"},
+        "output": {"x_r", "v_r", "x_c", "v_c", "braking", "t_detect", "t_react"},
+    },
+}
+
+
+@pytest.mark.parametrize("name", sorted(FMUS))
+def test_validate_fmu_reports_no_problem(fmu_paths, name):
+    assert validate_fmu(str(fmu_paths[name])) == []
+
+
+@pytest.mark.parametrize("name", sorted(FMUS))
+def test_variables_units_and_experiment_are_declared(fmu_paths, name):
+    with zipfile.ZipFile(fmu_paths[name]) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    cs = root.find("CoSimulation")
+    assert cs.get("canGetAndSetFMUstate") == "true" and cs.get("canSerializeFMUstate") == "true"
+    de = root.find("DefaultExperiment")
+    assert float(de.get("stopTime")) > 0 and float(de.get("stepSize")) > 0
+    units = {u.get("name") for u in root.find("UnitDefinitions")}
+    by_causality = {}
+    for sv in root.find("ModelVariables"):
+        by_causality.setdefault(sv.get("causality"), set()).add(sv.get("name"))
+        assert sv.get("description"), sv.get("name")
+        typ = next(iter(sv))
+        assert typ.get("start") is not None, sv.get("name")
+        if typ.tag == "Real":
+            assert typ.get("unit") in units, sv.get("name")
+        if sv.get("causality") == "output":
+            assert sv.get("initial") == "exact"
+        if sv.get("causality") == "input" and typ.tag != "Real":
+            assert sv.get("variability") == "discrete"
+    assert by_causality == CONTRACT[name]
+
+
+def test_robot_and_end_effectors_connect_by_name(fmu_paths):
+    """Every robot input is an output of each end-effector and the end-effectors' inputs are robot outputs."""
+    for ee in ("BistableEndEffector", "RigidEndEffector"):
+        assert CONTRACT["Robot"]["input"] <= CONTRACT[ee]["output"]
+        assert CONTRACT[ee]["input"] <= CONTRACT["Robot"]["output"]
+
+
+def test_manifest_describes_the_files(built):
+    out, manifest = built
+    on_disk = json.loads((out / "manifest.json").read_text())
+    assert on_disk == manifest
+    assert manifest["source_hash"] == source_hash()
+    for name, e in manifest["fmus"].items():
+        data = (out / e["file"]).read_bytes()
+        assert hashlib.sha256(data).hexdigest() == e["sha256"]
+        names = [v["name"] for v in e["variables"]]
+        assert set(names) == set().union(*CONTRACT[name].values())
+        assert [v["valueReference"] for v in e["variables"]] == list(range(len(names)))
+
+
+def test_value_references_are_stable(built):
+    """Registration order fixes the value references; harnesses still resolve by name, but a change must show."""
+    _, manifest = built
+    robot = [v["name"] for v in manifest["fmus"]["Robot"]["variables"]]
+    assert robot == ["m_r", "k_r", "c_r", "a_c", "d_c", "V_c", "DT", "m_t", "reading", "T_scan", "scan_phase",
+                     "h_max", "F_robot", "sensor", "t_sensor", "x_r", "v_r", "x_c", "v_c", "braking", "t_detect",
+                     "t_react"]
+
+
+def test_rebuilds_only_when_stale(tmp_path):
+    m1 = build_all(tmp_path)
+    mtimes = {p.name: p.stat().st_mtime_ns for p in tmp_path.glob("*.fmu")}
+    m2 = build_all(tmp_path)
+    assert m2 == m1
+    assert {p.name: p.stat().st_mtime_ns for p in tmp_path.glob("*.fmu")} == mtimes
+    (tmp_path / "Robot.fmu").write_bytes(b"corrupt")           # a damaged file is stale
+    paths = ensure_fmus(tmp_path)
+    assert set(paths) == set(FMUS)
+    assert hashlib.sha256(paths["Robot"].read_bytes()).hexdigest() == \
+        json.loads((tmp_path / "manifest.json").read_text())["fmus"]["Robot"]["sha256"]
+
+
+ALONE = r"""
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {'models', 'fmus', 'harness', 'numpy_is_fine_but_scipy', 'scipy'}:
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Block())
+from fmpy import simulate_fmu
+r = simulate_fmu(sys.argv[1], stop_time=0.2, output_interval=1e-3)
+print(r.dtype.names[1], float(r[r.dtype.names[1]][-1]))
+"""
+
+
+@pytest.mark.parametrize("name", sorted(FMUS))
+def test_each_fmu_runs_alone(fmu_paths, name, tmp_path):
+    """In a fresh interpreter that cannot import this repository's packages, each FMU still simulates."""
+    r = subprocess.run([sys.executable, "-c", ALONE, str(fmu_paths[name])], capture_output=True, text=True,
+                       cwd=tmp_path, env={"PATH": "/usr/bin:/bin"}, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip()
+
+
+def test_repeated_instantiation_in_one_process(fmu_paths):
+    """pythonfmu 0.7 releases the entry module's dict once per instance; the build compensates (see build.py)."""
+    from fmpy import simulate_fmu
+    for _ in range(4):
+        for name in FMUS:
+            simulate_fmu(str(fmu_paths[name]), stop_time=1e-3, output_interval=1e-4)
