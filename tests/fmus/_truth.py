@@ -44,8 +44,12 @@ def bistable_truth(p, V, stop_time, sample_dt=1e-6):
         sol = solve_ivp(rhs, (t, stop_time), y, method="DOP853", rtol=1e-12, atol=1e-15, max_step=2e-5,
                         events=evs, dense_output=True)
         t_end = float(sol.t[-1])
-        grid = np.arange(math.ceil(t / sample_dt), math.floor(t_end / sample_dt) + 1) * sample_dt
-        grid = grid[(grid >= t) & (grid <= t_end)]
+        # contact force samples every sample_dt while in contact (it is 0 elsewhere), the segment end always
+        if side["contact"] > 0:
+            grid = np.arange(math.ceil(t / sample_dt), math.floor(t_end / sample_dt) + 1) * sample_dt
+            grid = np.append(grid[(grid >= t) & (grid < t_end)], t_end)
+        else:
+            grid = np.array([t_end])
         Y = sol.sol(grid)
         for ti, yi in zip(grid, Y.T):
             ts.append(ti)

@@ -29,7 +29,7 @@ class Slave:
 
     ``messages`` holds (status, category, text) tuples; ``vr`` maps variable names to value references."""
 
-    def __init__(self, path, start_values=None, start_time=0.0, stop_time=None, logging_on=False):
+    def __init__(self, path, start_values=None, start_time=0.0, stop_time=None, logging_on=True):
         self.md = read_model_description(str(path))
         self.unzipdir = extract(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
