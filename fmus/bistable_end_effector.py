@@ -29,7 +29,7 @@ class BistableEndEffector(GuardedSlave):
     description = ("Bi-stable end-effector on a robot flange against a fixed obstacle: chevron bi-stable "
                    "mechanism, Hertz contacts with hysteresis damping, forward/back end-stops, slide friction, "
                    "inductive sensor. Inputs x_r, v_r; output F_robot pushes the robot back when positive.")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.stop_time, step_size=1e-4)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=round(_DEFAULT.stop_time, 9), step_size=1e-4)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -27,7 +27,7 @@ class RigidEndEffector(GuardedSlave):
     description = ("Rigid end-effector (tool bolted to the flange) against a fixed obstacle: Hertz contact with "
                    "hysteresis damping and a force sensor with a threshold. Inputs x_r, v_r; output F_robot = "
                    "F_contact pushes the robot back.")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.stop_time, step_size=1e-4)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=round(_DEFAULT.stop_time, 9), step_size=1e-4)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -34,7 +34,7 @@ class Robot(GuardedSlave):
                    "trapezoidal motion law; a collision sensor makes the controller brake to standstill after the "
                    "dead time DT (worst case) or at the next scan instant (sampled). Input F_robot pushes the "
                    "robot back when positive.")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.stop_time, step_size=1e-4)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=round(_DEFAULT.stop_time, 9), step_size=1e-4)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
