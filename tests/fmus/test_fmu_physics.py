@@ -137,3 +137,16 @@ def test_sampled_reading_brakes_at_the_next_scan_instant(fmu_paths):
     assert np.array_equal(r["braking"], r["time"] >= r["t_react"][-1])
     x = trapezoid_response(r["time"], p.m_r, p.k_r, p.c_r, p.a_c, p.V_c, p.d_c, t_scan)
     assert np.max(np.abs(r["x_r"] - x)) <= 1e-10
+
+
+def test_late_information_brakes_at_once_with_a_warning(slave):
+    """A trip reported 10 ms late with DT = 2 ms: the reaction instant has passed, the robot brakes at once."""
+    s = slave("Robot", start_values={"DT": 2e-3})
+    for k in range(100):
+        s.fmu.doStep(k * 1e-3, 1e-3)
+    s.fmu.setBoolean([s.vr["sensor"]], [True])
+    s.fmu.setReal([s.vr["t_sensor"]], [0.09])
+    s.fmu.doStep(0.1, 1e-3)
+    assert s.get("braking", "t_detect", "t_react") == [True, 0.09, 0.1]
+    assert s.errors() == []
+    assert any(st == 1 and "had passed" in m for st, c, m in s.messages)
