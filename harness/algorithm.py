@@ -1,0 +1,307 @@
+"""Fixed-step co-simulation algorithms (Jacobi, Gauss-Seidel) with multi-rate, extrapolation, averaged
+coupling and adaptive rollback. Moves values and steps slaves; knows nothing of files, recording or plots.
+
+Time is an integer count of nanosecond ticks. A slave with step ``k`` ticks is stepped at every tick that is a
+whole multiple of ``k`` after the start.
+
+Coupling options, per connection (defaults from the system):
+
+* ``extrapolation`` 0: the input holds the source's latest output over the step (zero-order hold).
+  1: the input follows the line ``y + s (t - t_y)`` through the source's latest output ``y`` (at ``t_y``) with slope
+  ``s`` from the connection's ``derivative`` output (e.g. v_r for x_r) or, without one, from the last two outputs.
+  A receiver that can interpolate inputs (canInterpolateInputs) gets the value at the step start and the slope;
+  one that cannot gets the line's value at the middle of its step, which has the same step average.
+* ``coupling`` 'averaged': the receiver is fed the source's step-averaged output (``<var>_avg``, or the
+  connection's ``average``) instead of its end-of-step sample: the impulse of a force over the source's step,
+  divided by the step. With Gauss-Seidel and the source first, momentum passed per step is then exact.
+
+Adaptive mode: a macro step in which a watched signal switches (a Real changes sign class, > 0 versus <= 0, or an
+Integer/Boolean changes value) is rolled back with get/set state on every slave and redone as two halves, each
+checked again, until the half holding the switch is no longer than the tolerance; steps without a switch are
+taken whole, so the step grows back at once after the switch.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from .errors import ConnectionSpecError, FmuStepError, StateError, SystemFileError
+from .slave import Slave
+from .system import TICKS_PER_SECOND, Connection
+
+_S = 1.0 / TICKS_PER_SECOND
+
+
+class _Link:
+    """A resolved connection: where its value comes from and goes to."""
+
+    __slots__ = ("conn", "src", "src_pos", "dst", "dst_pos", "order", "slope_src", "slope_pos")
+
+    def __init__(self, conn, src, src_pos, dst, dst_pos, order, slope_src, slope_pos):
+        self.conn, self.src, self.src_pos, self.dst, self.dst_pos = conn, src, src_pos, dst, dst_pos
+        self.order, self.slope_src, self.slope_pos = order, slope_src, slope_pos
+
+
+class FixedStepAlgorithm:
+    """Jacobi or Gauss-Seidel master over ``slaves`` (name -> Slave) and ``connections``.
+
+    Call order: :meth:`setup` (resolve names), :meth:`initialize` (after every slave is initialised: read the
+    initial outputs), then :meth:`do_step` repeatedly. ``step_ticks`` maps slave name -> own step in ticks.
+    """
+
+    def __init__(self, slaves: dict[str, Slave], connections: Sequence[Connection], *, algorithm: str = "jacobi",
+                 order: list[str] | None = None, extrapolation: int = 0, coupling: str = "sampled",
+                 step_ticks: dict[str, int] | None = None, base_ticks: int, adaptive_watch: list[str] | None = None,
+                 adaptive_tolerance: float = 1e-6, adaptive_min_step: float = 1e-6):
+        if algorithm not in ("jacobi", "gauss-seidel"):
+            raise SystemFileError(f"algorithm must be 'jacobi' or 'gauss-seidel', got {algorithm!r}")
+        self.names = list(slaves)
+        self.slaves = [slaves[n] for n in self.names]
+        self.connections = list(connections)
+        self.algorithm = algorithm
+        self.default_extrapolation, self.default_coupling = extrapolation, coupling
+        self.base_ticks = base_ticks
+        self.step_ticks = [int((step_ticks or {}).get(n, base_ticks)) for n in self.names]
+        self.order = self._order(order)
+        self.watch = list(adaptive_watch or [])
+        self.tol_ticks = max(1, round(adaptive_tolerance * TICKS_PER_SECOND))
+        self.min_ticks = max(1, round(adaptive_min_step * TICKS_PER_SECOND))
+        self.rollbacks = 0
+        self.accepted: list[int] = []     # communication points (ticks) of the last do_step
+        self.switch_ticks: list[int] = []  # where watched switches were landed
+        self._ready = False
+
+    # ------------------------------------------------------------------ set-up
+    def _index(self, name: str, conn=None) -> int:
+        try:
+            return self.names.index(name)
+        except ValueError:
+            where = f"connection {conn}: " if conn else ""
+            raise ConnectionSpecError(f"{where}no component named {name!r} (components: {', '.join(self.names)})") \
+                from None
+
+    def _order(self, order: list[str] | None) -> list[int]:
+        if order is not None:
+            if sorted(order) != sorted(self.names):
+                raise SystemFileError(f"order {order} must name every component once: {self.names}")
+            return [self.names.index(n) for n in order]
+        # from the connection graph: sources before receivers; a cycle is broken at the component with the
+        # fewest averaged inputs from the rest (its impulse source goes first), then fewest inputs, then by name
+        # order as declared
+        remaining = list(range(len(self.names)))
+        edges = [(self._index(c.src, c), self._index(c.dst, c), (c.coupling or self.default_coupling) == "averaged")
+                 for c in self.connections if c.src != c.dst]
+        out = []
+        while remaining:
+            def indeg(i, averaged_only=False):
+                return sum(1 for s, d, avg in edges if d == i and s in remaining and s != i
+                           and (avg or not averaged_only))
+            free = [i for i in remaining if indeg(i) == 0]
+            pick = free[0] if free else min(remaining, key=lambda i: (indeg(i, True), indeg(i), i))
+            out.append(pick)
+            remaining.remove(pick)
+        return out
+
+    def setup(self) -> None:
+        """Resolve every connection's variables by name; ConnectionSpecError for missing or misused ones."""
+        n = len(self.slaves)
+        out_names: list[list[str]] = [[] for _ in range(n)]
+        in_names: list[list[str]] = [[] for _ in range(n)]
+
+        def out_pos(i, var):
+            if var not in out_names[i]:
+                out_names[i].append(var)
+            return out_names[i].index(var)
+
+        self.links: list[list[_Link]] = [[] for _ in range(n)]
+        for c in self.connections:
+            si, di = self._index(c.src, c), self._index(c.dst, c)
+            coupling = c.coupling or self.default_coupling
+            src_var = c.src_var
+            if coupling == "averaged":
+                src_var = c.average or c.src_var + "_avg"
+                if src_var not in self.slaves[si].variables:
+                    raise ConnectionSpecError(
+                        f"connection {c}: averaged coupling needs the step-averaged output {c.src}.{src_var}, "
+                        f"which {c.src} ({self.slaves[si].source}) does not have; name it with 'average' or use "
+                        f"coupling = 'sampled'")
+            sv = self.slaves[si].variable(src_var)
+            if sv.causality not in ("output", "local") and not (sv.causality == "parameter"):
+                raise ConnectionSpecError(f"connection {c}: {c.src}.{src_var} has causality {sv.causality}, "
+                                          f"expected an output")
+            dv = self.slaves[di].variable(c.dst_var)
+            if dv.causality != "input":
+                raise ConnectionSpecError(f"connection {c}: {c.dst}.{c.dst_var} has causality {dv.causality}, "
+                                          f"expected an input")
+            order = c.extrapolation if c.extrapolation is not None else self.default_extrapolation
+            if coupling == "averaged":
+                order = 0  # the average over the last step is the estimate for the next one
+            slope_src = slope_pos = None
+            if order == 1 and c.derivative:
+                comp, _, var = c.derivative.partition(".")
+                slope_src = self._index(comp, c)
+                self.slaves[slope_src].variable(var)
+                slope_pos = out_pos(slope_src, var)
+            if c.dst_var in in_names[di]:
+                raise ConnectionSpecError(f"connection {c}: input {c.dst}.{c.dst_var} is connected twice")
+            in_names[di].append(c.dst_var)
+            self.links[di].append(_Link(c, si, out_pos(si, src_var), di, len(in_names[di]) - 1, order,
+                                        slope_src, slope_pos))
+        self.watch_refs = []
+        for w in self.watch:
+            comp, dot, var = w.partition(".")
+            if not dot:
+                raise SystemFileError(f"adaptive watch entry {w!r} must be 'component.variable'")
+            i = self._index(comp)
+            kind = self.slaves[i].variable(var).kind
+            self.watch_refs.append((i, out_pos(i, var), kind, w))
+        if self.watch:
+            bad = [self.names[i] for i, s in enumerate(self.slaves) if not s.can_save_state]
+            if bad:
+                raise StateError(f"adaptive stepping rolls steps back, but component(s) {', '.join(bad)} cannot "
+                                 f"get/set their state (canGetAndSetFMUstate = false); turn adaptive off or replace "
+                                 f"them")
+            if len(set(self.step_ticks)) > 1:
+                raise SystemFileError("adaptive stepping needs every component at the base step (no multi-rate)")
+        self.out_names, self.in_names = out_names, in_names
+        self.out_acc = [s.accessor(out_names[i]) for i, s in enumerate(self.slaves)]
+        self.in_acc = [s.accessor(in_names[i]) for i, s in enumerate(self.slaves)]
+        self.interp = [s.can_interpolate_inputs and any(l.order == 1 for l in self.links[i])
+                       for i, s in enumerate(self.slaves)]
+        self._ready = True
+
+    def initialize(self, start_ticks: int) -> None:
+        """Read the initial outputs (after every slave's initialisation) and pass them to the inputs."""
+        self.t0 = start_ticks
+        n = len(self.slaves)
+        self.out = [self.slaves[i].get(self.out_acc[i]) for i in range(n)]
+        self.out_t = [start_ticks] * n
+        self.prev = [None] * n
+        self.prev_t = [None] * n
+        for i in range(n):
+            if self.links[i]:
+                vals, _ = self._inputs(i, start_ticks, 0)
+                self.slaves[i].set(self.in_acc[i], vals)
+
+    # ------------------------------------------------------------------ stepping
+    def _inputs(self, i: int, t: int, h: int) -> tuple[list[float], list[float] | None]:
+        """Input values (and slopes where the receiver interpolates) of slave ``i`` for its step [t, t + h]."""
+        vals = [0.0] * len(self.in_names[i])
+        slopes = [0.0] * len(vals) if self.interp[i] else None
+        for link in self.links[i]:
+            src = link.src
+            y = self.out[src][link.src_pos]
+            if link.order == 0:
+                vals[link.dst_pos] = y
+                continue
+            if link.slope_src is not None:
+                s = self.out[link.slope_src][link.slope_pos]
+            elif self.prev[src] is not None and self.out_t[src] != self.prev_t[src]:
+                s = (y - self.prev[src][link.src_pos]) / ((self.out_t[src] - self.prev_t[src]) * _S)
+            else:
+                s = 0.0
+            if slopes is not None:
+                vals[link.dst_pos] = y + s * (t - self.out_t[src]) * _S
+                slopes[link.dst_pos] = s
+            else:
+                vals[link.dst_pos] = y + s * ((t - self.out_t[src]) + 0.5 * h) * _S
+        return vals, slopes
+
+    def _set_inputs(self, i, t, h):
+        if not self.in_names[i]:
+            return
+        vals, slopes = self._inputs(i, t, h)
+        self.slaves[i].set(self.in_acc[i], vals)
+        if slopes is not None:
+            self.slaves[i].set_input_derivatives(self.in_acc[i], slopes)
+
+    def _step(self, i, t, h):
+        s = self.slaves[i]
+        if not s.do_step(t / TICKS_PER_SECOND, h / TICKS_PER_SECOND):
+            raise FmuStepError("doStep returned Discard; the step was not completed and this master does not "
+                               "retry discarded steps", fmu=s.source, instance=s.name, function="doStep",
+                               time=t / TICKS_PER_SECOND, step=h / TICKS_PER_SECOND, status="Discard", log_tail=s.log_tail())
+
+    def _read(self, i, t_end):
+        self.prev[i], self.prev_t[i] = self.out[i], self.out_t[i]
+        self.out[i] = self.slaves[i].get(self.out_acc[i])
+        self.out_t[i] = t_end
+
+    def _plain_step(self, t: int, h: int) -> None:
+        """One base step [t, t + h]. A multi-rate slave steps when its own step starts and, under Jacobi, its
+        outputs are released to the others only when the master reaches that step's end (never from the future);
+        under Gauss-Seidel the others see them at once."""
+        if self.watch:  # adaptive: every slave takes the (possibly split) step
+            due, hs = self.order, {i: h for i in self.order}
+        else:
+            due = [i for i in self.order if (t - self.t0) % self.step_ticks[i] == 0]
+            hs = {i: self.step_ticks[i] for i in due}
+        if self.algorithm == "jacobi":
+            for i in due:
+                self._set_inputs(i, t, hs[i])
+            for i in due:
+                self._step(i, t, hs[i])
+            end = t + h
+            for i in self.order:
+                if self.watch or (end - self.t0) % self.step_ticks[i] == 0:
+                    self._read(i, end)
+        else:
+            for i in due:
+                self._set_inputs(i, t, hs[i])
+                self._step(i, t, hs[i])
+                self._read(i, t + hs[i])
+
+    def do_step(self, t: int, h: int) -> list[int]:
+        """Advance every slave from tick ``t`` by one base step of ``h`` ticks; returns the communication points
+        reached (one, or several where adaptive stepping split the step)."""
+        if not self._ready:
+            raise RuntimeError("setup() and initialize() must be called before do_step()")
+        self.accepted = []
+        if not self.watch:
+            self._plain_step(t, h)
+            self.accepted.append(t + h)
+        else:
+            self._adaptive(t, h)
+        return self.accepted
+
+    # ------------------------------------------------------------------ adaptive
+    def _switched(self, before: list[float]) -> bool:
+        for (i, pos, kind, _), b in zip(self.watch_refs, before):
+            a = self.out[i][pos]
+            if kind == "real":
+                if (a > 0) != (b > 0):
+                    return True
+            elif a != b:
+                return True
+        return False
+
+    def _adaptive(self, t: int, h: int) -> None:
+        before = [self.out[i][pos] for i, pos, _, _ in self.watch_refs]
+        states = [s.save_state() for s in self.slaves]
+        cache = (list(self.out), list(self.out_t), list(self.prev), list(self.prev_t))
+        try:
+            self._plain_step(t, h)
+            if self._switched(before) and h > self.tol_ticks and h >= 2 * self.min_ticks:
+                self.rollbacks += 1
+                for s, st in zip(self.slaves, states):
+                    s.restore_state(st)
+                self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in cache)
+                h1 = h // 2
+                self._adaptive(t, h1)
+                self._adaptive(t + h1, h - h1)
+                return
+            if self._switched(before):
+                self.switch_ticks.append(t + h)
+            self.accepted.append(t + h)
+        finally:
+            for s, st in zip(self.slaves, states):
+                s.free_state(st)
+
+    # ------------------------------------------------------------------ observable
+    def value(self, comp: str, var: str) -> float | None:
+        """The latest value of ``comp.var`` as the master moved it (None when the master does not read it)."""
+        i = self._index(comp)
+        if var in self.out_names[i]:
+            return self.out[i][self.out_names[i].index(var)]
+        return None

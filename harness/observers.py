@@ -1,0 +1,145 @@
+"""Observers: told about each communication point; they read values, never change them.
+
+Protocol (all methods optional): ``simulation_initialized(ex, tick)``, ``step_complete(ex, tick)``,
+``simulation_finished(ex, error)`` -- the last one always runs (also after a failure or Ctrl-C), so a recorder
+flushes what it has. ``ex`` is the :class:`harness.execution.Execution`; read values with ``ex.get(comp, names)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+from .errors import NonFiniteValue, StepSizeError
+from .system import TICKS_PER_SECOND
+
+
+class Observer:
+    def simulation_initialized(self, ex, tick: int) -> None:
+        pass
+
+    def step_complete(self, ex, tick: int) -> None:
+        pass
+
+    def simulation_finished(self, ex, error: BaseException | None) -> None:
+        pass
+
+
+class Recorder(Observer):
+    """Records ``variables`` ("comp.var") every ``interval`` [s] (None: at every communication point).
+
+    Rows are kept in memory and, with ``path``, appended to a CSV file every ``flush_rows`` rows and at the end,
+    so a run that fails keeps what it computed. Column names are "comp.var"; the first column is ``time``.
+    """
+
+    def __init__(self, variables: list[str], interval: float | None = None, path: str | Path | None = None,
+                 flush_rows: int = 2000):
+        self.variables = list(variables)
+        self.interval = interval
+        self.path = Path(path) if path else None
+        self.flush_rows = flush_rows
+        self.rows: list[list[float]] = []
+        self._pending = 0
+        self._file = None
+        self._writer = None
+
+    def simulation_initialized(self, ex, tick):
+        self.groups = {}
+        for v in self.variables:
+            comp, dot, var = v.partition(".")
+            if not dot:
+                raise StepSizeError(f"record variable {v!r} must be 'component.variable'")
+            self.groups.setdefault(comp, []).append(var)
+        self.order = [(c, vs) for c, vs in self.groups.items()]
+        self.columns = ["time"] + [f"{c}.{v}" for c, vs in self.order for v in vs]
+        self.t0 = tick
+        self.every = None
+        if self.interval is not None:
+            self.every = round(self.interval * TICKS_PER_SECOND)
+            if self.every <= 0:
+                raise StepSizeError(f"record interval must be > 0 s, got {self.interval!r}")
+        if self.path:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "w", newline="")
+            self._writer = csv.writer(self._file)
+            self._writer.writerow(self.columns)
+        self._record(ex, tick)
+
+    def _record(self, ex, tick):
+        row = [tick / TICKS_PER_SECOND]
+        for comp, vs in self.order:
+            row.extend(ex.get(comp, vs))
+        self.rows.append(row)
+        self._pending += 1
+        if self._writer is not None and self._pending >= self.flush_rows:
+            self.flush()
+
+    def step_complete(self, ex, tick):
+        if self.every is None or (tick - self.t0) % self.every == 0:
+            self._record(ex, tick)
+
+    def flush(self):
+        if self._writer is not None and self._pending:
+            for row in self.rows[-self._pending:]:
+                self._writer.writerow([repr(x) for x in row])
+            self._file.flush()
+        self._pending = 0
+
+    def simulation_finished(self, ex, error):
+        try:
+            self.flush()
+        finally:
+            if self._file is not None:
+                self._file.close()
+                self._file = None
+
+    def to_pandas(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.rows, columns=self.columns)
+
+
+class NonFiniteWatchdog(Observer):
+    """Raises NonFiniteValue naming component, variable and time as soon as a watched value is NaN or infinite.
+
+    ``variables``: "comp.var" list; None = every value the master moves between components.
+    """
+
+    def __init__(self, variables: list[str] | None = None):
+        self.variables = variables
+
+    def simulation_initialized(self, ex, tick):
+        if self.variables is None:
+            self.refs = [(c, v) for c, vs in ex.moved_values().items() for v in vs]
+        else:
+            self.refs = [tuple(v.split(".", 1)) for v in self.variables]
+        self.step_complete(ex, tick)
+
+    def step_complete(self, ex, tick):
+        for comp, var in self.refs:
+            x = ex.value(comp, var)
+            if x is not None and not math.isfinite(x):
+                raise NonFiniteValue(f"{comp}.{var} = {x!r} at t = {tick / TICKS_PER_SECOND:.9g} s "
+                                     f"(component {comp!r}, {ex.slaves[comp].source})")
+
+
+class Progress(Observer):
+    """Prints the simulated time and the wall time to ``stream`` about every ``every_s`` seconds of wall time."""
+
+    def __init__(self, stop_tick: int, stream=sys.stderr, every_s: float = 2.0):
+        self.stop, self.stream, self.every = stop_tick, stream, every_s
+
+    def simulation_initialized(self, ex, tick):
+        self.t0 = self.last = time.perf_counter()
+        self.start = tick
+
+    def step_complete(self, ex, tick):
+        now = time.perf_counter()
+        if now - self.last >= self.every:
+            self.last = now
+            frac = (tick - self.start) / max(1, self.stop - self.start)
+            print(f"  t = {tick / TICKS_PER_SECOND:.4f} s ({100 * frac:.0f}%), wall {now - self.t0:.1f} s",
+                  file=self.stream)
