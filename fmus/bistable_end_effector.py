@@ -10,7 +10,7 @@ inductive sensor ``sensor`` and its trip time ``t_sensor`` [s] (-1 before). Phys
 from __future__ import annotations
 
 from pythonfmu import DefaultExperiment
-from pythonfmu.variables import Boolean
+from pythonfmu.variables import Boolean, Integer
 
 from fmus._base import GuardedSlave
 from fmus.stepping import BistableStepper
@@ -20,6 +20,10 @@ from models.scenarios import scenario
 PARAMETERS = ("N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be", "e_be", "k_fe", "c_fe", "mu", "v0",
               "x_o", "s_sensor")
 _DEFAULT = scenario("fig5")
+# extremes of a communication step that a master sampling at communication points would miss
+EXTREMES = (("F_contact_max", "N", "largest contact force"), ("F_robot_max", "N", "largest F_robot"),
+            ("F_robot_min", "N", "smallest F_robot"), ("v_t_min", "m/s", "smallest tool velocity"),
+            ("a_t_min", "m/s^2", "smallest tool acceleration"), ("a_t_max", "m/s^2", "largest tool acceleration"))
 
 
 class BistableEndEffector(GuardedSlave):
@@ -38,7 +42,10 @@ class BistableEndEffector(GuardedSlave):
             self.parameter(name, float(getattr(p, name)), unit(name), description(name))
         self.parameter("h_max", 1e-5, "s", "upper bound of the internal integration substep")
         self.input("x_r", 0.0, "m", "robot flange position")
-        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r (t - t_n) in a step)")
+        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
+                                      "in a step, tau = t - t_n)")
+        self.input("a_r", 0.0, "m/s^2", "robot flange acceleration (optional; 0 = the flange moves at constant "
+                                        "velocity over a step)")
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(F_b + F_e + F_f)")
         self.output("F_robot_avg", 0.0, "N", "F_robot averaged over the last communication step (impulse / step)")
@@ -51,9 +58,16 @@ class BistableEndEffector(GuardedSlave):
         self.output("sensor", False, None, "inductive sensor: the slider moved s_sensor back from the forward "
                                            "end-stop (latched)", kind=Boolean)
         self.output("t_sensor", -1.0, "s", "simulation time at which the sensor tripped (-1 before)", discrete=True)
+        for name, u, what in EXTREMES:
+            self.output(name, 0.0, u, what + " over the last communication step (substep resolution)")
+        self.output("n_onsets", 0, None, "number of contact onsets so far (rising edges of F_contact)", kind=Integer)
+        self.output("t_contact", -1.0, "s", "time of the first contact onset, located inside the step (-1 before)",
+                    discrete=True)
+        self.output("t_backstop", -1.0, "s", "time the slider first reached the back end-stop, located inside the "
+                                             "step (-1 before)", discrete=True)
         self._model = None
         self._build(p)
-        self._model.start(0.0, self.x_r, self.v_r)
+        self._model.start(0.0, self.x_r, self.v_r, self.a_r)
         self._write(0.0)
         self.F_robot_avg = self.F_robot
 
@@ -68,12 +82,12 @@ class BistableEndEffector(GuardedSlave):
         if not self.h_max > 0:
             self._fail(f"Variable h_max: expected a substep bound > 0 s but was {self.h_max!r}")
         self._build(p)
-        self._model.start(start_time, self.x_r, self.v_r)
+        self._model.start(start_time, self.x_r, self.v_r, self.a_r)
         self._write(start_time)
         self.F_robot_avg = self.F_robot
 
     def _step(self, t: float, h: float) -> None:
-        self._model.advance(t, h, self.x_r, self.v_r)
+        self._model.advance(t, h, self.x_r, self.v_r, self.a_r)
         self._write(t + h)
         self.F_robot_avg = self._model.F_robot_avg
 
@@ -83,6 +97,9 @@ class BistableEndEffector(GuardedSlave):
         self.F_robot, self.F_contact, self.a_t, self.x = f.F_robot, f.F_contact, f.a_t, f.x
         self.x_t, self.v_t, self.delta = m.x_t, m.v_t, m.x_t - m.p.x_o
         self.sensor, self.t_sensor = m.sensor, m.t_sensor
+        (self.F_contact_max, self.F_robot_max, self.F_robot_min, self.v_t_min, self.a_t_min,
+         self.a_t_max) = m.ext
+        self.n_onsets, self.t_contact, self.t_backstop = m.n_onsets, m.t_contact, m.t_backstop
 
     def _hidden_state(self) -> list:
         return self._model.state()

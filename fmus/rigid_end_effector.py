@@ -9,7 +9,7 @@ mass belongs to the robot plant (Robot parameter ``m_t``). Stepping: :class:`fmu
 from __future__ import annotations
 
 from pythonfmu import DefaultExperiment
-from pythonfmu.variables import Boolean
+from pythonfmu.variables import Boolean, Integer
 
 from fmus._base import GuardedSlave
 from fmus.stepping import RigidStepper
@@ -36,7 +36,10 @@ class RigidEndEffector(GuardedSlave):
             self.parameter(name, float(getattr(p, name)), unit(name), description(name))
         self.parameter("h_max", 1e-5, "s", "upper bound of the internal integration substep")
         self.input("x_r", 0.0, "m", "robot flange position (= tool position)")
-        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r (t - t_n) in a step)")
+        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
+                                      "in a step, tau = t - t_n)")
+        self.input("a_r", 0.0, "m/s^2", "robot flange acceleration (optional; 0 = the flange moves at constant "
+                                        "velocity over a step)")
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(= F_contact)")
         self.output("F_robot_avg", 0.0, "N", "F_robot averaged over the last communication step (impulse / step)")
@@ -44,8 +47,14 @@ class RigidEndEffector(GuardedSlave):
         self.output("delta", 0.0, "m", "penetration of the tool into the obstacle x_r - x_o (> 0 in contact)")
         self.output("sensor", False, None, "force sensor: F_contact exceeded F_threshold (latched)", kind=Boolean)
         self.output("t_sensor", -1.0, "s", "simulation time at which the sensor tripped (-1 before)", discrete=True)
+        self.output("F_contact_max", 0.0, "N", "largest contact force over the last communication step "
+                                               "(substep resolution)")
+        self.output("F_robot_max", 0.0, "N", "largest F_robot over the last communication step (= F_contact_max)")
+        self.output("n_onsets", 0, None, "number of contact onsets so far (rising edges of F_contact)", kind=Integer)
+        self.output("t_contact", -1.0, "s", "time of the first contact onset, located inside the step (-1 before)",
+                    discrete=True)
         self._model = RigidStepper(p, self.h_max)
-        self._model.start(0.0, self.x_r, self.v_r)
+        self._model.start(0.0, self.x_r, self.v_r, self.a_r)
         self._write(0.0)
 
     def _initialize(self, start_time: float) -> None:
@@ -56,12 +65,12 @@ class RigidEndEffector(GuardedSlave):
         if not self.h_max > 0:
             self._fail(f"Variable h_max: expected a substep bound > 0 s but was {self.h_max!r}")
         self._model = RigidStepper(p, self.h_max)
-        self._model.start(start_time, self.x_r, self.v_r)
+        self._model.start(start_time, self.x_r, self.v_r, self.a_r)
         self._write(start_time)
         self.F_robot_avg = self.F_robot
 
     def _step(self, t: float, h: float) -> None:
-        self._model.advance(t, h, self.x_r, self.v_r)
+        self._model.advance(t, h, self.x_r, self.v_r, self.a_r)
         self._write(t + h)
         self.F_robot_avg = self._model.F_robot_avg
 
@@ -71,6 +80,8 @@ class RigidEndEffector(GuardedSlave):
         self.F_robot = self.F_contact = F
         self.delta = m._flange(t) - m.p.x_o
         self.sensor, self.t_sensor = m.sensor, m.t_sensor
+        self.F_contact_max = self.F_robot_max = m.F_contact_max
+        self.n_onsets, self.t_contact = m.n_onsets, m.t_contact
 
     def _hidden_state(self) -> list:
         return self._model.state()

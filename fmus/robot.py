@@ -62,6 +62,9 @@ class Robot(GuardedSlave):
         self.output("braking", False, None, "the controller is braking (or has stopped)", kind=Boolean)
         self.output("t_detect", -1.0, "s", "time at which the controller saw the sensor (-1 before)", discrete=True)
         self.output("t_react", -1.0, "s", "time at which the controller began braking (-1 before)", discrete=True)
+        self.output("t_standstill", -1.0, "s", "time at which the commanded motion came to rest after braking "
+                                               "(-1 before)", discrete=True)
+        self.output("a_r", 0.0, "m/s^2", "robot flange acceleration (with the force of the last step)")
         self._model = self._make(p.m_r, p.k_r, p.c_r, p.a_c, p.V_c, p.d_c, p.DT)
         self._write(0.0)
 
@@ -100,9 +103,12 @@ class Robot(GuardedSlave):
         m = self._model
         c = m.law.command(t)
         self.x_r, self.v_r, self.x_c, self.v_c = m.x_r, m.v_r, c.x_c, c.v_c
+        self.a_r = m.acceleration(t)
         self.braking = 0.0 <= m.t_react <= t
         self.t_detect = m.t_detect if 0.0 <= m.t_detect <= t else -1.0
         self.t_react = m.t_react if 0.0 <= m.t_react <= t else -1.0
+        t_stop = m.law.t_stop
+        self.t_standstill = t_stop if t_stop <= t else -1.0
 
     def _hidden_state(self) -> list:
         return self._model.state()

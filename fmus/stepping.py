@@ -5,7 +5,8 @@ brake times) and an :class:`models.integrate.EventIntegrator`; ``advance(t, h, .
 ``t + h`` [s] with the inputs of the step and returns nothing (read the attributes / :meth:`outputs`). The
 physics are the functions of :mod:`models`; the FMU classes in this package only move values in and out.
 
-Within a step the end-effectors move the flange as x_r + v_r (t - t_n) (not as a jump) and the robot holds its
+Within a step the end-effectors move the flange as x_r + v_r tau + a_r tau^2 / 2, tau = t - t_n (not as a jump;
+a_r defaults to 0) and the robot holds its
 input force F_robot constant (connect the end-effector's ``F_robot_avg`` to pass each step's exact impulse).
 """
 
@@ -31,12 +32,17 @@ class BistableStepper:
 
     def __init__(self, p: Params, h_max: float):
         self.p = p
-        self._xr0 = self._vr = self._t0 = 0.0
+        self._xr0 = self._vr = self._ar = self._t0 = 0.0
         self.x_t = self.v_t = 0.0
         self.chi_c = self.chi_be = 0.0
         self.sensor = False
         self.t_sensor = -1.0
         self.F_robot_avg = 0.0
+        # extremes over the last step and event bookkeeping for the metrics (see step_extremes)
+        self.ext = [0.0] * 6          # F_contact_max, F_robot_max, F_robot_min, v_t_min, a_t_min, a_t_max
+        self.n_onsets = 0
+        self._pushing = False
+        self.t_contact = self.t_backstop = -1.0
         C1, C2, s = p.C1, p.C2, p.s_sensor
         x_o = p.x_o
         xr = self._flange
@@ -45,14 +51,47 @@ class BistableStepper:
             Switch("forward_stop", lambda t, y: y[0] - xr(t)),                   # x - C1
             Switch("back_stop", lambda t, y: -C2 - (y[0] - xr(t) + C1)),         # -C2 - x
             Switch("sensor", lambda t, y: (C1 - s) - (y[0] - xr(t) + C1), once=True),
-        ], self._on_event, h_max=h_max)
+        ], self._on_event, h_max=h_max, monitor=self._monitor)
+
+    def _reset_extremes(self, t: float) -> None:
+        f = self.outputs(t)
+        self.ext = [f.F_contact, f.F_robot, f.F_robot, self.v_t, f.a_t, f.a_t]
+        self._pushing = f.F_contact > 0.0
+
+    def _monitor(self, t, y):
+        tau = t - self._t0
+        f = bistable_forces(self.p, self._xr0 + tau * (self._vr + 0.5 * self._ar * tau), self._vr + self._ar * tau,
+                            y[0], y[1], self.chi_c, self.chi_be)
+        e = self.ext
+        if f.F_contact > e[0]:
+            e[0] = f.F_contact
+        if f.F_robot > e[1]:
+            e[1] = f.F_robot
+        if f.F_robot < e[2]:
+            e[2] = f.F_robot
+        if y[1] < e[3]:
+            e[3] = y[1]
+        if f.a_t < e[4]:
+            e[4] = f.a_t
+        if f.a_t > e[5]:
+            e[5] = f.a_t
+        pushing = f.F_contact > 0.0
+        if pushing and not self._pushing:
+            self.n_onsets += 1
+        self._pushing = pushing
 
     def _flange(self, t: float) -> float:
-        return self._xr0 + self._vr * (t - self._t0)
+        """Flange position [m] inside the step: x_r + v_r tau + a_r tau^2 / 2, tau = t - t_n."""
+        tau = t - self._t0
+        return self._xr0 + tau * (self._vr + 0.5 * self._ar * tau)
+
+    def _flange_v(self, t: float) -> float:
+        return self._vr + self._ar * (t - self._t0)
 
     def _rhs(self, t, y):
-        f = bistable_forces(self.p, self._xr0 + self._vr * (t - self._t0), self._vr, y[0], y[1],
-                            self.chi_c, self.chi_be)
+        tau = t - self._t0
+        f = bistable_forces(self.p, self._xr0 + tau * (self._vr + 0.5 * self._ar * tau), self._vr + self._ar * tau,
+                            y[0], y[1], self.chi_c, self.chi_be)
         return [y[1], f.a_t, f.F_robot]
 
     def _on_event(self, sw, t, y, rising):
@@ -60,39 +99,49 @@ class BistableStepper:
             return None
         if sw.name == "contact":
             self.chi_c = obstacle_chi(self.p, y[1])
+            if self.t_contact < 0.0:
+                self.t_contact = t
         elif sw.name == "back_stop":
-            self.chi_be = back_stop_chi(self.p, -(y[1] - self._vr))
+            self.chi_be = back_stop_chi(self.p, -(y[1] - self._flange_v(t)))
+            if self.t_backstop < 0.0:
+                self.t_backstop = t
         elif sw.name == "sensor":
             self.sensor = True
             self.t_sensor = t
         return None
 
-    def start(self, t0: float, x_r: float, v_r: float) -> None:
-        """Initial state at ``t0`` [s] for the flange at ``x_r`` [m] moving at ``v_r`` [m/s]."""
-        self._xr0, self._vr, self._t0 = x_r, v_r, t0
+    def start(self, t0: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
+        """Initial state at ``t0`` [s] for the flange at ``x_r`` [m] moving at ``v_r`` [m/s] (``a_r`` [m/s^2])."""
+        self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t0
         self.x_t = x_r + preload_slider_position(self.p) - self.p.C1
         self.v_t = v_r
         self.integrator.init_sides(t0, [self.x_t, self.v_t, 0.0])
+        self._reset_extremes(t0)
 
-    def advance(self, t: float, h: float, x_r: float, v_r: float) -> None:
-        self._xr0, self._vr, self._t0 = x_r, v_r, t
+    def advance(self, t: float, h: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
+        """Integrate over [t, t + h] [s] with the flange at x_r + v_r tau + a_r tau^2 / 2."""
+        self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t
+        self._reset_extremes(t)
         y = self.integrator.advance(t, [self.x_t, self.v_t, 0.0], t + h)
         self.x_t, self.v_t = y[0], y[1]
         self.F_robot_avg = y[2] / h
 
     def outputs(self, t: float):
         """:class:`models.end_effector.BistableForces` at ``t`` [s] (flange extrapolated with the step's v_r)."""
-        return bistable_forces(self.p, self._flange(t), self._vr, self.x_t, self.v_t, self.chi_c, self.chi_be)
+        return bistable_forces(self.p, self._flange(t), self._flange_v(t), self.x_t, self.v_t, self.chi_c,
+                               self.chi_be)
 
     def state(self) -> list:
         return [self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, self.sensor,
-                self.t_sensor, self.F_robot_avg] + self.integrator.state()
+                self.t_sensor, self.F_robot_avg, self.n_onsets, self._pushing, self.t_contact,
+                self.t_backstop, self._ar] + list(self.ext) + self.integrator.state()
 
     def set_state(self, s) -> None:
         (self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, sensor,
-         self.t_sensor, self.F_robot_avg) = s[:10]
-        self.sensor = bool(sensor)
-        self.integrator.set_state(s[10:])
+         self.t_sensor, self.F_robot_avg, n_onsets, pushing, self.t_contact, self.t_backstop, self._ar) = s[:15]
+        self.sensor, self._pushing, self.n_onsets = bool(sensor), bool(pushing), int(n_onsets)
+        self.ext = list(s[15:21])
+        self.integrator.set_state(s[21:])
 
 
 class RigidStepper:
@@ -104,52 +153,75 @@ class RigidStepper:
 
     def __init__(self, p: Params, h_max: float):
         self.p = p
-        self._xr0 = self._vr = self._t0 = 0.0
+        self._xr0 = self._vr = self._ar = self._t0 = 0.0
         self.chi_c = 0.0
         self.sensor = False
         self.t_sensor = -1.0
         self.F_robot_avg = 0.0
+        self.F_contact_max = 0.0
+        self.n_onsets = 0
+        self._pushing = False
+        self.t_contact = -1.0
         x_o, F_thr = p.x_o, p.F_threshold
         self.integrator = EventIntegrator(self._rhs, [
             Switch("contact", lambda t, y: self._flange(t) - x_o),
             Switch("sensor", lambda t, y: self.force(t) - F_thr, once=True),
-        ], self._on_event, h_max=h_max)
+        ], self._on_event, h_max=h_max, monitor=self._monitor)
+
+    def _monitor(self, t, y):
+        F = self.force(t)
+        if F > self.F_contact_max:
+            self.F_contact_max = F
+        if F > 0.0 and not self._pushing:
+            self.n_onsets += 1
+        self._pushing = F > 0.0
 
     def _flange(self, t: float) -> float:
-        return self._xr0 + self._vr * (t - self._t0)
+        tau = t - self._t0
+        return self._xr0 + tau * (self._vr + 0.5 * self._ar * tau)
 
     def force(self, t: float) -> float:
         """Contact force [N] at ``t`` [s]."""
-        return hertz_force(self._xr0 + self._vr * (t - self._t0) - self.p.x_o, self._vr, self.p.k_c, self.chi_c)
+        tau = t - self._t0
+        return hertz_force(self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - self.p.x_o,
+                           self._vr + self._ar * tau, self.p.k_c, self.chi_c)
 
     def _rhs(self, t, y):
         return [self.force(t)]
 
     def _on_event(self, sw, t, y, rising):
         if rising and sw.name == "contact":
-            self.chi_c = obstacle_chi(self.p, self._vr)
+            self.chi_c = obstacle_chi(self.p, self._vr + self._ar * (t - self._t0))
+            if self.t_contact < 0.0:
+                self.t_contact = t
         elif rising and sw.name == "sensor":
             self.sensor = True
             self.t_sensor = t
         return None
 
-    def start(self, t0: float, x_r: float, v_r: float) -> None:
-        self._xr0, self._vr, self._t0 = x_r, v_r, t0
+    def start(self, t0: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
+        self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t0
         self.integrator.init_sides(t0, [0.0])
+        self.F_contact_max = self.force(t0)
+        self._pushing = self.F_contact_max > 0.0
 
-    def advance(self, t: float, h: float, x_r: float, v_r: float) -> None:
-        self._xr0, self._vr, self._t0 = x_r, v_r, t
+    def advance(self, t: float, h: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
+        self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t
+        self.F_contact_max = self.force(t)
+        self._pushing = self.F_contact_max > 0.0
         y = self.integrator.advance(t, [0.0], t + h)
         self.F_robot_avg = y[0] / h
 
     def state(self) -> list:
         return [self._xr0, self._vr, self._t0, self.chi_c, self.sensor, self.t_sensor,
-                self.F_robot_avg] + self.integrator.state()
+                self.F_robot_avg, self.F_contact_max, self.n_onsets, self._pushing,
+                self.t_contact, self._ar] + self.integrator.state()
 
     def set_state(self, s) -> None:
-        self._xr0, self._vr, self._t0, self.chi_c, sensor, self.t_sensor, self.F_robot_avg = s[:7]
-        self.sensor = bool(sensor)
-        self.integrator.set_state(s[7:])
+        (self._xr0, self._vr, self._t0, self.chi_c, sensor, self.t_sensor, self.F_robot_avg,
+         self.F_contact_max, n_onsets, pushing, self.t_contact, self._ar) = s[:12]
+        self.sensor, self.n_onsets, self._pushing = bool(sensor), int(n_onsets), bool(pushing)
+        self.integrator.set_state(s[12:])
 
 
 class RobotStepper:
@@ -182,7 +254,8 @@ class RobotStepper:
 
     def advance(self, t: float, h: float, F_robot: float, sensor: bool, t_sensor: float) -> None:
         if sensor and self.t_detect < 0.0:
-            t_trip = t_sensor if 0.0 <= t_sensor <= t else t
+            # the trip time may lie inside this step (Gauss-Seidel with the end-effector first) or before it
+            t_trip = t_sensor if 0.0 <= t_sensor <= t + h else t
             t_detect, t_react = controller_times(t_trip, self.DT, self.reading, self.T_scan, self.phase)
             if t_react < t:
                 self.notes.append(f"the controller reaction instant {t_react!r} s had passed when the sensor "
@@ -194,6 +267,11 @@ class RobotStepper:
         self.F = F_robot
         y = self.integrator.advance(t, [self.x_r, self.v_r], t + h, self.law.switch_times())
         self.x_r, self.v_r = y
+
+    def acceleration(self, t: float) -> float:
+        """Flange acceleration [m/s^2] at ``t`` [s] with the force of the last step."""
+        c = self.law.command(t)
+        return robot_acceleration(c.x_c, c.v_c, self.x_r, self.v_r, self.F, self.m, self.k_r, self.c_r)
 
     def state(self) -> list:
         return [self.x_r, self.v_r, self.F, self.t_detect, self.t_react] + list(self.law.state()) + \

@@ -5,7 +5,10 @@ signals of the FMU contract (fmus/README.md): ``F_contact``, ``F_robot`` [N], ``
 ``x`` (slider coordinate, bi-stable only) [m], ``v_c`` [m/s], and optionally ``delta`` (penetration into the
 obstacle) [m], ``sensor``/``braking`` flags and the event-time signals ``t_sensor``, ``t_detect``, ``t_react``
 [s] (-1 before the event). Event-time signals, where present, are preferred over flags because they are located
-inside a step rather than at the next sample.
+inside a step rather than at the next sample. Likewise the end-effector FMUs' per-step extremes
+(``F_contact_max``, ``F_robot_max``, ``F_robot_min``, ``v_t_min``, ``a_t_min``, ``a_t_max``), their onset counter
+``n_onsets`` and first-event times ``t_contact``, ``t_backstop``, and the robot's ``t_standstill`` are used where
+present: with them the metrics of a co-simulation do not depend on its communication step.
 
 Output keys (SI units; times relative to the contact onset except ``t_contact``):
 peak_contact_force, peak_robot_force, t_contact, t_detect, t_react, n_onsets, mode, t_backstop, v_t_min,
@@ -93,6 +96,12 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     onsets = np.flatnonzero(pushing[1:] & ~pushing[:-1]) + 1
     n_onsets = int(onsets.size + (1 if pushing[0] else 0))
     t_contact = _first_crossing(t, delta if delta is not None else F_c)
+    ev = _event_time(t, ts, "t_contact", "__none__")
+    if ev is not None:
+        t_contact = ev
+    n_col = _col(ts, "n_onsets", required=False)
+    if n_col is not None:
+        n_onsets = int(round(n_col[-1]))
     rel = (lambda v: None if v is None or t_contact is None else v - t_contact)
 
     t_sensor = _event_time(t, ts, "t_sensor", "sensor")
@@ -106,28 +115,51 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
             raise MetricsError("metrics of a bi-stable run need the back end-stop distance C2")
         back = x < -C2
         t_backstop = _first_crossing(t, -C2 - x) if back.any() else None
+        ev = _event_time(t, ts, "t_backstop", "__none__")
+        if ev is not None:
+            t_backstop = ev
         stroke = bool(np.any(back & touching))
         if t_backstop is None:
             mode = 1
         else:
-            t_still = _standstill_time(t, _col(ts, "v_c"), t_react)
+            t_still = _event_time(t, ts, "t_standstill", "__none__")
+            if t_still is None:
+                t_still = _standstill_time(t, _col(ts, "v_c"), t_react)
             mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
-    v_t = _col(ts, "v_t")
-    a_t = _col(ts, "a_t")
+    v_t = _col(ts, "v_t", required=False)
+    if v_t is None:  # rigid end-effector: the tool is the flange
+        v_t = _col(ts, "v_r")
+    a_t = _col(ts, "a_t", required=False)
+    if a_t is None:
+        a_t = np.array([math.nan])
+    peak_c = max(float(np.max(F_c)), _extreme(ts, "F_contact_max", np.max))
+    peak_r = max(float(np.max(np.abs(F_r))), abs(_extreme(ts, "F_robot_max", np.max)),
+                 abs(_extreme(ts, "F_robot_min", np.min)))
+    def finite(v):
+        return v if math.isfinite(v) else None
+
     return {
-        "peak_contact_force": float(np.max(F_c)),
-        "peak_robot_force": float(np.max(np.abs(F_r))),
+        "peak_contact_force": peak_c,
+        "peak_robot_force": peak_r,
         "t_contact": t_contact,
         "t_detect": rel(t_sensor),
         "t_react": rel(t_react),
         "n_onsets": n_onsets,
         "mode": mode,
         "t_backstop": rel(t_backstop),
-        "v_t_min": float(np.min(v_t)),
-        "a_t_min_g": float(np.min(a_t)) / G,
-        "a_t_max_g": float(np.max(a_t)) / G,
+        "v_t_min": min(float(np.min(v_t)), _extreme(ts, "v_t_min", np.min)),
+        "a_t_min_g": finite(min(float(np.min(a_t)), _extreme(ts, "a_t_min", np.min)) / G),
+        "a_t_max_g": finite(max(float(np.max(a_t)), _extreme(ts, "a_t_max", np.max)) / G),
         "stroke_exceeded": stroke,
     }
+
+
+def _extreme(ts, name: str, fn) -> float:
+    """fn (np.max or np.min) of an optional per-step extreme column; 0 when absent (|peaks| are >= 0 anyway)."""
+    a = _col(ts, name, required=False)
+    if a is None or a.size == 0:
+        return math.nan if name in ("v_t_min", "a_t_min", "a_t_max") else 0.0
+    return float(fn(a))
 
 
 def _standstill_time(t: np.ndarray, v_c: np.ndarray, t_react: float | None) -> float | None:

@@ -13,6 +13,10 @@ side, calls ``on_event(switch, t, y, rising)`` (which may return a modified stat
 the right-hand side reads, e.g. capture a hysteresis coefficient) and restarts from there. A switch with
 ``once=True`` is deactivated after its first firing (a latched sensor).
 
+An optional ``monitor(t, y)`` sees the state at the end of every substep and at every event: the FMUs use it
+for the extremes of a communication step (peak forces), which a master sampling only at communication points
+would miss.
+
 A crossing and re-crossing within one substep (a graze shorter than ``h_max``) is not seen; bound ``h_max`` below
 the shortest contact of interest.
 
@@ -56,7 +60,8 @@ class EventIntegrator:
     """
 
     def __init__(self, rhs: Callable[[float, Sequence[float]], Vector], switches: Iterable[Switch] = (),
-                 on_event: Callable | None = None, h_max: float = 1e-5, t_tol: float = 1e-12):
+                 on_event: Callable | None = None, h_max: float = 1e-5, t_tol: float = 1e-12,
+                 monitor: Callable[[float, Sequence[float]], None] | None = None):
         if not (h_max > 0 and math.isfinite(h_max)):
             raise ValueError(f"h_max must be a finite time > 0 s, got {h_max!r}")
         if not t_tol > 0:
@@ -64,6 +69,7 @@ class EventIntegrator:
         self.rhs = rhs
         self.switches = list(switches)
         self.on_event = on_event
+        self.monitor = monitor   # called with (t, y) at the end of every substep and at every event
         self.h_max = h_max
         self.t_tol = t_tol
         self.n_substeps = 0
@@ -146,6 +152,8 @@ class EventIntegrator:
             y_new = self.rk4(t, y, h)
             self.n_substeps += 1
             if not self._any_crossed(t_end, y_new):
+                if self.monitor is not None:
+                    self.monitor(t_end, y_new)
                 return t_end, y_new
             lo, hi, y_hi = 0.0, h, y_new
             while hi - lo > self.t_tol:
@@ -160,6 +168,8 @@ class EventIntegrator:
             t_ev = t_end if hi == h else t + hi
             y = self._fire(t_ev, y_hi)
             t = t_ev
+            if self.monitor is not None:
+                self.monitor(t, y)
 
     def advance(self, t0: float, y: Sequence[float], t1: float, breakpoints: Iterable[float] = ()) -> Vector:
         """Integrate from ``t0`` to ``t1`` [s]; returns y(t1). Substeps end exactly on breakpoints in (t0, t1)."""

@@ -19,19 +19,22 @@ EE_PARAMS = {"N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be", "e_
 CONTRACT = {
     "BistableEndEffector": {
         "parameter": EE_PARAMS | {"h_max"},
-        "input": {"x_r", "v_r"},
-        "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "x_t", "v_t", "a_t", "x", "delta"},
+        "input": {"x_r", "v_r", "a_r"},
+        "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "x_t", "v_t", "a_t", "x", "delta",
+                   "F_contact_max", "F_robot_max", "F_robot_min", "v_t_min", "a_t_min", "a_t_max", "n_onsets",
+                   "t_contact", "t_backstop"},
     },
     "RigidEndEffector": {
         "parameter": {"k_c", "e_c", "x_o", "F_threshold", "h_max"},
-        "input": {"x_r", "v_r"},
-        "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "delta"},
+        "input": {"x_r", "v_r", "a_r"},
+        "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "delta", "F_contact_max",
+                   "F_robot_max", "n_onsets", "t_contact"},
     },
     "Robot": {
         "parameter": {"m_r", "k_r", "c_r", "m_t", "a_c", "d_c", "V_c", "DT", "reading", "T_scan", "scan_phase",
                       "h_max"},
         "input": {"F_robot", "sensor", "t_sensor"},
-        "output": {"x_r", "v_r", "x_c", "v_c", "braking", "t_detect", "t_react"},
+        "output": {"x_r", "v_r", "a_r", "x_c", "v_c", "braking", "t_detect", "t_react", "t_standstill"},
     },
 }
 
@@ -91,7 +94,7 @@ def test_value_references_are_stable(built):
     robot = [v["name"] for v in manifest["fmus"]["Robot"]["variables"]]
     assert robot == ["m_r", "k_r", "c_r", "a_c", "d_c", "V_c", "DT", "m_t", "reading", "T_scan", "scan_phase",
                      "h_max", "F_robot", "sensor", "t_sensor", "x_r", "v_r", "x_c", "v_c", "braking", "t_detect",
-                     "t_react"]
+                     "t_react", "t_standstill", "a_r"]
 
 
 def test_rebuilds_only_when_stale(tmp_path):
