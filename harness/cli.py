@@ -1,7 +1,9 @@
 """The ``eecosim`` command line.
 
     eecosim reference NAME [--json] [--set NAME=VALUE ...] [--out DIR] [--reading worst_case|sampled]
-    eecosim build-fmus [...]
+    eecosim run SYSTEM [--step H] [--algorithm jacobi|gauss-seidel] [--stop T] [--out DIR] [--set C.V=X] [--json]
+    eecosim info FMU
+    eecosim build-fmus [--out-dir DIR] [--force]
 
 Errors exit with status 2 and one line on stderr; ``--debug`` shows the traceback.
 """
@@ -64,6 +66,85 @@ def cmd_reference(args) -> int:
     return 0
 
 
+def _print_metrics(m: dict, as_json: bool, header: str) -> None:
+    from .metrics import format_table
+
+    if as_json:
+        print(json.dumps(m))
+    else:
+        print(header)
+        print(format_table(m))
+
+
+def _parse_comp_sets(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        ref, sep, value = item.partition("=")
+        if not sep or "." not in ref:
+            raise UsageError(f"--set expects component.variable=VALUE, got {item!r}")
+        try:
+            out[ref.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--set {ref}: value {value!r} is not a number") from None
+    return out
+
+
+def cmd_run(args) -> int:
+    from .run import apply_overrides, run_system
+    from .scenarios import find_system
+
+    system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
+                             algorithm=args.algorithm, sets=_parse_comp_sets(args.set))
+    out = args.out
+    res = run_system(system, out_dir=out, progress=not args.json and sys.stderr.isatty())
+    try:
+        m = res.metrics()
+    except Exception as exc:
+        m = None
+        if args.json:
+            print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}))
+            return 0
+        print(f"{system.name}: no collision metrics ({exc})")
+    if out and m is not None:
+        from .plotting import plot_collision
+
+        png = plot_collision(res.signals(), m, f"{out}/{system.name}.png",
+                             title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s")
+        if not args.json:
+            print(f"wrote {out}/timeseries.csv, {out}/metrics.json, {out}/meta.json, {png}")
+    if m is not None:
+        _print_metrics(m, args.json, f"{system.name}: co-simulation ({system.algorithm}, step {system.step:g} s, "
+                                     f"{res.meta['wall_time_s']:.2f} s wall)")
+    return 0
+
+
+def cmd_info(args) -> int:
+    from .slave import FmuSlave
+
+    s = FmuSlave(args.fmu, "info")
+    try:
+        md = s.md
+        print(f"{args.fmu}: {md.modelName} (FMI {md.fmiVersion} co-simulation, "
+              f"canGetAndSetFMUstate={s.can_save_state}, canInterpolateInputs={s.can_interpolate_inputs})")
+        if md.description:
+            print(f"  {md.description}")
+        de = md.defaultExperiment
+        if de is not None:
+            print(f"  default experiment: start {de.startTime}, stop {de.stopTime}, step {de.stepSize}")
+        rows = [(v.name, v.causality, v.kind, v.unit or "", "" if v.start is None else str(v.start), v.description)
+                for v in s.variables.values()]
+        order = {"parameter": 0, "input": 1, "output": 2}
+        rows.sort(key=lambda r: (order.get(r[1], 3), r[0].lower()))
+        w = [max(len(r[i]) for r in rows + [("name", "causality", "type", "unit", "start", "")]) for i in range(5)]
+        print("  " + "  ".join(h.ljust(w[i]) for i, h in enumerate(("name", "causality", "type", "unit", "start")))
+              + "  description")
+        for r in rows:
+            print("  " + "  ".join(str(r[i]).ljust(w[i]) for i in range(5)) + "  " + r[5])
+    finally:
+        s.free()
+    return 0
+
+
 def cmd_build_fmus(args) -> int:
     from fmus import build
 
@@ -85,6 +166,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--reading", choices=("worst_case", "sampled"), default="worst_case",
                    help="controller reading of the sensor (default: the paper's worst case)")
     r.set_defaults(func=cmd_reference)
+    r = sub.add_parser("run", help="co-simulate a system (scenario name or .toml/.ssp/.ssd file) and print metrics")
+    r.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}) or system file")
+    r.add_argument("--step", type=float, help="base communication step [s] (overrides the system file)")
+    r.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), help="master algorithm")
+    r.add_argument("--stop", type=float, help="stop time [s]")
+    r.add_argument("--out", metavar="DIR", help="write time series, metrics, metadata and a figure here")
+    r.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
+    r.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    r.set_defaults(func=cmd_run)
+    i = sub.add_parser("info", help="list an FMU's variables")
+    i.add_argument("fmu", help=".fmu file")
+    i.set_defaults(func=cmd_info)
     b = sub.add_parser("build-fmus", help="build the .fmu files (see fmus/README.md)", add_help=False)
     b.add_argument("rest", nargs=argparse.REMAINDER)
     b.set_defaults(func=cmd_build_fmus)

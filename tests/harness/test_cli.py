@@ -45,3 +45,28 @@ def test_bad_input_one_clear_line(args, fragment):
     assert r.returncode == 2
     assert fragment in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_run_prints_metrics_and_writes_results(tmp_path):
+    out = tmp_path / "cosim"
+    r = run("run", "fig5", "--stop", "1.0", "--out", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    assert list(m) == list(METRIC_KEYS) and m["mode"] == 1 and m["n_onsets"] >= 2
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "complete" and meta["algorithm"] == "gauss-seidel" and meta["step"] == 0.001
+    assert all(len(f["sha256"]) == 64 for f in meta["fmus"].values())
+    assert (out / "fig5.png").stat().st_size > 0 and (out / "timeseries.csv").stat().st_size > 0
+
+
+def test_run_refuses_a_step_that_does_not_divide():
+    r = run("run", "fig5", "--step", "0.003")
+    assert r.returncode == 2 and "does not divide the simulated time 1.45 s" in r.stderr
+    assert "steps that would" in r.stderr
+
+
+def test_info_lists_variables():
+    from fmus.build import ensure_fmus
+    r = run("info", str(ensure_fmus()["Robot"]))
+    assert r.returncode == 0, r.stderr
+    assert "t_react" in r.stdout and "m/s^2" in r.stdout and "FMI 2.0 co-simulation" in r.stdout
