@@ -1,0 +1,176 @@
+"""Reproducing the paper: every simulation figure, co-simulated from our FMUs with the reference alongside.
+
+``eecosim reproduce [NAME ...|all]`` writes ``results/NAME/`` (figure ``NAME.png``, ``metrics.json`` or
+``map.csv``; bulky time series as ``timeseries.*`` are git-ignored) and ``results/summary.md``: every quantitative
+statement of sections 3-5 next to our co-simulation and reference values, with a verdict.
+
+Names: time histories ``fig4``, ``fig5``, ``fig6``, ``fig12``, ``fig13`` (Fig. 6 and 12 compared), ``prototype``
+(Figs. 17b, 19b, 20); maps ``fig7`` (peak contact force vs V_c and m_t), ``fig8`` (vs V_c and k_c), ``fig9``
+(vs V_c and k_b), ``fig10`` (vs V_c and DT), ``fig11`` (peak robot force vs V_c and m_t, working modes),
+``fig14`` (peak robot force vs V_c and DT). Maps share grids (7 and 11, 10 and 14), run once on the sweep engine.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from models.scenarios import scenario
+
+from .metrics import compute_metrics
+from .results import write_json
+
+V_C = [0.05, 0.10, 0.15, 0.20, 0.25, 0.30]
+GRIDS = {   # name -> (base scenario, second parameter, its values); every map spans V_c too
+    "vm": ("fig5", "m_t", [0.25, 0.5, 0.75, 1.0]),
+    "vk": ("fig5", "k_c", [1e6, 1e7, 1e8, 1e9]),
+    "vkb": ("fig5", "k_b", [100.0, 200.0, 300.0, 400.0]),
+    "vdt": ("fig5", "DT", [0.008, 0.016, 0.032, 0.05]),
+}
+TIME_HISTORIES = {
+    "fig4": ("fig4", ("velocity", "contact"), "Fig. 4 - rigid end-effector, V_c = 0.05 m/s"),
+    "fig5": ("fig5", ("velocity", "forces"), "Fig. 5 - bi-stable end-effector, V_c = 0.05 m/s"),
+    "fig6": ("fig6", ("velocity", "forces"), "Fig. 6 - bi-stable end-effector, V_c = 0.25 m/s"),
+    "fig12": ("fig12", ("velocity", "forces"), "Fig. 12 - bi-stable end-effector, V_c = 0.20 m/s (scenario 2)"),
+    "prototype": ("prototype", ("velocity", "acceleration", "contact"),
+                  "Prototype (Table 4): Fig. 17b velocities, Fig. 19b acceleration, Fig. 20 contact force"),
+}
+MAPS = {   # name -> (grid, metric, label, with working modes)
+    "fig7": ("vm", "peak_contact_force", "maximum contact force [N]", False),
+    "fig8": ("vk", "peak_contact_force", "maximum contact force [N]", False),
+    "fig9": ("vkb", "peak_contact_force", "maximum contact force [N]", False),
+    "fig10": ("vdt", "peak_contact_force", "maximum contact force [N]", False),
+    "fig11": ("vm", "peak_robot_force", "maximum force on the robot [N]", True),
+    "fig14": ("vdt", "peak_robot_force", "maximum force on the robot [N]", True),
+}
+SERIES_LABELS = {"m_t": ("m_t", 1.0, " kg"), "k_c": ("k_c", 1.0, " N/m^1.5"), "k_b": ("k_b", 1.0, " N/m"),
+                 "DT": ("DT", 1e3, " ms")}
+ALL = tuple(TIME_HISTORIES) + ("fig13",) + tuple(MAPS)
+
+
+@dataclass
+class Context:
+    """What the runs produced: per scenario (reference frame, metrics), (co-simulation frame, metrics); per grid
+    a table of both sources."""
+
+    ref: dict = field(default_factory=dict)
+    cos: dict = field(default_factory=dict)
+    maps: dict = field(default_factory=dict)
+    wall: dict = field(default_factory=dict)
+
+
+def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True) -> None:
+    """Reference and co-simulation of a scenario into ``ctx`` and ``out_root/<scenario>/``."""
+    if name in ctx.ref:
+        return
+    from models.reference import run_scenario
+
+    from .run import run_system
+    from .scenarios import find_system
+
+    sc = scenario(name)
+    out = out_root / name
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    rdf = run_scenario(sc).to_pandas()
+    ctx.wall[f"{name} reference"] = time.perf_counter() - t0
+    rm = compute_metrics(rdf, C2=sc.params.C2)
+    ctx.ref[name] = (rdf, rm)
+    rdf.to_csv(out / "timeseries.reference.csv", index=False, float_format="%.10g")
+    metrics = {"reference": rm}
+    if cosim:
+        t0 = time.perf_counter()
+        res = run_system(find_system(name))
+        ctx.wall[f"{name} co-simulation"] = time.perf_counter() - t0
+        cdf = res.signals()
+        cm = res.metrics()
+        ctx.cos[name] = (cdf, cm)
+        cdf.to_csv(out / "timeseries.cosim.csv", index=False, float_format="%.10g")
+        metrics["cosim"] = cm
+        metrics["cosim_settings"] = {k: res.meta[k] for k in ("step", "algorithm", "order", "coupling")}
+    write_json(out / "metrics.json", metrics)
+
+
+def _map_task_points(grid: str) -> list[dict]:
+    base, par, values = GRIDS[grid]
+    return [{"V_c": v, par: w} for w in values for v in V_C]
+
+
+def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, scheduler: str | None,
+             cosim: bool = True) -> pd.DataFrame:
+    """Both sources over a grid on the sweep engine (resumable under ``out_root/_sweeps/``); a table."""
+    if grid in ctx.maps:
+        return ctx.maps[grid]
+    from .sweep import run_sweep
+
+    base, par, _ = GRIDS[grid]
+    points = _map_task_points(grid)
+    rows = []
+    sources = [("reference", "reference")] + ([("cosim", "cosim")] if cosim else [])
+    for source, task in sources:
+        t0 = time.perf_counter()
+        records = run_sweep(points, task=task, scenario_name=base, out_dir=out_root / "_sweeps" / f"{grid}-{source}",
+                            workers=workers, scheduler=scheduler)
+        ctx.wall[f"grid {grid} {source}"] = time.perf_counter() - t0
+        for rec in records:
+            row = {"source": source, **rec["point"], "status": rec["status"]}
+            if rec["status"] == "ok":
+                row.update(rec["metrics"])
+            else:
+                row["error"] = rec.get("error")
+            rows.append(row)
+    table = pd.DataFrame(rows)
+    ctx.maps[grid] = table
+    return table
+
+
+def reproduce(names=("all",), out_root: str | Path = "results", workers: int | None = None,
+              scheduler: str | None = None, cosim: bool = True) -> Context:
+    """Run the named figures (or all), write their outputs and ``summary.md``; returns the context."""
+    from . import figures
+
+    names = list(ALL) if "all" in names else list(names)
+    unknown = [n for n in names if n not in ALL]
+    if unknown:
+        raise ValueError(f"unknown figure(s) {', '.join(unknown)}; known: {', '.join(ALL)}, all")
+    out_root = Path(out_root)
+    ctx = Context()
+    t_all = time.perf_counter()
+    for name in names:
+        if name in TIME_HISTORIES:
+            scen, panels, title = TIME_HISTORIES[name]
+            run_time_history(scen, ctx, out_root, cosim)
+            rdf, rm = ctx.ref[scen]
+            cdf = ctx.cos.get(scen, (None, None))[0]
+            figures.time_history(rdf, cdf, rm, panels, out_root / scen / f"{name}.png", title)
+        elif name == "fig13":
+            for s in ("fig12", "fig6"):
+                run_time_history(s, ctx, out_root, cosim)
+            frames = {f"V_c = {scenario(s).params.V_c:g} m/s": (ctx.ref[s][0], ctx.cos.get(s, (None,))[0],
+                                                                 ctx.ref[s][1]) for s in ("fig12", "fig6")}
+            figures.velocity_comparison(frames, out_root / "fig13" / "fig13.png",
+                                        "Fig. 13 - end-effector velocity, scenario 2 (0.20 m/s) and 3 (0.25 m/s)")
+        else:
+            grid, metric, label, modes = MAPS[name]
+            table = run_grid(grid, ctx, out_root, workers, scheduler, cosim)
+            _, par, _ = GRIDS[grid]
+            out = out_root / name
+            out.mkdir(parents=True, exist_ok=True)
+            cols = ["source", "V_c", par, metric] + (["mode", "t_backstop"] if modes else []) + ["stroke_exceeded"]
+            ok = table[table["status"] == "ok"]
+            ok[[c for c in cols if c in ok]].to_csv(out / "map.csv", index=False, float_format="%.6g")
+            sl, scale, unit = SERIES_LABELS[par]
+            figures.parameter_map(ok, "V_c", par, metric, out / f"{name}.png",
+                                  f"{name.replace('fig', 'Fig. ')} - {label} vs V_c and {sl}",
+                                  x_label="robot velocity V_c [m/s]", series_label=sl, series_scale=scale,
+                                  series_unit=unit, metric_label=label, modes=modes)
+    ctx.wall["total"] = time.perf_counter() - t_all
+    from .statements import write_summary
+
+    write_summary(ctx, out_root / "summary.md", names)
+    return ctx
