@@ -36,11 +36,73 @@ _S = 1.0 / TICKS_PER_SECOND
 class _Link:
     """A resolved connection: where its value comes from and goes to."""
 
-    __slots__ = ("conn", "src", "src_pos", "dst", "dst_pos", "order", "slope_src", "slope_pos")
+    __slots__ = ("conn", "src", "src_pos", "dst", "dst_pos", "order", "slope_src", "slope_pos", "a", "b",
+                 "slope_a", "logical_not")
 
-    def __init__(self, conn, src, src_pos, dst, dst_pos, order, slope_src, slope_pos):
+    def __init__(self, conn, src, src_pos, dst, dst_pos, order, slope_src, slope_pos, a=1.0, b=0.0, slope_a=1.0,
+                 logical_not=False):
         self.conn, self.src, self.src_pos, self.dst, self.dst_pos = conn, src, src_pos, dst, dst_pos
         self.order, self.slope_src, self.slope_pos = order, slope_src, slope_pos
+        # the receiver gets a * value + b (slopes: slope_a * slope); Booleans with logical_not get 1 - value
+        self.a, self.b, self.slope_a, self.logical_not = a, b, slope_a, logical_not
+
+
+def _unit(slave: Slave, var, conn, end: str):
+    from .units import UnitError, unit_of
+
+    try:
+        return unit_of(var.unit, getattr(slave, "unit_definitions", None))
+    except UnitError as exc:
+        raise ConnectionSpecError(f"connection {conn}: {end} {slave.name}.{var.name} ({slave.source}): {exc}") \
+            from None
+
+
+def transform(conn: Connection, src_slave: Slave, src_var, dst_slave: Slave, dst_var,
+              slope_slave: Slave | None = None, slope_var=None) -> tuple[float, float, float, bool]:
+    """(a, b, slope_a, logical_not) of a connection: unit conversion from the declared units, then sign, gain and
+    offset (see harness.system). ConnectionSpecError naming the connection and both units when they do not
+    convert, or when a transform is applied to a non-Real variable."""
+    from .units import UnitError, conversion, per_second
+
+    kinds = (src_var.kind, dst_var.kind)
+    negate = bool(conn.negate)
+    if "real" not in kinds or kinds[0] != kinds[1] and not (set(kinds) <= {"real", "int"}):
+        if conn.gain is not None or conn.offset is not None:
+            raise ConnectionSpecError(f"connection {conn}: gain/offset apply to Real variables, but "
+                                      f"{conn.src}.{src_var.name} is {src_var.kind} and {conn.dst}.{dst_var.name} is "
+                                      f"{dst_var.kind}")
+        if negate and kinds != ("bool", "bool"):
+            raise ConnectionSpecError(f"connection {conn}: negate applies to Real or Boolean variables, not "
+                                      f"{src_var.kind} -> {dst_var.kind}")
+        return 1.0, 0.0, 1.0, negate
+    factor, uoff = 1.0, 0.0
+    su = du = None
+    if conn.convert_units is not False:
+        su, du = _unit(src_slave, src_var, conn, "source"), _unit(dst_slave, dst_var, conn, "receiver")
+        if su is not None and du is not None:
+            try:
+                factor, uoff = conversion(su, du)
+            except UnitError:
+                raise ConnectionSpecError(
+                    f"connection {conn}: incompatible units: {conn.src}.{src_var.name} is in {su.name!r} "
+                    f"({su.describe()}) but {conn.dst}.{dst_var.name} is in {du.name!r} ({du.describe()}); "
+                    f"fix the unit or set convert_units = false on this connection") from None
+    sign = -1.0 if negate else 1.0
+    gain = 1.0 if conn.gain is None else float(conn.gain)
+    offset = 0.0 if conn.offset is None else float(conn.offset)
+    a, b = sign * gain * factor, sign * gain * uoff + offset
+    slope_a = a
+    if slope_var is not None and su is not None and du is not None:
+        # the derivative output may be in its own unit (e.g. m/s for a position in mm): to receiver-unit / s
+        ds = _unit(slope_slave, slope_var, conn, "derivative")
+        if ds is not None:
+            try:
+                slope_a = sign * gain * conversion(ds, per_second(du))[0]
+            except UnitError:
+                raise ConnectionSpecError(
+                    f"connection {conn}: derivative {conn.derivative} is in {ds.name!r} ({ds.describe()}), "
+                    f"not a rate of {du.name!r}") from None
+    return a, b, slope_a, False
 
 
 class FixedStepAlgorithm:
@@ -103,6 +165,18 @@ class FixedStepAlgorithm:
             remaining.remove(pick)
         return out
 
+    def _port(self, i: int, var: str, conn: Connection, role: str):
+        """Variable ``var`` of slave ``i``, or a ConnectionSpecError naming the connection, component, variable,
+        FMU file and the variables of that causality the FMU does have."""
+        slave = self.slaves[i]
+        try:
+            return slave.variable(var)
+        except ConnectionSpecError as exc:
+            have = [n for n, v in slave.variables.items() if v.causality == role]
+            raise ConnectionSpecError(
+                f"connection {conn}: missing port: {exc}. Its {role}s are: {', '.join(have) or 'none'}. Map the "
+                f"connection to the replacement's own variable name in the system file") from None
+
     def setup(self) -> None:
         """Resolve every connection's variables by name; ConnectionSpecError for missing or misused ones."""
         n = len(self.slaves)
@@ -126,28 +200,30 @@ class FixedStepAlgorithm:
                         f"connection {c}: averaged coupling needs the step-averaged output {c.src}.{src_var}, "
                         f"which {c.src} ({self.slaves[si].source}) does not have; name it with 'average' or use "
                         f"coupling = 'sampled'")
-            sv = self.slaves[si].variable(src_var)
+            sv = self._port(si, src_var, c, "output")
             if sv.causality not in ("output", "local") and not (sv.causality == "parameter"):
                 raise ConnectionSpecError(f"connection {c}: {c.src}.{src_var} has causality {sv.causality}, "
                                           f"expected an output")
-            dv = self.slaves[di].variable(c.dst_var)
+            dv = self._port(di, c.dst_var, c, "input")
             if dv.causality != "input":
                 raise ConnectionSpecError(f"connection {c}: {c.dst}.{c.dst_var} has causality {dv.causality}, "
                                           f"expected an input")
             order = c.extrapolation if c.extrapolation is not None else self.default_extrapolation
             if coupling == "averaged":
                 order = 0  # the average over the last step is the estimate for the next one
-            slope_src = slope_pos = None
+            slope_src = slope_pos = slope_v = None
             if order == 1 and c.derivative:
                 comp, _, var = c.derivative.partition(".")
                 slope_src = self._index(comp, c)
-                self.slaves[slope_src].variable(var)
+                slope_v = self._port(slope_src, var, c, "output")
                 slope_pos = out_pos(slope_src, var)
+            a, b, slope_a, lnot = transform(c, self.slaves[si], sv, self.slaves[di], dv,
+                                            None if slope_src is None else self.slaves[slope_src], slope_v)
             if c.dst_var in in_names[di]:
                 raise ConnectionSpecError(f"connection {c}: input {c.dst}.{c.dst_var} is connected twice")
             in_names[di].append(c.dst_var)
             self.links[di].append(_Link(c, si, out_pos(si, src_var), di, len(in_names[di]) - 1, order,
-                                        slope_src, slope_pos))
+                                        slope_src, slope_pos, a, b, slope_a, lnot))
         self.watch_refs = []
         for w in self.watch:
             comp, dot, var = w.partition(".")
@@ -193,14 +269,18 @@ class FixedStepAlgorithm:
             src = link.src
             y = self.out[src][link.src_pos]
             if link.order == 0:
-                vals[link.dst_pos] = y
+                if link.logical_not:
+                    vals[link.dst_pos] = 0.0 if y > 0.5 else 1.0
+                else:
+                    vals[link.dst_pos] = link.a * y + link.b
                 continue
             if link.slope_src is not None:
-                s = self.out[link.slope_src][link.slope_pos]
+                s = link.slope_a * self.out[link.slope_src][link.slope_pos]
             elif self.prev[src] is not None and self.out_t[src] != self.prev_t[src]:
-                s = (y - self.prev[src][link.src_pos]) / ((self.out_t[src] - self.prev_t[src]) * _S)
+                s = link.a * (y - self.prev[src][link.src_pos]) / ((self.out_t[src] - self.prev_t[src]) * _S)
             else:
                 s = 0.0
+            y = link.a * y + link.b
             if slopes is not None:
                 vals[link.dst_pos] = y + s * (t - self.out_t[src]) * _S
                 slopes[link.dst_pos] = s

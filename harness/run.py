@@ -17,7 +17,7 @@ from .errors import CosimError
 from .execution import Execution
 from .observers import NonFiniteWatchdog, Progress, Recorder
 from .results import package_versions, write_json
-from .slave import FmuSlave
+from .slave import FmuSlave, make_slave
 from .system import System
 
 
@@ -104,7 +104,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
     try:
         if slaves is None:
             for c in system.components:
-                built[c.name] = FmuSlave(system.fmu_path(c), c.name)
+                built[c.name] = make_slave(system.fmu_path(c), c.name)
             slaves = built
         variables = record if record is not None else system.record_variables
         if variables is None:
@@ -118,6 +118,8 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
                 else:
                     expanded.append(v)
             variables = expanded
+        aliases = _signal_aliases(system, slaves)
+        variables = variables + [f"{c}.{v}" for c, _, v, _ in aliases if f"{c}.{v}" not in variables]
         interval = record_interval if record_interval is not None else system.record_interval
         recorder = Recorder(variables, interval, out / "timeseries.csv" if out else None)
         params = {n: _start_values(s, next((c.parameters for c in system.components if c.name == n), {}))
@@ -161,7 +163,11 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
                          "last_time": ex.time})
             if out:
                 write_json(out / "meta.json", meta)
-        result = CosimResult(system, recorder.to_pandas(), meta)
+        frame = recorder.to_pandas()
+        for comp, name, var, (a, b) in aliases:
+            if f"{comp}.{name}" not in frame.columns:
+                frame[f"{comp}.{name}"] = a * frame[f"{comp}.{var}"] + b
+        result = CosimResult(system, frame, meta)
         if out:
             _write_parquet(result.frame, out / "timeseries.parquet")
             try:
@@ -172,6 +178,31 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
     finally:
         for s in built.values():
             s.free()
+
+
+def _signal_aliases(system: System, slaves: dict) -> list[tuple[str, str, str, tuple[float, float]]]:
+    """(component, contract name, own variable, (factor, offset) to the SI unit) of every ``signals`` entry."""
+    from .errors import ConnectionSpecError
+    from .units import UnitError, conversion, si_unit, unit_of
+
+    out = []
+    for c in system.components:
+        for name, var in c.signals.items():
+            slave = slaves[c.name]
+            try:
+                v = slave.variable(var)
+            except ConnectionSpecError as exc:
+                raise ConnectionSpecError(f"{system.source or 'system'}: component {c.name}: signals entry "
+                                          f"{name} = {var!r}: {exc}") from None
+            conv = (1.0, 0.0)
+            try:
+                u = unit_of(v.unit, getattr(slave, "unit_definitions", None))
+            except UnitError as exc:
+                raise ConnectionSpecError(f"component {c.name}: signals entry {name} = {var!r}: {exc}") from None
+            if u is not None and v.kind == "real":
+                conv = conversion(u, si_unit(u))
+            out.append((c.name, name, var, conv))
+    return out
 
 
 def _write_parquet(df, path: Path) -> None:

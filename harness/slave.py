@@ -236,10 +236,8 @@ class FmuSlave(Slave):
         if md.fmiVersion not in ("2.0",) and not str(md.fmiVersion).startswith("3."):
             raise UnsupportedFmu(f"{path}: FMI version {md.fmiVersion!r} is not supported "
                                  f"(FMI 2.0 and 3.0 co-simulation FMUs are)")
-        if md.coSimulation is None:
-            raise UnsupportedFmu(f"{path}: not a co-simulation FMU (it offers only Model Exchange); "
-                                 f"FMI 2.0 and 3.0 co-simulation FMUs are supported")
         self.fmi3 = str(md.fmiVersion).startswith("3.")
+        cs = self._interface(md, path)
         kinds = _KIND3 if self.fmi3 else _KIND2
         self.variables = {}
         for v in md.modelVariables:
@@ -251,7 +249,12 @@ class FmuSlave(Slave):
                                                   v, "declaredType", None) is not None and hasattr(
                                                   v.declaredType, "unit") else None),
                                               v.start, v.description or "")
-        cs = md.coSimulation
+        from .units import UnitError, definitions_from_model_description
+
+        try:
+            self.unit_definitions = definitions_from_model_description(md)
+        except (UnitError, TypeError, ValueError) as exc:
+            raise FmuLoadError(f"{path}: cannot read its UnitDefinitions: {exc}") from None
         self.can_save_state = bool(getattr(cs, "canGetAndSetFMUstate", False) or
                                    getattr(cs, "canGetAndSetFMUState", False))
         self.can_interpolate_inputs = bool(getattr(cs, "canInterpolateInputs", False)) and not self.fmi3
@@ -261,19 +264,29 @@ class FmuSlave(Slave):
             self.unzipdir = extract_fmu(path, extract_dir)
             self._owned_dir = self.unzipdir
         try:
-            if self.fmi3:
-                from fmpy.fmi3 import FMU3Slave
-
-                self.fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=self.unzipdir,
-                                     modelIdentifier=cs.modelIdentifier, instanceName=name)
-            else:
-                from fmpy.fmi2 import FMU2Slave
-
-                self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                                     modelIdentifier=cs.modelIdentifier, instanceName=name)
+            self._open(md, cs, name)
         except Exception as exc:
             self._cleanup_dir()
             raise FmuLoadError(f"cannot load the binary of {path} (instance {name!r}): {exc}") from None
+
+    def _interface(self, md, path):
+        """The modelDescription's interface this slave runs (co-simulation); UnsupportedFmu otherwise."""
+        if md.coSimulation is None:
+            raise UnsupportedFmu(f"{path}: not a co-simulation FMU (it offers only Model Exchange); load it with "
+                                 f"harness.me.MeSlave (harness.slave.make_slave does this)")
+        return md.coSimulation
+
+    def _open(self, md, cs, name):
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Slave
+
+            self.fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=self.unzipdir,
+                                 modelIdentifier=cs.modelIdentifier, instanceName=name)
+        else:
+            from fmpy.fmi2 import FMU2Slave
+
+            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                                 modelIdentifier=cs.modelIdentifier, instanceName=name)
 
     # -- the single choke point
     def _call(self, function: str, fn: Callable, *args, variable: str | None = None,
@@ -488,3 +501,19 @@ class FmuSlave(Slave):
         if self._owned_dir:
             shutil.rmtree(self._owned_dir, ignore_errors=True)
             self._owned_dir = None
+
+
+def make_slave(path: str | Path, name: str) -> Slave:
+    """The slave for the FMU at ``path``: :class:`FmuSlave` for co-simulation FMUs (FMI 2.0/3.0), else
+    :class:`harness.me.MeSlave` for FMI 2.0 Model Exchange FMUs (the harness integrates them)."""
+    from fmpy import read_model_description
+
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as exc:
+        raise FmuLoadError(f"cannot read the modelDescription.xml of {path}: {exc}") from None
+    if md.coSimulation is None and md.modelExchange is not None:
+        from .me import MeSlave
+
+        return MeSlave(path, name, model_description=md)
+    return FmuSlave(path, name, model_description=md)

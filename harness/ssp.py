@@ -500,16 +500,21 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
         ctype = el.get("type", FMU_MIME)
         if ctype != FMU_MIME:
             raise SystemFileError(f"{w}: {what}: type {ctype!r} is not supported (only FMUs, {FMU_MIME})")
-        if el.get("implementation", "any") == "ModelExchange":
-            raise SystemFileError(f"{w}: {what}: implementation ModelExchange is not supported (co-simulation only)")
         _, fmu = ctx.resolve(el.get("source"), what)
         params = dict(_bindings(el, ctx, what))
-        ann = _read_annotation(el, "Component", {"step"}, f"{w}: {what}")
+        ann = _read_annotation(el, "Component", {"step", "signals"}, f"{w}: {what}")
         cstep = _float_attr(ann, "step", f"{w}: {what}") if ann is not None else None
+        signals = {}
+        for item in (ann.get("signals") or "").split(";") if ann is not None else []:
+            if item.strip():
+                key, eq, var = item.partition("=")
+                if not eq or not key.strip() or not var.strip():
+                    raise SystemFileError(f"{w}: {what}: signals entry {item!r} must read 'name=variable'")
+                signals[key.strip()] = var.strip()
         if cname in kinds:
             raise SystemFileError(f"{w}: duplicate component name {cname!r}")
         kinds[cname] = _connectors(el, f"{w}: {what}")
-        comps.append(Component(cname, fmu, params, cstep))
+        comps.append(Component(cname, fmu, params, cstep, signals))
     by_name = {c.name: c for c in comps}
 
     # system-level parameter bindings: names "component.variable", applied over the components' own bindings
@@ -545,14 +550,18 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             if kinds[e] and k not in kinds[e]:
                 raise ConnectionSpecError(f"{w}: {label}: component {e!r} declares no connector {k!r} "
                                           f"(connectors: {', '.join(kinds[e])})")
+        linear: dict[str, Any] = {}
         for t in _children(c):
             if _ns(t) != SSC_NS:
                 continue
             if _local(t) == "LinearTransformation":
                 factor = _parse_float(t.get("factor", "1"), f"{w}: {label}: factor")
                 offset = _parse_float(t.get("offset", "0"), f"{w}: {label}: offset")
-                if factor == 1.0 and offset == 0.0:
-                    continue
+                if factor != 1.0:
+                    linear["gain"] = factor
+                if offset != 0.0:
+                    linear["offset"] = offset
+                continue
             raise SystemFileError(f"{w}: {label}: connection transformations (ssc:{_local(t)}) are not supported")
         ks, ke = kinds[se].get(sc), kinds[ee].get(ec)
         sinks, sources = ("input", "parameter"), ("output", "calculatedParameter")
@@ -561,10 +570,19 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
                                       f"an output and the other an input")
         if ks in sinks or ke in sources:        # SSP start/end do not imply a direction: data flows out -> in
             se, sc, ee, ec = ee, ec, se, sc
-        ann = _read_annotation(c, "Connection", {"extrapolation", "coupling", "derivative", "average"},
-                               f"{w}: {label}")
+        ann = _read_annotation(c, "Connection", {"extrapolation", "coupling", "derivative", "average", "gain",
+                                                 "offset", "negate", "convert_units"}, f"{w}: {label}")
         opts: dict[str, Any] = {}
+        if ann is not None and ({"gain", "offset", "negate"} & set(ann.attrib)):
+            linear = {}   # ours: the annotation says exactly what the LinearTransformation summarises
+        opts.update(linear)
         if ann is not None:
+            for key in ("gain", "offset"):
+                if key in ann.attrib:
+                    opts[key] = _parse_float(ann.get(key), f"{w}: {label}: {key}")
+            for key in ("negate", "convert_units"):
+                if key in ann.attrib:
+                    opts[key] = _parse_bool(ann.get(key), f"{w}: {label}: {key}")
             if "extrapolation" in ann.attrib:
                 opts["extrapolation"] = _parse_int(ann.get("extrapolation"), f"{w}: {label}: extrapolation")
             for key in ("coupling", "derivative", "average"):
@@ -788,19 +806,32 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
                 md_type = _TYPE_TO_SSC.get(md[pname][0]) if md and pname in md else None
                 _parameter_xml(_sub(params, SSV_NS, "Parameter", name=pname), pname, value, md_type,
                                f"{w}component {c.name!r}")
-        if c.step is not None:
-            _annotation(el, "Component").set("step", _fmt_float(c.step))
+        if c.step is not None or c.signals:
+            ca = _annotation(el, "Component")
+            if c.step is not None:
+                ca.set("step", _fmt_float(c.step))
+            if c.signals:
+                ca.set("signals", ";".join(f"{k}={v}" for k, v in c.signals.items()))
     if system.connections:
         conns = _sub(sys_el, SSD_NS, "Connections")
         for cn in system.connections:
             ce = _sub(conns, SSD_NS, "Connection", startElement=cn.src, startConnector=cn.src_var,
                       endElement=cn.dst, endConnector=cn.dst_var)
-            opts = {k: getattr(cn, k) for k in ("extrapolation", "coupling", "derivative", "average")
-                    if getattr(cn, k) is not None}
+            opts = {k: getattr(cn, k) for k in Connection.OPTIONS if getattr(cn, k) is not None}
+            if cn.gain is not None or cn.offset is not None or cn.negate:
+                # for other tools; ours reads the exact options from the annotation
+                factor = (-1.0 if cn.negate else 1.0) * (1.0 if cn.gain is None else cn.gain)
+                _sub(ce, SSC_NS, "LinearTransformation", factor=_fmt_float(factor),
+                     offset=_fmt_float(0.0 if cn.offset is None else cn.offset))
             if opts:
                 a = _annotation(ce, "Connection")
                 for k, v in opts.items():
-                    a.set(k, _text(v, f"{w}connection {cn}: {k}"))
+                    if isinstance(v, bool):
+                        a.set(k, "true" if v else "false")
+                    elif isinstance(v, float):
+                        a.set(k, _fmt_float(v))
+                    else:
+                        a.set(k, _text(v, f"{w}connection {cn}: {k}"))
     a = _annotation(sys_el, "System")
     a.set("step", _fmt_float(system.step))
     a.set("algorithm", _text(system.algorithm, "algorithm"))

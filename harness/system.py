@@ -31,7 +31,21 @@ same :class:`System` object. TOML layout::
         "robot.x_r -> ee.x_r",
         { from = "ee.F_robot", to = "robot.F_robot", coupling = "averaged" },
         { from = "robot.x_r", to = "ee.x_r", extrapolation = 1, derivative = "robot.v_r" },
+        { from = "ee.F_robot", to = "vendor.load_kN", negate = true },   # transforms, see below
     ]
+
+Connection transforms (for vendor FMUs with other names, units or signs): the value a receiver gets is
+``sign * gain * convert(value) + offset``, where ``convert`` is the unit conversion from the declared unit of the
+source variable to that of the receiving one (read from each modelDescription; e.g. m -> mm multiplies by 1000,
+N -> kN divides by 1000; different quantities such as m -> N are refused naming the connection and both units; an
+undeclared unit on either side means no conversion). ``gain`` (default 1) and ``offset`` (default 0, in the
+receiver's unit) are applied after it, and ``negate = true`` flips the sign (a Boolean: logical not).
+``convert_units = false`` turns the unit conversion of one connection off. Extrapolation slopes are scaled by the
+same factor (offsets do not apply to them).
+
+A component may name, under ``signals``, which of its variables carry the contract signals the metrics read
+(fmus/README.md), e.g. ``signals = { t_react = "brake_onset_ms" }``: the recorded series then also holds
+``robot.t_react``, converted to the SI unit.
 
 Durations are given in seconds and kept as integer nanosecond ticks (:data:`TICKS_PER_SECOND`).
 """
@@ -84,6 +98,7 @@ class Component:
     fmu: str
     parameters: dict[str, Any] = field(default_factory=dict)
     step: float | None = None
+    signals: dict[str, str] = field(default_factory=dict)  # contract name -> own variable, for metrics
 
 
 @dataclass
@@ -98,6 +113,13 @@ class Connection:
     coupling: str | None = None
     derivative: str | None = None   # "comp.var" whose value is d(src_var)/dt, for order-1 extrapolation
     average: str | None = None      # output holding the step average of src_var (default src_var + "_avg")
+    gain: float | None = None       # multiplies the (unit-converted) value; None = 1
+    offset: float | None = None     # added last, in the receiver's unit; None = 0
+    negate: bool | None = None      # flip the sign (Boolean: logical not); None = False
+    convert_units: bool | None = None  # convert between the declared units; None = True
+
+    TRANSFORMS = ("gain", "offset", "negate", "convert_units")
+    OPTIONS = ("extrapolation", "coupling", "derivative", "average") + TRANSFORMS
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -162,6 +184,16 @@ class System:
                 raise SystemFileError(f"{w}connection {c}: coupling must be one of {COUPLINGS}, got {c.coupling!r}")
             if c.extrapolation is not None and c.extrapolation not in (0, 1):
                 raise SystemFileError(f"{w}connection {c}: extrapolation must be 0 or 1, got {c.extrapolation!r}")
+            for key in ("gain", "offset"):
+                v = getattr(c, key)
+                if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+                    raise SystemFileError(f"{w}connection {c}: {key} must be a finite number, got {v!r}")
+            if c.gain == 0:
+                raise SystemFileError(f"{w}connection {c}: gain = 0 would cut the connection")
+            for key in ("negate", "convert_units"):
+                v = getattr(c, key)
+                if v is not None and not isinstance(v, bool):
+                    raise SystemFileError(f"{w}connection {c}: {key} must be true or false, got {v!r}")
         dst = [(c.dst, c.dst_var) for c in self.connections]
         twice = {f"{a}.{b}" for a, b in dst if dst.count((a, b)) > 1}
         if twice:
@@ -241,7 +273,8 @@ def parse_endpoint(text: str, where: str) -> tuple[str, str]:
 
 
 def parse_connection(item: Any, where: str) -> Connection:
-    """A connection from 'a.x -> b.y' or a table {from, to, extrapolation, coupling, derivative, average}."""
+    """A connection from 'a.x -> b.y' or a table {from, to, extrapolation, coupling, derivative, average, gain,
+    offset, negate, convert_units}."""
     if isinstance(item, str):
         left, arrow, right = item.partition("->")
         if not arrow:
@@ -249,15 +282,14 @@ def parse_connection(item: Any, where: str) -> Connection:
         (s, sv), (d, dv) = parse_endpoint(left, where), parse_endpoint(right, where)
         return Connection(s, sv, d, dv)
     if isinstance(item, dict):
-        allowed = {"from", "to", "extrapolation", "coupling", "derivative", "average"}
+        allowed = {"from", "to", *Connection.OPTIONS}
         extra = set(item) - allowed
         if extra:
             raise ConnectionSpecError(f"{where}connection {item!r}: unknown keys {sorted(extra)}")
         if "from" not in item or "to" not in item:
             raise ConnectionSpecError(f"{where}connection {item!r} needs 'from' and 'to'")
         (s, sv), (d, dv) = parse_endpoint(item["from"], where), parse_endpoint(item["to"], where)
-        return Connection(s, sv, d, dv, item.get("extrapolation"), item.get("coupling"), item.get("derivative"),
-                          item.get("average"))
+        return Connection(s, sv, d, dv, **{k: item.get(k) for k in Connection.OPTIONS})
     raise ConnectionSpecError(f"{where}connection must be a string or a table, got {item!r}")
 
 
@@ -284,8 +316,13 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
     for name, cd in (data.get("components") or {}).items():
         if not isinstance(cd, dict) or "fmu" not in cd:
             raise SystemFileError(f"{where}[components.{name}] needs an 'fmu' entry")
-        check_keys(cd, {"fmu", "parameters", "step"}, f"[components.{name}]")
-        comps.append(Component(name, str(cd["fmu"]), dict(cd.get("parameters") or {}), cd.get("step")))
+        check_keys(cd, {"fmu", "parameters", "step", "signals"}, f"[components.{name}]")
+        signals = cd.get("signals") or {}
+        if not isinstance(signals, dict) or not all(isinstance(v, str) for v in signals.values()):
+            raise SystemFileError(f"{where}[components.{name}] signals must be a table of variable names, "
+                                  f"got {signals!r}")
+        comps.append(Component(name, str(cd["fmu"]), dict(cd.get("parameters") or {}), cd.get("step"),
+                               dict(signals)))
     conns = [parse_connection(c, where) for c in (data.get("connections") or [])]
     adaptive = None
     if "adaptive" in s:
@@ -367,11 +404,12 @@ def dump_toml(system: System) -> str:
             lines.append(f"step = {c.step!r}")
         if c.parameters:
             lines.append(f"parameters = {_toml_value(c.parameters)}")
+        if c.signals:
+            lines.append(f"signals = {_toml_value(c.signals)}")
     # connections must precede the tables in TOML: put them at the top level before [system]
     conn = []
     for c in system.connections:
-        opts = {k: getattr(c, k) for k in ("extrapolation", "coupling", "derivative", "average")
-                if getattr(c, k) is not None}
+        opts = {k: getattr(c, k) for k in Connection.OPTIONS if getattr(c, k) is not None}
         if opts:
             conn.append("    " + _toml_value({"from": f"{c.src}.{c.src_var}", "to": f"{c.dst}.{c.dst_var}", **opts})
                         + ",")

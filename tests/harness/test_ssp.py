@@ -473,7 +473,8 @@ def test_bad_third_party_connections(tmp_path, gain_fmu, components, connections
 @pytest.mark.parametrize("components, connections, match", [
     (GAIN_COMPONENT.format(name="g", bindings="") + GAIN_COMPONENT.format(name="h", bindings=""),
      '<ssd:Connection startElement="g" startConnector="y" endElement="h" endConnector="u">'
-     '<ssc:LinearTransformation factor="2"/></ssd:Connection>', "transformations"),
+     '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
+     '</ssc:BooleanMappingTransformation></ssd:Connection>', "transformations"),
     ('<ssd:System name="inner"/>', "", "ssd:System is not supported"),
     ('<ssd:Component name="g" source="resources/Missing.fmu"/>', "", "'resources/Missing.fmu' not found"),
     ('<ssd:Component name="g" source="../outside.fmu"/>', "", "leaves the archive"),
@@ -494,6 +495,14 @@ def test_unsupported_or_broken_third_party_content(tmp_path, gain_fmu, component
     with pytest.raises(SystemFileError, match=match) as err:
         load_ssp(ssp, step=1e-3)
     assert "foreign.ssp" in str(err.value)
+
+
+def test_linear_transformation_loads_as_gain_and_offset(tmp_path, gain_fmu):
+    components = GAIN_COMPONENT.format(name="g", bindings="") + GAIN_COMPONENT.format(name="h", bindings="")
+    conn = ('<ssd:Connection startElement="g" startConnector="y" endElement="h" endConnector="u">'
+            '<ssc:LinearTransformation factor="2" offset="0.5"/></ssd:Connection>')
+    system = load_ssp(_foreign(tmp_path, gain_fmu, third_party_ssd(components, conn)), step=1e-3)
+    assert (system.connections[0].gain, system.connections[0].offset) == (2.0, 0.5)
 
 
 def test_wrong_namespace_or_broken_xml(tmp_path, gain_fmu):
