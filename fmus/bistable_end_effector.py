@@ -40,7 +40,8 @@ class BistableEndEffector(GuardedSlave):
         p = _DEFAULT.params
         for name in PARAMETERS:
             self.parameter(name, float(getattr(p, name)), unit(name), description(name))
-        self.parameter("h_max", 1e-5, "s", "upper bound of the internal integration substep")
+        self.parameter("h_max", 1e-4, "s", "upper bound of the internal integration substep (in contacts the "
+                                          "substep follows the local stiffness and damping, down to 1e-7 s)")
         self.input("x_r", 0.0, "m", "robot flange position")
         self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
                                       "in a step, tau = t - t_n)")

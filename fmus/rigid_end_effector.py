@@ -34,7 +34,8 @@ class RigidEndEffector(GuardedSlave):
         p = _DEFAULT.params
         for name in PARAMETERS:
             self.parameter(name, float(getattr(p, name)), unit(name), description(name))
-        self.parameter("h_max", 1e-5, "s", "upper bound of the internal integration substep")
+        self.parameter("h_max", 1e-5, "s", "bound of the internal integration substep while the tool touches the "
+                                          "obstacle (elsewhere 1e-4 s)")
         self.input("x_r", 0.0, "m", "robot flange position (= tool position)")
         self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
                                       "in a step, tau = t - t_n)")

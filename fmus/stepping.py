@@ -22,6 +22,25 @@ from models.params import Params
 from models.robot import robot_acceleration
 
 
+H_FREE_MAX = 1e-4  # s, substep bound of the rigid end-effector away from the obstacle
+H_MIN = 1e-7       # s, smallest substep the stiffness-based bound may ask for
+
+
+def _hertz_bound(delta: float, k: float, chi: float, m: float) -> float:
+    """Substep bound [s] for a Hertz contact with hysteresis damping at penetration ``delta`` [m] on mass ``m``
+    [kg]: omega h <= 0.05 with omega = sqrt(1.5 k delta^0.5 / m), and damping rate chi delta^1.5 / m times h <= 0.5.
+    Right after the onset (delta ~ 0) the bound is 1e-5 s, so the first substeps do not jump deep into it."""
+    if delta <= 0.0:
+        return 1e-5
+    sq = math.sqrt(delta)
+    omega = math.sqrt(1.5 * k * sq / m)
+    rate = chi * delta * sq / m
+    h = 0.05 / omega if omega > 0.0 else 1e-5
+    if rate * h > 0.5:
+        h = 0.5 / rate
+    return min(h, 1e-4) if delta > 1e-7 else min(h, 1e-5)
+
+
 class BistableStepper:
     """Bi-stable end-effector (eqs 1-4, 8-10, 12-14) driven by the flange motion.
 
@@ -51,7 +70,24 @@ class BistableStepper:
             Switch("forward_stop", lambda t, y: y[0] - xr(t)),                   # x - C1
             Switch("back_stop", lambda t, y: -C2 - (y[0] - xr(t) + C1)),         # -C2 - x
             Switch("sensor", lambda t, y: (C1 - s) - (y[0] - xr(t) + C1), once=True),
-        ], self._on_event, h_max=h_max, monitor=self._monitor)
+        ], self._on_event, h_max=h_max, monitor=self._monitor, bound=self._bound)
+        # away from the obstacle and the back end-stop the stiffest motion is the slider on its forward end-stop
+        self.h_free = min(h_max, 0.15 / math.sqrt(p.k_fe / p.m_t))
+        self._sw_contact, self._sw_back = self.integrator.switches[0], self.integrator.switches[2]
+
+    def _bound(self, t, y) -> float:
+        """Substep bound [s] from the local stiffness and damping of the contacts (RK4 resolves omega h <= 0.05
+        and rate h <= 0.5; force peaks then sampled to ~3e-4), the forward end-stop's omega elsewhere, h_max at
+        most, H_MIN at least."""
+        h = self.h_free
+        p = self.p
+        if self._sw_contact.side > 0:
+            h = min(h, _hertz_bound(y[0] - p.x_o, p.k_c, self.chi_c, p.m_t))
+        if self._sw_back.side > 0:
+            tau = t - self._t0
+            x = y[0] - (self._xr0 + tau * (self._vr + 0.5 * self._ar * tau)) + p.C1
+            h = min(h, _hertz_bound(-p.C2 - x, p.k_be, self.chi_be, p.m_t))
+        return h if h > H_MIN else H_MIN
 
     def _reset_extremes(self, t: float) -> None:
         f = self.outputs(t)
@@ -166,7 +202,12 @@ class RigidStepper:
         self.integrator = EventIntegrator(self._rhs, [
             Switch("contact", lambda t, y: self._flange(t) - x_o),
             Switch("sensor", lambda t, y: self.force(t) - F_thr, once=True),
-        ], self._on_event, h_max=h_max, monitor=self._monitor)
+        ], self._on_event, h_max=h_max, monitor=self._monitor, bound=self._bound)
+        self._sw_contact = self.integrator.switches[0]
+
+    def _bound(self, t, y) -> float:
+        """Substep bound [s]: h_max in contact, H_FREE_MAX otherwise (the flange's motion is prescribed)."""
+        return self.integrator.h_max if self._sw_contact.side > 0 else max(self.integrator.h_max, H_FREE_MAX)
 
     def _monitor(self, t, y):
         F = self.force(t)

@@ -61,7 +61,8 @@ class EventIntegrator:
 
     def __init__(self, rhs: Callable[[float, Sequence[float]], Vector], switches: Iterable[Switch] = (),
                  on_event: Callable | None = None, h_max: float = 1e-5, t_tol: float = 1e-12,
-                 monitor: Callable[[float, Sequence[float]], None] | None = None):
+                 monitor: Callable[[float, Sequence[float]], None] | None = None,
+                 bound: Callable[[float, Sequence[float]], float] | None = None):
         if not (h_max > 0 and math.isfinite(h_max)):
             raise ValueError(f"h_max must be a finite time > 0 s, got {h_max!r}")
         if not t_tol > 0:
@@ -70,6 +71,7 @@ class EventIntegrator:
         self.switches = list(switches)
         self.on_event = on_event
         self.monitor = monitor   # called with (t, y) at the end of every substep and at every event
+        self.bound = bound       # optional (t, y) -> substep bound [s], asked at every substep start (replaces h_max)
         self.h_max = h_max
         self.t_tol = t_tol
         self.n_substeps = 0
@@ -144,7 +146,8 @@ class EventIntegrator:
         return y
 
     def _substep(self, t: float, y: Vector, t_end: float) -> tuple[float, Vector]:
-        """Integrate from t to t_end (one substep), stopping at every located event; returns (t_end, y)."""
+        """Integrate from t to t_end (one substep), stopping at every located event; returns (t_end, y) -- or,
+        with a ``bound``, (t_event, y) at the first event, so the caller re-plans the substeps."""
         while True:
             h = t_end - t
             if h <= 0.0:
@@ -170,9 +173,16 @@ class EventIntegrator:
             t = t_ev
             if self.monitor is not None:
                 self.monitor(t, y)
+            if self.bound is not None:
+                return t, y   # re-plan the rest with the bound of the new state (e.g. fine in contact)
 
     def advance(self, t0: float, y: Sequence[float], t1: float, breakpoints: Iterable[float] = ()) -> Vector:
-        """Integrate from ``t0`` to ``t1`` [s]; returns y(t1). Substeps end exactly on breakpoints in (t0, t1)."""
+        """Integrate from ``t0`` to ``t1`` [s]; returns y(t1). Substeps end exactly on breakpoints in (t0, t1).
+
+        Without ``bound`` each piece between breakpoints is cut into equal substeps <= ``h_max``. With it, the
+        bound is asked at every substep start (so a contact that begins inside a substep refines the next ones)
+        and the rest of the piece is cut into equal substeps no longer than that bound.
+        """
         y = self.check(t0, y)
         cuts = sorted(b for b in breakpoints if t0 < b < t1)
         a = t0
@@ -180,11 +190,20 @@ class EventIntegrator:
             span = b - a
             if span <= 0.0:
                 continue
-            n = max(1, math.ceil(span / self.h_max - 1e-9))
-            H = span / n
-            t = a
-            for k in range(n):
-                t_end = b if k == n - 1 else a + (k + 1) * H
-                t, y = self._substep(t, y, t_end)
+            if self.bound is None:
+                n = max(1, math.ceil(span / self.h_max - 1e-9))
+                H = span / n
+                t = a
+                for k in range(n):
+                    t_end = b if k == n - 1 else a + (k + 1) * H
+                    t, y = self._substep(t, y, t_end)
+            else:
+                t = a
+                while t < b:
+                    h = self.bound(t, y)
+                    rest = b - t
+                    n = max(1, math.ceil(rest / h - 1e-9))
+                    t_end = b if n == 1 else t + rest / n
+                    t, y = self._substep(t, y, t_end)
             a = b
         return y
