@@ -145,6 +145,39 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """eecosim sweep: evaluate a grid in parallel, store each point as it finishes, resume; exit 1 if any failed."""
+    from .sweep import format_results, plan_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    task, points, meta, out = plan_sweep(args.system, args.grid, reference=args.reference, step=args.step,
+                                         out=args.out)
+    wall = time.perf_counter()
+    recs = run_sweep(points, task, out, workers=args.workers, scheduler=args.scheduler,
+                     progress=not args.no_progress, retry_failed=args.retry_failed, meta=meta)
+    wall = time.perf_counter() - wall
+    failed = [r for r in recs if r["status"] != "ok"]
+    print(format_results(recs))
+    print(f"{len(recs)} points ({'reference solver' if args.reference else 'co-simulation'}), "
+          f"{len(recs) - len(failed)} ok, {len(failed)} failed, {wall:.1f} s wall")
+    for r in failed[:5]:
+        pt = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["point"].items())
+        print(f"  failed point {pt}: {r['error']}")
+    print(f"results: {out}/points.jsonl (harness.sweep.load_results('{out}') gives a DataFrame)")
+    return 1 if failed else 0
+
+
+def cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    ctx = reproduce(args.names or ["all"], out_root=args.out, workers=args.workers, scheduler=args.scheduler,
+                    cosim=not args.no_cosim)
+    print(f"wrote {args.out}/summary.md and the figures in {args.out}/<figure>/ "
+          f"({ctx.wall.get('total', 0):.0f} s)")
+    return 0
+
+
 def cmd_build_fmus(args) -> int:
     from fmus import build
 
@@ -175,9 +208,31 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
     r.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     r.set_defaults(func=cmd_run)
+    p = sub.add_parser("reproduce", help="reproduce the paper's figures and write results/summary.md")
+    p.add_argument("names", nargs="*", help="figures: fig4 fig5 fig6 fig12 fig13 prototype fig7 fig8 fig9 fig10 "
+                                           "fig11 fig14, or all (default)")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results)")
+    p.add_argument("--workers", type=int, help="local worker processes for the maps (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address for the maps (tcp://host:port)")
+    p.add_argument("--no-cosim", action="store_true", help="reference solver only (no FMUs)")
+    p.set_defaults(func=cmd_reproduce)
     i = sub.add_parser("info", help="list an FMU's variables")
     i.add_argument("fmu", help=".fmu file")
     i.set_defaults(func=cmd_info)
+    w = sub.add_parser("sweep", help="evaluate a parameter grid in parallel (process pool or Dask), resumable")
+    w.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}; parameters by paper symbol) or "
+                   "system file (parameters as component.variable)")
+    w.add_argument("--grid", nargs="+", required=True, metavar="NAME=SPEC",
+                   help="NAME=START:STOP:COUNT (inclusive) or NAME=V1,V2,... (SI units); the grid is their product")
+    w.add_argument("--reference", action="store_true", help="use the monolithic reference solver, not co-simulation")
+    w.add_argument("--step", type=float, help="co-simulation communication step [s] (default: the system's)")
+    w.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
+    w.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    w.add_argument("--out", metavar="DIR", help="results folder (default sweeps/SYSTEM-TASK-HASH); resumed if it "
+                   "exists")
+    w.add_argument("--retry-failed", action="store_true", help="rerun points stored as failed")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    w.set_defaults(func=cmd_sweep)
     b = sub.add_parser("build-fmus", help="build the .fmu files (see fmus/README.md)", add_help=False)
     b.add_argument("rest", nargs=argparse.REMAINDER)
     b.set_defaults(func=cmd_build_fmus)
