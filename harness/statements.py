@@ -363,7 +363,22 @@ def evaluate(ctx) -> list[dict]:
 
 
 def write_summary(ctx, path, names) -> None:
+    """Write ``summary.md`` (and ``statements.json`` beside it). Rows of statements whose runs were not part of
+    this call keep the values of the last run that evaluated them, so ``eecosim reproduce fig5`` refreshes the
+    Fig. 5 rows without blanking the others."""
+    import json
+    from pathlib import Path
+
     rows = evaluate(ctx)
+    store = Path(path).with_name("statements.json")
+    if store.exists():
+        try:
+            old = {r["id"]: r for r in json.loads(store.read_text())}
+        except (ValueError, KeyError, TypeError):
+            old = {}
+        rows = [old[r["id"]] if r["verdict"] == "not run" and r["id"] in old else r for r in rows]
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    store.write_text(json.dumps(rows, indent=1) + "\n")
     n_ok = sum(r["verdict"] == "agrees" for r in rows)
     n_diff = sum(r["verdict"] == "differs" for r in rows)
     n_cos = sum(r["verdict"].startswith("co-simulation") for r in rows)
@@ -388,7 +403,4 @@ def write_summary(ctx, path, names) -> None:
         for k, v in ctx.wall.items():
             lines.append(f"| {k} | {v:.1f} |")
     lines.append("")
-    from pathlib import Path
-
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text("\n".join(lines))
