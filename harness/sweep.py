@@ -194,15 +194,21 @@ def point_id(task: Task, point: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def reference_task(point: dict, scenario: str = "fig5", reading: str = "worst_case") -> dict:
-    """Metrics of scenario ``scenario`` with the point's paper-symbol overrides (SI units), monolithic solver."""
+def reference_task(point: dict, scenario: str = "fig5", reading: str = "worst_case",
+                   sample_interval: float = 1e-3, fine_interval: float = 2e-5) -> dict:
+    """Metrics of scenario ``scenario`` with the point's paper-symbol overrides (SI units), monolithic solver.
+
+    Only metrics are kept, so the time series is sampled coarser than ``eecosim reference`` does
+    (``sample_interval``, ``fine_interval`` [s] of :func:`models.reference.simulate`): the metrics move by < 1e-4
+    (peaks are resolved by the solver's own steps and the fine sampling in contact) for a third less time.
+    """
     from models.reference import run_scenario
     from models.scenarios import scenario as make_scenario
 
     from .metrics import compute_metrics
 
     sc = make_scenario(scenario, **point)
-    res = run_scenario(sc, reading=reading)
+    res = run_scenario(sc, reading=reading, sample_interval=sample_interval, fine_interval=fine_interval)
     return compute_metrics(res.to_pandas(), C2=sc.params.C2)
 
 
