@@ -92,6 +92,9 @@ _XML_BAD_CHARS = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ff
 _INT32 = (-2 ** 31, 2 ** 31 - 1)
 
 
+PARAMETER_SET = "initialValues"   # name of the inline parameter sets save_ssp writes
+
+
 def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
 
@@ -800,7 +803,10 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
                     _sub(con, SSC_NS, ssc_type)
         if c.parameters:
             pb = _sub(_sub(el, SSD_NS, "ParameterBindings"), SSD_NS, "ParameterBinding")
-            ps = _sub(_sub(pb, SSD_NS, "ParameterValues"), SSV_NS, "ParameterSet", version="1.0", name=c.name)
+            # one name for every component's set: hosts that apply parameter sets by name (Ecos:
+            # --parameterSet initialValues) then apply them all
+            ps = _sub(_sub(pb, SSD_NS, "ParameterValues"), SSV_NS, "ParameterSet", version="1.0",
+                      name=PARAMETER_SET)
             params = _sub(ps, SSV_NS, "Parameters")
             for pname, value in c.parameters.items():
                 md_type = _TYPE_TO_SSC.get(md[pname][0]) if md and pname in md else None
