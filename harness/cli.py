@@ -3,6 +3,7 @@
     eecosim reference NAME [--json] [--set NAME=VALUE ...] [--out DIR] [--reading worst_case|sampled]
     eecosim run SYSTEM [--step H] [--algorithm jacobi|gauss-seidel] [--stop T] [--out DIR] [--set C.V=X] [--json]
     eecosim info FMU
+    eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--tol 0.01] [--out DIR]
     eecosim build-fmus [--out-dir DIR] [--force]
 
 Errors exit with status 2 and one line on stderr; ``--debug`` shows the traceback.
@@ -119,12 +120,13 @@ def cmd_run(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .slave import FmuSlave
+    from .slave import make_slave
 
-    s = FmuSlave(args.fmu, "info")
+    s = make_slave(args.fmu, "info")
     try:
         md = s.md
-        print(f"{args.fmu}: {md.modelName} (FMI {md.fmiVersion} co-simulation, "
+        kind = "co-simulation" if md.coSimulation is not None else "Model Exchange (integrated by the harness)"
+        print(f"{args.fmu}: {md.modelName} (FMI {md.fmiVersion} {kind}, "
               f"canGetAndSetFMUstate={s.can_save_state}, canInterpolateInputs={s.can_interpolate_inputs})")
         if md.description:
             print(f"  {md.description}")
@@ -176,6 +178,24 @@ def cmd_reproduce(args) -> int:
     print(f"wrote {args.out}/summary.md and the figures in {args.out}/<figure>/ "
           f"({ctx.wall.get('total', 0):.0f} s)")
     return 0
+
+
+def cmd_sensitivity(args) -> int:
+    """eecosim sensitivity: a scenario over macro steps x master settings vs the reference; writes the study."""
+    from .sensitivity import DIMENSIONS, OSCILLATOR, parse_choices, run_study, scenario_kind
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    kind = scenario_kind(args.scenario)
+    choices = {d: parse_choices(d, getattr(args, d), kind) for d in DIMENSIONS}
+    st = run_study(args.scenario, steps=args.steps, choices=choices, tol=args.tol, out_dir=args.out,
+                   workers=args.workers, scheduler=args.scheduler, budget_s=args.budget,
+                   progress=not args.no_progress)
+    print(st.markdown, end="")
+    where = "the exact solution" if args.scenario == OSCILLATOR else "the reference"
+    print(f"wrote {st.out}/sensitivity.csv, {st.out}/sensitivity.md, {st.out}/sensitivity.png "
+          f"({len(st.rows)} runs vs {where}, {st.wall:.0f} s)")
+    return 1 if any(s["failed"] for s in st.summaries) else 0
 
 
 def cmd_build_fmus(args) -> int:
@@ -233,6 +253,28 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--retry-failed", action="store_true", help="rerun points stored as failed")
     w.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     w.set_defaults(func=cmd_sweep)
+    q = sub.add_parser("sensitivity", help="step-size sensitivity of the master: macro steps x settings vs the "
+                       "reference (sweep engine: parallel, resumable); writes results/sensitivity/SCENARIO/")
+    q.add_argument("scenario", help="fig5, fig6, fig12, prototype, or oscillator (split undamped two-mass "
+                   "oscillator vs its exact solution)")
+    q.add_argument("--steps", metavar="START:STOP:COUNT", help="log-spaced macro steps [s], inclusive, or a list "
+                   "a,b,c; each is snapped to the nearest whole-ns divisor of the simulated time (default "
+                   "1e-5:1e-2:13; oscillator 1e-4:1e-1:13)")
+    q.add_argument("--algorithm", help="jacobi,gauss-seidel (default both; Gauss-Seidel steps the end-effector first)")
+    q.add_argument("--extrapolation", help="0,1 (default both)")
+    q.add_argument("--coupling", help="sampled,averaged: force on the robot (default both)")
+    q.add_argument("--adaptive", help="off,on: roll back steps where ee.F_contact or ee.sensor switches (default both;"
+                   " oscillator: off)")
+    q.add_argument("--flange", help="moving,held: v_r/a_r to the end-effector or not (default moving; held is the "
+                   "plain zero-order-hold baseline)")
+    q.add_argument("--tol", type=float, default=0.01, help="relative tolerance on the peak forces (default 0.01)")
+    q.add_argument("--budget", type=float, default=900.0, metavar="S",
+                   help="wall-time budget per run [s]; a run over it is aborted and reported unstable (default 900)")
+    q.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
+    q.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    q.add_argument("--out", metavar="DIR", help="output folder (default results/sensitivity/SCENARIO); resumed")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    q.set_defaults(func=cmd_sensitivity)
     b = sub.add_parser("build-fmus", help="build the .fmu files (see fmus/README.md)", add_help=False)
     b.add_argument("rest", nargs=argparse.REMAINDER)
     b.set_defaults(func=cmd_build_fmus)

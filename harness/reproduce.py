@@ -25,7 +25,7 @@ from models.scenarios import scenario
 from .metrics import compute_metrics
 from .results import write_json
 
-V_C = [0.05, 0.10, 0.15, 0.20, 0.25, 0.30]
+V_C = [round(0.05 + 0.025 * i, 3) for i in range(11)]   # m/s, 0.05 ... 0.30
 GRIDS = {   # name -> (base scenario, second parameter, its values); every map spans V_c too
     "vm": ("fig5", "m_t", [0.25, 0.5, 0.75, 1.0]),
     "vk": ("fig5", "k_c", [1e6, 1e7, 1e8, 1e9]),
