@@ -130,6 +130,7 @@ class FixedStepAlgorithm:
         self.tol_ticks = max(1, round(adaptive_tolerance * TICKS_PER_SECOND))
         self.min_ticks = max(1, round(adaptive_min_step * TICKS_PER_SECOND))
         self.rollbacks = 0
+        self.on_point = None               # callable(tick) run at every accepted communication point
         self.accepted: list[int] = []     # communication points (ticks) of the last do_step
         self.switch_ticks: list[int] = []  # where watched switches were landed
         self._ready = False
@@ -332,6 +333,13 @@ class FixedStepAlgorithm:
                 self._step(i, t, hs[i])
                 self._read(i, t + hs[i])
 
+    def _accept(self, tick: int) -> None:
+        """A communication point is final: tell ``on_point`` (the execution's observers) while every slave is
+        still there -- before a later sub-step of an adaptive split moves them on."""
+        self.accepted.append(tick)
+        if self.on_point is not None:
+            self.on_point(tick)
+
     def do_step(self, t: int, h: int) -> list[int]:
         """Advance every slave from tick ``t`` by one base step of ``h`` ticks; returns the communication points
         reached (one, or several where adaptive stepping split the step)."""
@@ -340,7 +348,7 @@ class FixedStepAlgorithm:
         self.accepted = []
         if not self.watch:
             self._plain_step(t, h)
-            self.accepted.append(t + h)
+            self._accept(t + h)
         else:
             self._adaptive(t, h)
         return self.accepted
@@ -373,7 +381,7 @@ class FixedStepAlgorithm:
                 return
             if self._switched(before):
                 self.switch_ticks.append(t + h)
-            self.accepted.append(t + h)
+            self._accept(t + h)
         finally:
             for s, st in zip(self.slaves, states):
                 s.free_state(st)

@@ -65,6 +65,11 @@ class Execution:
         """Per component, the outputs the master reads every step."""
         return {n: list(self.algorithm.out_names[i]) for i, n in enumerate(self.algorithm.names)}
 
+    def _point_reached(self, tick: int) -> None:
+        self.tick = tick
+        for o in self.observers:
+            o.step_complete(self, tick)
+
     # ---------------------------------------------------------------- run
     def run(self) -> None:
         """Initialise, step to the stop time, tear down. Exceptions propagate after teardown."""
@@ -79,6 +84,7 @@ class Execution:
                 initialized.append(slave)
             self.algorithm.setup()
             self.algorithm.initialize(t0)
+            self.algorithm.on_point = self._point_reached
             self.tick = t0
             for o in self.observers:
                 o.simulation_initialized(self, t0)
@@ -87,11 +93,7 @@ class Execution:
                 t = t0 + n * h
                 for m in self.manipulators:
                     m.step_commencing(self, t)
-                points = self.algorithm.do_step(t, h)
-                for p in points:
-                    self.tick = p
-                    for o in self.observers:
-                        o.step_complete(self, p)
+                self.algorithm.do_step(t, h)   # observers are told at each accepted point (_point_reached)
                 self.steps_done += 1
         except BaseException as exc:
             error = exc

@@ -188,3 +188,16 @@ def test_toml_connection_shorthand_and_unknown_keys():
     from harness.errors import SystemFileError
     with pytest.raises(SystemFileError, match=r"unknown keys in \[system\]: stpe"):
         system_from_dict({"system": {"step": 0.1, "stop_time": 1.0, "stpe": 1}, "components": {"A": {"fmu": "a"}}})
+
+
+def test_observers_see_each_adaptive_sub_step_as_it_is_accepted():
+    """With a split step, the recorder reads every slave at each accepted point, not at the macro step's end."""
+    sw, b = switcher("A", 0.4237), source("B")
+    sysm = system([Connection("A", "sw", "B", "u")], step=0.1, stop=1.0,
+                  adaptive=Adaptive(["A.sw"], tolerance=1e-3, min_step=1e-6))
+    rec = Recorder(["B.y", "A.sw"])
+    Execution(sysm, {"A": sw, "B": b}, observers=[rec]).run()
+    df = rec.to_pandas()
+    assert len(df) > 11
+    assert np.allclose(df["B.y"], df["time"], atol=1e-12)          # y = t at every recorded point
+    assert ((df["A.sw"] > 0) == (df["time"] >= 0.4237)).all()

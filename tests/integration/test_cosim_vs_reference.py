@@ -46,3 +46,20 @@ def test_exported_ssp_reimported_gives_identical_results(tmp_path):
     b = run_system(load_ssp(path)).to_pandas()
     assert a.shape[0] == 901 and a["ee.n_onsets"].iloc[-1] >= 2
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_adaptive_rollback_with_the_fmus(reference):
+    """5 ms macro steps, split by rollback (get/set FMU state) around the contact onset and the sensor trip."""
+    from harness.system import Adaptive
+
+    *_, ref = reference("fig6")
+    system = apply_overrides(find_system("fig6"), step=5e-3)
+    system.adaptive = Adaptive(["ee.sensor", "ee.F_contact"], tolerance=1e-5, min_step=1e-6)
+    res = run_system(system)
+    m = res.metrics()
+    assert res.meta["rollbacks"] >= 2 * 9      # two switches, each landed from 5 ms to < 10 us: 9 halvings
+    times = res.to_pandas()["time"]
+    assert (times.diff().dropna() < 1e-5 + 1e-12).any()
+    assert m["peak_contact_force"] == pytest.approx(ref["peak_contact_force"], rel=0.005)
+    assert m["t_react"] == pytest.approx(ref["t_react"], abs=0.5e-3)
+    assert m["mode"] == ref["mode"]
