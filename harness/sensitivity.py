@@ -1,0 +1,783 @@
+"""Step-size sensitivity of the master algorithm (``eecosim sensitivity SCENARIO``).
+
+A study runs one scenario over a grid of macro steps and master settings and compares every run with the
+monolithic reference (and with the finest co-simulation of the same setting).
+
+* **Steps**: ``start:stop:count``, log-spaced, inclusive. Time is kept in whole nanosecond ticks, so every step is
+  snapped to the nearest (in log scale) whole-tick step that divides the simulated time; the snapped steps are
+  what is run, and every snap is reported (``snapped`` in the CSV, a note in the Markdown).
+* **Settings**: the Cartesian product of ``algorithm`` (jacobi, gauss-seidel; Gauss-Seidel steps the end-effector
+  first), ``extrapolation`` (0, 1: the system-level input extrapolation of every continuous connection; x_r gets
+  the slope v_r, v_r the slope a_r, the rest a slope from the last two outputs; the sensor signals are never
+  extrapolated), ``coupling`` (sampled: the robot gets the end-effector's end-of-step F_robot; averaged: its
+  step-averaged F_robot_avg), ``adaptive`` (off, on: steps in which ee.F_contact or ee.sensor switches are rolled
+  back and halved to 1 us) and ``flange`` (moving: robot.v_r and robot.a_r feed the end-effector, which moves the
+  flange inside the step; held: they are not connected, so the end-effector holds the flange where the last
+  communication point left it -- the plain zero-order-hold baseline).
+* Each (setting, step) is one point on the sweep engine (:mod:`harness.sweep`: parallel, resumable). The reference
+  is solved once in the parent; its time series goes to ``OUT/reference/timeseries.npz`` (git-ignored) and its
+  path to every task.
+* **Per point**: relative errors (signed, (cosim - ref) / |ref|) of the peak contact force, the peak robot force,
+  the reaction time t_r (from contact onset) and the most negative tool velocity; the working mode and whether it
+  is right; the RMS error of the force on the robot -- the reference interpolated onto the co-simulation's
+  communication points, RMS over the window :data:`RMS_WINDOW` around the reference's contact onset, divided by
+  the reference's peak robot force; the wall time; the same four errors against the finest stable co-simulation
+  of the setting.
+* **Instability** is detected, never a crash or a hang: a non-finite value moved between components, a force
+  beyond :data:`FORCE_BOUND_FACTOR` times the reference's largest force, the slider more than :data:`X_BOUND` past
+  an end-stop or the flange more than :data:`TRACKING_BOUND` from the commanded motion, an FMU refusing a step
+  (Discard, e.g. on a non-finite input), or a run exceeding the wall-time budget (an observer aborts it). The point
+  is then stored with ``status = "unstable"`` and the reason. The oscillator is unstable once its displacements
+  need more than :data:`OSC_ENERGY_FACTOR` times its initial energy (:func:`oscillator_bounds`).
+* **Per setting**: the observed convergence order (least-squares log-log slope of the error against the step over
+  the asymptotic range: errors between :data:`ORDER_FLOOR` and :data:`ORDER_CEILING`, at least 3 steps), and the
+  largest step within ``tol``: the largest step at which it and every finer step are stable, in the right working
+  mode and within ``tol`` on both peak forces.
+
+``eecosim sensitivity oscillator`` runs the split undamped two-mass oscillator of :mod:`harness.oscillator`
+(mock components, exact solution): errors are the largest displacement error over the run relative to the initial
+amplitude, the RMS error of the coupling force relative to its peak, and the energy drift (E(T) - E(0)) / E(0);
+the adaptive and flange dimensions do not apply there.
+
+Outputs in ``OUT`` (default ``results/sensitivity/SCENARIO``): ``sensitivity.csv`` (one row per setting x step),
+``sensitivity.md`` (per setting: largest step within tol, errors at 1 ms, order, unstable steps; the
+recommendation), ``sensitivity.png`` (log-log error against step, one line per setting), ``reference/``
+(metrics.json; the time series is git-ignored) and ``sweep/`` (the sweep engine's store, for resuming).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import CosimError, FmuCallError, NonFiniteValue
+from .observers import Observer
+from .system import TICKS_PER_SECOND
+
+OSCILLATOR = "oscillator"
+DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange")
+CHOICES = {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1), "coupling": ("sampled", "averaged"),
+           "adaptive": ("off", "on"), "flange": ("moving", "held")}
+# default grid per scenario kind; flange "held" is opt-in (--flange moving,held): it doubles the study
+DEFAULTS = {"scenario": {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1),
+                         "coupling": ("sampled", "averaged"), "adaptive": ("off", "on"), "flange": ("moving",)},
+            OSCILLATOR: {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1),
+                         "coupling": ("sampled", "averaged"), "adaptive": ("off",), "flange": ("moving",)}}
+DEFAULT_STEPS = {"scenario": "1e-5:1e-2:13", OSCILLATOR: "1e-4:1e-1:13"}
+RECOMMENDED = {"algorithm": "gauss-seidel", "extrapolation": 0, "coupling": "averaged", "adaptive": "off",
+               "flange": "moving"}  # the README's recommended settings (scenario files), at 1 ms
+RMS_WINDOW = (-0.01, 0.25)      # s around the reference's contact onset
+FORCE_BOUND_FACTOR = 100.0      # a force beyond 100 x the reference's largest force is a blow-up
+X_BOUND = 0.01                  # m: the slider 1 cm past an end-stop (10x the reference's deepest penetration)
+TRACKING_BOUND = 0.1            # m: the flange 10 cm from the commanded motion (the servo holds it to < 1 mm)
+OSC_ENERGY_FACTOR = 10.0       # the undamped oscillator holding 10 x its initial energy has blown up
+DEFAULT_BUDGET = 900.0          # s of wall time per run
+ORDER_FLOOR, ORDER_CEILING = 1e-6, 0.3
+REFERENCE_SAMPLE = 1e-5         # s, sampling of the stored reference (linear interpolation error ~1e-5 relative)
+ERROR_KEYS = ("err_peak_contact", "err_peak_robot", "err_t_react", "err_v_t_min")
+
+
+class SensitivityError(CosimError):
+    """Bad input to a study (steps, settings, scenario); the message names the argument at fault."""
+
+
+class CouplingUnstable(CosimError):
+    """The coupled run blew up: a force or displacement beyond a physical bound; the message says which."""
+
+
+class WallTimeExceeded(CosimError):
+    """The run took longer than its wall-time budget and was aborted."""
+
+
+# ------------------------------------------------------------------------------------------------ steps
+def parse_steps(spec: str) -> list[float]:
+    """``start:stop:count`` -> count log-spaced steps [s] from start to stop inclusive; or ``a,b,c``."""
+    text = str(spec).strip()
+    try:
+        if ":" in text:
+            parts = text.split(":")
+            if len(parts) != 3:
+                raise ValueError("expected START:STOP:COUNT")
+            a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if not (a > 0 and b > 0 and math.isfinite(a) and math.isfinite(b)):
+                raise ValueError("START and STOP must be finite steps > 0 s")
+            if n < 2:
+                raise ValueError("COUNT must be >= 2")
+            return [float(x) for x in np.geomspace(a, b, n)]
+        vals = [float(x) for x in text.split(",")]
+        if not vals or any(not (v > 0 and math.isfinite(v)) for v in vals):
+            raise ValueError("every step must be a finite number > 0 s")
+        return vals
+    except ValueError as exc:
+        raise SensitivityError(f"--steps {spec!r}: {exc}") from None
+
+
+def _divisors(n: int) -> list[int]:
+    small, large = [], []
+    d = 1
+    while d * d <= n:
+        if n % d == 0:
+            small.append(d)
+            if d * d != n:
+                large.append(n // d)
+        d += 1
+    return small + large[::-1]
+
+
+def snap_steps(steps: Sequence[float], total_ticks: int) -> list[dict]:
+    """Each requested step [s] snapped to the nearest (log scale) whole-tick step dividing ``total_ticks``:
+    [{"requested", "ticks", "step", "snapped"}], duplicates after snapping dropped, finest first."""
+    divs = np.array(_divisors(int(total_ticks)), dtype=float)
+    out, seen = [], set()
+    for s in steps:
+        want = s * TICKS_PER_SECOND
+        if want < 1:
+            raise SensitivityError(f"step {s!r} s is shorter than the 1 ns tick")
+        if s * TICKS_PER_SECOND > total_ticks:
+            raise SensitivityError(f"step {s!r} s is longer than the simulated time {total_ticks / 1e9:g} s")
+        k = int(divs[np.argmin(np.abs(np.log(divs / want)))])
+        if k in seen:
+            continue
+        seen.add(k)
+        out.append({"requested": float(s), "ticks": k, "step": k / TICKS_PER_SECOND,
+                    "snapped": abs(k - want) > 1e-6 * want})
+    return sorted(out, key=lambda r: r["ticks"])
+
+
+# ------------------------------------------------------------------------------------------------ settings
+def parse_choices(dim: str, text: str | None, kind: str) -> tuple:
+    if text is None:
+        return DEFAULTS[kind][dim]
+    vals = []
+    for item in str(text).split(","):
+        item = item.strip().lower()
+        if dim == "extrapolation":
+            try:
+                item = int(item)
+            except ValueError:
+                pass
+        if dim == "algorithm" and item in ("gs", "gauss_seidel"):
+            item = "gauss-seidel"
+        if item not in CHOICES[dim]:
+            raise SensitivityError(f"--{dim}: {item!r} is not one of {', '.join(map(str, CHOICES[dim]))}")
+        if item not in vals:
+            vals.append(item)
+    if kind == OSCILLATOR and dim in ("adaptive", "flange") and tuple(vals) != DEFAULTS[OSCILLATOR][dim]:
+        raise SensitivityError(f"--{dim} {text}: the oscillator has no {'switch to watch' if dim == 'adaptive' else 'flange'}"
+                               f"; only {DEFAULTS[OSCILLATOR][dim][0]!r} applies")
+    return tuple(vals)
+
+
+def settings_product(choices: dict[str, Sequence]) -> list[dict]:
+    return [dict(zip(DIMENSIONS, combo)) for combo in itertools.product(*(choices[d] for d in DIMENSIONS))]
+
+
+def setting_label(s: dict, kind: str = "scenario") -> str:
+    parts = ["GS" if s["algorithm"] == "gauss-seidel" else "Jacobi", f"ext{s['extrapolation']}",
+             "averaged" if s["coupling"] == "averaged" else "sampled"]
+    if kind != OSCILLATOR:
+        parts += ["adaptive" if s["adaptive"] == "on" else "fixed", f"flange {s['flange']}"]
+    return ", ".join(parts)
+
+
+def scenario_kind(name: str) -> str:
+    return OSCILLATOR if name == OSCILLATOR else "scenario"
+
+
+# ------------------------------------------------------------------------------------------------ systems
+def study_system(scenario_name: str, step: float, setting: dict):
+    """The co-simulation system of ``scenario_name`` at ``step`` [s] with the master ``setting``."""
+    from .system import Adaptive, Connection
+
+    if scenario_name == OSCILLATOR:
+        from .oscillator import oscillator_system
+
+        return oscillator_system(step, setting["algorithm"], int(setting["extrapolation"]), setting["coupling"])
+    from .scenarios import scenario_system
+
+    sysm = scenario_system(scenario_name, step=step)
+    ext = int(setting["extrapolation"])
+    derivative = {"x_r": "robot.v_r", "v_r": "robot.a_r"}
+    conns = []
+    for c in sysm.connections:
+        if setting["flange"] == "held" and c.src == "robot" and c.src_var in ("v_r", "a_r"):
+            continue
+        if c.src_var in ("sensor", "t_sensor"):
+            conns.append(Connection(c.src, c.src_var, c.dst, c.dst_var, extrapolation=0))
+            continue
+        coupling = setting["coupling"] if c.dst_var == "F_robot" else None
+        conns.append(Connection(c.src, c.src_var, c.dst, c.dst_var, extrapolation=ext, coupling=coupling,
+                                derivative=derivative.get(c.src_var) if ext == 1 else None))
+    sysm.connections = conns
+    sysm.algorithm = setting["algorithm"]
+    sysm.order = ["ee", "robot"] if setting["algorithm"] == "gauss-seidel" else None
+    sysm.extrapolation = ext
+    sysm.coupling = "sampled"
+    sysm.adaptive = Adaptive(["ee.F_contact", "ee.sensor"], 1e-6, 1e-6) if setting["adaptive"] == "on" else None
+    sysm.validate()
+    return sysm
+
+
+# ------------------------------------------------------------------------------------------------ watchdogs
+class BoundsWatchdog(Observer):
+    """Raises CouplingUnstable when a watched value leaves its physical bound: ``bounds`` is a list of
+    (component, variable, low, high, what) -- or (component, (var_a, var_b), low, high, what) for var_a - var_b."""
+
+    def __init__(self, bounds: list[tuple]):
+        self.bounds = bounds
+
+    def simulation_initialized(self, ex, tick):
+        self.reads = {}
+        for comp, var, *_ in self.bounds:
+            names = list(var) if isinstance(var, tuple) else [var]
+            self.reads.setdefault(comp, [])
+            for n in names:
+                if n not in self.reads[comp]:
+                    self.reads[comp].append(n)
+        self.step_complete(ex, tick)
+
+    def step_complete(self, ex, tick):
+        vals = {}
+        for comp, names in self.reads.items():
+            for n, v in zip(names, ex.get(comp, names)):
+                vals[(comp, n)] = v
+        for comp, var, lo, hi, what in self.bounds:
+            if isinstance(var, tuple):
+                v = vals[(comp, var[0])] - vals[(comp, var[1])]
+                name = f"{comp}.{var[0]} - {comp}.{var[1]}"
+            else:
+                v, name = vals[(comp, var)], f"{comp}.{var}"
+            if not math.isfinite(v):
+                raise NonFiniteValue(f"{name} = {v!r} at t = {tick / TICKS_PER_SECOND:.9g} s")
+            if not lo <= v <= hi:
+                raise CouplingUnstable(f"{name} = {v:.6g} at t = {tick / TICKS_PER_SECOND:.9g} s is outside "
+                                       f"[{lo:.6g}, {hi:.6g}] ({what})")
+
+
+class WallTimeBudget(Observer):
+    """Aborts the run (WallTimeExceeded) once it has taken more than ``seconds`` of wall time."""
+
+    def __init__(self, seconds: float, every: int = 64):
+        self.seconds, self.every, self.n = float(seconds), every, 0
+
+    def simulation_initialized(self, ex, tick):
+        self.t0 = time.perf_counter()
+
+    def step_complete(self, ex, tick):
+        self.n += 1
+        if self.n % self.every == 0:
+            wall = time.perf_counter() - self.t0
+            if wall > self.seconds:
+                raise WallTimeExceeded(f"aborted at t = {tick / TICKS_PER_SECOND:.9g} s of "
+                                       f"{ex.system.stop_time:g} s after {wall:.0f} s of wall time (budget "
+                                       f"{self.seconds:g} s)")
+
+
+UNSTABLE_ERRORS = (CouplingUnstable, WallTimeExceeded, NonFiniteValue, FmuCallError)
+
+
+# ------------------------------------------------------------------------------------------------ reference
+def write_reference(scenario_name: str, out_dir: Path) -> dict:
+    """Solve the reference once; store its time series (npz) and metrics (json) in ``out_dir/reference``."""
+    ref_dir = Path(out_dir) / "reference"
+    ref_dir.mkdir(parents=True, exist_ok=True)
+    path = ref_dir / "timeseries.npz"
+    meta_path = ref_dir / "metrics.json"
+    if scenario_name == OSCILLATOR:
+        from .oscillator import STOP_TIME
+
+        info = {"scenario": OSCILLATOR, "stop_time": STOP_TIME, "metrics": None, "path": None, "wall_s": 0.0,
+                "solver": "exact (matrix exponential)"}
+        meta_path.write_text(json.dumps(info, indent=2) + "\n")
+        return info
+    if path.exists() and meta_path.exists():
+        info = json.loads(meta_path.read_text())
+        if info.get("scenario") == scenario_name and info.get("sample") == REFERENCE_SAMPLE:
+            info["path"] = str(path.resolve())
+            return info
+    from models.reference import run_scenario
+    from models.scenarios import scenario
+
+    from .metrics import compute_metrics
+
+    sc = scenario(scenario_name)
+    wall = time.perf_counter()
+    res = run_scenario(sc, sample_interval=REFERENCE_SAMPLE)
+    wall = time.perf_counter() - wall
+    df = res.to_pandas()
+    m = compute_metrics(df, C2=sc.params.C2 if sc.configuration == "bistable" else None)
+    np.savez_compressed(path, **{k: df[k].to_numpy() for k in ("t", "F_robot", "F_contact")})
+    info = {"scenario": scenario_name, "stop_time": round(sc.stop_time, 6), "metrics": m, "wall_s": wall,
+            "sample": REFERENCE_SAMPLE, "samples": len(df), "solver": "models.reference (DOP853, rtol 1e-10)",
+            "F_max": float(max(np.max(np.abs(df["F_robot"])), np.max(df["F_contact"]))),
+            "C1": sc.params.C1, "C2": sc.params.C2}
+    meta_path.write_text(json.dumps(info, indent=2) + "\n")
+    info["path"] = str(path.resolve())
+    return info
+
+
+def _rel(a, b):
+    if a is None or b is None:
+        return None
+    if b == 0:
+        return 0.0 if a == 0 else math.inf
+    return (a - b) / abs(b)
+
+
+# ------------------------------------------------------------------------------------------------ the task
+def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None = None,
+                     budget_s: float = DEFAULT_BUDGET) -> dict:
+    """One (setting, step) of a study: co-simulate, compare with the reference, classify stability.
+
+    ``point``: the setting (see :data:`DIMENSIONS`) and ``ticks`` (the step in ns). ``reference``: the json file
+    written by :func:`write_reference`. Returns a dict with ``status`` ("ok" or "unstable"), ``reason``, the
+    run's metrics and errors, ``wall_s``; any other exception propagates (the sweep records it as failed).
+    """
+    step = int(point["ticks"]) / TICKS_PER_SECOND
+    setting = {d: point[d] for d in DIMENSIONS}
+    sysm = study_system(scenario, step, setting)
+    out = {"status": "ok", "reason": None, "step": step, "wall_s": None}
+    budget = WallTimeBudget(budget_s)
+    t0 = time.perf_counter()
+    if scenario == OSCILLATOR:
+        from .oscillator import make_pair
+
+        slaves, observers = make_pair(interpolate=True), [budget, BoundsWatchdog(oscillator_bounds())]
+    else:
+        info = json.loads(Path(reference).read_text())
+        info["path"] = str(Path(reference).parent / "timeseries.npz")
+        fmax = FORCE_BOUND_FACTOR * info["F_max"]
+        C1, C2 = info["C1"], info["C2"]
+        slaves, observers = None, [budget, BoundsWatchdog([
+            ("ee", "F_robot", -fmax, fmax, f"{FORCE_BOUND_FACTOR:g} x the reference's largest force"),
+            ("ee", "F_contact", -fmax, fmax, f"{FORCE_BOUND_FACTOR:g} x the reference's largest force"),
+            ("ee", "x", -C2 - X_BOUND, C1 + X_BOUND, f"the slider {X_BOUND * 100:g} cm past an end-stop"),
+            ("robot", ("x_r", "x_c"), -TRACKING_BOUND, TRACKING_BOUND,
+             f"the flange {TRACKING_BOUND * 100:g} cm from the commanded motion")])]
+    from .run import run_system
+
+    try:
+        res = run_system(sysm, observers=observers, slaves=slaves)
+    except UNSTABLE_ERRORS as exc:
+        out.update(status="unstable", reason=f"{type(exc).__name__}: {exc}"[:400], wall_s=time.perf_counter() - t0)
+        return out
+    out["wall_s"] = time.perf_counter() - t0
+    out["steps"] = res.meta.get("steps")
+    out["rollbacks"] = res.meta.get("rollbacks")
+    if scenario == OSCILLATOR:
+        out.update(_oscillator_errors(res.frame))
+        if out["energy_drift_max"] > OSC_ENERGY_FACTOR - 1:  # between the communication points the bounds see
+            out.update(status="unstable", reason=f"CouplingUnstable: the energy reached "
+                       f"{1 + out['energy_drift_max']:.3g} x the initial energy (bound {OSC_ENERGY_FACTOR:g} x)")
+    else:
+        out.update(_scenario_errors(res, info))
+    return out
+
+
+def oscillator_bounds(energy_factor: float = OSC_ENERGY_FACTOR) -> list[tuple]:
+    """Displacement bounds of the undamped oscillator: the largest |x1| and |x2| it could reach holding
+    ``energy_factor`` times its initial energy (all of it in the springs). A conservative system never exceeds
+    factor 1; past it the coupling has pumped in energy."""
+    from .oscillator import K1, KC, X0, energy
+
+    E = energy_factor * energy(*X0)
+    x1 = math.sqrt(2 * E / K1)
+    x2 = x1 + math.sqrt(2 * E / KC)
+    what = f"energy over {energy_factor:g} x the initial energy"
+    return [("A", "x1", -x1, x1, what), ("B", "x2", -x2, x2, what)]
+
+
+def _prepare(**options) -> None:
+    if options.get("scenario") != OSCILLATOR:
+        from fmus.build import ensure_fmus
+
+        ensure_fmus()
+
+
+sensitivity_task.prepare = _prepare
+
+
+def _time_rms(t: np.ndarray, e: np.ndarray) -> float:
+    """RMS of e(t) over [t[0], t[-1]] weighting each sample by its time (trapezoid rule), so the communication
+    points an adaptive run clusters around a switch count for the time they cover, not for their number."""
+    return float(np.sqrt(np.trapezoid(e * e, t) / (t[-1] - t[0])))
+
+
+def _oscillator_errors(df) -> dict:
+    from .oscillator import X0, energy, exact, exact_force
+
+    t = df["time"].to_numpy()
+    Y = exact(t)
+    y = df[["A.x1", "A.v1", "B.x2", "B.v2"]].to_numpy()
+    if not np.all(np.isfinite(y)):
+        raise NonFiniteValue("oscillator state is not finite")
+    amp = max(abs(X0[0]), abs(X0[2]))
+    disp = float(np.max(np.abs(y[:, [0, 2]] - Y[:, [0, 2]])) / amp)
+    F_ex = exact_force(t)
+    rms = _time_rms(t, df["B.F"].to_numpy() - F_ex) / float(np.max(np.abs(F_ex)))
+    E = energy(*y.T)
+    return {"err_displacement": disp, "rms_F": rms, "energy_drift": float(E[-1] / E[0] - 1),
+            "energy_drift_max": float(np.max(np.abs(E / E[0] - 1)))}
+
+
+def _scenario_errors(res, info: dict) -> dict:
+    ref = info["metrics"]
+    m = res.metrics()
+    out = {"peak_contact": m["peak_contact_force"], "peak_robot": m["peak_robot_force"], "t_react": m["t_react"],
+           "v_t_min": m["v_t_min"], "mode": m["mode"], "mode_ref": ref["mode"], "mode_ok": m["mode"] == ref["mode"],
+           "err_peak_contact": _rel(m["peak_contact_force"], ref["peak_contact_force"]),
+           "err_peak_robot": _rel(m["peak_robot_force"], ref["peak_robot_force"]),
+           "err_t_react": _rel(m["t_react"], ref["t_react"]),
+           "err_v_t_min": _rel(m["v_t_min"], ref["v_t_min"])}
+    z = np.load(info["path"])
+    sig = res.signals()
+    t = sig["t"].to_numpy()
+    tc = ref["t_contact"]
+    # base-grid communication points only: the execution reports the extra points an adaptive step lands with
+    # the values of the step's end (observers run after the whole base step), so they do not carry their own state
+    ticks = np.rint(t * TICKS_PER_SECOND).astype(np.int64)
+    on_grid = (ticks - ticks[0]) % res.system.base_ticks() == 0
+    w = on_grid & (t >= tc + RMS_WINDOW[0]) & (t <= tc + RMS_WINDOW[1])
+    F_ref = np.interp(t[w], z["t"], z["F_robot"])
+    F = sig["F_robot"].to_numpy()[w]
+    out["rms_F_robot"] = _time_rms(t[w], F - F_ref) / ref["peak_robot_force"] if w.sum() > 1 else None
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ analysis
+def observed_order(steps: Sequence[float], errors: Sequence[float | None], floor: float = ORDER_FLOOR,
+                   ceiling: float = ORDER_CEILING, min_points: int = 3) -> float | None:
+    """Least-squares slope of log|error| against log step over the asymptotic range (floor < |error| < ceiling),
+    the longest run of consecutive grid steps from the finest end in it; None with fewer than ``min_points``."""
+    pairs = sorted((h, abs(e)) for h, e in zip(steps, errors) if e is not None and math.isfinite(e))
+    best: list = []
+    run: list = []
+    for h, e in pairs:
+        if floor < e < ceiling:
+            run.append((h, e))
+            if len(run) > len(best):
+                best = list(run)
+        else:
+            run = []
+    if len(best) < min_points:
+        return None
+    x = np.log([h for h, _ in best])
+    y = np.log([e for _, e in best])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def analyse(records: list[dict], kind: str, tol: float) -> tuple[list[dict], list[dict]]:
+    """Rows (one per setting x step, errors vs finest added) and per-setting summaries from the sweep records."""
+    rows = []
+    for r in records:
+        p = r["point"]
+        m = r.get("metrics") or {}
+        row = {d: p[d] for d in DIMENSIONS}
+        row["setting"] = setting_label(p, kind)
+        row["step"] = int(p["ticks"]) / TICKS_PER_SECOND
+        row["requested"] = p.get("requested")
+        row["status"] = m.get("status", "failed") if r["status"] == "ok" else "failed"
+        row["reason"] = m.get("reason") if r["status"] == "ok" else r.get("error")
+        for k, v in m.items():
+            if k not in ("status", "reason", "step"):
+                row[k] = v
+        rows.append(row)
+    summaries = []
+    for label in dict.fromkeys(r["setting"] for r in rows):
+        rs = sorted((r for r in rows if r["setting"] == label), key=lambda r: r["step"])
+        ok = [r for r in rs if r["status"] == "ok"]
+        finest = ok[0] if ok else None
+        for r in rs:
+            for key, metric in (("fin_err_peak_contact", "peak_contact"), ("fin_err_peak_robot", "peak_robot"),
+                                ("fin_err_t_react", "t_react"), ("fin_err_v_t_min", "v_t_min"),
+                                ("fin_err_displacement", None)):
+                if metric is None or finest is None or r["status"] != "ok":
+                    continue
+                r[key] = _rel(r.get(metric), finest.get(metric))
+        s = {d: rs[0][d] for d in DIMENSIONS}
+        s["setting"] = label
+        s["unstable"] = [r["step"] for r in rs if r["status"] == "unstable"]
+        s["failed"] = [r["step"] for r in rs if r["status"] == "failed"]
+        s["finest"] = finest["step"] if finest else None
+        if kind == OSCILLATOR:
+            s["order"] = observed_order([r["step"] for r in ok], [r.get("err_displacement") for r in ok])
+            s["order_rms"] = observed_order([r["step"] for r in ok], [r.get("rms_F") for r in ok])
+            s["order_energy"] = observed_order([r["step"] for r in ok], [r.get("energy_drift") for r in ok])
+            good = lambda r: r["status"] == "ok" and abs(r.get("err_displacement") or math.inf) <= tol  # noqa: E731
+        else:
+            s["order"] = observed_order([r["step"] for r in ok], [r.get("rms_F_robot") for r in ok])
+            s["order_peak_robot"] = observed_order([r["step"] for r in ok], [r.get("err_peak_robot") for r in ok])
+            s["order_vs_finest"] = observed_order([r["step"] for r in ok[1:]],
+                                                  [r.get("fin_err_peak_robot") for r in ok[1:]])
+
+            def good(r):
+                return (r["status"] == "ok" and r.get("mode_ok") is not False
+                        and all(r.get(k) is not None and abs(r[k]) <= tol
+                                for k in ("err_peak_contact", "err_peak_robot")))
+        largest = None
+        for r in rs:  # finest first: the largest step with it and every finer one good
+            if not good(r):
+                break
+            largest = r["step"]
+        s["largest_within_tol"] = largest
+        at1 = min(rs, key=lambda r: abs(math.log(r["step"] / 1e-3)))
+        s["at_1ms"] = at1
+        s["wall_total_s"] = sum(r.get("wall_s") or 0.0 for r in rs)
+        summaries.append(s)
+    return rows, summaries
+
+
+def recommend(summaries: list[dict]) -> dict | None:
+    """The setting with the largest step within tol; ties: smaller peak-force error at that step, then less wall
+    time at 1 ms."""
+    cands = [s for s in summaries if s["largest_within_tol"] is not None]
+    if not cands:
+        return None
+
+    def err_at(s):
+        return max(abs(s["at_1ms"].get("err_peak_contact") or 0), abs(s["at_1ms"].get("err_peak_robot") or 0),
+                   abs(s["at_1ms"].get("err_displacement") or 0))
+    return sorted(cands, key=lambda s: (-s["largest_within_tol"], err_at(s), s["at_1ms"].get("wall_s") or 0))[0]
+
+
+# ------------------------------------------------------------------------------------------------ outputs
+CSV_COLUMNS = ("setting", *DIMENSIONS, "requested", "step", "status", "err_peak_contact", "err_peak_robot",
+               "err_t_react", "err_v_t_min", "mode", "mode_ref", "mode_ok", "rms_F_robot", "fin_err_peak_contact",
+               "fin_err_peak_robot", "fin_err_t_react", "fin_err_v_t_min", "peak_contact", "peak_robot", "t_react",
+               "v_t_min", "err_displacement", "rms_F", "energy_drift", "energy_drift_max", "wall_s", "steps",
+               "rollbacks", "reason")
+
+
+def write_csv(rows: list[dict], path: Path, kind: str) -> None:
+    import csv
+
+    cols = [c for c in CSV_COLUMNS if any(c in r for r in rows) or c in ("setting", "step", "status")]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow(["" if r.get(c) is None else (f"{r[c]:.6g}" if isinstance(r[c], float) else r[c])
+                        for c in cols])
+
+
+def _pct(v) -> str:
+    if v is None:
+        return "-"
+    if not math.isfinite(v):
+        return "inf"
+    return f"{100 * v:+.3g} %"
+
+
+def _h(v) -> str:
+    return "-" if v is None else f"{v:.3g}"
+
+
+def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path: Path, kind: str, tol: float,
+                   scenario_name: str, wall: float) -> str:
+    rec = recommend(summaries)
+    lines = [f"# Step-size sensitivity: `{scenario_name}`", ""]
+    if kind == OSCILLATOR:
+        lines += ["Split undamped two-mass oscillator (harness.oscillator), compared with its exact solution. "
+                  "Errors: largest displacement error over the run relative to the initial amplitude (`disp`), "
+                  "RMS error of the coupling force relative to its peak (`rms F`), energy drift (E(T) - E(0)) / E(0). "
+                  f"Largest step within tol: displacement error <= {tol:g} at it and every finer step.", ""]
+        lines += ["| setting | largest step within tol [s] | disp @ 1 ms | rms F @ 1 ms | energy drift @ 1 ms | "
+                  "order (disp) | order (rms F) | order (energy) | unstable steps [s] |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for s in summaries:
+            a = s["at_1ms"]
+            lines.append(f"| {s['setting']} | {_h(s['largest_within_tol'])} | {_pct(a.get('err_displacement'))} | "
+                         f"{_pct(a.get('rms_F'))} | {_pct(a.get('energy_drift'))} | {_f(s['order'])} | "
+                         f"{_f(s.get('order_rms'))} | {_f(s.get('order_energy'))} | "
+                         f"{', '.join(_h(x) for x in s['unstable']) or '-'} |")
+    else:
+        ref = info["metrics"]
+        lines += [f"Reference (monolithic solver): peak contact force {ref['peak_contact_force']:.4g} N, peak robot "
+                  f"force {ref['peak_robot_force']:.4g} N, t_r {1e3 * ref['t_react']:.3f} ms, v_t min "
+                  f"{ref['v_t_min']:.4g} m/s, mode {ref['mode']}. Errors are (cosim - ref) / |ref|; `rms F_robot` is "
+                  f"the RMS error of the force on the robot over [{RMS_WINDOW[0]:g}, +{RMS_WINDOW[1]:g}] s around "
+                  f"contact, relative to the reference's peak robot force. Largest step within tol: peak contact and "
+                  f"peak robot force within {tol:g} (relative), right working mode and stable, at it and at every "
+                  f"finer step. Order: log-log slope of `rms F_robot` over the asymptotic range "
+                  f"({ORDER_FLOOR:g} < error < {ORDER_CEILING:g}).", ""]
+        lines += ["| setting | largest step within tol [s] | peak contact @ 1 ms | peak robot @ 1 ms | t_r @ 1 ms | "
+                  "v_t min @ 1 ms | mode @ 1 ms | rms F_robot @ 1 ms | order | unstable steps [s] | wall @ 1 ms |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for s in summaries:
+            a = s["at_1ms"]
+            mode = "-" if a["status"] != "ok" else f"{a.get('mode')} ({'right' if a.get('mode_ok') else 'WRONG'})"
+            lines.append(f"| {s['setting']} | {_h(s['largest_within_tol'])} | {_pct(a.get('err_peak_contact'))} | "
+                         f"{_pct(a.get('err_peak_robot'))} | {_pct(a.get('err_t_react'))} | "
+                         f"{_pct(a.get('err_v_t_min'))} | {mode} | {_pct(a.get('rms_F_robot'))} | {_f(s['order'])} | "
+                         f"{', '.join(_h(x) for x in s['unstable']) or '-'} | "
+                         f"{_wall(a.get('wall_s'))} |")
+    lines.append("")
+    at1 = summaries[0]["at_1ms"]["step"] if summaries else None
+    if at1 is not None and abs(at1 - 1e-3) > 1e-12:
+        lines.append(f"The `@ 1 ms` columns are at the grid step nearest 1 ms, {at1:.6g} s.")
+    notes = [s for s in snapped if s["snapped"]]
+    if notes:
+        lines.append("Steps snapped to whole-ns divisors of the simulated time "
+                     f"({info['stop_time']:g} s): " + ", ".join(f"{s['requested']:.6g} -> {s['step']:.9g} s"
+                                                                  for s in notes) + ".")
+    unstable = [s for s in summaries if s["unstable"]]
+    failed = [s for s in summaries if s["failed"]]
+    if unstable:
+        lines.append("")
+        lines.append("Unstable (detected and aborted): " + "; ".join(
+            f"{s['setting']} at {', '.join(_h(x) for x in s['unstable'])} s" for s in unstable) + ".")
+    if failed:
+        lines.append("")
+        lines.append("Failed (an error that is not a coupling instability; see the CSV's reason column): " + "; ".join(
+            f"{s['setting']} at {', '.join(_h(x) for x in s['failed'])} s" for s in failed) + ".")
+    lines.append("")
+    if rec is None:
+        lines.append(f"**No setting meets the tolerance {tol:g} at any step of the grid.**")
+    else:
+        same = [s["setting"] for s in summaries if s["largest_within_tol"] == rec["largest_within_tol"]]
+        lines.append(f"**Recommended: {rec['setting']}, step up to {rec['largest_within_tol']:.3g} s** (largest step "
+                     f"within tol {tol:g}; settings reaching the same step: {'; '.join(same)}).")
+        if kind != OSCILLATOR:
+            readme = [s for s in summaries if all(s[d] == RECOMMENDED[d] for d in DIMENSIONS)]
+            if readme:
+                r0 = readme[0]
+                verdict = ("agrees" if r0["setting"] == rec["setting"] or r0["setting"] in same else "DISAGREES")
+                lines.append(f"README's recommendation ({r0['setting']}, 1 ms): the study {verdict}; its largest "
+                             f"step within tol is {_h(r0['largest_within_tol'])} s"
+                             + (", so 1 ms is inside it." if r0["largest_within_tol"] and
+                                r0["largest_within_tol"] >= 1e-3 - 1e-12 else ", so 1 ms is NOT within tol."))
+    lines += ["", f"{len(summaries)} settings x {len(snapped)} steps, {wall:.0f} s wall for this invocation "
+              f"(points already stored are not rerun); per-point wall times in `sensitivity.csv`."]
+    text = "\n".join(lines) + "\n"
+    Path(path).write_text(text)
+    return text
+
+
+def _wall(v) -> str:
+    return "-" if v is None else f"{v:.1f} s"
+
+
+def _f(v) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
+def plot(rows: list[dict], summaries: list[dict], path: Path, kind: str, tol: float, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if kind == OSCILLATOR:
+        panels = [("err_displacement", "displacement error / amplitude"), ("energy_drift", "|energy drift|")]
+    else:
+        panels = [("err_peak_robot", "|rel. error| peak robot force"), ("rms_F_robot", "RMS F_robot error / peak")]
+    n = len(summaries)
+    ncol = 2 if n > 8 else 1
+    legend_h = 0.2 * math.ceil(n / ncol) + 0.4  # inches
+    fig, axes = plt.subplots(1, len(panels), figsize=(13, 4.8 + legend_h), sharex=True)
+    colors = {("jacobi", "sampled"): "tab:red", ("jacobi", "averaged"): "tab:orange",
+              ("gauss-seidel", "sampled"): "tab:blue", ("gauss-seidel", "averaged"): "tab:green"}
+    floor = 1e-7
+    for ax, (key, ylabel) in zip(axes, panels):
+        top = 1.0
+        for s in summaries:
+            rs = sorted((r for r in rows if r["setting"] == s["setting"]), key=lambda r: r["step"])
+            pts = [(r["step"], max(abs(r[key]), floor)) for r in rs
+                   if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key])]
+            top = max([top] + [e for _, e in pts])
+        for s in summaries:
+            rs = sorted((r for r in rows if r["setting"] == s["setting"]), key=lambda r: r["step"])
+            pts = [(r["step"], max(abs(r[key]), floor)) for r in rs
+                   if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key])]
+            style = dict(color=colors[(s["algorithm"], s["coupling"])],
+                         linestyle="-" if int(s["extrapolation"]) == 0 else "--",
+                         marker="o" if s["adaptive"] == "off" else "s",
+                         markerfacecolor="none" if s.get("flange") == "held" else None, markersize=4,
+                         linewidth=1.4 if s.get("flange") != "held" else 0.9, alpha=0.85)
+            order = s["order"]
+            label = s["setting"] + ("" if order is None else f" (p={order:.2f})")
+            if pts:
+                ax.loglog(*zip(*pts), label=label, **style)
+            bad = [r["step"] for r in rs if r["status"] == "unstable"]
+            if bad:
+                ax.loglog(bad, [top * 2] * len(bad), linestyle="none", marker="x", color=style["color"],
+                          markersize=8)
+        if key.startswith("err_peak") or key == "err_displacement":
+            ax.axhline(tol, color="k", linewidth=0.8, linestyle=":")
+            ax.annotate(f"tol {tol:g}", (ax.get_xlim()[0], tol), fontsize=8, va="bottom")
+        ax.axvline(1e-3, color="grey", linewidth=0.6, linestyle=":")
+        ax.set_xlabel("macro step [s]")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="major", alpha=0.3)
+    axes[0].set_title("x above the curves: unstable (aborted)", fontsize=9, loc="left")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0, legend_h / (4.8 + legend_h), 1, 0.96))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------------------------------------ the study
+@dataclass
+class Study:
+    scenario: str
+    rows: list
+    summaries: list
+    snapped: list
+    out: Path
+    wall: float
+    markdown: str
+    reference: dict
+
+
+def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, choices: dict | None = None,
+              tol: float = 0.01, out_dir: str | Path | None = None, workers: int | None = None, scheduler=None,
+              budget_s: float = DEFAULT_BUDGET, progress: bool = True, plot_file: bool = True) -> Study:
+    """Run (or resume) a sensitivity study and write its outputs; see the module docstring."""
+    from models.scenarios import SCENARIO_NAMES
+
+    from .sweep import Task, run_sweep
+
+    if scenario_name != OSCILLATOR and scenario_name not in ("fig5", "fig6", "fig12", "prototype", "fig4"):
+        raise SensitivityError(f"scenario {scenario_name!r}: expected {OSCILLATOR} or one of "
+                               f"{', '.join(SCENARIO_NAMES)}")
+    if scenario_name == "fig4":
+        raise SensitivityError("fig4 (rigid end-effector) has no slider: the flange dimension and the mode do not "
+                               "apply; use fig5, fig6, fig12, prototype or oscillator")
+    if not (tol > 0 and math.isfinite(tol)):
+        raise SensitivityError(f"--tol must be a finite number > 0, got {tol!r}")
+    kind = scenario_kind(scenario_name)
+    if steps is None or isinstance(steps, str):
+        steps = parse_steps(steps or DEFAULT_STEPS[kind])
+    choices = {d: tuple((choices or {}).get(d) or DEFAULTS[kind][d]) for d in DIMENSIONS}
+    out = Path(out_dir or f"results/sensitivity/{scenario_name}")
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    info = write_reference(scenario_name, out)
+    total = round(info["stop_time"] * TICKS_PER_SECOND)
+    snapped = snap_steps(steps, total)
+    settings = settings_product(choices)
+    points = [{**s, "ticks": st["ticks"], "requested": st["requested"]} for st in snapped for s in settings]
+    opts = {"scenario": scenario_name, "budget_s": budget_s}
+    if kind != OSCILLATOR:
+        opts["reference"] = str((out / "reference" / "metrics.json").resolve())
+    task = Task("harness.sensitivity:sensitivity_task", opts)
+    records = run_sweep(points, task, out / "sweep", workers=workers, scheduler=scheduler, progress=progress,
+                        meta={"study": "sensitivity", "scenario": scenario_name, "tol": tol})
+    wall = time.perf_counter() - wall0
+    rows, summaries = analyse(records, kind, tol)
+    write_csv(rows, out / "sensitivity.csv", kind)
+    md = write_markdown(summaries, snapped, info, out / "sensitivity.md", kind, tol, scenario_name, wall)
+    if plot_file:
+        plot(rows, summaries, out / "sensitivity.png", kind, tol,
+             f"{scenario_name}: co-simulation error against macro step" +
+             (" (vs exact solution)" if kind == OSCILLATOR else " (vs monolithic reference)"))
+    return Study(scenario_name, rows, summaries, snapped, out, wall, md, info)
