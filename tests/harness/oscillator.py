@@ -9,6 +9,7 @@ communication step, so the error that remains is the coupling's.
 import numpy as np
 from scipy.linalg import expm
 
+from harness.oscillator import _rk4  # the same RK4 substepping as the oscillator scenario
 from harness.slave import MockSlave
 
 M1, M2, K1, KC, CC = 1.0, 0.5, 40.0, 100.0, 0.5
@@ -22,18 +23,6 @@ def exact(t: float) -> np.ndarray:
                   [0, 0, 0, 1],
                   [KC / M2, CC / M2, -KC / M2, -CC / M2]])
     return expm(A * t) @ np.array(X0)
-
-
-def _rk4(f, y, t, h, n):
-    dt = h / n
-    for k in range(n):
-        tk = t + k * dt
-        k1 = f(tk, y)
-        k2 = f(tk + dt / 2, [a + dt / 2 * b for a, b in zip(y, k1)])
-        k3 = f(tk + dt / 2, [a + dt / 2 * b for a, b in zip(y, k2)])
-        k4 = f(tk + dt, [a + dt * b for a, b in zip(y, k3)])
-        y = [a + dt / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
-    return y
 
 
 def make_pair(interpolate: bool = False):
