@@ -8,7 +8,8 @@ Coupling options, per connection (defaults from the system):
 
 * ``extrapolation`` 0: the input holds the source's latest output over the step (zero-order hold).
   1: the input follows the line ``y + s (t - t_y)`` through the source's latest output ``y`` (at ``t_y``) with slope
-  ``s`` from the connection's ``derivative`` output (e.g. v_r for x_r) or, without one, from the last two outputs.
+  ``s`` from the connection's ``derivative`` output (e.g. v_r for x_r) or, without one, from the last two outputs
+  (only when they are at least the receiver's step apart; otherwise the input is held).
   A receiver that can interpolate inputs (canInterpolateInputs) gets the value at the step start and the slope;
   one that cannot gets the line's value at the middle of its step, which has the same step average.
 * ``coupling`` 'averaged': the receiver is fed the source's step-averaged output (``<var>_avg``, or the
@@ -277,9 +278,11 @@ class FixedStepAlgorithm:
                 continue
             if link.slope_src is not None:
                 s = link.slope_a * self.out[link.slope_src][link.slope_pos]
-            elif self.prev[src] is not None and self.out_t[src] != self.prev_t[src]:
+            elif self.prev[src] is not None and self.out_t[src] - self.prev_t[src] >= max(h, 1):
                 s = link.a * (y - self.prev[src][link.src_pos]) / ((self.out_t[src] - self.prev_t[src]) * _S)
             else:
+                # no slope from samples closer together than the step it would extrapolate over: after an
+                # adaptive split they are microseconds apart and a jump (a contact) would be amplified
                 s = 0.0
             y = link.a * y + link.b
             if slopes is not None:

@@ -201,3 +201,16 @@ def test_observers_see_each_adaptive_sub_step_as_it_is_accepted():
     assert len(df) > 11
     assert np.allclose(df["B.y"], df["time"], atol=1e-12)          # y = t at every recorded point
     assert ((df["A.sw"] > 0) == (df["time"] >= 0.4237)).all()
+
+
+def test_no_finite_difference_slope_from_samples_closer_than_the_step():
+    """After an adaptive split the last two outputs are microseconds apart; a slope from them would amplify a jump.
+    The input is then held (order 0) for that step."""
+    sw = switcher("A", 0.4237)
+    b = source("B")
+    sysm = system([Connection("A", "sw", "B", "u", extrapolation=1)], step=0.1, stop=1.0,
+                  adaptive=Adaptive(["A.sw"], tolerance=1e-4, min_step=1e-6))
+    Execution(sysm, {"A": sw, "B": b}).run()
+    seen = dict((t, u) for t, u, _ in b.state["u_seen"])
+    # the first step after the landed switch sees sw = 1 held, not 1 + (huge slope) * h/2
+    assert max(seen.values()) <= 1.0 + 1e-12 and seen[0.5] == 1.0
