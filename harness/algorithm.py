@@ -10,8 +10,10 @@ Coupling options, per connection (defaults from the system):
   1: the input follows the line ``y + s (t - t_y)`` through the source's latest output ``y`` (at ``t_y``) with slope
   ``s`` from the connection's ``derivative`` output (e.g. v_r for x_r) or, without one, from the last two outputs
   (only when they are at least the receiver's step apart; otherwise the input is held).
-  A receiver that can interpolate inputs (canInterpolateInputs) gets the value at the step start and the slope;
-  one that cannot gets the line's value at the middle of its step, which has the same step average.
+  Every receiver gets the line's value at its step start; one that can interpolate inputs (canInterpolateInputs)
+  also gets the slope. (A value at the middle of the step would have the right step average, but it moves with
+  the step size: under adaptive splitting, or into an end-effector that moves the flange with v_r itself, that
+  offset jumps; the sensitivity study measured -34 % peak contact force from it.)
 * ``coupling`` 'averaged': the receiver is fed the source's step-averaged output (``<var>_avg``, or the
   connection's ``average``) instead of its end-of-step sample: the impulse of a force over the source's step,
   divided by the step. With Gauss-Seidel and the source first, momentum passed per step is then exact.
@@ -285,11 +287,9 @@ class FixedStepAlgorithm:
                 # adaptive split they are microseconds apart and a jump (a contact) would be amplified
                 s = 0.0
             y = link.a * y + link.b
+            vals[link.dst_pos] = y + s * (t - self.out_t[src]) * _S
             if slopes is not None:
-                vals[link.dst_pos] = y + s * (t - self.out_t[src]) * _S
                 slopes[link.dst_pos] = s
-            else:
-                vals[link.dst_pos] = y + s * ((t - self.out_t[src]) + 0.5 * h) * _S
         return vals, slopes
 
     def _set_inputs(self, i, t, h):

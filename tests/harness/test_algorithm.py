@@ -99,8 +99,8 @@ def test_first_order_extrapolation_with_derivative_output():
     sysm.components[0].step = 2e-3
     run(sysm, {"A": a, "B": b})
     seen = dict((t, u) for t, u, _ in b.state["u_seen"])
-    # B cannot interpolate: it gets the line through A's output at 0.002 (y = 0.006, slope 3) at its step middle
-    assert seen[0.003] == pytest.approx(3.0 * 0.0035)
+    # B cannot interpolate: it gets the line through A's output at 0.002 (y = 0.006, slope 3) at its step start
+    assert seen[0.003] == pytest.approx(3.0 * 0.003)
 
 
 def test_first_order_extrapolation_passes_slopes_to_interpolating_receivers():

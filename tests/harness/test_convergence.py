@@ -1,7 +1,7 @@
 """A linear two-mass oscillator split into two components converges to its exact solution with the order theory
 predicts: 1 with inputs held over the step (zero-order hold, Jacobi or Gauss-Seidel; also order-1 extrapolation
-into a receiver that can only hold its inputs), 2 with first-order extrapolation into receivers that interpolate
-their inputs inside the step."""
+into a receiver that can only hold its inputs: it gets the line's value at its step start), 2 with first-order
+extrapolation into receivers that interpolate their inputs inside the step."""
 
 import numpy as np
 import pytest
