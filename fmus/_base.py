@@ -31,6 +31,8 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable
 
+from models.params import description, unit
+
 # SI base-unit exponents (kg, m, s) of the units used; units with fractional exponents get no BaseUnit.
 _BASE_UNITS = {
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s^2": {"m": 1, "s": -2}, "s": {"s": 1}, "kg": {"kg": 1},
@@ -79,6 +81,20 @@ class GuardedSlave(Fmi2Slave):
         """A fixed parameter (set before initialisation ends)."""
         self._register(kind, name, start, unit, description, causality=Fmi2Causality.parameter,
                        variability=Fmi2Variability.fixed)
+
+    def paper_parameters(self, names, p) -> None:
+        """Fixed parameters named by the paper's symbols, start values from ``p`` (a models.params.Params)."""
+        for name in names:
+            self.parameter(name, float(getattr(p, name)), unit(name), description(name))
+
+    def flange_inputs(self, position_note: str = "") -> None:
+        """The end-effectors' inputs x_r [m], v_r [m/s], a_r [m/s^2]: the flange moves as x_r + v_r tau +
+        a_r tau^2/2 inside a step (tau = t - t_n)."""
+        self.input("x_r", 0.0, "m", "robot flange position" + position_note)
+        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
+                                      "in a step, tau = t - t_n)")
+        self.input("a_r", 0.0, "m/s^2", "robot flange acceleration (optional; 0 = the flange moves at constant "
+                                        "velocity over a step)")
 
     def input(self, name: str, start: Any, unit: Optional[str], description: str, kind=Real,
               discrete: bool = False) -> None:

@@ -14,7 +14,7 @@ from pythonfmu.variables import Boolean, Integer
 
 from fmus._base import GuardedSlave
 from fmus.stepping import BistableStepper
-from models.params import ParameterError, description, unit
+from models.params import ParameterError
 from models.scenarios import scenario
 
 PARAMETERS = ("N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be", "e_be", "k_fe", "c_fe", "mu", "v0",
@@ -38,15 +38,10 @@ class BistableEndEffector(GuardedSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         p = _DEFAULT.params
-        for name in PARAMETERS:
-            self.parameter(name, float(getattr(p, name)), unit(name), description(name))
+        self.paper_parameters(PARAMETERS, p)
         self.parameter("h_max", 1e-4, "s", "upper bound of the internal integration substep (in contacts the "
                                           "substep follows the local stiffness and damping, down to 1e-7 s)")
-        self.input("x_r", 0.0, "m", "robot flange position")
-        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
-                                      "in a step, tau = t - t_n)")
-        self.input("a_r", 0.0, "m/s^2", "robot flange acceleration (optional; 0 = the flange moves at constant "
-                                        "velocity over a step)")
+        self.flange_inputs()
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(F_b + F_e + F_f)")
         self.output("F_robot_avg", 0.0, "N", "F_robot averaged over the last communication step (impulse / step)")

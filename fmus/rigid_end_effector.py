@@ -13,7 +13,7 @@ from pythonfmu.variables import Boolean, Integer
 
 from fmus._base import GuardedSlave
 from fmus.stepping import RigidStepper
-from models.params import ParameterError, description, unit
+from models.params import ParameterError
 from models.scenarios import scenario
 
 PARAMETERS = ("k_c", "e_c", "x_o", "F_threshold")
@@ -32,15 +32,10 @@ class RigidEndEffector(GuardedSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         p = _DEFAULT.params
-        for name in PARAMETERS:
-            self.parameter(name, float(getattr(p, name)), unit(name), description(name))
+        self.paper_parameters(PARAMETERS, p)
         self.parameter("h_max", 1e-5, "s", "bound of the internal integration substep while the tool touches the "
                                           "obstacle (elsewhere 1e-4 s)")
-        self.input("x_r", 0.0, "m", "robot flange position (= tool position)")
-        self.input("v_r", 0.0, "m/s", "robot flange velocity (the flange moves as x_r + v_r tau + a_r tau^2/2 "
-                                      "in a step, tau = t - t_n)")
-        self.input("a_r", 0.0, "m/s^2", "robot flange acceleration (optional; 0 = the flange moves at constant "
-                                        "velocity over a step)")
+        self.flange_inputs(" (= tool position)")
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(= F_contact)")
         self.output("F_robot_avg", 0.0, "N", "F_robot averaged over the last communication step (impulse / step)")

@@ -19,7 +19,7 @@ from pythonfmu.variables import Boolean, Integer
 from fmus._base import GuardedSlave
 from fmus.stepping import RobotStepper
 from models.controller import READINGS, MotionLaw
-from models.params import ParameterError, description, unit
+from models.params import ParameterError
 from models.scenarios import scenario
 
 PARAMETERS = ("m_r", "k_r", "c_r", "a_c", "d_c", "V_c", "DT")
@@ -39,8 +39,7 @@ class Robot(GuardedSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         p = _DEFAULT.params
-        for name in PARAMETERS:
-            self.parameter(name, float(getattr(p, name)), unit(name), description(name))
+        self.paper_parameters(PARAMETERS, p)
         self.parameter("m_t", 0.0, "kg", "tool mass carried rigidly by the flange (m_t with the rigid "
                                          "end-effector, 0 with the bi-stable one, whose tool is in its own FMU)")
         self.parameter("reading", 0, None, "controller reading of the sensor: 0 = worst case (react DT after the "

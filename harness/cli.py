@@ -21,12 +21,14 @@ class UsageError(Exception):
     """Bad command-line input; the message names the argument."""
 
 
-def _parse_sets(items: list[str]) -> dict[str, float]:
+def _parse_sets(items: list[str], dotted: bool = False) -> dict[str, float]:
+    """``--set NAME=VALUE`` items (``component.variable=VALUE`` with ``dotted``) as a dict of floats."""
+    form = "component.variable=VALUE" if dotted else "NAME=VALUE"
     out = {}
     for item in items or []:
         name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise UsageError(f"--set expects NAME=VALUE, got {item!r}")
+        if not sep or not name or (dotted and "." not in name):
+            raise UsageError(f"--set expects {form}, got {item!r}")
         try:
             out[name.strip()] = float(value)
         except ValueError:
@@ -77,25 +79,12 @@ def _print_metrics(m: dict, as_json: bool, header: str) -> None:
         print(format_table(m))
 
 
-def _parse_comp_sets(items: list[str]) -> dict[str, float]:
-    out = {}
-    for item in items or []:
-        ref, sep, value = item.partition("=")
-        if not sep or "." not in ref:
-            raise UsageError(f"--set expects component.variable=VALUE, got {item!r}")
-        try:
-            out[ref.strip()] = float(value)
-        except ValueError:
-            raise UsageError(f"--set {ref}: value {value!r} is not a number") from None
-    return out
-
-
 def cmd_run(args) -> int:
     from .run import apply_overrides, run_system
     from .scenarios import find_system
 
     system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
-                             algorithm=args.algorithm, sets=_parse_comp_sets(args.set))
+                             algorithm=args.algorithm, sets=_parse_sets(args.set, dotted=True))
     out = args.out
     res = run_system(system, out_dir=out, progress=not args.json and sys.stderr.isatty())
     try:
