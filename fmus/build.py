@@ -190,6 +190,49 @@ def ensure_fmus(out_dir: str | Path | None = None) -> dict[str, Path]:
     return {name: out / e["file"] for name, e in manifest["fmus"].items()}
 
 
+_SCRIPT_HEAD = 'globals().setdefault("_pythonfmu_refs", []).append(globals())  # see _ENTRY\n'
+
+
+def build_script(script: str | Path, out_dir: str | Path, **options) -> Path:
+    """Build the pythonfmu slave script ``script`` (one file, one Fmi2Slave class named like the file's stem or
+    the first class) into ``out_dir/<class>.fmu``; rebuilt only when the script or pythonfmu changed.
+
+    Used for the test fixtures (tests/faults/slaves/). ``options``: pythonfmu build options
+    (e.g. ``canGetAndSetFMUstate=True``). The script gets the module-globals reference line of :data:`_ENTRY`.
+    """
+    import pythonfmu
+    from pythonfmu.builder import FmuBuilder
+
+    script, out = Path(script), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    text = script.read_text()
+    key = hashlib.sha256(f"{pythonfmu.__version__}\n{sorted(options.items())}\n".encode() + text.encode()
+                         + Path(__file__).read_bytes()).hexdigest()[:16]
+    classes = [n.name for n in ast.parse(text).body if isinstance(n, ast.ClassDef)]
+    if not classes:
+        raise BuildError(f"{script}: no slave class defined")
+    name = classes[-1]
+    fmu, stamp = out / f"{name}.fmu", out / f"{name}.fmu.key"
+    if fmu.is_file() and stamp.is_file() and stamp.read_text() == key:
+        return fmu
+    saved_path, saved_modules = list(sys.path), set(sys.modules)
+    try:
+        with tempfile.TemporaryDirectory(prefix="eecosim_fixture_build_") as tmp:
+            staged = Path(tmp) / f"{script.stem}.py"
+            staged.write_text(_SCRIPT_HEAD + text)
+            try:
+                FmuBuilder.build_FMU(staged, dest=fmu, **options)
+            except Exception as exc:
+                raise BuildError(f"building {script} failed: {type(exc).__name__}: {exc}") from exc
+    finally:
+        sys.path[:] = saved_path
+        for m in set(sys.modules) - saved_modules:
+            if m == script.stem:
+                del sys.modules[m]
+    stamp.write_text(key)
+    return fmu
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI: build the FMUs (``--out-dir``, ``--force``) and print one line per FMU."""
     ap = argparse.ArgumentParser(prog="eecosim build-fmus", description=__doc__.split("\n")[0])

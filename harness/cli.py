@@ -16,8 +16,10 @@ import json
 import sys
 import time
 
+from .errors import ConfigError
 
-class UsageError(Exception):
+
+class UsageError(ConfigError):
     """Bad command-line input; the message names the argument."""
 
 

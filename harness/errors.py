@@ -1,7 +1,24 @@
-"""The master's error types: a small hierarchy, every message naming what is at fault.
+"""The harness's error types: a small hierarchy, every message naming what is at fault.
 
-Messages name, where they apply, the FMU file, the instance, the FMI function, the variable, the simulation time
-and step, and carry the FMU's last log lines (``log_tail``).
+Messages name, where they apply, the FMU file (and its sha256), the instance, the FMI function, the variable,
+the simulation time and step, and carry the FMU's last log lines (``log_tail``)::
+
+    CosimError
+    ├── ConfigError            bad input: system file, scenario, sweep table, parameters (before any run starts)
+    │   └── SystemFileError    ├── StepSizeError, ConnectionSpecError
+    ├── FmuLoadError           an archive that cannot be read, checked, extracted, loaded or instantiated
+    │   ├── UnsupportedFmu     not FMI 2.0/3.0 co-simulation (or Model Exchange where integrated), no binary here
+    │   └── FmuValidationError modelDescription.xml missing, malformed or invalid (problems listed with lines)
+    ├── StateError             get/set state needed but not offered
+    ├── FmuCallError           an FMI function returned Error/Discard/Pending (or failed in ctypes)
+    │   ├── FmuStepError       doStep failed
+    │   ├── FmuFatalError      Fatal: nothing more is called on any instance of that FMU in this process
+    │   └── FmuWarningError    a Warning under ``strict``
+    ├── NonFiniteValue         NaN/inf output, caught before it reaches any input
+    ├── ValueOutOfBounds       an output outside its declared min/max (when bounds = "error")
+    └── Interrupted            SIGINT (Ctrl-C): the step finished, FMUs torn down, results flushed
+
+:func:`outcome_of` maps an exception to the run outcome recorded in ``meta.json`` and sweep records.
 """
 
 from __future__ import annotations
@@ -11,7 +28,19 @@ class CosimError(Exception):
     """Base of every error the harness raises on purpose."""
 
 
-class SystemFileError(CosimError):
+class ConfigError(CosimError, ValueError):
+    """Bad input found before (or instead of) running: the message lists every problem with where it is."""
+
+    def __init__(self, message: str, problems: list[str] | None = None):
+        self.problems = list(problems or [])
+        if self.problems and len(self.problems) > 1:
+            message = message + "\n  " + "\n  ".join(self.problems)
+        elif self.problems and self.problems[0] not in message:
+            message = f"{message}: {self.problems[0]}"
+        super().__init__(message)
+
+
+class SystemFileError(ConfigError):
     """The system description (TOML or SSP) is malformed or inconsistent; the message names file and entry."""
 
 
@@ -24,11 +53,21 @@ class ConnectionSpecError(SystemFileError):
 
 
 class FmuLoadError(CosimError):
-    """An FMU archive cannot be read, extracted or instantiated."""
+    """An FMU archive cannot be read, checked, extracted, loaded or instantiated."""
 
 
 class UnsupportedFmu(FmuLoadError):
-    """The FMU is of a kind the harness does not run (not FMI 2.0/3.0 co-simulation, or lacks a capability)."""
+    """The FMU is of a kind the harness does not run (not FMI 2.0/3.0, no binary for this platform, ...)."""
+
+
+class FmuValidationError(FmuLoadError):
+    """modelDescription.xml is missing, malformed or invalid; ``problems`` lists each with its line."""
+
+    def __init__(self, message: str, problems: list[str] | None = None):
+        self.problems = list(problems or [])
+        if self.problems:
+            message = message + "\n  " + "\n  ".join(self.problems)
+        super().__init__(message)
 
 
 class StateError(CosimError):
@@ -40,12 +79,13 @@ class FmuCallError(CosimError):
 
     def __init__(self, message: str, *, fmu: str = "", instance: str = "", function: str = "",
                  variable: str | None = None, time: float | None = None, step: float | None = None,
-                 status: str | None = None, log_tail: list[str] | None = None):
+                 status: str | None = None, log_tail: list[str] | None = None, sha256: str | None = None):
         self.fmu, self.instance, self.function, self.variable = fmu, instance, function, variable
-        self.time, self.step, self.status = time, step, status
+        self.time, self.step, self.status, self.sha256 = time, step, status, sha256
         self.log_tail = list(log_tail or [])
         parts = [message]
-        ctx = [f"instance {instance!r}" if instance else "", f"FMU {fmu}" if fmu else "",
+        ctx = [f"instance {instance!r}" if instance else "",
+               f"FMU {fmu}" + (f" (sha256 {sha256[:12]})" if sha256 else "") if fmu else "",
                f"{function}" if function else "", f"variable {variable!r}" if variable else "",
                f"t = {time:.9g} s" if time is not None else "", f"step {step:.6g} s" if step is not None else "",
                f"status {status}" if status else ""]
@@ -62,8 +102,54 @@ class FmuStepError(FmuCallError):
 
 
 class FmuFatalError(FmuCallError):
-    """The FMU returned Fatal; nothing more is called on it."""
+    """The FMU returned Fatal; nothing more is called on any instance of that FMU in this process."""
+
+
+class FmuWarningError(FmuCallError):
+    """An FMU reported a Warning while warnings are errors (``strict``)."""
 
 
 class NonFiniteValue(CosimError):
-    """An output or input became NaN or infinite; the message names component, variable and time."""
+    """An output became NaN or infinite; names component, variable, FMU and time. Raised before the value is
+    passed to any input."""
+
+    def __init__(self, message: str, *, component: str = "", variable: str = "", time: float | None = None,
+                 fmu: str = "", value: float | None = None):
+        self.component, self.variable, self.time, self.fmu, self.value = component, variable, time, fmu, value
+        super().__init__(message)
+
+
+class ValueOutOfBounds(CosimError):
+    """An output left its declared [min, max] (with ``bounds = "error"``); names the bounds."""
+
+
+class Interrupted(CosimError):
+    """The run was interrupted (SIGINT): the current step finished, FMUs were torn down, results flushed."""
+
+
+#: run outcomes and the exit code of ``eecosim run`` for each
+EXIT_CODES = {"complete": 0, "complete_with_warnings": 0, "recovered": 0, "failed": 1, "model_error": 1,
+              "non_finite": 1, "config_error": 2, "load_error": 2, "terminated_by_fmu": 3, "fatal": 4,
+              "oom": 5, "timeout": 6, "crash": 7, "interrupted": 130}
+
+
+def outcome_of(exc: BaseException | None) -> str:
+    """The outcome category of a run that ended with ``exc`` (None: 'complete')."""
+    if exc is None:
+        return "complete"
+    if isinstance(exc, (Interrupted, KeyboardInterrupt)):
+        return "interrupted"
+    if isinstance(exc, MemoryError):
+        return "oom"
+    if isinstance(exc, FmuFatalError):
+        tail = " ".join(exc.log_tail)
+        return "oom" if "MemoryError" in tail else "fatal"
+    if isinstance(exc, NonFiniteValue):
+        return "non_finite"
+    if isinstance(exc, ConfigError):
+        return "config_error"
+    if isinstance(exc, FmuLoadError):
+        return "load_error"
+    if isinstance(exc, (FmuCallError, ValueOutOfBounds, StateError)):
+        return "model_error"
+    return "failed"

@@ -57,6 +57,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
+from .errors import ConfigError
+
 POINTS_FILE = "points.jsonl"
 SWEEP_FILE = "sweep.json"
 MAX_POOL_RESTARTS = 3
@@ -64,7 +66,7 @@ TRACEBACK_LINES = 12
 BUILTIN_TASKS = {"reference": "harness.sweep:reference_task", "cosim": "harness.sweep:cosim_task"}
 
 
-class SweepError(ValueError):
+class SweepError(ConfigError):
     """A bad grid, task or output folder; the message names the grid item, task or file at fault."""
 
 
