@@ -13,7 +13,7 @@ import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from .errors import FmuLoadError
+from .errors import FmuLoadError, UnsupportedFmu
 
 MAX_UNPACKED_BYTES = 2 * 1024 ** 3
 MAX_ENTRIES = 20_000
@@ -70,3 +70,33 @@ def extract_fmu(path: str | Path, target: str | None = None) -> str:
         shutil.rmtree(d, ignore_errors=True)
         raise FmuLoadError(f"cannot extract {path}: {exc}") from None
     return d
+
+
+def read_description(path: str | Path):
+    """The FMU's model description (fmpy's ModelDescription) after the archive checks; FmuLoadError or its
+    subclasses naming the file otherwise."""
+    from fmpy import read_model_description
+
+    if not Path(path).is_dir():
+        check_archive(path)
+    try:
+        return read_model_description(str(path), validate=False)
+    except Exception as exc:
+        raise FmuLoadError(f"cannot read the modelDescription.xml of {path}: {exc}") from None
+
+
+def check_binary(path: str | Path, unzipdir: str | Path, model_identifier: str, fmi3: bool = False) -> Path:
+    """The shared library for this platform in the extracted FMU; UnsupportedFmu/FmuLoadError otherwise."""
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+    plat = platform_tuple if fmi3 else platform
+    lib = Path(unzipdir) / "binaries" / plat / (model_identifier + sharedLibraryExtension)
+    if not lib.is_file():
+        raise UnsupportedFmu(f"{path}: no binaries/{plat}/{model_identifier}{sharedLibraryExtension}")
+    return lib
+
+
+def load_error(path: str | Path, instance: str, exc: BaseException, unzipdir: str | Path | None = None) \
+        -> FmuLoadError:
+    """The FmuLoadError for a binary that failed to load (or instantiate), with the loader's message."""
+    return FmuLoadError(f"cannot load the binary of {path} (instance {instance!r}): {exc}")

@@ -218,9 +218,7 @@ class FmuSlave(Slave):
     """
 
     def __init__(self, path: str | Path, name: str, *, model_description=None, extract_dir: str | None = None):
-        from fmpy import read_model_description
-
-        from .loader import extract_fmu
+        from .loader import check_binary, extract_fmu, load_error, read_description
 
         self.name, self.source = name, str(path)
         self.log = collections.deque(maxlen=LOG_LINES)
@@ -228,10 +226,7 @@ class FmuSlave(Slave):
         self._instantiated = False
         self._t = None
         self._owned_dir = None
-        try:
-            md = model_description or read_model_description(str(path), validate=False)
-        except Exception as exc:
-            raise FmuLoadError(f"cannot read the modelDescription.xml of {path}: {exc}") from None
+        md = model_description or read_description(path)
         self.md = md
         if md.fmiVersion not in ("2.0",) and not str(md.fmiVersion).startswith("3."):
             raise UnsupportedFmu(f"{path}: FMI version {md.fmiVersion!r} is not supported "
@@ -264,10 +259,14 @@ class FmuSlave(Slave):
             self.unzipdir = extract_fmu(path, extract_dir)
             self._owned_dir = self.unzipdir
         try:
+            check_binary(path, self.unzipdir, cs.modelIdentifier, self.fmi3)
             self._open(md, cs, name)
+        except FmuLoadError:
+            self._cleanup_dir()
+            raise
         except Exception as exc:
             self._cleanup_dir()
-            raise FmuLoadError(f"cannot load the binary of {path} (instance {name!r}): {exc}") from None
+            raise load_error(path, name, exc, self.unzipdir) from None
 
     def _interface(self, md, path):
         """The modelDescription's interface this slave runs (co-simulation); UnsupportedFmu otherwise."""
@@ -506,12 +505,9 @@ class FmuSlave(Slave):
 def make_slave(path: str | Path, name: str) -> Slave:
     """The slave for the FMU at ``path``: :class:`FmuSlave` for co-simulation FMUs (FMI 2.0/3.0), else
     :class:`harness.me.MeSlave` for FMI 2.0 Model Exchange FMUs (the harness integrates them)."""
-    from fmpy import read_model_description
+    from .loader import read_description
 
-    try:
-        md = read_model_description(str(path), validate=False)
-    except Exception as exc:
-        raise FmuLoadError(f"cannot read the modelDescription.xml of {path}: {exc}") from None
+    md = read_description(path)
     if md.coSimulation is None and md.modelExchange is not None:
         from .me import MeSlave
 
