@@ -12,6 +12,9 @@ same :class:`System` object. TOML layout::
     order = ["ee", "robot"]     # optional: Gauss-Seidel order (default: from the connection graph)
     extrapolation = 0           # default input extrapolation order of every connection (0 or 1)
     coupling = "sampled"        # default force exchange: "sampled" or "averaged" (use <output>_avg)
+    strict = false              # true: an FMU Warning fails the run
+    bounds = "warn"             # an output outside its declared min/max: "ignore", "warn" or "error"
+    max_retries = 0             # a Discard (not terminated) is retried from saved states with half steps
 
     [system.adaptive]           # optional: redo steps in which a watched signal switches
     watch = ["ee.sensor", "ee.F_contact"]
@@ -152,6 +155,9 @@ class System:
     record_variables: list[str] | None = None
     record_interval: float | None = None
     source: str | None = None
+    strict: bool = False             # an FMU Warning fails the run (FmuWarningError)
+    bounds: str = "warn"             # an output outside its declared min/max: "ignore" | "warn" | "error"
+    max_retries: int = 0             # Discard without Terminated: roll back and halve the step, at most this often
 
     def component(self, name: str) -> Component:
         for c in self.components:
@@ -178,6 +184,12 @@ class System:
             raise SystemFileError(f"{w}coupling must be one of {COUPLINGS}, got {self.coupling!r}")
         if self.extrapolation not in (0, 1):
             raise SystemFileError(f"{w}extrapolation must be 0 or 1, got {self.extrapolation!r}")
+        if not isinstance(self.strict, bool):
+            raise SystemFileError(f"{w}strict must be true or false, got {self.strict!r}")
+        if self.bounds not in ("ignore", "warn", "error"):
+            raise SystemFileError(f"{w}bounds must be 'ignore', 'warn' or 'error', got {self.bounds!r}")
+        if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) or self.max_retries < 0:
+            raise SystemFileError(f"{w}max_retries must be a whole number >= 0, got {self.max_retries!r}")
         for c in self.connections:
             self.component(c.src), self.component(c.dst)
             if c.coupling is not None and c.coupling not in COUPLINGS:
@@ -308,7 +320,7 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
     if not isinstance(s, dict):
         raise SystemFileError(f"{where}missing [system] table")
     check_keys(s, {"name", "step", "stop_time", "start_time", "algorithm", "order", "extrapolation", "coupling",
-                   "adaptive"}, "[system]")
+                   "adaptive", "strict", "bounds", "max_retries"}, "[system]")
     for key in ("step", "stop_time"):
         if key not in s:
             raise SystemFileError(f"{where}[system] needs {key!r}")
@@ -337,7 +349,9 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
                     start_time=s.get("start_time", 0.0), algorithm=s.get("algorithm", "jacobi"),
                     order=s.get("order"), extrapolation=s.get("extrapolation", 0),
                     coupling=s.get("coupling", "sampled"), adaptive=adaptive,
-                    record_variables=rec.get("variables"), record_interval=rec.get("interval"), source=source)
+                    record_variables=rec.get("variables"), record_interval=rec.get("interval"), source=source,
+                    strict=s.get("strict", False), bounds=s.get("bounds", "warn"),
+                    max_retries=s.get("max_retries", 0))
     system.validate()
     return system
 
@@ -388,6 +402,12 @@ def dump_toml(system: System) -> str:
              f"coupling = {_toml_value(system.coupling)}"]
     if system.order:
         lines.append(f"order = {_toml_value(system.order)}")
+    if system.strict:
+        lines.append("strict = true")
+    if system.bounds != "warn":
+        lines.append(f"bounds = {_toml_value(system.bounds)}")
+    if system.max_retries:
+        lines.append(f"max_retries = {system.max_retries!r}")
     if system.adaptive:
         a = system.adaptive
         lines += ["", "[system.adaptive]", f"watch = {_toml_value(a.watch)}", f"tolerance = {a.tolerance!r}",
