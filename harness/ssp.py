@@ -36,7 +36,8 @@ SSP without the annotation loads with the defaults of :class:`System` as long as
 
 Archives are checked before anything is extracted and refused, not sanitised, when an entry has an absolute path,
 a ``..`` component, is a symbolic link or other special file, is encrypted, or duplicates another entry's name
-(also after case folding); limits on size and compression ratio guard against zip bombs. They are extracted to a
+(also after case folding); limits on size and compression ratio guard against zip bombs. These are the checks
+:mod:`harness.loader` applies to FMUs (one implementation, :func:`harness.loader.check_zip`). They are extracted to a
 private folder (mode 0700) under the system temporary directory, one sub-folder per archive content, removed when
 the process exits (or into ``extract_dir``, kept).
 
@@ -54,11 +55,10 @@ import math
 import os
 import re
 import shutil
-import stat
 import tempfile
 import threading
 import zipfile
-from pathlib import Path, PurePosixPath, PureWindowsPath
+from pathlib import Path
 from typing import Any
 from urllib.parse import quote, unquote, urlsplit
 from urllib.request import url2pathname
@@ -66,6 +66,7 @@ from urllib.request import url2pathname
 from lxml import etree
 
 from .errors import ConnectionSpecError, SystemFileError
+from .loader import check_zip, safe_extract
 from .system import Adaptive, Component, Connection, System
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -78,10 +79,6 @@ SSD_ENTRY = "SystemStructure.ssd"
 FMU_MIME = "application/x-fmu-sharedlibrary"
 SSV_MIME = "application/x-ssp-parameter-set"
 NSMAP = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ec": EECOSIM_NS}
-
-MAX_UNPACKED_BYTES = 4 * 1024 ** 3   # refuse archives that unpack to more than this many bytes
-MAX_ENTRIES = 50_000
-MAX_RATIO = 1000                     # refuse entries (> 1 MiB) compressed more than this : 1
 
 CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter", "inout")
 _TYPE_TO_SSC = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer", "Int8": "Integer",
@@ -102,55 +99,14 @@ def _q(ns: str, tag: str) -> str:
 # ----------------------------------------------------------------------------------------------- archive handling
 
 def check_ssp_archive(path: str | Path) -> list[zipfile.ZipInfo]:
-    """The entries of the ``.ssp`` zip at ``path`` after every safety check.
+    """The entries of the ``.ssp`` zip at ``path`` after every safety check (:func:`harness.loader.check_zip`,
+    the same checks and limits as for FMUs).
 
     Raises SystemFileError naming the archive and the offending entry for absolute paths, ``..`` components,
-    symbolic links and other special files, encrypted entries, duplicate names (compared after dropping ``.``
-    components and case folding), zip bombs, and for a file that is not a zip at all.
+    backslashes, symbolic links and other special files, encrypted entries, duplicate names (compared after
+    dropping ``.`` components and case folding), zip bombs, and for a file that is not a zip at all.
     """
-    path = Path(path)
-    try:
-        zf = zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, OSError) as exc:
-        raise SystemFileError(f"{path}: not a valid SSP archive (zip): {exc}") from None
-    with zf:
-        infos = zf.infolist()
-    if len(infos) > MAX_ENTRIES:
-        raise SystemFileError(f"{path}: {len(infos)} entries, more than the {MAX_ENTRIES} allowed; refused")
-    seen: dict[str, str] = {}
-    total = 0
-    for info in infos:
-        name = info.filename
-        where = f"{path}: entry {name!r}"
-        if not name:
-            raise SystemFileError(f"{where} has an empty name; refused")
-        if (name.startswith(("/", "\\")) or PurePosixPath(name).is_absolute()
-                or PureWindowsPath(name).is_absolute() or PureWindowsPath(name).drive):
-            raise SystemFileError(f"{where} has an absolute path; refused")
-        parts = re.split(r"[/\\]", name)
-        if ".." in parts:
-            raise SystemFileError(f"{where} has a '..' component (leaves the archive folder); refused")
-        mode = info.external_attr >> 16
-        if stat.S_ISLNK(mode):
-            raise SystemFileError(f"{where} is a symbolic link; refused")
-        if stat.S_IFMT(mode) and not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
-            raise SystemFileError(f"{where} is a special file (mode {oct(mode)}); refused")
-        if info.flag_bits & 0x1:
-            raise SystemFileError(f"{where} is encrypted; refused")
-        key = "/".join(p for p in parts if p not in ("", ".")).casefold()
-        if key in seen:
-            other = seen[key]
-            also = "" if other == name else f" (same as entry {other!r})"
-            raise SystemFileError(f"{where} is a duplicate entry name{also}; refused")
-        seen[key] = name
-        total += info.file_size
-        if info.file_size > 1 << 20 and info.file_size > MAX_RATIO * max(info.compress_size, 1):
-            raise SystemFileError(f"{where} expands {info.file_size / max(info.compress_size, 1):.0f}:1 "
-                                  f"(zip bomb?); refused")
-    if total > MAX_UNPACKED_BYTES:
-        raise SystemFileError(f"{path}: unpacks to {total} bytes, more than the {MAX_UNPACKED_BYTES} allowed; "
-                              f"refused")
-    return infos
+    return check_zip(path, what="SSP", error=SystemFileError)
 
 
 _ROOT_LOCK = threading.Lock()
@@ -190,24 +146,7 @@ def extract_ssp(path: str | Path, extract_dir: str | Path | None = None) -> Path
         return dest
     staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=root))
     try:
-        base = staging.resolve()
-        with zipfile.ZipFile(path) as zf:
-            for info in infos:
-                parts = [p for p in re.split(r"[/\\]", info.filename) if p not in ("", ".")]
-                if not parts:
-                    continue
-                target = staging.joinpath(*parts)
-                if os.path.commonpath([base, target.resolve()]) != str(base):  # defence in depth
-                    raise SystemFileError(f"{path}: entry {info.filename!r} leaves the extraction folder; refused")
-                if info.is_dir():
-                    target.mkdir(parents=True, exist_ok=True)
-                    continue
-                target.parent.mkdir(parents=True, exist_ok=True)
-                try:
-                    with zf.open(info) as src, open(target, "xb") as dst:
-                        shutil.copyfileobj(src, dst, 1 << 20)
-                except (zipfile.BadZipFile, RuntimeError, OSError, EOFError) as exc:
-                    raise SystemFileError(f"{path}: entry {info.filename!r} cannot be extracted: {exc}") from None
+        safe_extract(path, infos, staging, error=SystemFileError)
         try:
             os.rename(staging, dest)
         except OSError:
