@@ -37,6 +37,23 @@ same :class:`System` object. TOML layout::
         { from = "ee.F_robot", to = "vendor.load_kN", negate = true },   # transforms, see below
     ]
 
+Scenario events (``[[events]]`` tables, or an ``events = [...]`` list before the first table) set inputs and
+tunable parameters during the run::
+
+    [[events]]
+    time = 0.5                  # [s]; start_time <= time < stop_time
+    set = { "ee.m_t" = 0.75, "robot.V_c" = 0.1 }   # quoted "comp.var" keys
+
+An event is applied at the first communication point at or after its time (of the base step, or of the
+component's own step): one between points is accepted with a warning naming the time it applies at
+(:meth:`System.scenario_warnings`). An event at or after the stop time, before the start, with an unknown key,
+on a connected input, or setting the same variable twice at one time is an error; every problem of the file is
+reported at once. :meth:`System.scenario_player` returns the :class:`harness.manipulators.ScenarioPlayer` that
+plays them; :mod:`harness.preflight` checks their variables, kinds and causalities against the FMUs.
+
+Parameter and event values must be finite numbers, Booleans or strings (for String variables); NaN, inf, a
+quoted number (``"0.5"``) or a table/array are refused at load, all of them at once.
+
 Connection transforms (for vendor FMUs with other names, units or signs): the value a receiver gets is
 ``sign * gain * convert(value) + offset``, where ``convert`` is the unit conversion from the declared unit of the
 source variable to that of the receiving one (read from each modelDescription; e.g. m -> mm multiplies by 1000,
@@ -55,13 +72,14 @@ Durations are given in seconds and kept as integer nanosecond ticks (:data:`TICK
 
 from __future__ import annotations
 
+import difflib
 import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ConnectionSpecError, StepSizeError, SystemFileError
+from .errors import ConfigError, ConnectionSpecError, StepSizeError, SystemFileError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -91,6 +109,54 @@ def divisors_hint(total: int, near: int, count: int = 4) -> str:
             found.append(d)
     found.sort(key=lambda d: abs(d - near))
     return ", ".join(f"{d / TICKS_PER_SECOND:.9g} s" for d in found[:count]) or "none nearby"
+
+
+def suggest(name: str, candidates, what: str = "") -> str:
+    """'; did you mean 'x'?' for the closest of ``candidates`` to ``name`` (difflib), or ''."""
+    candidates = [str(c) for c in candidates]
+    exact = [c for c in candidates if c.lower() == str(name).lower()]
+    close = exact or difflib.get_close_matches(str(name), candidates, n=3, cutoff=0.6)
+    if not close:
+        return ""
+    return f"; did you mean {' or '.join(repr(c) for c in close)}{' ' + what if what else ''}?"
+
+
+def value_problem(value: Any) -> str | None:
+    """Why ``value`` cannot be a parameter or event value (before the variable's kind is known), or None.
+
+    Finite numbers, Booleans and strings pass (a string may set a String variable; :mod:`harness.preflight`
+    checks the kind). NaN, inf, strings that spell a number ("0.5", "nan") and tables/arrays/dates do not."""
+    if isinstance(value, bool) or isinstance(value, int):
+        return None
+    if isinstance(value, float):
+        return None if math.isfinite(value) else f"{value!r} is not a finite number"
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return None
+        return (f"{value!r} is a string that spells a number; write it without quotes" if math.isfinite(number)
+                else f"{value!r} is not a finite number")
+    return f"{value!r} ({type(value).__name__}) is not a number, Boolean or string"
+
+
+def raise_problems(problems: list[tuple[type, str]], where: str = "", what: str = "the system") -> None:
+    """Raise one ConfigError listing every (error class, message) of ``problems`` (nothing when empty).
+
+    The class raised is the most specific one every problem shares (e.g. StepSizeError when all are step
+    problems, SystemFileError for a mix of file problems, ConfigError otherwise)."""
+    if not problems:
+        return
+    common = problems[0][0]
+    for cls, _ in problems[1:]:
+        while not issubclass(cls, common):
+            common = common.__mro__[1]
+    if not issubclass(common, ConfigError):
+        common = ConfigError
+    messages = [m for _, m in problems]
+    if len(messages) == 1:
+        raise common(f"{where}{messages[0]}", messages)
+    raise common(f"{where}{len(messages)} problems in {what}", messages)
 
 
 @dataclass
@@ -138,6 +204,14 @@ class Adaptive:
 
 
 @dataclass
+class Event:
+    """A scenario event: at ``time`` [s] set each "comp.var" of ``set`` to its value."""
+
+    time: float
+    set: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
 class System:
     """A complete co-simulation set-up. ``source`` is the file it came from (for messages and relative paths)."""
 
@@ -158,91 +232,263 @@ class System:
     strict: bool = False             # an FMU Warning fails the run (FmuWarningError)
     bounds: str = "warn"             # an output outside its declared min/max: "ignore" | "warn" | "error"
     max_retries: int = 0             # Discard without Terminated: roll back and halve the step, at most this often
+    events: list[Event] = field(default_factory=list)   # scenario events, played by scenario_player()
 
     def component(self, name: str) -> Component:
         for c in self.components:
             if c.name == name:
                 return c
-        raise ConnectionSpecError(f"{self._where()}no component named {name!r} "
-                                  f"(components: {', '.join(c.name for c in self.components)})")
+        names = [c.name for c in self.components]
+        raise ConnectionSpecError(f"{self._where()}no component named {name!r}{suggest(name, names)} "
+                                  f"(components: {', '.join(names)})")
 
     def _where(self) -> str:
         return f"{self.source}: " if self.source else ""
 
     def validate(self) -> None:
-        """Check names, options and that every duration divides evenly; raises SystemFileError / StepSizeError."""
-        w = self._where()
+        """Check names, options, values, events and that every duration divides evenly; raises one
+        SystemFileError / StepSizeError / ConnectionSpecError (or ConfigError) listing every problem."""
+        raise_problems(self.problems(), self._where())
+
+    def parameter_problems(self) -> list[tuple[type, str]]:
+        """Parameter values that no variable can take (NaN, inf, quoted numbers, tables), one entry each.
+
+        Checked when a TOML file is read (:func:`system_from_dict`) and by :mod:`harness.preflight`; not by
+        :meth:`validate`, because an SSP parameter set may hold +-inf (SSV allows it) and is only refused when
+        it is about to be run."""
+        return [(SystemFileError, f"component {comp.name}: parameter {key} = {why}")
+                for comp in self.components for key, value in comp.parameters.items()
+                if (why := value_problem(value))]
+
+    def problems(self) -> list[tuple[type, str]]:
+        """Every problem :meth:`validate` reports, as (error class, message) pairs (messages without the file)."""
+        p: list[tuple[type, str]] = []
+
+        def bad(cls, msg):
+            p.append((cls, msg))
+
         names = [c.name for c in self.components]
+
+        def no_comp(name, where):
+            if name not in names:
+                bad(ConnectionSpecError, f"{where}no component named {name!r}{suggest(name, names)} "
+                                         f"(components: {', '.join(names)})")
+                return True
+            return False
+
         if not names:
-            raise SystemFileError(f"{w}the system has no components")
+            bad(SystemFileError, "the system has no components")
         dup = {n for n in names if names.count(n) > 1}
         if dup:
-            raise SystemFileError(f"{w}duplicate component names: {', '.join(sorted(dup))}")
+            bad(SystemFileError, f"duplicate component names: {', '.join(sorted(dup))}")
         if self.algorithm not in ALGORITHMS:
-            raise SystemFileError(f"{w}algorithm must be one of {ALGORITHMS}, got {self.algorithm!r}")
+            bad(SystemFileError, f"algorithm must be one of {ALGORITHMS}, got {self.algorithm!r}"
+                                 f"{suggest(self.algorithm, ALGORITHMS)}")
         if self.coupling not in COUPLINGS:
-            raise SystemFileError(f"{w}coupling must be one of {COUPLINGS}, got {self.coupling!r}")
-        if self.extrapolation not in (0, 1):
-            raise SystemFileError(f"{w}extrapolation must be 0 or 1, got {self.extrapolation!r}")
+            bad(SystemFileError, f"coupling must be one of {COUPLINGS}, got {self.coupling!r}")
+        if isinstance(self.extrapolation, bool) or self.extrapolation not in (0, 1):
+            bad(SystemFileError, f"extrapolation must be 0 or 1, got {self.extrapolation!r}")
         if not isinstance(self.strict, bool):
-            raise SystemFileError(f"{w}strict must be true or false, got {self.strict!r}")
+            bad(SystemFileError, f"strict must be true or false, got {self.strict!r}")
         if self.bounds not in ("ignore", "warn", "error"):
-            raise SystemFileError(f"{w}bounds must be 'ignore', 'warn' or 'error', got {self.bounds!r}")
+            bad(SystemFileError, f"bounds must be 'ignore', 'warn' or 'error', got {self.bounds!r}")
         if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) or self.max_retries < 0:
-            raise SystemFileError(f"{w}max_retries must be a whole number >= 0, got {self.max_retries!r}")
+            bad(SystemFileError, f"max_retries must be a whole number >= 0, got {self.max_retries!r}")
         for c in self.connections:
-            self.component(c.src), self.component(c.dst)
+            no_comp(c.src, f"connection {c}: ")
+            no_comp(c.dst, f"connection {c}: ")
             if c.coupling is not None and c.coupling not in COUPLINGS:
-                raise SystemFileError(f"{w}connection {c}: coupling must be one of {COUPLINGS}, got {c.coupling!r}")
-            if c.extrapolation is not None and c.extrapolation not in (0, 1):
-                raise SystemFileError(f"{w}connection {c}: extrapolation must be 0 or 1, got {c.extrapolation!r}")
+                bad(SystemFileError, f"connection {c}: coupling must be one of {COUPLINGS}, got {c.coupling!r}")
+            if c.extrapolation is not None and (isinstance(c.extrapolation, bool) or c.extrapolation not in (0, 1)):
+                bad(SystemFileError, f"connection {c}: extrapolation must be 0 or 1, got {c.extrapolation!r}")
             for key in ("gain", "offset"):
                 v = getattr(c, key)
                 if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
-                    raise SystemFileError(f"{w}connection {c}: {key} must be a finite number, got {v!r}")
+                    bad(SystemFileError, f"connection {c}: {key} must be a finite number, got {v!r}")
             if c.gain == 0:
-                raise SystemFileError(f"{w}connection {c}: gain = 0 would cut the connection")
+                bad(SystemFileError, f"connection {c}: gain = 0 would cut the connection")
             for key in ("negate", "convert_units"):
                 v = getattr(c, key)
                 if v is not None and not isinstance(v, bool):
-                    raise SystemFileError(f"{w}connection {c}: {key} must be true or false, got {v!r}")
+                    bad(SystemFileError, f"connection {c}: {key} must be true or false, got {v!r}")
+            if c.derivative is not None:
+                comp, dot, var = str(c.derivative).partition(".")
+                if not dot or not var:
+                    bad(ConnectionSpecError, f"connection {c}: derivative must be 'component.variable', "
+                                             f"got {c.derivative!r}")
+                else:
+                    no_comp(comp, f"connection {c}: derivative {c.derivative}: ")
         dst = [(c.dst, c.dst_var) for c in self.connections]
         twice = {f"{a}.{b}" for a, b in dst if dst.count((a, b)) > 1}
         if twice:
-            raise ConnectionSpecError(f"{w}inputs connected more than once: {', '.join(sorted(twice))}")
+            bad(ConnectionSpecError, f"inputs connected more than once: {', '.join(sorted(twice))}")
         if self.order is not None:
-            if sorted(self.order) != sorted(names):
-                raise SystemFileError(f"{w}order {self.order} must list every component once: {names}")
-        base = self.base_ticks()
-        total = self.stop_ticks() - self.start_ticks()
-        if total <= 0:
-            raise StepSizeError(f"{w}stop_time {self.stop_time!r} s must be after start_time {self.start_time!r} s")
-        if total % base:
-            raise StepSizeError(
-                f"{w}step {self.step!r} s does not divide the simulated time {total / TICKS_PER_SECOND!r} s "
+            if not isinstance(self.order, (list, tuple)) or sorted(map(str, self.order)) != sorted(names):
+                bad(SystemFileError, f"order {self.order} must list every component once: {names}")
+        for ref in self.record_variables or []:
+            comp, dot, var = str(ref).partition(".")
+            if not dot or not var:
+                bad(SystemFileError, f"record entry {ref!r} must be 'component.variable' or 'component.*'")
+            else:
+                no_comp(comp, f"record entry {ref}: ")
+        if self.adaptive is not None:
+            for ref in self.adaptive.watch:
+                comp, dot, var = str(ref).partition(".")
+                if not dot or not var:
+                    bad(SystemFileError, f"adaptive watch entry {ref!r} must be 'component.variable'")
+                else:
+                    no_comp(comp, f"adaptive watch entry {ref}: ")
+
+        # durations: every one a finite whole number of ticks, > 0 where it is a step, on the base grid
+        def ticks(seconds, what, positive=False):
+            try:
+                k = to_ticks(seconds, what)
+            except StepSizeError as exc:
+                bad(StepSizeError, str(exc))
+                return None
+            if positive and k <= 0:
+                bad(StepSizeError, f"{what} must be > 0 s, got {seconds!r}")
+                return None
+            return k
+
+        base = ticks(self.step, "step", positive=True)
+        start, stop = ticks(self.start_time, "start_time"), ticks(self.stop_time, "stop_time")
+        total = None
+        if start is not None and stop is not None:
+            total = stop - start
+            if total <= 0:
+                bad(StepSizeError, f"stop_time {self.stop_time!r} s must be after start_time {self.start_time!r} s")
+                total = None
+        if base is not None and total is not None and total % base:
+            bad(StepSizeError,
+                f"step {self.step!r} s does not divide the simulated time {total / TICKS_PER_SECOND!r} s "
                 f"(stop_time - start_time); steps that would: {divisors_hint(total, base)}")
         for c in self.components:
             if c.step is not None:
-                k = to_ticks(c.step, f"component {c.name} step")
-                if k <= 0 or k % base:
-                    raise StepSizeError(
-                        f"{w}component {c.name}: step {c.step!r} s is not a whole multiple of the base step "
+                k = ticks(c.step, f"component {c.name} step", positive=True)
+                if k is None or base is None:
+                    continue
+                if k % base:
+                    bad(StepSizeError,
+                        f"component {c.name}: step {c.step!r} s is not a whole multiple of the base step "
                         f"{self.step!r} s; multiples that would: {(k // base or 1) * base / TICKS_PER_SECOND:.9g} s, "
                         f"{(k // base + 1) * base / TICKS_PER_SECOND:.9g} s")
-                if total % k:
-                    raise StepSizeError(f"{w}component {c.name}: step {c.step!r} s does not divide the simulated "
-                                        f"time {total / TICKS_PER_SECOND!r} s; steps that would: "
-                                        f"{divisors_hint(total, k)}")
+                elif total is not None and total % k:
+                    bad(StepSizeError, f"component {c.name}: step {c.step!r} s does not divide the simulated "
+                                       f"time {total / TICKS_PER_SECOND!r} s; steps that would: "
+                                       f"{divisors_hint(total, k)}")
         if self.record_interval is not None:
-            k = to_ticks(self.record_interval, "record interval")
-            if k <= 0 or k % base:
-                raise StepSizeError(f"{w}record interval {self.record_interval!r} s is not a whole multiple of the "
-                                    f"base step {self.step!r} s")
+            k = ticks(self.record_interval, "record interval", positive=True)
+            if k is not None and base is not None and k % base:
+                bad(StepSizeError, f"record interval {self.record_interval!r} s is not a whole multiple of the "
+                                   f"base step {self.step!r} s")
         if self.adaptive is not None:
             if not self.adaptive.watch:
-                raise SystemFileError(f"{w}adaptive stepping needs at least one watched signal")
-            for name in (self.adaptive.tolerance, self.adaptive.min_step):
-                to_ticks(name, "adaptive tolerance/min_step")
+                bad(SystemFileError, "adaptive stepping needs at least one watched signal")
+            ticks(self.adaptive.tolerance, "adaptive tolerance", positive=True)
+            ticks(self.adaptive.min_step, "adaptive min_step", positive=True)
+        p += self._event_problems(base, start, stop)
+        return p
+
+    # ------------------------------------------------------------------ scenario events
+    def _event_grid(self, comp: str, base: int | None) -> int | None:
+        """The step [ticks] at whose points an event on ``comp`` takes effect (its own step, else the base)."""
+        c = next((c for c in self.components if c.name == comp), None)
+        if c is not None and c.step is not None:
+            try:
+                return to_ticks(c.step, "step")
+            except StepSizeError:
+                return None
+        return base
+
+    def _event_problems(self, base, start, stop) -> list[tuple[type, str]]:
+        p = []
+        names = [c.name for c in self.components]
+        connected = {f"{c.dst}.{c.dst_var}" for c in self.connections}
+        seen: dict[tuple[int, str], int] = {}
+        for i, ev in enumerate(self.events):
+            label = f"event {i + 1} (time = {ev.time!r} s)"
+            try:
+                tick = to_ticks(ev.time, f"{label}: time")
+            except StepSizeError as exc:
+                p.append((SystemFileError, str(exc)))
+                tick = None
+            if tick is not None and start is not None and tick < start:
+                p.append((SystemFileError, f"{label}: before start_time {self.start_time!r} s"))
+                tick = None
+            if not ev.set:
+                p.append((SystemFileError, f"{label}: sets nothing (give set = {{ \"comp.var\" = value }})"))
+            for ref, value in ev.set.items():
+                comp, dot, var = str(ref).partition(".")
+                if not dot or not comp or not var:
+                    p.append((SystemFileError, f"{label}: {ref!r} must be 'component.variable'"))
+                    continue
+                if comp not in names:
+                    p.append((ConnectionSpecError, f"{label}: {ref}: no component named {comp!r}"
+                                                   f"{suggest(comp, names)} (components: {', '.join(names)})"))
+                why = value_problem(value)
+                if why:
+                    p.append((SystemFileError, f"{label}: {ref} = {why}"))
+                if ref in connected:
+                    p.append((ConnectionSpecError, f"{label}: {ref} is a connected input; the connection would "
+                                                   f"overwrite the value at the next step (events set unconnected "
+                                                   f"inputs and tunable parameters)"))
+                if tick is None or stop is None:
+                    continue
+                grid = self._event_grid(comp, base)
+                if grid and start is not None:
+                    applies = start + -(-(tick - start) // grid) * grid
+                    if applies >= stop:
+                        stop_s = f"the stop time {self.stop_time!r} s"
+                        when = (f"is after {stop_s}" if tick > stop else f"is at {stop_s}, after the last step"
+                                if tick == stop else f"applies at the next communication point, "
+                                f"{applies / TICKS_PER_SECOND:.9g} s = {stop_s}, after the last step")
+                        p.append((SystemFileError, f"{label}: {ref} = {value!r} {when}; it would never take effect"))
+                if (tick, ref) in seen:
+                    p.append((SystemFileError, f"{label}: {ref} is also set by event {seen[tick, ref] + 1} at the "
+                                               f"same time; which value wins would be arbitrary"))
+                seen[tick, ref] = i
+        return p
+
+    def scenario_warnings(self) -> list[str]:
+        """One line per event that falls between communication points: when it takes effect instead."""
+        out = []
+        try:
+            base, start, stop = self.base_ticks(), self.start_ticks(), self.stop_ticks()
+        except StepSizeError:
+            return out
+        last: dict[tuple[int, str], tuple[int, float]] = {}
+        for i, ev in enumerate(self.events):
+            try:
+                tick = to_ticks(ev.time, "event time")
+            except StepSizeError:
+                continue
+            by_time: dict[int, list[str]] = {}
+            for ref, value in ev.set.items():
+                comp = str(ref).partition(".")[0]
+                grid = self._event_grid(comp, base)
+                if not grid or tick < start:
+                    continue
+                applies = start + -(-(tick - start) // grid) * grid
+                if applies >= stop:
+                    continue
+                if applies != tick:
+                    by_time.setdefault(applies, []).append(f"{ref} = {value!r}")
+                key = (applies, ref)
+                if key in last and last[key][0] != tick:
+                    out.append(f"events at {last[key][1]:.9g} s and {tick / TICKS_PER_SECOND:.9g} s both set {ref} "
+                               f"at {applies / TICKS_PER_SECOND:.9g} s; the later one ({value!r}) is used")
+                last[key] = (tick, tick / TICKS_PER_SECOND)
+            for applies, what in by_time.items():
+                out.append(f"event at {tick / TICKS_PER_SECOND:.9g} s applies at {applies / TICKS_PER_SECOND:.9g} s, "
+                           f"the next communication point ({', '.join(what)})")
+        return out
+
+    def scenario_player(self):
+        """The :class:`harness.manipulators.ScenarioPlayer` that plays this system's events (maybe none)."""
+        from .manipulators import ScenarioPlayer
+
+        return ScenarioPlayer([(ev.time, ref, value) for ev in self.events for ref, value in ev.set.items()])
 
     def base_ticks(self) -> int:
         k = to_ticks(self.step, "step")
@@ -305,17 +551,68 @@ def parse_connection(item: Any, where: str) -> Connection:
     raise ConnectionSpecError(f"{where}connection must be a string or a table, got {item!r}")
 
 
+def _flatten(table: dict, prefix: str = "") -> dict:
+    """{"a": {"b": 1}} -> {"a.b": 1}: TOML reads an unquoted dotted key (``a.b = 1``) as nested tables."""
+    out = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+EVENT_KEYS = ("time", "set")
+
+
+def parse_events(items: Any, problems: list[tuple[type, str]]) -> list[Event]:
+    """Events from the ``events`` array of tables; problems (unknown keys, missing entries) are appended."""
+    if items is None:
+        return []
+    if isinstance(items, dict):
+        items = [items]
+    if not isinstance(items, list):
+        problems.append((SystemFileError, f"events must be an array of tables ([[events]]), got {items!r}"))
+        return []
+    out = []
+    for i, item in enumerate(items):
+        label = f"event {i + 1}"
+        if not isinstance(item, dict):
+            problems.append((SystemFileError, f"{label}: must be a table {{ time = ..., set = {{ ... }} }}, "
+                                              f"got {item!r}"))
+            continue
+        if "time" in item:
+            label += f" (time = {item['time']!r} s)"
+        for key in sorted(set(item) - set(EVENT_KEYS)):
+            problems.append((SystemFileError, f"{label}: unknown key {key!r}{suggest(key, EVENT_KEYS)} "
+                                              f"(allowed: {', '.join(EVENT_KEYS)})"))
+        sets = item.get("set", {})
+        if not isinstance(sets, dict):
+            problems.append((SystemFileError, f"{label}: set must be a table {{ \"comp.var\" = value }}, "
+                                              f"got {sets!r}"))
+            sets = {}
+        if "time" not in item:
+            problems.append((SystemFileError, f"{label}: needs 'time' [s]"))
+            continue
+        out.append(Event(item["time"], _flatten(sets)))
+    return out
+
+
 def system_from_dict(data: dict, source: str | None = None) -> System:
-    """Build and validate a System from the parsed TOML structure."""
+    """Build and validate a System from the parsed TOML structure; one SystemFileError (or subclass) lists
+    every problem found."""
     where = f"{source}: " if source else ""
+    problems: list[tuple[type, str]] = []
 
     def check_keys(d: dict, allowed: set, what: str):
         extra = set(d) - allowed
         if extra:
-            raise SystemFileError(f"{where}unknown keys in {what}: {', '.join(sorted(extra))} "
-                                  f"(allowed: {', '.join(sorted(allowed))})")
+            hints = "".join(suggest(k, allowed, f"for {k!r}") for k in sorted(extra))
+            problems.append((SystemFileError, f"unknown keys in {what}: {', '.join(sorted(extra))} "
+                                              f"(allowed: {', '.join(sorted(allowed))}){hints}"))
 
-    check_keys(data, {"system", "components", "connections", "record"}, "the file")
+    check_keys(data, {"system", "components", "connections", "record", "events"}, "the file")
     s = data.get("system")
     if not isinstance(s, dict):
         raise SystemFileError(f"{where}missing [system] table")
@@ -323,27 +620,40 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
                    "adaptive", "strict", "bounds", "max_retries"}, "[system]")
     for key in ("step", "stop_time"):
         if key not in s:
-            raise SystemFileError(f"{where}[system] needs {key!r}")
+            raise_problems(problems + [(SystemFileError, f"[system] needs {key!r}")], where, "the system file")
     comps = []
     for name, cd in (data.get("components") or {}).items():
         if not isinstance(cd, dict) or "fmu" not in cd:
-            raise SystemFileError(f"{where}[components.{name}] needs an 'fmu' entry")
+            problems.append((SystemFileError, f"[components.{name}] needs an 'fmu' entry"))
+            continue
         check_keys(cd, {"fmu", "parameters", "step", "signals"}, f"[components.{name}]")
         signals = cd.get("signals") or {}
         if not isinstance(signals, dict) or not all(isinstance(v, str) for v in signals.values()):
-            raise SystemFileError(f"{where}[components.{name}] signals must be a table of variable names, "
-                                  f"got {signals!r}")
-        comps.append(Component(name, str(cd["fmu"]), dict(cd.get("parameters") or {}), cd.get("step"),
-                               dict(signals)))
-    conns = [parse_connection(c, where) for c in (data.get("connections") or [])]
+            problems.append((SystemFileError, f"[components.{name}] signals must be a table of variable names, "
+                                              f"got {signals!r}"))
+            signals = {}
+        params = cd.get("parameters") or {}
+        if not isinstance(params, dict):
+            problems.append((SystemFileError, f"[components.{name}] parameters must be a table, got {params!r}"))
+            params = {}
+        comps.append(Component(name, str(cd["fmu"]), _flatten(params), cd.get("step"), dict(signals)))
+    conns = []
+    for item in data.get("connections") or []:
+        try:
+            conns.append(parse_connection(item, ""))
+        except ConnectionSpecError as exc:
+            problems.append((ConnectionSpecError, str(exc)))
     adaptive = None
     if "adaptive" in s:
         a = s["adaptive"]
-        check_keys(a, {"watch", "tolerance", "min_step"}, "[system.adaptive]")
-        adaptive = Adaptive(list(a.get("watch") or []), float(a.get("tolerance", 1e-6)),
-                            float(a.get("min_step", 1e-6)))
+        if not isinstance(a, dict):
+            problems.append((SystemFileError, f"[system.adaptive] must be a table, got {a!r}"))
+        else:
+            check_keys(a, {"watch", "tolerance", "min_step"}, "[system.adaptive]")
+            adaptive = Adaptive(list(a.get("watch") or []), a.get("tolerance", 1e-6), a.get("min_step", 1e-6))
     rec = data.get("record") or {}
     check_keys(rec, {"variables", "interval"}, "[record]")
+    events = parse_events(data.get("events"), problems)
     system = System(name=str(s.get("name", Path(source).stem if source else "system")), components=comps,
                     connections=conns, step=s["step"], stop_time=s["stop_time"],
                     start_time=s.get("start_time", 0.0), algorithm=s.get("algorithm", "jacobi"),
@@ -351,8 +661,8 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
                     coupling=s.get("coupling", "sampled"), adaptive=adaptive,
                     record_variables=rec.get("variables"), record_interval=rec.get("interval"), source=source,
                     strict=s.get("strict", False), bounds=s.get("bounds", "warn"),
-                    max_retries=s.get("max_retries", 0))
-    system.validate()
+                    max_retries=s.get("max_retries", 0), events=events)
+    raise_problems(problems + system.parameter_problems() + system.problems(), where, "the system file" if source else "the system")
     return system
 
 
@@ -380,6 +690,12 @@ def load_system(path: str | Path) -> System:
     raise SystemFileError(f"{path}: unknown system file type {suffix!r} (expected .toml, .ssp or .ssd)")
 
 
+def _toml_key(k: str) -> str:
+    """A TOML key: bare where it can be, else quoted (so "comp.var" and "body.m" stay one key)."""
+    k = str(k)
+    return k if k and all(ch.isascii() and (ch.isalnum() or ch in "_-") for ch in k) else _toml_value(k)
+
+
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -390,7 +706,7 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {v!r} to TOML")
 
 
@@ -426,6 +742,8 @@ def dump_toml(system: System) -> str:
             lines.append(f"parameters = {_toml_value(c.parameters)}")
         if c.signals:
             lines.append(f"signals = {_toml_value(c.signals)}")
+    for ev in system.events:
+        lines += ["", "[[events]]", f"time = {_toml_value(ev.time)}", f"set = {_toml_value(ev.set)}"]
     # connections must precede the tables in TOML: put them at the top level before [system]
     conn = []
     for c in system.connections:
