@@ -144,16 +144,30 @@ def cmd_sweep(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if not args.grid and not args.points:
+        raise UsageError("give the points: --grid NAME=SPEC ... or --points FILE.csv")
+    for opt, v in (("--timeout", args.timeout), ("--memory-limit", args.memory_limit)):
+        if v is not None and not v > 0:
+            raise UsageError(f"{opt} must be > 0, got {v}")
+    if args.retries is not None and args.retries < 0:
+        raise UsageError(f"--retries must be >= 0, got {args.retries}")
     task, points, meta, out = plan_sweep(args.system, args.grid, reference=args.reference, step=args.step,
-                                         out=args.out)
+                                         out=args.out, points_file=args.points)
     wall = time.perf_counter()
     recs = run_sweep(points, task, out, workers=args.workers, scheduler=args.scheduler,
-                     progress=not args.no_progress, retry_failed=args.retry_failed, meta=meta)
+                     progress=not args.no_progress, retry_failed=args.retry_failed, meta=meta,
+                     timeout_s=args.timeout, memory_limit_mb=args.memory_limit,
+                     **({} if args.retries is None else {"retries": args.retries}))
     wall = time.perf_counter() - wall
     failed = [r for r in recs if r["status"] != "ok"]
     print(format_results(recs))
     print(f"{len(recs)} points ({'reference solver' if args.reference else 'co-simulation'}), "
           f"{len(recs) - len(failed)} ok, {len(failed)} failed, {wall:.1f} s wall")
+    if failed:
+        cats: dict = {}
+        for r in failed:
+            cats[r.get("category") or "failed"] = cats.get(r.get("category") or "failed", 0) + 1
+        print("failed by category: " + ", ".join(f"{c} {n}" for c, n in cats.items()))
     for r in failed[:5]:
         pt = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["point"].items())
         print(f"  failed point {pt}: {r['error']}")
@@ -233,8 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="evaluate a parameter grid in parallel (process pool or Dask), resumable")
     w.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}; parameters by paper symbol) or "
                    "system file (parameters as component.variable)")
-    w.add_argument("--grid", nargs="+", required=True, metavar="NAME=SPEC",
+    w.add_argument("--grid", nargs="+", metavar="NAME=SPEC",
                    help="NAME=START:STOP:COUNT (inclusive) or NAME=V1,V2,... (SI units); the grid is their product")
+    w.add_argument("--points", metavar="FILE.csv", help="the points as a CSV table instead of --grid: a header of "
+                   "parameter names, one row per point (finite numbers, SI units)")
     w.add_argument("--reference", action="store_true", help="use the monolithic reference solver, not co-simulation")
     w.add_argument("--step", type=float, help="co-simulation communication step [s] (default: the system's)")
     w.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
@@ -242,6 +258,12 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--out", metavar="DIR", help="results folder (default sweeps/SYSTEM-TASK-HASH); resumed if it "
                    "exists")
     w.add_argument("--retry-failed", action="store_true", help="rerun points stored as failed")
+    w.add_argument("--timeout", type=float, metavar="S", help="wall-clock limit per point [s]: its worker is "
+                   "killed and the point recorded as timeout (local workers)")
+    w.add_argument("--memory-limit", type=float, metavar="MB", help="address-space limit of each local worker "
+                   "[MB] (RLIMIT_AS); a point over it is recorded as oom")
+    w.add_argument("--retries", type=int, metavar="N", help="extra attempts for a point whose worker crashed, "
+                   "timed out or ran out of memory (default 1; model errors are never retried)")
     w.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     w.set_defaults(func=cmd_sweep)
     q = sub.add_parser("sensitivity", help="step-size sensitivity of the master: macro steps x settings vs the "

@@ -15,33 +15,55 @@ Any ``module:function`` taking ``(point, **options)`` and returning a dict can b
 taking ``**options``, is run once in the parent before any point is dispatched (``cosim_task`` builds the FMUs
 there, so workers never build concurrently).
 
-Backends: a local :class:`concurrent.futures.ProcessPoolExecutor` (``workers`` processes, default
-``os.cpu_count()``), or a Dask distributed cluster when ``scheduler`` is given (address ``tcp://host:port`` or a
-``distributed.Client``). The parent process is the only writer of the results, so every backend produces the same
-files; the metrics do not depend on the backend (the tasks are deterministic).
+Backends: a local pool of ``workers`` spawned processes (default ``os.cpu_count()``; :mod:`harness.pool`), or a
+Dask distributed cluster when ``scheduler`` is given (address ``tcp://host:port`` or a ``distributed.Client``).
+The parent process is the only writer of the results, so every backend produces the same files; the metrics do
+not depend on the backend (the tasks are deterministic).
+
+Isolation (local pool, FAULTS.md §7): a point that raises, hangs, segfaults or eats memory fails alone; the rest
+of the sweep completes. ``timeout_s`` [s] kills a point's worker after that much wall time (category
+``timeout``, with the last simulated time the task reported), a worker killed by a signal gives
+``crash(SIGSEGV)``, ``crash(SIGABRT)``, ..., ``memory_limit_mb`` [MB] caps each worker's address space
+(``oom``); such infrastructure failures are retried ``retries`` times (default 1) on a new worker. A worker
+whose point ended ``fatal`` (an FMU returned Fatal) is retired. On Dask a worker that dies becomes a failed
+record (``crash(worker lost)``) of that point only; timeouts and memory limits there are Dask's settings.
+
+Failure categories (``record["category"]``; None for "ok"): ``model_error``, ``fatal``, ``terminated_by_fmu``,
+``non_finite``, ``timeout``, ``crash(SIGNAL)``, ``oom``, ``config_error``, ``load_error`` (from
+:func:`harness.errors.outcome_of`; any other exception of a task is a ``model_error``).
+
+Preflight, once per sweep, before any point runs: the output folder is created and written to (a trial write;
+an unwritable folder is a :class:`SweepError` naming it), the point table is checked (every bad value listed at
+once: NaN, inf, non-numbers), and a task's optional ``preflight(points, **options)`` attribute is called --
+``cosim_task`` checks every FMU of the system there (archive, modelDescription.xml, binary for this platform),
+so a broken FMU fails the sweep before it starts. Points can come from a CSV table (:func:`points_from_csv`).
 
 Storage in ``out_dir``:
 
 * ``sweep.json`` -- written (atomically) at the start of every run: task, options, grid, scenario/system, the
-  point list, package versions, start time.
+  point list, package versions, start time, isolation settings.
 * ``points.jsonl`` -- one JSON object per finished point, appended, flushed and fsynced as soon as the point
   finishes: ``id`` (stable hash of task + options + point), ``index`` (position in the point list of the run that
-  produced it), ``point``, ``status`` ("ok" or "failed"), ``metrics`` (or None), ``error`` and ``traceback``
-  (tail) for a failed point, ``wall_s`` [s] of the evaluation, ``pid`` and ``host`` of the worker, ``finished``
-  (UTC ISO time).
+  produced it), ``point``, ``status`` ("ok" or "failed"), ``category`` (None or a failure category),
+  ``metrics`` (or None), ``error`` and ``traceback`` (tail) for a failed point, ``wall_s`` [s] of the
+  evaluation, ``pid`` and ``host`` of the worker, ``finished`` (UTC ISO time), ``attempts``; ``last_t`` [s]
+  for timeouts and crashes, ``work_dir`` where a failed point left temporary files (``out_dir/work/<id>/``).
+  A write that fails (e.g. ENOSPC) is cut back off the file and stops the sweep with a
+  :class:`SweepStorageError` naming the file; the records before it are intact and the sweep resumes.
 
 Resuming: a run in a folder that already holds ``points.jsonl`` skips the points stored there with status "ok"
 (and, unless ``retry_failed``, those stored as "failed"). A half-written last line -- the parent was killed while
 writing it -- is cut off before anything is appended; duplicate ids (none are written, but a file edited by hand
-could have them) are compacted, the "ok" record winning. If a local worker process dies (e.g. a crash in native
-code), the pool is restarted and the unfinished points resubmitted, up to :data:`MAX_POOL_RESTARTS` times; after
-that the remaining points are recorded as failed ("worker process died"), to be retried with ``retry_failed``.
+could have them) are compacted, the "ok" record winning. Points that were running when the parent was killed
+have no record and are evaluated again; the orphaned workers exit by themselves (pipe EOF, PR_SET_PDEATHSIG).
 Two sweeps cannot run in the same folder at once: the second is refused (an flock on ``out_dir/.lock``, which
 the system releases when the holder dies, even by SIGKILL).
 """
 
 from __future__ import annotations
 
+import csv
+import errno
 import hashlib
 import importlib
 import itertools
@@ -57,17 +79,30 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from .errors import ConfigError
+from .errors import ConfigError, CosimError, outcome_of
 
 POINTS_FILE = "points.jsonl"
 SWEEP_FILE = "sweep.json"
-MAX_POOL_RESTARTS = 3
+WORK_DIR = "work"
+DEFAULT_RETRIES = 1
 TRACEBACK_LINES = 12
 BUILTIN_TASKS = {"reference": "harness.sweep:reference_task", "cosim": "harness.sweep:cosim_task"}
 
 
 class SweepError(ConfigError):
     """A bad grid, task or output folder; the message names the grid item, task or file at fault."""
+
+
+class SweepStorageError(CosimError, OSError):
+    """A sweep result could not be stored (disk full, I/O error); names the file. Earlier records are intact.
+    ``errno`` is the failing call's, ``path`` the file."""
+
+    def __init__(self, err: int | None, message: str, path: str = ""):
+        super().__init__(message)
+        self.errno, self.path = err, path
+
+    def __str__(self) -> str:
+        return self.args[0]
 
 
 # --------------------------------------------------------------------------------------------------- grid
@@ -237,7 +272,9 @@ def cosim_task(point: dict, system: str = "fig5", step: float | None = None,
             raise SweepError(f"system {system!r}: parameter(s) {', '.join(plain)} must be given as "
                              "component.variable (paper symbols only work with a scenario name)")
         sysm = apply_overrides(find_system(system), step=step, algorithm=algorithm, sets=dict(point))
-    return run_system(sysm).metrics()
+    from .pool import progress_observers
+
+    return run_system(sysm, observers=progress_observers()).metrics()
 
 
 def _prepare_cosim(**options) -> None:
@@ -247,14 +284,75 @@ def _prepare_cosim(**options) -> None:
     ensure_fmus()
 
 
+def _preflight_cosim(points, system: str = "fig5", step: float | None = None, algorithm: str | None = None) -> None:
+    """Check every FMU of the system once (archive, modelDescription.xml, binary for this platform)."""
+    from models.scenarios import SCENARIO_NAMES
+
+    from .scenarios import find_system, scenario_system
+
+    if system in SCENARIO_NAMES and not Path(system).exists():
+        sysm = scenario_system(system)
+    else:
+        sysm = find_system(system)
+    problems = []
+    for c in sysm.components:
+        path = sysm.fmu_path(c)
+        try:
+            check_fmu(path)
+        except Exception as exc:
+            problems.append(f"component {c.name}: {type(exc).__name__}: {exc}")
+    if problems:
+        raise SweepError(f"sweep preflight of system {system}: {len(problems)} FMU(s) cannot be used; no point "
+                         "was run", problems)
+
+
 cosim_task.prepare = _prepare_cosim
+cosim_task.preflight = _preflight_cosim
+
+
+def check_fmu(path: str | Path) -> None:
+    """Preflight check of one FMU (file or extracted folder) without loading its binary: the archive is safe,
+    modelDescription.xml reads, and the binary for this platform is where ``modelIdentifier`` says. Raises the
+    loader's errors (:class:`harness.errors.FmuLoadError` and subclasses) naming the file."""
+    from .errors import UnsupportedFmu
+    from .loader import check_archive, read_description
+
+    path = Path(path)
+    names = None
+    if not path.is_dir():
+        names = {i.filename for i in check_archive(path)}
+    md = read_description(path)
+    kind = md.coSimulation or md.modelExchange
+    if kind is None:
+        raise UnsupportedFmu(f"{path}: neither co-simulation nor Model Exchange")
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+    fmi3 = str(md.fmiVersion).startswith("3")
+    plat = platform_tuple if fmi3 else platform
+    want = f"binaries/{plat}/{kind.modelIdentifier}{sharedLibraryExtension}"
+    have = (path / want).is_file() if names is None else want in names
+    if not have:
+        found = sorted({n.split("/")[1] for n in (names or []) if n.startswith("binaries/") and n.count("/") >= 2})
+        raise UnsupportedFmu(f"{path}: no {want} (platforms in the FMU: {', '.join(found) or 'none'})")
+
+
+def failure_category(exc: BaseException) -> str:
+    """The failure category of a point whose task raised ``exc`` (see the module docstring)."""
+    cat = outcome_of(exc)
+    if cat == "failed":
+        try:
+            from models.params import ParameterError
+        except ImportError:  # pragma: no cover
+            ParameterError = ()
+        return "config_error" if isinstance(exc, ParameterError) else "model_error"
+    return cat
 
 
 def evaluate(task: Task, point: dict, index: int = -1) -> dict:
     """Run ``task`` at ``point`` and return the record stored for it (never raises for an error of the task)."""
     t0 = time.perf_counter()
-    rec = {"id": point_id(task, point), "index": index, "point": point, "status": "ok", "metrics": None,
-           "error": None, "traceback": None}
+    rec = {"id": point_id(task, point), "index": index, "point": point, "status": "ok", "category": None,
+           "metrics": None, "error": None, "traceback": None}
     try:
         out = task.function()(dict(point), **task.options)
         if not isinstance(out, dict):
@@ -263,6 +361,7 @@ def evaluate(task: Task, point: dict, index: int = -1) -> dict:
         json.dumps(rec["metrics"], allow_nan=False)
     except Exception as exc:
         rec["status"] = "failed"
+        rec["category"] = failure_category(exc)
         rec["metrics"] = None
         rec["error"] = f"{type(exc).__name__}: {exc}"
         tb = traceback.format_exc().rstrip().splitlines()
@@ -350,18 +449,48 @@ def _rewrite_records(path: Path, records: list[dict]) -> None:
 
 
 class _Store:
-    """Appends records to points.jsonl, one line each, flushed and fsynced."""
+    """Appends records to points.jsonl, one line each, written and fsynced before the next point is stored.
+
+    A write that fails (ENOSPC, EIO, ...) is cut back off the file, so no torn line is left behind, and raises
+    :class:`SweepStorageError` naming the file; the records before it stay as they were.
+    """
 
     def __init__(self, path: Path):
-        self.f = open(path, "a", encoding="utf-8")
+        self.path = path
+        try:
+            self.fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise SweepStorageError(exc.errno, f"cannot open {path} to store sweep results: {exc.strerror}",
+                                    str(path)) from None
+        self.count = 0
+
+    @staticmethod
+    def _write(fd: int, data: bytes) -> int:
+        return os.write(fd, data)
 
     def append(self, rec: dict) -> None:
-        self.f.write(json.dumps(rec, allow_nan=False) + "\n")
-        self.f.flush()
-        os.fsync(self.f.fileno())
+        data = (json.dumps(rec, allow_nan=False) + "\n").encode()
+        start = os.lseek(self.fd, 0, os.SEEK_END)
+        try:
+            view = memoryview(data)
+            while view:
+                n = self._write(self.fd, view)
+                view = view[n:]
+            os.fsync(self.fd)
+        except OSError as exc:
+            try:
+                os.ftruncate(self.fd, start)  # no torn record: shrinking needs no free space
+            except OSError:
+                pass  # read_records cuts a torn last line off on resume
+            why = exc.strerror or str(exc)
+            raise SweepStorageError(exc.errno, f"cannot append the record of point {rec.get('id')} to "
+                                    f"{self.path}: [Errno {exc.errno}] {why}; the sweep stopped, the {self.count} "
+                                    f"record(s) stored by this run before it are intact; free space (or fix "
+                                    f"the folder) and run the sweep again to resume", str(self.path)) from None
+        self.count += 1
 
     def close(self) -> None:
-        self.f.close()
+        os.close(self.fd)
 
 
 # --------------------------------------------------------------------------------------------------- progress
@@ -405,54 +534,29 @@ class ProgressBar:
 
 
 # --------------------------------------------------------------------------------------------------- engine
-def _failed_record(task: Task, point: dict, index: int, error: str) -> dict:
+def _failed_record(task: Task, point: dict, index: int, error: str, category: str = "crash") -> dict:
     """The record of a point that could not be evaluated at all (its worker died)."""
-    return {"id": point_id(task, point), "index": index, "point": point, "status": "failed", "metrics": None,
-            "error": error, "traceback": None, "wall_s": None, "pid": None, "host": None,
-            "finished": datetime.now(timezone.utc).isoformat(timespec="milliseconds")}
+    return {"id": point_id(task, point), "index": index, "point": point, "status": "failed",
+            "category": category, "metrics": None, "error": error, "traceback": None, "wall_s": None,
+            "pid": None, "host": None, "finished": datetime.now(timezone.utc).isoformat(timespec="milliseconds")}
 
 
-def _local_backend(jobs, workers: int, on_record) -> None:
-    """Run ``jobs`` [(task, point, index)] on a pool of ``workers`` processes (spawned, so the parent's threads
-    and state never leak into them); call ``on_record(rec)`` in the parent as each point finishes."""
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
+def _local_backend(jobs, workers: int, on_record, *, timeout_s=None, memory_limit_mb=None,
+                   retries: int = DEFAULT_RETRIES, work_dir=None) -> dict:
+    """Run ``jobs`` [(task, point, index)] on :class:`harness.pool.WorkerPool` (spawned workers, one point at a
+    time each); call ``on_record(rec)`` in the parent as each point is settled. Returns the pool's stats."""
+    from .pool import WorkerPool
 
-    pending = {job[2]: job for job in jobs}  # index -> (task, point, index)
-    restarts = 0
-    while pending:
-        broken = False
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)),
-                                   mp_context=multiprocessing.get_context("spawn"))
-        try:
-            futs = {pool.submit(evaluate, *job): i for i, job in pending.items()}
-            live = set(futs)
-            while live:
-                done, live = wait(live, return_when=FIRST_COMPLETED)
-                for f in done:
-                    try:
-                        rec = f.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        continue
-                    pending.pop(futs[f])
-                    on_record(rec)
-        except BaseException:  # Ctrl-C or a failing writer: do not wait for the remaining points
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown(wait=True)
-        if broken:
-            restarts += 1
-            if restarts > MAX_POOL_RESTARTS:
-                for task, point, index in pending.values():
-                    on_record(_failed_record(task, point, index, f"worker process died (BrokenProcessPool) "
-                                             f"{restarts} times while this point was pending"))
-                pending.clear()
+    warm = jobs[0][0].spec if jobs else None
+    pool = WorkerPool(min(workers, len(jobs)) or 1, timeout_s=timeout_s, memory_limit_mb=memory_limit_mb,
+                      retries=retries, work_dir=work_dir, warm=warm)
+    pool.run(jobs, on_record)
+    return pool.stats
 
 
 def _dask_backend(jobs, scheduler, on_record):
-    """Run ``jobs`` on a Dask distributed cluster (address or Client); call on_record(rec) as each finishes."""
+    """Run ``jobs`` on a Dask distributed cluster (address or Client); call on_record(rec) as each finishes.
+    A point whose worker died (Dask's KilledWorker, after its own retries) is a failed record of that point."""
     try:
         import distributed
     except ImportError:
@@ -475,7 +579,10 @@ def _dask_backend(jobs, scheduler, on_record):
             try:
                 rec = fut.result()
             except Exception as exc:  # the worker died or the task could not be deserialized
-                rec = _failed_record(*futs[fut.key], f"Dask: {type(exc).__name__}: {exc}")
+                lost = type(exc).__name__ == "KilledWorker"
+                rec = _failed_record(*futs[fut.key], f"Dask: {type(exc).__name__}: {exc}",
+                                     category="crash(worker lost)" if lost else "crash(dask)")
+            rec.setdefault("attempts", 1)
             on_record(rec)
             fut.release()
     finally:
@@ -483,20 +590,107 @@ def _dask_backend(jobs, scheduler, on_record):
             client.close()
 
 
+def check_points(points: Sequence[dict]) -> list[dict]:
+    """The points as plain dicts (numpy scalars made Python numbers), after checking every value: parameter
+    names are non-empty strings, values finite numbers (or strings, for tasks that take a choice). Raises one
+    :class:`SweepError` listing every bad value with its point (row) and parameter (column)."""
+    import numbers
+
+    out, problems = [], []
+    for i, p in enumerate(points):
+        if not isinstance(p, dict):
+            problems.append(f"point {i}: {p!r} is not a dict of parameter values")
+            continue
+        q = {}
+        for k, v in p.items():
+            if not isinstance(k, str) or not k.strip():
+                problems.append(f"point {i}: parameter name {k!r} is not a non-empty string")
+                continue
+            if isinstance(v, bool) or not isinstance(v, (numbers.Real, str)):
+                problems.append(f"point {i}, parameter {k}: {v!r} is not a number")
+                continue
+            if isinstance(v, numbers.Integral):
+                v = int(v)
+            elif isinstance(v, numbers.Real):
+                v = float(v)
+                if not math.isfinite(v):
+                    problems.append(f"point {i}, parameter {k}: {v!r} is not finite")
+                    continue
+            q[k] = v
+        out.append(q)
+    if problems:
+        raise SweepError(f"{len(problems)} bad value(s) in the sweep's points; no point was run", problems)
+    return out
+
+
+def points_from_csv(path: str | Path) -> list[dict[str, float]]:
+    """A sweep's points from a CSV table: a header of parameter names, one row per point, finite numbers in SI
+    units. Blank lines and lines starting with ``#`` are skipped. Every bad cell (empty, not a number, NaN,
+    inf), short or long row, and bad header name is listed in one :class:`SweepError` (row and column)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SweepError(f"cannot read the points table {path}: {exc}") from None
+    lines = [(n, line) for n, line in enumerate(text.splitlines(), 1)
+             if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise SweepError(f"points table {path} is empty (expected a header of parameter names and rows)")
+    rows = list(csv.reader([line for _, line in lines], skipinitialspace=True))
+    header = [h.strip() for h in rows[0]]
+    problems = []
+    for c, h in enumerate(header, 1):
+        if not h:
+            problems.append(f"header (line {lines[0][0]}), column {c}: no parameter name")
+        elif header.index(h) != c - 1:
+            problems.append(f"header (line {lines[0][0]}), column {c}: parameter {h!r} given twice")
+    points = []
+    for r, (cells, (line_no, _)) in enumerate(zip(rows[1:], lines[1:]), 1):
+        where = f"row {r} (line {line_no})"
+        if len(cells) != len(header):
+            problems.append(f"{where}: {len(cells)} cell(s), the header has {len(header)}")
+        point = {}
+        for c, (name, cell) in enumerate(zip(header, cells), 1):
+            col = f"column {c} ({name})" if name else f"column {c}"
+            cell = cell.strip()
+            if not cell:
+                problems.append(f"{where}, {col}: empty cell")
+                continue
+            try:
+                v = float(cell)
+            except ValueError:
+                problems.append(f"{where}, {col}: {cell!r} is not a number")
+                continue
+            if not math.isfinite(v):
+                problems.append(f"{where}, {col}: {cell!r} is not finite")
+                continue
+            point[name] = v
+        points.append(point)
+    if not points and not problems:
+        raise SweepError(f"points table {path} has a header but no rows")
+    if problems:
+        raise SweepError(f"points table {path}: {len(problems)} problem(s); no point was run", problems)
+    return points
+
+
 def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | None = None,
               scheduler=None, progress: bool = True, retry_failed: bool = False,
-              meta: dict | None = None, scenario_name: str | None = None) -> list[dict]:
+              meta: dict | None = None, scenario_name: str | None = None, *, timeout_s: float | None = None,
+              memory_limit_mb: float | None = None, retries: int = DEFAULT_RETRIES) -> list[dict]:
     """Evaluate ``task`` at every point and return one record per point, in the order of ``points``.
 
-    ``points``: dicts of parameter overrides (SI units). ``task``: a :class:`Task`, a built-in name
-    ("reference", "cosim"), a ``module:function`` or a module-level function (see the module docstring).
-    ``out_dir``: where ``sweep.json`` and ``points.jsonl`` are kept; points already stored there as "ok" are not
-    rerun (nor "failed" ones unless ``retry_failed``). ``workers``: local processes (default ``os.cpu_count()``),
-    ignored when ``scheduler`` (Dask address or Client) is given. ``progress``: progress bar on stderr when it is
-    a terminal. ``meta``: extra entries for ``sweep.json`` (e.g. the grid). A failing point does not stop the
-    sweep: its record has status "failed" and the error. ``scenario_name``: shorthand for the task's scenario
-    option (``scenario`` of "reference" and of custom tasks, ``system`` of "cosim"), e.g.
-    ``run_sweep(points, "reference", out, scenario_name="fig12")``.
+    ``points``: dicts of parameter overrides (SI units), or a CSV file (:func:`points_from_csv`). ``task``: a
+    :class:`Task`, a built-in name ("reference", "cosim"), a ``module:function`` or a module-level function (see
+    the module docstring). ``out_dir``: where ``sweep.json`` and ``points.jsonl`` are kept; points already stored
+    there as "ok" are not rerun (nor "failed" ones unless ``retry_failed``). ``workers``: local processes
+    (default ``os.cpu_count()``), ignored when ``scheduler`` (Dask address or Client) is given. ``progress``:
+    progress bar on stderr when it is a terminal. ``meta``: extra entries for ``sweep.json`` (e.g. the grid). A
+    failing point does not stop the sweep: its record has status "failed", a ``category`` and the error.
+    ``scenario_name``: shorthand for the task's scenario option (``scenario`` of "reference" and of custom
+    tasks, ``system`` of "cosim"), e.g. ``run_sweep(points, "reference", out, scenario_name="fig12")``.
+    ``timeout_s`` [s]: wall-clock limit per point; ``memory_limit_mb`` [MB]: address-space limit per worker;
+    ``retries``: extra attempts for a point that ended in crash/timeout/oom (local pool only, see
+    :mod:`harness.pool`).
     """
     task = Task.of(task)
     if scenario_name is not None:
@@ -505,33 +699,71 @@ def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | 
             raise SweepError(f"scenario_name {scenario_name!r} contradicts the task's {opt}={task.options[opt]!r}")
         task = Task(task.spec, {**task.options, opt: scenario_name})
         meta = {"scenario": scenario_name, **(meta or {})}
-    points = [dict(p) for p in points]
-    for i, p in enumerate(points):
-        for k, v in p.items():
-            if not isinstance(k, str):
-                raise SweepError(f"point {i} {p!r}: parameter names must be strings")
-            if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-                raise SweepError(f"point {i}: parameter {k} = {v!r} is not a number or string")
+    if isinstance(points, (str, Path)):
+        meta = {"points_file": str(points), **(meta or {})}
+        points = points_from_csv(points)
+    points = check_points(points)
     ids = [point_id(task, p) for p in points]
     if len(set(ids)) != len(ids):
         dup = next(p for p, i in zip(points, ids) if ids.count(i) > 1)
         raise SweepError(f"point {dup!r} appears more than once in the sweep")
     if workers is not None and workers < 1:
         raise SweepError(f"workers must be >= 1, got {workers}")
+    for name, v in (("timeout_s", timeout_s), ("memory_limit_mb", memory_limit_mb)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                              or v <= 0):
+            raise SweepError(f"{name} must be a finite number > 0 (or None), got {v!r}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise SweepError(f"retries must be a whole number >= 0, got {retries!r}")
+    if scheduler is not None and (timeout_s is not None or memory_limit_mb is not None):
+        raise SweepError("timeout_s and memory_limit_mb are enforced by the local worker pool; on Dask set the "
+                         "workers' own limits (dask-worker --memory-limit, distributed.scheduler.allowed-failures)")
     func = task.function()  # fail early, in the parent, if the task cannot be imported
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    _preflight_folder(out)
     lock = _lock(out)
     try:
-        return _run_locked(points, ids, task, func, out, workers, scheduler, progress, retry_failed, meta)
+        return _run_locked(points, ids, task, func, out, workers, scheduler, progress, retry_failed, meta,
+                           {"timeout_s": timeout_s, "memory_limit_mb": memory_limit_mb, "retries": retries})
     finally:
         lock.close()
 
 
+def _preflight_folder(out: Path) -> None:
+    """Create ``out`` and prove it takes a write (a trial file, fsynced, removed); SweepError naming it."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create the sweep results folder {out}: {exc.strerror or exc}") from None
+    probe = out / f".write-test-{os.getpid()}"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        try:
+            os.write(fd, b"eecosim sweep trial write\n" * 160)  # 4 kB
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.unlink(probe)
+        for name in (POINTS_FILE, SWEEP_FILE):
+            if (out / name).exists():
+                os.close(os.open(out / name, os.O_WRONLY | os.O_APPEND))
+    except OSError as exc:
+        try:
+            probe.unlink()
+        except OSError:
+            pass
+        what = exc.filename if exc.filename and Path(exc.filename).name in (POINTS_FILE, SWEEP_FILE) else out
+        raise SweepError(f"the sweep results folder {out} is not writable ({what}: [Errno {exc.errno}] "
+                         f"{exc.strerror or exc}); no point was run") from None
+
+
 def _lock(out: Path):
     """An exclusive lock on ``out/.lock`` (released when the process ends, even by SIGKILL)."""
-    f = open(out / ".lock", "a")
+    try:
+        f = open(out / ".lock", "a")
+    except OSError as exc:
+        raise SweepError(f"cannot create the lock file {out / '.lock'}: {exc.strerror or exc}") from None
     try:
         import fcntl
     except ImportError:  # not POSIX: no lock
@@ -544,7 +776,7 @@ def _lock(out: Path):
     return f
 
 
-def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retry_failed, meta):
+def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retry_failed, meta, isolation):
     """The body of :func:`run_sweep`, run while holding the folder's lock."""
     sweep_path = out / SWEEP_FILE
     if sweep_path.exists():
@@ -557,13 +789,18 @@ def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retr
                              f"{task.spec} {task.options}; use another --out folder")
     from .results import package_versions
 
-    _write_json_atomic(sweep_path, {**task.key(), **(meta or {}), "n_points": len(points), "points": points,
-                                    "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                                    "backend": "dask" if scheduler is not None else "processes",
-                                    "scheduler": scheduler if isinstance(scheduler, str) else
-                                    (None if scheduler is None else str(getattr(scheduler, "scheduler", ""))),
-                                    "workers": None if scheduler is not None else (workers or os.cpu_count()),
-                                    "versions": package_versions()})
+    try:
+        _write_json_atomic(sweep_path, {
+            **task.key(), **(meta or {}), "n_points": len(points), "points": points,
+            "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "backend": "dask" if scheduler is not None else "processes",
+            "scheduler": scheduler if isinstance(scheduler, str) else
+            (None if scheduler is None else str(getattr(scheduler, "scheduler", ""))),
+            "workers": None if scheduler is not None else (workers or os.cpu_count()),
+            **({} if scheduler is not None else isolation), "versions": package_versions()})
+    except OSError as exc:
+        raise SweepStorageError(exc.errno, f"cannot write {sweep_path}: [Errno {exc.errno}] "
+                                f"{exc.strerror or exc}; no point was run", str(sweep_path)) from None
 
     # resume: repair a torn last line, keep one record per id, drop failed ones that are retried
     records = read_records(out, repair=True)
@@ -581,6 +818,9 @@ def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retr
         prep = getattr(func, "prepare", None)
         if callable(prep):
             prep(**task.options)
+        check = getattr(func, "preflight", None)
+        if callable(check):
+            check([p for _, p, _ in jobs], **task.options)
         store = _Store(out / POINTS_FILE)
         bar.draw()
 
@@ -593,10 +833,15 @@ def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retr
             if scheduler is not None:
                 _dask_backend(jobs, scheduler, on_record)
             else:
-                _local_backend(jobs, workers or os.cpu_count() or 1, on_record)
+                _local_backend(jobs, workers or os.cpu_count() or 1, on_record, work_dir=out / WORK_DIR,
+                               **isolation)
         finally:
             store.close()
             bar.close()
+            try:
+                (out / WORK_DIR).rmdir()  # only when no failed point left files there
+            except OSError:
+                pass
     return [results[i] for i in ids]
 
 
@@ -604,7 +849,7 @@ def load_results(out_dir: str | Path):
     """The stored points of ``out_dir`` as a pandas DataFrame, one row per point (its latest record).
 
     Columns: the parameters (names as in the points), the metrics (units in :data:`harness.metrics.UNITS`),
-    then ``status``, ``error``, ``wall_s`` [s], ``pid``, ``host``, ``id``. Rows follow the point list of
+    then ``status``, ``category`` (failure category, None for "ok"), ``error``, ``wall_s`` [s], ``pid``, ``host``, ``id``. Rows follow the point list of
     ``sweep.json`` where the point is in it, then file order.
     """
     import pandas as pd
@@ -628,10 +873,11 @@ def load_results(out_dir: str | Path):
         row = {k: r["point"].get(k) for k in params}
         m = r.get("metrics") or {}
         row.update({k: m.get(k) for k in mkeys})
-        row.update(status=r["status"], error=r.get("error"), wall_s=r.get("wall_s"), pid=r.get("pid"),
-                   host=r.get("host"), id=r["id"])
+        row.update(status=r["status"], category=r.get("category"), error=r.get("error"), wall_s=r.get("wall_s"),
+                   pid=r.get("pid"), host=r.get("host"), id=r["id"])
         rows.append(row)
-    return pd.DataFrame(rows, columns=params + mkeys + ["status", "error", "wall_s", "pid", "host", "id"])
+    return pd.DataFrame(rows, columns=params + mkeys + ["status", "category", "error", "wall_s", "pid", "host",
+                                                        "id"])
 
 
 def format_results(records: Sequence[dict], max_rows: int = 20,
@@ -653,7 +899,8 @@ def format_results(records: Sequence[dict], max_rows: int = 20,
     for r in records:
         m = r.get("metrics") or {}
         rows.append([cell(r["point"].get(k)) for k in params] + [cell(m.get(c)) for c in columns]
-                    + [r["status"] if r["status"] == "ok" else f"failed: {(r.get('error') or '')[:60]}"])
+                    + [r["status"] if r["status"] == "ok" else
+                       f"failed ({r.get('category') or '?'}): {(r.get('error') or '')[:60]}"])
     shown = rows if len(rows) <= max_rows else rows[:max_rows // 2] + [None] + rows[-(max_rows // 2):]
     w = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(head[:-1])]
     lines = ["  ".join(h.rjust(w[i]) for i, h in enumerate(head[:-1])) + "  status"]
@@ -666,21 +913,35 @@ def format_results(records: Sequence[dict], max_rows: int = 20,
 
 
 # --------------------------------------------------------------------------------------------------- CLI plan
-def plan_sweep(system: str, grid_items: Sequence[str], reference: bool = False, step: float | None = None,
-               out: str | Path | None = None) -> tuple[Task, list[dict], dict, Path]:
-    """Task, points, sweep.json metadata and output folder of ``eecosim sweep SYSTEM --grid ...``.
+def plan_sweep(system: str, grid_items: Sequence[str] | None, reference: bool = False, step: float | None = None,
+               out: str | Path | None = None, points_file: str | Path | None = None) \
+        -> tuple[Task, list[dict], dict, Path]:
+    """Task, points, sweep.json metadata and output folder of ``eecosim sweep SYSTEM --grid ...`` (or
+    ``--points FILE.csv``).
 
     ``system``: a scenario name (grid parameters are paper symbols, SI units) or a system file (grid
-    parameters are ``comp.var``). ``reference``: use the monolithic solver (scenario names only) instead of
-    co-simulation. ``step`` [s]: communication step of the co-simulation. ``out``: output folder (default
-    ``sweeps/SYSTEM-TASK-HASH``, the hash of task and grid). Grid names are checked here, values per point.
+    parameters are ``comp.var``). ``grid_items``: the ``--grid`` items; ``points_file``: a CSV table of points
+    instead (:func:`points_from_csv`; every bad cell is reported at once). ``reference``: use the monolithic
+    solver (scenario names only) instead of co-simulation. ``step`` [s]: communication step of the
+    co-simulation. ``out``: output folder (default ``sweeps/SYSTEM-TASK-HASH``, the hash of task and grid or
+    points). Parameter names are checked here, values per point.
     """
     import dataclasses
 
     from models.params import Params
     from models.scenarios import SCENARIO_NAMES
 
-    grid = parse_grid(grid_items)
+    if grid_items and points_file is not None:
+        raise SweepError("give the points as --grid items or as a --points table, not both")
+    if points_file is not None:
+        points = points_from_csv(points_file)
+        names = list(dict.fromkeys(k for p in points for k in p))
+        grid = None
+        what = f"points table {points_file}: column"
+    else:
+        grid = parse_grid(grid_items or [])
+        names = list(grid)
+        what = "grid parameter"
     is_file = Path(system).suffix.lower() in (".toml", ".ssp", ".ssd") or Path(system).exists()
     if not is_file and system not in SCENARIO_NAMES:
         raise SweepError(f"{system!r} is neither a scenario ({', '.join(SCENARIO_NAMES)}) nor a system file")
@@ -698,26 +959,32 @@ def plan_sweep(system: str, grid_items: Sequence[str], reference: bool = False, 
 
         sysm = find_system(system)
         comps = {c.name for c in sysm.components}
-        for name in grid:
+        for name in names:
             comp, dot, var = name.partition(".")
             if not dot or not var:
-                raise SweepError(f"grid parameter {name!r}: a system file's parameters are component.variable "
+                raise SweepError(f"{what} {name!r}: a system file's parameters are component.variable "
                                  f"(components: {', '.join(sorted(comps))})")
             if comp not in comps:
-                raise SweepError(f"grid parameter {name!r}: no component {comp!r} in {system} "
+                raise SweepError(f"{what} {name!r}: no component {comp!r} in {system} "
                                  f"(components: {', '.join(sorted(comps))})")
     else:
         known = {f.name for f in dataclasses.fields(Params)}
-        for name in grid:
+        for name in names:
             if name not in known:
-                raise SweepError(f"grid parameter {name!r} is not a parameter of scenario {system} "
+                raise SweepError(f"{what} {name!r} is not a parameter of scenario {system} "
                                  f"(paper symbols: {', '.join(sorted(known))})")
-    points = grid_points(grid)
+    if grid is not None:
+        points = grid_points(grid)
+        source = ["--grid", *grid_items]
+    else:
+        source = ["--points", str(points_file)]
     meta = {"system": system, "scenario": None if is_file else system, "grid": grid,
-            "command": "eecosim sweep " + " ".join([system, "--grid", *grid_items]
-                                                   + (["--reference"] if reference else []))}
+            "command": "eecosim sweep " + " ".join([system, *source] + (["--reference"] if reference else []))}
+    if points_file is not None:
+        meta["points_file"] = str(points_file)
     if out is None:
-        h = hashlib.sha256(json.dumps({**task.key(), "grid": grid}, sort_keys=True).encode()).hexdigest()[:8]
+        key = {"grid": grid} if grid is not None else {"points": points}
+        h = hashlib.sha256(json.dumps({**task.key(), **key}, sort_keys=True).encode()).hexdigest()[:8]
         kind = "reference" if reference else "cosim"
         out = Path("sweeps") / f"{Path(system).stem if is_file else system}-{kind}-{h}"
     return task, points, meta, Path(out)

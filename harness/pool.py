@@ -1,0 +1,416 @@
+"""The sweep's local worker pool: one point at a time per spawned worker, each failure confined to its point.
+
+Design (FAULTS.md §7): the parent schedules and is the only writer of the index; workers are ``spawn``-ed
+processes (never ``fork``: a pythonfmu FMU has started an interpreter thread; never threads: one GIL and a
+deadlock history) that live for many points, so a point costs no Python start-up. The parent keeps, per worker,
+the point it is evaluating and the time it was sent, and watches the worker's pipe and process sentinel:
+
+* a result arrives: stored; a worker whose point ended ``fatal`` or ``oom`` exits after reporting (FAULTS §1:
+  nothing more may be called on an FMU that returned Fatal, in that process) and a new one takes its place;
+* the worker dies (a signal, or an exit without a result): the point is recorded ``crash(SIGSEGV)``,
+  ``crash(SIGABRT)``, ``crash(exit N)``, or ``oom`` when it died of the memory limit; the other points are not
+  touched (no ``BrokenProcessPool`` cascade) and a replacement worker is started;
+* the point runs longer than ``timeout_s`` [s] wall clock: the worker is killed (SIGKILL) and the point recorded
+  ``timeout`` with the last simulated time it reported (``last_t``; None for tasks that do not report).
+
+Progress (the heartbeat): a task reports the simulated time it reached with :func:`report_progress` or by
+passing :func:`progress_observers` to :func:`harness.run.run_system` (``cosim_task`` does); it is one store into
+memory shared with the parent, so it costs nothing per step and survives a worker that hangs or is killed.
+
+Memory: with ``memory_limit_mb`` every worker sets ``RLIMIT_AS`` (address space, soft limit) on itself. A
+``MemoryError`` inside the point, an FMU Fatal whose log mentions it (:func:`harness.errors.outcome_of`), or a
+failure of a point whose peak address space rose to within :data:`OOM_MARGIN` of the limit (pythonfmu reports
+a MemoryError raised in the FMU only as "unknown error") is ``oom``.
+
+Infrastructure failures (``crash(...)``, ``timeout``, ``oom``) are retried ``retries`` times (default 1) on a
+fresh worker; deterministic ones (model errors, Fatal, bad input) never. Every record carries ``attempts``.
+
+Orphans: a worker waits for work by reading its pipe and exits on EOF (the parent died), and on Linux it also
+asks the kernel for SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)``), which reaches a worker stuck in
+native code. Each point runs with ``tempfile.tempdir`` set to ``work_dir/<point id>`` (FMU extraction folders
+land there): removed after a successful point, kept after a failed one (``record["work_dir"]``).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import os
+import shutil
+import signal
+import socket
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+#: exit code of a worker that ran out of memory while reporting its result
+EXIT_OOM = 86
+#: a failed point whose peak address space came within this fraction of the memory limit is ``oom``
+OOM_MARGIN = 0.2
+#: categories after which the worker process exits (its FMUs, or its heap, cannot be trusted any more)
+RETIRE = ("fatal", "oom")
+#: how long a new worker may take to start (import the task) before it is killed [s]
+START_TIMEOUT_S = 120.0
+#: consecutive worker start failures after which the sweep gives up
+MAX_START_FAILURES = 3
+
+_PROGRESS = None  # in a worker: the shared double the parent reads (simulated time reached, NaN: none)
+
+
+# --------------------------------------------------------------------------------------------------- in a worker
+def report_progress(t: float) -> None:
+    """Tell the sweep parent that the current point reached simulated time ``t`` [s] (no-op elsewhere)."""
+    if _PROGRESS is not None:
+        _PROGRESS.value = t
+
+
+def in_worker() -> bool:
+    """True inside a worker of the local sweep pool."""
+    return _PROGRESS is not None
+
+
+def progress_observers() -> list:
+    """Observers for :func:`harness.run.run_system` that report each communication point to the sweep parent
+    ([] outside a sweep worker)."""
+    if _PROGRESS is None:
+        return []
+    from .observers import Observer
+    from .system import TICKS_PER_SECOND
+
+    class ProgressReporter(Observer):
+        def simulation_initialized(self, ex, tick):
+            _PROGRESS.value = tick / TICKS_PER_SECOND
+
+        def step_complete(self, ex, tick):
+            _PROGRESS.value = tick / TICKS_PER_SECOND
+
+    return [ProgressReporter()]
+
+
+def _die_with_parent() -> None:
+    """Linux: SIGKILL this process when its parent dies (it may be stuck in native code, never reading)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except Exception:  # the pipe's EOF still ends an idle worker
+        pass
+
+
+def _vm_peak_bytes() -> int | None:
+    """The peak address space of this process (VmPeak of /proc/self/status), None where unknown."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmPeak:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None, warm: str | None,
+                 work_root: str | None) -> None:
+    """A worker: evaluate one point per message until told to stop or the parent goes away."""
+    global _PROGRESS
+    _die_with_parent()
+    if os.getppid() != parent_pid:  # the parent died before the death signal was armed
+        os._exit(0)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops the workers
+    _PROGRESS = progress
+    limit = None
+    if memory_limit_mb:
+        import resource
+
+        limit = int(memory_limit_mb * 1024 * 1024)
+        _, hard = resource.getrlimit(resource.RLIMIT_AS)
+        resource.setrlimit(resource.RLIMIT_AS, (limit if hard == resource.RLIM_INFINITY else min(limit, hard), hard))
+    import tempfile
+
+    from .sweep import Task, evaluate, point_id
+
+    if warm:
+        try:
+            Task(warm).function()  # import the task now, not in the first point's time
+        except Exception:
+            pass  # the point reports it
+    try:
+        conn.send(("ready", os.getpid()))
+    except (OSError, EOFError):
+        os._exit(0)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            os._exit(0)
+        if msg[0] != "job":
+            os._exit(0)
+        _, task, point, index = msg
+        progress.value = math.nan
+        work = None
+        if work_root:
+            work = Path(work_root) / point_id(task, point)
+            shutil.rmtree(work, ignore_errors=True)  # left by an earlier, interrupted attempt
+            try:
+                work.mkdir(parents=True, exist_ok=True)
+                tempfile.tempdir = str(work)
+            except OSError:
+                work, tempfile.tempdir = None, None
+        peak0 = _vm_peak_bytes() if limit else None
+        try:
+            rec = evaluate(task, point, index)
+            if rec["status"] != "ok":
+                v = progress.value
+                rec["last_t"] = None if math.isnan(v) else v
+            if limit and rec["status"] != "ok" and rec.get("category") != "oom":
+                peak = _vm_peak_bytes()
+                if peak is not None and peak0 is not None and peak > peak0 \
+                        and peak >= (1 - OOM_MARGIN) * limit:
+                    rec["category"] = "oom"
+                    rec["error"] = (f"{rec['error']} [peak address space {peak / 2**20:.0f} MB of the "
+                                    f"{limit / 2**20:.0f} MB memory limit]")
+            if work is not None:
+                tempfile.tempdir = None
+                if rec["status"] == "ok" or not any(work.iterdir()):
+                    shutil.rmtree(work, ignore_errors=True)
+                else:
+                    rec["work_dir"] = str(work)
+            conn.send(("record", rec))
+        except MemoryError:
+            os._exit(EXIT_OOM)
+        except (OSError, EOFError):
+            os._exit(0)
+        if rec.get("category") in RETIRE:
+            os._exit(0)  # no teardown: after Fatal nothing more is called on that FMU, not even at exit
+
+
+# --------------------------------------------------------------------------------------------------- the parent
+def _now_iso() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def signal_name(num: int) -> str:
+    try:
+        return signal.Signals(num).name
+    except ValueError:
+        return f"signal {num}"
+
+
+class _Worker:
+    def __init__(self, ctx, parent_pid, memory_limit_mb, warm, work_root):
+        self.progress = ctx.RawValue("d", math.nan)
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.proc = ctx.Process(target=_worker_main, name="eecosim-sweep-worker",
+                                args=(child, self.progress, parent_pid, memory_limit_mb, warm, work_root),
+                                daemon=False)  # a task may start processes of its own
+        self.t_spawn = time.monotonic()
+        self.proc.start()
+        child.close()
+        self.ready = False
+        self.t_ready = None
+        self.job = None
+        self.t_job = None
+        self.pid = self.proc.pid
+
+    def last_t(self) -> float | None:
+        v = self.progress.value
+        return None if math.isnan(v) else v
+
+    def kill(self) -> None:
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join(10)
+
+    def close(self) -> None:
+        try:
+            self.conn.close()
+        except OSError:
+            pass
+
+
+class WorkerPool:
+    """Runs jobs ``(task, point, index)`` on ``workers`` spawned processes; see the module docstring.
+
+    ``timeout_s``: wall-clock limit per point [s] (None: none). ``memory_limit_mb``: RLIMIT_AS of each worker
+    [MB] (None: none). ``retries``: how often a point that ended in crash/timeout/oom is tried again.
+    ``work_dir``: folder for the points' temporary files (None: the system's). ``warm``: a task spec the
+    workers import before they report ready. After :meth:`run`, ``stats`` holds counts and times.
+    """
+
+    def __init__(self, workers: int, *, timeout_s: float | None = None, memory_limit_mb: float | None = None,
+                 retries: int = 1, work_dir: str | Path | None = None, warm: str | None = None):
+        import multiprocessing
+
+        self.n = max(1, int(workers))
+        self.timeout_s, self.memory_limit_mb, self.retries = timeout_s, memory_limit_mb, max(0, int(retries))
+        self.work_dir = None if work_dir is None else str(work_dir)
+        self.warm = warm
+        self.ctx = multiprocessing.get_context("spawn")
+        self.stats = {"started": 0, "replaced": 0, "killed_timeout": 0, "died": 0, "retired": 0,
+                      "start_s": [], "retried": 0}
+
+    # ---------------------------------------------------------------- helpers
+    def _spawn(self) -> _Worker:
+        self.stats["started"] += 1
+        return _Worker(self.ctx, os.getpid(), self.memory_limit_mb, self.warm, self.work_dir)
+
+    def _dead_record(self, w: _Worker, category: str, error: str) -> dict:
+        from .sweep import point_id
+
+        task, point, index = w.job
+        rec = {"id": point_id(task, point), "index": index, "point": point, "status": "failed",
+               "category": category, "metrics": None, "error": error, "traceback": None,
+               "wall_s": time.monotonic() - w.t_job, "pid": w.pid, "host": socket.gethostname(),
+               "finished": _now_iso(), "last_t": w.last_t()}
+        if self.work_dir:
+            work = Path(self.work_dir) / rec["id"]
+            if work.is_dir():
+                if any(work.iterdir()):
+                    rec["work_dir"] = str(work)
+                else:
+                    shutil.rmtree(work, ignore_errors=True)
+        return rec
+
+    def _death_record(self, w: _Worker) -> dict:
+        code = w.proc.exitcode
+        at = "" if w.last_t() is None else f" at simulated time t = {w.last_t():.9g} s"
+        if code is not None and code < 0:
+            name = signal_name(-code)
+            return self._dead_record(w, f"crash({name})", f"worker process {w.pid} died by {name}{at} while "
+                                     "evaluating this point")
+        if code == EXIT_OOM:
+            return self._dead_record(w, "oom", f"worker process {w.pid} ran out of memory (limit "
+                                     f"{self.memory_limit_mb} MB){at}")
+        return self._dead_record(w, f"crash(exit {code})", f"worker process {w.pid} exited with status {code}"
+                                 f"{at} without a result for this point")
+
+    # ---------------------------------------------------------------- the loop
+    def run(self, jobs, on_record) -> None:
+        """Evaluate every job; call ``on_record(rec)`` in this process as each point is settled."""
+        from multiprocessing.connection import wait
+
+        from .sweep import SweepError
+
+        queue = collections.deque(jobs)
+        attempts: dict[int, int] = collections.Counter()
+        history: dict[int, list] = collections.defaultdict(list)
+        workers: list[_Worker] = []
+        start_failures = 0
+
+        def settle(job, rec):
+            index = job[2]
+            attempts[index] += 1
+            cat = rec.get("category") or ""
+            infra = cat.startswith("crash") or cat in ("timeout", "oom")
+            if rec["status"] != "ok" and infra and attempts[index] <= self.retries:
+                history[index].append(f"{cat}: {rec.get('error')}")
+                self.stats["retried"] += 1
+                queue.appendleft(job)
+                return
+            rec["attempts"] = attempts[index]
+            if history[index]:
+                rec["earlier_attempts"] = history[index]
+            on_record(rec)
+
+        try:
+            while queue or any(w.job is not None for w in workers):
+                # keep as many workers as there is work for
+                busy = sum(1 for w in workers if w.job is not None)
+                while len(workers) < min(self.n, busy + len(queue)):
+                    if self.stats["started"] >= self.n:
+                        self.stats["replaced"] += 1
+                    workers.append(self._spawn())
+                # hand out points
+                for w in workers:
+                    if w.ready and w.job is None and queue:
+                        job = queue.popleft()
+                        w.progress.value = math.nan
+                        try:
+                            w.conn.send(("job", *job))
+                        except (OSError, EOFError):
+                            queue.appendleft(job)  # never reached the worker; its death is handled below
+                            continue
+                        w.job, w.t_job = job, time.monotonic()
+                # wait for a message, a death or the next deadline
+                now = time.monotonic()
+                deadlines = [w.t_job + self.timeout_s for w in workers if w.job is not None and self.timeout_s]
+                deadlines += [w.t_spawn + START_TIMEOUT_S for w in workers if not w.ready]
+                timeout = max(0.0, min(deadlines) - now) if deadlines else None
+                wait([w.conn for w in workers] + [w.proc.sentinel for w in workers], timeout)
+                for w in list(workers):
+                    gone = False
+                    while True:  # messages first: a retiring worker sends its result, then exits
+                        try:
+                            if not w.conn.poll():
+                                break
+                            msg = w.conn.recv()
+                        except (EOFError, OSError, ValueError):
+                            gone = True
+                            break
+                        except Exception:  # a message torn by the worker's death
+                            gone = True
+                            break
+                        if msg[0] == "ready":
+                            w.ready, w.t_ready = True, time.monotonic()
+                            self.stats["start_s"].append(w.t_ready - w.t_spawn)
+                            start_failures = 0
+                        elif msg[0] == "record":
+                            job, w.job = w.job, None
+                            rec = msg[1]
+                            if job is not None:
+                                settle(job, rec)
+                            if rec.get("category") in RETIRE:
+                                self.stats["retired"] += 1
+                                gone = True
+                    now = time.monotonic()
+                    if w.job is not None and self.timeout_s and now - w.t_job > self.timeout_s \
+                            and w.proc.is_alive():
+                        w.kill()
+                        self.stats["killed_timeout"] += 1
+                        at = "no progress reported" if w.last_t() is None else \
+                            f"last simulated time reached t = {w.last_t():.9g} s"
+                        rec = self._dead_record(w, "timeout", f"timeout: no result after {self.timeout_s:g} s of "
+                                                f"wall time; worker {w.pid} killed ({at})")
+                        job, w.job = w.job, None
+                        settle(job, rec)
+                        gone = True
+                    elif not w.ready and now - w.t_spawn > START_TIMEOUT_S:
+                        w.kill()
+                        gone = True
+                    if gone or not w.proc.is_alive():
+                        if w.proc.is_alive():  # retiring, or its pipe closed as it exits: let it finish dying
+                            w.proc.join(5)
+                        w.kill()
+                        if w.job is not None:
+                            self.stats["died"] += 1
+                            job = w.job
+                            rec = self._death_record(w)
+                            w.job = None
+                            settle(job, rec)
+                        elif not w.ready:
+                            start_failures += 1
+                            if start_failures >= MAX_START_FAILURES:
+                                raise SweepError(f"sweep worker processes fail to start ({start_failures} in a "
+                                                 f"row; the last exited with status {w.proc.exitcode})")
+                        w.close()
+                        workers.remove(w)
+        except BaseException:
+            for w in workers:  # Ctrl-C or a failing writer: the points in flight are redone on resume
+                w.kill()
+                w.close()
+            workers.clear()
+            raise
+        finally:
+            for w in workers:
+                try:
+                    w.conn.send(("stop",))
+                except (OSError, EOFError):
+                    pass
+            for w in workers:
+                w.proc.join(5)
+                w.kill()
+                w.close()
