@@ -5,6 +5,7 @@ Protocol: ``step_commencing(ex, tick)``; they change inputs or parameters throug
 
 from __future__ import annotations
 
+from .errors import ConfigError
 from .system import TICKS_PER_SECOND, to_ticks
 
 
@@ -16,15 +17,49 @@ class Manipulator:
 class ScenarioPlayer(Manipulator):
     """Sets ``comp.var`` to ``value`` at the first communication point at or after each event's time [s].
 
-    ``events``: iterable of (time_s, "comp.var", value). An event set on a connected input is overwritten by the
-    connection at the next step; use it for unconnected inputs and tunable parameters.
+    ``events``: iterable of (time_s, "comp.var", value); :meth:`harness.system.System.scenario_player` builds one
+    from a system file's ``[[events]]``. Events at the same point are applied in the order of their times, and
+    in the order given where the times are equal. Only unconnected inputs and tunable parameters can be set (a
+    connected input would be overwritten by its connection at the next step); :mod:`harness.preflight` checks
+    that before the run, and the player checks every event again against the slaves at its first call, raising
+    one ConfigError listing every event that cannot be played before anything is set.
     """
 
     def __init__(self, events):
-        self.events = sorted((to_ticks(t, "scenario event time"), ref, v) for t, ref, v in events)
-        self.fired: list[tuple[float, str, float]] = []
+        events = [(to_ticks(t, "scenario event time"), ref, v) for t, ref, v in events]
+        self.events = sorted(events, key=lambda e: e[0])  # stable: equal times keep their order
+        self.fired: list[tuple[float, str, float]] = []   # (time applied [s], "comp.var", value)
+        self._checked = False
+
+    def check(self, slaves: dict) -> list[str]:
+        """Problems of the events against ``slaves`` (unknown component/variable, not settable during a run)."""
+        from .preflight import set_problem
+        from .system import suggest
+
+        out = []
+        for tick, ref, value in self.events:
+            comp, _, var = ref.partition(".")
+            where = f"event at {tick / TICKS_PER_SECOND:.9g} s: {ref} = {value!r}: "
+            slave = slaves.get(comp)
+            if slave is None:
+                out.append(f"{where}no component named {comp!r}{suggest(comp, slaves)}")
+                continue
+            v = slave.variables.get(var)
+            if v is None:
+                out.append(f"{where}component {comp!r} ({slave.source}) has no variable {var!r}"
+                           f"{suggest(var, slave.variables)}")
+                continue
+            why = set_problem(v, "event")
+            if why:
+                out.append(where + why)
+        return out
 
     def step_commencing(self, ex, tick):
+        if not self._checked:
+            self._checked = True
+            problems = self.check(getattr(ex, "slaves", {}))
+            if problems:
+                raise ConfigError("scenario events that cannot be played", problems)
         while self.events and self.events[0][0] <= tick:
             t, ref, value = self.events.pop(0)
             comp, _, var = ref.partition(".")
