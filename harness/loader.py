@@ -299,7 +299,7 @@ def parse_xml(data: bytes, where: str):
         root = etree.fromstring(data, _hardened_parser())
     except etree.XMLSyntaxError as exc:
         line, col = (exc.position if getattr(exc, "position", None) else (exc.lineno, 0))
-        msg = getattr(exc, "msg", None) or str(exc)
+        msg = re.sub(r",? line \d+, column \d+\s*$", "", getattr(exc, "msg", None) or str(exc))
         raise FmuValidationError(f"{where} is not well-formed XML (line {line}, column {col}): {msg}",
                                  [f"line {line}, column {col}: {msg}"]) from None
     except ValueError as exc:
@@ -627,10 +627,12 @@ def load_error(path: str | Path, instance: str, exc: BaseException, unzipdir: st
     (wrong architecture, not a shared library, a missing dependency, what a PythonFMU FMU needs)."""
     hints = []
     root = Path(unzipdir) if unzipdir else None
+    own = set()
     if root is not None and root.is_dir():
-        for plat in {_platform(False)[0], _platform(True)[0]}:
+        for plat in sorted({_platform(False)[0], _platform(True)[0]}):
             d = root / "binaries" / plat
             for lib in sorted(d.glob("*" + _platform(False)[1])) if d.is_dir() else []:
+                own.add(lib.name)
                 try:
                     with open(lib, "rb") as f:
                         why = binary_mismatch(f.read(64))
@@ -639,8 +641,8 @@ def load_error(path: str | Path, instance: str, exc: BaseException, unzipdir: st
                 if why:
                     hints.append(f"{lib.relative_to(root).as_posix()}: {why}")
     text = str(exc)
-    m = re.search(r"(lib[\w.+-]+\.so[\w.]*): cannot open shared object file", text)
-    if m and "python" not in m.group(1):
+    m = re.search(r"(?:^|[\s/:])(lib[\w.+-]+\.so[\w.]*): cannot open shared object file", text)
+    if m and "python" not in m.group(1) and m.group(1) not in own and not hints:
         hints.append(f"a library the binary needs ({m.group(1)}) is not found: install it or add its folder to "
                      f"LD_LIBRARY_PATH (`ldd` on the binary lists what is missing)")
     pyfmu = None
@@ -668,14 +670,14 @@ _PACKAGES: dict[str, tuple[str, str]] = {}    # top-level module name -> (sha256
 
 
 def python_packages(unzipdir: str | Path) -> dict[str, str]:
-    """The importable top-level modules/packages a PythonFMU FMU carries in ``resources/`` (except the embedded
-    ``pythonfmu`` and the entry module, which PythonFMU re-executes at every instantiation) -> sha256 of their
-    files. Empty for FMUs that are not PythonFMU's."""
+    """The importable top-level modules/packages a PythonFMU FMU carries in ``resources/`` -> sha256 of their
+    files, the entry module (``slavemodule.txt``) included: PythonFMU imports it by name, so a second FMU whose
+    entry module has the same name gets the first one's class. The embedded ``pythonfmu`` copy is left out (the
+    host's is used either way). Empty for FMUs that are not PythonFMU's."""
     res = Path(unzipdir) / "resources"
     if not (res / "slavemodule.txt").is_file():
         return {}
-    entry = (res / "slavemodule.txt").read_text().strip().splitlines()[0:1]
-    skip = {"pythonfmu", *(e.strip() for e in entry)}
+    skip = {"pythonfmu"}
     out = {}
     for p in sorted(res.iterdir()):
         if p.is_dir() and (p / "__init__.py").is_file() and p.name not in skip:
@@ -691,34 +693,35 @@ def python_packages(unzipdir: str | Path) -> dict[str, str]:
 
 def claim_python_packages(path: str | Path, packages: dict[str, str]) -> None:
     """Record that the FMU at ``path`` will import ``packages`` (name -> sha256) into this process; FmuLoadError
-    naming both hashes if a different package of the same name is already imported (from another FMU, or the
-    host's own module): PythonFMU would give this FMU that one instead, a silent mix of code versions."""
+    naming both hashes if another FMU loaded in this process (instantiated or not yet) uses a different module of
+    the same name, or the host itself imported a module of that name: PythonFMU would give this FMU that code
+    instead (it imports by name into the shared ``sys.modules``), a silent mix of code versions."""
     with _PACKAGES_LOCK:
         for name, digest in packages.items():
             problem = _package_conflict(path, name, digest)
             if problem:
                 raise FmuLoadError(problem)
         for name, digest in packages.items():
-            if name not in sys.modules:
-                _PACKAGES[name] = (digest, str(path))
+            _PACKAGES.setdefault(name, (digest, str(path)))
 
 
 def _package_conflict(path, name: str, digest: str) -> str:
-    """Why the FMU at ``path`` cannot import its package ``name`` (sha256 ``digest``) here ('' if it can)."""
-    if name not in sys.modules:
-        return ""
+    """Why the FMU at ``path`` cannot import its module ``name`` (sha256 ``digest``) here ('' if it can)."""
     prev = _PACKAGES.get(name)
     if prev is None:
+        if name not in sys.modules:
+            return ""
         where = getattr(sys.modules[name], "__file__", None) or "?"
-        return (f"{path}: its Python package {name!r} (sha256 {digest[:12]}) would be shadowed by the module "
+        return (f"{path}: its Python module {name!r} (sha256 {digest[:12]}) would be shadowed by the module "
                 f"{name!r} this process already imported from {where}; PythonFMU shares sys.modules with the "
                 f"host, so the FMU would silently run that code. Load it in a separate process or rename the "
-                f"package")
+                f"module")
     if prev[0] != digest:
-        return (f"{path}: its Python package {name!r} (sha256 {digest[:12]}) differs from the package of the same "
-                f"name already imported in this process from {prev[1]} (sha256 {prev[0][:12]}); PythonFMU shares "
-                f"sys.modules between FMUs, so this FMU would silently run the other's code. Load it in a "
-                f"separate process, or rebuild the FMUs (fmus/build.py names the bundle after its source hash)")
+        return (f"{path}: its Python module {name!r} (sha256 {digest[:12]}) differs from the module of the same "
+                f"name that {prev[1]} (sha256 {prev[0][:12]}) brought into this process; PythonFMU imports by "
+                f"name into the shared sys.modules, so this FMU would silently run the other's code. Load it in a "
+                f"separate process, or rebuild the FMUs so the names differ (fmus/build.py names its bundle "
+                f"after the source hash)")
     return ""
 
 
@@ -824,7 +827,7 @@ def preflight_fmu(path: str | Path, *, crc: bool = True) -> FmuInfo:
 
 def _zip_python_packages(zf: zipfile.ZipFile, names: list[str], slave_module: str | None) -> dict[str, str]:
     """:func:`python_packages` from the zip (same digests as from the extracted folder)."""
-    skip = {"pythonfmu", slave_module}
+    skip = {"pythonfmu"}
     groups: dict[str, list[str]] = {}
     singles: dict[str, str] = {}
     for n in sorted(names):
@@ -851,7 +854,7 @@ def _zip_python_packages(zf: zipfile.ZipFile, names: list[str], slave_module: st
 
 
 def _check_packages(path, packages: dict[str, str]) -> None:
-    """Like :func:`claim_python_packages` but records nothing (preflight loads nothing)."""
+    """The checks of :func:`claim_python_packages`, recording nothing (preflight loads nothing)."""
     with _PACKAGES_LOCK:
         for name, digest in packages.items():
             problem = _package_conflict(path, name, digest)
