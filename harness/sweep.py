@@ -62,8 +62,8 @@ the system releases when the holder dies, even by SIGKILL).
 
 from __future__ import annotations
 
+import collections
 import csv
-import errno
 import hashlib
 import importlib
 import itertools
@@ -554,9 +554,13 @@ def _local_backend(jobs, workers: int, on_record, *, timeout_s=None, memory_limi
     return pool.stats
 
 
-def _dask_backend(jobs, scheduler, on_record):
+def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
     """Run ``jobs`` on a Dask distributed cluster (address or Client); call on_record(rec) as each finishes.
-    A point whose worker died (Dask's KilledWorker, after its own retries) is a failed record of that point."""
+
+    A point whose worker died (Dask's KilledWorker, after Dask's own ``allowed-failures``) is resubmitted up to
+    ``retries`` times, one such retry at a time: Dask blames every task that was on a dying worker, so a
+    neighbour of the culprit is retried while nothing else suspect runs, and only the culprit's point ends as a
+    failed record (``crash(worker lost)``)."""
     try:
         import distributed
     except ImportError:
@@ -575,16 +579,41 @@ def _dask_backend(jobs, scheduler, on_record):
                                 key=f"eecosim-sweep-{point_id(task, point)}-{index}")
             futs[fut.key] = (task, point, index)
             submitted.append(fut)
-        for fut in distributed.as_completed(submitted):
+        attempts: dict = collections.Counter()
+        history: dict = collections.defaultdict(list)
+        suspects: collections.deque = collections.deque()
+        retrying = None  # key of the one retry in flight
+        pending = distributed.as_completed(submitted)
+        for fut in pending:
+            job = futs.pop(fut.key)
+            index = job[2]
+            attempts[index] += 1
             try:
                 rec = fut.result()
             except Exception as exc:  # the worker died or the task could not be deserialized
                 lost = type(exc).__name__ == "KilledWorker"
-                rec = _failed_record(*futs[fut.key], f"Dask: {type(exc).__name__}: {exc}",
-                                     category="crash(worker lost)" if lost else "crash(dask)")
-            rec.setdefault("attempts", 1)
-            on_record(rec)
+                if lost and attempts[index] <= retries:
+                    history[index].append(f"crash(worker lost): Dask: {type(exc).__name__}: {exc}")
+                    suspects.append(job)
+                    rec = None
+                else:
+                    rec = _failed_record(*job, f"Dask: {type(exc).__name__}: {exc}",
+                                         category="crash(worker lost)" if lost else "crash(dask)")
+            if fut.key == retrying:
+                retrying = None
             fut.release()
+            if retrying is None and suspects:
+                task, point, i = suspects.popleft()
+                new = client.submit(evaluate, task, point, i, pure=False,
+                                    key=f"eecosim-sweep-{point_id(task, point)}-{i}-retry{attempts[i]}")
+                futs[new.key] = (task, point, i)
+                retrying = new.key
+                pending.add(new)
+            if rec is not None:
+                rec["attempts"] = attempts[index]
+                if history[index]:
+                    rec["earlier_attempts"] = history[index]
+                on_record(rec)
     finally:
         if own:
             client.close()
@@ -831,7 +860,7 @@ def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retr
 
         try:
             if scheduler is not None:
-                _dask_backend(jobs, scheduler, on_record)
+                _dask_backend(jobs, scheduler, on_record, retries=isolation["retries"])
             else:
                 _local_backend(jobs, workers or os.cpu_count() or 1, on_record, work_dir=out / WORK_DIR,
                                **isolation)

@@ -1,0 +1,76 @@
+"""Sweep tasks for the isolation tests (tests/faults/test_sweep_*.py): module-level, so workers import them by name.
+
+:func:`fmu_task` co-simulates one fixture FMU (a one-component system through ``harness.run.run_system``, with
+the sweep's progress observer) chosen by the point's ``fmu`` entry; the point's other entries are that FMU's
+parameters. :func:`sleep_task` and :func:`memory_task` need no FMU.
+"""
+
+from __future__ import annotations
+
+import time
+
+
+def fmu_task(point: dict, fmus: dict, step: float = 0.01, stop: float = 1.0) -> dict:
+    """``y`` of the fixture ``fmus[point["fmu"]]`` at the stop time, and the last recorded time."""
+    from harness.pool import progress_observers
+    from harness.run import run_system
+    from harness.system import Component, System
+
+    params = {k: v for k, v in point.items() if k != "fmu"}
+    system = System(name=f"sweep-{point['fmu']}", components=[Component("m", fmus[point["fmu"]], params)],
+                    connections=[], step=step, stop_time=stop, record_variables=["m.y"])
+    res = run_system(system, observers=progress_observers())
+    frame = res.to_pandas()
+    return {"y": float(frame["m.y"].iloc[-1]), "t_end": float(frame["time"].iloc[-1])}
+
+
+def _preflight_fmu_task(points, fmus: dict, **options) -> None:
+    """Check every fixture FMU a point names before any point runs."""
+    from harness.sweep import check_fmu
+
+    for name in sorted({p["fmu"] for p in points}):
+        check_fmu(fmus[name])
+
+
+fmu_task.preflight = _preflight_fmu_task
+
+
+def sleep_task(point: dict, delay: float = 0.2, flag_dir: str | None = None) -> dict:
+    """Sleeps ``point.get("delay", delay)`` [s], reporting progress; y = 2 x. With ``flag_dir``, first writes
+    the file ``flag_dir/<x>`` (proof that the point ran)."""
+    from harness.pool import report_progress
+
+    delay = point.get("delay", delay)
+    if flag_dir:
+        with open(f"{flag_dir}/{point['x']}", "w") as f:
+            f.write("ran\n")
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < delay:
+        report_progress(time.perf_counter() - t0)
+        time.sleep(min(0.01, delay))
+    return {"y": 2.0 * point["x"]}
+
+
+def memory_task(point: dict) -> dict:
+    """Allocates ``point["mb"]`` MB in Python (a MemoryError under a smaller memory limit); y = mb."""
+    block = bytearray(int(point["mb"] * 1024 * 1024))
+    return {"y": float(len(block) // (1024 * 1024))}
+
+
+def exit_task(point: dict) -> dict:
+    """Ends its process: ``os._exit(code)`` for ``point["code"]`` > 0, the signal ``-code`` for code < 0;
+    y = x otherwise (code 0)."""
+    import os
+    import signal
+
+    code = int(point.get("code", 0))
+    if code > 0:
+        os._exit(code)
+    if code < 0:
+        try:
+            signal.signal(-code, signal.SIG_DFL)
+        except (OSError, ValueError):  # SIGKILL has no handler; only the main thread sets handlers
+            pass
+        os.kill(os.getpid(), -code)
+        time.sleep(5)
+    return {"y": float(point.get("x", 1.0))}

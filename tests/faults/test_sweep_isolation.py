@@ -1,0 +1,144 @@
+"""Fault catalog #32 (hang), #33 (crash), #34 (memory hog) and Fatal in a sweep: the bad point fails alone, with
+its category, and every other point completes with the right values (FAULTS.md §7, §8)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from harness.sweep import SweepError, Task, read_records, run_sweep
+
+TASKS = "tests.faults.sweep_tasks"
+MEMORY_MB = 1500  # a worker with fmpy, pandas and one pythonfmu FMU loaded peaks near 400 MB of address space
+
+
+@pytest.fixture(scope="module")
+def fmus(fault_fmu):
+    return {name: str(fault_fmu(script)) for name, script in
+            (("counter", "counter"), ("hang", "sweep_hang"), ("crash", "sweep_crash"), ("hog", "sweep_hog"))}
+
+
+def fmu_task(fmus, **options):
+    return Task(f"{TASKS}:fmu_task", {"fmus": fmus, **options})
+
+
+def ok_points(*gains):
+    return [{"fmu": "counter", "gain": g} for g in gains]
+
+
+def check_ok(recs, gains):
+    """The counter points: ok, y = gain * stop, attempted once."""
+    for r, g in zip(recs, gains):
+        assert r["status"] == "ok" and r["category"] is None, r["error"]
+        assert r["metrics"] == {"y": pytest.approx(g * 1.0), "t_end": 1.0}
+        assert r["attempts"] == 1
+
+
+def test_hang_is_killed_at_the_timeout_with_the_last_time_reached(fmus, tmp_path):
+    """#32: an FMU looping forever in do_step at t = 0.3 s; timeout 4 s; the sweep completes."""
+    pts = ok_points(1.0, 2.0) + [{"fmu": "hang", "hang_at": 0.3}] + ok_points(3.0, 4.0)
+    recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=2, progress=False, timeout_s=4.0, retries=0)
+    bad = recs[2]
+    assert bad["status"] == "failed" and bad["category"] == "timeout"
+    assert bad["last_t"] == pytest.approx(0.3)  # the last communication point before the hang
+    assert "timeout: no result after 4 s" in bad["error"] and "t = 0.3 s" in bad["error"]
+    assert 4.0 <= bad["wall_s"] < 4.0 + 1.5, bad["wall_s"]  # detected within 1.5 s of the deadline
+    check_ok(recs[:2] + recs[3:], [1.0, 2.0, 3.0, 4.0])
+    assert bad["pid"] not in {r["pid"] for r in recs[3:]}  # the killed worker was replaced
+    stored = read_records(tmp_path)
+    assert len(stored) == 5 and {r["id"] for r in stored} == {r["id"] for r in recs}
+
+
+@pytest.mark.parametrize("how,signame", [(0, "SIGABRT"), (1, "SIGSEGV")])
+def test_crash_is_recorded_with_its_signal_and_neighbours_are_unaffected(fmus, tmp_path, how, signame):
+    """#33: os.abort() / ctypes.string_at(0) inside do_step at t = 0.2 s; no BrokenProcessPool cascade."""
+    pts = ok_points(1.0, 2.0, 3.0) + [{"fmu": "crash", "crash_at": 0.2, "how": how}] + ok_points(4.0, 5.0, 6.0)
+    recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=2, progress=False, retries=0)
+    bad = recs[3]
+    assert bad["status"] == "failed" and bad["category"] == f"crash({signame})"
+    assert bad["last_t"] == pytest.approx(0.2) and f"died by {signame}" in bad["error"]
+    check_ok(recs[:3] + recs[4:], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+
+
+def test_infrastructure_failures_are_retried_once_model_errors_never(fmus, tmp_path):
+    """A crash is retried on a fresh worker (default retries=1); a Fatal from the FMU is not."""
+    pts = [{"fmu": "crash", "crash_at": 0.1, "how": 1}, {"fmu": "crash", "crash_at": 0.1, "how": 2}] \
+        + ok_points(1.0)
+    recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=2, progress=False)
+    crash, fatal = recs[0], recs[1]
+    assert crash["category"] == "crash(SIGSEGV)" and crash["attempts"] == 2
+    assert len(crash["earlier_attempts"]) == 1 and crash["earlier_attempts"][0].startswith("crash(SIGSEGV)")
+    assert fatal["category"] == "fatal" and fatal["attempts"] == 1 and "earlier_attempts" not in fatal
+    assert "RuntimeError" in fatal["error"] and "fixture failure" in fatal["error"]
+    check_ok(recs[2:], [1.0])
+
+
+def test_fatal_retires_its_worker(fmus, tmp_path):
+    """FAULTS §1: nothing more is called on an FMU that returned Fatal in that process; the worker exits and the
+    next point runs in a new one."""
+    pts = [{"fmu": "crash", "crash_at": 0.5, "how": 2}] + ok_points(1.0, 2.0)
+    recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=1, progress=False)
+    assert recs[0]["category"] == "fatal" and recs[0]["last_t"] == pytest.approx(0.5)
+    assert "fmi2DoStep returned Fatal" in recs[0]["error"]
+    check_ok(recs[1:], [1.0, 2.0])
+    assert recs[1]["pid"] != recs[0]["pid"] and recs[2]["pid"] == recs[1]["pid"]
+
+
+def test_memory_hog_in_an_fmu_is_oom_and_the_parent_survives(fmus, tmp_path):
+    """#34: unbounded allocation in do_step under RLIMIT_AS -> oom (pythonfmu reports the MemoryError as Fatal
+    'unknown error'; the worker's peak address space at the limit makes it oom); the worker is retired."""
+    pts = ok_points(1.0) + [{"fmu": "hog", "hog_at": 0.1}] + ok_points(2.0, 3.0)
+    recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=2, progress=False, memory_limit_mb=MEMORY_MB,
+                     retries=0)
+    bad = recs[1]
+    assert bad["status"] == "failed" and bad["category"] == "oom", bad["error"]
+    assert f"of the {MEMORY_MB} MB memory limit" in bad["error"]
+    check_ok([recs[0]] + recs[2:], [1.0, 2.0, 3.0])
+
+
+def test_memory_error_in_the_task_is_oom_and_other_points_fit(tmp_path):
+    pts = [{"mb": 8.0}, {"mb": 50_000.0}, {"mb": 16.0}]
+    recs = run_sweep(pts, f"{TASKS}:memory_task", tmp_path, workers=1, progress=False, memory_limit_mb=MEMORY_MB,
+                     retries=0)
+    assert [r["category"] for r in recs] == [None, "oom", None]
+    assert recs[1]["error"].startswith("MemoryError")
+    assert [r["metrics"]["y"] for r in (recs[0], recs[2])] == [8.0, 16.0]
+    assert recs[2]["pid"] != recs[1]["pid"]  # retired after oom
+
+
+def test_a_worker_that_exits_or_is_killed_fails_only_its_point(tmp_path):
+    pts = [{"x": 1.0}, {"x": 2.0, "code": 3}, {"x": 3.0, "code": -9}, {"x": 4.0}]
+    recs = run_sweep(pts, f"{TASKS}:exit_task", tmp_path, workers=2, progress=False, retries=0)
+    assert [r["category"] for r in recs] == [None, "crash(exit 3)", "crash(SIGKILL)", None]
+    assert [r["metrics"]["y"] for r in (recs[0], recs[3])] == [1.0, 4.0]
+
+
+def test_isolation_options_are_checked(tmp_path):
+    for kw, frag in (({"timeout_s": 0}, "timeout_s must be a finite number > 0"),
+                     ({"memory_limit_mb": float("nan")}, "memory_limit_mb must be a finite number > 0"),
+                     ({"retries": -1}, "retries must be a whole number >= 0"),
+                     ({"timeout_s": 5, "scheduler": "tcp://127.0.0.1:9"}, "enforced by the local worker pool")):
+        with pytest.raises(SweepError, match=frag):
+            run_sweep([{"x": 1.0}], f"{TASKS}:sleep_task", tmp_path / "never", progress=False, **kw)
+    assert not (tmp_path / "never").exists()
+
+
+def test_dask_worker_death_is_a_failed_record_of_that_point_only(tmp_path):
+    """Dask blames every task on a dying worker; with its own retries off (allowed-failures 0) the sweep's one
+    retry, run alone, clears the neighbours and only the culprit fails."""
+    import dask
+    import distributed
+
+    pts = [{"x": 1.0}, {"x": 2.0}, {"x": 3.0, "code": -11}, {"x": 4.0}, {"x": 5.0}]
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                      dashboard_address=None) as cluster:
+            recs = run_sweep(pts, f"{TASKS}:exit_task", tmp_path, scheduler=cluster.scheduler_address,
+                             progress=False)
+    bad = recs[2]
+    assert bad["status"] == "failed" and bad["category"] == "crash(worker lost)", bad
+    assert "KilledWorker" in bad["error"] and bad["attempts"] == 2  # resubmitted once, alone
+    assert [r["status"] for r in recs[:2] + recs[3:]] == ["ok"] * 4
+    assert [r["metrics"]["y"] for r in recs[:2] + recs[3:]] == [1.0, 2.0, 4.0, 5.0]
+    assert os.getpid() not in {r["pid"] for r in recs if r["pid"]}
