@@ -106,7 +106,7 @@ def _md_variable(slave, name: str):
 def _bounds(slave, var) -> tuple[float | None, float | None]:
     mv = _md_variable(slave, var.name)
     if mv is None:
-        return None, None
+        mv = var   # a slave without a modelDescription may still carry min/max on its Variables
     out = []
     for key in ("min", "max"):
         v = getattr(mv, key, None)
