@@ -35,6 +35,7 @@ Our own FMUs (fmus/build.py) bundle their code as ``eecosim_<Name>_<source hash>
 from __future__ import annotations
 
 import ast
+import collections
 import copy
 import hashlib
 import io
@@ -580,6 +581,7 @@ def check_binary(path: str | Path, unzipdir: str | Path, model_identifier: str, 
         problem = _binary_problem(path, names, plat, model_identifier, ext, (root / "sources").is_dir())
         raise problem or UnsupportedFmu(f"{path}: {lib} is not a file")
     claim_python_packages(path, python_packages(root))
+    _remember(root)
     return lib
 
 
@@ -621,39 +623,89 @@ def _libpython() -> str:
     return f"libpython{sys.version_info.major}.{sys.version_info.minor}.so"
 
 
-def load_error(path: str | Path, instance: str, exc: BaseException, unzipdir: str | Path | None = None) \
-        -> FmuLoadError:
-    """The FmuLoadError for a binary that failed to load (or instantiate): the loader's message plus a hint
-    (wrong architecture, not a shared library, a missing dependency, what a PythonFMU FMU needs)."""
-    hints = []
-    root = Path(unzipdir) if unzipdir else None
-    own = set()
-    if root is not None and root.is_dir():
-        for plat in sorted({_platform(False)[0], _platform(True)[0]}):
-            d = root / "binaries" / plat
-            for lib in sorted(d.glob("*" + _platform(False)[1])) if d.is_dir() else []:
-                own.add(lib.name)
-                try:
-                    with open(lib, "rb") as f:
-                        why = binary_mismatch(f.read(64))
-                except OSError:
-                    why = ""
-                if why:
-                    hints.append(f"{lib.relative_to(root).as_posix()}: {why}")
-    text = str(exc)
-    m = re.search(r"(?:^|[\s/:])(lib[\w.+-]+\.so[\w.]*): cannot open shared object file", text)
-    if m and "python" not in m.group(1) and m.group(1) not in own and not hints:
-        hints.append(f"a library the binary needs ({m.group(1)}) is not found: install it or add its folder to "
-                     f"LD_LIBRARY_PATH (`ldd` on the binary lists what is missing)")
+# What check_binary found out about an extracted FMU, for load_error: the library may be gone by the time the
+# load has failed (FmuSlave removes its folder first), and fmpy leaves the process in the library's folder when
+# dlopen fails (fmi1._FMU.__init__ calls os.chdir(library_dir) and changes back only on success).
+_NOTES_MAX = 32
+_NOTES: collections.OrderedDict[str, dict] = collections.OrderedDict()
+_NOTES_LOCK = threading.Lock()
+
+
+def _binary_notes(root: Path) -> dict:
+    """Hints about the libraries of the extracted FMU at ``root`` (ELF mismatches, PythonFMU version)."""
+    hints, own = [], set()
+    for plat in sorted({_platform(False)[0], _platform(True)[0]}):
+        d = root / "binaries" / plat
+        for lib in sorted(d.glob("*" + _platform(False)[1])) if d.is_dir() else []:
+            own.add(lib.name)
+            try:
+                with open(lib, "rb") as f:
+                    why = binary_mismatch(f.read(64))
+            except OSError:
+                why = ""
+            if why:
+                hints.append(f"{lib.relative_to(root).as_posix()}: {why}")
     pyfmu = None
-    if root is not None and (root / "resources" / "slavemodule.txt").is_file():
-        v = root / "resources" / "pythonfmu" / "_version.py"
+    if (root / "resources" / "slavemodule.txt").is_file():
         pyfmu = "?"
         try:
-            mv = re.search(r"__version__\s*=\s*['\"]([^'\"]+)", v.read_text())
+            mv = re.search(r"__version__\s*=\s*['\"]([^'\"]+)",
+                           (root / "resources" / "pythonfmu" / "_version.py").read_text())
             pyfmu = mv.group(1) if mv else "?"
         except OSError:
             pass
+    return {"hints": hints, "own": own, "pythonfmu": pyfmu}
+
+
+def _remember(root: Path) -> None:
+    try:
+        cwd = os.getcwd()
+    except OSError:
+        cwd = None
+    note = _binary_notes(root)
+    note["cwd"] = cwd
+    with _NOTES_LOCK:
+        _NOTES[str(root)] = note
+        while len(_NOTES) > _NOTES_MAX:
+            _NOTES.popitem(last=False)
+
+
+def _restore_cwd(root: Path | None, note: dict | None) -> None:
+    """Back to the working directory of before the load if fmpy left the process inside the FMU's folder."""
+    try:
+        cwd = os.getcwd()
+    except OSError:                  # the folder fmpy left us in was removed
+        cwd = None
+    inside = cwd is not None and root is not None and (cwd == str(root) or cwd.startswith(str(root) + os.sep))
+    if cwd is None or inside:
+        for target in ((note or {}).get("cwd"), str(Path.home()), "/"):
+            if target:
+                try:
+                    os.chdir(target)
+                    return
+                except OSError:
+                    continue
+
+
+def load_error(path: str | Path, instance: str, exc: BaseException, unzipdir: str | Path | None = None) \
+        -> FmuLoadError:
+    """The FmuLoadError for a binary that failed to load (or instantiate): the loader's message plus a hint
+    (wrong architecture, not a shared library, a missing dependency, what a PythonFMU FMU needs). Also puts the
+    process back into its working directory if fmpy's failed load left it inside the FMU's folder."""
+    root = Path(unzipdir) if unzipdir else None
+    with _NOTES_LOCK:
+        note = _NOTES.pop(str(root), None) if root is not None else None
+    _restore_cwd(root, note)
+    if root is not None and root.is_dir():
+        note = {**_binary_notes(root), "cwd": (note or {}).get("cwd")}
+    note = note or {"hints": [], "own": set(), "pythonfmu": None}
+    hints = list(note["hints"])
+    text = str(exc)
+    m = re.search(r"(?:^|[\s/:])(lib[\w.+-]+\.so[\w.]*): cannot open shared object file", text)
+    if m and "python" not in m.group(1) and m.group(1) not in note["own"] and not hints:
+        hints.append(f"a library the binary needs ({m.group(1)}) is not found: install it or add its folder to "
+                     f"LD_LIBRARY_PATH (`ldd` on the binary lists what is missing)")
+    pyfmu = note["pythonfmu"]
     if pyfmu is not None or "libpython" in text:
         what = f"a PythonFMU {pyfmu} FMU" if pyfmu else "the binary needs libpython"
         hints.append(f"{what}: its binary runs the Python code in resources/ in the host's interpreter and needs "
