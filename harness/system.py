@@ -42,7 +42,7 @@ tunable parameters during the run::
 
     [[events]]
     time = 0.5                  # [s]; start_time <= time < stop_time
-    set = { "ee.m_t" = 0.75, "robot.V_c" = 0.1 }   # quoted "comp.var" keys
+    set = { "gripper.command" = 1.0, "gripper.gain" = 0.5 }   # quoted "comp.var" keys
 
 An event is applied at the first communication point at or after its time (of the base step, or of the
 component's own step): one between points is accepted with a warning naming the time it applies at
