@@ -1,13 +1,30 @@
 """Co-simulation steppers: the three subsystems advanced over one communication step (no FMI imports).
 
 Each stepper owns its continuous state, its discrete state (captured hysteresis coefficients, latched sensor,
-brake times) and an :class:`models.integrate.EventIntegrator`; ``advance(t, h, ...)`` integrates from ``t`` to
-``t + h`` [s] with the inputs of the step and returns nothing (read the attributes / :meth:`outputs`). The
-physics are the functions of :mod:`models`; the FMU classes in this package only move values in and out.
+brake times) and its integration; ``advance(t, h, ...)`` integrates from ``t`` to ``t + h`` [s] with the inputs of
+the step and returns nothing (read the attributes / :meth:`outputs`). The physics are the laws of :mod:`models`;
+the FMU classes in this package only move values in and out.
 
 Within a step the end-effectors move the flange as x_r + v_r tau + a_r tau^2 / 2, tau = t - t_n (not as a jump;
-a_r defaults to 0) and the robot holds its
-input force F_robot constant (connect the end-effector's ``F_robot_avg`` to pass each step's exact impulse).
+a_r defaults to 0) and the robot holds its input force F_robot constant (connect the end-effector's
+``F_robot_avg`` to pass each step's exact impulse).
+
+This is the FMUs' hot loop, so it is written for CPython's speed, not for generality:
+
+* The bi-stable end-effector fuses RK4 with its right-hand side (:func:`bistable_rhs`, the laws of
+  :func:`models.end_effector.bistable_forces` inlined, the same floating-point operations in the same order, so
+  the same numbers; ``tests/fmus/test_stepping.py`` checks that bit for bit), keeps its state in local floats
+  (no lists, tuples of results or NamedTuples per substep), reuses the right-hand side at a substep's end for the
+  step extremes and as the next substep's first stage (first same as last), and takes the substep from the local
+  stiffness (:func:`_hertz_bound`, the forward end-stop's omega).
+* Switches (contact onset, end-stop engagement, sensor trip) are located inside the substep by
+  :func:`models.integrate.locate` (Illinois regula falsi, 4-8 trials instead of ~27 bisections).
+* The rigid end-effector's force is a function of the prescribed flange motion only: a step that cannot reach the
+  obstacle is a single substep with no evaluation at all; in contact the impulse is Simpson's rule (what RK4 is on
+  a right-hand side that does not depend on the state), two force evaluations per substep.
+* The robot plant (eq 11) is linear with a piecewise-quadratic command and a force held over the step: it is
+  propagated exactly, one 2x2 transition matrix per piece between the motion law's breakpoints (cached per piece
+  length), instead of RK4 substeps.
 """
 
 from __future__ import annotations
@@ -15,15 +32,21 @@ from __future__ import annotations
 import math
 
 from models.controller import READINGS, MotionLaw, controller_times
-from models.contact import hertz_force
-from models.end_effector import back_stop_chi, bistable_forces, obstacle_chi, preload_slider_position
-from models.integrate import EventIntegrator, Switch
+from models.contact import hertz_force, hysteresis_coefficient
+from models.end_effector import bistable_forces, preload_slider_position
+from models.integrate import locate
 from models.params import Params
 from models.robot import robot_acceleration
 
 
 H_FREE_MAX = 1e-4  # s, substep bound of the rigid end-effector away from the obstacle
 H_MIN = 1e-7       # s, smallest substep the stiffness-based bound may ask for
+T_TOL = 1e-12      # s, events are located to this
+
+
+def _check_h_max(h_max: float) -> None:
+    if not (h_max > 0 and math.isfinite(h_max)):
+        raise ValueError(f"h_max must be a finite time > 0 s, got {h_max!r}")
 
 
 def _hertz_bound(delta: float, k: float, chi: float, m: float) -> float:
@@ -41,16 +64,76 @@ def _hertz_bound(delta: float, k: float, chi: float, m: float) -> float:
     return min(h, 1e-4) if delta > 1e-7 else min(h, 1e-5)
 
 
+def bistable_rhs(p: Params):
+    """``bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs``, with ``rhs(t, x_t, v_t) -> (a_t, F_robot, F_contact)``
+    [m/s^2, N, N]: :func:`models.end_effector.bistable_forces` for the flange at x_r0 + v_r tau + a_r tau^2 / 2,
+    tau = t - t0, written out on local floats (no NamedTuple, no attribute look-ups). Same operations in the same
+    order as the laws of :mod:`models.contact` and :mod:`models.end_effector`, so the results are identical."""
+    sqrt, tanh = math.sqrt, math.tanh
+    C1, H, L0, m_t = p.C1, p.H, p.L0, p.m_t
+    HH = p.H * p.H
+    NKb = p.N * p.k_b
+    mC2 = -p.C2
+    x_o, k_c, k_be, k_fe, c_fe = p.x_o, p.k_c, p.k_be, p.k_fe, p.c_fe
+    mu, v0 = p.mu, p.v0
+
+    def bind(t0: float, xr0: float, vr: float, ar: float, chi_c: float, chi_be: float):
+        half_ar = 0.5 * ar
+
+        def rhs(t: float, X: float, V: float):
+            tau = t - t0
+            vf = vr + ar * tau
+            x = X - (xr0 + tau * (vr + half_ar * tau)) + C1
+            L = sqrt(HH + x * x)
+            spring = NKb * (L0 - L) / L
+            F_b = spring * x
+            d = X - x_o
+            if d > 0.0:
+                F_c = d * sqrt(d) * (k_c + chi_c * V)
+                if F_c <= 0.0:
+                    F_c = 0.0
+            else:
+                F_c = 0.0
+            if x > C1:
+                F_e = -k_fe * (x - C1) - c_fe * (V - vf)
+                if F_e >= 0.0:
+                    F_e = 0.0
+            elif x < mC2:
+                d = mC2 - x
+                F_e = d * sqrt(d) * (k_be + chi_be * -(V - vf))
+                if F_e <= 0.0:
+                    F_e = 0.0
+            else:
+                F_e = 0.0
+            if mu:
+                F_f = mu * abs(spring * H) * tanh((vf - V) / v0)
+                return (F_b - F_c + F_e + F_f) / m_t, F_b + F_e + F_f, F_c
+            return (F_b - F_c + F_e + 0.0) / m_t, F_b + F_e + 0.0, F_c
+
+        return rhs
+
+    return bind
+
+
 class BistableStepper:
     """Bi-stable end-effector (eqs 1-4, 8-10, 12-14) driven by the flange motion.
 
     State: tool position ``x_t`` [m], velocity ``v_t`` [m/s]; the impulse of the flange force over the step is
     integrated alongside (``F_robot_avg`` [N] = impulse / step). Initial state (``start(t0, x_r, v_r)``): at rest
     relative to the flange on the preloaded forward end-stop, x = :func:`preload_slider_position`.
+
+    Switches (side +1: g > 0): ``contact`` g = x_t - x_o, ``forward_stop`` g = x - C1, ``back_stop`` g = -C2 - x,
+    ``sensor`` g = (C1 - s_sensor) - x (latched: watched until it first fires). Substeps: the forward end-stop's
+    0.15 / omega_fe (at most ``h_max``), finer in a Hertz contact (:func:`_hertz_bound`), re-planned after every
+    event; at least :data:`H_MIN`.
     """
 
+    SWITCHES = ("contact", "forward_stop", "back_stop", "sensor")
+
     def __init__(self, p: Params, h_max: float):
+        _check_h_max(h_max)
         self.p = p
+        self.h_max = h_max
         self._xr0 = self._vr = self._ar = self._t0 = 0.0
         self.x_t = self.v_t = 0.0
         self.chi_c = self.chi_be = 0.0
@@ -62,60 +145,14 @@ class BistableStepper:
         self.n_onsets = 0
         self._pushing = False
         self.t_contact = self.t_backstop = -1.0
-        C1, C2, s = p.C1, p.C2, p.s_sensor
-        x_o = p.x_o
-        xr = self._flange
-        self.integrator = EventIntegrator(self._rhs, [
-            Switch("contact", lambda t, y: y[0] - x_o),
-            Switch("forward_stop", lambda t, y: y[0] - xr(t)),                   # x - C1
-            Switch("back_stop", lambda t, y: -C2 - (y[0] - xr(t) + C1)),         # -C2 - x
-            Switch("sensor", lambda t, y: (C1 - s) - (y[0] - xr(t) + C1), once=True),
-        ], self._on_event, h_max=h_max, monitor=self._monitor, bound=self._bound)
+        self.sides = [-1, -1, -1, -1]
+        self.active = [True, True, True, True]
+        self.n_substeps = self.n_rhs = self.n_events = 0
         # away from the obstacle and the back end-stop the stiffest motion is the slider on its forward end-stop
         self.h_free = min(h_max, 0.15 / math.sqrt(p.k_fe / p.m_t))
-        self._sw_contact, self._sw_back = self.integrator.switches[0], self.integrator.switches[2]
+        self._bind = bistable_rhs(p)
 
-    def _bound(self, t, y) -> float:
-        """Substep bound [s] from the local stiffness and damping of the contacts (RK4 resolves omega h <= 0.05
-        and rate h <= 0.5; force peaks then sampled to ~3e-4), the forward end-stop's omega elsewhere, h_max at
-        most, H_MIN at least."""
-        h = self.h_free
-        p = self.p
-        if self._sw_contact.side > 0:
-            h = min(h, _hertz_bound(y[0] - p.x_o, p.k_c, self.chi_c, p.m_t))
-        if self._sw_back.side > 0:
-            tau = t - self._t0
-            x = y[0] - (self._xr0 + tau * (self._vr + 0.5 * self._ar * tau)) + p.C1
-            h = min(h, _hertz_bound(-p.C2 - x, p.k_be, self.chi_be, p.m_t))
-        return h if h > H_MIN else H_MIN
-
-    def _reset_extremes(self, t: float) -> None:
-        f = self.outputs(t)
-        self.ext = [f.F_contact, f.F_robot, f.F_robot, self.v_t, f.a_t, f.a_t]
-        self._pushing = f.F_contact > 0.0
-
-    def _monitor(self, t, y):
-        tau = t - self._t0
-        f = bistable_forces(self.p, self._xr0 + tau * (self._vr + 0.5 * self._ar * tau), self._vr + self._ar * tau,
-                            y[0], y[1], self.chi_c, self.chi_be)
-        e = self.ext
-        if f.F_contact > e[0]:
-            e[0] = f.F_contact
-        if f.F_robot > e[1]:
-            e[1] = f.F_robot
-        if f.F_robot < e[2]:
-            e[2] = f.F_robot
-        if y[1] < e[3]:
-            e[3] = y[1]
-        if f.a_t < e[4]:
-            e[4] = f.a_t
-        if f.a_t > e[5]:
-            e[5] = f.a_t
-        pushing = f.F_contact > 0.0
-        if pushing and not self._pushing:
-            self.n_onsets += 1
-        self._pushing = pushing
-
+    # ------------------------------------------------------------------ kinematics and switches
     def _flange(self, t: float) -> float:
         """Flange position [m] inside the step: x_r + v_r tau + a_r tau^2 / 2, tau = t - t_n."""
         tau = t - self._t0
@@ -124,43 +161,195 @@ class BistableStepper:
     def _flange_v(self, t: float) -> float:
         return self._vr + self._ar * (t - self._t0)
 
-    def _rhs(self, t, y):
+    def _g(self, t: float, X: float) -> list:
+        """The switch values at (t, x_t = X)."""
+        p = self.p
         tau = t - self._t0
-        f = bistable_forces(self.p, self._xr0 + tau * (self._vr + 0.5 * self._ar * tau), self._vr + self._ar * tau,
-                            y[0], y[1], self.chi_c, self.chi_be)
-        return [y[1], f.a_t, f.F_robot]
+        d = X - (self._xr0 + tau * (self._vr + 0.5 * self._ar * tau))
+        return [X - p.x_o, d, -p.C2 - (d + p.C1), (p.C1 - p.s_sensor) - (d + p.C1)]
 
-    def _on_event(self, sw, t, y, rising):
-        if not rising:
-            return None
-        if sw.name == "contact":
-            self.chi_c = obstacle_chi(self.p, y[1])
-            if self.t_contact < 0.0:
-                self.t_contact = t
-        elif sw.name == "back_stop":
-            self.chi_be = back_stop_chi(self.p, -(y[1] - self._flange_v(t)))
-            if self.t_backstop < 0.0:
-                self.t_backstop = t
-        elif sw.name == "sensor":
-            self.sensor = True
-            self.t_sensor = t
-        return None
+    def _crossed(self, g: list) -> bool:
+        sides, active = self.sides, self.active
+        for j in range(4):
+            if active[j] and (g[j] > 0.0) != (sides[j] > 0):
+                return True
+        return False
 
+    def _fire(self, t: float, X: float, V: float, g: list) -> None:
+        """Handle every active switch crossed at (t, X, V) (switch values ``g``): flip its side, capture the
+        hysteresis coefficient at a contact onset (eq 4), latch the sensor, note first onsets."""
+        sides, active, p = self.sides, self.active, self.p
+        for j in range(4):
+            if not (active[j] and (g[j] > 0.0) != (sides[j] > 0)):
+                continue
+            rising = sides[j] < 0
+            sides[j] = -sides[j]
+            self.n_events += 1
+            if j == 3:
+                active[3] = False
+            if not rising:
+                continue
+            if j == 0:
+                self.chi_c = hysteresis_coefficient(p.k_c, p.e_c, V)
+                if self.t_contact < 0.0:
+                    self.t_contact = t
+            elif j == 2:
+                self.chi_be = hysteresis_coefficient(p.k_be, p.e_be, -(V - self._flange_v(t)))
+                if self.t_backstop < 0.0:
+                    self.t_backstop = t
+            elif j == 3:
+                self.sensor = True
+                self.t_sensor = t
+        for j in range(4):   # a discrete update may move a switching surface: re-read the sides
+            if active[j]:
+                sides[j] = 1 if g[j] > 0.0 else -1
+
+    def _bound(self, t: float, X: float) -> float:
+        """Substep bound [s] from the local stiffness and damping of the contacts (RK4 resolves omega h <= 0.05
+        and rate h <= 0.5; force peaks then sampled to ~3e-4), the forward end-stop's omega elsewhere, h_max at
+        most, H_MIN at least."""
+        h = self.h_free
+        p = self.p
+        if self.sides[0] > 0:
+            b = _hertz_bound(X - p.x_o, p.k_c, self.chi_c, p.m_t)
+            if b < h:
+                h = b
+        if self.sides[2] > 0:
+            x = X - self._flange(t) + p.C1
+            b = _hertz_bound(-p.C2 - x, p.k_be, self.chi_be, p.m_t)
+            if b < h:
+                h = b
+        return h if h > H_MIN else H_MIN
+
+    # ------------------------------------------------------------------ stepping
     def start(self, t0: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
         """Initial state at ``t0`` [s] for the flange at ``x_r`` [m] moving at ``v_r`` [m/s] (``a_r`` [m/s^2])."""
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t0
         self.x_t = x_r + preload_slider_position(self.p) - self.p.C1
         self.v_t = v_r
-        self.integrator.init_sides(t0, [self.x_t, self.v_t, 0.0])
-        self._reset_extremes(t0)
+        g = self._g(t0, self.x_t)
+        for j in range(4):
+            self.sides[j] = 1 if g[j] > 0.0 else -1
+        f = self.outputs(t0)
+        self.ext = [f.F_contact, f.F_robot, f.F_robot, self.v_t, f.a_t, f.a_t]
+        self._pushing = f.F_contact > 0.0
 
     def advance(self, t: float, h: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
         """Integrate over [t, t + h] [s] with the flange at x_r + v_r tau + a_r tau^2 / 2."""
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t
-        self._reset_extremes(t)
-        y = self.integrator.advance(t, [self.x_t, self.v_t, 0.0], t + h)
-        self.x_t, self.v_t = y[0], y[1]
-        self.F_robot_avg = y[2] / h
+        t0 = t
+        bind = self._bind
+        rhs = bind(t0, x_r, v_r, a_r, self.chi_c, self.chi_be)
+        X, V, J = self.x_t, self.v_t, 0.0
+        a1, F1, Fc1 = rhs(t, X, V)
+        e0, e1, e2, e3, e4, e5 = Fc1, F1, F1, V, a1, a1     # extremes over the step, from its start
+        pushing = Fc1 > 0.0
+        n_onsets = self.n_onsets
+        n_sub = n_rhs = 0
+        g = self._g(t, X)
+        if self._crossed(g):        # an input jump between steps moved the state across a switch
+            self._fire(t, X, V, g)
+            rhs = bind(t0, x_r, v_r, a_r, self.chi_c, self.chi_be)
+            a1, F1, Fc1 = rhs(t, X, V)
+            n_rhs += 1
+        # local copies for the switch tests (the hot path)
+        p = self.p
+        x_o, C1 = p.x_o, p.C1
+        mC2 = -p.C2
+        cs = p.C1 - p.s_sensor
+        half_ar = 0.5 * a_r
+        sides, active = self.sides, self.active
+        t_tol = T_TOL
+        b = t + h
+        while t < b:
+            hb = self._bound(t, X)
+            rest = b - t
+            n = math.ceil(rest / hb - 1e-9)
+            t_end = b if n <= 1 else t + rest / n
+            hs = t_end - t
+            if hs <= 0.0:
+                t = t_end
+                continue
+            # one fused RK4 step (first stage = the right-hand side at the substep start, kept from the last one)
+            hh = 0.5 * hs
+            tm = t + hh
+            X2, V2 = X + hh * V, V + hh * a1
+            a2, F2, _ = rhs(tm, X2, V2)
+            X3, V3 = X + hh * V2, V + hh * a2
+            a3, F3, _ = rhs(tm, X3, V3)
+            X4, V4 = X + hs * V3, V + hs * a3
+            a4, F4, _ = rhs(t_end, X4, V4)
+            h6 = hs / 6.0
+            Xn = X + h6 * (V + 2.0 * (V2 + V3) + V4)
+            Vn = V + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+            Jn = J + h6 * (F1 + 2.0 * (F2 + F3) + F4)
+            n_sub += 1
+            n_rhs += 4
+            # the switches at the substep end
+            tau = t_end - t0
+            d = Xn - (x_r + tau * (v_r + half_ar * tau))
+            if ((((Xn - x_o) > 0.0) != (sides[0] > 0)) or
+                    (active[1] and (d > 0.0) != (sides[1] > 0)) or
+                    (active[2] and (mC2 - (d + C1) > 0.0) != (sides[2] > 0)) or
+                    (active[3] and (cs - (d + C1) > 0.0) != (sides[3] > 0))):
+                t_ev, X, V, J = self._locate(rhs, t, X, V, J, a1, F1, t_end, Xn, Vn, Jn, t_tol)
+                n_rhs += self._trials * 3
+                self._fire(t_ev, X, V, self._g(t_ev, X))
+                rhs = bind(t0, x_r, v_r, a_r, self.chi_c, self.chi_be)
+                t = t_ev
+            else:
+                t, X, V, J = t_end, Xn, Vn, Jn
+            a1, F1, Fc1 = rhs(t, X, V)
+            n_rhs += 1
+            # step extremes and contact onsets at the substep end (or the event)
+            if Fc1 > e0:
+                e0 = Fc1
+            if F1 > e1:
+                e1 = F1
+            elif F1 < e2:
+                e2 = F1
+            if V < e3:
+                e3 = V
+            if a1 < e4:
+                e4 = a1
+            elif a1 > e5:
+                e5 = a1
+            if Fc1 > 0.0:
+                if not pushing:
+                    n_onsets += 1
+                pushing = True
+            else:
+                pushing = False
+        self.x_t, self.v_t = X, V
+        self.F_robot_avg = J / h
+        self.ext = [e0, e1, e2, e3, e4, e5]
+        self.n_onsets, self._pushing = n_onsets, pushing
+        self.n_substeps += n_sub
+        self.n_rhs += n_rhs
+
+    def _locate(self, rhs, t, X, V, J, a1, F1, t_end, Xn, Vn, Jn, t_tol):
+        """The earliest switch crossing in (t, t_end]: (t_event, x_t, v_t, impulse) just past it."""
+        hs = t_end - t
+        self._trials = 0
+
+        def trial(tau):
+            self._trials += 1
+            hh = 0.5 * tau
+            tm = t + hh
+            X2, V2 = X + hh * V, V + hh * a1
+            a2, F2, _ = rhs(tm, X2, V2)
+            X3, V3 = X + hh * V2, V + hh * a2
+            a3, F3, _ = rhs(tm, X3, V3)
+            X4, V4 = X + tau * V3, V + tau * a3
+            a4, F4, _ = rhs(t + tau, X4, V4)
+            h6 = tau / 6.0
+            y = (X + h6 * (V + 2.0 * (V2 + V3) + V4), V + h6 * (a1 + 2.0 * (a2 + a3) + a4),
+                 J + h6 * (F1 + 2.0 * (F2 + F3) + F4))
+            return y, self._g(t + tau, y[0])
+
+        sides = [s if a else 0 for s, a in zip(self.sides, self.active)]
+        tau, y = locate(trial, sides, self._g(t, X), self._g(t_end, Xn), (Xn, Vn, Jn), hs, t_tol)
+        return (t_end if tau == hs else t + tau), y[0], y[1], y[2]
 
     def outputs(self, t: float):
         """:class:`models.end_effector.BistableForces` at ``t`` [s] (flange extrapolated with the step's v_r)."""
@@ -168,27 +357,38 @@ class BistableStepper:
                                self.chi_be)
 
     def state(self) -> list:
-        return [self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, self.sensor,
-                self.t_sensor, self.F_robot_avg, self.n_onsets, self._pushing, self.t_contact,
-                self.t_backstop, self._ar] + list(self.ext) + self.integrator.state()
+        s = [self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, self.sensor,
+             self.t_sensor, self.F_robot_avg, self.n_onsets, self._pushing, self.t_contact,
+             self.t_backstop, self._ar] + list(self.ext) + [self.n_substeps, self.n_rhs, self.n_events]
+        for side, act in zip(self.sides, self.active):
+            s += [side, 1 if act else 0]
+        return s
 
     def set_state(self, s) -> None:
         (self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, sensor,
          self.t_sensor, self.F_robot_avg, n_onsets, pushing, self.t_contact, self.t_backstop, self._ar) = s[:15]
         self.sensor, self._pushing, self.n_onsets = bool(sensor), bool(pushing), int(n_onsets)
         self.ext = list(s[15:21])
-        self.integrator.set_state(s[21:])
+        self.n_substeps, self.n_rhs, self.n_events = int(s[21]), int(s[22]), int(s[23])
+        for j in range(4):
+            self.sides[j] = int(s[24 + 2 * j])
+            self.active[j] = bool(s[25 + 2 * j])
 
 
 class RigidStepper:
     """Rigid end-effector (tool bolted to the flange, x_t = x_r) against the obstacle (eqs 3-4), force sensor.
 
     The contact force F_contact [N] is also the force on the flange (``F_robot``). The sensor trips, and latches,
-    when F_contact first exceeds ``F_threshold``; the trip time is located inside the step.
+    when F_contact first exceeds ``F_threshold``; the trip time is located inside the step. The force follows from
+    the prescribed flange motion, so only its impulse is integrated (Simpson's rule on substeps of ``h_max`` in
+    contact, :data:`H_FREE_MAX` elsewhere); a step over which the flange cannot reach the obstacle is one substep
+    with zero force.
     """
 
     def __init__(self, p: Params, h_max: float):
+        _check_h_max(h_max)
         self.p = p
+        self.h_max = h_max
         self._xr0 = self._vr = self._ar = self._t0 = 0.0
         self.chi_c = 0.0
         self.sensor = False
@@ -198,24 +398,9 @@ class RigidStepper:
         self.n_onsets = 0
         self._pushing = False
         self.t_contact = -1.0
-        x_o, F_thr = p.x_o, p.F_threshold
-        self.integrator = EventIntegrator(self._rhs, [
-            Switch("contact", lambda t, y: self._flange(t) - x_o),
-            Switch("sensor", lambda t, y: self.force(t) - F_thr, once=True),
-        ], self._on_event, h_max=h_max, monitor=self._monitor, bound=self._bound)
-        self._sw_contact = self.integrator.switches[0]
-
-    def _bound(self, t, y) -> float:
-        """Substep bound [s]: h_max in contact, H_FREE_MAX otherwise (the flange's motion is prescribed)."""
-        return self.integrator.h_max if self._sw_contact.side > 0 else max(self.integrator.h_max, H_FREE_MAX)
-
-    def _monitor(self, t, y):
-        F = self.force(t)
-        if F > self.F_contact_max:
-            self.F_contact_max = F
-        if F > 0.0 and not self._pushing:
-            self.n_onsets += 1
-        self._pushing = F > 0.0
+        self.sides = [-1, -1]           # contact: g = x_r - x_o; sensor: g = F_contact - F_threshold
+        self.active = [True, True]
+        self.n_substeps = self.n_rhs = self.n_events = 0
 
     def _flange(self, t: float) -> float:
         tau = t - self._t0
@@ -227,42 +412,134 @@ class RigidStepper:
         return hertz_force(self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - self.p.x_o,
                            self._vr + self._ar * tau, self.p.k_c, self.chi_c)
 
-    def _rhs(self, t, y):
-        return [self.force(t)]
+    def _g(self, t: float, F: float) -> list:
+        return [self._flange(t) - self.p.x_o, F - self.p.F_threshold]
 
-    def _on_event(self, sw, t, y, rising):
-        if rising and sw.name == "contact":
-            self.chi_c = obstacle_chi(self.p, self._vr + self._ar * (t - self._t0))
-            if self.t_contact < 0.0:
-                self.t_contact = t
-        elif rising and sw.name == "sensor":
-            self.sensor = True
-            self.t_sensor = t
-        return None
+    def _crossed(self, g) -> bool:
+        return any(a and (x > 0.0) != (s > 0) for x, s, a in zip(g, self.sides, self.active))
+
+    def _fire(self, t: float, g: list) -> None:
+        for j in range(2):
+            if not (self.active[j] and (g[j] > 0.0) != (self.sides[j] > 0)):
+                continue
+            rising = self.sides[j] < 0
+            self.sides[j] = -self.sides[j]
+            self.n_events += 1
+            if j == 1:
+                self.active[1] = False
+            if rising and j == 0:
+                self.chi_c = hysteresis_coefficient(self.p.k_c, self.p.e_c, self._vr + self._ar * (t - self._t0))
+                if self.t_contact < 0.0:
+                    self.t_contact = t
+            elif rising and j == 1:
+                self.sensor = True
+                self.t_sensor = t
+        g = self._g(t, self.force(t))   # the captured chi changes the force: re-read the sides
+        for j in range(2):
+            if self.active[j]:
+                self.sides[j] = 1 if g[j] > 0.0 else -1
+
+    def _reachable(self, t: float, b: float) -> bool:
+        """Whether the flange may reach the obstacle (within 1 pm) somewhere in [t, b]."""
+        t1, t2 = t - self._t0, b - self._t0
+        top = max(self._flange(t), self._flange(b))
+        ar = self._ar
+        if ar < 0.0:
+            tv = -self._vr / ar
+            if t1 < tv < t2:
+                top = max(top, self._flange(self._t0 + tv))
+        return top > self.p.x_o - 1e-12
 
     def start(self, t0: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t0
-        self.integrator.init_sides(t0, [0.0])
-        self.F_contact_max = self.force(t0)
-        self._pushing = self.F_contact_max > 0.0
+        F = self.force(t0)
+        g = self._g(t0, F)
+        for j in range(2):
+            self.sides[j] = 1 if g[j] > 0.0 else -1
+        self.F_contact_max = F
+        self._pushing = F > 0.0
 
     def advance(self, t: float, h: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t
-        self.F_contact_max = self.force(t)
-        self._pushing = self.F_contact_max > 0.0
-        y = self.integrator.advance(t, [0.0], t + h)
-        self.F_robot_avg = y[0] / h
+        force = self.force
+        F0 = force(t)
+        Fmax, pushing, n_onsets = F0, F0 > 0.0, self.n_onsets
+        g = self._g(t, F0)
+        if self._crossed(g):
+            self._fire(t, g)
+            F0 = force(t)
+        J = 0.0
+        b = t + h
+        sides, active = self.sides, self.active
+        x_o, F_thr = self.p.x_o, self.p.F_threshold
+        h_in, h_out = self.h_max, max(self.h_max, H_FREE_MAX)
+        n_sub = n_rhs = 0
+        while t < b:
+            if sides[0] < 0 and not self._reachable(t, b):
+                # the flange stays short of the obstacle: zero force to the end of the step
+                t, F0 = b, 0.0
+                n_sub += 1
+                pushing = False
+                break
+            hb = h_in if sides[0] > 0 else h_out
+            rest = b - t
+            n = math.ceil(rest / hb - 1e-9)
+            t_end = b if n <= 1 else t + rest / n
+            hs = t_end - t
+            if hs <= 0.0:
+                t = t_end
+                continue
+            Fm = force(t + 0.5 * hs)
+            F1 = force(t_end)
+            Jn = J + hs / 6.0 * (F0 + 2.0 * (Fm + Fm) + F1)
+            n_sub += 1
+            n_rhs += 2
+            gc = self._flange(t_end) - x_o
+            if (((gc > 0.0) != (sides[0] > 0)) or (active[1] and (F1 - F_thr > 0.0) != (sides[1] > 0))):
+                t0_, J0, Fa = t, J, F0
+
+                def trial(tau):
+                    fm = force(t0_ + 0.5 * tau)
+                    f1 = force(t0_ + tau)
+                    return (J0 + tau / 6.0 * (Fa + 2.0 * (fm + fm) + f1), f1), self._g(t0_ + tau, f1)
+
+                s = [sd if a else 0 for sd, a in zip(sides, active)]
+                tau, y = locate(trial, s, self._g(t, F0), [gc, F1 - F_thr], (Jn, F1), hs, T_TOL)
+                t = t_end if tau == hs else t + tau
+                J = y[0]
+                self._fire(t, self._g(t, y[1]))
+                F0 = force(t)
+            else:
+                t, J, F0 = t_end, Jn, F1
+            if F0 > Fmax:
+                Fmax = F0
+            if F0 > 0.0:
+                if not pushing:
+                    n_onsets += 1
+                pushing = True
+            else:
+                pushing = False
+        self.F_robot_avg = J / h
+        self.F_contact_max, self._pushing, self.n_onsets = Fmax, pushing, n_onsets
+        self.n_substeps += n_sub
+        self.n_rhs += n_rhs
 
     def state(self) -> list:
-        return [self._xr0, self._vr, self._t0, self.chi_c, self.sensor, self.t_sensor,
-                self.F_robot_avg, self.F_contact_max, self.n_onsets, self._pushing,
-                self.t_contact, self._ar] + self.integrator.state()
+        s = [self._xr0, self._vr, self._t0, self.chi_c, self.sensor, self.t_sensor,
+             self.F_robot_avg, self.F_contact_max, self.n_onsets, self._pushing,
+             self.t_contact, self._ar, self.n_substeps, self.n_rhs, self.n_events]
+        for side, act in zip(self.sides, self.active):
+            s += [side, 1 if act else 0]
+        return s
 
     def set_state(self, s) -> None:
         (self._xr0, self._vr, self._t0, self.chi_c, sensor, self.t_sensor, self.F_robot_avg,
          self.F_contact_max, n_onsets, pushing, self.t_contact, self._ar) = s[:12]
         self.sensor, self.n_onsets, self._pushing = bool(sensor), int(n_onsets), bool(pushing)
-        self.integrator.set_state(s[12:])
+        self.n_substeps, self.n_rhs, self.n_events = int(s[12]), int(s[13]), int(s[14])
+        for j in range(2):
+            self.sides[j] = int(s[15 + 2 * j])
+            self.active[j] = bool(s[16 + 2 * j])
 
 
 class RobotStepper:
@@ -274,24 +551,50 @@ class RobotStepper:
     (the ``t_sensor`` input, or the step start if it is < 0) and brakes from t_react, a breakpoint of the
     integration. If that instant already passed when the robot learns of the trip (a communication step longer
     than the dead time or the scan gap), it reacts at the step start and records a note.
+
+    Integration is exact: between breakpoints the commanded acceleration is constant and the force held, so the
+    tracking error e = x_r - x_c obeys e'' + (c/m) e' + (k/m) e = -(F/m + acc_c), a damped oscillator about the
+    constant e* = -(F + m acc_c)/k, propagated by its transition matrix (any damping: under-, critically or
+    over-damped). ``h_max`` is accepted for the interface and not needed.
     """
 
     def __init__(self, m: float, k_r: float, c_r: float, law: MotionLaw, DT: float, reading: str,
                  T_scan: float, phase: float, h_max: float):
         if reading not in READINGS:
             raise ValueError(f"unknown controller reading {reading!r}; expected one of {READINGS}")
+        _check_h_max(h_max)
         self.m, self.k_r, self.c_r = m, k_r, c_r
         self.law = law
         self.DT, self.reading, self.T_scan, self.phase = DT, reading, T_scan, phase
+        self.h_max = h_max
         self.x_r = self.v_r = 0.0
         self.F = 0.0
         self.t_detect = self.t_react = -1.0
         self.notes: list[str] = []
-        self.integrator = EventIntegrator(self._rhs, [], None, h_max=h_max)
+        self.n_substeps = self.n_rhs = self.n_events = 0
+        self._alpha = c_r / (2.0 * m)          # 1/s
+        self._w2 = k_r / m                     # 1/s^2
+        self._phi_cache: dict[float, tuple] = {}
 
-    def _rhs(self, t, y):
-        c = self.law.command(t)
-        return [y[1], robot_acceleration(c.x_c, c.v_c, y[0], y[1], self.F, self.m, self.k_r, self.c_r)]
+    def _phi(self, h: float) -> tuple:
+        """Transition matrix (p11, p12, p21, p22) of u'' + 2 alpha u' + w2 u = 0 over ``h`` [s]."""
+        phi = self._phi_cache.get(h)
+        if phi is None:
+            a, w2 = self._alpha, self._w2
+            disc = a * a - w2
+            if disc < 0.0:
+                wd = math.sqrt(-disc)
+                C, S = math.cos(wd * h), math.sin(wd * h) / wd
+            elif disc > 0.0:
+                wd = math.sqrt(disc)
+                C, S = math.cosh(wd * h), math.sinh(wd * h) / wd
+            else:
+                C, S = 1.0, h
+            E = math.exp(-a * h)
+            phi = (E * (C + a * S), E * S, -w2 * E * S, E * (C - a * S))
+            if len(self._phi_cache) < 256:
+                self._phi_cache[h] = phi
+        return phi
 
     def advance(self, t: float, h: float, F_robot: float, sensor: bool, t_sensor: float) -> None:
         if sensor and self.t_detect < 0.0:
@@ -306,8 +609,27 @@ class RobotStepper:
             self.t_detect, self.t_react = t_detect, t_react
             self.law.brake(t_react)
         self.F = F_robot
-        y = self.integrator.advance(t, [self.x_r, self.v_r], t + h, self.law.switch_times())
-        self.x_r, self.v_r = y
+        t1 = t + h
+        law = self.law
+        cuts = sorted(b for b in law.switch_times() if t < b < t1)
+        cuts.append(t1)
+        x, v = self.x_r, self.v_r
+        a = t
+        c0 = law.command(a)
+        for b in cuts:
+            span = b - a
+            if span <= 0.0:
+                continue
+            c1 = law.command(b)
+            acc = law.command(a + 0.5 * span).acc
+            e_star = -(F_robot + self.m * acc) / self.k_r
+            u, ud = x - c0.x_c - e_star, v - c0.v_c
+            p11, p12, p21, p22 = self._phi(span)
+            x = c1.x_c + e_star + (p11 * u + p12 * ud)
+            v = c1.v_c + (p21 * u + p22 * ud)
+            self.n_substeps += 1
+            a, c0 = b, c1
+        self.x_r, self.v_r = x, v
 
     def acceleration(self, t: float) -> float:
         """Flange acceleration [m/s^2] at ``t`` [s] with the force of the last step."""
@@ -316,9 +638,9 @@ class RobotStepper:
 
     def state(self) -> list:
         return [self.x_r, self.v_r, self.F, self.t_detect, self.t_react] + list(self.law.state()) + \
-            self.integrator.state()
+            [self.n_substeps, self.n_rhs, self.n_events]
 
     def set_state(self, s) -> None:
         self.x_r, self.v_r, self.F, self.t_detect, self.t_react = s[:5]
         self.law.set_state(tuple(s[5:9]))
-        self.integrator.set_state(s[9:])
+        self.n_substeps, self.n_rhs, self.n_events = int(s[9]), int(s[10]), int(s[11])

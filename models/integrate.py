@@ -6,12 +6,13 @@ into equal substeps no longer than ``h_max`` [s].
 
 Switches are scalar functions ``g(t, y)`` whose sign change marks a state event (contact onset, end-stop
 engagement, sensor trip). Each switch remembers the side it is on (+1: g > 0, -1: g <= 0). After every substep all
-active switches are evaluated; if any changed side, the earliest crossing is located by bisection on the substep
-(each trial point is one RK4 step from the substep start) until the bracket is shorter than ``t_tol`` [s]. The
-integrator stops at the right end of the bracket (on the new side, so the event cannot fire twice), flips the
-side, calls ``on_event(switch, t, y, rising)`` (which may return a modified state and change the discrete state
-the right-hand side reads, e.g. capture a hysteresis coefficient) and restarts from there. A switch with
-``once=True`` is deactivated after its first firing (a latched sensor).
+active switches are evaluated; if any changed side, the earliest crossing is located on the substep by
+:func:`locate` (Illinois regula falsi on the switch values, each trial point one RK4 step from the substep start,
+with bisection as the fallback) until the bracket is shorter than ``t_tol`` [s]. The integrator stops at the right
+end of the bracket (on the new side, so the event cannot fire twice), flips the side, calls
+``on_event(switch, t, y, rising)`` (which may return a modified state and change the discrete state the right-hand
+side reads, e.g. capture a hysteresis coefficient) and restarts from there. A switch with ``once=True`` is
+deactivated after its first firing (a latched sensor).
 
 An optional ``monitor(t, y)`` sees the state at the end of every substep and at every event: the FMUs use it
 for the extremes of a communication step (peak forces), which a master sampling only at communication points
@@ -20,8 +21,8 @@ would miss.
 A crossing and re-crossing within one substep (a graze shorter than ``h_max``) is not seen; bound ``h_max`` below
 the shortest contact of interest.
 
-Pure Python with ``math`` only: this is the FMUs' hot loop, so it allocates a few short lists per substep and no
-numpy scalars.
+Pure Python with ``math`` only. This generic class allocates a few short lists per substep; the FMUs' hot loops
+(``fmus/stepping.py``) fuse RK4 with their own right-hand sides and share only :func:`locate` with it.
 """
 
 from __future__ import annotations
@@ -30,6 +31,81 @@ import math
 from typing import Callable, Iterable, Sequence
 
 Vector = list
+
+
+def locate(trial: Callable[[float], tuple], sides: Sequence[int], g_lo: Sequence[float], g_hi: Sequence[float],
+           y_hi, width: float, tol: float) -> tuple[float, object]:
+    """Earliest switch crossing on a substep of length ``width`` [s]: ``(tau, y)`` with ``tau`` the right end of
+    the final bracket (``== width`` exactly when no trial point crossed) and ``y`` the state there.
+
+    ``sides[j]`` is switch j's side (+1: g > 0, -1: g <= 0; 0: inactive, never crossed); ``g_lo`` / ``g_hi`` its
+    values at the substep start (where no switch is crossed) and end (where at least one is); ``trial(tau) ->
+    (y, g)`` one integration step of length ``tau`` from the start and the switch values there. The bracket
+    [lo, hi] keeps "nothing crossed at lo, something crossed at hi", as plain bisection does, so the event found is
+    the earliest to ``tol``; the next trial point is the regula falsi point of the crossed switch whose crossing
+    is estimated earliest (Illinois: the value kept twice in a row is halved), held ``tol``/2 inside the bracket,
+    with a bisection step whenever two iterations did not halve it. Smooth switch functions are located in 4-8
+    trials instead of the ~27 bisections from 1e-4 s to 1e-12 s.
+    """
+    n = len(sides)
+
+    def crossed(g):
+        return [j for j in range(n) if sides[j] and ((g[j] > 0.0) != (sides[j] > 0))]
+
+    def q(g, j):            # >= 0 on the crossed side, <= 0 on the start side
+        return g[j] if sides[j] < 0 else -g[j]
+
+    def earliest(js, glo, ghi):
+        best, best_r = js[0], 2.0
+        for j in js:
+            a, b = q(glo, j), q(ghi, j)
+            r = a / (a - b) if a - b != 0.0 else 1.0
+            if r < best_r:
+                best, best_r = j, r
+        return best
+
+    lo, hi = 0.0, width
+    focus = earliest(crossed(g_hi), g_lo, g_hi)
+    wlo, whi = q(g_lo, focus), q(g_hi, focus)
+    last = 0                 # -1: lo moved last, +1: hi moved last (Illinois), 0: fresh focus
+    widths = [width, width]
+    bisect = False
+    while hi - lo > tol:
+        den = whi - wlo
+        if bisect or not den > 0.0:
+            tau = 0.5 * (lo + hi)
+        else:
+            tau = hi - whi * ((hi - lo) / den)
+            half = 0.5 * tol
+            if tau < lo + half:
+                tau = lo + half
+            elif tau > hi - half:
+                tau = hi - half
+        if not lo < tau < hi:
+            break
+        y, g = trial(tau)
+        js = crossed(g)
+        if not js:
+            lo, g_lo = tau, g
+            wlo = q(g, focus)
+            if last < 0:
+                whi *= 0.5
+            last = -1
+        else:
+            hi, y_hi, g_hi = tau, y, g
+            j = earliest(js, g_lo, g_hi)
+            if j != focus:
+                focus, last = j, 0
+                wlo, whi = q(g_lo, j), q(g_hi, j)
+            else:
+                whi = q(g, j)
+                if last > 0:
+                    wlo *= 0.5
+                last = 1
+        w = hi - lo
+        bisect = w > 0.5 * widths[-2]
+        widths.append(w)
+    return hi, y_hi
 
 
 class Switch:
@@ -158,16 +234,16 @@ class EventIntegrator:
                 if self.monitor is not None:
                     self.monitor(t_end, y_new)
                 return t_end, y_new
-            lo, hi, y_hi = 0.0, h, y_new
-            while hi - lo > self.t_tol:
-                mid = 0.5 * (lo + hi)
-                if mid <= lo or mid >= hi:
-                    break
-                y_mid = self.rk4(t, y, mid)
-                if self._any_crossed(t + mid, y_mid):
-                    hi, y_hi = mid, y_mid
-                else:
-                    lo = mid
+            sws = self.switches
+            sides = [sw.side if sw.active else 0 for sw in sws]
+            y0 = y
+
+            def trial(tau, t=t, y0=y0):
+                yt = self.rk4(t, y0, tau)
+                return yt, [sw.g(t + tau, yt) for sw in sws]
+
+            hi, y_hi = locate(trial, sides, [sw.g(t, y) for sw in sws], [sw.g(t_end, y_new) for sw in sws],
+                              y_new, h, self.t_tol)
             t_ev = t_end if hi == h else t + hi
             y = self._fire(t_ev, y_hi)
             t = t_ev
