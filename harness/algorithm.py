@@ -18,6 +18,13 @@ Coupling options, per connection (defaults from the system):
   connection's ``average``) instead of its end-of-step sample: the impulse of a force over the source's step,
   divided by the step. With Gauss-Seidel and the source first, momentum passed per step is then exact.
 
+Statuses (FAULTS.md §1): a Discard with Terminated ends the run as ``terminated_by_fmu``
+(:class:`TerminatedByFmu`, at the FMU's last successful time); a Discard without it is retried from the saved
+states with half steps, at most ``max_retries`` times per base step, when every slave can get/set its state
+(``retries`` counts them); otherwise FmuStepError. Every output read is checked before it is passed on: NaN or
+infinite raises NonFiniteValue naming component, variable and time; a value outside its declared [min, max] is
+a warning (``bounds = "warn"``, kept in ``warnings``) or ValueOutOfBounds (``"error"``).
+
 Adaptive mode: a macro step in which a watched signal switches (a Real changes sign class, > 0 versus <= 0, or an
 Integer/Boolean changes value) is rolled back with get/set state on every slave and redone as two halves, each
 checked again, until the half holding the switch is no longer than the tolerance; steps without a switch are
@@ -29,11 +36,19 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-from .errors import ConnectionSpecError, FmuStepError, StateError, SystemFileError
+from .errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
+                     TerminatedByFmu, ValueOutOfBounds)
 from .slave import Slave
 from .system import TICKS_PER_SECOND, Connection
 
 _S = 1.0 / TICKS_PER_SECOND
+
+
+class _Discarded(Exception):
+    """Internal: slave ``i`` discarded its step [t, t + h] without asking to terminate."""
+
+    def __init__(self, i: int, t: int, h: int):
+        self.i, self.t, self.h = i, t, h
 
 
 class _Link:
@@ -118,7 +133,8 @@ class FixedStepAlgorithm:
     def __init__(self, slaves: dict[str, Slave], connections: Sequence[Connection], *, algorithm: str = "jacobi",
                  order: list[str] | None = None, extrapolation: int = 0, coupling: str = "sampled",
                  step_ticks: dict[str, int] | None = None, base_ticks: int, adaptive_watch: list[str] | None = None,
-                 adaptive_tolerance: float = 1e-6, adaptive_min_step: float = 1e-6):
+                 adaptive_tolerance: float = 1e-6, adaptive_min_step: float = 1e-6, max_retries: int = 0,
+                 bounds: str = "warn"):
         if algorithm not in ("jacobi", "gauss-seidel"):
             raise SystemFileError(f"algorithm must be 'jacobi' or 'gauss-seidel', got {algorithm!r}")
         self.names = list(slaves)
@@ -133,6 +149,11 @@ class FixedStepAlgorithm:
         self.tol_ticks = max(1, round(adaptive_tolerance * TICKS_PER_SECOND))
         self.min_ticks = max(1, round(adaptive_min_step * TICKS_PER_SECOND))
         self.rollbacks = 0
+        self.max_retries, self.retries = int(max_retries), 0
+        self.bounds_policy = bounds
+        self.warnings: list[tuple[float, str]] = []   # (t [s], message) of the master's own warnings
+        self.n_warnings = 0
+        self._bounds_warned: set = set()
         self.on_point = None               # callable(tick) run at every accepted communication point
         self.accepted: list[int] = []     # communication points (ticks) of the last do_step
         self.switch_ticks: list[int] = []  # where watched switches were landed
@@ -236,8 +257,10 @@ class FixedStepAlgorithm:
             i = self._index(comp)
             kind = self.slaves[i].variable(var).kind
             self.watch_refs.append((i, out_pos(i, var), kind, w))
+        self.no_state = [self.names[i] for i, s in enumerate(self.slaves) if not s.can_save_state]
+        self.retry = bool(self.max_retries > 0 and not self.no_state and len(set(self.step_ticks)) == 1)
         if self.watch:
-            bad = [self.names[i] for i, s in enumerate(self.slaves) if not s.can_save_state]
+            bad = self.no_state
             if bad:
                 raise StateError(f"adaptive stepping rolls steps back, but component(s) {', '.join(bad)} cannot "
                                  f"get/set their state (canGetAndSetFMUstate = false); turn adaptive off or replace "
@@ -246,6 +269,16 @@ class FixedStepAlgorithm:
                 raise SystemFileError("adaptive stepping needs every component at the base step (no multi-rate)")
         self.out_names, self.in_names = out_names, in_names
         self.out_acc = [s.accessor(out_names[i]) for i, s in enumerate(self.slaves)]
+        self.out_bounds = []
+        for i, s in enumerate(self.slaves):
+            b = []
+            for pos, var in enumerate(out_names[i]):
+                v = s.variables[var]
+                lo = v.min if v.min is not None else -math.inf
+                hi = v.max if v.max is not None else math.inf
+                if (lo > -math.inf or hi < math.inf) and v.kind in ("real", "int"):
+                    b.append((pos, lo, hi, var))
+            self.out_bounds.append(b if bounds_active(self.bounds_policy) else [])
         self.in_acc = [s.accessor(in_names[i]) for i, s in enumerate(self.slaves)]
         self.interp = [s.can_interpolate_inputs and any(l.order == 1 for l in self.links[i])
                        for i, s in enumerate(self.slaves)]
@@ -255,7 +288,7 @@ class FixedStepAlgorithm:
         """Read the initial outputs (after every slave's initialisation) and pass them to the inputs."""
         self.t0 = start_ticks
         n = len(self.slaves)
-        self.out = [self.slaves[i].get(self.out_acc[i]) for i in range(n)]
+        self.out = [self._checked(i, self.slaves[i].get(self.out_acc[i]), start_ticks) for i in range(n)]
         self.out_t = [start_ticks] * n
         self.prev = [None] * n
         self.prev_t = [None] * n
@@ -302,14 +335,52 @@ class FixedStepAlgorithm:
 
     def _step(self, i, t, h):
         s = self.slaves[i]
-        if not s.do_step(t / TICKS_PER_SECOND, h / TICKS_PER_SECOND):
-            raise FmuStepError("doStep returned Discard; the step was not completed and this master does not "
-                               "retry discarded steps", fmu=s.source, instance=s.name, function="doStep",
-                               time=t / TICKS_PER_SECOND, step=h / TICKS_PER_SECOND, status="Discard", log_tail=s.log_tail())
+        if s.do_step((t / TICKS_PER_SECOND), (h / TICKS_PER_SECOND)):
+            return
+        terminated, last = s.discard if s.discard is not None else (True, (t / TICKS_PER_SECOND))
+        if terminated:
+            last = (t / TICKS_PER_SECOND) if last is None else last
+            raise TerminatedByFmu(f"component {s.name!r} ({s.source}) asked to terminate the simulation in its "
+                                  f"step from t = {(t / TICKS_PER_SECOND):.9g} s (last successful time {last:.9g} s)",
+                                  component=s.name, fmu=s.source, time=last, step_start=(t / TICKS_PER_SECOND))
+        raise _Discarded(i, t, h)
+
+    def _discard_error(self, d: _Discarded, why: str) -> FmuStepError:
+        s = self.slaves[d.i]
+        return FmuStepError(f"doStep returned Discard without asking to terminate; {why}", fmu=s.source,
+                            instance=s.name, function="doStep", time=(d.t / TICKS_PER_SECOND), step=(d.h / TICKS_PER_SECOND), status="Discard",
+                            sha256=getattr(s, "sha256", None), log_tail=s.log_tail())
+
+    def _checked(self, i: int, vals: list[float], tick: int) -> list[float]:
+        """``vals`` read from slave ``i`` at ``tick``, after the NaN/inf and declared-bounds checks."""
+        x = sum(vals) if vals else 0.0
+        if x - x != 0.0:  # some value is NaN or infinite (or the sum overflowed: check one by one)
+            for var, v in zip(self.out_names[i], vals):
+                if not math.isfinite(v):
+                    s = self.slaves[i]
+                    raise NonFiniteValue(f"{s.name}.{var} = {v!r} at t = {(tick / TICKS_PER_SECOND):.9g} s (component {s.name!r}, "
+                                         f"FMU {s.source}); the value was not passed on", component=s.name,
+                                         variable=var, time=(tick / TICKS_PER_SECOND), fmu=s.source, value=v)
+        for pos, lo, hi, var in self.out_bounds[i]:
+            v = vals[pos]
+            if v < lo or v > hi:
+                self._out_of_bounds(i, var, v, lo, hi, tick)
+        return vals
+
+    def _out_of_bounds(self, i, var, v, lo, hi, tick):
+        s = self.slaves[i]
+        msg = (f"{s.name}.{var} = {v!r} at t = {(tick / TICKS_PER_SECOND):.9g} s is outside its declared range [{lo!r}, {hi!r}] "
+               f"(FMU {s.source})")
+        if self.bounds_policy == "error":
+            raise ValueOutOfBounds(msg)
+        self.n_warnings += 1
+        if (i, var) not in self._bounds_warned:
+            self._bounds_warned.add((i, var))
+            self.warnings.append(((tick / TICKS_PER_SECOND), msg))
 
     def _read(self, i, t_end):
         self.prev[i], self.prev_t[i] = self.out[i], self.out_t[i]
-        self.out[i] = self.slaves[i].get(self.out_acc[i])
+        self.out[i] = self._checked(i, self.slaves[i].get(self.out_acc[i]), t_end)
         self.out_t[i] = t_end
 
     def _plain_step(self, t: int, h: int) -> None:
@@ -349,10 +420,18 @@ class FixedStepAlgorithm:
         if not self._ready:
             raise RuntimeError("setup() and initialize() must be called before do_step()")
         self.accepted = []
-        if not self.watch:
-            self._plain_step(t, h)
+        if not self.watch and not self.retry:
+            try:
+                self._plain_step(t, h)
+            except _Discarded as d:
+                why = (f"component(s) {', '.join(self.no_state)} cannot get/set their state, so the step cannot "
+                       f"be redone" if self.no_state and self.max_retries else
+                       "retrying needs every component at the base step (no multi-rate)" if self.max_retries else
+                       "set max_retries > 0 (every component can get/set its state) to redo it with smaller steps")
+                raise self._discard_error(d, why) from None
             self._accept(t + h)
         else:
+            self._budget = self.max_retries
             self._adaptive(t, h)
         return self.accepted
 
@@ -372,8 +451,23 @@ class FixedStepAlgorithm:
         states = [s.save_state() for s in self.slaves]
         cache = (list(self.out), list(self.out_t), list(self.prev), list(self.prev_t))
         try:
-            self._plain_step(t, h)
-            if self._switched(before) and h > self.tol_ticks and h >= 2 * self.min_ticks:
+            try:
+                self._plain_step(t, h)
+            except _Discarded as d:
+                if self._budget <= 0 or h < 2:
+                    raise self._discard_error(d, f"{self.max_retries} retries with smaller steps did not help "
+                                                 f"(max_retries)" if self.max_retries else
+                                              "retrying is off (max_retries = 0)") from None
+                self._budget -= 1
+                self.retries += 1
+                for s, st in zip(self.slaves, states):
+                    s.restore_state(st)
+                self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in cache)
+                h1 = h // 2
+                self._adaptive(t, h1)
+                self._adaptive(t + h1, h - h1)
+                return
+            if self.watch and self._switched(before) and h > self.tol_ticks and h >= 2 * self.min_ticks:
                 self.rollbacks += 1
                 for s, st in zip(self.slaves, states):
                     s.restore_state(st)
@@ -382,7 +476,7 @@ class FixedStepAlgorithm:
                 self._adaptive(t, h1)
                 self._adaptive(t + h1, h - h1)
                 return
-            if self._switched(before):
+            if self.watch and self._switched(before):
                 self.switch_ticks.append(t + h)
             self._accept(t + h)
         finally:
@@ -396,3 +490,10 @@ class FixedStepAlgorithm:
         if var in self.out_names[i]:
             return self.out[i][self.out_names[i].index(var)]
         return None
+
+
+def bounds_active(policy: str) -> bool:
+    """Whether declared-bounds checks run for ``policy`` ('ignore' | 'warn' | 'error')."""
+    if policy not in ("ignore", "warn", "error"):
+        raise SystemFileError(f"bounds must be 'ignore', 'warn' or 'error', got {policy!r}")
+    return policy != "ignore"

@@ -6,7 +6,10 @@
     eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--tol 0.01] [--out DIR]
     eecosim build-fmus [--out-dir DIR] [--force]
 
-Errors exit with status 2 and one line on stderr; ``--debug`` shows the traceback.
+Errors print one line on stderr (``--debug`` shows the traceback) and exit with the code of their outcome
+(harness.errors.EXIT_CODES): 0 complete (also with warnings, or recovered), 1 failed (model error, non-finite
+value), 2 bad input (configuration, unloadable FMU), 3 terminated by an FMU, 4 Fatal from an FMU, 130
+interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -88,7 +91,17 @@ def cmd_run(args) -> int:
     system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
                              algorithm=args.algorithm, sets=_parse_sets(args.set, dotted=True))
     out = args.out
-    res = run_system(system, out_dir=out, progress=not args.json and sys.stderr.isatty())
+    res = run_system(system, out_dir=out, progress=not args.json and sys.stderr.isatty(),
+                     strict=True if args.strict else None)
+    w = res.meta.get("warnings") or {}
+    if w.get("count"):
+        first, last = w.get("first") or {}, w.get("last") or {}
+        print(f"eecosim: {w['count']} warning(s); first: [{first.get('source')}] {first.get('message')}"
+              + (f"; last: [{last.get('source')}] {last.get('message')}" if w["count"] > 1 else ""), file=sys.stderr)
+    if res.status == "terminated_by_fmu":
+        tb = res.meta.get("terminated_by") or {}
+        print(f"eecosim: terminated by FMU: {tb.get('message')}; results up to t = {res.meta.get('last_time')} s "
+              f"kept", file=sys.stderr)
     try:
         m = res.metrics()
     except Exception as exc:
@@ -107,7 +120,9 @@ def cmd_run(args) -> int:
     if m is not None:
         _print_metrics(m, args.json, f"{system.name}: co-simulation ({system.algorithm}, step {system.step:g} s, "
                                      f"{res.meta['wall_time_s']:.2f} s wall)")
-    return 0
+    from .errors import EXIT_CODES
+
+    return EXIT_CODES.get(res.status, 1)
 
 
 def cmd_info(args) -> int:
@@ -232,6 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", help="write time series, metrics, metadata and a figure here")
     r.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
     r.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    r.add_argument("--strict", action="store_true", help="an FMU Warning fails the run (FmuWarningError)")
     r.set_defaults(func=cmd_run)
     p = sub.add_parser("reproduce", help="reproduce the paper's figures and write results/summary.md")
     p.add_argument("names", nargs="*", help="figures: fig4 fig5 fig6 fig12 fig13 prototype fig7 fig8 fig9 fig10 "
@@ -303,10 +319,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("eecosim: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # one clear line unless --debug
+    except Exception as exc:  # one clear line unless --debug; the exit code says which kind of failure
         if debug:
             raise
+        from .errors import EXIT_CODES, CosimError, outcome_of
+
         print(f"eecosim: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        if isinstance(exc, CosimError):
+            return EXIT_CODES.get(outcome_of(exc), 1)
         return 2
 
 

@@ -16,6 +16,8 @@ the simulation time and step, and carry the FMU's last log lines (``log_tail``):
     │   └── FmuWarningError    a Warning under ``strict``
     ├── NonFiniteValue         NaN/inf output, caught before it reaches any input
     ├── ValueOutOfBounds       an output outside its declared min/max (when bounds = "error")
+    ├── TerminatedByFmu        an FMU asked to end the run (outcome terminated_by_fmu, not success)
+    ├── OutputError            results could not be written (disk full, unwritable folder)
     └── Interrupted            SIGINT (Ctrl-C): the step finished, FMUs torn down, results flushed
 
 :func:`outcome_of` maps an exception to the run outcome recorded in ``meta.json`` and sweep records.
@@ -123,6 +125,20 @@ class ValueOutOfBounds(CosimError):
     """An output left its declared [min, max] (with ``bounds = "error"``); names the bounds."""
 
 
+class TerminatedByFmu(CosimError):
+    """An FMU ended the run (Discard with fmi2Terminated, or fmi3 terminateSimulation): not a failure of the
+    master, not a success either. ``time``: the FMU's last successful time [s]."""
+
+    def __init__(self, message: str, *, component: str = "", fmu: str = "", time: float | None = None,
+                 step_start: float | None = None):
+        self.component, self.fmu, self.time, self.step_start = component, fmu, time, step_start
+        super().__init__(message)
+
+
+class OutputError(CosimError):
+    """Results could not be written (unwritable folder, disk full); what was written before is intact."""
+
+
 class Interrupted(CosimError):
     """The run was interrupted (SIGINT): the current step finished, FMUs were torn down, results flushed."""
 
@@ -139,6 +155,8 @@ def outcome_of(exc: BaseException | None) -> str:
         return "complete"
     if isinstance(exc, (Interrupted, KeyboardInterrupt)):
         return "interrupted"
+    if isinstance(exc, TerminatedByFmu):
+        return "terminated_by_fmu"
     if isinstance(exc, MemoryError):
         return "oom"
     if isinstance(exc, FmuFatalError):

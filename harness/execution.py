@@ -2,16 +2,25 @@
 
 Each base step: every manipulator's ``step_commencing``, then ``algorithm.do_step``, then every observer's
 ``step_complete`` for each communication point reached. Teardown (observers' ``simulation_finished``,
-terminate and free of every slave) runs in ``finally``, also on failure and Ctrl-C.
+terminate and free of every slave) runs in ``finally``, also on failure and Ctrl-C; a slave that returned Error
+is only freed, one whose FMU returned Fatal is not called at all (FmuSlave enforces both).
+
+Outcomes (``outcome``): "complete", "complete_with_warnings", "recovered" (Discards redone with smaller steps),
+"terminated_by_fmu" (an FMU asked to stop: a final sample is taken at its last successful time, every slave is
+terminated normally and :meth:`run` returns), or the category of the exception raised (harness.errors.outcome_of).
+SIGINT (Ctrl-C) in the main thread lets the current step finish, then raises Interrupted after the teardown; a
+second Ctrl-C interrupts at once.
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from typing import Sequence
 
 from .algorithm import FixedStepAlgorithm
-from .errors import CosimError
+from .errors import ConfigError, CosimError, Interrupted, TerminatedByFmu
 from .slave import Slave
 from .system import TICKS_PER_SECOND, System
 
@@ -20,7 +29,8 @@ class Execution:
     """Runs ``system`` over the given ``slaves`` (name -> Slave, already constructed, not yet initialised)."""
 
     def __init__(self, system: System, slaves: dict[str, Slave], *, observers: Sequence = (),
-                 manipulators: Sequence = (), parameters: dict[str, dict] | None = None):
+                 manipulators: Sequence = (), parameters: dict[str, dict] | None = None,
+                 handle_sigint: bool = True):
         system.validate()
         self.system, self.slaves = system, dict(slaves)
         self.observers, self.manipulators = list(observers), list(manipulators)
@@ -34,7 +44,13 @@ class Execution:
             extrapolation=system.extrapolation, coupling=system.coupling, base_ticks=system.base_ticks(),
             step_ticks={c.name: system.component_ticks(c.name) for c in system.components},
             adaptive_watch=ad.watch if ad else None, adaptive_tolerance=ad.tolerance if ad else 1e-6,
-            adaptive_min_step=ad.min_step if ad else 1e-6)
+            adaptive_min_step=ad.min_step if ad else 1e-6, max_retries=system.max_retries, bounds=system.bounds)
+        for s in self.slaves.values():
+            s.strict = bool(system.strict)
+        self.handle_sigint = handle_sigint
+        self.outcome: str | None = None
+        self.terminated: TerminatedByFmu | None = None
+        self._interrupt = False
         self._accessors: dict[tuple[str, tuple[str, ...]], object] = {}
         self.tick = system.start_ticks()
         self.wall_time = None
@@ -54,8 +70,24 @@ class Execution:
         return self.slaves[comp].get(acc)
 
     def set(self, comp: str, var: str, value: float) -> None:
+        """Set an input or a tunable parameter of ``comp`` during the run (ConfigError for anything else)."""
         s = self.slaves[comp]
+        v = s.variable(var)
+        if not (v.causality == "input" or (v.causality == "parameter" and v.variability == "tunable")):
+            what = f"{v.variability} {v.causality}" if v.causality == "parameter" else v.causality
+            raise ConfigError(f"component {comp!r} ({s.source}): variable {var!r} ({what}) can only be set in "
+                              f"Instantiated/Initialization mode; during a run only inputs and tunable parameters "
+                              f"can be set (t = {self.time:.9g} s)")
         s.set(s.accessor([var]), [float(value)])
+
+    def warnings(self) -> list[tuple[str, float | None, str]]:
+        """(source, t [s], message) of the warnings kept (slaves' and the master's), by time."""
+        out = [(n, t, m) for n, s in self.slaves.items() for t, m in getattr(s, "warnings", [])]
+        out += [("master", t, m) for t, m in self.algorithm.warnings]
+        return sorted(out, key=lambda w: (w[1] is None, w[1] or 0.0))
+
+    def warning_count(self) -> int:
+        return sum(getattr(s, "n_warnings", 0) for s in self.slaves.values()) + self.algorithm.n_warnings
 
     def value(self, comp: str, var: str) -> float | None:
         """The value of ``comp.var`` as last moved by the master (None where the master does not move it)."""
@@ -71,13 +103,29 @@ class Execution:
             o.step_complete(self, tick)
 
     # ---------------------------------------------------------------- run
+    def _on_sigint(self, signum, frame):
+        if self._interrupt:  # the second Ctrl-C: at once
+            raise KeyboardInterrupt
+        self._interrupt = True
+
+    def _final_sample(self, tick: int) -> None:
+        self.tick = tick
+        for o in self.observers:
+            fs = getattr(o, "final_sample", None)
+            if fs is not None:
+                fs(self, tick)
+
     def run(self) -> None:
-        """Initialise, step to the stop time, tear down. Exceptions propagate after teardown."""
+        """Initialise, step to the stop time, tear down. Exceptions propagate after teardown; an FMU's request
+        to terminate ends the run normally with ``outcome`` 'terminated_by_fmu'."""
         sysm = self.system
         t0, t_end, h = sysm.start_ticks(), sysm.stop_ticks(), sysm.base_ticks()
         wall0 = time.perf_counter()
         initialized: list[Slave] = []
         error: BaseException | None = None
+        old_handler = None
+        if self.handle_sigint and threading.current_thread() is threading.main_thread():
+            old_handler = signal.signal(signal.SIGINT, self._on_sigint)
         try:
             for name, slave in self.slaves.items():
                 slave.initialize(t0 / TICKS_PER_SECOND, t_end / TICKS_PER_SECOND, self.parameters.get(name, {}))
@@ -95,10 +143,33 @@ class Execution:
                     m.step_commencing(self, t)
                 self.algorithm.do_step(t, h)   # observers are told at each accepted point (_point_reached)
                 self.steps_done += 1
+                if self._interrupt:
+                    raise Interrupted(f"interrupted (SIGINT) after the step to t = {(t + h) / TICKS_PER_SECOND:.9g} "
+                                      f"s; results up to there were kept")
+            if self.algorithm.retries:
+                self.outcome = "recovered"
+            else:
+                self.outcome = "complete_with_warnings" if self.warning_count() else "complete"
+        except TerminatedByFmu as exc:
+            self.terminated = exc
+            self.outcome = "terminated_by_fmu"
+            if exc.step_start is not None and round(exc.step_start * TICKS_PER_SECOND) == t0:
+                self.algorithm.n_warnings += 1
+                self.algorithm.warnings.append((exc.step_start, (
+                    f"component {exc.component!r} ended the run in its first step; a pythonfmu do_step that returns "
+                    f"None (did you forget `return True`?) does exactly this")))
+            last = round(exc.time * TICKS_PER_SECOND) if exc.time is not None else self.tick
+            try:
+                self._final_sample(max(last, self.tick))
+            except BaseException as exc2:
+                error = exc2
+                raise
         except BaseException as exc:
             error = exc
             raise
         finally:
+            if old_handler is not None:
+                signal.signal(signal.SIGINT, old_handler)
             self.wall_time = time.perf_counter() - wall0
             try:
                 for o in self.observers:

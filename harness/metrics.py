@@ -12,7 +12,7 @@ present: with them the metrics of a co-simulation do not depend on its communica
 
 Output keys (SI units; times relative to the contact onset except ``t_contact``):
 peak_contact_force, peak_robot_force, t_contact, t_detect, t_react, n_onsets, mode, t_backstop, v_t_min,
-a_t_min_g, a_t_max_g, stroke_exceeded.
+a_t_min_g, a_t_max_g, stroke_exceeded, delta_max (deepest penetration at the recorded points [m]).
 
 Bounces (``n_onsets``) are the rising edges of the contact force: after a slow re-contact the hysteresis term
 of eq 3 can cancel the elastic one while the tool is still inside the obstacle's deformation, so the tool leaves
@@ -34,11 +34,11 @@ import numpy as np
 G = 9.80665  # m/s^2, standard gravity (accelerations in g)
 
 METRIC_KEYS = ("peak_contact_force", "peak_robot_force", "t_contact", "t_detect", "t_react", "n_onsets", "mode",
-               "t_backstop", "v_t_min", "a_t_min_g", "a_t_max_g", "stroke_exceeded")
+               "t_backstop", "v_t_min", "a_t_min_g", "a_t_max_g", "stroke_exceeded", "delta_max")
 
 UNITS = {"peak_contact_force": "N", "peak_robot_force": "N", "t_contact": "s", "t_detect": "s", "t_react": "s",
          "n_onsets": "", "mode": "", "t_backstop": "s", "v_t_min": "m/s", "a_t_min_g": "g", "a_t_max_g": "g",
-         "stroke_exceeded": ""}
+         "stroke_exceeded": "", "delta_max": "m"}
 
 
 class MetricsError(ValueError):
@@ -151,6 +151,8 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
         "a_t_min_g": finite(min(float(np.min(a_t)), _extreme(ts, "a_t_min", np.min)) / G),
         "a_t_max_g": finite(max(float(np.max(a_t)), _extreme(ts, "a_t_max", np.max)) / G),
         "stroke_exceeded": stroke,
+        # deepest penetration of the obstacle at the recorded points [m] (None without a delta signal)
+        "delta_max": float(np.max(delta)) if delta is not None and delta.size else None,
     }
 
 

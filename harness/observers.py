@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import NonFiniteValue, StepSizeError
+from .errors import NonFiniteValue, OutputError, StepSizeError
 from .system import TICKS_PER_SECOND
 
 
@@ -33,6 +33,8 @@ class Recorder(Observer):
 
     Rows are kept in memory and, with ``path``, appended to a CSV file every ``flush_rows`` rows and at the end,
     so a run that fails keeps what it computed. Column names are "comp.var"; the first column is ``time``.
+    A row holding NaN or inf is not recorded: NonFiniteValue names the column (the last finite row is kept).
+    A write that fails (disk full) raises OutputError naming the file; the rows written before stay intact.
     """
 
     def __init__(self, variables: list[str], interval: float | None = None, path: str | Path | None = None,
@@ -72,6 +74,15 @@ class Recorder(Observer):
         row = [tick / TICKS_PER_SECOND]
         for comp, vs in self.order:
             row.extend(ex.get(comp, vs))
+        x = sum(row)
+        if x - x != 0.0:
+            for col, v in zip(self.columns, row):
+                if not math.isfinite(v):
+                    comp = col.partition(".")[0]
+                    raise NonFiniteValue(f"{col} = {v!r} at t = {row[0]:.9g} s (component {comp!r}, "
+                                         f"{getattr(ex.slaves.get(comp), 'source', '?')}); recording stopped at the "
+                                         f"last finite row", component=comp, variable=col.partition(".")[2],
+                                         time=row[0], value=v)
         self.rows.append(row)
         self._pending += 1
         if self._writer is not None and self._pending >= self.flush_rows:
@@ -81,11 +92,22 @@ class Recorder(Observer):
         if self.every is None or (tick - self.t0) % self.every == 0:
             self._record(ex, tick)
 
+    def final_sample(self, ex, tick):
+        """A last row at ``tick`` (an FMU's last successful time when it ended the run), unless there is one."""
+        if not self.rows or round(self.rows[-1][0] * TICKS_PER_SECOND) != tick:
+            self._record(ex, tick)
+
     def flush(self):
         if self._writer is not None and self._pending:
-            for row in self.rows[-self._pending:]:
-                self._writer.writerow([repr(x) for x in row])
-            self._file.flush()
+            try:
+                for row in self.rows[-self._pending:]:
+                    self._writer.writerow([repr(x) for x in row])
+                self._file.flush()
+            except OSError as exc:
+                kept = len(self.rows) - self._pending
+                self._pending = 0
+                raise OutputError(f"cannot write {self.path}: {exc.strerror or exc} (errno {exc.errno}); the first "
+                                  f"{kept} rows were written before and are intact") from None
         self._pending = 0
 
     def simulation_finished(self, ex, error):
@@ -93,7 +115,10 @@ class Recorder(Observer):
             self.flush()
         finally:
             if self._file is not None:
-                self._file.close()
+                try:
+                    self._file.close()
+                except OSError:
+                    pass
                 self._file = None
 
     def to_pandas(self):

@@ -1,32 +1,31 @@
 """Running a system file end to end: load FMUs, execute, record, and return a :class:`CosimResult`.
 
 ``run_system`` writes, when given ``out_dir``, ``timeseries.csv`` incrementally during the run (so a failing run
-keeps what it computed; Parquet beside it when pyarrow is installed), ``meta.json`` at the start and again at the
-end (status, error, wall time), and ``metrics.json`` when the run completes.
+keeps what it computed; Parquet beside it when pyarrow is installed), ``meta.json`` at the start (a trial write:
+an unwritable folder fails before any FMU is loaded) and again at the end, and ``metrics.json`` when the run
+completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
+terminated_by_fmu, or the failure category of harness.errors.outcome_of), the error with its FMU, instance,
+function, variable, time, step and the FMU's last log lines, the warning count with the first and last warnings,
+the retry count, and where an FMU ended the run, which one and when.
+
+A run that an FMU ends (terminated_by_fmu) returns its result (``result.status``); every other failure raises
+after the files are written.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
+import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .errors import CosimError
+from .errors import CosimError, OutputError, outcome_of
 from .execution import Execution
 from .observers import NonFiniteWatchdog, Progress, Recorder
 from .results import package_versions, write_json
-from .slave import FmuSlave, make_slave
+from .slave import FmuSlave, file_sha256, make_slave
 from .system import System
-
-
-def sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 @dataclass
@@ -36,6 +35,11 @@ class CosimResult:
     system: System
     frame: object
     meta: dict = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        """The run's outcome: 'complete', 'complete_with_warnings', 'recovered' or 'terminated_by_fmu'."""
+        return self.meta.get("status", "complete")
 
     def to_pandas(self):
         """The recorded DataFrame, columns 'time' and 'comp.var'."""
@@ -93,13 +97,41 @@ def _start_values(slave: FmuSlave, overrides: dict) -> dict:
     return vals
 
 
+def _error_info(exc: BaseException | None) -> dict | None:
+    """The error of a run as a JSON-able dict: type, message and the FMI context where there is one."""
+    if exc is None:
+        return None
+    info = {"type": type(exc).__name__, "message": str(exc), "category": outcome_of(exc)}
+    for key in ("fmu", "sha256", "instance", "function", "variable", "time", "step", "status", "log_tail",
+                "component", "value", "problems"):
+        v = getattr(exc, key, None)
+        if v not in (None, "", []):
+            info[key] = v if not isinstance(v, float) or math.isfinite(v) else repr(v)
+    return info
+
+
+def _trial_write(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".eecosim-write-test"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"results folder {out} is not writable: {exc.strerror or exc}") from None
+
+
 def run_system(system: System, *, out_dir: str | Path | None = None, record: list[str] | None = None,
                record_interval: float | None = None, progress: bool = False, observers=(), manipulators=(),
-               slaves: dict | None = None) -> CosimResult:
-    """Co-simulate ``system`` and return its result (see the module docstring for what is written)."""
+               slaves: dict | None = None, strict: bool | None = None) -> CosimResult:
+    """Co-simulate ``system`` and return its result (see the module docstring for what is written).
+    ``strict`` overrides the system's ``strict`` (a Warning fails the run)."""
     system.validate()
+    if strict is not None:
+        system = replace(system, strict=bool(strict))
     wall0 = time.perf_counter()
     out = Path(out_dir) if out_dir else None
+    if out:
+        _trial_write(out)
     built = {}
     try:
         if slaves is None:
@@ -127,8 +159,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         C2 = next((p["C2"] for p in params.values() if "C2" in p and isinstance(p["C2"], float)), None)
         meta = {"kind": "cosimulation", "system": system.name, "system_file": system.source,
                 "fmus": {c.name: {"path": getattr(slaves[c.name], "source", None),
-                                  "sha256": sha256(slaves[c.name].source)
-                                  if Path(str(getattr(slaves[c.name], "source", ""))).is_file() else None}
+                                  "sha256": file_sha256(str(getattr(slaves[c.name], "source", "")))}
                          for c in system.components},
                 "step": system.step, "component_steps": {c.name: c.step or system.step for c in system.components},
                 "start_time": system.start_time, "stop_time": system.stop_time, "algorithm": system.algorithm,
@@ -156,13 +187,25 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
             error = exc
             raise
         finally:
-            meta.update({"status": "complete" if error is None else "failed",
-                         "error": None if error is None else f"{type(error).__name__}: {error}",
+            warns = ex.warnings()
+            term = ex.terminated
+            meta.update({"status": ex.outcome if error is None else outcome_of(error),
+                         "error": _error_info(error),
                          "wall_time_s": time.perf_counter() - wall0, "steps": ex.steps_done,
-                         "rollbacks": ex.algorithm.rollbacks, "rows": len(recorder.rows),
-                         "last_time": ex.time})
+                         "rollbacks": ex.algorithm.rollbacks, "retries": ex.algorithm.retries,
+                         "rows": len(recorder.rows), "last_time": recorder.rows[-1][0] if recorder.rows else None,
+                         "warnings": {"count": ex.warning_count(),
+                                      "first": _warning_info(warns[0]) if warns else None,
+                                      "last": _warning_info(warns[-1]) if warns else None,
+                                      "kept": [_warning_info(w) for w in warns[:50]]},
+                         "terminated_by": None if term is None else {"component": term.component, "fmu": term.fmu,
+                                                                    "time": term.time, "message": str(term)}})
             if out:
-                write_json(out / "meta.json", meta)
+                try:
+                    write_json(out / "meta.json", meta)
+                except OSError:
+                    if error is None:
+                        raise
         frame = recorder.to_pandas()
         for comp, name, var, (a, b) in aliases:
             if f"{comp}.{name}" not in frame.columns:
@@ -178,6 +221,11 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
     finally:
         for s in built.values():
             s.free()
+
+
+def _warning_info(w) -> dict:
+    source, t, message = w
+    return {"source": source, "time": t, "message": message}
 
 
 def _signal_aliases(system: System, slaves: dict) -> list[tuple[str, str, str, tuple[float, float]]]:

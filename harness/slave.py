@@ -21,15 +21,44 @@ import copy
 import ctypes
 import math
 import shutil
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from .errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError, StateError,
-                     UnsupportedFmu)
+from .errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError,
+                     FmuWarningError, StateError, UnsupportedFmu)
 
 LOG_LINES = 50          # log ring buffer per instance
+MAX_WARNINGS_KEPT = 20  # warnings kept per instance (the first ones and the last); all are counted
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+#: FMU files (resolved paths) that returned Fatal in this process: no instance of them is called again
+_FATAL_FMUS: dict[str, str] = {}
+_SHA256: dict[tuple[str, int, int], str] = {}
+#: live FMU instances by instance name, to route log messages (see FmuSlave._logger2)
+_LIVE: "weakref.WeakValueDictionary[str, FmuSlave]" = weakref.WeakValueDictionary()
+
+
+def file_sha256(path: str | Path) -> str | None:
+    """sha256 of a file (cached by path, size and mtime); None for a folder or a missing file."""
+    import hashlib
+    import os
+
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if not Path(path).is_file():
+        return None
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _SHA256:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        _SHA256[key] = h.hexdigest()
+    return _SHA256[key]
 
 
 @dataclass(frozen=True)
@@ -44,15 +73,18 @@ class Variable:
     unit: str | None = None
     start: Any = None
     description: str = ""
+    min: float | None = None          # declared bounds (Real/Integer), None where not declared
+    max: float | None = None
 
 
 class Accessor:
     """Variables resolved once for batched get/set: per kind, value references and their positions."""
 
-    __slots__ = ("names", "groups", "n")
+    __slots__ = ("names", "groups", "n", "get_fns", "set_fns")
 
     def __init__(self, names: list[str], groups: list[tuple[str, Any, Any, list[int]]]):
         self.names, self.groups, self.n = names, groups, len(names)
+        self.get_fns = self.set_fns = ()
 
 
 class Slave:
@@ -64,6 +96,10 @@ class Slave:
     can_save_state: bool = False
     can_interpolate_inputs: bool = False
     log: collections.deque
+    n_warnings: int = 0
+    warnings: list = []              # (t, message), the first MAX_WARNINGS_KEPT (the last slot: the latest)
+    strict: bool = False             # a Warning raises FmuWarningError
+    discard: tuple | None = None     # after do_step returned False: (terminated, last_successful_time [s])
 
     def variable(self, name: str) -> Variable:
         try:
@@ -147,6 +183,7 @@ class MockSlave(Slave):
         self.log = collections.deque(maxlen=LOG_LINES)
         self.calls: list[tuple] = []    # (what, t, h) history for tests
         self.t = None
+        self.warnings = []
 
     def initialize(self, start_time, stop_time, parameters):
         for k, v in parameters.items():
@@ -183,7 +220,9 @@ class MockSlave(Slave):
         if self.can_interpolate_inputs:
             u.update({"d:" + n: s for n, s in self.slopes.items()})
         out = self._step(t, h, u, self.state)
-        if out is False:
+        if out is False or isinstance(out, tuple):
+            # False: Discard + terminated at t (pythonfmu's meaning); ("discard", terminated, last_time)
+            self.discard = (True, t) if out is False else (bool(out[1]), out[2])
             return False
         self.values.update(out)
         self.t = t + h
@@ -209,6 +248,17 @@ _KIND3 = {"Float64": "real", "Float32": "real", "Int32": "int", "Int64": "int", 
           "Boolean": "bool", "String": "string"}
 
 
+def _bound(v, which: str) -> float | None:
+    """The declared min or max of a model variable (own or from its declared type), as a float."""
+    x = getattr(v, which, None)
+    if x is None and getattr(v, "declaredType", None) is not None:
+        x = getattr(v.declaredType, which, None)
+    try:
+        return None if x is None else float(x)
+    except (TypeError, ValueError):
+        return None
+
+
 class FmuSlave(Slave):
     """An FMI 2.0 or 3.0 co-simulation FMU loaded with fmpy, one instance.
 
@@ -222,6 +272,12 @@ class FmuSlave(Slave):
 
         self.name, self.source = name, str(path)
         self.log = collections.deque(maxlen=LOG_LINES)
+        self._key = str(Path(path).resolve())
+        self.sha256 = file_sha256(path)
+        self.warnings, self.n_warnings, self._strict_hit = [], 0, None
+        self._error_logged: str | None = None
+        self._errored = False
+        self.discard = None
         self._fatal = False
         self._instantiated = False
         self._t = None
@@ -243,7 +299,7 @@ class FmuSlave(Slave):
                                               getattr(v, "unit", None) or (v.declaredType.unit if getattr(
                                                   v, "declaredType", None) is not None and hasattr(
                                                   v.declaredType, "unit") else None),
-                                              v.start, v.description or "")
+                                              v.start, v.description or "", _bound(v, "min"), _bound(v, "max"))
         from .units import UnitError, definitions_from_model_description
 
         try:
@@ -261,6 +317,7 @@ class FmuSlave(Slave):
         try:
             check_binary(path, self.unzipdir, cs.modelIdentifier, self.fmi3)
             self._open(md, cs, name)
+            self._fns = self.fmu._functions
         except FmuLoadError:
             self._cleanup_dir()
             raise
@@ -287,43 +344,112 @@ class FmuSlave(Slave):
             self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                                  modelIdentifier=cs.modelIdentifier, instanceName=name)
 
-    # -- the single choke point
+    # -- status handling: the single place where FMI statuses become exceptions (FAULTS.md §1)
+    def _blocked(self, function: str, time: float | None):
+        """FmuFatalError if this FMU (any instance of its file, in this process) returned Fatal earlier."""
+        why = "this instance" if self._fatal else "another instance of this FMU"
+        raise FmuFatalError(f"{why} returned Fatal earlier; nothing more is called on any instance of this FMU "
+                            f"in this process", fmu=self.source, instance=self.name, function=function, time=time,
+                            sha256=self.sha256, log_tail=self.log_tail())
+
+    def _status(self, st: int, function: str, *, variable: str | None = None, time: float | None = None,
+                step: float | None = None, discard_ok: bool = False):
+        """Act on a non-OK status ``st`` of ``function``: count a Warning (FmuWarningError under ``strict``),
+        return False for an allowed Discard, raise otherwise (Error marks the instance, Fatal the FMU)."""
+        if st == 1:
+            self._warn(time, f"{function} returned Warning")
+            if self._strict_hit:
+                self._raise_strict(function, variable, time, step)
+            return True
+        status = STATUS[st] if 0 <= st < len(STATUS) else f"unknown status {st}"
+        ctx = dict(fmu=self.source, instance=self.name, function=function, variable=variable, time=time,
+                   step=step, status=status, sha256=self.sha256)
+        if st == 2 and discard_ok:
+            return False
+        if st >= 4 or st < 0:
+            self._fatal = True
+            _FATAL_FMUS.setdefault(self._key, f"{function} returned {status} (instance {self.name!r})")
+            raise FmuFatalError(f"{function} returned {status}", log_tail=self.log_tail(), **ctx)
+        if st == 5:
+            raise FmuStepError(f"{function} returned Pending (asynchronous doStep is not supported)",
+                               log_tail=self.log_tail(), **ctx)
+        if st == 3:
+            self._errored = True
+        cls = FmuStepError if "DoStep" in function else FmuCallError
+        raise cls(f"{function} returned {status}", log_tail=self.log_tail(), **ctx)
+
+    def _raise_strict(self, function, variable, time, step):
+        t, msg = self._strict_hit
+        self._strict_hit = None
+        raise FmuWarningError(f"warning treated as an error (strict): {msg}", fmu=self.source, instance=self.name,
+                              function=function, variable=variable, time=t if t is not None else time, step=step,
+                              status="Warning", sha256=self.sha256, log_tail=self.log_tail())
+
+    def _warn(self, t: float | None, message: str) -> None:
+        """Record a warning (FMU, instance, t, message): counted, the first and the last kept."""
+        self.n_warnings += 1
+        if len(self.warnings) < MAX_WARNINGS_KEPT:
+            self.warnings.append((t, message))
+        else:
+            self.warnings[-1] = (t, message)
+        if self.strict and self._strict_hit is None:
+            self._strict_hit = (t, message)
+
+    def _raw(self, function: str, *args, variable: str | None = None, time: float | None = None,
+             step: float | None = None, discard_ok: bool = False):
+        """Call the FMI C function ``function`` directly (ctypes, argtypes set by fmpy); True, or False for an
+        allowed Discard; raises per :meth:`_status`."""
+        if self._fatal or self._key in _FATAL_FMUS:
+            self._blocked(function, time)
+        st = self._fns[function](*args)
+        if st:
+            return self._status(st, function, variable=variable, time=time, step=step, discard_ok=discard_ok)
+        if self._strict_hit is not None:
+            self._raise_strict(function, variable, time, step)
+        return True
+
     def _call(self, function: str, fn: Callable, *args, variable: str | None = None,
               time: float | None = None, step: float | None = None, discard_ok: bool = False):
-        if self._fatal:
-            raise FmuFatalError("the FMU returned Fatal earlier; nothing more is called on it",
-                                fmu=self.source, instance=self.name, function=function, time=time,
-                                log_tail=self.log_tail())
+        """Call an fmpy wrapper ``fn`` (which raises FMICallException above Warning) with the same status rules
+        as :meth:`_raw`."""
+        if self._fatal or self._key in _FATAL_FMUS:
+            self._blocked(function, time)
         from fmpy.fmi1 import FMICallException
 
         try:
-            return fn(*args)
+            res = fn(*args)
         except FMICallException as exc:
-            status = STATUS[exc.status] if 0 <= exc.status < len(STATUS) else str(exc.status)
-            if exc.status == 2 and discard_ok:
-                return False
-            if exc.status >= 4:
-                self._fatal = True
-                raise FmuFatalError(f"{function} returned Fatal", fmu=self.source, instance=self.name,
-                                    function=function, variable=variable, time=time, step=step, status=status,
-                                    log_tail=self.log_tail()) from None
-            cls = FmuStepError if "DoStep" in function or function == "doStep" else FmuCallError
-            raise cls(f"{function} returned {status}", fmu=self.source, instance=self.name, function=function,
-                      variable=variable, time=time, step=step, status=status, log_tail=self.log_tail()) from None
+            return self._status(exc.status, function, variable=variable, time=time, step=step,
+                                discard_ok=discard_ok)
         except (OSError, ValueError, TypeError, ctypes.ArgumentError) as exc:
             raise FmuCallError(f"{function} failed: {exc}", fmu=self.source, instance=self.name, function=function,
-                               variable=variable, time=time, step=step, log_tail=self.log_tail()) from None
+                               variable=variable, time=time, step=step, sha256=self.sha256,
+                               log_tail=self.log_tail()) from None
+        if self._strict_hit is not None:
+            self._raise_strict(function, variable, time, step)
+        return res
+
+    def _logger_line(self, status: int, message: bytes | None) -> None:
+        text = (message or b"").decode("utf-8", "replace")
+        self.log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
+        if status == 1:
+            self._warn(self._t, text)
+        elif status >= 3 and self._error_logged is None:
+            self._error_logged = text
 
     def _logger2(self, env, instance, status, category, message):
-        self.log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] "
-                        f"{(message or b'').decode('utf-8', 'replace')}")
+        # pythonfmu 0.7 logs through the callbacks of the instance created last, whichever instance the message
+        # is about; the instanceName argument is right, so route by it
+        target = _LIVE.get((instance or b"").decode("utf-8", "replace"), self) if instance else self
+        target._logger_line(status, message)
 
     def _logger3(self, env, status, category, message):
-        self.log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] "
-                        f"{(message or b'').decode('utf-8', 'replace')}")
+        self._logger_line(status, message)
 
     def initialize(self, start_time, stop_time, parameters):
         f = self.fmu
+        if self._fatal or self._key in _FATAL_FMUS:
+            self._blocked("Instantiate", start_time)
         if self.fmi3:
             self._call("fmi3InstantiateCoSimulation", f.instantiate, False, True, False, False, self._logger3)
         else:
@@ -347,6 +473,7 @@ class FmuSlave(Slave):
                 raise FmuLoadError(f"fmi2Instantiate of {self.source} (instance {self.name!r}) failed: {exc}; "
                                    f"FMU log: {' | '.join(self.log_tail(3))}") from None
         self._instantiated = True
+        _LIVE[self.name] = self
         if not self.fmi3:
             self._call("fmi2SetupExperiment", f.setupExperiment, None, start_time, stop_time, time=start_time)
         for name, value in parameters.items():
@@ -394,7 +521,10 @@ class FmuSlave(Slave):
             vr_arr = (ctypes.c_uint32 * len(vrs))(*vrs)
             val_arr = (ctype * len(vrs))()
             out.append((kind, vr_arr, val_arr, [i for i, _ in items]))
-        return Accessor(list(names), out)
+        acc = Accessor(list(names), out)
+        acc.get_fns = [(k, v, a, p, self._fn("Get", k)[0]) for k, v, a, p in out]
+        acc.set_fns = [(k, v, a, p, self._fn("Set", k)[0]) for k, v, a, p in out]
+        return acc
 
     def _fn(self, op: str, kind: str):
         if self.fmi3:
@@ -406,20 +536,25 @@ class FmuSlave(Slave):
     def get(self, acc, time: float | None = None):
         out = [0.0] * acc.n
         c = self.fmu.component
-        for kind, vr_arr, val_arr, pos in acc.groups:
-            fname, fn = self._fn("Get", kind)
+        t = self._t if time is None else time
+        for kind, vr_arr, val_arr, pos, fname in acc.get_fns:
             n = len(pos)
             if self.fmi3:
-                self._call(fname, fn, c, vr_arr, n, val_arr, n, time=self._t if time is None else time)
+                self._raw(fname, c, vr_arr, n, val_arr, n, time=t)
             else:
-                self._call(fname, fn, c, vr_arr, n, val_arr, time=self._t if time is None else time)
-            for j, i in enumerate(pos):
-                out[i] = float(val_arr[j])
+                self._raw(fname, c, vr_arr, n, val_arr, time=t)
+            if kind == "real":
+                for j, i in enumerate(pos):
+                    out[i] = val_arr[j]
+            else:
+                for j, i in enumerate(pos):
+                    out[i] = float(val_arr[j])
         return out
 
     def set(self, acc, values, time: float | None = None):
         c = self.fmu.component
-        for kind, vr_arr, val_arr, pos in acc.groups:
+        t = self._t if time is None else time
+        for kind, vr_arr, val_arr, pos, fname in acc.set_fns:
             for j, i in enumerate(pos):
                 v = values[i]
                 if kind == "real":
@@ -428,15 +563,12 @@ class FmuSlave(Slave):
                     val_arr[j] = int(round(v))
                 else:
                     val_arr[j] = bool(v > 0.5) if self.fmi3 else int(v > 0.5)
-            fname, fn = self._fn("Set", kind)
             n = len(pos)
             variable = acc.names[pos[0]] if n == 1 else None
             if self.fmi3:
-                self._call(fname, fn, c, vr_arr, n, val_arr, n, variable=variable,
-                           time=self._t if time is None else time)
+                self._raw(fname, c, vr_arr, n, val_arr, n, variable=variable, time=t)
             else:
-                self._call(fname, fn, c, vr_arr, n, val_arr, variable=variable,
-                           time=self._t if time is None else time)
+                self._raw(fname, c, vr_arr, n, val_arr, variable=variable, time=t)
 
     def set_input_derivatives(self, acc, slopes):
         vrs = [self.variable(n).vr for n in acc.names]
@@ -444,22 +576,47 @@ class FmuSlave(Slave):
                    list(slopes), time=self._t)
 
     def do_step(self, t, h):
+        """Step [t, t + h]: True when complete; False after a Discard, with ``self.discard`` = (terminated,
+        last successful time). A Discard after the FMU logged an Error (pythonfmu cannot return fmi2Error: our
+        FMUs log the refusal at status Error and return Discard) raises FmuStepError with that message."""
+        self.discard = None
+        c = self.fmu.component
         if self.fmi3:
-            res = self._call("fmi3DoStep", self.fmu.doStep, t, h, True, time=t, step=h, discard_ok=True)
-            if res is False:
-                return False
-            event, terminate, early, last = res
-            if terminate:
-                raise FmuStepError("fmi3DoStep asked to terminate the simulation", fmu=self.source,
-                                   instance=self.name, function="fmi3DoStep", time=t, step=h,
-                                   log_tail=self.log_tail())
+            ev, term, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+            ok = self._raw("fmi3DoStep", c, t, h, True, ctypes.byref(ev), ctypes.byref(term), ctypes.byref(early),
+                           ctypes.byref(last), time=t, step=h, discard_ok=True)
+            if ok and not term.value:
+                self._t = t + h
+                return True
+            terminated, last_t = bool(term.value), last.value if (early.value or not ok) else t + h
         else:
-            res = self._call("fmi2DoStep", self.fmu.fmi2DoStep, self.fmu.component, t, h, 1, time=t, step=h,
-                             discard_ok=True)
-            if res is False:
-                return False
-        self._t = t + h
-        return True
+            if self._raw("fmi2DoStep", c, t, h, 1, time=t, step=h, discard_ok=True):
+                self._t = t + h
+                return True
+            terminated, last_t = self._discard_status(t)
+        if self._error_logged is not None:
+            raise FmuStepError(f"the FMU refused to continue (it logged an Error and returned Discard): "
+                               f"{self._error_logged}", fmu=self.source, instance=self.name,
+                               function="fmi3DoStep" if self.fmi3 else "fmi2DoStep", time=t, step=h,
+                               status="Error (reported as Discard)", sha256=self.sha256, log_tail=self.log_tail())
+        self.discard = (terminated, last_t)
+        if last_t is not None:
+            self._t = last_t
+        return False
+
+    def _discard_status(self, t: float) -> tuple[bool, float | None]:
+        """(fmi2Terminated, fmi2LastSuccessfulTime) after a Discard; (False, None) where the FMU cannot tell."""
+        c = self.fmu.component
+        b, r = ctypes.c_int(0), ctypes.c_double(float("nan"))
+        terminated = last = None
+        try:
+            if self._fns["fmi2GetBooleanStatus"](c, 3, ctypes.byref(b)) == 0:      # fmi2Terminated
+                terminated = bool(b.value)
+            if self._fns["fmi2GetRealStatus"](c, 2, ctypes.byref(r)) == 0:         # fmi2LastSuccessfulTime
+                last = r.value if math.isfinite(r.value) else None
+        except (KeyError, OSError, ctypes.ArgumentError):
+            pass
+        return bool(terminated), last
 
     def save_state(self):
         if not self.can_save_state:
@@ -475,17 +632,22 @@ class FmuSlave(Slave):
         self._t = state[1]
 
     def free_state(self, state):
-        if self.can_save_state and not self._fatal:
+        if self.can_save_state and not self._fatal and not self._errored and self._key not in _FATAL_FMUS:
             fn = self.fmu.freeFMUState if self.fmi3 else self.fmu.freeFMUstate
             self._call("FreeFMUstate", fn, state[0])
 
     def terminate(self):
-        if self._instantiated and not self._fatal:
+        """fmi2Terminate, except after Error (only free/reset are allowed then) or Fatal (nothing is)."""
+        if self._instantiated and not self._fatal and not self._errored and self._key not in _FATAL_FMUS:
             self._call("Terminate", self.fmu.terminate, time=self._t)
 
     def free(self):
+        """fmi2FreeInstance and unload, except after Fatal of any instance of this FMU (then nothing is called,
+        the library stays loaded: FAULTS.md §1 and §6); the extracted folder is removed in every case."""
         try:
-            if self._instantiated and not self._fatal:
+            if self._fatal or self._key in _FATAL_FMUS:
+                self._instantiated = False
+            elif self._instantiated:
                 self._instantiated = False
                 self._call("FreeInstance", self.fmu.freeInstance)
             elif not self._instantiated:
