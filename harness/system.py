@@ -408,16 +408,18 @@ class System:
         seen: dict[tuple[int, str], int] = {}
         for i, ev in enumerate(self.events):
             label = f"event {i + 1} (time = {ev.time!r} s)"
-            try:
-                tick = to_ticks(ev.time, f"{label}: time")
-            except StepSizeError as exc:
-                p.append((SystemFileError, str(exc)))
-                tick = None
+            tick = None
+            if ev.time is None:
+                label = f"event {i + 1}"
+                p.append((SystemFileError, f"{label}: needs 'time' [s]"))
+            else:
+                try:
+                    tick = to_ticks(ev.time, f"{label}: time")
+                except StepSizeError as exc:
+                    p.append((SystemFileError, str(exc)))
             if tick is not None and start is not None and tick < start:
                 p.append((SystemFileError, f"{label}: before start_time {self.start_time!r} s"))
                 tick = None
-            if not ev.set:
-                p.append((SystemFileError, f"{label}: sets nothing (give set = {{ \"comp.var\" = value }})"))
             for ref, value in ev.set.items():
                 comp, dot, var = str(ref).partition(".")
                 if not dot or not comp or not var:
@@ -587,15 +589,16 @@ def parse_events(items: Any, problems: list[tuple[type, str]]) -> list[Event]:
         for key in sorted(set(item) - set(EVENT_KEYS)):
             problems.append((SystemFileError, f"{label}: unknown key {key!r}{suggest(key, EVENT_KEYS)} "
                                               f"(allowed: {', '.join(EVENT_KEYS)})"))
-        sets = item.get("set", {})
-        if not isinstance(sets, dict):
+        sets = item.get("set")
+        if sets is None:
+            problems.append((SystemFileError, f"{label}: needs 'set' = {{ \"comp.var\" = value }}"))
+        elif not isinstance(sets, dict):
             problems.append((SystemFileError, f"{label}: set must be a table {{ \"comp.var\" = value }}, "
                                               f"got {sets!r}"))
-            sets = {}
-        if "time" not in item:
-            problems.append((SystemFileError, f"{label}: needs 'time' [s]"))
-            continue
-        out.append(Event(item["time"], _flatten(sets)))
+        elif not sets:
+            problems.append((SystemFileError, f"{label}: sets nothing"))
+        # an event without time is kept (time None, reported by System.problems) so that numbers stay the file's
+        out.append(Event(item.get("time"), _flatten(sets) if isinstance(sets, dict) else {}))
     return out
 
 
