@@ -387,7 +387,7 @@ class FixedStepAlgorithm:
         """One base step [t, t + h]. A multi-rate slave steps when its own step starts and, under Jacobi, its
         outputs are released to the others only when the master reaches that step's end (never from the future);
         under Gauss-Seidel the others see them at once."""
-        if self.watch:  # adaptive: every slave takes the (possibly split) step
+        if self.watch or self.retry:  # adaptive or retrying: every slave takes the (possibly split) step
             due, hs = self.order, {i: h for i in self.order}
         else:
             due = [i for i in self.order if (t - self.t0) % self.step_ticks[i] == 0]
@@ -399,7 +399,7 @@ class FixedStepAlgorithm:
                 self._step(i, t, hs[i])
             end = t + h
             for i in self.order:
-                if self.watch or (end - self.t0) % self.step_ticks[i] == 0:
+                if self.watch or self.retry or (end - self.t0) % self.step_ticks[i] == 0:
                     self._read(i, end)
         else:
             for i in due:

@@ -366,13 +366,13 @@ class FmuSlave(Slave):
                    step=step, status=status, sha256=self.sha256)
         if st == 2 and discard_ok:
             return False
+        if st == 5:
+            raise FmuStepError(f"{function} returned Pending (asynchronous doStep is not supported)",
+                               log_tail=self.log_tail(), **ctx)
         if st >= 4 or st < 0:
             self._fatal = True
             _FATAL_FMUS.setdefault(self._key, f"{function} returned {status} (instance {self.name!r})")
             raise FmuFatalError(f"{function} returned {status}", log_tail=self.log_tail(), **ctx)
-        if st == 5:
-            raise FmuStepError(f"{function} returned Pending (asynchronous doStep is not supported)",
-                               log_tail=self.log_tail(), **ctx)
         if st == 3:
             self._errored = True
         cls = FmuStepError if "DoStep" in function else FmuCallError
