@@ -257,6 +257,7 @@ class FixedStepAlgorithm:
             i = self._index(comp)
             kind = self.slaves[i].variable(var).kind
             self.watch_refs.append((i, out_pos(i, var), kind, w))
+        self.single_rate = all(k == self.base_ticks for k in self.step_ticks)
         self.no_state = [self.names[i] for i, s in enumerate(self.slaves) if not s.can_save_state]
         self.retry = bool(self.max_retries > 0 and not self.no_state and len(set(self.step_ticks)) == 1)
         if self.watch:
@@ -387,8 +388,21 @@ class FixedStepAlgorithm:
         """One base step [t, t + h]. A multi-rate slave steps when its own step starts and, under Jacobi, its
         outputs are released to the others only when the master reaches that step's end (never from the future);
         under Gauss-Seidel the others see them at once."""
-        if self.watch or self.retry:  # adaptive or retrying: every slave takes the (possibly split) step
-            due, hs = self.order, {i: h for i in self.order}
+        if self.single_rate or self.watch or self.retry:  # every slave takes the (possibly split) step h
+            if self.algorithm == "jacobi":
+                for i in self.order:
+                    self._set_inputs(i, t, h)
+                for i in self.order:
+                    self._step(i, t, h)
+                end = t + h
+                for i in self.order:
+                    self._read(i, end)
+            else:
+                for i in self.order:
+                    self._set_inputs(i, t, h)
+                    self._step(i, t, h)
+                    self._read(i, t + h)
+            return
         else:
             due = [i for i in self.order if (t - self.t0) % self.step_ticks[i] == 0]
             hs = {i: self.step_ticks[i] for i in due}

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from .errors import CosimError, OutputError, outcome_of
 from .execution import Execution
-from .observers import NonFiniteWatchdog, Progress, Recorder
+from .observers import Progress, Recorder
 from .results import package_versions, write_json
 from .slave import FmuSlave, file_sha256, make_slave
 from .system import System
@@ -174,7 +174,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         if out:
             out.mkdir(parents=True, exist_ok=True)
             write_json(out / "meta.json", meta)
-        obs = [recorder, NonFiniteWatchdog(), *observers]
+        obs = [recorder, *observers]  # NaN/inf: the algorithm checks every value it moves, the recorder its rows
         if progress:
             obs.append(Progress(system.stop_ticks()))
         ex = Execution(system, slaves, observers=obs, manipulators=manipulators,

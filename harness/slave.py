@@ -80,11 +80,12 @@ class Variable:
 class Accessor:
     """Variables resolved once for batched get/set: per kind, value references and their positions."""
 
-    __slots__ = ("names", "groups", "n", "get_fns", "set_fns")
+    __slots__ = ("names", "groups", "n", "get_fns", "set_fns", "simple")
 
     def __init__(self, names: list[str], groups: list[tuple[str, Any, Any, list[int]]]):
         self.names, self.groups, self.n = names, groups, len(names)
         self.get_fns = self.set_fns = ()
+        self.simple = None
 
 
 class Slave:
@@ -399,7 +400,7 @@ class FmuSlave(Slave):
              step: float | None = None, discard_ok: bool = False):
         """Call the FMI C function ``function`` directly (ctypes, argtypes set by fmpy); True, or False for an
         allowed Discard; raises per :meth:`_status`."""
-        if self._fatal or self._key in _FATAL_FMUS:
+        if self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS):
             self._blocked(function, time)
         st = self._fns[function](*args)
         if st:
@@ -524,6 +525,9 @@ class FmuSlave(Slave):
         acc = Accessor(list(names), out)
         acc.get_fns = [(k, v, a, p, self._fn("Get", k)[0]) for k, v, a, p in out]
         acc.set_fns = [(k, v, a, p, self._fn("Set", k)[0]) for k, v, a, p in out]
+        if len(out) == 1 and out[0][0] == "real" and out[0][3] == list(range(len(names))):
+            # all Reals in order: one call, the ctypes array copied as a whole (the common, hot case)
+            acc.simple = (out[0][1], out[0][2], len(names), self._fn("Get", "real")[0], self._fn("Set", "real")[0])
         return acc
 
     def _fn(self, op: str, kind: str):
@@ -534,9 +538,17 @@ class FmuSlave(Slave):
         return f"fmi2{op}{name}", getattr(self.fmu, f"fmi2{op}{name}")
 
     def get(self, acc, time: float | None = None):
-        out = [0.0] * acc.n
         c = self.fmu.component
         t = self._t if time is None else time
+        if acc.simple is not None and not self.fmi3:
+            vr_arr, val_arr, n, fname, _ = acc.simple
+            if self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS):
+                self._blocked(fname, t)
+            st = self._fns[fname](c, vr_arr, n, val_arr)
+            if st or self._strict_hit is not None:
+                self._status(st, fname, time=t) if st else self._raise_strict(fname, None, t, None)
+            return val_arr[:]
+        out = [0.0] * acc.n
         for kind, vr_arr, val_arr, pos, fname in acc.get_fns:
             n = len(pos)
             if self.fmi3:
@@ -554,6 +566,17 @@ class FmuSlave(Slave):
     def set(self, acc, values, time: float | None = None):
         c = self.fmu.component
         t = self._t if time is None else time
+        if acc.simple is not None and not self.fmi3:
+            vr_arr, val_arr, n, _, fname = acc.simple
+            if self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS):
+                self._blocked(fname, t)
+            val_arr[:] = values
+            st = self._fns[fname](c, vr_arr, n, val_arr)
+            if st or self._strict_hit is not None:
+                variable = acc.names[0] if n == 1 else None
+                self._status(st, fname, variable=variable, time=t) if st else \
+                    self._raise_strict(fname, variable, t, None)
+            return
         for kind, vr_arr, val_arr, pos, fname in acc.set_fns:
             for j, i in enumerate(pos):
                 v = values[i]
