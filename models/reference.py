@@ -103,17 +103,20 @@ class _Model:
                         -1, self._trip, once=True),
             ]
 
-    # -- dynamics
+    # -- dynamics (y arrives as an ndarray: unpacked to Python floats, whose arithmetic is the same IEEE double
+    # arithmetic as numpy's scalars but several times faster)
     def _rhs_bistable(self, t, y):
+        x_r, v_r, x_t, v_t = y.tolist()
         c = self.law.command(t)
-        f = bistable_forces(self.p, y[0], y[1], y[2], y[3], self.chi_c, self.chi_be)
-        a_r = robot_acceleration(c.x_c, c.v_c, y[0], y[1], f.F_robot, self.p.m_r, self.p.k_r, self.p.c_r)
-        return [y[1], a_r, y[3], f.a_t]
+        f = bistable_forces(self.p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be)
+        a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, f.F_robot, self.p.m_r, self.p.k_r, self.p.c_r)
+        return [v_r, a_r, v_t, f.a_t]
 
     def _rhs_rigid(self, t, y):
+        x_r, v_r = y.tolist()
         c = self.law.command(t)
-        F_c = rigid_contact_force(self.p, y[0], y[1], self.chi_c)
-        return [y[1], robot_acceleration(c.x_c, c.v_c, y[0], y[1], F_c, self.m, self.p.k_r, self.p.c_r)]
+        F_c = rigid_contact_force(self.p, x_r, v_r, self.chi_c)
+        return [v_r, robot_acceleration(c.x_c, c.v_c, x_r, v_r, F_c, self.m, self.p.k_r, self.p.c_r)]
 
     # -- switch handlers (t, y at the switch)
     def _tool_v(self, y):
@@ -145,33 +148,67 @@ class _Model:
 
     # -- outputs
     def outputs(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
+        """The columns of :data:`COLUMNS` at the sample times ``t`` [s] with states ``Y`` (one column per sample).
+
+        The commanded motion is evaluated per sample (:meth:`MotionLaw.command`), the forces on whole arrays by
+        :func:`_bistable_arrays` / :func:`_hertz_array`, which repeat the scalar laws operation for operation
+        (``tests/models/test_reference.py`` checks every sample against them, bit for bit)."""
         p = self.p
         n = len(t)
-        out = {k: np.empty(n) for k in COLUMNS}
-        out["t"][:] = t
-        for i in range(n):
-            ti = t[i]
-            c = self.law.command(ti)
-            out["x_c"][i], out["v_c"][i], out["acc_c"][i] = c
-            if self.cfg == "bistable":
-                x_r, v_r, x_t, v_t = Y[:, i]
-                f = bistable_forces(p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be)
-                a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, f.F_robot, p.m_r, p.k_r, p.c_r)
-                row = (x_r, v_r, a_r, x_t, v_t, f.a_t, f.x, x_t - p.x_o, f.F_b, f.F_e, f.F_f, f.F_contact, f.F_robot)
-            else:
-                x_r, v_r = Y[:, i]
-                F_c = rigid_contact_force(p, x_r, v_r, self.chi_c)
-                a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, F_c, self.m, p.k_r, p.c_r)
-                row = (x_r, v_r, a_r, x_r, v_r, a_r, math.nan, x_r - p.x_o, 0.0, 0.0, 0.0, F_c, F_c)
-            (out["x_r"][i], out["v_r"][i], out["a_r"][i], out["x_t"][i], out["v_t"][i], out["a_t"][i],
-             out["x"][i], out["delta"][i], out["F_b"][i], out["F_e"][i], out["F_f"][i], out["F_contact"][i],
-             out["F_robot"][i]) = row
-        out["sensor"][:] = (self.t_sensor >= 0) & (t >= self.t_sensor)
-        out["braking"][:] = (self.t_react >= 0) & (t >= self.t_react)
+        cmd = np.array([self.law.command(ti) for ti in t.tolist()], dtype=float).reshape(n, 3)
+        x_c, v_c, acc_c = cmd[:, 0], cmd[:, 1], cmd[:, 2]
+        out = {"t": np.array(t, dtype=float), "x_c": x_c.copy(), "v_c": v_c.copy(), "acc_c": acc_c.copy()}
+        if self.cfg == "bistable":
+            x_r, v_r, x_t, v_t = (np.array(Y[i], dtype=float) for i in range(4))
+            f = _bistable_arrays(p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be)
+            a_r = robot_acceleration(x_c, v_c, x_r, v_r, f["F_robot"], p.m_r, p.k_r, p.c_r)
+            out.update(x_r=x_r, v_r=v_r, a_r=a_r, x_t=x_t, v_t=v_t, a_t=f["a_t"], x=f["x"], delta=x_t - p.x_o,
+                       F_b=f["F_b"], F_e=f["F_e"], F_f=f["F_f"], F_contact=f["F_contact"], F_robot=f["F_robot"])
+        else:
+            x_r, v_r = (np.array(Y[i], dtype=float) for i in range(2))
+            F_c = _hertz_array(x_r - p.x_o, v_r, p.k_c, self.chi_c)
+            a_r = robot_acceleration(x_c, v_c, x_r, v_r, F_c, self.m, p.k_r, p.c_r)
+            zero = np.zeros(n)
+            out.update(x_r=x_r, v_r=v_r, a_r=a_r, x_t=x_r.copy(), v_t=v_r.copy(), a_t=a_r.copy(),
+                       x=np.full(n, math.nan), delta=x_r - p.x_o, F_b=zero, F_e=zero.copy(), F_f=zero.copy(),
+                       F_contact=F_c, F_robot=F_c.copy())
+        out["sensor"] = ((self.t_sensor >= 0) & (t >= self.t_sensor)).astype(float)
+        out["braking"] = ((self.t_react >= 0) & (t >= self.t_react)).astype(float)
         for k in ("t_sensor", "t_detect", "t_react"):
             v = getattr(self, k)
-            out[k][:] = np.where((v >= 0) & (t >= v), v, -1.0)
-        return out
+            out[k] = np.where((v >= 0) & (t >= v), v, -1.0)
+        return {k: out[k] for k in COLUMNS}
+
+
+def _hertz_array(delta: np.ndarray, rate: np.ndarray, k: float, chi: float) -> np.ndarray:
+    """:func:`models.contact.hertz_force` on arrays: d^1.5 (k + chi rate) where d > 0 and it pushes, else 0."""
+    d = np.where(delta > 0.0, delta, 0.0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        f = d * np.sqrt(d) * (k + chi * rate)
+    return np.where((delta > 0.0) & (f > 0.0), f, 0.0)
+
+
+def _bistable_arrays(p: Params, x_r, v_r, x_t, v_t, chi_c: float, chi_be: float) -> dict[str, np.ndarray]:
+    """:func:`models.end_effector.bistable_forces` on arrays (same operations, same order, same results)."""
+    x = x_t - x_r + p.C1
+    x_dot = v_t - v_r
+    L = np.sqrt(p.H * p.H + x * x)
+    spring = p.N * p.k_b * (p.L0 - L) / L
+    F_b = spring * x
+    F_c = _hertz_array(x_t - p.x_o, v_t, p.k_c, chi_c)
+    fwd = -p.k_fe * (x - p.C1) - p.c_fe * x_dot
+    back = _hertz_array(-p.C2 - x, -x_dot, p.k_be, chi_be)
+    F_e = np.where(x > p.C1, np.where(fwd < 0.0, fwd, 0.0), np.where(x < -p.C2, back, 0.0))
+    if p.mu:
+        F_n = spring * p.H   # math.tanh per sample: numpy's tanh may differ from it in the last bit
+        F_f = p.mu * np.abs(F_n) * np.array([math.tanh(u) for u in ((v_r - v_t) / p.v0).tolist()], dtype=float)
+    else:
+        F_f = 0.0
+    a_t = (F_b - F_c + F_e + F_f) / p.m_t
+    F_robot = F_b + F_e + F_f
+    n = len(x)
+    return {"x": x, "F_b": F_b, "F_contact": F_c, "F_e": F_e, "F_f": np.broadcast_to(F_f, (n,)).copy(),
+            "a_t": a_t, "F_robot": F_robot}
 
 
 def simulate(configuration: str, params: Params, stop_time: float, *, reading: str = "worst_case",
