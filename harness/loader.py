@@ -580,9 +580,30 @@ def check_binary(path: str | Path, unzipdir: str | Path, model_identifier: str, 
         names = _folder_names(root)
         problem = _binary_problem(path, names, plat, model_identifier, ext, (root / "sources").is_dir())
         raise problem or UnsupportedFmu(f"{path}: {lib} is not a file")
-    claim_python_packages(path, python_packages(root))
+    if (root / "resources" / "slavemodule.txt").is_file():
+        _prepare_for_pythonfmu()
+        claim_python_packages(path, python_packages(root))
     _remember(root)
     return lib
+
+
+def _prepare_for_pythonfmu() -> None:
+    """Before a PythonFMU FMU is instantiated in this process: import the host's own ``pythonfmu`` if it has one
+    (else the FMU's ``from pythonfmu import ...`` imports the copy embedded in its resources/, from a temporary
+    folder that is removed when the FMU is freed: later imports of its submodules fail, and a FmuBuilder used
+    afterwards in this process builds FMUs without binaries, silently), and drop from ``sys.path`` the
+    ``resources`` folders of removed extractions (PythonFMU inserts one per instance and never removes it)."""
+    if "pythonfmu" not in sys.modules:
+        try:
+            import pythonfmu  # noqa: F401
+        except ImportError:
+            pass
+    stale = [p for p in sys.path if isinstance(p, str) and p.endswith(os.sep + "resources")
+             and Path(p).parent.name.startswith(TEMP_PREFIX) and not os.path.isdir(p)]
+    for p in stale:
+        while p in sys.path:
+            sys.path.remove(p)
+        sys.path_importer_cache.pop(p, None)
 
 
 # ---------------------------------------------------------------------- ELF headers (hints without loading)
