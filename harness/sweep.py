@@ -274,7 +274,21 @@ def cosim_task(point: dict, system: str = "fig5", step: float | None = None,
         sysm = apply_overrides(find_system(system), step=step, algorithm=algorithm, sets=dict(point))
     from .pool import progress_observers
 
-    return run_system(sysm, observers=progress_observers()).metrics()
+    return completed(run_system(sysm, observers=progress_observers())).metrics()
+
+
+def completed(result):
+    """``result`` of :func:`harness.run.run_system` if the run went to its stop time; raises
+    :class:`harness.errors.TerminatedByFmu` if an FMU ended it early (FAULTS §8 #20: not a success), so the
+    sweep records the point as failed with category ``terminated_by_fmu``."""
+    if getattr(result, "status", "complete") == "terminated_by_fmu":
+        from .errors import TerminatedByFmu
+
+        tb = result.meta.get("terminated_by") or {}
+        raise TerminatedByFmu(f"{tb.get('message') or 'an FMU ended the run'} (results up to t = "
+                              f"{result.meta.get('last_time')} s)", component=tb.get("component") or "",
+                              fmu=tb.get("fmu") or "", time=tb.get("time"))
+    return result
 
 
 def _prepare_cosim(**options) -> None:

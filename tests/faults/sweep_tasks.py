@@ -19,7 +19,9 @@ def fmu_task(point: dict, fmus: dict, step: float = 0.01, stop: float = 1.0) -> 
     params = {k: v for k, v in point.items() if k != "fmu"}
     system = System(name=f"sweep-{point['fmu']}", components=[Component("m", fmus[point["fmu"]], params)],
                     connections=[], step=step, stop_time=stop, record_variables=["m.y"])
-    res = run_system(system, observers=progress_observers())
+    from harness.sweep import completed
+
+    res = completed(run_system(system, observers=progress_observers()))
     frame = res.to_pandas()
     return {"y": float(frame["m.y"].iloc[-1]), "t_end": float(frame["time"].iloc[-1])}
 

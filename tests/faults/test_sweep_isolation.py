@@ -85,6 +85,18 @@ def test_fatal_retires_its_worker(fmus, tmp_path):
     assert recs[1]["pid"] != recs[0]["pid"] and recs[2]["pid"] == recs[1]["pid"]
 
 
+def test_an_fmu_ending_the_run_is_terminated_by_fmu_not_ok(fmus, tmp_path):
+    """#20 in a sweep: do_step returning False at t = 0.4 s; the point is failed/terminated_by_fmu, not retried,
+    its worker kept (no Fatal)."""
+    pts = [{"fmu": "crash", "crash_at": 0.4, "how": 3}] + ok_points(1.0)
+    recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=1, progress=False)
+    bad = recs[0]
+    assert bad["status"] == "failed" and bad["category"] == "terminated_by_fmu" and bad["attempts"] == 1
+    assert bad["error"].startswith("TerminatedByFmu") and "0.4" in bad["error"]
+    check_ok(recs[1:], [1.0])
+    assert recs[1]["pid"] == bad["pid"]
+
+
 def test_memory_hog_in_an_fmu_is_oom_and_the_parent_survives(fmus, tmp_path):
     """#34: unbounded allocation in do_step under RLIMIT_AS -> oom (pythonfmu reports the MemoryError as Fatal
     'unknown error'; the worker's peak address space at the limit makes it oom); the worker is retired."""

@@ -1,6 +1,6 @@
 """Fixture: fails inside do_step once the step starts at or after ``crash_at`` [s]: ``how`` = 0 calls os.abort()
-(SIGABRT), 1 reads address 0 with ctypes.string_at (SIGSEGV), 2 raises RuntimeError (pythonfmu: fmi2Fatal).
-y = t until then."""
+(SIGABRT), 1 reads address 0 with ctypes.string_at (SIGSEGV), 2 raises RuntimeError (pythonfmu: fmi2Fatal),
+3 returns False (pythonfmu: Discard with fmi2Terminated, the FMU ends the run). y = t until then."""
 import ctypes
 import os
 
@@ -30,6 +30,8 @@ class SweepCrash(Fmi2Slave):
                 ctypes.string_at(0)
             if self.how == 2:
                 raise RuntimeError(f"fixture failure at t = {current_time}")
+            if self.how == 3:
+                return False
             os.abort()
         self.y = current_time + step_size
         return True
