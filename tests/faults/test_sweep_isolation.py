@@ -154,3 +154,17 @@ def test_dask_worker_death_is_a_failed_record_of_that_point_only(tmp_path):
     assert [r["status"] for r in recs[:2] + recs[3:]] == ["ok"] * 4
     assert [r["metrics"]["y"] for r in recs[:2] + recs[3:]] == [1.0, 2.0, 4.0, 5.0]
     assert os.getpid() not in {r["pid"] for r in recs if r["pid"]}
+
+
+def test_failure_categories_of_task_exceptions():
+    from harness import errors as E
+    from harness.sweep import failure_category
+    from models.params import ParameterError
+
+    cases = [(E.NonFiniteValue("nan"), "non_finite"), (E.FmuStepError("x"), "model_error"),
+             (E.FmuFatalError("x"), "fatal"), (E.FmuFatalError("x", log_tail=["MemoryError()"]), "oom"),
+             (E.ConfigError("x"), "config_error"), (SweepError("x"), "config_error"),
+             (ParameterError("m_t must be > 0"), "config_error"), (E.FmuLoadError("x"), "load_error"),
+             (E.TerminatedByFmu("x"), "terminated_by_fmu"), (MemoryError(), "oom"),
+             (RuntimeError("x"), "model_error"), (ValueError("x"), "model_error")]
+    assert [failure_category(e) for e, _ in cases] == [c for _, c in cases]
