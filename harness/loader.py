@@ -754,11 +754,7 @@ def python_packages(unzipdir: str | Path) -> dict[str, str]:
     out = {}
     for p in sorted(res.iterdir()):
         if p.is_dir() and (p / "__init__.py").is_file() and p.name not in skip:
-            h = hashlib.sha256()
-            for f in sorted(p.rglob("*")):
-                if f.is_file() and "__pycache__" not in f.parts:
-                    h.update(f.relative_to(p).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
-            out[p.name] = h.hexdigest()
+            out[p.name] = _folder_digest(p)
         elif p.is_file() and p.suffix == ".py" and p.stem not in skip:
             out[p.stem] = hashlib.sha256(p.read_bytes()).hexdigest()
     return out
@@ -778,12 +774,36 @@ def claim_python_packages(path: str | Path, packages: dict[str, str]) -> None:
             _PACKAGES.setdefault(name, (digest, str(path)))
 
 
+def _folder_digest(folder: Path) -> str:
+    """sha256 over a package folder's files (relative '/' paths in sorted order, then content; no __pycache__)."""
+    files = sorted((f.relative_to(folder).as_posix(), f) for f in folder.rglob("*")
+                   if f.is_file() and "__pycache__" not in f.relative_to(folder).parts)
+    h = hashlib.sha256()
+    for rel, f in files:
+        h.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _module_digest(module) -> str | None:
+    """sha256 of an imported module's file, or of its package folder (as :func:`python_packages` computes it)."""
+    f = getattr(module, "__file__", None)
+    try:
+        if not f:
+            return None
+        p = Path(f)
+        if p.name != "__init__.py":
+            return hashlib.sha256(p.read_bytes()).hexdigest()
+        return _folder_digest(p.parent)
+    except OSError:
+        return None
+
+
 def _package_conflict(path, name: str, digest: str) -> str:
     """Why the FMU at ``path`` cannot import its module ``name`` (sha256 ``digest``) here ('' if it can)."""
     prev = _PACKAGES.get(name)
     if prev is None:
-        if name not in sys.modules:
-            return ""
+        if name not in sys.modules or _module_digest(sys.modules[name]) == digest:
+            return ""                # not imported yet, or the host imported the very same code
         where = getattr(sys.modules[name], "__file__", None) or "?"
         return (f"{path}: its Python module {name!r} (sha256 {digest[:12]}) would be shadowed by the module "
                 f"{name!r} this process already imported from {where}; PythonFMU shares sys.modules with the "

@@ -107,3 +107,13 @@ def test_preflight_crc_check_can_be_skipped(fault_fmu, tmp_path):
     with pytest.raises(loader.FmuLoadError, match="entry 'resources/pythonfmu/enums.py' is corrupt"):
         preflight_fmu(bad)
     assert preflight_fmu(bad, crc=False).binary == "binaries/linux64/Counter.so"
+
+
+def test_preflight_and_load_compute_the_same_package_digests(fault_fmu, tmp_path):
+    """The clash guard compares digests from the zip listing (preflight) with digests from extracted folders
+    (check_binary): they must agree."""
+    from fmus.build import ensure_fmus
+
+    for fmu in [fault_fmu("counter"), *ensure_fmus().values()]:
+        d = loader.extract_fmu(fmu, str(tmp_path))
+        assert preflight_fmu(fmu).python_packages == loader.python_packages(d) != {}
