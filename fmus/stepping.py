@@ -41,6 +41,10 @@ from models.robot import robot_acceleration
 
 H_FREE_MAX = 1e-4  # s, substep bound of the rigid end-effector away from the obstacle
 H_MIN = 1e-7       # s, smallest substep the stiffness-based bound may ask for
+K_STOP = 0.3       # omega_fe h on the forward end-stop (bi-stable end-effector)
+H_CONTACT = 1e-4   # s, largest substep in a Hertz contact
+W_REST = 0.2       # omega h in a Hertz contact at rest (0.05 in an impact)
+H_NEAR = 1e-4      # s, substep of a free slider near a switching surface (a shorter graze is not seen)
 T_TOL = 1e-12      # s, events are located to this
 
 
@@ -49,19 +53,39 @@ def _check_h_max(h_max: float) -> None:
         raise ValueError(f"h_max must be a finite time > 0 s, got {h_max!r}")
 
 
-def _hertz_bound(delta: float, k: float, chi: float, m: float) -> float:
+def _hertz_bound(delta: float, k: float, chi: float, m: float, h_cap: float = 1e-4,
+                 delta_dot: float = math.inf, h_rest: float = 1e-4, rel: float = 0.02) -> float:
     """Substep bound [s] for a Hertz contact with hysteresis damping at penetration ``delta`` [m] on mass ``m``
-    [kg]: omega h <= 0.05 with omega = sqrt(1.5 k delta^0.5 / m), and damping rate chi delta^1.5 / m times h <= 0.5.
-    Right after the onset (delta ~ 0) the bound is 1e-5 s, so the first substeps do not jump deep into it."""
+    [kg]: omega h <= 0.05 with omega = sqrt(1.5 k delta^0.5 / m), and damping rate chi delta^1.5 / m times h <= 0.5;
+    at most ``h_cap`` while the penetration moves (more than ``rel`` of itself in ``h_cap`` at the rate
+    ``delta_dot`` [m/s]: an impact, whose force peak must be sampled), at most ``h_rest`` otherwise (a body
+    resting on the contact). Right after the onset (delta <= 1e-7 m) at most 1e-5 s, so the first substeps do not
+    jump deep into it."""
     if delta <= 0.0:
         return 1e-5
     sq = math.sqrt(delta)
     omega = math.sqrt(1.5 * k * sq / m)
     rate = chi * delta * sq / m
-    h = 0.05 / omega if omega > 0.0 else 1e-5
+    resting = delta > 1e-7 and abs(delta_dot) * h_rest < rel * delta
+    wh = W_REST if resting else 0.05
+    h = wh / omega if omega > 0.0 else 1e-5
     if rate * h > 0.5:
         h = 0.5 / rate
-    return min(h, 1e-4) if delta > 1e-7 else min(h, 1e-5)
+    if delta <= 1e-7:
+        return min(h, 1e-5)
+    return min(h, h_rest if resting and h_rest > h_cap else h_cap)
+
+
+def _arrival(d: float, w: float, a: float) -> float:
+    """Lower bound [s] of the time to close a gap ``d`` > 0 [m] at closing speed ``w`` [m/s] with a closing
+    acceleration of at most ``a`` >= 0 [m/s^2] (0 for a closed gap)."""
+    if d <= 0.0:
+        return 0.0
+    if w < 0.0:
+        w = 0.0
+    if a > 0.0:
+        return 2.0 * d / (w + math.sqrt(w * w + 2.0 * a * d))
+    return d / w if w > 0.0 else math.inf
 
 
 def bistable_rhs(p: Params):
@@ -123,9 +147,21 @@ class BistableStepper:
     relative to the flange on the preloaded forward end-stop, x = :func:`preload_slider_position`.
 
     Switches (side +1: g > 0): ``contact`` g = x_t - x_o, ``forward_stop`` g = x - C1, ``back_stop`` g = -C2 - x,
-    ``sensor`` g = (C1 - s_sensor) - x (latched: watched until it first fires). Substeps: the forward end-stop's
-    0.15 / omega_fe (at most ``h_max``), finer in a Hertz contact (:func:`_hertz_bound`), re-planned after every
-    event; at least :data:`H_MIN`.
+    ``sensor`` g = (C1 - s_sensor) - x (latched: watched until it first fires). Substeps (:meth:`_bound`, asked
+    at every substep, so re-planned after every event), at most ``h_max``, at least :data:`H_MIN`:
+
+    * on the forward end-stop :data:`K_STOP` / omega_fe, omega_fe = sqrt(k_fe / m_t);
+    * in a Hertz contact (obstacle, back end-stop) omega h <= 0.05 and damping rate h <= 0.5, at most
+      :data:`H_CONTACT`, in an impact; once the penetration changes by less than 2 % per ``h_max`` (a body
+      resting on the contact) omega h <= :data:`W_REST` and up to ``h_max`` (:func:`_hertz_bound`);
+    * a free slider: omega h <= 0.05 on the springs' largest stiffness and half the time it needs to reach the
+      nearest switching surface at its current speed and acceleration, but never less than :data:`H_NEAR`
+      there (a graze shorter than that is not seen);
+    * with slide friction (mu > 0, a stiff damper near stiction) never more than on the forward end-stop.
+
+    Measured against the substep of 1e-4 s everywhere (0.15 / omega_fe on the stop) this takes 2.6x fewer
+    substeps on the paper's scenarios and map corners and moves no metric by more than 0.002 % of the reference
+    (``results/benchmarks.md``).
     """
 
     SWITCHES = ("contact", "forward_stop", "back_stop", "sensor")
@@ -148,8 +184,15 @@ class BistableStepper:
         self.sides = [-1, -1, -1, -1]
         self.active = [True, True, True, True]
         self.n_substeps = self.n_rhs = self.n_events = 0
-        # away from the obstacle and the back end-stop the stiffest motion is the slider on its forward end-stop
-        self.h_free = min(h_max, 0.15 / math.sqrt(p.k_fe / p.m_t))
+        self.h_stop = min(h_max, K_STOP / math.sqrt(p.k_fe / p.m_t))      # on the forward end-stop
+        self.h_cap = min(h_max, H_CONTACT)                                  # in a Hertz contact, at most
+        self.h_rest = h_max                                                 # resting in one, at most
+        self.h_near = min(h_max, H_NEAR)                                    # free slider near a switch
+        # free slider: the springs' largest stiffness |dF_b/dx| = N k_b (L0 - H) / H (at x = 0)
+        self.h_spring = 0.05 / math.sqrt(p.N * p.k_b * (p.L0 - p.H) / p.H / p.m_t)
+        # slide friction (eq 13) is a stiff damper near stiction (rate mu |F_n| / (v0 m_t)): with it every phase
+        # keeps the forward end-stop's bound
+        self.h_friction = self.h_stop if p.mu else math.inf
         self._bind = bistable_rhs(p)
 
     # ------------------------------------------------------------------ kinematics and switches
@@ -204,21 +247,50 @@ class BistableStepper:
             if active[j]:
                 sides[j] = 1 if g[j] > 0.0 else -1
 
-    def _bound(self, t: float, X: float) -> float:
-        """Substep bound [s] from the local stiffness and damping of the contacts (RK4 resolves omega h <= 0.05
-        and rate h <= 0.5; force peaks then sampled to ~3e-4), the forward end-stop's omega elsewhere, h_max at
-        most, H_MIN at least."""
-        h = self.h_free
+    def _bound(self, t: float, X: float, V: float, a_t: float) -> float:
+        """Substep bound [s] at (t, x_t = X, v_t = V, a_t): in a Hertz contact (obstacle, back end-stop) from its
+        local stiffness and damping (RK4 resolves omega h <= 0.05 and rate h <= 0.5; force peaks then sampled to
+        ~3e-4), on the forward end-stop K_STOP / omega_fe; a free slider from the springs' stiffness and, while it
+        is far from every switching surface, half the time it needs to reach the nearest one (never less than
+        ``h_near`` there); with friction never more than on the forward end-stop; ``h_max`` at most, H_MIN at
+        least."""
         p = self.p
-        if self.sides[0] > 0:
-            b = _hertz_bound(X - p.x_o, p.k_c, self.chi_c, p.m_t)
+        sides = self.sides
+        h = self.h_max
+        free = True
+        if sides[1] > 0:
+            h = self.h_stop
+            free = False
+        if sides[0] > 0:
+            b = _hertz_bound(X - p.x_o, p.k_c, self.chi_c, p.m_t, self.h_cap, V, self.h_rest)
             if b < h:
                 h = b
-        if self.sides[2] > 0:
-            x = X - self._flange(t) + p.C1
-            b = _hertz_bound(-p.C2 - x, p.k_be, self.chi_be, p.m_t)
-            if b < h:
-                h = b
+            free = False
+        if sides[2] > 0 or free:
+            tau = t - self._t0
+            x = X - (self._xr0 + tau * (self._vr + 0.5 * self._ar * tau)) + p.C1
+            if sides[2] > 0:
+                b = _hertz_bound(-p.C2 - x, p.k_be, self.chi_be, p.m_t, self.h_cap,
+                                 -(V - (self._vr + self._ar * tau)), self.h_rest)
+                if b < h:
+                    h = b
+            else:
+                # free slider: the obstacle ahead of the tool, the end-stops and the sensor plane around x
+                xd = V - (self._vr + self._ar * tau)
+                acc = abs(a_t) + abs(self._ar)
+                T = _arrival(p.x_o - X, V, abs(a_t))
+                T = min(T, _arrival(p.C1 - x, xd, acc), _arrival(x + p.C2, -xd, acc))
+                if self.active[3]:
+                    T = min(T, _arrival(x - (p.C1 - p.s_sensor), -xd, acc))
+                b = 0.5 * T
+                if b < self.h_near:
+                    b = self.h_near
+                if self.h_spring < b:
+                    b = self.h_spring
+                if b < h:
+                    h = b
+        if self.h_friction < h:
+            h = self.h_friction
         return h if h > H_MIN else H_MIN
 
     # ------------------------------------------------------------------ stepping
@@ -262,7 +334,7 @@ class BistableStepper:
         t_tol = T_TOL
         b = t + h
         while t < b:
-            hb = self._bound(t, X)
+            hb = self._bound(t, X, V, a1)
             rest = b - t
             n = math.ceil(rest / hb - 1e-9)
             t_end = b if n <= 1 else t + rest / n
