@@ -23,12 +23,17 @@ def _steppers(name):
     from models.controller import MotionLaw
     from models.scenarios import scenario
 
+    import fmus.stepping as S
+
     sc = scenario(name)
     p = sc.params
     rigid = sc.configuration == "rigid"
-    ee = RigidStepper(p, 1e-5) if rigid else BistableStepper(p, 1e-4)
+    # the FMUs' default h_max (trees before the constants existed: 1e-5, 1e-4, 1e-4)
+    ee = RigidStepper(p, getattr(S, "RIGID_H_MAX", 1e-5)) if rigid else \
+        BistableStepper(p, getattr(S, "BISTABLE_H_MAX", 1e-4))
     m = p.m_r + (p.m_t if rigid else 0.0)
-    robot = RobotStepper(m, p.k_r, p.c_r, MotionLaw(p.a_c, p.V_c, p.d_c), p.DT, "worst_case", p.DT, 0.0, 1e-4)
+    robot = RobotStepper(m, p.k_r, p.c_r, MotionLaw(p.a_c, p.V_c, p.d_c), p.DT, "worst_case", p.DT, 0.0,
+                         getattr(S, "ROBOT_H_MAX", 1e-4))
     return sc, ee, robot
 
 

@@ -13,7 +13,7 @@ from pythonfmu import DefaultExperiment
 from pythonfmu.variables import Boolean, Integer
 
 from fmus._base import GuardedSlave
-from fmus.stepping import BistableStepper
+from fmus.stepping import BISTABLE_H_MAX, BistableStepper
 from models.params import ParameterError
 from models.scenarios import scenario
 
@@ -39,9 +39,10 @@ class BistableEndEffector(GuardedSlave):
         super().__init__(**kwargs)
         p = _DEFAULT.params
         self.paper_parameters(PARAMETERS, p)
-        self.parameter("h_max", 1e-3, "s", "upper bound of the internal integration substep (below it the "
-                                          "substep follows the local stiffness: forward end-stop, Hertz contacts "
-                                          "down to 1e-7 s, the approach to a switching surface)")
+        self.parameter("h_max", BISTABLE_H_MAX, "s", "upper bound of the internal integration substep (below it "
+                                                     "the substep follows the local stiffness: forward end-stop, "
+                                                     "Hertz contacts down to 1e-7 s, the approach to a switching "
+                                                     "surface)")
         self.flange_inputs()
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(F_b + F_e + F_f)")

@@ -17,7 +17,7 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer
 
 from fmus._base import GuardedSlave
-from fmus.stepping import RobotStepper
+from fmus.stepping import ROBOT_H_MAX, RobotStepper
 from models.controller import READINGS, MotionLaw
 from models.params import ParameterError
 from models.scenarios import scenario
@@ -48,9 +48,9 @@ class Robot(GuardedSlave):
         self.parameter("T_scan", float(p.DT), "s", "scan period of the sampled reading")
         self.parameter("scan_phase", 0.0, "s", "first scan instant of the sampled reading (scans at "
                                                "scan_phase + k T_scan)")
-        self.parameter("h_max", 1e-4, "s", "upper bound of the internal integration substep; accepted for "
-                                          "compatibility and not needed: the plant is linear and is propagated "
-                                          "exactly between the motion law's breakpoints")
+        self.parameter("h_max", ROBOT_H_MAX, "s", "upper bound of the internal integration substep; accepted "
+                                                  "for compatibility and not needed: the plant is linear and is "
+                                                  "propagated exactly between the motion law's breakpoints")
         self.input("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back")
         self.input("sensor", False, None, "collision sensor signal", kind=Boolean)
         self.input("t_sensor", -1.0, "s", "time at which the sensor tripped (-1 if unknown: the robot then takes "

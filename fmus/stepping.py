@@ -39,6 +39,9 @@ from models.params import Params
 from models.robot import robot_acceleration
 
 
+BISTABLE_H_MAX = 1e-3   # s, default h_max of the FMUs (parameter h_max)
+RIGID_H_MAX = 1e-5      # s, the rigid end-effector's substep in contact
+ROBOT_H_MAX = 1e-4      # s, accepted by the robot, not needed (exact propagation)
 H_FREE_MAX = 1e-4  # s, substep bound of the rigid end-effector away from the obstacle
 H_MIN = 1e-7       # s, smallest substep the stiffness-based bound may ask for
 K_STOP = 0.3       # omega_fe h on the forward end-stop (bi-stable end-effector)
@@ -184,7 +187,7 @@ class BistableStepper:
         self.sides = [-1, -1, -1, -1]
         self.active = [True, True, True, True]
         self.n_substeps = self.n_rhs = self.n_events = 0
-        self.h_stop = min(h_max, K_STOP / math.sqrt(p.k_fe / p.m_t))      # on the forward end-stop
+        self.h_stop = max(H_MIN, min(h_max, K_STOP / math.sqrt(p.k_fe / p.m_t)))   # on the forward end-stop
         self.h_cap = min(h_max, H_CONTACT)                                  # in a Hertz contact, at most
         self.h_rest = h_max                                                 # resting in one, at most
         self.h_near = min(h_max, H_NEAR)                                    # free slider near a switch
@@ -333,8 +336,12 @@ class BistableStepper:
         sides, active = self.sides, self.active
         t_tol = T_TOL
         b = t + h
+        h_stop = self.h_stop
         while t < b:
-            hb = self._bound(t, X, V, a1)
+            if sides[1] > 0 and sides[0] < 0 and sides[2] < 0:
+                hb = h_stop         # on the forward end-stop only: the common case, and its bound is a constant
+            else:
+                hb = self._bound(t, X, V, a1)
             rest = b - t
             n = math.ceil(rest / hb - 1e-9)
             t_end = b if n <= 1 else t + rest / n
