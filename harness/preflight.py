@@ -157,7 +157,7 @@ class _Checker:
     def bad(self, cls, msg):
         self.problems.append((cls, msg))
 
-    def lookup(self, comp: str, name: str, where: str, cls=SystemFileError, roles=()):
+    def lookup(self, comp: str, name: str, where: str, cls=SystemFileError, roles=(), port=False):
         """The Variable ``comp.name``, or None after recording an 'unknown variable' problem with a suggestion
         (from the variables of the causalities in ``roles`` first)."""
         slave = self.slaves.get(comp)
@@ -168,8 +168,13 @@ class _Checker:
             return var
         preferred = [n for n, v in slave.variables.items() if v.causality in roles] if roles else []
         hint = suggest(name, preferred) or suggest(name, slave.variables)
+        listed = ", ".join(preferred[:12]) + (", ..." if len(preferred) > 12 else "")
+        if port:   # a connection end: the wording of harness.algorithm (a replaced FMU's other names)
+            self.bad(cls, f"{where}missing port: component {comp!r} ({slave.source}) has no variable {name!r}{hint}"
+                          f"{' ' if hint else '. '}Its {roles[0]}s are: {listed or 'none'}")
+            return None
         if not hint and preferred:
-            hint = f" ({'/'.join(roles)} variables: {', '.join(preferred[:12])}{', ...' if len(preferred) > 12 else ''})"
+            hint = f" ({'/'.join(roles)} variables: {listed})"
         self.bad(cls, f"{where}component {comp!r} ({slave.source}) has no variable {name!r}{hint}")
         return None
 
@@ -217,8 +222,8 @@ class _Checker:
                          f"coupling = 'sampled'")
                 sv = None
             else:
-                sv = self.lookup(c.src, src_var, where, ConnectionSpecError, roles=("output",))
-            dv = self.lookup(c.dst, c.dst_var, where, ConnectionSpecError, roles=("input",))
+                sv = self.lookup(c.src, src_var, where, ConnectionSpecError, roles=("output",), port=True)
+            dv = self.lookup(c.dst, c.dst_var, where, ConnectionSpecError, roles=("input",), port=True)
             if sv is not None and sv.causality not in ("output", "local", "parameter"):
                 self.bad(ConnectionSpecError, f"{where}{c.src}.{src_var} has causality {sv.causality}, expected an "
                                               f"output (variable {src_var!r} ({_what(sv)}) cannot be a source)")

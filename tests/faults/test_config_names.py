@@ -39,10 +39,10 @@ def test_every_unknown_variable_is_listed_with_its_closest_match():
     want = [
         "component gripper: parameter stifness = 2.0: component 'gripper' (<mock gripper>) has no variable "
         "'stifness'; did you mean 'stiffness'?",
-        "connection gripper.forse -> robot.laod: component 'gripper' (<mock gripper>) has no variable 'forse'; "
-        "did you mean 'force'?",
-        "connection gripper.forse -> robot.laod: component 'robot' (<mock robot>) has no variable 'laod'; "
-        "did you mean 'load'?",
+        "connection gripper.forse -> robot.laod: missing port: component 'gripper' (<mock gripper>) has no "
+        "variable 'forse'; did you mean 'force'? Its outputs are: force, position",
+        "connection gripper.forse -> robot.laod: missing port: component 'robot' (<mock robot>) has no variable "
+        "'laod'; did you mean 'load'? Its inputs are: load",
         "record entry gripper.positon: component 'gripper' (<mock gripper>) has no variable 'positon'; "
         "did you mean 'position'?",
         "event 1 (time = 0.5 s): gripper.comand = 1.0: component 'gripper' (<mock gripper>) has no variable "
@@ -61,7 +61,8 @@ def test_connection_problems_alone_raise_connection_spec_error():
 
 def test_no_suggestion_lists_what_there_is():
     sysm = system_from_dict(sysdict(connections=["gripper.qqq -> robot.load"]))
-    with pytest.raises(ConnectionSpecError, match=r"no variable 'qqq' \(output variables: force, position\)"):
+    with pytest.raises(ConnectionSpecError, match=r"missing port: component 'gripper' \(<mock gripper>\) has no "
+                                                  r"variable 'qqq'. Its outputs are: force, position$"):
         check_system(sysm, {"gripper": gripper(), "robot": robot()})
 
 
