@@ -324,6 +324,20 @@ def feedthrough(slave) -> dict[str, set[str] | None]:
     return out
 
 
+def _simple_cycles(walk: list[str]) -> list[list[str]]:
+    """The simple cycles a closed walk of components (last back to first) decomposes into, in walk order."""
+    out, stack = [], []
+    for n in walk + walk[:1]:
+        if n in stack:
+            k = stack.index(n)
+            cyc = stack[k:]
+            out.append(cyc)
+            del stack[k + 1:]
+        else:
+            stack.append(n)
+    return out
+
+
 def _gs_order(system: System, slaves: dict) -> list[str]:
     """The Gauss-Seidel order the master will use (from harness.algorithm), else the declared one."""
     if system.order:
@@ -427,7 +441,11 @@ def algebraic_loops(system: System, slaves: dict) -> list[str]:
             if len(comps) > 1 and comps[0] == comps[-1]:
                 comps.pop()
             unknown_comps.update(comp_of(a) for a, b, kind, _ in cyc if kind == "unknown")
-            unknown.setdefault(" -> ".join(comps + [comps[0]]), cyc)
+            rank = pos if order else comp_pos
+            for simple in _simple_cycles(comps):   # a walk through a component twice: its simple cycles
+                k = min(range(len(simple)), key=lambda k: rank.get(simple[k], 1e9))
+                simple = simple[k:] + simple[:k]
+                unknown.setdefault(" -> ".join(simple + [simple[0]]), cyc)
         else:
             known.append(cyc)
     out = []

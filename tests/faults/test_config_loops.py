@@ -158,3 +158,20 @@ def test_the_documented_handling_is_what_the_master_does(algorithm, growth):
     assert list(df["a.y"].diff().dropna())[1:] == pytest.approx([growth] * 9)
     if algorithm == "gauss-seidel":
         assert list(df["b.y"] - df["a.y"])[1:] == pytest.approx([1.0] * 10)   # b got a's current value
+
+
+def test_unknown_dependencies_name_each_component_cycle_once():
+    """Two connections each way between undeclared mocks give variable cycles through each component twice; the
+    line names the component cycle once. A third component on another cycle is named too."""
+    def mock(name, ins, outs):
+        return MockSlave(name, {i: 0.0 for i in ins}, {o: 0.0 for o in outs}, lambda t, h, u, s: {})
+    slaves = {"a": mock("a", ["u1", "u2", "w"], ["y1", "y2"]), "b": mock("b", ["u1", "u2"], ["y1", "y2", "z"]),
+              "c": mock("c", ["v"], ["x"])}
+    conns = [Connection("a", "y1", "b", "u1"), Connection("a", "y2", "b", "u2"), Connection("b", "y1", "a", "u1"),
+             Connection("b", "y2", "a", "u2"), Connection("b", "z", "c", "v"), Connection("c", "x", "a", "w")]
+    sysm = System("s", [Component(n, "-") for n in "abc"], conns, step=0.1, stop_time=1.0)
+    (w,) = algebraic_loops(sysm, slaves)
+    assert w.startswith("output dependencies unknown: a, b, c declare no ModelStructure dependencies (pythonfmu "
+                        "writes none), so the connection cycles ")
+    cycles = w.split("connection cycles ")[1].split(" may be")[0].split("; ")
+    assert sorted(cycles) == ["a -> b -> a", "a -> b -> c -> a"]
