@@ -45,7 +45,7 @@ Warnings
   (no warning). Mocks and other slaves may declare ``dependencies = {output: [inputs]}`` as an attribute.
 
 Use: ``warnings = check_system(system, slaves)`` after the slaves are constructed and before the Execution is
-built (``harness.run.run_system`` does this).
+built (the place for it is ``harness.run.run_system``, right after ``make_slave``).
 """
 
 from __future__ import annotations
