@@ -29,8 +29,8 @@ whose point ended ``fatal`` (an FMU returned Fatal) is retired. On Dask a worker
 record (``crash(worker lost)``) of that point only; timeouts and memory limits there are Dask's settings.
 
 Failure categories (``record["category"]``; None for "ok"): ``model_error``, ``fatal``, ``terminated_by_fmu``,
-``non_finite``, ``timeout``, ``crash(SIGNAL)``, ``oom``, ``config_error``, ``load_error`` (from
-:func:`harness.errors.outcome_of`; any other exception of a task is a ``model_error``).
+``non_finite``, ``timeout``, ``crash(SIGNAL)``, ``oom``, ``config_error``, ``load_error``, ``output_error``
+(from :func:`harness.errors.outcome_of`; any other exception of a task is a ``model_error``).
 
 Preflight, once per sweep, before any point runs: the output folder is created and written to (a trial write;
 an unwritable folder is a :class:`SweepError` naming it), the point table is checked (every bad value listed at
@@ -79,7 +79,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from .errors import ConfigError, CosimError, outcome_of
+from .errors import ConfigError, OutputError, outcome_of
 
 POINTS_FILE = "points.jsonl"
 SWEEP_FILE = "sweep.json"
@@ -93,7 +93,7 @@ class SweepError(ConfigError):
     """A bad grid, task or output folder; the message names the grid item, task or file at fault."""
 
 
-class SweepStorageError(CosimError, OSError):
+class SweepStorageError(OutputError, OSError):
     """A sweep result could not be stored (disk full, I/O error); names the file. Earlier records are intact.
     ``errno`` is the failing call's, ``path`` the file."""
 
@@ -353,6 +353,8 @@ def check_fmu(path: str | Path) -> None:
 def failure_category(exc: BaseException) -> str:
     """The failure category of a point whose task raised ``exc`` (see the module docstring)."""
     cat = outcome_of(exc)
+    if cat == "failed" and isinstance(exc, OutputError):
+        return "output_error"  # the task could not write its own results (disk full, unwritable folder)
     if cat == "failed":
         try:
             from models.params import ParameterError

@@ -166,5 +166,6 @@ def test_failure_categories_of_task_exceptions():
              (E.ConfigError("x"), "config_error"), (SweepError("x"), "config_error"),
              (ParameterError("m_t must be > 0"), "config_error"), (E.FmuLoadError("x"), "load_error"),
              (E.TerminatedByFmu("x"), "terminated_by_fmu"), (MemoryError(), "oom"),
+             (E.OutputError("disk full"), "output_error"),
              (RuntimeError("x"), "model_error"), (ValueError("x"), "model_error")]
     assert [failure_category(e) for e, _ in cases] == [c for _, c in cases]

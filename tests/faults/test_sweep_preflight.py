@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 import harness.sweep as sweep
+from harness.errors import OutputError
 from harness.sweep import POINTS_FILE, SweepError, SweepStorageError, Task, read_records, run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -90,7 +91,7 @@ def test_enospc_while_appending_names_the_file_and_keeps_earlier_records(tmp_pat
     with pytest.raises(SweepStorageError) as e:
         run_sweep(pts, task, tmp_path, workers=1, progress=False)
     msg = str(e.value)
-    assert e.value.errno == errno.ENOSPC and isinstance(e.value, OSError)
+    assert e.value.errno == errno.ENOSPC and isinstance(e.value, OSError) and isinstance(e.value, OutputError)
     assert f"to {tmp_path / POINTS_FILE}: [Errno 28] No space left on device" in msg
     assert "the 2 record(s) stored by this run before it are intact" in msg
     lines = (tmp_path / POINTS_FILE).read_bytes().split(b"\n")
