@@ -48,6 +48,7 @@ class Execution:
         for s in self.slaves.values():
             s.strict = bool(system.strict)
         self.handle_sigint = handle_sigint
+        self.extra_warnings: list[tuple[str, float | None, str]] = []   # (source, t, message), e.g. preflight
         self.outcome: str | None = None
         self.terminated: TerminatedByFmu | None = None
         self._interrupt = False
@@ -83,11 +84,12 @@ class Execution:
     def warnings(self) -> list[tuple[str, float | None, str]]:
         """(source, t [s], message) of the warnings kept (slaves' and the master's), by time."""
         out = [(n, t, m) for n, s in self.slaves.items() for t, m in getattr(s, "warnings", [])]
-        out += [("master", t, m) for t, m in self.algorithm.warnings]
+        out += [("master", t, m) for t, m in self.algorithm.warnings] + list(self.extra_warnings)
         return sorted(out, key=lambda w: (w[1] is None, w[1] or 0.0))
 
     def warning_count(self) -> int:
-        return sum(getattr(s, "n_warnings", 0) for s in self.slaves.values()) + self.algorithm.n_warnings
+        return (sum(getattr(s, "n_warnings", 0) for s in self.slaves.values()) + self.algorithm.n_warnings
+                + len(self.extra_warnings))
 
     def value(self, comp: str, var: str) -> float | None:
         """The value of ``comp.var`` as last moved by the master (None where the master does not move it)."""

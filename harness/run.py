@@ -138,6 +138,9 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
             for c in system.components:
                 built[c.name] = make_slave(system.fmu_path(c), c.name)
             slaves = built
+        from .preflight import check_system
+
+        checks = check_system(system, slaves)  # every configuration problem at once, before any FMU runs
         variables = record if record is not None else system.record_variables
         if variables is None:
             variables = [f"{n}.{v}" for n, s in slaves.items() for v in s.outputs()]
@@ -177,8 +180,14 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         obs = [recorder, *observers]  # NaN/inf: the algorithm checks every value it moves, the recorder its rows
         if progress:
             obs.append(Progress(system.stop_ticks()))
+        if system.events:
+            manipulators = [*manipulators, system.scenario_player()]
         ex = Execution(system, slaves, observers=obs, manipulators=manipulators,
                        parameters={c.name: c.parameters for c in system.components})
+        # an unknown-dependency note (every pythonfmu FMU in a cycle) is information, not a warning
+        notes = [w for w in checks if w.startswith("output dependencies unknown")]
+        ex.extra_warnings += [("preflight", None, w) for w in checks if w not in notes]
+        meta["notes"] = notes
         built = {}  # the execution frees them from here on
         error = None
         try:
