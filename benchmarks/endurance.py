@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -115,7 +116,10 @@ def main(argv: list[str] | None = None) -> int:
         from fmus.build import build_script
 
         fmu = build_script(ROOT / "tests" / "faults" / "slaves" / "counter.py", tmp / "fixture")
-    result = run(fmu, args.cycles, args.steps, args.warmup, args.every, tmp)
+    try:
+        result = run(fmu, args.cycles, args.steps, args.warmup, args.every, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     if args.json:
         print(json.dumps({k: v for k, v in result.items() if k != "samples"}))
     return 0 if result["tmpdirs_end"] == 0 else 1

@@ -25,11 +25,17 @@ exactly the bytes that were checked.
 :func:`check_binary` (after extraction) and :func:`preflight_fmu` (from the zip listing alone, without extracting
 or loading anything) require ``binaries/<platform>/<modelIdentifier><ext>``; :func:`load_error` turns a failed
 ``dlopen`` into an FmuLoadError with a hint (wrong architecture, not a shared library, a missing dependency,
-PythonFMU's libpython). For PythonFMU FMUs the loader also records the Python packages they carry in
-``resources/`` and refuses to load a second, different package under a name already imported in this process:
-PythonFMU shares the host interpreter's ``sys.modules``, so the second FMU would silently run the first's code.
-Our own FMUs (fmus/build.py) bundle their code as ``eecosim_<Name>_<source hash>``, whose hash
-:func:`read_description` and :func:`preflight_fmu` report (``bundle_hash``) for run metadata.
+PythonFMU's libpython) and puts the process back into its working directory (fmpy leaves it in the FMU's removed
+folder when dlopen fails).
+
+PythonFMU FMUs run in the host's interpreter and import their modules by name into its shared ``sys.modules``.
+The loader records the modules each one carries in ``resources/`` (the entry module included) with a digest of
+their files, and refuses to load an FMU whose module of some name differs from the one another FMU brought into
+this process, or from the host's own module of that name: the FMU would silently run that other code. Before the
+first PythonFMU FMU loads it imports the host's ``pythonfmu`` (else the copy embedded in the FMU is imported from
+its temporary folder) and it drops removed extraction folders from ``sys.path``. Our own FMUs (fmus/build.py)
+bundle their code as ``eecosim_<Name>_<source hash>``, whose hash :func:`read_description` and
+:func:`preflight_fmu` report (``bundle_hash``) for run metadata.
 """
 
 from __future__ import annotations
