@@ -33,9 +33,9 @@ class RigidEndEffector(GuardedSlave):
         super().__init__(**kwargs)
         p = _DEFAULT.params
         self.paper_parameters(PARAMETERS, p)
-        self.parameter("h_max", RIGID_H_MAX, "s", "bound of the internal integration substep while the tool touches "
-                                                  "the obstacle (elsewhere 1e-4 s; a step the flange cannot reach "
-                                                  "the obstacle in is one substep)")
+        self.parameter("h_max", RIGID_H_MAX, "s", "bound of the internal integration substep while the tool hits "
+                                                  "the obstacle (resting on it 1e-3 s, elsewhere 1e-4 s; a step "
+                                                  "the flange cannot reach the obstacle in is one substep)")
         self.flange_inputs(" (= tool position)")
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(= F_contact)")

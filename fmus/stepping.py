@@ -43,6 +43,7 @@ BISTABLE_H_MAX = 1e-3   # s, default h_max of the FMUs (parameter h_max)
 RIGID_H_MAX = 1e-5      # s, the rigid end-effector's substep in contact
 ROBOT_H_MAX = 1e-4      # s, accepted by the robot, not needed (exact propagation)
 H_FREE_MAX = 1e-4  # s, substep bound of the rigid end-effector away from the obstacle
+RIGID_H_REST = 1e-3  # s, ... and resting on it
 H_MIN = 1e-7       # s, smallest substep the stiffness-based bound may ask for
 K_STOP = 0.3       # omega_fe h on the forward end-stop (bi-stable end-effector)
 H_CONTACT = 1e-4   # s, largest substep in a Hertz contact
@@ -460,8 +461,9 @@ class RigidStepper:
     The contact force F_contact [N] is also the force on the flange (``F_robot``). The sensor trips, and latches,
     when F_contact first exceeds ``F_threshold``; the trip time is located inside the step. The force follows from
     the prescribed flange motion, so only its impulse is integrated (Simpson's rule on substeps of ``h_max`` in
-    contact, :data:`H_FREE_MAX` elsewhere); a step over which the flange cannot reach the obstacle is one substep
-    with zero force.
+    contact, of :data:`RIGID_H_REST` while the tool rests on the obstacle -- its penetration changing by less than
+    2 % per that time --, :data:`H_FREE_MAX` elsewhere); a step over which the flange cannot reach the obstacle is
+    one substep with zero force.
     """
 
     def __init__(self, p: Params, h_max: float):
@@ -552,6 +554,7 @@ class RigidStepper:
         sides, active = self.sides, self.active
         x_o, F_thr = self.p.x_o, self.p.F_threshold
         h_in, h_out = self.h_max, max(self.h_max, H_FREE_MAX)
+        h_rest = max(self.h_max, RIGID_H_REST)
         n_sub = n_rhs = 0
         while t < b:
             if sides[0] < 0 and not self._reachable(t, b):
@@ -560,7 +563,13 @@ class RigidStepper:
                 n_sub += 1
                 pushing = False
                 break
-            hb = h_in if sides[0] > 0 else h_out
+            if sides[0] > 0:
+                # in contact: h_max; resting on it (the penetration changes by < 2 % per RIGID_H_REST) up to that
+                tau = t - self._t0
+                d = self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - x_o
+                hb = h_rest if abs(self._vr + self._ar * tau) * h_rest < 0.02 * d else h_in
+            else:
+                hb = h_out
             rest = b - t
             n = math.ceil(rest / hb - 1e-9)
             t_end = b if n <= 1 else t + rest / n
