@@ -31,18 +31,19 @@ class Observer:
 class Recorder(Observer):
     """Records ``variables`` ("comp.var") every ``interval`` [s] (None: at every communication point).
 
-    Rows are kept in memory and, with ``path``, appended to a CSV file every ``flush_rows`` rows and at the end,
-    so a run that fails keeps what it computed. Column names are "comp.var"; the first column is ``time``.
+    Rows are kept in memory and, with ``path``, appended to a CSV file every ``flush_rows`` rows, at least every
+    ``flush_seconds`` of wall time and at the end, so a run that fails (or is killed) keeps what it computed. Column names are "comp.var"; the first column is ``time``.
     A row holding NaN or inf is not recorded: NonFiniteValue names the column (the last finite row is kept).
     A write that fails (disk full) raises OutputError naming the file; the rows written before stay intact.
     """
 
     def __init__(self, variables: list[str], interval: float | None = None, path: str | Path | None = None,
-                 flush_rows: int = 2000):
+                 flush_rows: int = 2000, flush_seconds: float = 1.0):
         self.variables = list(variables)
         self.interval = interval
         self.path = Path(path) if path else None
-        self.flush_rows = flush_rows
+        self.flush_rows, self.flush_seconds = flush_rows, flush_seconds
+        self._last_flush = time.monotonic()
         self.rows: list[list[float]] = []
         self._pending = 0
         self._file = None
@@ -85,7 +86,8 @@ class Recorder(Observer):
                                          time=row[0], value=v)
         self.rows.append(row)
         self._pending += 1
-        if self._writer is not None and self._pending >= self.flush_rows:
+        if self._writer is not None and (self._pending >= self.flush_rows
+                                         or time.monotonic() - self._last_flush >= self.flush_seconds):
             self.flush()
 
     def step_complete(self, ex, tick):
@@ -103,6 +105,7 @@ class Recorder(Observer):
                 for row in self.rows[-self._pending:]:
                     self._writer.writerow([repr(x) for x in row])
                 self._file.flush()
+                self._last_flush = time.monotonic()
             except OSError as exc:
                 kept = len(self.rows) - self._pending
                 self._pending = 0

@@ -361,10 +361,11 @@ def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None 
             ("ee", "x", -C2 - X_BOUND, C1 + X_BOUND, f"the slider {X_BOUND * 100:g} cm past an end-stop"),
             ("robot", ("x_r", "x_c"), -TRACKING_BOUND, TRACKING_BOUND,
              f"the flange {TRACKING_BOUND * 100:g} cm from the commanded motion")])]
+    from .pool import progress_observers
     from .run import run_system
 
     try:
-        res = run_system(sysm, observers=observers, slaves=slaves)
+        res = run_system(sysm, observers=[*observers, *progress_observers()], slaves=slaves)
     except UNSTABLE_ERRORS as exc:
         out.update(status="unstable", reason=f"{type(exc).__name__}: {exc}"[:400], wall_s=time.perf_counter() - t0)
         return out

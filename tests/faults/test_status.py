@@ -253,7 +253,7 @@ def test_37_disk_full_mid_run_fails_clearly_and_keeps_earlier_rows(fx, tmp_path,
             self.w.writerow(row)
 
     monkeypatch.setattr(obs.csv, "writer", FullDisk)
-    monkeypatch.setattr(obs.Recorder.__init__, "__defaults__", (None, None, 30))
+    monkeypatch.setattr(obs.Recorder.__init__, "__defaults__", (None, None, 30, 1e9))
     out = tmp_path / "run"
     with pytest.raises(OutputError, match="No space left on device.*the first 30 rows were written"):
         run_system(pair(faulty, counter, mode=0), out_dir=out)
@@ -297,3 +297,22 @@ def test_40_coarse_steps_run_and_report_flips_and_penetration(step):
         assert res.status in ("complete", "complete_with_warnings")
         assert m["n_onsets"] >= 1 and m["delta_max"] > 0 and m["mode"] in (1, 2, 3)
         assert 0 < m["peak_contact_force"] < 1e4
+
+
+def test_32_a_run_killed_hard_keeps_the_rows_of_its_last_second(fault_fmu, tmp_path):
+    """SIGKILL (a sweep's timeout, the OOM killer): the recorder flushes at least every second of wall time."""
+    counter = fault_fmu("counter")
+    sysfile = tmp_path / "long.toml"
+    sysfile.write_text(dump_toml(System("long", [Component("c1", str(counter))], [], step=1e-3, stop_time=1e4)))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(sysfile), "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "timeseries.csv").exists():
+        time.sleep(0.05)
+    time.sleep(2.5)
+    proc.kill()
+    proc.wait(timeout=30)
+    data = rows(out)  # fewer than the 2000 rows of a count-based flush would be enough here
+    assert len(data) > 10 and data[-1][1] == pytest.approx(data[-1][0])
+    assert meta(out)["status"] == "running"  # it never got to say otherwise; the rows are still readable
