@@ -315,6 +315,9 @@ class FmuSlave(Slave):
         else:
             self.unzipdir = extract_fmu(path, extract_dir)
             self._owned_dir = self.unzipdir
+        import os
+
+        cwd = os.getcwd()
         try:
             check_binary(path, self.unzipdir, cs.modelIdentifier, self.fmi3)
             self._open(md, cs, name)
@@ -323,8 +326,12 @@ class FmuSlave(Slave):
             self._cleanup_dir()
             raise
         except Exception as exc:
+            err = load_error(path, name, exc, self.unzipdir)   # while the extracted folder is still there
             self._cleanup_dir()
-            raise load_error(path, name, exc, self.unzipdir) from None
+            raise err from None
+        finally:
+            if os.getcwd() != cwd:  # fmpy's failed dlopen can leave the process in binaries/<platform>/
+                os.chdir(cwd)
 
     def _interface(self, md, path):
         """The modelDescription's interface this slave runs (co-simulation); UnsupportedFmu otherwise."""
