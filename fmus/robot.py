@@ -104,7 +104,7 @@ class Robot(GuardedSlave):
         m = self._model
         c = m.law.command(t)
         self.x_r, self.v_r, self.x_c, self.v_c = m.x_r, m.v_r, c.x_c, c.v_c
-        self.a_r = m.acceleration(t)
+        self.a_r = m.acceleration(t, c)
         self.braking = 0.0 <= m.t_react <= t
         self.t_detect = m.t_detect if 0.0 <= m.t_detect <= t else -1.0
         self.t_react = m.t_react if 0.0 <= m.t_react <= t else -1.0

@@ -719,9 +719,11 @@ class RobotStepper:
             a, c0 = b, c1
         self.x_r, self.v_r = x, v
 
-    def acceleration(self, t: float) -> float:
-        """Flange acceleration [m/s^2] at ``t`` [s] with the force of the last step."""
-        c = self.law.command(t)
+    def acceleration(self, t: float, c=None) -> float:
+        """Flange acceleration [m/s^2] at ``t`` [s] with the force of the last step (``c``: the command at ``t``,
+        when the caller has it)."""
+        if c is None:
+            c = self.law.command(t)
         return robot_acceleration(c.x_c, c.v_c, self.x_r, self.v_r, self.F, self.m, self.k_r, self.c_r)
 
     def state(self) -> list:
