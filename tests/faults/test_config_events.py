@@ -126,7 +126,7 @@ def test_two_events_landing_on_one_point_apply_in_time_order():
 
 def test_run_system_plays_the_events_of_the_file(fault_fmu, tmp_path):
     """Counter: yd = u over each step, y = gain * t. The events set the input and the tunable gain; the one at
-    0.105 s applies at 0.11 s, as its warning says."""
+    0.105 s applies at 0.11 s, as its warning says. (The player itself: test_two_events_landing_on_one_point...)"""
     from harness.run import run_system
     from harness.slave import make_slave
 
@@ -138,9 +138,7 @@ def test_run_system_plays_the_events_of_the_file(fault_fmu, tmp_path):
     slaves = {"c": make_slave(fmu, "c")}
     assert check_system(s, slaves) == ["event at 0.105 s applies at 0.11 s, the next communication point "
                                        "(c.u = -1.0)"]
-    player = s.scenario_player()
-    df = run_system(s, slaves=slaves, manipulators=[player]).to_pandas().set_index("time")
-    assert player.fired == [(0.05, "c.u", 7.0), (0.05, "c.gain", 2.0), (0.11, "c.u", -1.0)]
+    df = run_system(s, slaves=slaves).to_pandas().set_index("time")   # run_system adds s.scenario_player()
     assert df.loc[0.05, "c.yd"] == 0.0 and df.loc[0.06, "c.yd"] == 7.0      # set before the step from 0.05 s
     assert df.loc[0.05, "c.y"] == pytest.approx(0.05) and df.loc[0.06, "c.y"] == pytest.approx(0.12)
     assert df.loc[0.11, "c.yd"] == 7.0 and df.loc[0.12, "c.yd"] == -1.0     # 0.105 s -> applied at 0.11 s
