@@ -502,11 +502,11 @@ class FmuSlave(Slave):
 
     def _set_one(self, name, value, t):
         var = self.variable(name)
-        acc = self.accessor([name])
         if var.kind == "string":
             fn = self.fmu.setString
             self._call("SetString", fn, [var.vr], [str(value)], variable=name, time=t)
             return
+        acc = self.accessor([name])
         try:
             v = float(value)
         except (TypeError, ValueError):
@@ -673,7 +673,11 @@ class FmuSlave(Slave):
 
     def free(self):
         """fmi2FreeInstance and unload, except after Fatal of any instance of this FMU (then nothing is called,
-        the library stays loaded: FAULTS.md §1 and §6); the extracted folder is removed in every case."""
+        the library stays loaded: FAULTS.md §1 and §6); the extracted folder is removed in every case. A second
+        call does nothing."""
+        if getattr(self, "_freed", False):
+            return
+        self._freed = True
         try:
             if self._fatal or self._key in _FATAL_FMUS:
                 self._instantiated = False

@@ -120,9 +120,7 @@ def test_good_values_of_every_kind_pass_and_run(kinds):
     fmu, make = kinds
     good = {"k": 1, "gain": 2.0, "mode": 3.0, "enabled": False, "ratio": 1.0, "b_in": 1}
     assert check_system(system(fmu, params={"a": {**good, "label": "x"}}), make("a", "b")) == []
-    # (a String parameter passes the check, but FmuSlave._set_one cannot set one yet: it builds a numeric
-    # accessor first, so the run is made without it)
-    sysm = system(fmu, params={"a": good})
+    sysm = system(fmu, params={"a": {**good, "label": "x"}})
     slaves = make("a", "b", run=True)
     assert check_system(sysm, slaves) == []
     run_system(sysm, slaves=slaves)

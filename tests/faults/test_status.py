@@ -316,3 +316,12 @@ def test_32_a_run_killed_hard_keeps_the_rows_of_its_last_second(fault_fmu, tmp_p
     data = rows(out)  # fewer than the 2000 rows of a count-based flush would be enough here
     assert len(data) > 10 and data[-1][1] == pytest.approx(data[-1][0])
     assert meta(out)["status"] == "running"  # it never got to say otherwise; the rows are still readable
+
+
+def test_freeing_a_slave_twice_is_harmless(fault_fmu):
+    """A run frees its slaves; a caller's own free afterwards must not unload the library twice (segfault)."""
+    code = ("from harness.slave import FmuSlave\n"
+            f"s = FmuSlave({str(fault_fmu('counter'))!r}, 'c')\n"
+            "s.initialize(0.0, 1.0, {})\ns.do_step(0.0, 0.1)\ns.terminate()\ns.free()\ns.free()\nprint('ok')\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
