@@ -162,7 +162,9 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         C2 = next((p["C2"] for p in params.values() if "C2" in p and isinstance(p["C2"], float)), None)
         meta = {"kind": "cosimulation", "system": system.name, "system_file": system.source,
                 "fmus": {c.name: {"path": getattr(slaves[c.name], "source", None),
-                                  "sha256": file_sha256(str(getattr(slaves[c.name], "source", "")))}
+                                  "sha256": file_sha256(str(getattr(slaves[c.name], "source", ""))),
+                                  "bundle_hash": getattr(getattr(slaves[c.name], "md", None), "bundle_hash", None),
+                                  "pythonfmu": getattr(getattr(slaves[c.name], "md", None), "pythonfmu", None)}
                          for c in system.components},
                 "step": system.step, "component_steps": {c.name: c.step or system.step for c in system.components},
                 "start_time": system.start_time, "stop_time": system.stop_time, "algorithm": system.algorithm,
