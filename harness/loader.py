@@ -799,17 +799,29 @@ def _module_digest(module) -> str | None:
         p = Path(f)
         if p.name != "__init__.py":
             return hashlib.sha256(p.read_bytes()).hexdigest()
+        if not p.is_file():
+            return None
         return _folder_digest(p.parent)
     except OSError:
         return None
+
+
+_CONTENT_NAMED = re.compile(r"_[0-9a-f]{12}$")   # module names that carry their source hash (fmus/build.py)
 
 
 def _package_conflict(path, name: str, digest: str) -> str:
     """Why the FMU at ``path`` cannot import its module ``name`` (sha256 ``digest``) here ('' if it can)."""
     prev = _PACKAGES.get(name)
     if prev is None:
-        if name not in sys.modules or _module_digest(sys.modules[name]) == digest:
-            return ""                # not imported yet, or the host imported the very same code
+        if name not in sys.modules:
+            return ""                # not imported yet
+        have = _module_digest(sys.modules[name])
+        if have == digest:
+            return ""                # the host imported the very same code
+        if have is None and _CONTENT_NAMED.search(name):
+            # its file is gone (another in-process host, e.g. libcosim, extracted the FMU and removed the folder);
+            # fmus/build.py names modules after their source hash, so the same name is the same code
+            return ""
         where = getattr(sys.modules[name], "__file__", None) or "?"
         return (f"{path}: its Python module {name!r} (sha256 {digest[:12]}) would be shadowed by the module "
                 f"{name!r} this process already imported from {where}; PythonFMU shares sys.modules with the "
