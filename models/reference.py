@@ -150,13 +150,12 @@ class _Model:
     def outputs(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
         """The columns of :data:`COLUMNS` at the sample times ``t`` [s] with states ``Y`` (one column per sample).
 
-        The commanded motion is evaluated per sample (:meth:`MotionLaw.command`), the forces on whole arrays by
-        :func:`_bistable_arrays` / :func:`_hertz_array`, which repeat the scalar laws operation for operation
-        (``tests/models/test_reference.py`` checks every sample against them, bit for bit)."""
+        The commanded motion and the forces are evaluated on whole arrays by :func:`_commands`,
+        :func:`_bistable_arrays` and :func:`_hertz_array`, which repeat the scalar laws operation for operation
+        (``tests/models/test_reference_outputs.py`` checks every sample against them, bit for bit)."""
         p = self.p
         n = len(t)
-        cmd = np.array([self.law.command(ti) for ti in t.tolist()], dtype=float).reshape(n, 3)
-        x_c, v_c, acc_c = cmd[:, 0], cmd[:, 1], cmd[:, 2]
+        x_c, v_c, acc_c = _commands(self.law, np.asarray(t, dtype=float))
         out = {"t": np.array(t, dtype=float), "x_c": x_c.copy(), "v_c": v_c.copy(), "acc_c": acc_c.copy()}
         if self.cfg == "bistable":
             x_r, v_r, x_t, v_t = (np.array(Y[i], dtype=float) for i in range(4))
@@ -178,6 +177,27 @@ class _Model:
             v = getattr(self, k)
             out[k] = np.where((v >= 0) & (t >= v), v, -1.0)
         return {k: out[k] for k in COLUMNS}
+
+
+def _commands(law: MotionLaw, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`models.controller.MotionLaw.command` on an array of times: (x_c, v_c, acc_c)."""
+    a_c, V_c, d_c, t1 = law.a_c, law.V_c, law.d_c, law.t_cruise
+    t_brake, xb, vb, t_stop = law.state()
+    x_cruise = 0.5 * a_c * t1 ** 2
+    accel, cruise = (t > 0.0) & (t < t1), t >= t1
+    x = np.where(accel, 0.5 * a_c * t * t, np.where(cruise, x_cruise + V_c * (t - t1), 0.0))
+    v = np.where(accel, a_c * t, np.where(cruise, V_c, 0.0))
+    acc = np.where(accel, a_c, 0.0)
+    if t_brake != math.inf:
+        tau = t - t_brake
+        ts = t_stop - t_brake
+        after = t > t_brake
+        braking = after & (tau < ts)
+        stopped = after & ~(tau < ts)
+        x = np.where(braking, xb + vb * tau - 0.5 * d_c * tau * tau, np.where(stopped, xb + 0.5 * vb * ts, x))
+        v = np.where(braking, vb - d_c * tau, np.where(stopped, 0.0, v))
+        acc = np.where(braking, -d_c, np.where(stopped, 0.0, acc))
+    return x, v, acc
 
 
 def _hertz_array(delta: np.ndarray, rate: np.ndarray, k: float, chi: float) -> np.ndarray:

@@ -32,16 +32,19 @@ def _states(p, n, rng, rigid):
 
 
 @pytest.mark.parametrize("name", ["fig4", "fig5", "prototype"])    # rigid; bi-stable; bi-stable with friction
-def test_output_columns_equal_the_scalar_laws_bit_for_bit(name):
+@pytest.mark.parametrize("brake", [0.916, None])
+def test_output_columns_equal_the_scalar_laws_bit_for_bit(name, brake):
     sc = scenario(name)
     p = sc.params
     rigid = sc.configuration == "rigid"
     rng = np.random.default_rng(3)
     m = _Model(sc.configuration, p, "worst_case", None, 0.0)
     m.chi_c, m.chi_be = 3.1e9, 2.7e7
-    m.t_sensor, m.t_detect, m.t_react = 0.9, 0.9, 0.916
-    m.law.brake(0.916)
+    if brake is not None:
+        m.t_sensor, m.t_detect, m.t_react = 0.9, 0.9, brake
+        m.law.brake(brake)
     t, Y = _states(p, 3000, rng, rigid)
+    t[:3] = (0.0, p.V_c / p.a_c, brake or 1.0)         # the motion law's kinks exactly
     out = m.outputs(t, Y)
     assert list(out) == list(COLUMNS)
     branches = set()
@@ -66,5 +69,8 @@ def test_output_columns_equal_the_scalar_laws_bit_for_bit(name):
         got = {k: float(out[k][i]) for k in want}
         assert got == want, (name, i)
     assert len(branches) == (2 if rigid else 6)
-    assert np.array_equal(out["braking"], (t >= 0.916).astype(float))
-    assert np.array_equal(out["t_sensor"], np.where(t >= 0.9, 0.9, -1.0))
+    if brake is not None:
+        assert np.array_equal(out["braking"], (t >= brake).astype(float))
+        assert np.array_equal(out["t_sensor"], np.where(t >= 0.9, 0.9, -1.0))
+    else:
+        assert not out["braking"].any() and (out["t_react"] == -1.0).all()
