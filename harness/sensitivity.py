@@ -59,7 +59,7 @@ import numpy as np
 
 from .errors import CosimError, FmuCallError, NonFiniteValue
 from .observers import Observer
-from .system import TICKS_PER_SECOND
+from .system import TICKS_PER_SECOND, divisors
 
 OSCILLATOR = "oscillator"
 DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange")
@@ -119,22 +119,10 @@ def parse_steps(spec: str) -> list[float]:
         raise SensitivityError(f"--steps {spec!r}: {exc}") from None
 
 
-def _divisors(n: int) -> list[int]:
-    small, large = [], []
-    d = 1
-    while d * d <= n:
-        if n % d == 0:
-            small.append(d)
-            if d * d != n:
-                large.append(n // d)
-        d += 1
-    return small + large[::-1]
-
-
 def snap_steps(steps: Sequence[float], total_ticks: int) -> list[dict]:
     """Each requested step [s] snapped to the nearest (log scale) whole-tick step dividing ``total_ticks``:
     [{"requested", "ticks", "step", "snapped"}], duplicates after snapping dropped, finest first."""
-    divs = np.array(_divisors(int(total_ticks)), dtype=float)
+    divs = np.array(divisors(int(total_ticks)), dtype=float)
     out, seen = [], set()
     for s in steps:
         want = s * TICKS_PER_SECOND

@@ -101,12 +101,26 @@ def to_ticks(seconds: float, what: str) -> int:
     return ticks
 
 
+def divisors(n: int) -> list[int]:
+    """Every divisor of ``n`` > 0, from its prime factors (trial division: fast for tick counts, which are
+    products of small primes times at most one large one)."""
+    factors, p, m = {}, 2, n
+    while p * p <= m:
+        while m % p == 0:
+            factors[p] = factors.get(p, 0) + 1
+            m //= p
+        p += 1 if p == 2 else 2
+    if m > 1:
+        factors[m] = factors.get(m, 0) + 1
+    divs = [1]
+    for q, k in factors.items():
+        divs = [d * q ** e for d in divs for e in range(k + 1)]
+    return sorted(divs)
+
+
 def divisors_hint(total: int, near: int, count: int = 4) -> str:
     """A few whole-tick step sizes near ``near`` ticks that divide ``total`` ticks, as text in seconds."""
-    found = []
-    for d in range(max(1, near - near // 2), near + near // 2 + 2):
-        if total % d == 0:
-            found.append(d)
+    found = [d for d in divisors(total) if near - near // 2 <= d <= near + near // 2 + 1]
     found.sort(key=lambda d: abs(d - near))
     return ", ".join(f"{d / TICKS_PER_SECOND:.9g} s" for d in found[:count]) or "none nearby"
 
