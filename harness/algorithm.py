@@ -460,6 +460,15 @@ class FixedStepAlgorithm:
                 return True
         return False
 
+    def _redo_in_halves(self, t: int, h: int, states: list, cache: tuple) -> None:
+        """Roll every slave and the master's values back to tick ``t``, then take [t, t + h] as two halves."""
+        for s, st in zip(self.slaves, states):
+            s.restore_state(st)
+        self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in cache)
+        h1 = h // 2
+        self._adaptive(t, h1)
+        self._adaptive(t + h1, h - h1)
+
     def _adaptive(self, t: int, h: int) -> None:
         before = [self.out[i][pos] for i, pos, _, _ in self.watch_refs]
         states = [s.save_state() for s in self.slaves]
@@ -474,21 +483,11 @@ class FixedStepAlgorithm:
                                               "retrying is off (max_retries = 0)") from None
                 self._budget -= 1
                 self.retries += 1
-                for s, st in zip(self.slaves, states):
-                    s.restore_state(st)
-                self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in cache)
-                h1 = h // 2
-                self._adaptive(t, h1)
-                self._adaptive(t + h1, h - h1)
+                self._redo_in_halves(t, h, states, cache)
                 return
             if self.watch and self._switched(before) and h > self.tol_ticks and h >= 2 * self.min_ticks:
                 self.rollbacks += 1
-                for s, st in zip(self.slaves, states):
-                    s.restore_state(st)
-                self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in cache)
-                h1 = h // 2
-                self._adaptive(t, h1)
-                self._adaptive(t + h1, h - h1)
+                self._redo_in_halves(t, h, states, cache)
                 return
             if self.watch and self._switched(before):
                 self.switch_ticks.append(t + h)

@@ -3,6 +3,7 @@ fmus.build.build_script into one folder per test session."""
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -22,3 +23,30 @@ def fault_fmu(tmp_path_factory):
         return build_script(SLAVES / f"{name}.py", sub, **options)
 
     return build
+
+
+@pytest.fixture
+def systmp(tmp_path, monkeypatch) -> Path:
+    """A private system temporary folder (other test processes share the real one)."""
+    d = tmp_path / "systmp"
+    d.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(d))
+    return d
+
+
+@pytest.fixture
+def no_loading(monkeypatch) -> list:
+    """Records every attempt to open an FMU's binary through fmpy (the attempts still happen)."""
+    import fmpy.fmi2
+    import fmpy.fmi3
+
+    calls = []
+    for mod, name in ((fmpy.fmi2, "FMU2Slave"), (fmpy.fmi2, "FMU2Model"), (fmpy.fmi3, "FMU3Slave")):
+        real = getattr(mod, name)
+
+        def spy(*args, _real=real, _name=name, **kwargs):
+            calls.append(_name)
+            return _real(*args, **kwargs)
+
+        monkeypatch.setattr(mod, name, spy)
+    return calls

@@ -7,7 +7,6 @@ from __future__ import annotations
 import io
 import stat
 import struct
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
@@ -25,13 +24,6 @@ def counter(fault_fmu) -> Path:
     return fault_fmu("counter")
 
 
-@pytest.fixture
-def systmp(tmp_path, monkeypatch) -> Path:
-    """A private system temporary folder (other test processes share the real one)."""
-    d = tmp_path / "systmp"
-    d.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(d))
-    return d
 
 
 def leftovers(d: Path) -> list[str]:

@@ -9,7 +9,6 @@ import re
 import shutil
 import struct
 import subprocess
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -38,30 +37,8 @@ def vendor(tmp_path_factory) -> dict[str, Path]:
     return build_all(tmp_path_factory.mktemp("vendor_fmus"))
 
 
-@pytest.fixture
-def systmp(tmp_path, monkeypatch) -> Path:
-    d = tmp_path / "systmp"
-    d.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(d))
-    return d
 
 
-@pytest.fixture
-def no_loading(monkeypatch) -> list:
-    """Records every attempt to open an FMU's binary through fmpy."""
-    import fmpy.fmi2
-    import fmpy.fmi3
-
-    calls = []
-    for mod, name in ((fmpy.fmi2, "FMU2Slave"), (fmpy.fmi2, "FMU2Model"), (fmpy.fmi3, "FMU3Slave")):
-        real = getattr(mod, name)
-
-        def spy(*args, _real=real, _name=name, **kwargs):
-            calls.append(_name)
-            return _real(*args, **kwargs)
-
-        monkeypatch.setattr(mod, name, spy)
-    return calls
 
 
 def leftovers(d: Path) -> list[str]:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import re
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -15,23 +14,8 @@ from harness import loader
 from harness.loader import preflight_fmu
 
 
-@pytest.fixture
-def systmp(tmp_path, monkeypatch) -> Path:
-    d = tmp_path / "systmp"
-    d.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(d))
-    return d
 
 
-@pytest.fixture
-def no_loading(monkeypatch) -> list:
-    import fmpy.fmi2
-    import fmpy.fmi3
-
-    calls = []
-    for mod, name in ((fmpy.fmi2, "FMU2Slave"), (fmpy.fmi2, "FMU2Model"), (fmpy.fmi3, "FMU3Slave")):
-        monkeypatch.setattr(mod, name, lambda *a, _n=name, **k: calls.append(_n))
-    return calls
 
 
 def test_preflight_reports_what_run_metadata_needs_without_extracting_or_loading(fault_fmu, systmp, no_loading,
