@@ -19,6 +19,7 @@ import argparse
 import ast
 import hashlib
 import json
+import platform
 import re
 import shutil
 import sys
@@ -31,6 +32,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 DEFAULT_OUT = HERE / "build"
 MANIFEST = "manifest.json"
+BUILD_INFO = "eecosim_build.json"   # inside the bundle (resources/<bundle>/): how the FMU was built, for load hints
 
 # FMU model identifier -> module of fmus/ that defines the class
 FMUS = {
@@ -160,6 +162,9 @@ def build_all(out_dir: str | Path | None = None, force: bool = False) -> dict:
                 bundle = f"eecosim_{name}_{src[:12]}"
                 staging = Path(tmp) / name
                 _write_bundle(staging, bundle)
+                (staging / bundle / BUILD_INFO).write_text(json.dumps({
+                    "fmu": name, "source_hash": src, "python": platform.python_version(),
+                    "python_abi": sys.abiflags or "", "pythonfmu": pythonfmu_version}, indent=2) + "\n")
                 script = staging / f"{name}_{src[:12]}.py"
                 script.write_text(_ENTRY.format(name=name, bundle=bundle, module=module))
                 try:

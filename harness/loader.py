@@ -44,6 +44,7 @@ import ast
 import collections
 import copy
 import hashlib
+import json
 import io
 import os
 import platform as _host
@@ -735,12 +736,27 @@ def load_error(path: str | Path, instance: str, exc: BaseException, unzipdir: st
     pyfmu = note["pythonfmu"]
     if pyfmu is not None or "libpython" in text:
         what = f"a PythonFMU {pyfmu} FMU" if pyfmu else "the binary needs libpython"
+        built = _build_info(root)
+        if built:
+            what += f" built with Python {built.get('python')} (pythonfmu {built.get('pythonfmu')})"
         hints.append(f"{what}: its binary runs the Python code in resources/ in the host's interpreter and needs "
                      f"libpython3 (this process: Python {_host.python_version()}, {_libpython()}); in a host "
                      f"that is not Python, load it with LD_PRELOAD={_libpython()}")
     hint = ("; hint: " + "; ".join(hints)) if hints else ""
     return FmuLoadError(f"cannot load the binary of {path} (instance {instance!r}): {type(exc).__name__}: "
                         f"{exc}{hint}")
+
+
+def _build_info(root: Path | None) -> dict | None:
+    """fmus/build.py's build record (``resources/<bundle>/eecosim_build.json``) of an extracted FMU, if any."""
+    if root is None:
+        return None
+    for f in sorted((root / "resources").glob("*/eecosim_build.json")):
+        try:
+            return json.loads(f.read_text())
+        except (OSError, ValueError):
+            return None
+    return None
 
 
 # ------------------------------------------------------------------- Python packages of PythonFMU FMUs

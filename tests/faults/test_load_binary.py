@@ -251,3 +251,16 @@ def test_item18_exception_in_the_slave_init_carries_its_repr(fault_fmu, counter,
     finally:
         ok.free()
     assert leftovers(systmp) == []
+
+
+def test_item16_our_fmus_say_which_python_built_them(tmp_path, systmp):
+    """fmus/build.py records the building Python in the bundle; the load hint quotes it."""
+    import platform
+
+    from fmus.build import ensure_fmus
+
+    robot = ensure_fmus()["Robot"]
+    bad = rezip(robot, tmp_path / "Robot.fmu", replace={"binaries/linux64/Robot.so": b"\x7fELF garbage"})
+    with pytest.raises(FmuLoadError) as err:
+        FmuSlave(bad, "r")
+    assert f"built with Python {platform.python_version()} (pythonfmu 0.7.0)" in str(err.value)
