@@ -1,9 +1,9 @@
 """Benchmark 4: sweep throughput with 1 and 2 local workers and on a Dask LocalCluster (2 workers).
 
-    python benchmarks/sweep_throughput.py [--points 8] [--quick]
+    python benchmarks/sweep_throughput.py [--points 22] [--quick]
 
-Runs ``harness.sweep.run_sweep`` (its public API only) over V_c values of Fig. 5 (0.05 to 0.3 m/s, from the maps' grid) for the
-co-simulation task and the reference task, each into a fresh folder (nothing resumed), and reports points per
+Runs ``harness.sweep.run_sweep`` (its public API only) over points of the Fig. 7/11 map grid (V_c x m_t of Fig. 5)
+for the co-simulation task and the reference task, each into a fresh folder (nothing resumed), and reports points per
 second and the speed-up from 1 to 2 workers (target of issue 9: >= 1.8). The Dask cluster is started once,
 before its timing (processes, one thread each); the sweep's own start-up (pool creation, FMU build check) is
 inside the timing, as a user sees it.
@@ -21,10 +21,13 @@ import _common as C
 
 
 def grid(n: int) -> list[dict]:
-    """``n`` distinct values of V_c from the maps' grid 0.05:0.3:11 (steps of 0.025 m/s keep the stop time a
-    whole number of 1 ms steps)."""
-    ks = sorted({round(10 * i / max(n - 1, 1)) for i in range(n)})
-    return [{"V_c": round(0.05 + 0.025 * k, 3)} for k in ks]
+    """The first ``n`` points of the Fig. 7/11 map grid (V_c 0.05:0.3:11 fastest, then m_t 0.25, 0.5, 0.75, 1):
+    the stop time stays a whole number of 1 ms steps."""
+    pts = [{"V_c": round(0.05 + 0.025 * k, 3), "m_t": m} for m in (0.25, 0.5, 0.75, 1.0) for k in range(11)]
+    if n <= 11:   # spread over V_c
+        ks = sorted({round(10 * i / max(n - 1, 1)) for i in range(n)})
+        return [pts[k] for k in ks]
+    return pts[:n]
 
 
 def timed_sweep(points, task, workers=None, scheduler=None) -> tuple[float, int]:
@@ -42,7 +45,7 @@ def timed_sweep(points, task, workers=None, scheduler=None) -> tuple[float, int]
     return wall, failed
 
 
-def section(quick: bool = False, n_points: int = 8) -> str:
+def section(quick: bool = False, n_points: int = 22) -> str:
     from fmus.build import ensure_fmus
 
     ensure_fmus()
@@ -83,15 +86,15 @@ def section(quick: bool = False, n_points: int = 8) -> str:
     su = min(float(r[6]) for r in rows)
     verdict = "met" if su >= 1.8 else "missed"
     note = "" if cluster is not None or "dask_error" not in dir() else f"\n\nDask not run: {dask_error}"
-    return (f"### 4. Sweep throughput\n\n`harness.sweep.run_sweep` over {n} values of V_c (Fig. 5, 0.05 to 0.3 "
-            f"m/s), fresh output folders.\n\n{t}\n\nTarget (issue 9): speed-up >= 1.8 from 1 to 2 workers: "
+    return (f"### 4. Sweep throughput\n\n`harness.sweep.run_sweep` over {n} points of the Fig. 7/11 grid (V_c x "
+            f"m_t of Fig. 5), fresh output folders; the pool's start-up is inside the timing.\n\n{t}\n\nTarget (issue 9): speed-up >= 1.8 from 1 to 2 workers: "
             f"{su:.2f}, **{verdict}** (on 2 cores shared with other work the speed-up is bounded by the free "
             f"cores).{note}\n\n{C.load_note(load0)}\n")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--points", type=int, default=8)
+    ap.add_argument("--points", type=int, default=22)
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)
     print(section(quick=a.quick, n_points=a.points))
