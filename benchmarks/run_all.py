@@ -14,7 +14,8 @@ Sections, each run in its own interpreter (pythonfmu FMUs share sys.modules with
 ``--before-commit REV`` (default ``0217ce8``, the tree before issue 9's FMU and reference work) exports that commit
 with ``git archive`` and runs the internals and Fig. 5/6 benchmarks on it as well (``EECOSIM_SRC``), for a
 before/after table; ``--before-commit ""`` skips it. ``--quick``: small cases, one repetition, no reproduce --
-for development; the lead's final run is the full one on an idle machine.
+for development; the lead's final run is the full one on an idle machine. Whatever follows the line
+:data:`NOTES` in the existing file (hand-written notes) is kept at the end of the new one.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from pathlib import Path
 import _common as C
 
 HERE = Path(__file__).resolve().parent
+NOTES = "<!-- notes: everything below this line is kept by run_all.py -->"
 SECTIONS = {
     "internals": "fmu_internals",
     "overhead": "master_overhead",
@@ -96,17 +98,24 @@ def main(argv=None) -> int:
         else:
             try:
                 md_i, _ = run_section("fmu_internals", a.quick, src=tree)
-                md_f, _ = run_section("figures_walltime", a.quick, src=tree) if "figures" not in skip else ("", 0)
+                md_f = md_h = ""
+                if "figures" not in skip:
+                    md_h, _ = run_section("figures_walltime", a.quick, extra=f", fmus_from={str(tree)!r}")
+                    md_f, _ = run_section("figures_walltime", a.quick, src=tree)
             finally:
                 shutil.rmtree(tree, ignore_errors=True)
             parts.append(f"### Before: the same benchmarks on commit `{a.before_commit}`\n\nThe tree before issue "
                          f"9's FMU and reference work, exported with `git archive` and measured by the same "
-                         f"scripts in this run (`EECOSIM_SRC`).\n\n"
-                         + md_i.replace("### ", "#### ", 1) + "\n" + md_f.replace("### ", "#### ", 1))
+                         f"scripts in this run: its FMU steppers and reference (`EECOSIM_SRC`); its FMUs under this "
+                         f"tree's harness (the FMUs' share of the change); the whole old tree.\n\n"
+                         + md_i.replace("### ", "#### ", 1) + "\n" + md_h.replace("### ", "#### ", 1)
+                         + "\n" + md_f.replace("### ", "#### ", 1))
             print(parts[-1], flush=True)
     parts.append("Section wall times of this run: " + ", ".join(f"{k} {v:.0f} s" for k, v in walls.items()) + ".\n")
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    if out.is_file() and NOTES in out.read_text():     # hand-written notes survive a re-run
+        parts.append(NOTES + out.read_text().split(NOTES, 1)[1].rstrip("\n") + "\n")
     out.write_text("\n".join(parts))
     print(f"wrote {out}")
     return 0

@@ -55,6 +55,7 @@ def section(quick: bool = False, n_points: int = 22) -> str:
     tasks = ("cosim",) if quick else ("cosim", "reference")
     rows = []
     cluster = client = None
+    dask_error = None
     try:
         try:
             from distributed import Client, LocalCluster
@@ -85,9 +86,10 @@ def section(quick: bool = False, n_points: int = 22) -> str:
                  "Dask 2 workers [s]", "points/s", "speed-up vs 1", "failed points"], rows)
     su = min(float(r[6]) for r in rows)
     verdict = "met" if su >= 1.8 else "missed"
-    note = "" if cluster is not None or "dask_error" not in dir() else f"\n\nDask not run: {dask_error}"
+    note = f"\n\nDask not run: {dask_error}" if dask_error else ""
     return (f"### 4. Sweep throughput\n\n`harness.sweep.run_sweep` over {n} points of the Fig. 7/11 grid (V_c x "
-            f"m_t of Fig. 5), fresh output folders; the pool's start-up is inside the timing.\n\n{t}\n\nTarget (issue 9): speed-up >= 1.8 from 1 to 2 workers: "
+            f"m_t of Fig. 5), fresh output folders; the pool's start-up is inside the timing.\n\n{t}\n\n"
+            f"Target (issue 9): speed-up >= 1.8 from 1 to 2 workers: "
             f"{su:.2f}, **{verdict}** (on 2 cores shared with other work the speed-up is bounded by the free "
             f"cores).{note}\n\n{C.load_note(load0)}\n")
 
