@@ -625,6 +625,7 @@ class FmuSlave(Slave):
                 return True
             terminated, last_t = self._discard_status(t)
         if self._error_logged is not None:
+            self._errored = True  # treated as fmi2Error: from here on only fmi2FreeInstance is called
             raise FmuStepError(f"the FMU refused to continue (it logged an Error and returned Discard): "
                                f"{self._error_logged}", fmu=self.source, instance=self.name,
                                function="fmi3DoStep" if self.fmi3 else "fmi2DoStep", time=t, step=h,

@@ -134,7 +134,8 @@ def test_21_an_fmu_that_refuses_a_bad_input_gives_fmu_step_error_and_others_term
     assert e.status == "Error (reported as Discard)" and e.time == 0.0
     # the refusing instance is only freed (fmi2Error rule); the others are terminated normally and freed
     assert ("ee", "terminate") in calls and ("ee", "free") in calls and ("robot", "free") in calls
-    assert not slaves["robot"]._instantiated and slaves["ee"]._errored is False and slaves["robot"]._errored is False
+    assert slaves["robot"]._errored is True and slaves["ee"]._errored is False  # robot: fmi2Terminate skipped
+    assert not slaves["robot"]._instantiated and not slaves["ee"]._instantiated
     m = meta(out)
     assert m["status"] == "model_error" and "m_r" in m["error"]["message"]
     assert rows(out)[0][0] == 0.0  # the initial row is kept
