@@ -108,8 +108,11 @@ def main(argv=None) -> int:
                          f"9's FMU and reference work, exported with `git archive` and measured by the same "
                          f"scripts in this run: its FMU steppers and reference (`EECOSIM_SRC`); its FMUs under this "
                          f"tree's harness (the FMUs' share of the change); the whole old tree.\n\n"
-                         + md_i.replace("### ", "#### ", 1) + "\n" + md_h.replace("### ", "#### ", 1)
-                         + "\n" + md_f.replace("### ", "#### ", 1))
+                         + md_i.replace("### ", "#### ", 1) + "\n"
+                         + md_h.replace("### 2. Figs. 5 and 6: co-simulation", "#### 2. Old FMUs, this harness: "
+                                        "Figs. 5 and 6 co-simulated", 1) + "\n"
+                         + md_f.replace("### 2. Figs. 5 and 6: co-simulation", "#### 2. The whole old tree: Figs. "
+                                        "5 and 6 co-simulated", 1))
             print(parts[-1], flush=True)
     parts.append("Section wall times of this run: " + ", ".join(f"{k} {v:.0f} s" for k, v in walls.items()) + ".\n")
     out = Path(a.out)
