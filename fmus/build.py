@@ -19,6 +19,7 @@ import argparse
 import ast
 import hashlib
 import json
+import os
 import platform
 import re
 import shutil
@@ -152,6 +153,20 @@ def build_all(out_dir: str | Path | None = None, force: bool = False) -> dict:
     manifest = _read_manifest(out)
     if not force and _up_to_date(out, manifest, src):
         return manifest
+    # one builder at a time (sweep workers and test processes share fmus/build/); the others wait and then find
+    # the FMUs up to date. Each .fmu and the manifest are written beside their place and renamed into it, so a
+    # reader never sees a half-written archive.
+    import fcntl
+
+    with open(out / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        manifest = _read_manifest(out)
+        if not force and _up_to_date(out, manifest, src):
+            return manifest
+        return _build_locked(out, src, FmuBuilder, pythonfmu_version)
+
+
+def _build_locked(out: Path, src: str, FmuBuilder, pythonfmu_version: str) -> dict:
     entries = {}
     saved_path, saved_modules = list(sys.path), set(sys.modules)
     try:
@@ -168,13 +183,16 @@ def build_all(out_dir: str | Path | None = None, force: bool = False) -> dict:
                 script = staging / f"{name}_{src[:12]}.py"
                 script.write_text(_ENTRY.format(name=name, bundle=bundle, module=module))
                 try:
-                    fmu = FmuBuilder.build_FMU(script, dest=out / f"{name}.fmu",
-                                               project_files=[staging / bundle], **BUILD_OPTIONS)
+                    built = Path(FmuBuilder.build_FMU(script, dest=Path(tmp) / f"{name}.fmu",
+                                                      project_files=[staging / bundle], **BUILD_OPTIONS))
                 except Exception as exc:
                     raise BuildError(f"building {name} failed: {type(exc).__name__}: {exc}") from exc
                 finally:
                     script.unlink()
-                fmu = Path(fmu)
+                fmu = out / f"{name}.fmu"
+                part = out / f".{name}.fmu.part"
+                shutil.copyfile(built, part)
+                os.replace(part, fmu)
                 entries[name] = {"file": fmu.name, "sha256": _sha256(fmu), "source_hash": src,
                                  "variables": _variables(fmu)}
     finally:
@@ -184,7 +202,9 @@ def build_all(out_dir: str | Path | None = None, force: bool = False) -> dict:
                 del sys.modules[m]
     manifest = {"source_hash": src, "pythonfmu": pythonfmu_version,
                 "options": BUILD_OPTIONS, "fmus": entries}
-    (out / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    part = out / f".{MANIFEST}.part"
+    part.write_text(json.dumps(manifest, indent=2) + "\n")
+    os.replace(part, out / MANIFEST)
     return manifest
 
 

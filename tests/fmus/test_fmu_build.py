@@ -138,3 +138,26 @@ def test_repeated_instantiation_in_one_process(fmu_paths):
     for _ in range(4):
         for name in FMUS:
             simulate_fmu(str(fmu_paths[name]), stop_time=1e-3, output_interval=1e-4)
+
+
+def test_concurrent_builds_into_one_folder_are_serialised(tmp_path):
+    """Sweep workers and test processes share fmus/build/: two processes building at once must both get valid
+    FMUs (one builds, the other waits and finds them up to date)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from fmus.build import _sha256
+
+    root = Path(__file__).resolve().parents[2]
+    out = tmp_path / "shared"
+    code = f"from fmus.build import ensure_fmus; print(sorted(ensure_fmus({str(out)!r})))"
+    procs = [subprocess.Popen([sys.executable, "-c", code], cwd=root, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    results = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [r[1][-1500:] for r in results]
+    manifest = json.loads((out / "manifest.json").read_text())
+    for name, entry in manifest["fmus"].items():
+        assert _sha256(out / entry["file"]) == entry["sha256"], name
+    assert not list(out.glob(".*.part"))
