@@ -162,13 +162,15 @@ def extract_ssp(path: str | Path, extract_dir: str | Path | None = None) -> Path
 # ------------------------------------------------------------------------------------------------------ XML utils
 
 def _parse_xml(data: bytes, where: str) -> etree._Element:
-    """Parse untrusted XML: no entity expansion, no DTD loading, no network."""
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
-                             remove_comments=True, remove_pis=True)
+    """Parse untrusted XML with harness.loader's hardened parser: a DOCTYPE or ENTITY declaration is refused, no
+    entity is expanded, nothing is fetched; SystemFileError with line and column otherwise."""
+    from .errors import FmuValidationError
+    from .loader import parse_xml
+
     try:
-        return etree.fromstring(data, parser)
-    except etree.XMLSyntaxError as exc:
-        raise SystemFileError(f"{where}: not well-formed XML: {exc}") from None
+        return parse_xml(data, where)
+    except FmuValidationError as exc:
+        raise SystemFileError(str(exc).replace(" is not well-formed XML", ": not well-formed XML")) from None
 
 
 def _local(el: etree._Element) -> str:

@@ -514,6 +514,15 @@ def test_wrong_namespace_or_broken_xml(tmp_path, gain_fmu):
         load_ssp(_foreign(tmp_path, gain_fmu, b"<ssd:Sys", name="broken.ssp"), step=1e-3)
 
 
+def test_ssd_with_a_doctype_or_entities_is_refused(tmp_path, gain_fmu):
+    """FAULTS.md #10 for system files too: no entity is expanded (billion laughs), nothing fetched."""
+    ssd = third_party_ssd(GAIN_COMPONENT.format(name="g", bindings=""))
+    bomb = (b'<?xml version="1.0"?>\n<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;">]>\n'
+            + ssd.split(b"?>", 1)[1] if ssd.startswith(b"<?xml") else b'<!DOCTYPE x [<!ENTITY e "e">]>\n' + ssd)
+    with pytest.raises(SystemFileError, match="bomb.ssp.*DOCTYPE declaration.*refused"):
+        load_ssp(_foreign(tmp_path, gain_fmu, bomb, name="bomb.ssp"), step=1e-3)
+
+
 def test_malformed_eecosim_annotation_is_reported(demo, tmp_path, gain_fmu):
     xml = etree.tostring(ssd_of(save_ssp(demo, tmp_path / "demo.ssp"))).replace(b'algorithm="gauss-seidel"',
                                                                                 b'algorithm="gs" speed="2"')
