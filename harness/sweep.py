@@ -64,8 +64,10 @@ from __future__ import annotations
 
 import collections
 import csv
+import functools
 import hashlib
 import importlib
+import importlib.util
 import itertools
 import json
 import math
@@ -222,7 +224,39 @@ class Task:
         return obj
 
     def key(self) -> dict:
-        return {"task": self.spec, "options": self.options}
+        return {"task": self.spec, "options": self.options, "code": code_version(self.spec)}
+
+
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+def _files_digest(files) -> str:
+    h = hashlib.sha256()
+    for f in sorted(files):
+        h.update(str(Path(f).name).encode() + b"\0" + Path(f).read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def code_version(spec: str) -> str:
+    """16 hex digits naming the code a task's results depend on, part of every point id (FAULTS.md §7.1): a
+    changed FMU, model or master gives new ids, so a resumed sweep never mixes results of two code versions.
+    The reference task: the models; tasks of this package: the FMUs' sources (models included, see
+    fmus.build.source_hash) and the harness; other tasks: their module's file."""
+    mod = spec.partition(":")[0]
+    models = list((_ROOT / "models").glob("*.py"))
+    if spec == BUILTIN_TASKS["reference"]:
+        return _files_digest(models)[:16]
+    if mod.startswith("harness."):
+        from fmus.build import source_hash
+
+        return hashlib.sha256((source_hash() + _files_digest(models + list((_ROOT / "harness").glob("*.py"))))
+                              .encode()).hexdigest()[:16]
+    try:
+        origin = importlib.util.find_spec(mod).origin
+        return _files_digest([origin])[:16] if origin and Path(origin).is_file() else ""
+    except (ImportError, AttributeError, ValueError):
+        return ""
 
 
 def point_id(task: Task, point: dict) -> str:

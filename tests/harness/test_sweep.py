@@ -298,3 +298,22 @@ def test_cli_sweep_errors_are_one_line_with_status_2(args, fragment, tmp_path):
     r = cli(*args, "--out", str(tmp_path / "o"), env=env)
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert fragment in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
+    """FAULTS.md §7.1: a changed task (FMU, model, master) gets new point ids, so a resumed sweep reruns it."""
+    from harness.sweep import Task, code_version, point_id
+
+    mod = tmp_path / "mytask_v.py"
+    mod.write_text("def f(point):\n    return {'y': 1.0}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    task, point = Task("mytask_v:f"), {"a": 1.0}
+    code_version.cache_clear()
+    before = point_id(task, point)
+    assert point_id(task, point) == before
+    mod.write_text("def f(point):\n    return {'y': 2.0}\n")
+    code_version.cache_clear()
+    assert point_id(task, point) != before
+    # the built-in tasks depend on the models (reference) and on the FMUs' sources and the harness (cosim)
+    assert len(code_version("harness.sweep:reference_task")) == len(code_version("harness.sweep:cosim_task")) == 16
+    assert code_version("harness.sweep:reference_task") != code_version("harness.sweep:cosim_task")
