@@ -197,6 +197,10 @@ def cmd_reproduce(args) -> int:
                     cosim=not args.no_cosim)
     print(f"wrote {args.out}/summary.md and the figures in {args.out}/<figure>/ "
           f"({ctx.wall.get('total', 0):.0f} s)")
+    if ctx.failed:
+        print(f"eecosim reproduce: failed points in {', '.join(ctx.failed)} (left out of the maps; see "
+              f"{args.out}/summary.md)", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -255,7 +255,7 @@ def extract_fmu(path: str | Path, target: str | None = None) -> str:
     """Check, then extract the FMU into a new private folder ``eecosim-fmu-*`` (under ``target`` if given, else
     the system temporary folder); returns that folder. It is removed again if extraction fails."""
     infos = check_archive(path)
-    d = tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=target)
+    d = os.path.abspath(tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=target))  # fmpy makes a file URI of it
     try:
         safe_extract(path, infos, d, error=FmuLoadError)
     except BaseException:

@@ -153,7 +153,7 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
         progress.value = math.nan
         work = None
         if work_root:
-            work = Path(work_root) / point_id(task, point)
+            work = Path(work_root).resolve() / point_id(task, point)  # absolute: FMU resource URIs need it
             shutil.rmtree(work, ignore_errors=True)  # left by an earlier, interrupted attempt
             try:
                 work.mkdir(parents=True, exist_ok=True)

@@ -13,6 +13,7 @@ Names: time histories ``fig4``, ``fig5``, ``fig6``, ``fig12``, ``fig13`` (Fig. 6
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,6 +63,8 @@ class Context:
     cos: dict = field(default_factory=dict)
     maps: dict = field(default_factory=dict)
     wall: dict = field(default_factory=dict)
+    failed: dict = field(default_factory=dict)   # "grid source" -> (failed points, points, first error)
+    cosim: bool = True                           # the co-simulation was asked for
 
 
 def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True) -> None:
@@ -117,6 +120,11 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
         records = run_sweep(points, task=task, scenario_name=base, out_dir=out_root / "_sweeps" / f"{grid}-{source}",
                             workers=workers, scheduler=scheduler)
         ctx.wall[f"grid {grid} {source}"] = time.perf_counter() - t0
+        bad = [r for r in records if r["status"] != "ok"]
+        if bad:  # never a silent hole in a map: said here, in summary.md, and the maps leave the points out
+            ctx.failed[f"{grid} {source}"] = (len(bad), len(records), str(bad[0].get("error"))[:300])
+            print(f"eecosim reproduce: {len(bad)} of {len(records)} points of grid {grid} ({source}) failed; first: "
+                  f"{bad[0].get('error')}", file=sys.stderr)
         for rec in records:
             row = {"source": source, **rec["point"], "status": rec["status"]}
             if rec["status"] == "ok":
@@ -139,7 +147,7 @@ def reproduce(names=("all",), out_root: str | Path = "results", workers: int | N
     if unknown:
         raise ValueError(f"unknown figure(s) {', '.join(unknown)}; known: {', '.join(ALL)}, all")
     out_root = Path(out_root)
-    ctx = Context()
+    ctx = Context(cosim=cosim)
     t_all = time.perf_counter()
     for name in names:
         if name in TIME_HISTORIES:

@@ -355,6 +355,8 @@ def evaluate(ctx) -> list[dict]:
         oks = {s: (None if v is None else bool(st.check(v))) for s, v in vals.items()}
         if all(o is None for o in oks.values()):
             verdict = "not run"
+        elif oks["cosim"] is None and getattr(ctx, "cosim", False):
+            verdict = "co-simulation missing"  # asked for, but its runs failed (see the failed points)
         elif all(o for o in oks.values() if o is not None):
             verdict = "agrees"
         elif oks["reference"] is False and oks["cosim"] in (False, None):
@@ -363,7 +365,9 @@ def evaluate(ctx) -> list[dict]:
             verdict = "co-simulation differs from the reference"
         rows.append({"id": st.id, "where": st.where, "text": st.text, "paper": st.paper,
                      "cosim": _cell(st, vals["cosim"]), "reference": _cell(st, vals["reference"]),
-                     "verdict": verdict, "note": st.note if verdict != "agrees" else ""})
+                     "verdict": verdict,
+                     "note": ("its co-simulation runs failed (see the failed points above the table)"
+                              if verdict == "co-simulation missing" else st.note if verdict != "agrees" else "")})
     return rows
 
 
@@ -386,13 +390,20 @@ def write_summary(ctx, path, names) -> None:
     store.write_text(json.dumps(rows, indent=1) + "\n")
     n_ok = sum(r["verdict"] == "agrees" for r in rows)
     n_diff = sum(r["verdict"] == "differs" for r in rows)
-    n_cos = sum(r["verdict"].startswith("co-simulation") for r in rows)
+    n_cos = sum(r["verdict"].startswith("co-simulation differs") for r in rows)
+    n_missing = sum(r["verdict"] == "co-simulation missing" for r in rows)
     lines = ["# Reproduction of the paper: summary", "",
              "Every quantitative statement of sections 3-5, next to our co-simulation (FMUs, recommended settings: "
              "Gauss-Seidel, end-effector first, step-averaged force, 1 ms) and our monolithic reference. "
              "Written by `eecosim reproduce`; figures in `results/<figure>/`.", "",
              f"**{n_ok} agree, {n_diff} differ (laws and paper), {n_cos} co-simulation differs from the reference, "
-             f"{len(rows) - n_ok - n_diff - n_cos} not run.**", "",
+             + (f"{n_missing} co-simulation missing, " if n_missing else "")
+             + f"{len(rows) - n_ok - n_diff - n_cos - n_missing} not run.**", ""]
+    failed = getattr(ctx, "failed", {})
+    if failed:
+        lines += ["**Failed points** (left out of the maps): " + "; ".join(
+            f"grid {k}: {n} of {m} ({err})" for k, (n, m, err) in failed.items()), ""]
+    lines += [
              "| # | where | the paper says | paper | co-simulation | reference | verdict |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:

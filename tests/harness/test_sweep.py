@@ -317,3 +317,15 @@ def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
     # the built-in tasks depend on the models (reference) and on the FMUs' sources and the harness (cosim)
     assert len(code_version("harness.sweep:reference_task")) == len(code_version("harness.sweep:cosim_task")) == 16
     assert code_version("harness.sweep:reference_task") != code_version("harness.sweep:cosim_task")
+
+
+def test_cosim_sweep_into_a_relative_folder(tmp_path, monkeypatch):
+    """`eecosim reproduce` sweeps into results/_sweeps/ (relative): the FMUs' extraction folders must still be
+    absolute (fmpy makes a file URI of them; every co-simulation point had failed)."""
+    from harness.sweep import run_sweep
+
+    monkeypatch.chdir(tmp_path)
+    recs = run_sweep([{"V_c": 0.05}], "cosim", "rel/sweep", workers=1, progress=False,
+                     scenario_name="fig5")
+    assert recs[0]["status"] == "ok", recs[0].get("error")
+    assert recs[0]["metrics"]["mode"] == 1

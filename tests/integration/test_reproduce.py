@@ -21,3 +21,26 @@ def test_reproduce_fig5_writes_figure_metrics_and_summary(tmp_path):
     assert len(not_run) == sum(1 for s in STATEMENTS if not set(s.needs) <= {"fig5"})
     assert "timeseries.cosim.csv" in {p.name for p in out.iterdir()}
     assert ctx.wall["fig5 co-simulation"] > 0
+
+
+def test_failed_map_points_are_reported_not_hidden(tmp_path, monkeypatch, capsys):
+    """A grid whose co-simulation points fail: said on stderr, above the summary's table, and by the exit code;
+    the statements that needed them are 'co-simulation missing', not 'agrees'."""
+    import harness.sweep as sweep
+    from harness.cli import main
+
+    real = sweep.run_sweep
+
+    def failing_cosim(points, task, out_dir, **kw):
+        if task == "cosim":
+            return [{"point": p, "status": "failed", "error": "FmuLoadError: injected", "metrics": None}
+                    for p in points]
+        return real(points, task, out_dir, **kw)
+
+    monkeypatch.setattr(sweep, "run_sweep", failing_cosim)
+    assert main(["reproduce", "fig7", "--out", str(tmp_path), "--workers", "2"]) == 1
+    assert "44 of 44 points of grid vm (cosim) failed; first: FmuLoadError: injected" in capsys.readouterr().err
+    summary = (tmp_path / "summary.md").read_text()
+    assert "**Failed points** (left out of the maps): grid vm cosim: 44 of 44 (FmuLoadError: injected)" in summary
+    rows = {line.split(" | ")[0].strip("| "): line for line in summary.splitlines() if line.startswith("| S")}
+    assert rows["S17"].rstrip(" |").endswith("co-simulation missing")
