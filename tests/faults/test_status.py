@@ -208,13 +208,18 @@ def test_24_output_above_its_declared_max_warns_or_fails(fx, tmp_path):
     assert rows(tmp_path / "err")[-1][0] == pytest.approx(0.37)
 
 
-def test_36_sigint_finishes_the_step_flushes_and_exits_130(fault_fmu, tmp_path):
-    counter = fault_fmu("counter")
+def long_run(counter: Path, tmp_path: Path, step: float, **popen) -> tuple[subprocess.Popen, Path]:
+    """`eecosim run` of the counter FMU for 10,000 s of simulated time, in a child process; (process, out dir)."""
     sysfile = tmp_path / "long.toml"
-    sysfile.write_text(dump_toml(System("long", [Component("c1", str(counter))], [], step=1e-4, stop_time=1e4)))
+    sysfile.write_text(dump_toml(System("long", [Component("c1", str(counter))], [], step=step, stop_time=1e4)))
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(sysfile), "--out", str(out)],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(sysfile), "--out", str(out)],
+                            cwd=ROOT, **popen), out
+
+
+def test_36_sigint_finishes_the_step_flushes_and_exits_130(fault_fmu, tmp_path):
+    proc, out = long_run(fault_fmu("counter"), tmp_path, 1e-4, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
     deadline = time.time() + 60
     while time.time() < deadline and not ((out / "timeseries.csv").exists()
                                            and (out / "timeseries.csv").stat().st_size > 50_000):
@@ -302,12 +307,7 @@ def test_40_coarse_steps_run_and_report_flips_and_penetration(step):
 
 def test_32_a_run_killed_hard_keeps_the_rows_of_its_last_second(fault_fmu, tmp_path):
     """SIGKILL (a sweep's timeout, the OOM killer): the recorder flushes at least every second of wall time."""
-    counter = fault_fmu("counter")
-    sysfile = tmp_path / "long.toml"
-    sysfile.write_text(dump_toml(System("long", [Component("c1", str(counter))], [], step=1e-3, stop_time=1e4)))
-    out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(sysfile), "--out", str(out)],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc, out = long_run(fault_fmu("counter"), tmp_path, 1e-3, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while time.time() < deadline and not (out / "timeseries.csv").exists():
         time.sleep(0.05)
