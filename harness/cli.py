@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -334,5 +335,21 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The ``eecosim`` command: :func:`main`, then exit. After FMUs ran in this process the exit skips the C-level
+    teardown (``os._exit`` once stdout and stderr are flushed): PythonFMU's runtime can corrupt the heap when its
+    libraries are finalised at interpreter exit (seen once as "corrupted double-linked list", exit status -6, after
+    a complete run; PythonFMU#229 reports invalid reads in finalizePythonInterpreter at exit). Everything the
+    harness writes is closed by then."""
+    code = main()
+    from . import slave
+
+    if slave.fmus_loaded():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

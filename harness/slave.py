@@ -40,6 +40,14 @@ _SHA256: dict[tuple[str, int, int], str] = {}
 _LIVE: "weakref.WeakValueDictionary[str, FmuSlave]" = weakref.WeakValueDictionary()
 
 
+_LOADED = [0]   # FMU binaries opened in this process
+
+
+def fmus_loaded() -> bool:
+    """Whether this process has opened an FMU's binary (see harness.cli.entry)."""
+    return _LOADED[0] > 0
+
+
 def file_sha256(path: str | Path) -> str | None:
     """sha256 of a file (cached by path, size and mtime); None for a folder or a missing file."""
     import hashlib
@@ -320,6 +328,7 @@ class FmuSlave(Slave):
         cwd = os.getcwd()
         try:
             check_binary(path, self.unzipdir, cs.modelIdentifier, self.fmi3)
+            _LOADED[0] += 1
             self._open(md, cs, name)
             self._fns = self.fmu._functions
         except FmuLoadError:
