@@ -323,6 +323,7 @@ def test_freeing_a_slave_twice_is_harmless(fault_fmu):
     """A run frees its slaves; a caller's own free afterwards must not unload the library twice (segfault)."""
     code = ("from harness.slave import FmuSlave\n"
             f"s = FmuSlave({str(fault_fmu('counter'))!r}, 'c')\n"
-            "s.initialize(0.0, 1.0, {})\ns.do_step(0.0, 0.1)\ns.terminate()\ns.free()\ns.free()\nprint('ok')\n")
+            "s.initialize(0.0, 1.0, {})\ns.do_step(0.0, 0.1)\ns.terminate()\ns.free()\ns.free()\nprint('ok', flush=True)\n"
+            "import os\nos._exit(0)\n")  # the exit itself as harness.cli.entry does it
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
