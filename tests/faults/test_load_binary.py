@@ -103,8 +103,7 @@ def test_item13_fmi3_model_exchange_only_is_unsupported(vendor, tmp_path, systmp
     start = xml.index("<CoSimulation")
     end = xml.index(">", start) + 1
     me_xml = xml[:start] + f'<ModelExchange modelIdentifier="VendorRobotFMI3"/>' + xml[end:]
-    if "</CoSimulation>" in me_xml:
-        pytest.skip("CoSimulation element with children")
+    assert "</CoSimulation>" not in me_xml, "the fixture's CoSimulation element has children: cut them too"
     bad = rezip(fmu, tmp_path / "me3.fmu", replace={"modelDescription.xml": me_xml})
     with pytest.raises(UnsupportedFmu, match="me3.fmu is ModelExchange-only and FMI 3.0"):
         preflight_fmu(bad)
