@@ -640,6 +640,8 @@ def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
             attempts[index] += 1
             try:
                 rec = fut.result()
+                if rec.get("category") in ("fatal", "oom"):
+                    _restart_worker_of(client, fut)
             except Exception as exc:  # the worker died or the task could not be deserialized
                 lost = type(exc).__name__ == "KilledWorker"
                 if lost and attempts[index] <= retries:
@@ -667,6 +669,19 @@ def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
     finally:
         if own:
             client.close()
+
+
+def _restart_worker_of(client, fut) -> None:
+    """Restart the Dask worker process that ran ``fut`` (FAULTS.md §1: after Fatal nothing more may be called on
+    that FMU in that process, and a worker near its memory limit is not trusted either). A task it had started in
+    the meantime is lost with it and comes back as a 'worker lost' point, which is retried once."""
+    try:
+        where = client.who_has([fut]).get(fut.key) or ()
+        if where:
+            client.restart_workers(list(where), timeout=60)
+    except Exception as exc:  # the sweep goes on; the record says what happened
+        print(f"eecosim sweep: could not restart the Dask worker after a Fatal: {type(exc).__name__}: {exc}",
+              file=sys.stderr)
 
 
 def check_points(points: Sequence[dict]) -> list[dict]:

@@ -169,3 +169,16 @@ def test_failure_categories_of_task_exceptions():
              (E.OutputError("disk full"), "output_error"),
              (RuntimeError("x"), "model_error"), (ValueError("x"), "model_error")]
     assert [failure_category(e) for e, _ in cases] == [c for _, c in cases]
+
+
+def test_fatal_restarts_its_dask_worker(fmus, tmp_path):
+    """On Dask too: the worker process that saw a Fatal is restarted; the next point runs in a new process."""
+    import distributed
+
+    pts = [{"fmu": "crash", "crash_at": 0.5, "how": 2}] + ok_points(1.0, 2.0)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        recs = run_sweep(pts, fmu_task(fmus), tmp_path, scheduler=cluster.scheduler_address, progress=False)
+    assert recs[0]["category"] == "fatal"
+    check_ok(recs[1:], [1.0, 2.0])
+    assert recs[0]["pid"] not in {recs[1]["pid"], recs[2]["pid"]}
