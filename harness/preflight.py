@@ -460,12 +460,16 @@ def algebraic_loops(system: System, slaves: dict) -> list[str]:
             how = "Jacobi delays every value of the cycle one step"
         else:
             how = f"Gauss-Seidel (order {', '.join(order)}) breaks each cycle at its first component in the order"
-        out.append(f"output dependencies unknown: {', '.join(sorted(unknown_comps))} declare{'s' if len(unknown_comps) == 1 else ''} "
+        out.append(f"{UNKNOWN_DEPENDENCIES}: {', '.join(sorted(unknown_comps))} declare{'s' if len(unknown_comps) == 1 else ''} "
                    f"no ModelStructure dependencies (pythonfmu writes none), so "
                    + (f"the connection cycle {next(iter(unknown))} may be an algebraic loop" if len(unknown) == 1 else
                       f"the connection cycles {'; '.join(unknown)} may be algebraic loops")
                    + f"; the master does not iterate: {how}")
     return out
+
+
+#: how the one line about undeclared output dependencies begins (run metadata keeps it as a note, not a warning)
+UNKNOWN_DEPENDENCIES = "output dependencies unknown"
 
 
 def check_system(system: System, slaves: dict) -> list[str]:

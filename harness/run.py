@@ -138,7 +138,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
             for c in system.components:
                 built[c.name] = make_slave(system.fmu_path(c), c.name)
             slaves = built
-        from .preflight import check_system
+        from .preflight import UNKNOWN_DEPENDENCIES, check_system
 
         checks = check_system(system, slaves)  # every configuration problem at once, before any FMU runs
         variables = record if record is not None else system.record_variables
@@ -187,7 +187,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         ex = Execution(system, slaves, observers=obs, manipulators=manipulators,
                        parameters={c.name: c.parameters for c in system.components})
         # an unknown-dependency note (every pythonfmu FMU in a cycle) is information, not a warning
-        notes = [w for w in checks if w.startswith("output dependencies unknown")]
+        notes = [w for w in checks if w.startswith(UNKNOWN_DEPENDENCIES)]
         ex.extra_warnings += [("preflight", None, w) for w in checks if w not in notes]
         meta["notes"] = notes
         built = {}  # the execution frees them from here on

@@ -558,11 +558,7 @@ class FmuSlave(Slave):
         t = self._t if time is None else time
         if acc.simple is not None and not self.fmi3:
             vr_arr, val_arr, n, fname, _ = acc.simple
-            if self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS):
-                self._blocked(fname, t)
-            st = self._fns[fname](c, vr_arr, n, val_arr)
-            if st or self._strict_hit is not None:
-                self._status(st, fname, time=t) if st else self._raise_strict(fname, None, t, None)
+            self._raw(fname, c, vr_arr, n, val_arr, time=t)
             return val_arr[:]
         out = [0.0] * acc.n
         for kind, vr_arr, val_arr, pos, fname in acc.get_fns:
@@ -584,14 +580,8 @@ class FmuSlave(Slave):
         t = self._t if time is None else time
         if acc.simple is not None and not self.fmi3:
             vr_arr, val_arr, n, _, fname = acc.simple
-            if self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS):
-                self._blocked(fname, t)
             val_arr[:] = values
-            st = self._fns[fname](c, vr_arr, n, val_arr)
-            if st or self._strict_hit is not None:
-                variable = acc.names[0] if n == 1 else None
-                self._status(st, fname, variable=variable, time=t) if st else \
-                    self._raise_strict(fname, variable, t, None)
+            self._raw(fname, c, vr_arr, n, val_arr, variable=acc.names[0] if n == 1 else None, time=t)
             return
         for kind, vr_arr, val_arr, pos, fname in acc.set_fns:
             for j, i in enumerate(pos):
