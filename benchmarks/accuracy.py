@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from harness.metrics import compute_metrics
-from harness.run import apply_overrides, run_system
-from harness.scenarios import find_system
+from harness.paper.metrics import compute_metrics
+from harness.engine.run import apply_overrides, run_system
+from harness.paper.scenarios import find_system
 from models.reference import run_scenario
 from models.scenarios import SCENARIO_NAMES, scenario
 

@@ -3,7 +3,7 @@ reference, and where the co-simulation's time goes (from cProfile).
 
     python benchmarks/figures_walltime.py [--repeat 3] [NAME ...]
 
-Co-simulation: ``harness.run.run_system(find_system(NAME))`` (the scenario's system file: Gauss-Seidel, end-effector
+Co-simulation: ``harness.engine.run.run_system(find_system(NAME))`` (the scenario's system file: Gauss-Seidel, end-effector
 first, averaged force, flange moved in the step, 1 ms; recording every output at every point, as ``eecosim run``
 does; the FMUs are loaded, instantiated and freed inside the timing). Reference: ``models.reference.run_scenario``.
 Median of ``--repeat``.
@@ -80,7 +80,7 @@ def build_from(tree: str) -> str:
 def system_of(name: str):
     from dataclasses import replace
 
-    from harness.scenarios import find_system
+    from harness.paper.scenarios import find_system
 
     s = find_system(name)
     if _FMU_DIR is None:
@@ -91,7 +91,7 @@ def system_of(name: str):
 
 
 def cosim_wall(name: str) -> float:
-    from harness.run import run_system
+    from harness.engine.run import run_system
 
     system = system_of(name)
     t0 = time.perf_counter()
@@ -109,7 +109,7 @@ def reference_wall(name: str) -> float:
 
 
 def profile(name: str) -> tuple[float, dict[str, float]]:
-    from harness.run import run_system
+    from harness.engine.run import run_system
 
     system = system_of(name)
     pr = cProfile.Profile()

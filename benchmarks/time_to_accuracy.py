@@ -9,10 +9,10 @@ fig6: 0 to 1.3 s; ``--full``: the scenario's whole run):
   macro steps from 10 ms down: the time to accuracy is the wall time of the largest step that is within 0.5 % on
   both peaks, as is every finer step tried;
 * plain co-simulation of the same FMUs: Jacobi, zero-order hold, force sampled at the communication points, the
-  flange held over the step (``harness.sensitivity.study_system`` with ``flange = "held"``), ours from 1 ms
+  flange held over the step (``harness.paper.sensitivity.study_system`` with ``flange = "held"``), ours from 1 ms
   down until within 0.5 %;
-* the same plain system exported to .ssp (:func:`harness.ssp.save_ssp`) run by libcosim and by Ecos from Python
-  (``harness.engines``), where installed; they hold inputs over the step like our plain run (they agree with it
+* the same plain system exported to .ssp (:func:`harness.engine.ssp.save_ssp`) run by libcosim and by Ecos from Python
+  (``harness.paper.engines``), where installed; they hold inputs over the step like our plain run (they agree with it
   to 1e-9, ``tests/engines``), so they are timed at the steps of our plain run;
 * the monolithic reference (``models.reference.simulate`` over the same window).
 
@@ -44,7 +44,7 @@ def _stop(name: str, full: bool) -> float:
 
 
 def reference(name: str, stop: float) -> tuple[dict, float]:
-    from harness.metrics import compute_metrics
+    from harness.paper.metrics import compute_metrics
     from models.reference import simulate
     from models.scenarios import scenario
 
@@ -60,8 +60,8 @@ def _errors(m: dict, ref: dict) -> tuple[float, float]:
 
 
 def ours(name: str, step: float, stop: float):
-    from harness.run import apply_overrides, run_system
-    from harness.scenarios import scenario_system
+    from harness.engine.run import apply_overrides, run_system
+    from harness.paper.scenarios import scenario_system
 
     system = apply_overrides(scenario_system(name, step=step), stop_time=stop)
     t0 = time.perf_counter()
@@ -70,14 +70,14 @@ def ours(name: str, step: float, stop: float):
 
 
 def plain_system(name: str, step: float, stop: float):
-    from harness.run import apply_overrides
-    from harness.sensitivity import study_system
+    from harness.engine.run import apply_overrides
+    from harness.paper.sensitivity import study_system
 
     return apply_overrides(study_system(name, step, PLAIN), stop_time=stop)
 
 
 def plain(name: str, step: float, stop: float):
-    from harness.run import run_system
+    from harness.engine.run import run_system
 
     system = plain_system(name, step, stop)
     t0 = time.perf_counter()
@@ -86,8 +86,8 @@ def plain(name: str, step: float, stop: float):
 
 
 def engine(which: str, name: str, step: float, stop: float, workdir: Path):
-    from harness import engines
-    from harness.ssp import save_ssp
+    from harness.paper import engines
+    from harness.engine.ssp import save_ssp
 
     system = plain_system(name, step, stop)
     ssp = save_ssp(system, workdir / f"{name}-{which}-{step:g}.ssp")
@@ -112,7 +112,7 @@ def _largest_within(runs: list[tuple[float, tuple, float]]) -> tuple[float, floa
 
 
 def study(name: str, full: bool, quick: bool) -> dict:
-    from harness.engines import available
+    from harness.paper.engines import available
 
     stop = _stop(name, full)
     ref, w_ref = reference(name, stop)

@@ -7,7 +7,7 @@
     eecosim build-fmus [--out-dir DIR] [--force]
 
 Errors print one line on stderr (``--debug`` shows the traceback) and exit with the code of their outcome
-(harness.errors.EXIT_CODES): 0 complete (also with warnings, or recovered), 1 failed (model error, non-finite
+(harness.engine.errors.EXIT_CODES): 0 complete (also with warnings, or recovered), 1 failed (model error, non-finite
 value), 2 bad input (configuration, unloadable FMU), 3 terminated by an FMU, 4 Fatal from an FMU, 130
 interrupted (Ctrl-C).
 """
@@ -20,7 +20,7 @@ import os
 import sys
 import time
 
-from .errors import ConfigError
+from harness.engine.errors import ConfigError
 
 
 class UsageError(ConfigError):
@@ -46,7 +46,7 @@ def cmd_reference(args) -> int:
     from models.reference import run_scenario
     from models.scenarios import scenario
 
-    from .metrics import compute_metrics, format_table
+    from harness.paper.metrics import compute_metrics, format_table
 
     sc = scenario(args.scenario, **_parse_sets(args.set))
     wall = time.perf_counter()
@@ -55,8 +55,8 @@ def cmd_reference(args) -> int:
     m = compute_metrics(df, C2=sc.params.C2)
     wall = time.perf_counter() - wall
     if args.out:
-        from .plotting import plot_collision
-        from .results import write_run
+        from harness.paper.plotting import plot_collision
+        from harness.engine.results import write_run
 
         meta = {"kind": "reference", "scenario": sc.name, "description": sc.description,
                 "configuration": sc.configuration, "controller": args.reading, "stop_time": sc.stop_time,
@@ -76,7 +76,7 @@ def cmd_reference(args) -> int:
 
 
 def _print_metrics(m: dict, as_json: bool, header: str) -> None:
-    from .metrics import format_table
+    from harness.paper.metrics import format_table
 
     if as_json:
         print(json.dumps(m))
@@ -86,8 +86,8 @@ def _print_metrics(m: dict, as_json: bool, header: str) -> None:
 
 
 def cmd_run(args) -> int:
-    from .run import apply_overrides, run_system
-    from .scenarios import find_system
+    from harness.engine.run import apply_overrides, run_system
+    from harness.paper.scenarios import find_system
 
     system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
                              algorithm=args.algorithm, sets=_parse_sets(args.set, dotted=True))
@@ -112,7 +112,7 @@ def cmd_run(args) -> int:
             return 0
         print(f"{system.name}: no collision metrics ({exc})")
     if out and m is not None:
-        from .plotting import plot_collision
+        from harness.paper.plotting import plot_collision
 
         png = plot_collision(res.signals(), m, f"{out}/{system.name}.png",
                              title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s")
@@ -121,13 +121,13 @@ def cmd_run(args) -> int:
     if m is not None:
         _print_metrics(m, args.json, f"{system.name}: co-simulation ({system.algorithm}, step {system.step:g} s, "
                                      f"{res.meta['wall_time_s']:.2f} s wall)")
-    from .errors import EXIT_CODES
+    from harness.engine.errors import EXIT_CODES
 
     return EXIT_CODES.get(res.status, 1)
 
 
 def cmd_info(args) -> int:
-    from .slave import make_slave
+    from harness.engine.slave import make_slave
 
     s = make_slave(args.fmu, "info")
     try:
@@ -156,7 +156,7 @@ def cmd_info(args) -> int:
 
 def cmd_sweep(args) -> int:
     """eecosim sweep: evaluate a grid in parallel, store each point as it finishes, resume; exit 1 if any failed."""
-    from .sweep import format_results, plan_sweep, run_sweep
+    from harness.studies.sweep import format_results, plan_sweep, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
@@ -187,12 +187,12 @@ def cmd_sweep(args) -> int:
     for r in failed[:5]:
         pt = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["point"].items())
         print(f"  failed point {pt}: {r['error']}")
-    print(f"results: {out}/points.jsonl (harness.sweep.load_results('{out}') gives a DataFrame)")
+    print(f"results: {out}/points.jsonl (harness.studies.sweep.load_results('{out}') gives a DataFrame)")
     return 1 if failed else 0
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from harness.paper.reproduce import reproduce
 
     ctx = reproduce(args.names or ["all"], out_root=args.out, workers=args.workers, scheduler=args.scheduler,
                     cosim=not args.no_cosim)
@@ -207,7 +207,7 @@ def cmd_reproduce(args) -> int:
 
 def cmd_sensitivity(args) -> int:
     """eecosim sensitivity: a scenario over macro steps x master settings vs the reference; writes the study."""
-    from .sensitivity import DIMENSIONS, OSCILLATOR, parse_choices, run_study, scenario_kind
+    from harness.paper.sensitivity import DIMENSIONS, OSCILLATOR, parse_choices, run_study, scenario_kind
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
@@ -327,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # one clear line unless --debug; the exit code says which kind of failure
         if debug:
             raise
-        from .errors import EXIT_CODES, CosimError, outcome_of
+        from harness.engine.errors import EXIT_CODES, CosimError, outcome_of
 
         print(f"eecosim: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         if isinstance(exc, CosimError):
@@ -342,7 +342,7 @@ def entry() -> None:
     a complete run; PythonFMU#229 reports invalid reads in finalizePythonInterpreter at exit). Everything the
     harness writes is closed by then."""
     code = main()
-    from . import slave
+    from harness.engine import slave
 
     if slave.fmus_loaded():
         sys.stdout.flush()

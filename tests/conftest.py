@@ -7,7 +7,7 @@ import pytest
 
 @functools.lru_cache(maxsize=None)
 def _reference(name: str):
-    from harness.metrics import compute_metrics
+    from harness.paper.metrics import compute_metrics
     from models.reference import run_scenario
     from models.scenarios import scenario
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import pytest
 
-from harness.errors import ConnectionSpecError, SystemFileError
-from harness.manipulators import ScenarioPlayer
-from harness.preflight import check_system
-from harness.system import Event, dump_toml, load_toml, system_from_dict, tomllib
+from harness.engine.errors import ConnectionSpecError, SystemFileError
+from harness.engine.manipulators import ScenarioPlayer
+from harness.engine.preflight import check_system
+from harness.engine.system import Event, dump_toml, load_toml, system_from_dict, tomllib
 
 HEAD = '[system]\nstep = 0.01\nstop_time = 0.2\n\n[components.c]\nfmu = "c.fmu"\n\n[components.d]\nfmu = "d.fmu"\n'
 
@@ -127,8 +127,8 @@ def test_two_events_landing_on_one_point_apply_in_time_order():
 def test_run_system_plays_the_events_of_the_file(fault_fmu, tmp_path):
     """Counter: yd = u over each step, y = gain * t. The events set the input and the tunable gain; the one at
     0.105 s applies at 0.11 s, as its warning says. (The player itself: test_two_events_landing_on_one_point...)"""
-    from harness.run import run_system
-    from harness.slave import make_slave
+    from harness.engine.run import run_system
+    from harness.engine.slave import make_slave
 
     fmu = fault_fmu("counter")
     s = load(tmp_path, f'[system]\nstep = 0.01\nstop_time = 0.2\n\n[components.c]\nfmu = "{fmu}"\n\n'

@@ -10,11 +10,11 @@ import zipfile
 
 import pytest
 
-from harness.execution import Execution
-from harness.observers import Recorder
-from harness.preflight import algebraic_loops, check_system, feedthrough
-from harness.slave import MockSlave, make_slave
-from harness.system import Component, Connection, System, system_from_dict
+from harness.engine.execution import Execution
+from harness.engine.observers import Recorder
+from harness.engine.preflight import algebraic_loops, check_system, feedthrough
+from harness.engine.slave import MockSlave, make_slave
+from harness.engine.system import Component, Connection, System, system_from_dict
 
 
 def with_dependencies(fmu, out, deps: dict[str, list[str]]):

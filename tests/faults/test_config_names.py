@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import pytest
 
-from harness.errors import ConfigError, ConnectionSpecError, SystemFileError
-from harness.preflight import check_system
-from harness.slave import MockSlave, make_slave
-from harness.system import system_from_dict
+from harness.engine.errors import ConfigError, ConnectionSpecError, SystemFileError
+from harness.engine.preflight import check_system
+from harness.engine.slave import MockSlave, make_slave
+from harness.engine.system import system_from_dict
 
 
 def gripper():

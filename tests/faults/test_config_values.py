@@ -7,12 +7,12 @@ import math
 
 import pytest
 
-from harness.errors import ConfigError, StepSizeError, SystemFileError
-from harness.execution import Execution
-from harness.observers import Recorder
-from harness.preflight import check_system
-from harness.slave import MockSlave
-from harness.system import Component, System, load_toml, system_from_dict
+from harness.engine.errors import ConfigError, StepSizeError, SystemFileError
+from harness.engine.execution import Execution
+from harness.engine.observers import Recorder
+from harness.engine.preflight import check_system
+from harness.engine.slave import MockSlave
+from harness.engine.system import Component, System, load_toml, system_from_dict
 
 
 def base(**system):
@@ -175,7 +175,7 @@ def test_final_time_equals_the_stop_time_exactly_with_mocks(step, stop, n):
 
 
 def test_final_time_equals_the_stop_time_exactly_with_an_fmu(fault_fmu):
-    from harness.run import run_system
+    from harness.engine.run import run_system
 
     fmu = fault_fmu("counter")
     sysm = system_from_dict({"system": {"step": 0.1, "stop_time": 0.3},

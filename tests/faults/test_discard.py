@@ -7,10 +7,10 @@ import shutil
 
 import pytest
 
-from harness.errors import FmuStepError
-from harness.run import run_system
-from harness.slave import FmuSlave, MockSlave
-from harness.system import Component, Connection, System
+from harness.engine.errors import FmuStepError
+from harness.engine.run import run_system
+from harness.engine.slave import FmuSlave, MockSlave
+from harness.engine.system import Component, Connection, System
 
 
 def picky(max_h: float, can_save_state: bool = True, always: bool = False) -> MockSlave:

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from harness import loader
-from harness.errors import FmuLoadError, UnsupportedFmu
-from harness.loader import preflight_fmu
-from harness.slave import FmuSlave, make_slave
+from harness.engine import loader
+from harness.engine.errors import FmuLoadError, UnsupportedFmu
+from harness.engine.loader import preflight_fmu
+from harness.engine.slave import FmuSlave, make_slave
 
 VENDOR = Path(__file__).parents[1] / "vendor"
 
@@ -75,7 +75,7 @@ def test_item13_fmu_slave_refuses_a_model_exchange_fmu_before_extracting(vendor,
 
 
 def test_item13_make_slave_integrates_fmi2_model_exchange_explicitly(vendor, systmp):
-    from harness.me import MeSlave
+    from harness.engine.me import MeSlave
 
     me = vendor["VendorRobotME2"]
     info = preflight_fmu(me)

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from harness import loader
-from harness.errors import FmuValidationError, UnsupportedFmu
-from harness.loader import parse_xml, preflight_fmu, read_description
-from harness.slave import FmuSlave, make_slave
+from harness.engine import loader
+from harness.engine.errors import FmuValidationError, UnsupportedFmu
+from harness.engine.loader import parse_xml, preflight_fmu, read_description
+from harness.engine.slave import FmuSlave, make_slave
 
 VENDOR = Path(__file__).parents[1] / "vendor"
 

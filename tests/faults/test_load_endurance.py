@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import loader
-from harness.slave import FmuSlave
+from harness.engine import loader
+from harness.engine.slave import FmuSlave
 
 CYCLES = int(os.environ.get("EECOSIM_ENDURANCE_CYCLES", "200"))
 WARMUP = 20

@@ -2,7 +2,7 @@
 one process. PythonFMU imports an FMU's modules by name into the host's shared ``sys.modules``, so the second
 FMU would run the first one's code, silently. Our build names each FMU's bundle ``eecosim_<Name>_<source hash>``
 (two versions cannot collide: proved with BistableEndEffector built from two source trees that differ in one
-default), and harness.loader refuses, naming both hashes, a second FMU whose module of the same name differs."""
+default), and harness.engine.loader refuses, naming both hashes, a second FMU whose module of the same name differs."""
 
 from __future__ import annotations
 
@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 
 from fmus.build import build_script
-from harness import loader
-from harness.errors import FmuLoadError
-from harness.loader import preflight_fmu, read_description
-from harness.slave import FmuSlave
+from harness.engine import loader
+from harness.engine.errors import FmuLoadError
+from harness.engine.loader import preflight_fmu, read_description
+from harness.engine.slave import FmuSlave
 
 ROOT = Path(__file__).parents[2]
 SLAVES = Path(__file__).parent / "slaves"
@@ -182,7 +182,7 @@ def test_item17_a_module_shadowed_by_the_hosts_own_is_refused(twins, tmp_path):
 _FRESH = r'''
 import sys, zipfile
 from pathlib import Path
-from harness.slave import FmuSlave
+from harness.engine.slave import FmuSlave
 for i in range(3):
     s = FmuSlave(sys.argv[1], "fresh")
     s.initialize(0.0, 1.0, {})

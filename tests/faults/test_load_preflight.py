@@ -1,4 +1,4 @@
-"""harness.loader.preflight_fmu: every check that does not need the binary loaded, from the archive alone, for
+"""harness.engine.loader.preflight_fmu: every check that does not need the binary loaded, from the archive alone, for
 sweeps to run before the first run starts (items 1-17 of ../shared/FAULTS.md §8 where they apply; a lint of
 PythonFMU do_step methods). Nothing is extracted or loaded."""
 
@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import loader
-from harness.loader import preflight_fmu
+from harness.engine import loader
+from harness.engine.loader import preflight_fmu
 
 
 

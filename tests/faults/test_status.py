@@ -18,10 +18,10 @@ from pathlib import Path
 
 import pytest
 
-from harness.errors import (EXIT_CODES, FmuFatalError, FmuStepError, FmuWarningError, NonFiniteValue, OutputError,
+from harness.engine.errors import (EXIT_CODES, FmuFatalError, FmuStepError, FmuWarningError, NonFiniteValue, OutputError,
                             ValueOutOfBounds)
-from harness.run import run_system
-from harness.system import Component, Connection, System, dump_toml
+from harness.engine.run import run_system
+from harness.engine.system import Component, Connection, System, dump_toml
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -71,7 +71,7 @@ def test_19_exception_in_do_step_is_fatal_with_context_and_rows_kept(fx, tmp_pat
     m = meta(out)
     assert m["status"] == "fatal" and m["error"]["function"] == "fmi2DoStep" and m["error"]["instance"] == "f1"
     # nothing more is called on any instance of that FMU in this process, not even a new one
-    from harness.slave import FmuSlave
+    from harness.engine.slave import FmuSlave
     again = FmuSlave(faulty, "f2")
     try:
         with pytest.raises(FmuFatalError, match="returned Fatal earlier"):
@@ -109,8 +109,8 @@ def test_20_do_step_returning_none_is_terminated_with_a_hint(fault_fmu, tmp_path
 
 def test_21_an_fmu_that_refuses_a_bad_input_gives_fmu_step_error_and_others_terminate(tmp_path):
     """Our Robot FMU refuses a negative mass (logged at status Error; pythonfmu can only return Discard)."""
-    from harness.scenarios import scenario_system
-    from harness.slave import FmuSlave
+    from harness.paper.scenarios import scenario_system
+    from harness.engine.slave import FmuSlave
 
     sysm = scenario_system("fig5")
     sysm.component("robot").parameters["m_r"] = -1.0
@@ -243,7 +243,7 @@ def test_37_results_folder_not_writable_fails_before_loading(fx, tmp_path):
 
 
 def test_37_disk_full_mid_run_fails_clearly_and_keeps_earlier_rows(fx, tmp_path, monkeypatch):
-    import harness.observers as obs
+    import harness.engine.observers as obs
 
     faulty, counter = fx
     real_writer = csv.writer
@@ -277,7 +277,7 @@ def test_38_two_instances_of_one_fmu_keep_their_own_state(fault_fmu):
 
 
 def test_38_two_robots_of_one_fmu_with_different_speeds():
-    from harness.scenarios import scenario_system
+    from harness.paper.scenarios import scenario_system
 
     base = scenario_system("fig5")
     robot = base.component("robot")
@@ -294,8 +294,8 @@ def test_38_two_robots_of_one_fmu_with_different_speeds():
 @pytest.mark.parametrize("step", [5e-3, 1e-2])
 def test_40_coarse_steps_run_and_report_flips_and_penetration(step):
     """Steps at and above the contact time scale (2.6-3.7 ms): no exception; flips and penetration reported."""
-    from harness.scenarios import scenario_system
-    from harness.run import apply_overrides
+    from harness.paper.scenarios import scenario_system
+    from harness.engine.run import apply_overrides
 
     for algorithm in ("jacobi", "gauss-seidel"):
         res = run_system(apply_overrides(scenario_system("fig5"), step=step, algorithm=algorithm))
@@ -321,7 +321,7 @@ def test_32_a_run_killed_hard_keeps_the_rows_of_its_last_second(fault_fmu, tmp_p
 
 def test_freeing_a_slave_twice_is_harmless(fault_fmu):
     """A run frees its slaves; a caller's own free afterwards must not unload the library twice (segfault)."""
-    code = ("from harness.slave import FmuSlave\n"
+    code = ("from harness.engine.slave import FmuSlave\n"
             f"s = FmuSlave({str(fault_fmu('counter'))!r}, 'c')\n"
             "s.initialize(0.0, 1.0, {})\ns.do_step(0.0, 0.1)\ns.terminate()\ns.free()\ns.free()\nprint('ok', flush=True)\n"
             "import os\nos._exit(0)\n")  # the exit itself as harness.cli.entry does it

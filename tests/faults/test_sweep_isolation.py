@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from harness.sweep import SweepError, Task, read_records, run_sweep
+from harness.studies.sweep import SweepError, Task, read_records, run_sweep
 
 TASKS = "tests.faults.sweep_tasks"
 MEMORY_MB = 1500  # a worker with fmpy, pandas and one pythonfmu FMU loaded peaks near 400 MB of address space
@@ -157,8 +157,8 @@ def test_dask_worker_death_is_a_failed_record_of_that_point_only(tmp_path):
 
 
 def test_failure_categories_of_task_exceptions():
-    from harness import errors as E
-    from harness.sweep import failure_category
+    from harness.engine import errors as E
+    from harness.studies.sweep import failure_category
     from models.params import ParameterError
 
     cases = [(E.NonFiniteValue("nan"), "non_finite"), (E.FmuStepError("x"), "model_error"),

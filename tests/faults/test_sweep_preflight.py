@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-import harness.sweep as sweep
-from harness.errors import OutputError
-from harness.sweep import POINTS_FILE, SweepError, SweepStorageError, Task, read_records, run_sweep
+import harness.studies.sweep as sweep
+from harness.engine.errors import OutputError
+from harness.studies.sweep import POINTS_FILE, SweepError, SweepStorageError, Task, read_records, run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 SLEEP = "tests.faults.sweep_tasks:sleep_task"

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.errors import ConfigError
-from harness.sweep import POINTS_FILE, SWEEP_FILE, SweepError, Task, plan_sweep, points_from_csv, run_sweep
+from harness.engine.errors import ConfigError
+from harness.studies.sweep import POINTS_FILE, SWEEP_FILE, SweepError, Task, plan_sweep, points_from_csv, run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 SLEEP = "tests.faults.sweep_tasks:sleep_task"

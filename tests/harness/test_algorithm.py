@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from harness.errors import ConnectionSpecError, NonFiniteValue, StateError, StepSizeError
-from harness.execution import Execution
-from harness.manipulators import ScenarioPlayer
-from harness.observers import Recorder
-from harness.slave import MockSlave
-from harness.system import Adaptive, Component, Connection, System, system_from_dict
+from harness.engine.errors import ConnectionSpecError, NonFiniteValue, StateError, StepSizeError
+from harness.engine.execution import Execution
+from harness.engine.manipulators import ScenarioPlayer
+from harness.engine.observers import Recorder
+from harness.engine.slave import MockSlave
+from harness.engine.system import Adaptive, Component, Connection, System, system_from_dict
 
 LOG = []
 
@@ -164,7 +164,7 @@ def test_non_finite_value_is_named():
     a = MockSlave("A", {}, {"y": 0.0}, step)
     with pytest.raises(NonFiniteValue, match=r"A.y = nan at t = 0.4 s"):
         run(system([Connection("A", "y", "B", "u")]), {"A": a, "B": source("B")},
-            observers=[__import__("harness.observers", fromlist=["x"]).NonFiniteWatchdog()])
+            observers=[__import__("harness.engine.observers", fromlist=["x"]).NonFiniteWatchdog()])
 
 
 def test_scenario_player_sets_inputs_at_time():
@@ -185,7 +185,7 @@ def test_toml_connection_shorthand_and_unknown_keys():
     s = system_from_dict({"system": {"step": 0.1, "stop_time": 1.0}, "components": {"A": {"fmu": "a"},
                           "B": {"fmu": "b"}}, "connections": ["A.y -> B.u"]})
     assert str(s.connections[0]) == "A.y -> B.u"
-    from harness.errors import SystemFileError
+    from harness.engine.errors import SystemFileError
     with pytest.raises(SystemFileError, match=r"unknown keys in \[system\]: stpe"):
         system_from_dict({"system": {"step": 0.1, "stop_time": 1.0, "stpe": 1}, "components": {"A": {"fmu": "a"}}})
 

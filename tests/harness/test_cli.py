@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from harness.metrics import METRIC_KEYS
+from harness.paper.metrics import METRIC_KEYS
 
 
 def run(*args):

@@ -6,8 +6,8 @@ extrapolation into receivers that interpolate their inputs inside the step."""
 import numpy as np
 import pytest
 
-from harness.execution import Execution
-from harness.system import Component, Connection, System
+from harness.engine.execution import Execution
+from harness.engine.system import Component, Connection, System
 
 from .oscillator import exact, make_pair
 

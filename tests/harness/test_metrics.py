@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.metrics import G, METRIC_KEYS, MetricsError, compute_metrics, format_table
+from harness.paper.metrics import G, METRIC_KEYS, MetricsError, compute_metrics, format_table
 
 C2 = 0.015
 

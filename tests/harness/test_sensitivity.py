@@ -1,4 +1,4 @@
-"""Step-size sensitivity (harness.sensitivity): convergence orders on the split undamped two-mass oscillator
+"""Step-size sensitivity (harness.paper.sensitivity): convergence orders on the split undamped two-mass oscillator
 against theory, step snapping, instability detection, and one short Fig. 5 study through the FMUs."""
 
 import json
@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from harness.errors import NonFiniteValue
-from harness.execution import Execution
-from harness.oscillator import X0, energy, exact
-from harness.sensitivity import (BoundsWatchdog, CouplingUnstable, SensitivityError, observed_order, parse_steps,
+from harness.engine.errors import NonFiniteValue
+from harness.engine.execution import Execution
+from harness.paper.oscillator import X0, energy, exact
+from harness.paper.sensitivity import (BoundsWatchdog, CouplingUnstable, SensitivityError, observed_order, parse_steps,
                                  run_study, sensitivity_task, snap_steps)
-from harness.slave import MockSlave
-from harness.system import Component, System
+from harness.engine.slave import MockSlave
+from harness.engine.system import Component, System
 
-# Theory of the coupling error of the split oscillator (harness.oscillator; both receivers interpolate inputs):
+# Theory of the coupling error of the split oscillator (harness.paper.oscillator; both receivers interpolate inputs):
 # inputs held over the step -> order 1 under Jacobi and Gauss-Seidel; first-order extrapolation -> order 2.
 # Averaged force (the impulse of the source's last step divided by it, not extrapolated): under Jacobi it is the
 # previous step's average, a lag of one step -> order 1; under Gauss-Seidel with the source B first it is the
@@ -63,8 +63,8 @@ def test_oscillator_energy_drift(oscillator_study):
 
 def test_oscillator_errors_against_exact_solution_by_hand(oscillator_study):
     """The study's displacement error is the one computed directly from a plain run."""
-    from harness.oscillator import make_pair, oscillator_system
-    from harness.run import run_system
+    from harness.paper.oscillator import make_pair, oscillator_system
+    from harness.engine.run import run_system
 
     h = 0.0025
     res = run_system(oscillator_system(h, "gauss-seidel", 1, "sampled"), slaves=make_pair())

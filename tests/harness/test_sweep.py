@@ -11,8 +11,8 @@ import time
 
 import pytest
 
-from harness.metrics import METRIC_KEYS
-from harness.sweep import (POINTS_FILE, SWEEP_FILE, ProgressBar, SweepError, Task, grid_points, load_results,
+from harness.paper.metrics import METRIC_KEYS
+from harness.studies.sweep import (POINTS_FILE, SWEEP_FILE, ProgressBar, SweepError, Task, grid_points, load_results,
                            parse_grid, parse_grid_item, plan_sweep, point_id, read_records, run_sweep)
 
 
@@ -72,14 +72,14 @@ def test_bad_grid_items_are_named(items, fragment):
 
 def test_plan_checks_parameter_names_against_the_system():
     task, pts, meta, out = plan_sweep("fig5", ["V_c=0.1,0.2", "m_t=0.5"], reference=True)
-    assert task.spec == "harness.sweep:reference_task" and task.options == {"scenario": "fig5"}
+    assert task.spec == "harness.studies.sweep:reference_task" and task.options == {"scenario": "fig5"}
     assert pts == [{"V_c": 0.1, "m_t": 0.5}, {"V_c": 0.2, "m_t": 0.5}] and meta["grid"]["V_c"] == [0.1, 0.2]
     assert out.parts[0] == "sweeps" and out.name.startswith("fig5-reference-")
     with pytest.raises(SweepError, match="grid parameter 'mass' is not a parameter of scenario fig5"):
         plan_sweep("fig5", ["mass=1"], reference=True)
     with pytest.raises(SweepError, match="'nope' is neither a scenario"):
         plan_sweep("nope", ["m_t=1"])
-    from harness.scenarios import SYSTEMS_DIR
+    from harness.paper.scenarios import SYSTEMS_DIR
 
     f = str(SYSTEMS_DIR / "fig5.toml")
     with pytest.raises(SweepError, match="--reference needs a scenario name"):
@@ -89,12 +89,12 @@ def test_plan_checks_parameter_names_against_the_system():
     with pytest.raises(SweepError, match="grid parameter 'tool.m_t': no component 'tool'"):
         plan_sweep(f, ["tool.m_t=1"])
     task, pts, _, _ = plan_sweep(f, ["ee.m_t=0.5,1"], step=1e-3)
-    assert task.spec == "harness.sweep:cosim_task" and task.options["step"] == 1e-3 and len(pts) == 2
+    assert task.spec == "harness.studies.sweep:cosim_task" and task.options["step"] == 1e-3 and len(pts) == 2
 
 
 def test_point_ids_are_stable_and_depend_on_task_and_point():
     t = Task("reference", {"scenario": "fig5"})
-    assert point_id(t, {"V_c": 0.1, "m_t": 0.5}) == point_id(Task("harness.sweep:reference_task",
+    assert point_id(t, {"V_c": 0.1, "m_t": 0.5}) == point_id(Task("harness.studies.sweep:reference_task",
                                                                    {"scenario": "fig5"}), {"m_t": 0.5, "V_c": 0.1})
     assert point_id(t, {"V_c": 0.1}) != point_id(t, {"V_c": 0.2})
     assert point_id(t, {"V_c": 0.1}) != point_id(Task("reference", {"scenario": "fig6"}), {"V_c": 0.1})
@@ -104,8 +104,8 @@ def test_point_ids_are_stable_and_depend_on_task_and_point():
         Task.of(lambda p: {})
     with pytest.raises(SweepError, match="scenario_name 'fig6' contradicts the task's scenario='fig5'"):
         run_sweep([{}], t, "/nonexistent/never/written", scenario_name="fig6")
-    with pytest.raises(SweepError, match="task 'harness.sweep:nothing' cannot be imported"):
-        run_sweep([{"x": 1}], "harness.sweep:nothing", "/nonexistent/never/written")
+    with pytest.raises(SweepError, match="task 'harness.studies.sweep:nothing' cannot be imported"):
+        run_sweep([{"x": 1}], "harness.studies.sweep:nothing", "/nonexistent/never/written")
 
 
 # ---------------------------------------------------------------- backends
@@ -144,7 +144,7 @@ def test_3x3_map_identical_on_process_pool_and_dask(tmp_path):
 
 
 def test_cosim_task_on_a_system_file_agrees_with_the_reference(tmp_path, reference):
-    from harness.scenarios import SYSTEMS_DIR
+    from harness.paper.scenarios import SYSTEMS_DIR
 
     task, pts, meta, _ = plan_sweep(str(SYSTEMS_DIR / "fig5.toml"), ["ee.m_t=0.75"])
     (rec,) = run_sweep(pts, task, tmp_path, workers=1, progress=False, meta=meta)
@@ -242,7 +242,7 @@ def test_killed_sweep_resumes_without_duplicate_or_lost_points(tmp_path):
 
 
 def test_two_sweeps_cannot_share_a_folder(tmp_path):
-    from harness.sweep import _lock
+    from harness.studies.sweep import _lock
 
     held = _lock(tmp_path)
     try:
@@ -302,7 +302,7 @@ def test_cli_sweep_errors_are_one_line_with_status_2(args, fragment, tmp_path):
 
 def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
     """FAULTS.md §7.1: a changed task (FMU, model, master) gets new point ids, so a resumed sweep reruns it."""
-    from harness.sweep import Task, code_version, point_id
+    from harness.studies.sweep import Task, code_version, point_id
 
     mod = tmp_path / "mytask_v.py"
     mod.write_text("def f(point):\n    return {'y': 1.0}\n")
@@ -315,14 +315,14 @@ def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
     code_version.cache_clear()
     assert point_id(task, point) != before
     # the built-in tasks depend on the models (reference) and on the FMUs' sources and the harness (cosim)
-    assert len(code_version("harness.sweep:reference_task")) == len(code_version("harness.sweep:cosim_task")) == 16
-    assert code_version("harness.sweep:reference_task") != code_version("harness.sweep:cosim_task")
+    assert len(code_version("harness.studies.sweep:reference_task")) == len(code_version("harness.studies.sweep:cosim_task")) == 16
+    assert code_version("harness.studies.sweep:reference_task") != code_version("harness.studies.sweep:cosim_task")
 
 
 def test_cosim_sweep_into_a_relative_folder(tmp_path, monkeypatch):
     """`eecosim reproduce` sweeps into results/_sweeps/ (relative): the FMUs' extraction folders must still be
     absolute (fmpy makes a file URI of them; every co-simulation point had failed)."""
-    from harness.sweep import run_sweep
+    from harness.studies.sweep import run_sweep
 
     monkeypatch.chdir(tmp_path)
     recs = run_sweep([{"V_c": 0.05}], "cosim", "rel/sweep", workers=1, progress=False,

@@ -5,11 +5,11 @@ import dataclasses
 
 import pytest
 
-from harness.errors import ConnectionSpecError, SystemFileError
-from harness.execution import Execution
-from harness.slave import MockSlave, Variable
-from harness.system import Component, Connection, System, dump_toml, load_toml, system_from_dict
-from harness.units import UnitError, conversion, parse_unit
+from harness.engine.errors import ConnectionSpecError, SystemFileError
+from harness.engine.execution import Execution
+from harness.engine.slave import MockSlave, Variable
+from harness.engine.system import Component, Connection, System, dump_toml, load_toml, system_from_dict
+from harness.engine.units import UnitError, conversion, parse_unit
 
 
 @pytest.mark.parametrize("src, dst, factor", [
@@ -97,8 +97,8 @@ def test_transform_options_validate_and_round_trip(tmp_path):
 
 
 def test_transform_options_round_trip_through_ssp(tmp_path):
-    from harness.scenarios import find_system
-    from harness.ssp import load_ssp, save_ssp
+    from harness.paper.scenarios import find_system
+    from harness.engine.ssp import load_ssp, save_ssp
 
     s = find_system("fig5")
     s.connections[3] = dataclasses.replace(s.connections[3], gain=2.0, negate=True, offset=0.5)

@@ -9,10 +9,10 @@ import functools
 import pandas as pd
 import pytest
 
-from harness.run import apply_overrides, run_system
-from harness.scenarios import find_system, scenario_system
-from harness.ssp import load_ssp, save_ssp
-from harness.system import load_toml
+from harness.engine.run import apply_overrides, run_system
+from harness.paper.scenarios import find_system, scenario_system
+from harness.engine.ssp import load_ssp, save_ssp
+from harness.engine.system import load_toml
 
 
 @functools.lru_cache(maxsize=None)
@@ -36,7 +36,7 @@ def test_scenario_files_match_the_models():
     for name in ("fig4", "fig5", "fig6", "fig12", "prototype"):
         on_disk = load_toml(find_system(name).source)
         on_disk.source = None
-        assert on_disk == scenario_system(name), f"regenerate with harness.scenarios.write_scenario_files(): {name}"
+        assert on_disk == scenario_system(name), f"regenerate with harness.paper.scenarios.write_scenario_files(): {name}"
 
 
 def test_exported_ssp_reimported_gives_identical_results(tmp_path):
@@ -50,7 +50,7 @@ def test_exported_ssp_reimported_gives_identical_results(tmp_path):
 
 def test_adaptive_rollback_with_the_fmus(reference):
     """5 ms macro steps, split by rollback (get/set FMU state) around the contact onset and the sensor trip."""
-    from harness.system import Adaptive
+    from harness.engine.system import Adaptive
 
     *_, ref = reference("fig6")
     system = apply_overrides(find_system("fig6"), step=5e-3)

@@ -14,7 +14,7 @@ monolithic reference (and with the finest co-simulation of the same setting).
   back and halved to 1 us) and ``flange`` (moving: robot.v_r and robot.a_r feed the end-effector, which moves the
   flange inside the step; held: they are not connected, so the end-effector holds the flange where the last
   communication point left it -- the plain zero-order-hold baseline).
-* Each (setting, step) is one point on the sweep engine (:mod:`harness.sweep`: parallel, resumable). The reference
+* Each (setting, step) is one point on the sweep engine (:mod:`harness.studies.sweep`: parallel, resumable). The reference
   is solved once in the parent; its time series goes to ``OUT/reference/timeseries.npz`` (git-ignored) and its
   path to every task.
 * **Per point**: relative errors (signed, (cosim - ref) / |ref|) of the peak contact force, the peak robot force,
@@ -34,7 +34,7 @@ monolithic reference (and with the finest co-simulation of the same setting).
   largest step within ``tol``: the largest step at which it and every finer step are stable, in the right working
   mode and within ``tol`` on both peak forces.
 
-``eecosim sensitivity oscillator`` runs the split undamped two-mass oscillator of :mod:`harness.oscillator`
+``eecosim sensitivity oscillator`` runs the split undamped two-mass oscillator of :mod:`harness.paper.oscillator`
 (mock components, exact solution): errors are the largest displacement error over the run relative to the initial
 amplitude, the RMS error of the coupling force relative to its peak, and the energy drift (E(T) - E(0)) / E(0);
 the adaptive and flange dimensions do not apply there.
@@ -57,9 +57,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import CosimError, FmuCallError, NonFiniteValue
-from .observers import Observer
-from .system import TICKS_PER_SECOND, divisors
+from harness.engine.errors import CosimError, FmuCallError, NonFiniteValue
+from harness.engine.observers import Observer
+from harness.engine.system import TICKS_PER_SECOND, divisors
 
 OSCILLATOR = "oscillator"
 DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange")
@@ -182,13 +182,13 @@ def scenario_kind(name: str) -> str:
 # ------------------------------------------------------------------------------------------------ systems
 def study_system(scenario_name: str, step: float, setting: dict):
     """The co-simulation system of ``scenario_name`` at ``step`` [s] with the master ``setting``."""
-    from .system import Adaptive, Connection
+    from harness.engine.system import Adaptive, Connection
 
     if scenario_name == OSCILLATOR:
-        from .oscillator import oscillator_system
+        from harness.paper.oscillator import oscillator_system
 
         return oscillator_system(step, setting["algorithm"], int(setting["extrapolation"]), setting["coupling"])
-    from .scenarios import scenario_system
+    from harness.paper.scenarios import scenario_system
 
     sysm = scenario_system(scenario_name, step=step)
     ext = int(setting["extrapolation"])
@@ -279,7 +279,7 @@ def write_reference(scenario_name: str, out_dir: Path) -> dict:
     path = ref_dir / "timeseries.npz"
     meta_path = ref_dir / "metrics.json"
     if scenario_name == OSCILLATOR:
-        from .oscillator import STOP_TIME
+        from harness.paper.oscillator import STOP_TIME
 
         info = {"scenario": OSCILLATOR, "stop_time": STOP_TIME, "metrics": None, "path": None, "wall_s": 0.0,
                 "solver": "exact (matrix exponential)"}
@@ -293,7 +293,7 @@ def write_reference(scenario_name: str, out_dir: Path) -> dict:
     from models.reference import run_scenario
     from models.scenarios import scenario
 
-    from .metrics import compute_metrics
+    from harness.paper.metrics import compute_metrics
 
     sc = scenario(scenario_name)
     wall = time.perf_counter()
@@ -335,7 +335,7 @@ def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None 
     budget = WallTimeBudget(budget_s)
     t0 = time.perf_counter()
     if scenario == OSCILLATOR:
-        from .oscillator import make_pair
+        from harness.paper.oscillator import make_pair
 
         slaves, observers = make_pair(interpolate=True), [budget, BoundsWatchdog(oscillator_bounds())]
     else:
@@ -349,8 +349,8 @@ def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None 
             ("ee", "x", -C2 - X_BOUND, C1 + X_BOUND, f"the slider {X_BOUND * 100:g} cm past an end-stop"),
             ("robot", ("x_r", "x_c"), -TRACKING_BOUND, TRACKING_BOUND,
              f"the flange {TRACKING_BOUND * 100:g} cm from the commanded motion")])]
-    from .pool import progress_observers
-    from .run import run_system
+    from harness.studies.pool import progress_observers
+    from harness.engine.run import run_system
 
     try:
         res = run_system(sysm, observers=[*observers, *progress_observers()], slaves=slaves)
@@ -374,7 +374,7 @@ def oscillator_bounds(energy_factor: float = OSC_ENERGY_FACTOR) -> list[tuple]:
     """Displacement bounds of the undamped oscillator: the largest |x1| and |x2| it could reach holding
     ``energy_factor`` times its initial energy (all of it in the springs). A conservative system never exceeds
     factor 1; past it the coupling has pumped in energy."""
-    from .oscillator import K1, KC, X0, energy
+    from harness.paper.oscillator import K1, KC, X0, energy
 
     E = energy_factor * energy(*X0)
     x1 = math.sqrt(2 * E / K1)
@@ -400,7 +400,7 @@ def _time_rms(t: np.ndarray, e: np.ndarray) -> float:
 
 
 def _oscillator_errors(df) -> dict:
-    from .oscillator import X0, energy, exact, exact_force
+    from harness.paper.oscillator import X0, energy, exact, exact_force
 
     t = df["time"].to_numpy()
     Y = exact(t)
@@ -573,7 +573,7 @@ def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path:
     rec = recommend(summaries)
     lines = [f"# Step-size sensitivity: `{scenario_name}`", ""]
     if kind == OSCILLATOR:
-        lines += ["Split undamped two-mass oscillator (harness.oscillator), compared with its exact solution. "
+        lines += ["Split undamped two-mass oscillator (harness.paper.oscillator), compared with its exact solution. "
                   "Errors: largest displacement error over the run relative to the initial amplitude (`disp`), "
                   "RMS error of the coupling force relative to its peak (`rms F`), energy drift (E(T) - E(0)) / E(0). "
                   f"Largest step within tol: displacement error <= {tol:g} at it and every finer step.", ""]
@@ -733,7 +733,7 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     """Run (or resume) a sensitivity study and write its outputs; see the module docstring."""
     from models.scenarios import SCENARIO_NAMES
 
-    from .sweep import Task, run_sweep
+    from harness.studies.sweep import Task, run_sweep
 
     if scenario_name != OSCILLATOR and scenario_name not in ("fig5", "fig6", "fig12", "prototype", "fig4"):
         raise SensitivityError(f"scenario {scenario_name!r}: expected {OSCILLATOR} or one of "
@@ -758,7 +758,7 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     opts = {"scenario": scenario_name, "budget_s": budget_s}
     if kind != OSCILLATOR:
         opts["reference"] = str((out / "reference" / "metrics.json").resolve())
-    task = Task("harness.sensitivity:sensitivity_task", opts)
+    task = Task("harness.paper.sensitivity:sensitivity_task", opts)
     records = run_sweep(points, task, out / "sweep", workers=workers, scheduler=scheduler, progress=progress,
                         meta={"study": "sensitivity", "scenario": scenario_name, "tol": tol})
     wall = time.perf_counter() - wall0

@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FmuStepError, UnsupportedFmu
-from .slave import Accessor, FmuSlave
+from harness.engine.errors import FmuStepError, UnsupportedFmu
+from harness.engine.slave import Accessor, FmuSlave
 
 _EVENT_ITERATIONS = 100
 _T_EPS = 1e-13      # [s] time events closer than this to a segment end are taken there

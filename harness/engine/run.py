@@ -4,7 +4,7 @@
 keeps what it computed; Parquet beside it when pyarrow is installed), ``meta.json`` at the start (a trial write:
 an unwritable folder fails before any FMU is loaded) and again at the end, and ``metrics.json`` when the run
 completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
-terminated_by_fmu, or the failure category of harness.errors.outcome_of), the error with its FMU, instance,
+terminated_by_fmu, or the failure category of harness.engine.errors.outcome_of), the error with its FMU, instance,
 function, variable, time, step and the FMU's last log lines, the warning count with the first and last warnings,
 the retry count, and where an FMU ended the run, which one and when.
 
@@ -20,12 +20,12 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .errors import CosimError, OutputError, outcome_of
-from .execution import Execution
-from .observers import Progress, Recorder
-from .results import package_versions, write_json
-from .slave import FmuSlave, file_sha256, make_slave
-from .system import System
+from harness.engine.errors import CosimError, OutputError, outcome_of
+from harness.engine.execution import Execution
+from harness.engine.observers import Progress, Recorder
+from harness.engine.results import package_versions, write_json
+from harness.engine.slave import FmuSlave, file_sha256, make_slave
+from harness.engine.system import System
 
 
 @dataclass
@@ -55,8 +55,8 @@ class CosimResult:
         return out.rename(columns={"time": "t"})
 
     def metrics(self, C2: float | None = None) -> dict:
-        """The collision metrics of :mod:`harness.metrics`; C2 defaults to the end-effector's parameter value."""
-        from .metrics import compute_metrics
+        """The collision metrics of :mod:`harness.paper.metrics`; C2 defaults to the end-effector's parameter value."""
+        from harness.paper.metrics import compute_metrics
 
         if C2 is None:
             C2 = self.meta.get("C2")
@@ -138,7 +138,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
             for c in system.components:
                 built[c.name] = make_slave(system.fmu_path(c), c.name)
             slaves = built
-        from .preflight import UNKNOWN_DEPENDENCIES, check_system
+        from harness.engine.preflight import UNKNOWN_DEPENDENCIES, check_system
 
         checks = check_system(system, slaves)  # every configuration problem at once, before any FMU runs
         variables = record if record is not None else system.record_variables
@@ -241,8 +241,8 @@ def _warning_info(w) -> dict:
 
 def _signal_aliases(system: System, slaves: dict) -> list[tuple[str, str, str, tuple[float, float]]]:
     """(component, contract name, own variable, (factor, offset) to the SI unit) of every ``signals`` entry."""
-    from .errors import ConnectionSpecError
-    from .units import UnitError, conversion, si_unit, unit_of
+    from harness.engine.errors import ConnectionSpecError
+    from harness.engine.units import UnitError, conversion, si_unit, unit_of
 
     out = []
     for c in system.components:

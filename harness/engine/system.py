@@ -1,6 +1,6 @@
 """System description: components (FMUs + parameter overrides), connections, step sizes, recording.
 
-A system is read from a TOML file (:func:`load_toml`) or an SSP archive / SSD file (:mod:`harness.ssp`) into the
+A system is read from a TOML file (:func:`load_toml`) or an SSP archive / SSD file (:mod:`harness.engine.ssp`) into the
 same :class:`System` object. TOML layout::
 
     [system]
@@ -48,8 +48,8 @@ An event is applied at the first communication point at or after its time (of th
 component's own step): one between points is accepted with a warning naming the time it applies at
 (:meth:`System.scenario_warnings`). An event at or after the stop time, before the start, with an unknown key,
 on a connected input, or setting the same variable twice at one time is an error; every problem of the file is
-reported at once. :meth:`System.scenario_player` returns the :class:`harness.manipulators.ScenarioPlayer` that
-plays them; :mod:`harness.preflight` checks their variables, kinds and causalities against the FMUs.
+reported at once. :meth:`System.scenario_player` returns the :class:`harness.engine.manipulators.ScenarioPlayer` that
+plays them; :mod:`harness.engine.preflight` checks their variables, kinds and causalities against the FMUs.
 
 Parameter and event values must be finite numbers, Booleans or strings (for String variables); NaN, inf, a
 quoted number (``"0.5"``) or a table/array are refused at load, all of them at once.
@@ -79,7 +79,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, ConnectionSpecError, StepSizeError, SystemFileError
+from harness.engine.errors import ConfigError, ConnectionSpecError, StepSizeError, SystemFileError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -138,7 +138,7 @@ def suggest(name: str, candidates, what: str = "") -> str:
 def value_problem(value: Any) -> str | None:
     """Why ``value`` cannot be a parameter or event value (before the variable's kind is known), or None.
 
-    Finite numbers, Booleans and strings pass (a string may set a String variable; :mod:`harness.preflight`
+    Finite numbers, Booleans and strings pass (a string may set a String variable; :mod:`harness.engine.preflight`
     checks the kind). NaN, inf, strings that spell a number ("0.5", "nan") and tables/arrays/dates do not."""
     if isinstance(value, bool) or isinstance(value, int):
         return None
@@ -267,7 +267,7 @@ class System:
     def parameter_problems(self) -> list[tuple[type, str]]:
         """Parameter values that no variable can take (NaN, inf, quoted numbers, tables), one entry each.
 
-        Checked when a TOML file is read (:func:`system_from_dict`) and by :mod:`harness.preflight`; not by
+        Checked when a TOML file is read (:func:`system_from_dict`) and by :mod:`harness.engine.preflight`; not by
         :meth:`validate`, because an SSP parameter set may hold +-inf (SSV allows it) and is only refused when
         it is about to be run."""
         return [(SystemFileError, f"component {comp.name}: parameter {key} = {why}")
@@ -501,8 +501,8 @@ class System:
         return out
 
     def scenario_player(self):
-        """The :class:`harness.manipulators.ScenarioPlayer` that plays this system's events (maybe none)."""
-        from .manipulators import ScenarioPlayer
+        """The :class:`harness.engine.manipulators.ScenarioPlayer` that plays this system's events (maybe none)."""
+        from harness.engine.manipulators import ScenarioPlayer
 
         return ScenarioPlayer([(ev.time, ref, value) for ev in self.events for ref, value in ev.set.items()])
 
@@ -699,7 +699,7 @@ def load_system(path: str | Path) -> System:
     """Read a system from a .toml file or an SSP archive (.ssp) / system structure description (.ssd)."""
     suffix = Path(path).suffix.lower()
     if suffix in (".ssp", ".ssd"):
-        from .ssp import load_ssp
+        from harness.engine.ssp import load_ssp
 
         return load_ssp(path)
     if suffix == ".toml":

@@ -1,6 +1,6 @@
 """Loading FMUs safely: every load-time check in one place (catalog items 1-18 of ../shared/FAULTS.md §8).
 
-Archives (:func:`check_zip`, used for FMUs and, by :mod:`harness.ssp`, for SSP archives) are checked from their
+Archives (:func:`check_zip`, used for FMUs and, by :mod:`harness.engine.ssp`, for SSP archives) are checked from their
 central directory before anything is extracted and refused, not sanitised, when
 
 * the file is not a ZIP archive (or is truncated: the entry cut off is named),
@@ -13,7 +13,7 @@ central directory before anything is extracted and refused, not sanitised, when
 :func:`safe_extract` writes the checked entries one by one (never ``extractall``), checks that each resolved
 target stays inside the folder, never writes more bytes than an entry declares and names the entry whose data is
 corrupt (bad CRC, truncated). :func:`extract_fmu` extracts into a new private folder (``eecosim-fmu-*``, mode 0700)
-and removes it again when extraction fails; :class:`harness.slave.FmuSlave` removes it in ``free()``.
+and removes it again when extraction fails; :class:`harness.engine.slave.FmuSlave` removes it in ``free()``.
 
 ``modelDescription.xml`` (:func:`read_description`) is parsed by a hardened lxml parser (no entity expansion, no
 DTD, no network) and refused if it has a DOCTYPE; ``fmiVersion`` must be 2.0 or 3.x; the XML is then validated
@@ -62,7 +62,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
 
-from .errors import FmuLoadError, FmuValidationError, UnsupportedFmu
+from harness.engine.errors import FmuLoadError, FmuValidationError, UnsupportedFmu
 
 MAX_UNPACKED_BYTES = 1 << 30      # an archive may unpack to at most 1 GiB
 MAX_ENTRIES = 10_000              # and hold at most this many entries
@@ -867,7 +867,7 @@ class FmuInfo:
     model_name: str
     guid: str | None
     generation_tool: str | None
-    interface: str                 # "CoSimulation" (preferred) or "ModelExchange" (integrated by harness.me)
+    interface: str                 # "CoSimulation" (preferred) or "ModelExchange" (integrated by harness.engine.me)
     interfaces: list[str]
     model_identifier: str
     platform: str

@@ -2,7 +2,7 @@
 
 A sweep is a list of *points* -- dicts of parameter overrides, e.g. ``{"V_c": 0.2, "m_t": 0.5}`` (paper symbols,
 SI units: m/s, kg, ...) or ``{"ee.m_t": 0.5}`` (component.variable of a system file) -- and a :class:`Task`
-that maps one point to a dict of JSON-able results (normally the collision metrics of :mod:`harness.metrics`).
+that maps one point to a dict of JSON-able results (normally the collision metrics of :mod:`harness.paper.metrics`).
 
 Built-in tasks (module-level functions, so they pickle to worker processes and Dask workers):
 
@@ -15,7 +15,7 @@ Any ``module:function`` taking ``(point, **options)`` and returning a dict can b
 taking ``**options``, is run once in the parent before any point is dispatched (``cosim_task`` builds the FMUs
 there, so workers never build concurrently).
 
-Backends: a local pool of ``workers`` spawned processes (default ``os.cpu_count()``; :mod:`harness.pool`), or a
+Backends: a local pool of ``workers`` spawned processes (default ``os.cpu_count()``; :mod:`harness.studies.pool`), or a
 Dask distributed cluster when ``scheduler`` is given (address ``tcp://host:port`` or a ``distributed.Client``).
 The parent process is the only writer of the results, so every backend produces the same files; the metrics do
 not depend on the backend (the tasks are deterministic).
@@ -30,7 +30,7 @@ record (``crash(worker lost)``) of that point only; timeouts and memory limits t
 
 Failure categories (``record["category"]``; None for "ok"): ``model_error``, ``fatal``, ``terminated_by_fmu``,
 ``non_finite``, ``timeout``, ``crash(SIGNAL)``, ``oom``, ``config_error``, ``load_error``, ``output_error``
-(from :func:`harness.errors.outcome_of`; any other exception of a task is a ``model_error``).
+(from :func:`harness.engine.errors.outcome_of`; any other exception of a task is a ``model_error``).
 
 Preflight, once per sweep, before any point runs: the output folder is created and written to (a trial write;
 an unwritable folder is a :class:`SweepError` naming it), the point table is checked (every bad value listed at
@@ -81,14 +81,14 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from .errors import ConfigError, OutputError, outcome_of
+from harness.engine.errors import ConfigError, OutputError, outcome_of
 
 POINTS_FILE = "points.jsonl"
 SWEEP_FILE = "sweep.json"
 WORK_DIR = "work"
 DEFAULT_RETRIES = 1
 TRACEBACK_LINES = 12
-BUILTIN_TASKS = {"reference": "harness.sweep:reference_task", "cosim": "harness.sweep:cosim_task"}
+BUILTIN_TASKS = {"reference": "harness.studies.sweep:reference_task", "cosim": "harness.studies.sweep:cosim_task"}
 
 
 class SweepError(ConfigError):
@@ -227,7 +227,7 @@ class Task:
         return {"task": self.spec, "options": self.options, "code": code_version(self.spec)}
 
 
-_ROOT = Path(__file__).resolve().parent.parent
+_ROOT = Path(__file__).resolve().parents[2]
 
 
 def _files_digest(files) -> str:
@@ -250,7 +250,7 @@ def code_version(spec: str) -> str:
     if mod.startswith("harness."):
         from fmus.build import source_hash
 
-        return hashlib.sha256((source_hash() + _files_digest(models + list((_ROOT / "harness").glob("*.py"))))
+        return hashlib.sha256((source_hash() + _files_digest(models + sorted((_ROOT / "harness").rglob("*.py"))))
                               .encode()).hexdigest()[:16]
     try:
         origin = importlib.util.find_spec(mod).origin
@@ -276,7 +276,7 @@ def reference_task(point: dict, scenario: str = "fig5", reading: str = "worst_ca
     from models.reference import run_scenario
     from models.scenarios import scenario as make_scenario
 
-    from .metrics import compute_metrics
+    from harness.paper.metrics import compute_metrics
 
     sc = make_scenario(scenario, **point)
     res = run_scenario(sc, reading=reading, sample_interval=sample_interval, fine_interval=fine_interval)
@@ -293,8 +293,8 @@ def cosim_task(point: dict, system: str = "fig5", step: float | None = None,
     """
     from models.scenarios import SCENARIO_NAMES
 
-    from .run import apply_overrides, run_system
-    from .scenarios import RECOMMENDED_STEP, find_system, scenario_system
+    from harness.engine.run import apply_overrides, run_system
+    from harness.paper.scenarios import RECOMMENDED_STEP, find_system, scenario_system
 
     dotted = [k for k in point if "." in k]
     if system in SCENARIO_NAMES and not Path(system).exists() and not dotted:
@@ -306,17 +306,17 @@ def cosim_task(point: dict, system: str = "fig5", step: float | None = None,
             raise SweepError(f"system {system!r}: parameter(s) {', '.join(plain)} must be given as "
                              "component.variable (paper symbols only work with a scenario name)")
         sysm = apply_overrides(find_system(system), step=step, algorithm=algorithm, sets=dict(point))
-    from .pool import progress_observers
+    from harness.studies.pool import progress_observers
 
     return completed(run_system(sysm, observers=progress_observers())).metrics()
 
 
 def completed(result):
-    """``result`` of :func:`harness.run.run_system` if the run went to its stop time; raises
-    :class:`harness.errors.TerminatedByFmu` if an FMU ended it early (FAULTS §8 #20: not a success), so the
+    """``result`` of :func:`harness.engine.run.run_system` if the run went to its stop time; raises
+    :class:`harness.engine.errors.TerminatedByFmu` if an FMU ended it early (FAULTS §8 #20: not a success), so the
     sweep records the point as failed with category ``terminated_by_fmu``."""
     if getattr(result, "status", "complete") == "terminated_by_fmu":
-        from .errors import TerminatedByFmu
+        from harness.engine.errors import TerminatedByFmu
 
         tb = result.meta.get("terminated_by") or {}
         raise TerminatedByFmu(f"{tb.get('message') or 'an FMU ended the run'} (results up to t = "
@@ -336,7 +336,7 @@ def _preflight_cosim(points, system: str = "fig5", step: float | None = None, al
     """Check every FMU of the system once (archive, modelDescription.xml, binary for this platform)."""
     from models.scenarios import SCENARIO_NAMES
 
-    from .scenarios import find_system, scenario_system
+    from harness.paper.scenarios import find_system, scenario_system
 
     if system in SCENARIO_NAMES and not Path(system).exists():
         sysm = scenario_system(system)
@@ -361,9 +361,9 @@ cosim_task.preflight = _preflight_cosim
 def check_fmu(path: str | Path) -> None:
     """Preflight check of one FMU (file or extracted folder) without loading its binary: the archive is safe,
     modelDescription.xml reads, and the binary for this platform is where ``modelIdentifier`` says. Raises the
-    loader's errors (:class:`harness.errors.FmuLoadError` and subclasses) naming the file."""
-    from .errors import UnsupportedFmu
-    from .loader import check_archive, read_description
+    loader's errors (:class:`harness.engine.errors.FmuLoadError` and subclasses) naming the file."""
+    from harness.engine.errors import UnsupportedFmu
+    from harness.engine.loader import check_archive, read_description
 
     path = Path(path)
     names = None
@@ -593,9 +593,9 @@ def _failed_record(task: Task, point: dict, index: int, error: str, category: st
 
 def _local_backend(jobs, workers: int, on_record, *, timeout_s=None, memory_limit_mb=None,
                    retries: int = DEFAULT_RETRIES, work_dir=None) -> dict:
-    """Run ``jobs`` [(task, point, index)] on :class:`harness.pool.WorkerPool` (spawned workers, one point at a
+    """Run ``jobs`` [(task, point, index)] on :class:`harness.studies.pool.WorkerPool` (spawned workers, one point at a
     time each); call ``on_record(rec)`` in the parent as each point is settled. Returns the pool's stats."""
-    from .pool import WorkerPool
+    from harness.studies.pool import WorkerPool
 
     warm = jobs[0][0].spec if jobs else None
     pool = WorkerPool(min(workers, len(jobs)) or 1, timeout_s=timeout_s, memory_limit_mb=memory_limit_mb,
@@ -784,7 +784,7 @@ def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | 
     tasks, ``system`` of "cosim"), e.g. ``run_sweep(points, "reference", out, scenario_name="fig12")``.
     ``timeout_s`` [s]: wall-clock limit per point; ``memory_limit_mb`` [MB]: address-space limit per worker;
     ``retries``: extra attempts for a point that ended in crash/timeout/oom (local pool only, see
-    :mod:`harness.pool`).
+    :mod:`harness.studies.pool`).
     """
     task = Task.of(task)
     if scenario_name is not None:
@@ -881,7 +881,7 @@ def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retr
         if old.get("task") and (old.get("task"), old.get("options")) != (task.spec, _jsonable(task.options)):
             raise SweepError(f"{out} holds a sweep of task {old.get('task')} {old.get('options')}, not "
                              f"{task.spec} {task.options}; use another --out folder")
-    from .results import package_versions
+    from harness.engine.results import package_versions
 
     try:
         _write_json_atomic(sweep_path, {
@@ -942,7 +942,7 @@ def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retr
 def load_results(out_dir: str | Path):
     """The stored points of ``out_dir`` as a pandas DataFrame, one row per point (its latest record).
 
-    Columns: the parameters (names as in the points), the metrics (units in :data:`harness.metrics.UNITS`),
+    Columns: the parameters (names as in the points), the metrics (units in :data:`harness.paper.metrics.UNITS`),
     then ``status``, ``category`` (failure category, None for "ok"), ``error``, ``wall_s`` [s], ``pid``, ``host``, ``id``. Rows follow the point list of
     ``sweep.json`` where the point is in it, then file order.
     """
@@ -1049,7 +1049,7 @@ def plan_sweep(system: str, grid_items: Sequence[str] | None, reference: bool = 
     else:
         task = Task("cosim", {"system": str(Path(system).resolve()) if is_file else system, "step": step})
     if is_file:
-        from .scenarios import find_system
+        from harness.paper.scenarios import find_system
 
         sysm = find_system(system)
         comps = {c.name for c in sysm.components}

@@ -14,11 +14,11 @@ the point it is evaluating and the time it was sent, and watches the worker's pi
   ``timeout`` with the last simulated time it reported (``last_t``; None for tasks that do not report).
 
 Progress (the heartbeat): a task reports the simulated time it reached with :func:`report_progress` or by
-passing :func:`progress_observers` to :func:`harness.run.run_system` (``cosim_task`` does); it is one store into
+passing :func:`progress_observers` to :func:`harness.engine.run.run_system` (``cosim_task`` does); it is one store into
 memory shared with the parent, so it costs nothing per step and survives a worker that hangs or is killed.
 
 Memory: with ``memory_limit_mb`` every worker sets ``RLIMIT_AS`` (address space, soft limit) on itself. A
-``MemoryError`` inside the point, an FMU Fatal whose log mentions it (:func:`harness.errors.outcome_of`), or a
+``MemoryError`` inside the point, an FMU Fatal whose log mentions it (:func:`harness.engine.errors.outcome_of`), or a
 failure of a point whose peak address space rose to within :data:`OOM_MARGIN` of the limit (pythonfmu reports
 a MemoryError raised in the FMU only as "unknown error") is ``oom``.
 
@@ -71,12 +71,12 @@ def in_worker() -> bool:
 
 
 def progress_observers() -> list:
-    """Observers for :func:`harness.run.run_system` that report each communication point to the sweep parent
+    """Observers for :func:`harness.engine.run.run_system` that report each communication point to the sweep parent
     ([] outside a sweep worker)."""
     if _PROGRESS is None:
         return []
-    from .observers import Observer
-    from .system import TICKS_PER_SECOND
+    from harness.engine.observers import Observer
+    from harness.engine.system import TICKS_PER_SECOND
 
     class ProgressReporter(Observer):
         def simulation_initialized(self, ex, tick):
@@ -131,7 +131,7 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
         resource.setrlimit(resource.RLIMIT_AS, (limit if hard == resource.RLIM_INFINITY else min(limit, hard), hard))
     import tempfile
 
-    from .sweep import Task, evaluate, point_id
+    from harness.studies.sweep import Task, evaluate, point_id
 
     if warm:
         try:
@@ -259,7 +259,7 @@ class WorkerPool:
         return _Worker(self.ctx, os.getpid(), self.memory_limit_mb, self.warm, self.work_dir)
 
     def _dead_record(self, w: _Worker, category: str, error: str) -> dict:
-        from .sweep import point_id
+        from harness.studies.sweep import point_id
 
         task, point, index = w.job
         rec = {"id": point_id(task, point), "index": index, "point": point, "status": "failed",
@@ -293,7 +293,7 @@ class WorkerPool:
         """Evaluate every job; call ``on_record(rec)`` in this process as each point is settled."""
         from multiprocessing.connection import wait
 
-        from .sweep import SweepError
+        from harness.studies.sweep import SweepError
 
         queue = collections.deque(jobs)
         attempts: dict[int, int] = collections.Counter()

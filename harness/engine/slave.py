@@ -10,7 +10,7 @@ Contract (libcosim's slave, in Python). Calls come in this order::
     save_state() / restore_state(s) / free_state(s)  only where ``can_save_state``
     terminate(); free()                              once, in a finally block
 
-Failures raise :class:`harness.errors.FmuCallError` subclasses naming FMU file, instance, FMI function,
+Failures raise :class:`harness.engine.errors.FmuCallError` subclasses naming FMU file, instance, FMI function,
 variable, time and step, with the FMU's last log lines. After Fatal nothing more is called on that FMU.
 """
 
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from .errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError,
+from harness.engine.errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError,
                      FmuWarningError, StateError, UnsupportedFmu)
 
 LOG_LINES = 50          # log ring buffer per instance
@@ -277,7 +277,7 @@ class FmuSlave(Slave):
     """
 
     def __init__(self, path: str | Path, name: str, *, model_description=None, extract_dir: str | None = None):
-        from .loader import check_binary, extract_fmu, load_error, read_description
+        from harness.engine.loader import check_binary, extract_fmu, load_error, read_description
 
         self.name, self.source = name, str(path)
         self.log = collections.deque(maxlen=LOG_LINES)
@@ -309,7 +309,7 @@ class FmuSlave(Slave):
                                                   v, "declaredType", None) is not None and hasattr(
                                                   v.declaredType, "unit") else None),
                                               v.start, v.description or "", _bound(v, "min"), _bound(v, "max"))
-        from .units import UnitError, definitions_from_model_description
+        from harness.engine.units import UnitError, definitions_from_model_description
 
         try:
             self.unit_definitions = definitions_from_model_description(md)
@@ -346,7 +346,7 @@ class FmuSlave(Slave):
         """The modelDescription's interface this slave runs (co-simulation); UnsupportedFmu otherwise."""
         if md.coSimulation is None:
             raise UnsupportedFmu(f"{path}: not a co-simulation FMU (it offers only Model Exchange); load it with "
-                                 f"harness.me.MeSlave (harness.slave.make_slave does this)")
+                                 f"harness.engine.me.MeSlave (harness.engine.slave.make_slave does this)")
         return md.coSimulation
 
     def _open(self, md, cs, name):
@@ -700,12 +700,12 @@ class FmuSlave(Slave):
 
 def make_slave(path: str | Path, name: str) -> Slave:
     """The slave for the FMU at ``path``: :class:`FmuSlave` for co-simulation FMUs (FMI 2.0/3.0), else
-    :class:`harness.me.MeSlave` for FMI 2.0 Model Exchange FMUs (the harness integrates them)."""
-    from .loader import read_description
+    :class:`harness.engine.me.MeSlave` for FMI 2.0 Model Exchange FMUs (the harness integrates them)."""
+    from harness.engine.loader import read_description
 
     md = read_description(path)
     if md.coSimulation is None and md.modelExchange is not None:
-        from .me import MeSlave
+        from harness.engine.me import MeSlave
 
         return MeSlave(path, name, model_description=md)
     return FmuSlave(path, name, model_description=md)

@@ -5,8 +5,8 @@ Protocol: ``step_commencing(ex, tick)``; they change inputs or parameters throug
 
 from __future__ import annotations
 
-from .errors import ConfigError
-from .system import TICKS_PER_SECOND, to_ticks
+from harness.engine.errors import ConfigError
+from harness.engine.system import TICKS_PER_SECOND, to_ticks
 
 
 class Manipulator:
@@ -17,10 +17,10 @@ class Manipulator:
 class ScenarioPlayer(Manipulator):
     """Sets ``comp.var`` to ``value`` at the first communication point at or after each event's time [s].
 
-    ``events``: iterable of (time_s, "comp.var", value); :meth:`harness.system.System.scenario_player` builds one
+    ``events``: iterable of (time_s, "comp.var", value); :meth:`harness.engine.system.System.scenario_player` builds one
     from a system file's ``[[events]]``. Events at the same point are applied in the order of their times, and
     in the order given where the times are equal. Only unconnected inputs and tunable parameters can be set (a
-    connected input would be overwritten by its connection at the next step); :mod:`harness.preflight` checks
+    connected input would be overwritten by its connection at the next step); :mod:`harness.engine.preflight` checks
     that before the run, and the player checks every event again against the slaves at its first call, raising
     one ConfigError listing every event that cannot be played before anything is set.
     """
@@ -33,8 +33,8 @@ class ScenarioPlayer(Manipulator):
 
     def check(self, slaves: dict) -> list[str]:
         """Problems of the events against ``slaves`` (unknown component/variable, not settable during a run)."""
-        from .preflight import set_problem
-        from .system import suggest
+        from harness.engine.preflight import set_problem
+        from harness.engine.system import suggest
 
         out = []
         for tick, ref, value in self.events:

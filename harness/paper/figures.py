@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import G  # noqa: E402
+from harness.paper.metrics import G  # noqa: E402
 
 REF_STYLE = dict(ls="--", lw=1.0, alpha=0.9)
 COS_STYLE = dict(ls="-", lw=1.1)

@@ -23,8 +23,8 @@ import pandas as pd
 
 from models.scenarios import scenario
 
-from .metrics import compute_metrics
-from .results import write_json
+from harness.paper.metrics import compute_metrics
+from harness.engine.results import write_json
 
 V_C = [round(0.05 + 0.025 * i, 3) for i in range(11)]   # m/s, 0.05 ... 0.30
 GRIDS = {   # name -> (base scenario, second parameter, its values); every map spans V_c too
@@ -73,8 +73,8 @@ def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True
         return
     from models.reference import run_scenario
 
-    from .run import run_system
-    from .scenarios import find_system
+    from harness.engine.run import run_system
+    from harness.paper.scenarios import find_system
 
     sc = scenario(name)
     out = out_root / name
@@ -109,7 +109,7 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
     """Both sources over a grid on the sweep engine (resumable under ``out_root/_sweeps/``); a table."""
     if grid in ctx.maps:
         return ctx.maps[grid]
-    from .sweep import run_sweep
+    from harness.studies.sweep import run_sweep
 
     base, par, _ = GRIDS[grid]
     points = _map_task_points(grid)
@@ -140,7 +140,7 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
 def reproduce(names=("all",), out_root: str | Path = "results", workers: int | None = None,
               scheduler: str | None = None, cosim: bool = True) -> Context:
     """Run the named figures (or all), write their outputs and ``summary.md``; returns the context."""
-    from . import figures
+    from harness.paper import figures
 
     names = list(ALL) if "all" in names else list(names)
     unknown = [n for n in names if n not in ALL]
@@ -178,7 +178,7 @@ def reproduce(names=("all",), out_root: str | Path = "results", workers: int | N
                                   x_label="robot velocity V_c [m/s]", series_label=sl, series_scale=scale,
                                   series_unit=unit, metric_label=label, modes=modes)
     ctx.wall["total"] = time.perf_counter() - t_all
-    from .statements import write_summary
+    from harness.paper.statements import write_summary
 
     write_summary(ctx, out_root / "summary.md", names)
     return ctx

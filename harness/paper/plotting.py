@@ -10,13 +10,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import G  # noqa: E402
+from harness.paper.metrics import G  # noqa: E402
 
 
 def plot_collision(df, metrics: dict, path: str | Path, title: str = "", window: tuple[float, float] = (0.05, 0.45)):
     """Velocities (a), forces (b) and slider coordinate / tool acceleration (c) around the contact; writes a PNG.
 
-    ``df``: time series with the columns of :mod:`harness.metrics`; ``window``: seconds shown before and after
+    ``df``: time series with the columns of :mod:`harness.paper.metrics`; ``window``: seconds shown before and after
     the contact onset.
     """
     t = np.asarray(df["t"])

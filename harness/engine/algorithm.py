@@ -36,10 +36,10 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-from .errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
+from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
                      TerminatedByFmu, ValueOutOfBounds)
-from .slave import Slave
-from .system import TICKS_PER_SECOND, Connection
+from harness.engine.slave import Slave
+from harness.engine.system import TICKS_PER_SECOND, Connection
 
 _S = 1.0 / TICKS_PER_SECOND
 
@@ -66,7 +66,7 @@ class _Link:
 
 
 def _unit(slave: Slave, var, conn, end: str):
-    from .units import UnitError, unit_of
+    from harness.engine.units import UnitError, unit_of
 
     try:
         return unit_of(var.unit, getattr(slave, "unit_definitions", None))
@@ -78,9 +78,9 @@ def _unit(slave: Slave, var, conn, end: str):
 def transform(conn: Connection, src_slave: Slave, src_var, dst_slave: Slave, dst_var,
               slope_slave: Slave | None = None, slope_var=None) -> tuple[float, float, float, bool]:
     """(a, b, slope_a, logical_not) of a connection: unit conversion from the declared units, then sign, gain and
-    offset (see harness.system). ConnectionSpecError naming the connection and both units when they do not
+    offset (see harness.engine.system). ConnectionSpecError naming the connection and both units when they do not
     convert, or when a transform is applied to a non-Real variable."""
-    from .units import UnitError, conversion, per_second
+    from harness.engine.units import UnitError, conversion, per_second
 
     kinds = (src_var.kind, dst_var.kind)
     negate = bool(conn.negate)

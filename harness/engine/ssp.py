@@ -1,4 +1,4 @@
-"""SSP 1.0 import and export: a :class:`~harness.system.System` as an ``.ssp`` archive or a bare ``.ssd`` file.
+"""SSP 1.0 import and export: a :class:`~harness.engine.system.System` as an ``.ssp`` archive or a bare ``.ssd`` file.
 
 An ``.ssp`` is a zip holding ``SystemStructure.ssd`` (XML, SSP 1.0 namespaces, ``version="1.0"``) and the FMUs
 under ``resources/``. The mapping:
@@ -37,7 +37,7 @@ SSP without the annotation loads with the defaults of :class:`System` as long as
 Archives are checked before anything is extracted and refused, not sanitised, when an entry has an absolute path,
 a ``..`` component, is a symbolic link or other special file, is encrypted, or duplicates another entry's name
 (also after case folding); limits on size and compression ratio guard against zip bombs. These are the checks
-:mod:`harness.loader` applies to FMUs (one implementation, :func:`harness.loader.check_zip`). They are extracted to a
+:mod:`harness.engine.loader` applies to FMUs (one implementation, :func:`harness.engine.loader.check_zip`). They are extracted to a
 private folder (mode 0700) under the system temporary directory, one sub-folder per archive content, removed when
 the process exits (or into ``extract_dir``, kept).
 
@@ -65,9 +65,9 @@ from urllib.request import url2pathname
 
 from lxml import etree
 
-from .errors import ConnectionSpecError, SystemFileError
-from .loader import check_zip, safe_extract
-from .system import Adaptive, Component, Connection, System
+from harness.engine.errors import ConnectionSpecError, SystemFileError
+from harness.engine.loader import check_zip, safe_extract
+from harness.engine.system import Adaptive, Component, Connection, System
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -99,7 +99,7 @@ def _q(ns: str, tag: str) -> str:
 # ----------------------------------------------------------------------------------------------- archive handling
 
 def check_ssp_archive(path: str | Path) -> list[zipfile.ZipInfo]:
-    """The entries of the ``.ssp`` zip at ``path`` after every safety check (:func:`harness.loader.check_zip`,
+    """The entries of the ``.ssp`` zip at ``path`` after every safety check (:func:`harness.engine.loader.check_zip`,
     the same checks and limits as for FMUs).
 
     Raises SystemFileError naming the archive and the offending entry for absolute paths, ``..`` components,
@@ -162,10 +162,10 @@ def extract_ssp(path: str | Path, extract_dir: str | Path | None = None) -> Path
 # ------------------------------------------------------------------------------------------------------ XML utils
 
 def _parse_xml(data: bytes, where: str) -> etree._Element:
-    """Parse untrusted XML with harness.loader's hardened parser: a DOCTYPE or ENTITY declaration is refused, no
+    """Parse untrusted XML with harness.engine.loader's hardened parser: a DOCTYPE or ENTITY declaration is refused, no
     entity is expanded, nothing is fetched; SystemFileError with line and column otherwise."""
-    from .errors import FmuValidationError
-    from .loader import parse_xml
+    from harness.engine.errors import FmuValidationError
+    from harness.engine.loader import parse_xml
 
     try:
         return parse_xml(data, where)

@@ -7,7 +7,7 @@ is only freed, one whose FMU returned Fatal is not called at all (FmuSlave enfor
 
 Outcomes (``outcome``): "complete", "complete_with_warnings", "recovered" (Discards redone with smaller steps),
 "terminated_by_fmu" (an FMU asked to stop: a final sample is taken at its last successful time, every slave is
-terminated normally and :meth:`run` returns), or the category of the exception raised (harness.errors.outcome_of).
+terminated normally and :meth:`run` returns), or the category of the exception raised (harness.engine.errors.outcome_of).
 SIGINT (Ctrl-C) in the main thread lets the current step finish, then raises Interrupted after the teardown; a
 second Ctrl-C interrupts at once.
 """
@@ -19,10 +19,10 @@ import threading
 import time
 from typing import Sequence
 
-from .algorithm import FixedStepAlgorithm
-from .errors import ConfigError, CosimError, Interrupted, TerminatedByFmu
-from .slave import Slave
-from .system import TICKS_PER_SECOND, System
+from harness.engine.algorithm import FixedStepAlgorithm
+from harness.engine.errors import ConfigError, CosimError, Interrupted, TerminatedByFmu
+from harness.engine.slave import Slave
+from harness.engine.system import TICKS_PER_SECOND, System
 
 
 class Execution:
