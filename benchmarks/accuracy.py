@@ -12,7 +12,8 @@ import argparse
 import time
 
 from harness.paper.metrics import compute_metrics
-from harness.engine.run import apply_overrides, run_system
+from harness.engine.run import apply_overrides
+from harness.paper.collision import run_system
 from harness.paper.scenarios import find_system
 from models.reference import run_scenario
 from models.scenarios import SCENARIO_NAMES, scenario

@@ -43,7 +43,7 @@ def slope(xs: list[float], ys: list[float]) -> float:
 
 
 def cycle(fmu: Path, steps: int, h: float = 0.01) -> None:
-    from harness.engine.slave import FmuSlave
+    from harness.engine.slaves import FmuSlave
 
     s = FmuSlave(fmu, "endurance")
     try:

@@ -9,7 +9,7 @@ Two FMUs: the null C FMU of :mod:`null_fmu` (pure engine cost) and the pythonfmu
 * ``raw ctypes``: the shared library's ``fmi2SetReal`` / ``fmi2DoStep`` / ``fmi2GetReal`` called directly with
   ctypes arrays built once;
 * ``Execution``: our master, :class:`harness.engine.execution.Execution` (``FixedStepAlgorithm``, Jacobi, over
-  :class:`harness.engine.slave.FmuSlave`), no observers;
+  :class:`harness.engine.slaves.FmuSlave`), no observers;
 * ``run_system``: the full :func:`harness.engine.run.run_system` path with nothing recorded (its NaN watchdog runs).
 
 Microseconds per macro step (= two FMU steps) are the median of ``--repeat`` runs; ours are measured as the
@@ -108,7 +108,7 @@ def _system(path, n: int, out: str = "y", inp: str = "u"):
 def run_execution(path, n: int, **kw) -> float:
     """Our Execution (no observers) over FmuSlave; seconds of ``run()`` for ``n`` macro steps."""
     from harness.engine.execution import Execution
-    from harness.engine.slave import FmuSlave
+    from harness.engine.slaves import FmuSlave
 
     system = _system(path, n, **kw)
     slaves = {c.name: FmuSlave(system.fmu_path(c), c.name) for c in system.components}

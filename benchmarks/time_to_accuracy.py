@@ -11,7 +11,7 @@ fig6: 0 to 1.3 s; ``--full``: the scenario's whole run):
 * plain co-simulation of the same FMUs: Jacobi, zero-order hold, force sampled at the communication points, the
   flange held over the step (``harness.paper.sensitivity.study_system`` with ``flange = "held"``), ours from 1 ms
   down until within 0.5 %;
-* the same plain system exported to .ssp (:func:`harness.engine.ssp.save_ssp`) run by libcosim and by Ecos from Python
+* the same plain system exported to .ssp (:func:`harness.engine.formats.ssp.save_ssp`) run by libcosim and by Ecos from Python
   (``harness.paper.engines``), where installed; they hold inputs over the step like our plain run (they agree with it
   to 1e-9, ``tests/engines``), so they are timed at the steps of our plain run;
 * the monolithic reference (``models.reference.simulate`` over the same window).
@@ -60,7 +60,8 @@ def _errors(m: dict, ref: dict) -> tuple[float, float]:
 
 
 def ours(name: str, step: float, stop: float):
-    from harness.engine.run import apply_overrides, run_system
+    from harness.engine.run import apply_overrides
+    from harness.paper.collision import run_system
     from harness.paper.scenarios import scenario_system
 
     system = apply_overrides(scenario_system(name, step=step), stop_time=stop)
@@ -77,7 +78,7 @@ def plain_system(name: str, step: float, stop: float):
 
 
 def plain(name: str, step: float, stop: float):
-    from harness.engine.run import run_system
+    from harness.paper.collision import run_system
 
     system = plain_system(name, step, stop)
     t0 = time.perf_counter()
@@ -87,7 +88,7 @@ def plain(name: str, step: float, stop: float):
 
 def engine(which: str, name: str, step: float, stop: float, workdir: Path):
     from harness.paper import engines
-    from harness.engine.ssp import save_ssp
+    from harness.engine.formats.ssp import save_ssp
 
     system = plain_system(name, step, stop)
     ssp = save_ssp(system, workdir / f"{name}-{which}-{step:g}.ssp")

@@ -86,7 +86,8 @@ def _print_metrics(m: dict, as_json: bool, header: str) -> None:
 
 
 def cmd_run(args) -> int:
-    from harness.engine.run import apply_overrides, run_system
+    from harness.engine.run import apply_overrides
+    from harness.paper.collision import run_system
     from harness.paper.scenarios import find_system
 
     system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
@@ -127,7 +128,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from harness.engine.slave import make_slave
+    from harness.engine.slaves import make_slave
 
     s = make_slave(args.fmu, "info")
     try:
@@ -156,7 +157,9 @@ def cmd_info(args) -> int:
 
 def cmd_sweep(args) -> int:
     """eecosim sweep: evaluate a grid in parallel, store each point as it finishes, resume; exit 1 if any failed."""
-    from harness.studies.sweep import format_results, plan_sweep, run_sweep
+    from harness.studies.store import format_results
+    from harness.paper.tasks import plan_sweep
+    from harness.studies.runner import run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
@@ -187,7 +190,7 @@ def cmd_sweep(args) -> int:
     for r in failed[:5]:
         pt = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["point"].items())
         print(f"  failed point {pt}: {r['error']}")
-    print(f"results: {out}/points.jsonl (harness.studies.sweep.load_results('{out}') gives a DataFrame)")
+    print(f"results: {out}/points.jsonl (harness.studies.store.load_results('{out}') gives a DataFrame)")
     return 1 if failed else 0
 
 
@@ -342,9 +345,8 @@ def entry() -> None:
     a complete run; PythonFMU#229 reports invalid reads in finalizePythonInterpreter at exit). Everything the
     harness writes is closed by then."""
     code = main()
-    from harness.engine import slave
-
-    if slave.fmus_loaded():
+    fmu = sys.modules.get("harness.engine.slaves.fmu")   # not imported: no FMU ran
+    if fmu is not None and fmu.fmus_loaded():
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

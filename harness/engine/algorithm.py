@@ -38,8 +38,9 @@ from typing import Sequence
 
 from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
                      TerminatedByFmu, ValueOutOfBounds)
-from harness.engine.slave import Slave
-from harness.engine.system import TICKS_PER_SECOND, Connection
+from harness.engine.slaves import Slave
+from harness.engine.time import TICKS_PER_SECOND
+from harness.engine.system import Connection
 
 _S = 1.0 / TICKS_PER_SECOND
 

@@ -21,8 +21,9 @@ from typing import Sequence
 
 from harness.engine.algorithm import FixedStepAlgorithm
 from harness.engine.errors import ConfigError, CosimError, Interrupted, TerminatedByFmu
-from harness.engine.slave import Slave
-from harness.engine.system import TICKS_PER_SECOND, System
+from harness.engine.slaves import Slave
+from harness.engine.time import TICKS_PER_SECOND
+from harness.engine.system import System
 
 
 class Execution:

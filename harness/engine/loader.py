@@ -1,6 +1,6 @@
 """Loading FMUs safely: every load-time check in one place (catalog items 1-18 of ../shared/FAULTS.md §8).
 
-Archives (:func:`check_zip`, used for FMUs and, by :mod:`harness.engine.ssp`, for SSP archives) are checked from their
+Archives (:func:`check_zip`, used for FMUs and, by :mod:`harness.engine.formats.ssp`, for SSP archives) are checked from their
 central directory before anything is extracted and refused, not sanitised, when
 
 * the file is not a ZIP archive (or is truncated: the entry cut off is named),
@@ -13,7 +13,7 @@ central directory before anything is extracted and refused, not sanitised, when
 :func:`safe_extract` writes the checked entries one by one (never ``extractall``), checks that each resolved
 target stays inside the folder, never writes more bytes than an entry declares and names the entry whose data is
 corrupt (bad CRC, truncated). :func:`extract_fmu` extracts into a new private folder (``eecosim-fmu-*``, mode 0700)
-and removes it again when extraction fails; :class:`harness.engine.slave.FmuSlave` removes it in ``free()``.
+and removes it again when extraction fails; :class:`harness.engine.slaves.FmuSlave` removes it in ``free()``.
 
 ``modelDescription.xml`` (:func:`read_description`) is parsed by a hardened lxml parser (no entity expansion, no
 DTD, no network) and refused if it has a DOCTYPE; ``fmiVersion`` must be 2.0 or 3.x; the XML is then validated
@@ -867,7 +867,7 @@ class FmuInfo:
     model_name: str
     guid: str | None
     generation_tool: str | None
-    interface: str                 # "CoSimulation" (preferred) or "ModelExchange" (integrated by harness.engine.me)
+    interface: str                 # "CoSimulation" (preferred) or "ModelExchange" (integrated by harness.engine.slaves.me)
     interfaces: list[str]
     model_identifier: str
     platform: str
@@ -1059,3 +1059,23 @@ def _lint_pythonfmu(zf: zipfile.ZipFile, names: list[str]) -> list[str]:
                     out.append(f"{where} can end without a return statement (returns None: PythonFMU treats "
                                f"that as 'terminate the simulation') - did you forget `return True`?")
     return out
+
+
+def check_fmu(path: str | Path) -> None:
+    """Preflight check of one FMU (file or extracted folder) without loading its binary: the archive is safe,
+    modelDescription.xml reads, and the binary for this platform is where ``modelIdentifier`` says. Raises the
+    loader's errors (:class:`harness.engine.errors.FmuLoadError` and subclasses) naming the file."""
+    path = Path(path)
+    names = None
+    if not path.is_dir():
+        names = {i.filename for i in check_archive(path)}
+    md = read_description(path)
+    kind = md.coSimulation or md.modelExchange
+    if kind is None:
+        raise UnsupportedFmu(f"{path}: neither co-simulation nor Model Exchange")
+    plat, ext = _platform(str(md.fmiVersion).startswith("3"))
+    want = f"binaries/{plat}/{kind.modelIdentifier}{ext}"
+    have = (path / want).is_file() if names is None else want in names
+    if not have:
+        found = sorted({n.split("/")[1] for n in (names or []) if n.startswith("binaries/") and n.count("/") >= 2})
+        raise UnsupportedFmu(f"{path}: no {want} (platforms in the FMU: {', '.join(found) or 'none'})")

@@ -6,7 +6,9 @@ Protocol: ``step_commencing(ex, tick)``; they change inputs or parameters throug
 from __future__ import annotations
 
 from harness.engine.errors import ConfigError
-from harness.engine.system import TICKS_PER_SECOND, to_ticks
+from harness.engine.preflight import set_problem
+from harness.engine.system import suggest
+from harness.engine.time import seconds, to_ticks
 
 
 class Manipulator:
@@ -17,8 +19,7 @@ class Manipulator:
 class ScenarioPlayer(Manipulator):
     """Sets ``comp.var`` to ``value`` at the first communication point at or after each event's time [s].
 
-    ``events``: iterable of (time_s, "comp.var", value); :meth:`harness.engine.system.System.scenario_player` builds one
-    from a system file's ``[[events]]``. Events at the same point are applied in the order of their times, and
+    ``events``: iterable of (time_s, "comp.var", value); :meth:`of` builds one from a system's ``[[events]]``. Events at the same point are applied in the order of their times, and
     in the order given where the times are equal. Only unconnected inputs and tunable parameters can be set (a
     connected input would be overwritten by its connection at the next step); :mod:`harness.engine.preflight` checks
     that before the run, and the player checks every event again against the slaves at its first call, raising
@@ -31,15 +32,17 @@ class ScenarioPlayer(Manipulator):
         self.fired: list[tuple[float, str, float]] = []   # (time applied [s], "comp.var", value)
         self._checked = False
 
+    @classmethod
+    def of(cls, system) -> "ScenarioPlayer":
+        """The player of ``system``'s scenario events (maybe none)."""
+        return cls([(ev.time, ref, value) for ev in system.events for ref, value in ev.set.items()])
+
     def check(self, slaves: dict) -> list[str]:
         """Problems of the events against ``slaves`` (unknown component/variable, not settable during a run)."""
-        from harness.engine.preflight import set_problem
-        from harness.engine.system import suggest
-
         out = []
         for tick, ref, value in self.events:
             comp, _, var = ref.partition(".")
-            where = f"event at {tick / TICKS_PER_SECOND:.9g} s: {ref} = {value!r}: "
+            where = f"event at {seconds(tick):.9g} s: {ref} = {value!r}: "
             slave = slaves.get(comp)
             if slave is None:
                 out.append(f"{where}no component named {comp!r}{suggest(comp, slaves)}")
@@ -64,4 +67,4 @@ class ScenarioPlayer(Manipulator):
             t, ref, value = self.events.pop(0)
             comp, _, var = ref.partition(".")
             ex.set(comp, var, value)
-            self.fired.append((tick / TICKS_PER_SECOND, ref, value))
+            self.fired.append((seconds(tick), ref, value))

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from harness.engine.errors import NonFiniteValue, OutputError, StepSizeError
-from harness.engine.system import TICKS_PER_SECOND
+from harness.engine.time import TICKS_PER_SECOND
 
 
 class Observer:

@@ -2,8 +2,8 @@
 
 ``run_system`` writes, when given ``out_dir``, ``timeseries.csv`` incrementally during the run (so a failing run
 keeps what it computed; Parquet beside it when pyarrow is installed), ``meta.json`` at the start (a trial write:
-an unwritable folder fails before any FMU is loaded) and again at the end, and ``metrics.json`` when the run
-completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
+an unwritable folder fails before any FMU is loaded) and again at the end, and ``metrics.json`` (the metrics of the
+caller's :class:`RunHooks`) when the run completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
 terminated_by_fmu, or the failure category of harness.engine.errors.outcome_of), the error with its FMU, instance,
 function, variable, time, step and the FMU's last log lines, the warning count with the first and last warnings,
 the retry count, and where an FMU ended the run, which one and when.
@@ -21,11 +21,29 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from harness.engine.errors import CosimError, OutputError, outcome_of
+from harness.engine.errors import ConnectionSpecError
 from harness.engine.execution import Execution
+from harness.engine.manipulators import ScenarioPlayer
 from harness.engine.observers import Progress, Recorder
+from harness.engine.preflight import UNKNOWN_DEPENDENCIES, check_system
 from harness.engine.results import package_versions, write_json
-from harness.engine.slave import FmuSlave, file_sha256, make_slave
+from harness.engine.slaves import FmuSlave, file_sha256, make_slave
 from harness.engine.system import System
+from harness.engine.units import UnitError, conversion, si_unit, unit_of
+
+
+class RunHooks:
+    """What a caller adds to a run without the engine knowing it: keys of ``meta.json`` derived from the
+    parameter values, and the run's metrics (``metrics.json``, :meth:`CosimResult.metrics`). The engine has none
+    of its own; a study passes its hooks to :func:`run_system`."""
+
+    def annotate(self, meta: dict, parameters: dict[str, dict]) -> None:
+        """Add keys to ``meta`` (written at the start of the run); ``parameters``: component -> name -> value
+        (start values with the system's overrides)."""
+
+    def metrics(self, result: "CosimResult", **options) -> dict:
+        """The metrics of a finished run."""
+        raise NotImplementedError
 
 
 @dataclass
@@ -35,6 +53,7 @@ class CosimResult:
     system: System
     frame: object
     meta: dict = field(default_factory=dict)
+    hooks: RunHooks | None = None
 
     @property
     def status(self) -> str:
@@ -54,13 +73,12 @@ class CosimResult:
         out = df.rename(columns=cols)
         return out.rename(columns={"time": "t"})
 
-    def metrics(self, C2: float | None = None) -> dict:
-        """The collision metrics of :mod:`harness.paper.metrics`; C2 defaults to the end-effector's parameter value."""
-        from harness.paper.metrics import compute_metrics
-
-        if C2 is None:
-            C2 = self.meta.get("C2")
-        return compute_metrics(self.signals(), C2=C2)
+    def metrics(self, **options) -> dict:
+        """The run's metrics, computed by the hooks the run was given (:class:`RunHooks`)."""
+        if self.hooks is None:
+            raise CosimError(f"system {self.system.name!r}: the run was made without metrics hooks, so it has no "
+                             "metrics")
+        return self.hooks.metrics(self, **options)
 
 
 def apply_overrides(system: System, *, step: float | None = None, stop_time: float | None = None,
@@ -122,9 +140,11 @@ def _trial_write(out: Path) -> None:
 
 def run_system(system: System, *, out_dir: str | Path | None = None, record: list[str] | None = None,
                record_interval: float | None = None, progress: bool = False, observers=(), manipulators=(),
-               slaves: dict | None = None, strict: bool | None = None) -> CosimResult:
+               slaves: dict | None = None, strict: bool | None = None,
+               hooks: RunHooks | None = None) -> CosimResult:
     """Co-simulate ``system`` and return its result (see the module docstring for what is written).
-    ``strict`` overrides the system's ``strict`` (a Warning fails the run)."""
+    ``strict`` overrides the system's ``strict`` (a Warning fails the run); ``hooks`` (:class:`RunHooks`) add
+    metadata and the metrics."""
     system.validate()
     if strict is not None:
         system = replace(system, strict=bool(strict))
@@ -138,8 +158,6 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
             for c in system.components:
                 built[c.name] = make_slave(system.fmu_path(c), c.name)
             slaves = built
-        from harness.engine.preflight import UNKNOWN_DEPENDENCIES, check_system
-
         checks = check_system(system, slaves)  # every configuration problem at once, before any FMU runs
         variables = record if record is not None else system.record_variables
         if variables is None:
@@ -159,7 +177,6 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         recorder = Recorder(variables, interval, out / "timeseries.csv" if out else None)
         params = {n: _start_values(s, next((c.parameters for c in system.components if c.name == n), {}))
                   if isinstance(s, FmuSlave) else {} for n, s in slaves.items()}
-        C2 = next((p["C2"] for p in params.values() if "C2" in p and isinstance(p["C2"], float)), None)
         meta = {"kind": "cosimulation", "system": system.name, "system_file": system.source,
                 "fmus": {c.name: {"path": getattr(slaves[c.name], "source", None),
                                   "sha256": file_sha256(str(getattr(slaves[c.name], "source", ""))),
@@ -173,9 +190,11 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
                                  "extrapolation": c.extrapolation, "coupling": c.coupling,
                                  "derivative": c.derivative} for c in system.connections],
                 "adaptive": None if system.adaptive is None else vars(system.adaptive),
-                "parameters": {c.name: c.parameters for c in system.components}, "C2": C2,
+                "parameters": {c.name: c.parameters for c in system.components},
                 "record": {"variables": variables, "interval": interval},
                 "versions": package_versions(), "status": "running"}
+        if hooks is not None:
+            hooks.annotate(meta, params)
         if out:
             out.mkdir(parents=True, exist_ok=True)
             write_json(out / "meta.json", meta)
@@ -183,7 +202,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         if progress:
             obs.append(Progress(system.stop_ticks()))
         if system.events:
-            manipulators = [*manipulators, system.scenario_player()]
+            manipulators = [*manipulators, ScenarioPlayer.of(system)]
         ex = Execution(system, slaves, observers=obs, manipulators=manipulators,
                        parameters={c.name: c.parameters for c in system.components})
         # an unknown-dependency note (every pythonfmu FMU in a cycle) is information, not a warning
@@ -221,12 +240,13 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
         for comp, name, var, (a, b) in aliases:
             if f"{comp}.{name}" not in frame.columns:
                 frame[f"{comp}.{name}"] = a * frame[f"{comp}.{var}"] + b
-        result = CosimResult(system, frame, meta)
+        result = CosimResult(system, frame, meta, hooks)
         if out:
             _write_parquet(result.frame, out / "timeseries.parquet")
+        if out and hooks is not None:
             try:
                 write_json(out / "metrics.json", result.metrics())
-            except Exception as exc:  # a system that is not a collision run has no collision metrics
+            except Exception as exc:  # e.g. a system that lacks a signal the metrics need
                 write_json(out / "metrics.json", {"error": f"{type(exc).__name__}: {exc}"})
         return result
     finally:
@@ -241,9 +261,6 @@ def _warning_info(w) -> dict:
 
 def _signal_aliases(system: System, slaves: dict) -> list[tuple[str, str, str, tuple[float, float]]]:
     """(component, contract name, own variable, (factor, offset) to the SI unit) of every ``signals`` entry."""
-    from harness.engine.errors import ConnectionSpecError
-    from harness.engine.units import UnitError, conversion, si_unit, unit_of
-
     out = []
     for c in system.components:
         for name, var in c.signals.items():

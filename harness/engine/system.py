@@ -1,128 +1,28 @@
-"""System description: components (FMUs + parameter overrides), connections, step sizes, recording.
+"""System description: components (FMUs + parameter overrides), connections, step sizes, recording, events.
 
-A system is read from a TOML file (:func:`load_toml`) or an SSP archive / SSD file (:mod:`harness.engine.ssp`) into the
-same :class:`System` object. TOML layout::
+A :class:`System` is what every system file format reads into (:mod:`harness.engine.formats`: TOML files and
+SSP archives) and what :mod:`harness.engine.execution` runs. Its fields are documented with the TOML layout in
+:mod:`harness.engine.formats.toml`; :meth:`System.problems` checks a system on its own (before any FMU is
+loaded), :mod:`harness.engine.preflight` checks it against its FMUs.
 
-    [system]
-    name = "fig5"
-    step = 1e-3                 # base communication step [s]; every other step is a whole multiple of it
-    stop_time = 1.45            # [s], a whole number of base steps after start_time
-    start_time = 0.0
-    algorithm = "gauss-seidel"  # or "jacobi"
-    order = ["ee", "robot"]     # optional: Gauss-Seidel order (default: from the connection graph)
-    extrapolation = 0           # default input extrapolation order of every connection (0 or 1)
-    coupling = "sampled"        # default force exchange: "sampled" or "averaged" (use <output>_avg)
-    strict = false              # true: an FMU Warning fails the run
-    bounds = "warn"             # an output outside its declared min/max: "ignore", "warn" or "error"
-    max_retries = 0             # a Discard (not terminated) is retried from saved states with half steps
-
-    [system.adaptive]           # optional: redo steps in which a watched signal switches
-    watch = ["ee.sensor", "ee.F_contact"]
-    tolerance = 1e-6            # [s] how close a communication point lands to the switch
-    min_step = 1e-6             # [s]
-
-    [record]
-    variables = ["robot.x_r", "ee.F_contact"]   # "comp.var"; "comp.*" = all outputs of comp; default all outputs
-    interval = 1e-4             # [s], a whole multiple of the base step
-
-    [components.robot]
-    fmu = "Robot.fmu"           # relative to this file; "builtin:Robot" = the FMU built by `eecosim build-fmus`
-    step = 1e-3                 # optional, a whole multiple of the base step (multi-rate)
-    parameters = { V_c = 0.05, DT = 0.016 }
-
-    connections = [
-        "robot.x_r -> ee.x_r",
-        { from = "ee.F_robot", to = "robot.F_robot", coupling = "averaged" },
-        { from = "robot.x_r", to = "ee.x_r", extrapolation = 1, derivative = "robot.v_r" },
-        { from = "ee.F_robot", to = "vendor.load_kN", negate = true },   # transforms, see below
-    ]
-
-Scenario events (``[[events]]`` tables, or an ``events = [...]`` list before the first table) set inputs and
-tunable parameters during the run::
-
-    [[events]]
-    time = 0.5                  # [s]; start_time <= time < stop_time
-    set = { "gripper.command" = 1.0, "gripper.gain" = 0.5 }   # quoted "comp.var" keys
-
-An event is applied at the first communication point at or after its time (of the base step, or of the
-component's own step): one between points is accepted with a warning naming the time it applies at
-(:meth:`System.scenario_warnings`). An event at or after the stop time, before the start, with an unknown key,
-on a connected input, or setting the same variable twice at one time is an error; every problem of the file is
-reported at once. :meth:`System.scenario_player` returns the :class:`harness.engine.manipulators.ScenarioPlayer` that
-plays them; :mod:`harness.engine.preflight` checks their variables, kinds and causalities against the FMUs.
-
-Parameter and event values must be finite numbers, Booleans or strings (for String variables); NaN, inf, a
-quoted number (``"0.5"``) or a table/array are refused at load, all of them at once.
-
-Connection transforms (for vendor FMUs with other names, units or signs): the value a receiver gets is
-``sign * gain * convert(value) + offset``, where ``convert`` is the unit conversion from the declared unit of the
-source variable to that of the receiving one (read from each modelDescription; e.g. m -> mm multiplies by 1000,
-N -> kN divides by 1000; different quantities such as m -> N are refused naming the connection and both units; an
-undeclared unit on either side means no conversion). ``gain`` (default 1) and ``offset`` (default 0, in the
-receiver's unit) are applied after it, and ``negate = true`` flips the sign (a Boolean: logical not).
-``convert_units = false`` turns the unit conversion of one connection off. Extrapolation slopes are scaled by the
-same factor (offsets do not apply to them).
-
-A component may name, under ``signals``, which of its variables carry the contract signals the metrics read
-(fmus/README.md), e.g. ``signals = { t_react = "brake_onset_ms" }``: the recorded series then also holds
-``robot.t_react``, converted to the SI unit.
-
-Durations are given in seconds and kept as integer nanosecond ticks (:data:`TICKS_PER_SECOND`).
+``builtin:NAME`` FMU paths are resolved by :mod:`harness.engine.builtins` (resolvers a project registers).
+Durations are given in seconds and kept as integer nanosecond ticks (:mod:`harness.engine.time`).
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness.engine import builtins
 from harness.engine.errors import ConfigError, ConnectionSpecError, StepSizeError, SystemFileError
+from harness.engine.time import TICKS_PER_SECOND, divisors_hint, seconds, to_ticks
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
-TICKS_PER_SECOND = 1_000_000_000  # time is an integer count of nanoseconds
 ALGORITHMS = ("jacobi", "gauss-seidel")
 COUPLINGS = ("sampled", "averaged")
-
-
-def to_ticks(seconds: float, what: str) -> int:
-    """``seconds`` as a whole number of nanosecond ticks; StepSizeError naming ``what`` when it is not one."""
-    if not isinstance(seconds, (int, float)) or isinstance(seconds, bool) or not math.isfinite(seconds):
-        raise StepSizeError(f"{what} must be a finite number of seconds, got {seconds!r}")
-    ticks = round(seconds * TICKS_PER_SECOND)
-    if abs(ticks - seconds * TICKS_PER_SECOND) > 1e-6 * max(1.0, abs(seconds) * TICKS_PER_SECOND):
-        raise StepSizeError(f"{what} = {seconds!r} s is not a whole number of 1 ns ticks")
-    return ticks
-
-
-def divisors(n: int) -> list[int]:
-    """Every divisor of ``n`` > 0, from its prime factors (trial division: fast for tick counts, which are
-    products of small primes times at most one large one)."""
-    factors, p, m = {}, 2, n
-    while p * p <= m:
-        while m % p == 0:
-            factors[p] = factors.get(p, 0) + 1
-            m //= p
-        p += 1 if p == 2 else 2
-    if m > 1:
-        factors[m] = factors.get(m, 0) + 1
-    divs = [1]
-    for q, k in factors.items():
-        divs = [d * q ** e for d in divs for e in range(k + 1)]
-    return sorted(divs)
-
-
-def divisors_hint(total: int, near: int, count: int = 4) -> str:
-    """A few whole-tick step sizes near ``near`` ticks that divide ``total`` ticks, as text in seconds."""
-    found = [d for d in divisors(total) if near - near // 2 <= d <= near + near // 2 + 1]
-    found.sort(key=lambda d: abs(d - near))
-    return ", ".join(f"{d / TICKS_PER_SECOND:.9g} s" for d in found[:count]) or "none nearby"
 
 
 def suggest(name: str, candidates, what: str = "") -> str:
@@ -246,7 +146,7 @@ class System:
     strict: bool = False             # an FMU Warning fails the run (FmuWarningError)
     bounds: str = "warn"             # an output outside its declared min/max: "ignore" | "warn" | "error"
     max_retries: int = 0             # Discard without Terminated: roll back and halve the step, at most this often
-    events: list[Event] = field(default_factory=list)   # scenario events, played by scenario_player()
+    events: list[Event] = field(default_factory=list)   # scenario events, played by manipulators.ScenarioPlayer
 
     def component(self, name: str) -> Component:
         for c in self.components:
@@ -354,14 +254,14 @@ class System:
                     no_comp(comp, f"adaptive watch entry {ref}: ")
 
         # durations: every one a finite whole number of ticks, > 0 where it is a step, on the base grid
-        def ticks(seconds, what, positive=False):
+        def ticks(value, what, positive=False):
             try:
-                k = to_ticks(seconds, what)
+                k = to_ticks(value, what)
             except StepSizeError as exc:
                 bad(StepSizeError, str(exc))
                 return None
             if positive and k <= 0:
-                bad(StepSizeError, f"{what} must be > 0 s, got {seconds!r}")
+                bad(StepSizeError, f"{what} must be > 0 s, got {value!r}")
                 return None
             return k
 
@@ -500,12 +400,6 @@ class System:
                            f"the next communication point ({', '.join(what)})")
         return out
 
-    def scenario_player(self):
-        """The :class:`harness.engine.manipulators.ScenarioPlayer` that plays this system's events (maybe none)."""
-        from harness.engine.manipulators import ScenarioPlayer
-
-        return ScenarioPlayer([(ev.time, ref, value) for ev in self.events for ref, value in ev.set.items()])
-
     def base_ticks(self) -> int:
         k = to_ticks(self.step, "step")
         if k <= 0:
@@ -524,251 +418,12 @@ class System:
 
     def fmu_path(self, comp: Component) -> str:
         """The FMU file of ``comp``: 'builtin:NAME' -> the built FMU, else relative to the system file."""
-        if comp.fmu.startswith("builtin:"):
-            from fmus.build import ensure_fmus
-
-            fmus = ensure_fmus()
-            key = comp.fmu.split(":", 1)[1]
-            if key not in fmus:
-                raise SystemFileError(f"{self._where()}component {comp.name}: no built-in FMU {key!r} "
-                                      f"(built-in: {', '.join(sorted(fmus))})")
-            return str(fmus[key])
+        if comp.fmu.startswith(builtins.PREFIX):
+            try:
+                return str(builtins.resolve(comp.fmu[len(builtins.PREFIX):]))
+            except SystemFileError as exc:
+                raise SystemFileError(f"{self._where()}component {comp.name}: {exc}") from None
         p = Path(comp.fmu)
         if not p.is_absolute() and self.source:
             p = Path(self.source).parent / p
         return str(p)
-
-
-def parse_endpoint(text: str, where: str) -> tuple[str, str]:
-    comp, dot, var = str(text).strip().partition(".")
-    if not dot or not comp or not var:
-        raise ConnectionSpecError(f"{where}expected 'component.variable', got {text!r}")
-    return comp, var
-
-
-def parse_connection(item: Any, where: str) -> Connection:
-    """A connection from 'a.x -> b.y' or a table {from, to, extrapolation, coupling, derivative, average, gain,
-    offset, negate, convert_units}."""
-    if isinstance(item, str):
-        left, arrow, right = item.partition("->")
-        if not arrow:
-            raise ConnectionSpecError(f"{where}connection {item!r} must read 'comp.out -> comp.in'")
-        (s, sv), (d, dv) = parse_endpoint(left, where), parse_endpoint(right, where)
-        return Connection(s, sv, d, dv)
-    if isinstance(item, dict):
-        allowed = {"from", "to", *Connection.OPTIONS}
-        extra = set(item) - allowed
-        if extra:
-            raise ConnectionSpecError(f"{where}connection {item!r}: unknown keys {sorted(extra)}")
-        if "from" not in item or "to" not in item:
-            raise ConnectionSpecError(f"{where}connection {item!r} needs 'from' and 'to'")
-        (s, sv), (d, dv) = parse_endpoint(item["from"], where), parse_endpoint(item["to"], where)
-        return Connection(s, sv, d, dv, **{k: item.get(k) for k in Connection.OPTIONS})
-    raise ConnectionSpecError(f"{where}connection must be a string or a table, got {item!r}")
-
-
-def _flatten(table: dict, prefix: str = "") -> dict:
-    """{"a": {"b": 1}} -> {"a.b": 1}: TOML reads an unquoted dotted key (``a.b = 1``) as nested tables."""
-    out = {}
-    for k, v in table.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
-EVENT_KEYS = ("time", "set")
-
-
-def parse_events(items: Any, problems: list[tuple[type, str]]) -> list[Event]:
-    """Events from the ``events`` array of tables; problems (unknown keys, missing entries) are appended."""
-    if items is None:
-        return []
-    if isinstance(items, dict):
-        items = [items]
-    if not isinstance(items, list):
-        problems.append((SystemFileError, f"events must be an array of tables ([[events]]), got {items!r}"))
-        return []
-    out = []
-    for i, item in enumerate(items):
-        label = f"event {i + 1}"
-        if not isinstance(item, dict):
-            problems.append((SystemFileError, f"{label}: must be a table {{ time = ..., set = {{ ... }} }}, "
-                                              f"got {item!r}"))
-            continue
-        if "time" in item:
-            label += f" (time = {item['time']!r} s)"
-        for key in sorted(set(item) - set(EVENT_KEYS)):
-            problems.append((SystemFileError, f"{label}: unknown key {key!r}{suggest(key, EVENT_KEYS)} "
-                                              f"(allowed: {', '.join(EVENT_KEYS)})"))
-        sets = item.get("set")
-        if sets is None:
-            problems.append((SystemFileError, f"{label}: needs 'set' = {{ \"comp.var\" = value }}"))
-        elif not isinstance(sets, dict):
-            problems.append((SystemFileError, f"{label}: set must be a table {{ \"comp.var\" = value }}, "
-                                              f"got {sets!r}"))
-        elif not sets:
-            problems.append((SystemFileError, f"{label}: sets nothing"))
-        # an event without time is kept (time None, reported by System.problems) so that numbers stay the file's
-        out.append(Event(item.get("time"), _flatten(sets) if isinstance(sets, dict) else {}))
-    return out
-
-
-def system_from_dict(data: dict, source: str | None = None) -> System:
-    """Build and validate a System from the parsed TOML structure; one SystemFileError (or subclass) lists
-    every problem found."""
-    where = f"{source}: " if source else ""
-    problems: list[tuple[type, str]] = []
-
-    def check_keys(d: dict, allowed: set, what: str):
-        extra = set(d) - allowed
-        if extra:
-            hints = "".join(suggest(k, allowed, f"for {k!r}") for k in sorted(extra))
-            problems.append((SystemFileError, f"unknown keys in {what}: {', '.join(sorted(extra))} "
-                                              f"(allowed: {', '.join(sorted(allowed))}){hints}"))
-
-    check_keys(data, {"system", "components", "connections", "record", "events"}, "the file")
-    s = data.get("system")
-    if not isinstance(s, dict):
-        raise SystemFileError(f"{where}missing [system] table")
-    check_keys(s, {"name", "step", "stop_time", "start_time", "algorithm", "order", "extrapolation", "coupling",
-                   "adaptive", "strict", "bounds", "max_retries"}, "[system]")
-    for key in ("step", "stop_time"):
-        if key not in s:
-            raise_problems(problems + [(SystemFileError, f"[system] needs {key!r}")], where, "the system file")
-    comps = []
-    for name, cd in (data.get("components") or {}).items():
-        if not isinstance(cd, dict) or "fmu" not in cd:
-            problems.append((SystemFileError, f"[components.{name}] needs an 'fmu' entry"))
-            continue
-        check_keys(cd, {"fmu", "parameters", "step", "signals"}, f"[components.{name}]")
-        signals = cd.get("signals") or {}
-        if not isinstance(signals, dict) or not all(isinstance(v, str) for v in signals.values()):
-            problems.append((SystemFileError, f"[components.{name}] signals must be a table of variable names, "
-                                              f"got {signals!r}"))
-            signals = {}
-        params = cd.get("parameters") or {}
-        if not isinstance(params, dict):
-            problems.append((SystemFileError, f"[components.{name}] parameters must be a table, got {params!r}"))
-            params = {}
-        comps.append(Component(name, str(cd["fmu"]), _flatten(params), cd.get("step"), dict(signals)))
-    conns = []
-    for item in data.get("connections") or []:
-        try:
-            conns.append(parse_connection(item, ""))
-        except ConnectionSpecError as exc:
-            problems.append((ConnectionSpecError, str(exc)))
-    adaptive = None
-    if "adaptive" in s:
-        a = s["adaptive"]
-        if not isinstance(a, dict):
-            problems.append((SystemFileError, f"[system.adaptive] must be a table, got {a!r}"))
-        else:
-            check_keys(a, {"watch", "tolerance", "min_step"}, "[system.adaptive]")
-            adaptive = Adaptive(list(a.get("watch") or []), a.get("tolerance", 1e-6), a.get("min_step", 1e-6))
-    rec = data.get("record") or {}
-    check_keys(rec, {"variables", "interval"}, "[record]")
-    events = parse_events(data.get("events"), problems)
-    system = System(name=str(s.get("name", Path(source).stem if source else "system")), components=comps,
-                    connections=conns, step=s["step"], stop_time=s["stop_time"],
-                    start_time=s.get("start_time", 0.0), algorithm=s.get("algorithm", "jacobi"),
-                    order=s.get("order"), extrapolation=s.get("extrapolation", 0),
-                    coupling=s.get("coupling", "sampled"), adaptive=adaptive,
-                    record_variables=rec.get("variables"), record_interval=rec.get("interval"), source=source,
-                    strict=s.get("strict", False), bounds=s.get("bounds", "warn"),
-                    max_retries=s.get("max_retries", 0), events=events)
-    raise_problems(problems + system.parameter_problems() + system.problems(), where, "the system file" if source else "the system")
-    return system
-
-
-def load_toml(path: str | Path) -> System:
-    """Read and validate a TOML system file."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SystemFileError(f"system file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SystemFileError(f"{path}: not valid TOML: {exc}") from None
-    return system_from_dict(data, str(path))
-
-
-def load_system(path: str | Path) -> System:
-    """Read a system from a .toml file or an SSP archive (.ssp) / system structure description (.ssd)."""
-    suffix = Path(path).suffix.lower()
-    if suffix in (".ssp", ".ssd"):
-        from harness.engine.ssp import load_ssp
-
-        return load_ssp(path)
-    if suffix == ".toml":
-        return load_toml(path)
-    raise SystemFileError(f"{path}: unknown system file type {suffix!r} (expected .toml, .ssp or .ssd)")
-
-
-def _toml_key(k: str) -> str:
-    """A TOML key: bare where it can be, else quoted (so "comp.var" and "body.m" stay one key)."""
-    k = str(k)
-    return k if k and all(ch.isascii() and (ch.isalnum() or ch in "_-") for ch in k) else _toml_value(k)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {v!r} to TOML")
-
-
-def dump_toml(system: System) -> str:
-    """The system as TOML text that :func:`load_toml` reads back to an equal System."""
-    lines = ["[system]", f"name = {_toml_value(system.name)}", f"step = {system.step!r}",
-             f"stop_time = {system.stop_time!r}", f"start_time = {system.start_time!r}",
-             f"algorithm = {_toml_value(system.algorithm)}", f"extrapolation = {system.extrapolation}",
-             f"coupling = {_toml_value(system.coupling)}"]
-    if system.order:
-        lines.append(f"order = {_toml_value(system.order)}")
-    if system.strict:
-        lines.append("strict = true")
-    if system.bounds != "warn":
-        lines.append(f"bounds = {_toml_value(system.bounds)}")
-    if system.max_retries:
-        lines.append(f"max_retries = {system.max_retries!r}")
-    if system.adaptive:
-        a = system.adaptive
-        lines += ["", "[system.adaptive]", f"watch = {_toml_value(a.watch)}", f"tolerance = {a.tolerance!r}",
-                  f"min_step = {a.min_step!r}"]
-    if system.record_variables is not None or system.record_interval is not None:
-        lines += ["", "[record]"]
-        if system.record_variables is not None:
-            lines.append(f"variables = {_toml_value(system.record_variables)}")
-        if system.record_interval is not None:
-            lines.append(f"interval = {system.record_interval!r}")
-    for c in system.components:
-        lines += ["", f"[components.{c.name}]", f"fmu = {_toml_value(c.fmu)}"]
-        if c.step is not None:
-            lines.append(f"step = {c.step!r}")
-        if c.parameters:
-            lines.append(f"parameters = {_toml_value(c.parameters)}")
-        if c.signals:
-            lines.append(f"signals = {_toml_value(c.signals)}")
-    for ev in system.events:
-        lines += ["", "[[events]]", f"time = {_toml_value(ev.time)}", f"set = {_toml_value(ev.set)}"]
-    # connections must precede the tables in TOML: put them at the top level before [system]
-    conn = []
-    for c in system.connections:
-        opts = {k: getattr(c, k) for k in Connection.OPTIONS if getattr(c, k) is not None}
-        if opts:
-            conn.append("    " + _toml_value({"from": f"{c.src}.{c.src_var}", "to": f"{c.dst}.{c.dst_var}", **opts})
-                        + ",")
-        else:
-            conn.append(f'    "{c},"'.replace(',"', '",'))
-    head = ["connections = ["] + conn + ["]", ""] if conn else []
-    return "\n".join(head + lines) + "\n"

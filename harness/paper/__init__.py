@@ -1,1 +1,7 @@
-"""paper"""
+"""The paper's studies: its scenarios and their system files, the collision metrics, statements, figures,
+reproduce and sensitivity. Importing it registers eecosim's FMUs as ``builtin:`` FMUs
+(:mod:`harness.engine.builtins`), so its system files resolve also where the package is not installed."""
+
+from harness.engine import builtins
+
+builtins.register("eecosim", "fmus.build:ensure_fmus")

@@ -1,4 +1,4 @@
-"""Running a system in another co-simulation engine, from the .ssp that :func:`harness.engine.ssp.save_ssp` writes:
+"""Running a system in another co-simulation engine, from the .ssp that :func:`harness.engine.formats.ssp.save_ssp` writes:
 libcosim (``pip install libcosimpy``), Ecos from Python (``pip install ecospy``; its binaries need Debian's
 ``libtbb12``) and Ecos's ``ecos`` command-line program, a non-Python host.
 
@@ -9,7 +9,7 @@ These engines step every FMU over [t, t + h] with the inputs held at the values 
 pass each output as sampled at the step end: they ignore our eecosim annotation (Gauss-Seidel order, averaged
 force coupling). Compare them with our harness run with ``algorithm = "jacobi"`` and ``coupling = "sampled"``.
 Ecos applies an SSP's parameter values only from the parameter set named at start-up; save_ssp names every
-component's set :data:`harness.engine.ssp.PARAMETER_SET` ("initialValues"), which these functions pass.
+component's set :data:`harness.engine.formats.ssp.PARAMETER_SET` ("initialValues"), which these functions pass.
 
 Our FMUs are pythonfmu FMUs: their binary embeds a Python interpreter through libpython. A Python host (libcosimpy,
 ecospy) has it loaded already; the ``ecos`` program does not, and the FMU then crashes the process (a segmentation
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from harness.engine.ssp import PARAMETER_SET
+from harness.engine.formats.ssp import PARAMETER_SET
 
 
 class EngineError(RuntimeError):

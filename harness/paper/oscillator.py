@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from harness.engine.slave import MockSlave
+from harness.engine.slaves import MockSlave
 from harness.engine.system import Component, Connection, System
 
 M1, M2, K1, KC = 1.0, 0.5, 40.0, 100.0

@@ -73,7 +73,7 @@ def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True
         return
     from models.reference import run_scenario
 
-    from harness.engine.run import run_system
+    from harness.paper.collision import run_system
     from harness.paper.scenarios import find_system
 
     sc = scenario(name)
@@ -109,7 +109,7 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
     """Both sources over a grid on the sweep engine (resumable under ``out_root/_sweeps/``); a table."""
     if grid in ctx.maps:
         return ctx.maps[grid]
-    from harness.studies.sweep import run_sweep
+    from harness.studies.runner import run_sweep
 
     base, par, _ = GRIDS[grid]
     points = _map_task_points(grid)

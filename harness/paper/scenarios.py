@@ -16,7 +16,8 @@ from pathlib import Path
 
 from models.scenarios import SCENARIO_NAMES, scenario
 
-from harness.engine.system import Component, Connection, System, dump_toml, load_toml
+from harness.engine.system import Component, Connection, System
+from harness.engine.formats.toml import dump_toml, load_toml
 
 SYSTEMS_DIR = Path(__file__).resolve().parent.parent / "systems"
 RECOMMENDED_STEP = 1e-3
@@ -68,7 +69,7 @@ def write_scenario_files(directory: Path = SYSTEMS_DIR) -> list[Path]:
 
 def find_system(ref: str) -> System:
     """A system by scenario name (``harness/systems/NAME.toml``) or by path to a .toml/.ssp/.ssd file."""
-    from harness.engine.system import load_system
+    from harness.engine.formats import load_system
 
     p = Path(ref)
     if p.suffix.lower() in (".toml", ".ssp", ".ssd") or p.exists():

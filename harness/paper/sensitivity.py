@@ -14,7 +14,7 @@ monolithic reference (and with the finest co-simulation of the same setting).
   back and halved to 1 us) and ``flange`` (moving: robot.v_r and robot.a_r feed the end-effector, which moves the
   flange inside the step; held: they are not connected, so the end-effector holds the flange where the last
   communication point left it -- the plain zero-order-hold baseline).
-* Each (setting, step) is one point on the sweep engine (:mod:`harness.studies.sweep`: parallel, resumable). The reference
+* Each (setting, step) is one point on the sweep engine (:mod:`harness.studies.runner`: parallel, resumable). The reference
   is solved once in the parent; its time series goes to ``OUT/reference/timeseries.npz`` (git-ignored) and its
   path to every task.
 * **Per point**: relative errors (signed, (cosim - ref) / |ref|) of the peak contact force, the peak robot force,
@@ -59,7 +59,7 @@ import numpy as np
 
 from harness.engine.errors import CosimError, FmuCallError, NonFiniteValue
 from harness.engine.observers import Observer
-from harness.engine.system import TICKS_PER_SECOND, divisors
+from harness.engine.time import TICKS_PER_SECOND, divisors
 
 OSCILLATOR = "oscillator"
 DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange")
@@ -350,7 +350,7 @@ def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None 
             ("robot", ("x_r", "x_c"), -TRACKING_BOUND, TRACKING_BOUND,
              f"the flange {TRACKING_BOUND * 100:g} cm from the commanded motion")])]
     from harness.studies.pool import progress_observers
-    from harness.engine.run import run_system
+    from harness.paper.collision import run_system
 
     try:
         res = run_system(sysm, observers=[*observers, *progress_observers()], slaves=slaves)
@@ -733,7 +733,8 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     """Run (or resume) a sensitivity study and write its outputs; see the module docstring."""
     from models.scenarios import SCENARIO_NAMES
 
-    from harness.studies.sweep import Task, run_sweep
+    from harness.studies.task import Task
+    from harness.studies.runner import run_sweep
 
     if scenario_name != OSCILLATOR and scenario_name not in ("fig5", "fig6", "fig12", "prototype", "fig4"):
         raise SensitivityError(f"scenario {scenario_name!r}: expected {OSCILLATOR} or one of "

@@ -44,6 +44,11 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from harness.engine.observers import Observer
+from harness.engine.time import seconds
+from harness.studies.errors import SweepError
+from harness.studies.task import Task, evaluate, point_id
+
 #: exit code of a worker that ran out of memory while reporting its result
 EXIT_OOM = 86
 #: a failed point whose peak address space came within this fraction of the memory limit is ``oom``
@@ -70,22 +75,20 @@ def in_worker() -> bool:
     return _PROGRESS is not None
 
 
+class ProgressReporter(Observer):
+    """Writes each communication point's time [s] into the shared double the sweep parent reads."""
+
+    def simulation_initialized(self, ex, tick):
+        _PROGRESS.value = seconds(tick)
+
+    def step_complete(self, ex, tick):
+        _PROGRESS.value = seconds(tick)
+
+
 def progress_observers() -> list:
     """Observers for :func:`harness.engine.run.run_system` that report each communication point to the sweep parent
     ([] outside a sweep worker)."""
-    if _PROGRESS is None:
-        return []
-    from harness.engine.observers import Observer
-    from harness.engine.system import TICKS_PER_SECOND
-
-    class ProgressReporter(Observer):
-        def simulation_initialized(self, ex, tick):
-            _PROGRESS.value = tick / TICKS_PER_SECOND
-
-        def step_complete(self, ex, tick):
-            _PROGRESS.value = tick / TICKS_PER_SECOND
-
-    return [ProgressReporter()]
+    return [] if _PROGRESS is None else [ProgressReporter()]
 
 
 def _die_with_parent() -> None:
@@ -130,8 +133,6 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
         _, hard = resource.getrlimit(resource.RLIMIT_AS)
         resource.setrlimit(resource.RLIMIT_AS, (limit if hard == resource.RLIM_INFINITY else min(limit, hard), hard))
     import tempfile
-
-    from harness.studies.sweep import Task, evaluate, point_id
 
     if warm:
         try:
@@ -259,8 +260,6 @@ class WorkerPool:
         return _Worker(self.ctx, os.getpid(), self.memory_limit_mb, self.warm, self.work_dir)
 
     def _dead_record(self, w: _Worker, category: str, error: str) -> dict:
-        from harness.studies.sweep import point_id
-
         task, point, index = w.job
         rec = {"id": point_id(task, point), "index": index, "point": point, "status": "failed",
                "category": category, "metrics": None, "error": error, "traceback": None,
@@ -292,8 +291,6 @@ class WorkerPool:
     def run(self, jobs, on_record) -> None:
         """Evaluate every job; call ``on_record(rec)`` in this process as each point is settled."""
         from multiprocessing.connection import wait
-
-        from harness.studies.sweep import SweepError
 
         queue = collections.deque(jobs)
         attempts: dict[int, int] = collections.Counter()

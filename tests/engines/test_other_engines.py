@@ -13,9 +13,10 @@ import functools
 import pytest
 
 from harness.paper.engines import libpython_path, metrics_of, run_ecos_cli, run_ecospy, run_libcosim, system_outputs
-from harness.engine.run import apply_overrides, run_system
+from harness.engine.run import apply_overrides
+from harness.paper.collision import run_system
 from harness.paper.scenarios import find_system
-from harness.engine.ssp import save_ssp
+from harness.engine.formats.ssp import save_ssp
 
 STEP = 1e-3
 STOP = {"fig5": 1.1, "fig4": 1.0}    # both include the contact (0.85 s) and the reaction

@@ -19,7 +19,7 @@ def fmu_task(point: dict, fmus: dict, step: float = 0.01, stop: float = 1.0) -> 
     params = {k: v for k, v in point.items() if k != "fmu"}
     system = System(name=f"sweep-{point['fmu']}", components=[Component("m", fmus[point["fmu"]], params)],
                     connections=[], step=step, stop_time=stop, record_variables=["m.y"])
-    from harness.studies.sweep import completed
+    from harness.studies.task import completed
 
     res = completed(run_system(system, observers=progress_observers()))
     frame = res.to_pandas()
@@ -28,7 +28,7 @@ def fmu_task(point: dict, fmus: dict, step: float = 0.01, stop: float = 1.0) -> 
 
 def _preflight_fmu_task(points, fmus: dict, **options) -> None:
     """Check every fixture FMU a point names before any point runs."""
-    from harness.studies.sweep import check_fmu
+    from harness.engine.loader import check_fmu
 
     for name in sorted({p["fmu"] for p in points}):
         check_fmu(fmus[name])

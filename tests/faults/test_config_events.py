@@ -10,7 +10,8 @@ import pytest
 from harness.engine.errors import ConnectionSpecError, SystemFileError
 from harness.engine.manipulators import ScenarioPlayer
 from harness.engine.preflight import check_system
-from harness.engine.system import Event, dump_toml, load_toml, system_from_dict, tomllib
+from harness.engine.system import Event
+from harness.engine.formats.toml import dump_toml, load_toml, system_from_dict, tomllib
 
 HEAD = '[system]\nstep = 0.01\nstop_time = 0.2\n\n[components.c]\nfmu = "c.fmu"\n\n[components.d]\nfmu = "d.fmu"\n'
 
@@ -112,7 +113,7 @@ def test_two_events_landing_on_one_point_apply_in_time_order():
         def set(self, comp, var, value):
             calls.append((comp, var, value))
 
-    player = s.scenario_player()
+    player = ScenarioPlayer.of(s)
     player._checked = True   # no slaves here; the check against them is tested in test_config_types
     player.step_commencing(Ex(), 110_000_000)
     assert calls == [("c", "u", 1.0), ("c", "u", 2.0)]          # the later time last: 2.0 stays
@@ -128,7 +129,7 @@ def test_run_system_plays_the_events_of_the_file(fault_fmu, tmp_path):
     """Counter: yd = u over each step, y = gain * t. The events set the input and the tunable gain; the one at
     0.105 s applies at 0.11 s, as its warning says. (The player itself: test_two_events_landing_on_one_point...)"""
     from harness.engine.run import run_system
-    from harness.engine.slave import make_slave
+    from harness.engine.slaves import make_slave
 
     fmu = fault_fmu("counter")
     s = load(tmp_path, f'[system]\nstep = 0.01\nstop_time = 0.2\n\n[components.c]\nfmu = "{fmu}"\n\n'
@@ -138,7 +139,7 @@ def test_run_system_plays_the_events_of_the_file(fault_fmu, tmp_path):
     slaves = {"c": make_slave(fmu, "c")}
     assert check_system(s, slaves) == ["event at 0.105 s applies at 0.11 s, the next communication point "
                                        "(c.u = -1.0)"]
-    df = run_system(s, slaves=slaves).to_pandas().set_index("time")   # run_system adds s.scenario_player()
+    df = run_system(s, slaves=slaves).to_pandas().set_index("time")   # run_system adds ScenarioPlayer.of(s)
     assert df.loc[0.05, "c.yd"] == 0.0 and df.loc[0.06, "c.yd"] == 7.0      # set before the step from 0.05 s
     assert df.loc[0.05, "c.y"] == pytest.approx(0.05) and df.loc[0.06, "c.y"] == pytest.approx(0.12)
     assert df.loc[0.11, "c.yd"] == 7.0 and df.loc[0.12, "c.yd"] == -1.0     # 0.105 s -> applied at 0.11 s
@@ -147,5 +148,5 @@ def test_run_system_plays_the_events_of_the_file(fault_fmu, tmp_path):
 
 def test_a_system_without_events_gives_an_empty_player():
     s = system_from_dict(tomllib.loads(HEAD))
-    assert s.events == [] and s.scenario_player().events == [] and s.scenario_warnings() == []
+    assert s.events == [] and ScenarioPlayer.of(s).events == [] and s.scenario_warnings() == []
     assert "[[events]]" not in dump_toml(s)

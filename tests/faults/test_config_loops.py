@@ -13,8 +13,9 @@ import pytest
 from harness.engine.execution import Execution
 from harness.engine.observers import Recorder
 from harness.engine.preflight import algebraic_loops, check_system, feedthrough
-from harness.engine.slave import MockSlave, make_slave
-from harness.engine.system import Component, Connection, System, system_from_dict
+from harness.engine.slaves import MockSlave, make_slave
+from harness.engine.system import Component, Connection, System
+from harness.engine.formats.toml import system_from_dict
 
 
 def with_dependencies(fmu, out, deps: dict[str, list[str]]):

@@ -8,8 +8,8 @@ import pytest
 
 from harness.engine.errors import ConfigError, ConnectionSpecError, SystemFileError
 from harness.engine.preflight import check_system
-from harness.engine.slave import MockSlave, make_slave
-from harness.engine.system import system_from_dict
+from harness.engine.slaves import MockSlave, make_slave
+from harness.engine.formats.toml import system_from_dict
 
 
 def gripper():

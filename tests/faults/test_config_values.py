@@ -11,8 +11,9 @@ from harness.engine.errors import ConfigError, StepSizeError, SystemFileError
 from harness.engine.execution import Execution
 from harness.engine.observers import Recorder
 from harness.engine.preflight import check_system
-from harness.engine.slave import MockSlave
-from harness.engine.system import Component, System, load_toml, system_from_dict
+from harness.engine.slaves import MockSlave
+from harness.engine.system import Component, System
+from harness.engine.formats.toml import load_toml, system_from_dict
 
 
 def base(**system):

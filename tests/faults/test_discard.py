@@ -9,7 +9,7 @@ import pytest
 
 from harness.engine.errors import FmuStepError
 from harness.engine.run import run_system
-from harness.engine.slave import FmuSlave, MockSlave
+from harness.engine.slaves import FmuSlave, MockSlave
 from harness.engine.system import Component, Connection, System
 
 

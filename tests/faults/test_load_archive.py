@@ -16,7 +16,7 @@ import pytest
 from harness.engine import loader
 from harness.engine.errors import FmuLoadError
 from harness.engine.loader import check_archive, extract_fmu, preflight_fmu
-from harness.engine.slave import FmuSlave
+from harness.engine.slaves import FmuSlave
 
 
 @pytest.fixture
@@ -302,9 +302,9 @@ def test_an_extracted_folder_is_used_in_place_and_not_removed(counter, tmp_path)
 
 
 def test_the_ssp_reader_uses_the_same_checks(tmp_path):
-    """harness.engine.ssp refuses unsafe archives through harness.engine.loader.check_zip (one implementation)."""
+    """harness.engine.formats.ssp refuses unsafe archives through harness.engine.loader.check_zip (one implementation)."""
     from harness.engine.errors import SystemFileError
-    from harness.engine.ssp import check_ssp_archive
+    from harness.engine.formats.ssp import check_ssp_archive
 
     bad = write_zip(tmp_path / "bad.ssp", [("SystemStructure.ssd", b"<x/>"), ("resources\\a.fmu", b"")])
     with pytest.raises(SystemFileError, match=r"bad.ssp: entry 'resources\\\\a.fmu' contains a backslash"):

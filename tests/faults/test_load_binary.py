@@ -17,7 +17,7 @@ import pytest
 from harness.engine import loader
 from harness.engine.errors import FmuLoadError, UnsupportedFmu
 from harness.engine.loader import preflight_fmu
-from harness.engine.slave import FmuSlave, make_slave
+from harness.engine.slaves import FmuSlave, make_slave
 
 VENDOR = Path(__file__).parents[1] / "vendor"
 
@@ -75,7 +75,7 @@ def test_item13_fmu_slave_refuses_a_model_exchange_fmu_before_extracting(vendor,
 
 
 def test_item13_make_slave_integrates_fmi2_model_exchange_explicitly(vendor, systmp):
-    from harness.engine.me import MeSlave
+    from harness.engine.slaves.me import MeSlave
 
     me = vendor["VendorRobotME2"]
     info = preflight_fmu(me)

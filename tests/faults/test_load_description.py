@@ -16,7 +16,7 @@ import pytest
 from harness.engine import loader
 from harness.engine.errors import FmuValidationError, UnsupportedFmu
 from harness.engine.loader import parse_xml, preflight_fmu, read_description
-from harness.engine.slave import FmuSlave, make_slave
+from harness.engine.slaves import FmuSlave, make_slave
 
 VENDOR = Path(__file__).parents[1] / "vendor"
 

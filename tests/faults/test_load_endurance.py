@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 from harness.engine import loader
-from harness.engine.slave import FmuSlave
+from harness.engine.slaves import FmuSlave
 
 CYCLES = int(os.environ.get("EECOSIM_ENDURANCE_CYCLES", "200"))
 WARMUP = 20

@@ -20,7 +20,7 @@ from fmus.build import build_script
 from harness.engine import loader
 from harness.engine.errors import FmuLoadError
 from harness.engine.loader import preflight_fmu, read_description
-from harness.engine.slave import FmuSlave
+from harness.engine.slaves import FmuSlave
 
 ROOT = Path(__file__).parents[2]
 SLAVES = Path(__file__).parent / "slaves"
@@ -182,7 +182,7 @@ def test_item17_a_module_shadowed_by_the_hosts_own_is_refused(twins, tmp_path):
 _FRESH = r'''
 import sys, zipfile
 from pathlib import Path
-from harness.engine.slave import FmuSlave
+from harness.engine.slaves import FmuSlave
 for i in range(3):
     s = FmuSlave(sys.argv[1], "fresh")
     s.initialize(0.0, 1.0, {})

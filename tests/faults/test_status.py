@@ -20,8 +20,9 @@ import pytest
 
 from harness.engine.errors import (EXIT_CODES, FmuFatalError, FmuStepError, FmuWarningError, NonFiniteValue, OutputError,
                             ValueOutOfBounds)
-from harness.engine.run import run_system
-from harness.engine.system import Component, Connection, System, dump_toml
+from harness.paper.collision import run_system
+from harness.engine.system import Component, Connection, System
+from harness.engine.formats.toml import dump_toml
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -71,7 +72,7 @@ def test_19_exception_in_do_step_is_fatal_with_context_and_rows_kept(fx, tmp_pat
     m = meta(out)
     assert m["status"] == "fatal" and m["error"]["function"] == "fmi2DoStep" and m["error"]["instance"] == "f1"
     # nothing more is called on any instance of that FMU in this process, not even a new one
-    from harness.engine.slave import FmuSlave
+    from harness.engine.slaves import FmuSlave
     again = FmuSlave(faulty, "f2")
     try:
         with pytest.raises(FmuFatalError, match="returned Fatal earlier"):
@@ -110,7 +111,7 @@ def test_20_do_step_returning_none_is_terminated_with_a_hint(fault_fmu, tmp_path
 def test_21_an_fmu_that_refuses_a_bad_input_gives_fmu_step_error_and_others_terminate(tmp_path):
     """Our Robot FMU refuses a negative mass (logged at status Error; pythonfmu can only return Discard)."""
     from harness.paper.scenarios import scenario_system
-    from harness.engine.slave import FmuSlave
+    from harness.engine.slaves import FmuSlave
 
     sysm = scenario_system("fig5")
     sysm.component("robot").parameters["m_r"] = -1.0
@@ -321,7 +322,7 @@ def test_32_a_run_killed_hard_keeps_the_rows_of_its_last_second(fault_fmu, tmp_p
 
 def test_freeing_a_slave_twice_is_harmless(fault_fmu):
     """A run frees its slaves; a caller's own free afterwards must not unload the library twice (segfault)."""
-    code = ("from harness.engine.slave import FmuSlave\n"
+    code = ("from harness.engine.slaves import FmuSlave\n"
             f"s = FmuSlave({str(fault_fmu('counter'))!r}, 'c')\n"
             "s.initialize(0.0, 1.0, {})\ns.do_step(0.0, 0.1)\ns.terminate()\ns.free()\ns.free()\nprint('ok', flush=True)\n"
             "import os\nos._exit(0)\n")  # the exit itself as harness.cli.entry does it

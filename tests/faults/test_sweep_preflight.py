@@ -15,9 +15,13 @@ from pathlib import Path
 
 import pytest
 
-import harness.studies.sweep as sweep
+import harness.studies.store as store
+from harness.paper.tasks import plan_sweep
 from harness.engine.errors import OutputError
-from harness.studies.sweep import POINTS_FILE, SweepError, SweepStorageError, Task, read_records, run_sweep
+from harness.studies.store import POINTS_FILE, read_records
+from harness.studies.errors import SweepError, SweepStorageError
+from harness.studies.task import Task
+from harness.studies.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 SLEEP = "tests.faults.sweep_tasks:sleep_task"
@@ -78,7 +82,7 @@ def test_enospc_while_appending_names_the_file_and_keeps_earlier_records(tmp_pat
     task = Task(SLEEP, {"delay": 0.0})
     pts = [{"x": float(i)} for i in range(6)]
     calls = []
-    real = sweep._Store._write
+    real = store._Store._write
 
     def full_disk(fd, data):
         calls.append(len(data))
@@ -87,7 +91,7 @@ def test_enospc_while_appending_names_the_file_and_keeps_earlier_records(tmp_pat
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real(fd, data)
 
-    monkeypatch.setattr(sweep._Store, "_write", staticmethod(full_disk))
+    monkeypatch.setattr(store._Store, "_write", staticmethod(full_disk))
     with pytest.raises(SweepStorageError) as e:
         run_sweep(pts, task, tmp_path, workers=1, progress=False)
     msg = str(e.value)
@@ -102,7 +106,7 @@ def test_enospc_while_appending_names_the_file_and_keeps_earlier_records(tmp_pat
 
     assert multiprocessing.active_children() == []  # the workers were stopped
 
-    monkeypatch.setattr(sweep._Store, "_write", staticmethod(real))  # space freed: the sweep resumes
+    monkeypatch.setattr(store._Store, "_write", staticmethod(real))  # space freed: the sweep resumes
     recs = run_sweep(pts, task, tmp_path, workers=1, progress=False)
     assert [r["metrics"]["y"] for r in recs] == [2.0 * i for i in range(6)]
     assert read_records(tmp_path)[:2] == stored
@@ -153,7 +157,7 @@ fmu = "{counter}"
 [components.b]
 fmu = "Broken.fmu"
 """)
-    task, pts, meta, _ = sweep.plan_sweep(str(system), ["a.gain=1,2"])
+    task, pts, meta, _ = plan_sweep(str(system), ["a.gain=1,2"])
     with pytest.raises(SweepError) as e:
         run_sweep(pts, task, tmp_path / "out", workers=1, progress=False, meta=meta)
     msg = str(e.value)

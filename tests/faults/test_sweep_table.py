@@ -13,7 +13,12 @@ import numpy as np
 import pytest
 
 from harness.engine.errors import ConfigError
-from harness.studies.sweep import POINTS_FILE, SWEEP_FILE, SweepError, Task, plan_sweep, points_from_csv, run_sweep
+from harness.studies.store import POINTS_FILE, SWEEP_FILE
+from harness.studies.errors import SweepError
+from harness.studies.task import Task
+from harness.paper.tasks import plan_sweep
+from harness.studies.grid import points_from_csv
+from harness.studies.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 SLEEP = "tests.faults.sweep_tasks:sleep_task"

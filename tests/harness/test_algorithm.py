@@ -10,8 +10,9 @@ from harness.engine.errors import ConnectionSpecError, NonFiniteValue, StateErro
 from harness.engine.execution import Execution
 from harness.engine.manipulators import ScenarioPlayer
 from harness.engine.observers import Recorder
-from harness.engine.slave import MockSlave
-from harness.engine.system import Adaptive, Component, Connection, System, system_from_dict
+from harness.engine.slaves import MockSlave
+from harness.engine.system import Adaptive, Component, Connection, System
+from harness.engine.formats.toml import system_from_dict
 
 LOG = []
 

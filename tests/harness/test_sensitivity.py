@@ -12,7 +12,7 @@ from harness.engine.execution import Execution
 from harness.paper.oscillator import X0, energy, exact
 from harness.paper.sensitivity import (BoundsWatchdog, CouplingUnstable, SensitivityError, observed_order, parse_steps,
                                  run_study, sensitivity_task, snap_steps)
-from harness.engine.slave import MockSlave
+from harness.engine.slaves import MockSlave
 from harness.engine.system import Component, System
 
 # Theory of the coupling error of the split oscillator (harness.paper.oscillator; both receivers interpolate inputs):

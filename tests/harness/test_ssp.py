@@ -1,4 +1,4 @@
-"""SSP 1.0 import/export (harness.engine.ssp): round trips, schema validity for fmpy, safe extraction, third-party files.
+"""SSP 1.0 import/export (harness.engine.formats.ssp): round trips, schema validity for fmpy, safe extraction, third-party files.
 
 A tiny pythonfmu FMU (``Gain``: y = k*u + [enabled]) is built once per session; the project's physics FMUs are
 not used.
@@ -19,9 +19,10 @@ import pytest
 from lxml import etree
 
 from harness.engine.errors import ConnectionSpecError, SystemFileError
-from harness.engine.ssp import (ANNOTATION_TYPE, SSD_ENTRY, SSD_NS, SSV_NS, extract_ssp, load_ssp, save_ssp,
-                         validate_ssd)
-from harness.engine.system import Adaptive, Component, Connection, System, load_system, load_toml
+from harness.engine.formats.ssp import (ANNOTATION_TYPE, SSD_ENTRY, SSD_NS, SSV_NS, extract_ssp, load_ssp, save_ssp, validate_ssd)
+from harness.engine.system import Adaptive, Component, Connection, System
+from harness.engine.formats import load_system
+from harness.engine.formats.toml import load_toml
 
 GAIN_SOURCE = '''
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -152,7 +153,7 @@ def test_round_trip_through_bare_ssd(demo, tmp_path):
 
 
 def test_dump_toml_of_reimported_system_matches(demo, tmp_path):
-    from harness.engine.system import dump_toml
+    from harness.engine.formats.toml import dump_toml
 
     back = load_ssp(save_ssp(demo, tmp_path / "demo.ssp"))
     assert dump_toml(normalised(back)) == dump_toml(normalised(demo))

@@ -12,8 +12,13 @@ import time
 import pytest
 
 from harness.paper.metrics import METRIC_KEYS
-from harness.studies.sweep import (POINTS_FILE, SWEEP_FILE, ProgressBar, SweepError, Task, grid_points, load_results,
-                           parse_grid, parse_grid_item, plan_sweep, point_id, read_records, run_sweep)
+from harness.studies.store import POINTS_FILE, SWEEP_FILE, load_results, read_records
+from harness.studies.progress import ProgressBar
+from harness.studies.errors import SweepError
+from harness.studies.task import Task, point_id
+from harness.studies.grid import grid_points, parse_grid, parse_grid_item
+from harness.paper.tasks import plan_sweep
+from harness.studies.runner import run_sweep
 
 
 # ---------------------------------------------------------------- cheap module-level tasks (picklable by name)
@@ -72,7 +77,7 @@ def test_bad_grid_items_are_named(items, fragment):
 
 def test_plan_checks_parameter_names_against_the_system():
     task, pts, meta, out = plan_sweep("fig5", ["V_c=0.1,0.2", "m_t=0.5"], reference=True)
-    assert task.spec == "harness.studies.sweep:reference_task" and task.options == {"scenario": "fig5"}
+    assert task.spec == "harness.paper.tasks:reference_task" and task.options == {"scenario": "fig5"}
     assert pts == [{"V_c": 0.1, "m_t": 0.5}, {"V_c": 0.2, "m_t": 0.5}] and meta["grid"]["V_c"] == [0.1, 0.2]
     assert out.parts[0] == "sweeps" and out.name.startswith("fig5-reference-")
     with pytest.raises(SweepError, match="grid parameter 'mass' is not a parameter of scenario fig5"):
@@ -89,12 +94,12 @@ def test_plan_checks_parameter_names_against_the_system():
     with pytest.raises(SweepError, match="grid parameter 'tool.m_t': no component 'tool'"):
         plan_sweep(f, ["tool.m_t=1"])
     task, pts, _, _ = plan_sweep(f, ["ee.m_t=0.5,1"], step=1e-3)
-    assert task.spec == "harness.studies.sweep:cosim_task" and task.options["step"] == 1e-3 and len(pts) == 2
+    assert task.spec == "harness.paper.tasks:cosim_task" and task.options["step"] == 1e-3 and len(pts) == 2
 
 
 def test_point_ids_are_stable_and_depend_on_task_and_point():
     t = Task("reference", {"scenario": "fig5"})
-    assert point_id(t, {"V_c": 0.1, "m_t": 0.5}) == point_id(Task("harness.studies.sweep:reference_task",
+    assert point_id(t, {"V_c": 0.1, "m_t": 0.5}) == point_id(Task("harness.sweep:reference_task",
                                                                    {"scenario": "fig5"}), {"m_t": 0.5, "V_c": 0.1})
     assert point_id(t, {"V_c": 0.1}) != point_id(t, {"V_c": 0.2})
     assert point_id(t, {"V_c": 0.1}) != point_id(Task("reference", {"scenario": "fig6"}), {"V_c": 0.1})
@@ -104,8 +109,8 @@ def test_point_ids_are_stable_and_depend_on_task_and_point():
         Task.of(lambda p: {})
     with pytest.raises(SweepError, match="scenario_name 'fig6' contradicts the task's scenario='fig5'"):
         run_sweep([{}], t, "/nonexistent/never/written", scenario_name="fig6")
-    with pytest.raises(SweepError, match="task 'harness.studies.sweep:nothing' cannot be imported"):
-        run_sweep([{"x": 1}], "harness.studies.sweep:nothing", "/nonexistent/never/written")
+    with pytest.raises(SweepError, match="task 'harness.studies.runner:nothing' cannot be imported"):
+        run_sweep([{"x": 1}], "harness.studies.runner:nothing", "/nonexistent/never/written")
 
 
 # ---------------------------------------------------------------- backends
@@ -242,7 +247,7 @@ def test_killed_sweep_resumes_without_duplicate_or_lost_points(tmp_path):
 
 
 def test_two_sweeps_cannot_share_a_folder(tmp_path):
-    from harness.studies.sweep import _lock
+    from harness.studies.runner import _lock
 
     held = _lock(tmp_path)
     try:
@@ -302,7 +307,7 @@ def test_cli_sweep_errors_are_one_line_with_status_2(args, fragment, tmp_path):
 
 def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
     """FAULTS.md §7.1: a changed task (FMU, model, master) gets new point ids, so a resumed sweep reruns it."""
-    from harness.studies.sweep import Task, code_version, point_id
+    from harness.studies.task import Task, code_version, point_id
 
     mod = tmp_path / "mytask_v.py"
     mod.write_text("def f(point):\n    return {'y': 1.0}\n")
@@ -315,14 +320,14 @@ def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
     code_version.cache_clear()
     assert point_id(task, point) != before
     # the built-in tasks depend on the models (reference) and on the FMUs' sources and the harness (cosim)
-    assert len(code_version("harness.studies.sweep:reference_task")) == len(code_version("harness.studies.sweep:cosim_task")) == 16
-    assert code_version("harness.studies.sweep:reference_task") != code_version("harness.studies.sweep:cosim_task")
+    assert len(code_version("harness.paper.tasks:reference_task")) == len(code_version("harness.paper.tasks:cosim_task")) == 16
+    assert code_version("harness.paper.tasks:reference_task") != code_version("harness.paper.tasks:cosim_task")
 
 
 def test_cosim_sweep_into_a_relative_folder(tmp_path, monkeypatch):
     """`eecosim reproduce` sweeps into results/_sweeps/ (relative): the FMUs' extraction folders must still be
     absolute (fmpy makes a file URI of them; every co-simulation point had failed)."""
-    from harness.studies.sweep import run_sweep
+    from harness.studies.runner import run_sweep
 
     monkeypatch.chdir(tmp_path)
     recs = run_sweep([{"V_c": 0.05}], "cosim", "rel/sweep", workers=1, progress=False,

@@ -9,10 +9,11 @@ import functools
 import pandas as pd
 import pytest
 
-from harness.engine.run import apply_overrides, run_system
+from harness.engine.run import apply_overrides
+from harness.paper.collision import run_system
 from harness.paper.scenarios import find_system, scenario_system
-from harness.engine.ssp import load_ssp, save_ssp
-from harness.engine.system import load_toml
+from harness.engine.formats.ssp import load_ssp, save_ssp
+from harness.engine.formats.toml import load_toml
 
 
 @functools.lru_cache(maxsize=None)

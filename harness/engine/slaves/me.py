@@ -28,7 +28,10 @@ from pathlib import Path
 import numpy as np
 
 from harness.engine.errors import FmuStepError, UnsupportedFmu
-from harness.engine.slave import Accessor, FmuSlave
+from fmpy.fmi2 import FMU2Model
+
+from harness.engine.slaves.base import Accessor
+from harness.engine.slaves.fmu import FmuSlave
 
 _EVENT_ITERATIONS = 100
 _T_EPS = 1e-13      # [s] time events closer than this to a segment end are taken there
@@ -51,7 +54,7 @@ class MeSlave(FmuSlave):
         self.events = {"time": 0, "state": 0, "input": 0, "step": 0}
 
     def _interface(self, md, path):
-        if self.fmi3:
+        if self.api.major != 2:
             raise UnsupportedFmu(f"{path}: FMI 3.0 Model Exchange is not supported (FMI 2.0 Model Exchange and "
                                  f"FMI 2.0/3.0 co-simulation are)")
         if md.modelExchange is None:
@@ -59,8 +62,6 @@ class MeSlave(FmuSlave):
         return md.modelExchange
 
     def _open(self, md, me, name):
-        from fmpy.fmi2 import FMU2Model
-
         self.nx = int(md.numberOfContinuousStates or 0)
         self.nz = int(md.numberOfEventIndicators or 0)
         self.fmu = FMU2Model(guid=md.guid, unzipDirectory=self.unzipdir, modelIdentifier=me.modelIdentifier,

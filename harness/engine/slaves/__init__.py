@@ -1,0 +1,24 @@
+"""Slaves: what the master steps. The protocol and a mock (:mod:`.base`), co-simulation FMUs (:mod:`.fmu`, with
+the FMI version adapters :mod:`.fmi2` and :mod:`.fmi3`), Model Exchange FMUs integrated here (:mod:`.me`), and
+:func:`make_slave`, which picks the right one for an FMU file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from harness.engine.loader import read_description
+from harness.engine.slaves.base import Accessor, MockSlave, Slave, Variable
+from harness.engine.slaves.fmu import STATUS, FmuSlave, Status, file_sha256, fmus_loaded
+from harness.engine.slaves.me import MeSlave
+
+__all__ = ["Accessor", "FmuSlave", "MeSlave", "MockSlave", "STATUS", "Slave", "Status", "Variable", "file_sha256",
+           "fmus_loaded", "make_slave"]
+
+
+def make_slave(path: str | Path, name: str) -> Slave:
+    """The slave for the FMU at ``path``: :class:`FmuSlave` for co-simulation FMUs (FMI 2.0/3.0), else
+    :class:`MeSlave` for FMI 2.0 Model Exchange FMUs (the harness integrates them)."""
+    md = read_description(path)
+    if md.coSimulation is None and md.modelExchange is not None:
+        return MeSlave(path, name, model_description=md)
+    return FmuSlave(path, name, model_description=md)

@@ -1,0 +1,95 @@
+"""The FMI 2.0 co-simulation adapter of :class:`harness.engine.slaves.fmu.FmuSlave`: what differs from FMI 3.0.
+
+An adapter maps the slave's version-independent operations onto one FMI version's functions (through fmpy's
+wrappers and its ctypes function table): the type names, instantiation with its callback struct, entering
+initialisation, the array get/set signatures, doStep and its Discard status inquiries, the FMU state functions.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
+
+from harness.engine.errors import FmuLoadError
+
+# fmi2StatusKind (FMI 2.0.2 §4.2.3)
+FMI2_LAST_SUCCESSFUL_TIME = 2
+FMI2_TERMINATED = 3
+
+
+class Fmi2Adapter:
+    major = 2
+    #: modelDescription type -> the slave's value kind
+    kinds = {"Real": "real", "Integer": "int", "Enumeration": "int", "Boolean": "bool", "String": "string"}
+    ctypes = {"real": ctypes.c_double, "int": ctypes.c_int32, "bool": ctypes.c_int}
+    type_names = {"real": "Real", "int": "Integer", "bool": "Boolean"}
+    #: all-Real accessors are read and written with one call on the whole ctypes array (the hot path)
+    batched_reals = True
+    state_functions = ("getFMUstate", "setFMUstate", "freeFMUstate")
+
+    def can_interpolate_inputs(self, cs) -> bool:
+        return bool(getattr(cs, "canInterpolateInputs", False))
+
+    def open(self, md, cs, unzipdir: str, name: str):
+        return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
+                         instanceName=name)
+
+    def function(self, op: str, kind: str) -> str:
+        """The FMI function that does ``op`` ("Get"/"Set") on values of ``kind``."""
+        return f"fmi2{op}{self.type_names[kind]}"
+
+    @staticmethod
+    def count_args(n: int) -> tuple:
+        """Arguments after the value array of the array get/set functions (FMI 2.0: none)."""
+        return ()
+
+    @staticmethod
+    def boolean(v: float) -> int:
+        return int(v > 0.5)
+
+    def instantiate(self, slave) -> None:
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(slave._logger2)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # pragma: no cover - the proxy only formats printf arguments
+            pass
+        slave._callbacks = cb   # kept alive as long as the instance
+        try:
+            slave.fmu.instantiate(callbacks=cb, loggingOn=True)
+        except Exception as exc:
+            raise FmuLoadError(f"fmi2Instantiate of {slave.source} (instance {slave.name!r}) failed: {exc}; "
+                               f"FMU log: {' | '.join(slave.log_tail(3))}") from None
+
+    def enter_initialization(self, slave, start_time: float, stop_time: float | None) -> None:
+        f = slave.fmu
+        slave._call("fmi2SetupExperiment", f.setupExperiment, None, start_time, stop_time, time=start_time)
+        slave._call("fmi2EnterInitializationMode", f.enterInitializationMode, time=start_time)
+
+    def do_step(self, slave, t: float, h: float) -> tuple[bool, bool, float | None]:
+        """(complete, terminated, last successful time) of fmi2DoStep(t, h)."""
+        if slave._raw("fmi2DoStep", slave.fmu.component, t, h, 1, time=t, step=h, discard_ok=True):
+            return True, False, t + h
+        terminated, last = self.discard_status(slave)
+        return False, terminated, last
+
+    def discard_status(self, slave) -> tuple[bool, float | None]:
+        """(fmi2Terminated, fmi2LastSuccessfulTime) after a Discard; (False, None) where the FMU cannot tell."""
+        c, fns = slave.fmu.component, slave._fns
+        b, r = ctypes.c_int(0), ctypes.c_double(float("nan"))
+        terminated = last = None
+        try:
+            if fns["fmi2GetBooleanStatus"](c, FMI2_TERMINATED, ctypes.byref(b)) == 0:
+                terminated = bool(b.value)
+            if fns["fmi2GetRealStatus"](c, FMI2_LAST_SUCCESSFUL_TIME, ctypes.byref(r)) == 0:
+                last = r.value if math.isfinite(r.value) else None
+        except (KeyError, OSError, ctypes.ArgumentError):
+            pass
+        return bool(terminated), last

@@ -1,0 +1,158 @@
+"""The folder tree is the architecture: no import cycles, and the engine knows nothing of the paper.
+
+Every project module's imports are read with :mod:`ast` (module level and inside functions alike), resolved to
+project modules, and checked:
+
+* no cycle anywhere in the project's import graph;
+* ``harness.engine`` imports nothing from ``harness.studies``, ``harness.paper``, ``harness.cli``, ``models``,
+  ``fmus`` or matplotlib;
+* ``harness.studies`` imports nothing from ``harness.paper``, ``harness.cli``, ``models``, ``fmus`` or matplotlib;
+* ``harness.paper`` does not import the command line.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("harness", "models", "fmus")
+
+FORBIDDEN = {
+    "harness.engine": ("harness.studies", "harness.paper", "harness.cli", "models", "fmus", "matplotlib"),
+    "harness.studies": ("harness.paper", "harness.cli", "models", "fmus", "matplotlib"),
+    "harness.paper": ("harness.cli",),
+}
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def project_modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            out[module_name(f)] = f
+    return out
+
+
+def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
+    """Every module ``name`` imports (absolute names; a ``from pkg import mod`` of a submodule names it)."""
+    tree = ast.parse(path.read_text(), str(path))
+    is_pkg = path.name == "__init__.py"
+    here = name if is_pkg else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here.split(".")
+                base = base[:len(base) - (node.level - 1)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            out.add(mod)
+            for a in node.names:
+                if f"{mod}.{a.name}" in known:
+                    out.add(f"{mod}.{a.name}")
+    return out
+
+
+def graph() -> dict[str, set[str]]:
+    mods = project_modules()
+    known = set(mods)
+    g = {}
+    for name, path in mods.items():
+        deps = set()
+        for imp in imports_of(name, path, known):
+            # an import of a.b.c depends on a.b.c (or the nearest project module above it)
+            while imp and imp not in known and "." in imp:
+                imp = imp.rpartition(".")[0]
+            if imp in known and imp != name:
+                deps.add(imp)
+        g[name] = deps
+    return g
+
+
+def cycles(g: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+    counter = [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in g.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(g):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def _within(name: str, prefix: str) -> bool:
+    return name == prefix or name.startswith(prefix + ".")
+
+
+def test_no_import_cycles():
+    g = graph()
+    # a package's __init__ re-exporting its submodules is not a cycle of the code: drop package -> own child
+    g = {m: {d for d in deps if not _within(d, m)} for m, deps in g.items()}
+    assert cycles(g) == []
+
+
+def layer_violations() -> list[str]:
+    mods = project_modules()
+    known = set(mods)
+    bad = []
+    for name, path in mods.items():
+        for layer, banned in FORBIDDEN.items():
+            if not _within(name, layer):
+                continue
+            for imp in sorted(imports_of(name, path, known)):
+                hit = next((b for b in banned if _within(imp, b)), None)
+                if hit:
+                    bad.append(f"{name} imports {imp}")
+    return bad
+
+
+def test_layers():
+    assert layer_violations() == []
+
+
+def test_the_checker_sees_a_cycle_and_a_layer_breach(tmp_path):
+    """The checks above can fail: a made-up graph with a cycle is found, and the real tree is walked."""
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    mods = project_modules()
+    assert "harness.engine.algorithm" in mods and "harness.paper.metrics" in mods
+    # the paper's reproduce really is seen importing the engine (so the walk resolves imports)
+    assert any(_within(d, "harness.engine") for d in graph()["harness.paper.reproduce"])
+
+
+@pytest.mark.parametrize("layer", sorted(FORBIDDEN))
+def test_every_layer_has_modules(layer):
+    assert any(_within(m, layer) for m in project_modules())
