@@ -1,0 +1,218 @@
+/* eecosim_stepping.h -- C99 port of fmus/stepping.py (BistableStepper, RigidStepper, RobotStepper and their
+ * helpers) and of the per-step logic of the FMU classes fmus/bistable_end_effector.py, rigid_end_effector.py and
+ * robot.py (_initialize, _step, _write): bit-identical to the Python.
+ *
+ * Two levels:
+ *
+ * 1. Steppers (BistableStepper, RigidStepper, RobotStepper): the Python classes of fmus/stepping.py.
+ * 2. FMU cores (BistableFmu, RigidFmu, RobotFmu): a stepper plus the FMU output variables, with
+ *    *_initialize (the FMU's _initialize: parameter checks with the FMU's messages, build, start, _write) and
+ *    *_do_step (the FMU's _step: advance, then _write(t + h)). The FMI glue only copies inputs in and the
+ *    output fields (named exactly as the FMU variables) out.
+ *
+ * State: every struct here is plain data (no pointers, the parameters are held by value), so the complete FMU
+ * state (hidden state included) is saved and restored exactly with memcpy of the *Fmu struct.
+ *
+ * Checked arguments: functions returning int give EECOSIM_OK or EECOSIM_ERROR with a message in
+ * msg[0..msg_size) (msg may be NULL); on error the struct is left unchanged except where noted.
+ */
+#ifndef EECOSIM_STEPPING_H
+#define EECOSIM_STEPPING_H
+
+#include "eecosim_physics.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* constants of fmus/stepping.py */
+#define BISTABLE_H_MAX 1e-3
+#define RIGID_H_MAX 1e-5
+#define ROBOT_H_MAX 1e-4
+#define H_FREE_MAX 1e-4
+#define RIGID_H_REST 1e-3
+#define H_MIN 1e-7
+#define K_STOP 0.3
+#define H_CONTACT 1e-4
+#define W_REST 0.2
+#define H_NEAR 1e-4
+#define T_TOL 1e-12
+
+/* ------------------------------------------------------------------ helpers of fmus/stepping.py */
+int check_h_max(double h_max, char *msg, size_t msg_size);                            /* _check_h_max */
+double hertz_bound(double delta, double k, double chi, double m, double h_cap, double delta_dot,
+                   double h_rest, double rel);                                        /* _hertz_bound */
+double arrival(double d, double w, double a);                                          /* _arrival */
+
+/* bistable_rhs(p) -> bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs(t, x_t, v_t) */
+typedef struct BistableRhs {
+    /* constants from p (bistable_rhs_init) */
+    double C1, H, L0, m_t, HH, NKb, mC2, x_o, k_c, k_be, k_fe, c_fe, mu, v0;
+    /* binding (bistable_rhs_bind) */
+    double t0, xr0, vr, ar, half_ar, chi_c, chi_be;
+} BistableRhs;
+void bistable_rhs_init(BistableRhs *r, const Params *p);
+void bistable_rhs_bind(BistableRhs *r, double t0, double xr0, double vr, double ar, double chi_c, double chi_be);
+void bistable_rhs(const BistableRhs *r, double t, double X, double V, double *a_t, double *F_robot,
+                  double *F_contact);
+
+/* ------------------------------------------------------------------ BistableStepper */
+#define BISTABLE_CONTACT 0       /* switch g = x_t - x_o */
+#define BISTABLE_FORWARD_STOP 1  /* g = x - C1 */
+#define BISTABLE_BACK_STOP 2     /* g = -C2 - x */
+#define BISTABLE_SENSOR 3        /* g = (C1 - s_sensor) - x, latched */
+
+typedef struct BistableStepper {
+    Params p;
+    double h_max;
+    double xr0, vr, ar, t0;       /* flange motion of the current step (Python _xr0, _vr, _ar, _t0) */
+    double x_t, v_t;              /* continuous state */
+    double chi_c, chi_be;         /* captured hysteresis coefficients (eq 4) */
+    int sensor;                   /* latched inductive sensor (0/1) */
+    double t_sensor;
+    double F_robot_avg;           /* impulse / step of the last advance */
+    double ext[6];                /* F_contact_max, F_robot_max, F_robot_min, v_t_min, a_t_min, a_t_max */
+    int n_onsets;
+    int pushing;                  /* Python _pushing */
+    double t_contact, t_backstop;
+    int sides[4];
+    int active[4];
+    long long n_substeps, n_rhs, n_events;
+    double h_stop, h_cap, h_rest, h_near, h_spring, h_friction;
+    BistableRhs rhs;              /* constants of bistable_rhs(p); the binding fields are scratch */
+} BistableStepper;
+
+int BistableStepper_init(BistableStepper *s, const Params *p, double h_max, char *msg, size_t msg_size);
+void BistableStepper_start(BistableStepper *s, double t0, double x_r, double v_r, double a_r);
+/* EECOSIM_ERROR (state unchanged) if h is not a finite number > 0 or an argument is not finite */
+int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                            char *msg, size_t msg_size);
+BistableForces BistableStepper_outputs(const BistableStepper *s, double t);
+double BistableStepper_flange(const BistableStepper *s, double t);     /* _flange */
+double BistableStepper_flange_v(const BistableStepper *s, double t);   /* _flange_v */
+void BistableStepper_g(const BistableStepper *s, double t, double X, double g[4]);  /* _g */
+double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t); /* _bound */
+
+/* ------------------------------------------------------------------ RigidStepper */
+typedef struct RigidStepper {
+    Params p;
+    double h_max;
+    double xr0, vr, ar, t0;
+    double chi_c;
+    int sensor;
+    double t_sensor;
+    double F_robot_avg;
+    double F_contact_max;
+    int n_onsets;
+    int pushing;
+    double t_contact;
+    int sides[2];                 /* contact: g = x_r - x_o; sensor: g = F_contact - F_threshold */
+    int active[2];
+    long long n_substeps, n_rhs, n_events;
+} RigidStepper;
+
+int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg, size_t msg_size);
+void RigidStepper_start(RigidStepper *s, double t0, double x_r, double v_r, double a_r);
+int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                         char *msg, size_t msg_size);
+double RigidStepper_force(const RigidStepper *s, double t);
+double RigidStepper_flange(const RigidStepper *s, double t);
+
+/* ------------------------------------------------------------------ RobotStepper */
+#define ROBOT_PHI_CACHE 4
+#define EECOSIM_NOTE_SIZE 320
+
+typedef struct RobotStepper {
+    double m, k_r, c_r;
+    MotionLaw law;
+    double DT;
+    int reading;                  /* READING_WORST_CASE / READING_SAMPLED */
+    double T_scan, phase, h_max;
+    double x_r, v_r;              /* state */
+    double F;                     /* force of the last step */
+    double t_detect, t_react;     /* -1 before */
+    long long n_substeps, n_rhs, n_events;
+    double alpha, w2;
+    /* transition-matrix cache (values do not depend on it) */
+    double phi_h[ROBOT_PHI_CACHE];
+    double phi[ROBOT_PHI_CACHE][4];
+    int phi_n, phi_next;
+    /* the Python self.notes: set by an advance whose reaction instant had passed (empty otherwise);
+       RobotStepper_advance clears it first */
+    char note[EECOSIM_NOTE_SIZE];
+} RobotStepper;
+
+int RobotStepper_init(RobotStepper *s, double m, double k_r, double c_r, const MotionLaw *law, double DT,
+                      int reading, double T_scan, double phase, double h_max, char *msg, size_t msg_size);
+int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
+                         char *msg, size_t msg_size);
+/* acceleration(t, c): c may be NULL (then law.command(t)) */
+double RobotStepper_acceleration(const RobotStepper *s, double t, const Command *c);
+void RobotStepper_phi(RobotStepper *s, double h, double phi[4]);   /* _phi */
+
+/* ------------------------------------------------------------------ FMU cores */
+/* BistableEndEffector. Inputs x_r, v_r, a_r; parameters: the 17 of PARAMETERS (N .. s_sensor) over the fig5
+ * scenario's Params, and h_max (default BISTABLE_H_MAX). */
+typedef struct BistableFmu {
+    BistableStepper model;        /* hidden state */
+    /* outputs, named as the FMU variables */
+    double F_robot, F_robot_avg, F_contact, x_t, v_t, a_t, x, delta;
+    int sensor;                   /* Boolean */
+    double t_sensor;
+    double F_contact_max, F_robot_max, F_robot_min, v_t_min, a_t_min, a_t_max;
+    int n_onsets;                 /* Integer */
+    double t_contact, t_backstop;
+} BistableFmu;
+
+/* _initialize(start_time) (also what the constructor does with the default params at t = 0): p validated
+ * (ParameterError message), h_max > 0 ("Variable h_max: ..."), stepper built and started, outputs written,
+ * F_robot_avg = F_robot. */
+int BistableFmu_initialize(BistableFmu *f, const Params *p, double h_max, double start_time, double x_r,
+                           double v_r, double a_r, char *msg, size_t msg_size);
+int BistableFmu_do_step(BistableFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                        char *msg, size_t msg_size);
+void BistableFmu_write(BistableFmu *f, double t);    /* _write(t) (F_robot_avg not touched) */
+
+/* RigidEndEffector. Parameters k_c, e_c, x_o, F_threshold over the fig4 scenario's Params, h_max
+ * (default RIGID_H_MAX). */
+typedef struct RigidFmu {
+    RigidStepper model;
+    double F_robot, F_robot_avg, F_contact, delta;
+    int sensor;
+    double t_sensor;
+    double F_contact_max, F_robot_max;
+    int n_onsets;
+    double t_contact;
+} RigidFmu;
+
+int RigidFmu_initialize(RigidFmu *f, const Params *p, double h_max, double start_time, double x_r, double v_r,
+                        double a_r, char *msg, size_t msg_size);
+int RigidFmu_do_step(RigidFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                     char *msg, size_t msg_size);
+void RigidFmu_write(RigidFmu *f, double t);
+
+/* Robot. Parameters m_r, k_r, c_r, a_c, d_c, V_c, DT over the fig5 scenario's Params; m_t (default 0),
+ * reading (0 worst case, 1 sampled), T_scan (default DT of fig5 = 0.016), scan_phase (0), h_max
+ * (ROBOT_H_MAX). Inputs F_robot, sensor, t_sensor. */
+typedef struct RobotFmu {
+    RobotStepper model;
+    double x_r, v_r, x_c, v_c;
+    int braking;                  /* Boolean */
+    double t_detect, t_react, t_standstill, a_r;
+    /* a warning the FMU logs after do_step (the Python logs each note with Fmi2Status.warning); empty if none */
+    char warning[EECOSIM_NOTE_SIZE];
+} RobotFmu;
+
+int RobotFmu_initialize(RobotFmu *f, const Params *p, double m_t, int reading, double T_scan, double scan_phase,
+                        double h_max, double start_time, char *msg, size_t msg_size);
+int RobotFmu_do_step(RobotFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
+                     char *msg, size_t msg_size);
+void RobotFmu_write(RobotFmu *f, double t);
+
+/* sizeof of the structs, for bindings (ctypes) to check their layout */
+size_t eecosim_sizeof(const char *type_name);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
