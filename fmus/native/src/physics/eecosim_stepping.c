@@ -1,0 +1,976 @@
+/* eecosim_stepping.c -- see eecosim_stepping.h. Mirrors fmus/stepping.py and the FMU classes' per-step logic
+ * operation by operation (bit-identical results). */
+#include "eecosim_stepping.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Python's min(a, b) / max(a, b): the first argument unless the second is strictly smaller / larger */
+static double py_min(double a, double b) { return b < a ? b : a; }
+static double py_max(double a, double b) { return b > a ? b : a; }
+
+static void put_msg(char *msg, size_t size, const char *fmt, ...)
+{
+    va_list ap;
+    if (msg == NULL || size == 0) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, size, fmt, ap);
+    va_end(ap);
+}
+
+static void clear_msg(char *msg, size_t size)
+{
+    if (msg != NULL && size > 0) msg[0] = '\0';
+}
+
+/* ------------------------------------------------------------------ helpers */
+int check_h_max(double h_max, char *msg, size_t msg_size)
+{
+    char r[40];
+    if (!(h_max > 0 && isfinite(h_max))) {
+        put_msg(msg, msg_size, "h_max must be a finite time > 0 s, got %s", eecosim_repr(h_max, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    return EECOSIM_OK;
+}
+
+static int check_step(const char *who, double t, double h, const double *in, int n_in, char *msg, size_t msg_size)
+{
+    char r1[40], r2[40];
+    int i;
+    if (!(h > 0.0 && isfinite(h))) {
+        put_msg(msg, msg_size, "%s: expected a step size h > 0 s but was %s", who, eecosim_repr(h, r1, sizeof r1));
+        return EECOSIM_ERROR;
+    }
+    if (!isfinite(t) || !isfinite(t + h)) {
+        put_msg(msg, msg_size, "%s: expected a finite time t but was %s (h = %s)", who, eecosim_repr(t, r1, sizeof r1),
+                eecosim_repr(h, r2, sizeof r2));
+        return EECOSIM_ERROR;
+    }
+    for (i = 0; i < n_in; i++) {
+        if (!isfinite(in[i])) {
+            put_msg(msg, msg_size, "%s: expected finite inputs but input %d was %s", who, i,
+                    eecosim_repr(in[i], r1, sizeof r1));
+            return EECOSIM_ERROR;
+        }
+    }
+    return EECOSIM_OK;
+}
+
+/* Substep bound for a Hertz contact (eq 3): omega h <= 0.05 (W_REST resting), damping rate h <= 0.5 */
+double hertz_bound(double delta, double k, double chi, double m, double h_cap, double delta_dot,
+                   double h_rest, double rel)
+{
+    double sq, omega, rate, wh, h;
+    int resting;
+    if (delta <= 0.0) return 1e-5;
+    sq = sqrt(delta);
+    omega = sqrt(1.5 * k * sq / m);
+    rate = chi * delta * sq / m;
+    resting = delta > 1e-7 && fabs(delta_dot) * h_rest < rel * delta;
+    wh = resting ? W_REST : 0.05;
+    h = omega > 0.0 ? wh / omega : 1e-5;
+    if (rate * h > 0.5) h = 0.5 / rate;
+    if (delta <= 1e-7) return py_min(h, 1e-5);
+    return py_min(h, (resting && h_rest > h_cap) ? h_rest : h_cap);
+}
+
+double arrival(double d, double w, double a)
+{
+    if (d <= 0.0) return 0.0;
+    if (w < 0.0) w = 0.0;
+    if (a > 0.0) return 2.0 * d / (w + sqrt(w * w + 2.0 * a * d));
+    return w > 0.0 ? d / w : INFINITY;
+}
+
+/* ------------------------------------------------------------------ bistable_rhs */
+void bistable_rhs_init(BistableRhs *r, const Params *p)
+{
+    r->C1 = p->C1; r->H = p->H; r->L0 = p->L0; r->m_t = p->m_t;
+    r->HH = p->H * p->H;
+    r->NKb = p->N * p->k_b;
+    r->mC2 = -p->C2;
+    r->x_o = p->x_o; r->k_c = p->k_c; r->k_be = p->k_be; r->k_fe = p->k_fe; r->c_fe = p->c_fe;
+    r->mu = p->mu; r->v0 = p->v0;
+    r->t0 = r->xr0 = r->vr = r->ar = r->half_ar = r->chi_c = r->chi_be = 0.0;
+}
+
+void bistable_rhs_bind(BistableRhs *r, double t0, double xr0, double vr, double ar, double chi_c, double chi_be)
+{
+    r->t0 = t0; r->xr0 = xr0; r->vr = vr; r->ar = ar; r->chi_c = chi_c; r->chi_be = chi_be;
+    r->half_ar = 0.5 * ar;
+}
+
+/* models.end_effector.bistable_forces inlined (eqs 1-3, 9, 10, 12-14), flange at xr0 + vr tau + ar tau^2 / 2 */
+void bistable_rhs(const BistableRhs *r, double t, double X, double V, double *a_t, double *F_robot,
+                  double *F_contact)
+{
+    double tau = t - r->t0;
+    double vf = r->vr + r->ar * tau;
+    double x = X - (r->xr0 + tau * (r->vr + r->half_ar * tau)) + r->C1;
+    double L = sqrt(r->HH + x * x);                       /* eq 2 */
+    double spring = r->NKb * (r->L0 - L) / L;
+    double F_b = spring * x;                              /* eq 1 */
+    double d = X - r->x_o;
+    double F_c, F_e;
+    if (d > 0.0) {                                        /* eq 3 */
+        F_c = d * sqrt(d) * (r->k_c + r->chi_c * V);
+        if (F_c <= 0.0) F_c = 0.0;
+    } else {
+        F_c = 0.0;
+    }
+    if (x > r->C1) {                                      /* eq 10 */
+        F_e = -r->k_fe * (x - r->C1) - r->c_fe * (V - vf);
+        if (F_e >= 0.0) F_e = 0.0;
+    } else if (x < r->mC2) {                              /* eq 9 */
+        d = r->mC2 - x;
+        F_e = d * sqrt(d) * (r->k_be + r->chi_be * -(V - vf));
+        if (F_e <= 0.0) F_e = 0.0;
+    } else {
+        F_e = 0.0;
+    }
+    if (r->mu != 0.0) {                                   /* eq 13, 14 */
+        double F_f = r->mu * fabs(spring * r->H) * tanh((vf - V) / r->v0);
+        *a_t = (F_b - F_c + F_e + F_f) / r->m_t;          /* eq 12 */
+        *F_robot = F_b + F_e + F_f;
+    } else {
+        *a_t = (F_b - F_c + F_e + 0.0) / r->m_t;
+        *F_robot = F_b + F_e + 0.0;
+    }
+    *F_contact = F_c;
+}
+
+/* ------------------------------------------------------------------ BistableStepper */
+int BistableStepper_init(BistableStepper *s, const Params *p, double h_max, char *msg, size_t msg_size)
+{
+    int j;
+    if (s == NULL || p == NULL) { put_msg(msg, msg_size, "BistableStepper_init: NULL pointer"); return EECOSIM_ERROR; }
+    if (check_h_max(h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    memset(s, 0, sizeof *s);
+    s->p = *p;
+    s->h_max = h_max;
+    s->xr0 = s->vr = s->ar = s->t0 = 0.0;
+    s->x_t = s->v_t = 0.0;
+    s->chi_c = s->chi_be = 0.0;
+    s->sensor = 0;
+    s->t_sensor = -1.0;
+    s->F_robot_avg = 0.0;
+    for (j = 0; j < 6; j++) s->ext[j] = 0.0;
+    s->n_onsets = 0;
+    s->pushing = 0;
+    s->t_contact = s->t_backstop = -1.0;
+    for (j = 0; j < 4; j++) { s->sides[j] = -1; s->active[j] = 1; }
+    s->n_substeps = s->n_rhs = s->n_events = 0;
+    s->h_stop = py_max(H_MIN, py_min(h_max, K_STOP / sqrt(p->k_fe / p->m_t)));   /* on the forward end-stop */
+    s->h_cap = py_min(h_max, H_CONTACT);
+    s->h_rest = h_max;
+    s->h_near = py_min(h_max, H_NEAR);
+    s->h_spring = 0.05 / sqrt(p->N * p->k_b * (p->L0 - p->H) / p->H / p->m_t);
+    s->h_friction = (p->mu != 0.0) ? s->h_stop : INFINITY;
+    bistable_rhs_init(&s->rhs, p);
+    clear_msg(msg, msg_size);
+    return EECOSIM_OK;
+}
+
+double BistableStepper_flange(const BistableStepper *s, double t)
+{
+    double tau = t - s->t0;
+    return s->xr0 + tau * (s->vr + 0.5 * s->ar * tau);
+}
+
+double BistableStepper_flange_v(const BistableStepper *s, double t) { return s->vr + s->ar * (t - s->t0); }
+
+void BistableStepper_g(const BistableStepper *s, double t, double X, double g[4])
+{
+    const Params *p = &s->p;
+    double tau = t - s->t0;
+    double d = X - (s->xr0 + tau * (s->vr + 0.5 * s->ar * tau));
+    g[0] = X - p->x_o;
+    g[1] = d;
+    g[2] = -p->C2 - (d + p->C1);
+    g[3] = (p->C1 - p->s_sensor) - (d + p->C1);
+}
+
+static int bistable_crossed(const BistableStepper *s, const double g[4])
+{
+    int j;
+    for (j = 0; j < 4; j++)
+        if (s->active[j] && ((g[j] > 0.0) != (s->sides[j] > 0))) return 1;
+    return 0;
+}
+
+/* _fire: flip the crossed switches, capture chi at an onset (eq 4), latch the sensor, note first onsets */
+static void bistable_fire(BistableStepper *s, double t, double X, double V, const double g[4])
+{
+    const Params *p = &s->p;
+    int j;
+    (void)X;
+    for (j = 0; j < 4; j++) {
+        int rising;
+        if (!(s->active[j] && ((g[j] > 0.0) != (s->sides[j] > 0)))) continue;
+        rising = s->sides[j] < 0;
+        s->sides[j] = -s->sides[j];
+        s->n_events += 1;
+        if (j == 3) s->active[3] = 0;
+        if (!rising) continue;
+        if (j == 0) {
+            s->chi_c = hysteresis_coefficient(p->k_c, p->e_c, V);
+            if (s->t_contact < 0.0) s->t_contact = t;
+        } else if (j == 2) {
+            s->chi_be = hysteresis_coefficient(p->k_be, p->e_be, -(V - BistableStepper_flange_v(s, t)));
+            if (s->t_backstop < 0.0) s->t_backstop = t;
+        } else if (j == 3) {
+            s->sensor = 1;
+            s->t_sensor = t;
+        }
+    }
+    for (j = 0; j < 4; j++)   /* a discrete update may move a switching surface: re-read the sides */
+        if (s->active[j]) s->sides[j] = g[j] > 0.0 ? 1 : -1;
+}
+
+double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t)
+{
+    const Params *p = &s->p;
+    const int *sides = s->sides;
+    double h = s->h_max, b;
+    int is_free = 1;
+    if (sides[1] > 0) {
+        h = s->h_stop;
+        is_free = 0;
+    }
+    if (sides[0] > 0) {
+        b = hertz_bound(X - p->x_o, p->k_c, s->chi_c, p->m_t, s->h_cap, V, s->h_rest, 0.02);
+        if (b < h) h = b;
+        is_free = 0;
+    }
+    if (sides[2] > 0 || is_free) {
+        double tau = t - s->t0;
+        double x = X - (s->xr0 + tau * (s->vr + 0.5 * s->ar * tau)) + p->C1;
+        if (sides[2] > 0) {
+            b = hertz_bound(-p->C2 - x, p->k_be, s->chi_be, p->m_t, s->h_cap, -(V - (s->vr + s->ar * tau)),
+                            s->h_rest, 0.02);
+            if (b < h) h = b;
+        } else {
+            /* free slider: the obstacle ahead of the tool, the end-stops and the sensor plane around x */
+            double xd = V - (s->vr + s->ar * tau);
+            double acc = fabs(a_t) + fabs(s->ar);
+            double T = arrival(p->x_o - X, V, fabs(a_t));
+            double T1 = arrival(p->C1 - x, xd, acc), T2 = arrival(x + p->C2, -xd, acc);
+            T = py_min(py_min(T, T1), T2);
+            if (s->active[3]) T = py_min(T, arrival(x - (p->C1 - p->s_sensor), -xd, acc));
+            b = 0.5 * T;
+            if (b < s->h_near) b = s->h_near;
+            if (s->h_spring < b) b = s->h_spring;
+            if (b < h) h = b;
+        }
+    }
+    if (s->h_friction < h) h = s->h_friction;
+    return h > H_MIN ? h : H_MIN;
+}
+
+BistableForces BistableStepper_outputs(const BistableStepper *s, double t)
+{
+    return bistable_forces(&s->p, BistableStepper_flange(s, t), BistableStepper_flange_v(s, t), s->x_t, s->v_t,
+                           s->chi_c, s->chi_be);
+}
+
+void BistableStepper_start(BistableStepper *s, double t0, double x_r, double v_r, double a_r)
+{
+    double g[4];
+    BistableForces f;
+    int j;
+    s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t0;
+    s->x_t = x_r + preload_slider_position(&s->p) - s->p.C1;
+    s->v_t = v_r;
+    BistableStepper_g(s, t0, s->x_t, g);
+    for (j = 0; j < 4; j++) s->sides[j] = g[j] > 0.0 ? 1 : -1;
+    f = BistableStepper_outputs(s, t0);
+    s->ext[0] = f.F_contact; s->ext[1] = f.F_robot; s->ext[2] = f.F_robot;
+    s->ext[3] = s->v_t; s->ext[4] = f.a_t; s->ext[5] = f.a_t;
+    s->pushing = f.F_contact > 0.0;
+}
+
+/* the trial of _locate: one RK4 step of length tau from the substep start (first stage a1, F1 kept) */
+typedef struct BistableTrial {
+    const BistableStepper *s;
+    const BistableRhs *rhs;
+    double t, X, V, J, a1, F1;
+    int trials;
+} BistableTrial;
+
+static void bistable_trial(void *ctx, double tau, double *y, double *g)
+{
+    BistableTrial *c = (BistableTrial *)ctx;
+    const BistableRhs *rhs = c->rhs;
+    double t = c->t, X = c->X, V = c->V, J = c->J, a1 = c->a1, F1 = c->F1;
+    double hh, tm, X2, V2, X3, V3, X4, V4, a2, a3, a4, F2, F3, F4, Fc, h6;
+    c->trials += 1;
+    hh = 0.5 * tau;
+    tm = t + hh;
+    X2 = X + hh * V; V2 = V + hh * a1;
+    bistable_rhs(rhs, tm, X2, V2, &a2, &F2, &Fc);
+    X3 = X + hh * V2; V3 = V + hh * a2;
+    bistable_rhs(rhs, tm, X3, V3, &a3, &F3, &Fc);
+    X4 = X + tau * V3; V4 = V + tau * a3;
+    bistable_rhs(rhs, t + tau, X4, V4, &a4, &F4, &Fc);
+    h6 = tau / 6.0;
+    y[0] = X + h6 * (V + 2.0 * (V2 + V3) + V4);
+    y[1] = V + h6 * (a1 + 2.0 * (a2 + a3) + a4);
+    y[2] = J + h6 * (F1 + 2.0 * (F2 + F3) + F4);
+    BistableStepper_g(c->s, t + tau, y[0], g);
+}
+
+int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                            char *msg, size_t msg_size)
+{
+    double in[3];
+    BistableRhs rhs;
+    double t0, X, V, J, a1, F1, Fc1, e0, e1, e2, e3, e4, e5, g[4];
+    double x_o, C1, mC2, cs, half_ar, b, h_stop;
+    int pushing, n_onsets;
+    long long n_sub = 0, n_rhs = 0;
+    int *sides, *active;
+    if (s == NULL) { put_msg(msg, msg_size, "BistableStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
+    in[0] = x_r; in[1] = v_r; in[2] = a_r;
+    if (check_step("BistableStepper_advance", t, h, in, 3, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t;
+    t0 = t;
+    rhs = s->rhs;
+    bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
+    X = s->x_t; V = s->v_t; J = 0.0;
+    bistable_rhs(&rhs, t, X, V, &a1, &F1, &Fc1);
+    e0 = Fc1; e1 = F1; e2 = F1; e3 = V; e4 = a1; e5 = a1;   /* extremes over the step, from its start */
+    pushing = Fc1 > 0.0;
+    n_onsets = s->n_onsets;
+    BistableStepper_g(s, t, X, g);
+    if (bistable_crossed(s, g)) {        /* an input jump between steps moved the state across a switch */
+        bistable_fire(s, t, X, V, g);
+        bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
+        bistable_rhs(&rhs, t, X, V, &a1, &F1, &Fc1);
+        n_rhs += 1;
+    }
+    x_o = s->p.x_o; C1 = s->p.C1;
+    mC2 = -s->p.C2;
+    cs = s->p.C1 - s->p.s_sensor;
+    half_ar = 0.5 * a_r;
+    sides = s->sides; active = s->active;
+    b = t + h;
+    h_stop = s->h_stop;
+    while (t < b) {
+        double hb, rest, n, t_end, hs, hh, tm, X2, V2, X3, V3, X4, V4, a2, a3, a4, F2, F3, F4, Fc, h6;
+        double Xn, Vn, Jn, tau, d;
+        if (sides[1] > 0 && sides[0] < 0 && sides[2] < 0)
+            hb = h_stop;     /* on the forward end-stop only: the common case, a constant bound */
+        else
+            hb = BistableStepper_bound(s, t, X, V, a1);
+        rest = b - t;
+        n = ceil(rest / hb - 1e-9);
+        t_end = n <= 1 ? b : t + rest / n;
+        hs = t_end - t;
+        if (hs <= 0.0) {
+            t = t_end;
+            continue;
+        }
+        /* one fused RK4 step (first stage = the right-hand side at the substep start, kept from the last one) */
+        hh = 0.5 * hs;
+        tm = t + hh;
+        X2 = X + hh * V; V2 = V + hh * a1;
+        bistable_rhs(&rhs, tm, X2, V2, &a2, &F2, &Fc);
+        X3 = X + hh * V2; V3 = V + hh * a2;
+        bistable_rhs(&rhs, tm, X3, V3, &a3, &F3, &Fc);
+        X4 = X + hs * V3; V4 = V + hs * a3;
+        bistable_rhs(&rhs, t_end, X4, V4, &a4, &F4, &Fc);
+        h6 = hs / 6.0;
+        Xn = X + h6 * (V + 2.0 * (V2 + V3) + V4);
+        Vn = V + h6 * (a1 + 2.0 * (a2 + a3) + a4);
+        Jn = J + h6 * (F1 + 2.0 * (F2 + F3) + F4);
+        n_sub += 1;
+        n_rhs += 4;
+        /* the switches at the substep end */
+        tau = t_end - t0;
+        d = Xn - (x_r + tau * (v_r + half_ar * tau));
+        if ((((Xn - x_o) > 0.0) != (sides[0] > 0)) ||
+            (active[1] && ((d > 0.0) != (sides[1] > 0))) ||
+            (active[2] && ((mC2 - (d + C1) > 0.0) != (sides[2] > 0))) ||
+            (active[3] && ((cs - (d + C1) > 0.0) != (sides[3] > 0)))) {
+            /* _locate: the earliest switch crossing in (t, t_end] */
+            BistableTrial tr;
+            int sd[4], j;
+            double g_lo[4], g_hi[4], y_hi[3], y[3], tau_ev, t_ev, gg[4];
+            tr.s = s; tr.rhs = &rhs; tr.t = t; tr.X = X; tr.V = V; tr.J = J; tr.a1 = a1; tr.F1 = F1; tr.trials = 0;
+            for (j = 0; j < 4; j++) sd[j] = active[j] ? sides[j] : 0;
+            BistableStepper_g(s, t, X, g_lo);
+            BistableStepper_g(s, t_end, Xn, g_hi);
+            y_hi[0] = Xn; y_hi[1] = Vn; y_hi[2] = Jn;
+            if (locate(bistable_trial, &tr, 4, sd, g_lo, g_hi, 3, y_hi, hs, T_TOL, &tau_ev, y) != EECOSIM_OK) {
+                /* cannot happen: a crossing was just seen at g_hi */
+                put_msg(msg, msg_size, "BistableStepper_advance: internal error in locate");
+                return EECOSIM_ERROR;
+            }
+            t_ev = tau_ev == hs ? t_end : t + tau_ev;
+            X = y[0]; V = y[1]; J = y[2];
+            n_rhs += (long long)tr.trials * 3;
+            BistableStepper_g(s, t_ev, X, gg);
+            bistable_fire(s, t_ev, X, V, gg);
+            bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
+            t = t_ev;
+        } else {
+            t = t_end; X = Xn; V = Vn; J = Jn;
+        }
+        bistable_rhs(&rhs, t, X, V, &a1, &F1, &Fc1);
+        n_rhs += 1;
+        /* step extremes and contact onsets at the substep end (or the event) */
+        if (Fc1 > e0) e0 = Fc1;
+        if (F1 > e1) e1 = F1;
+        else if (F1 < e2) e2 = F1;
+        if (V < e3) e3 = V;
+        if (a1 < e4) e4 = a1;
+        else if (a1 > e5) e5 = a1;
+        if (Fc1 > 0.0) {
+            if (!pushing) n_onsets += 1;
+            pushing = 1;
+        } else {
+            pushing = 0;
+        }
+    }
+    s->x_t = X; s->v_t = V;
+    s->F_robot_avg = J / h;
+    s->ext[0] = e0; s->ext[1] = e1; s->ext[2] = e2; s->ext[3] = e3; s->ext[4] = e4; s->ext[5] = e5;
+    s->n_onsets = n_onsets; s->pushing = pushing;
+    s->n_substeps += n_sub;
+    s->n_rhs += n_rhs;
+    clear_msg(msg, msg_size);
+    return EECOSIM_OK;
+}
+
+/* ------------------------------------------------------------------ RigidStepper */
+int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg, size_t msg_size)
+{
+    if (s == NULL || p == NULL) { put_msg(msg, msg_size, "RigidStepper_init: NULL pointer"); return EECOSIM_ERROR; }
+    if (check_h_max(h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    memset(s, 0, sizeof *s);
+    s->p = *p;
+    s->h_max = h_max;
+    s->xr0 = s->vr = s->ar = s->t0 = 0.0;
+    s->chi_c = 0.0;
+    s->sensor = 0;
+    s->t_sensor = -1.0;
+    s->F_robot_avg = 0.0;
+    s->F_contact_max = 0.0;
+    s->n_onsets = 0;
+    s->pushing = 0;
+    s->t_contact = -1.0;
+    s->sides[0] = s->sides[1] = -1;
+    s->active[0] = s->active[1] = 1;
+    s->n_substeps = s->n_rhs = s->n_events = 0;
+    clear_msg(msg, msg_size);
+    return EECOSIM_OK;
+}
+
+double RigidStepper_flange(const RigidStepper *s, double t)
+{
+    double tau = t - s->t0;
+    return s->xr0 + tau * (s->vr + 0.5 * s->ar * tau);
+}
+
+/* eq 3 on the prescribed flange motion */
+double RigidStepper_force(const RigidStepper *s, double t)
+{
+    double tau = t - s->t0;
+    return hertz_force(s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - s->p.x_o, s->vr + s->ar * tau, s->p.k_c,
+                       s->chi_c);
+}
+
+static void rigid_g(const RigidStepper *s, double t, double F, double g[2])
+{
+    g[0] = RigidStepper_flange(s, t) - s->p.x_o;
+    g[1] = F - s->p.F_threshold;
+}
+
+static int rigid_crossed(const RigidStepper *s, const double g[2])
+{
+    int j;
+    for (j = 0; j < 2; j++)
+        if (s->active[j] && ((g[j] > 0.0) != (s->sides[j] > 0))) return 1;
+    return 0;
+}
+
+static void rigid_fire(RigidStepper *s, double t, const double g_in[2])
+{
+    double g[2];
+    int j;
+    for (j = 0; j < 2; j++) {
+        int rising;
+        if (!(s->active[j] && ((g_in[j] > 0.0) != (s->sides[j] > 0)))) continue;
+        rising = s->sides[j] < 0;
+        s->sides[j] = -s->sides[j];
+        s->n_events += 1;
+        if (j == 1) s->active[1] = 0;
+        if (rising && j == 0) {
+            s->chi_c = hysteresis_coefficient(s->p.k_c, s->p.e_c, s->vr + s->ar * (t - s->t0));   /* eq 4 */
+            if (s->t_contact < 0.0) s->t_contact = t;
+        } else if (rising && j == 1) {
+            s->sensor = 1;
+            s->t_sensor = t;
+        }
+    }
+    rigid_g(s, t, RigidStepper_force(s, t), g);   /* the captured chi changes the force: re-read the sides */
+    for (j = 0; j < 2; j++)
+        if (s->active[j]) s->sides[j] = g[j] > 0.0 ? 1 : -1;
+}
+
+static int rigid_reachable(const RigidStepper *s, double t, double b)
+{
+    double t1 = t - s->t0, t2 = b - s->t0;
+    double top = py_max(RigidStepper_flange(s, t), RigidStepper_flange(s, b));
+    double ar = s->ar;
+    if (ar < 0.0) {
+        double tv = -s->vr / ar;
+        if (t1 < tv && tv < t2) top = py_max(top, RigidStepper_flange(s, s->t0 + tv));
+    }
+    return top > s->p.x_o - 1e-12;
+}
+
+void RigidStepper_start(RigidStepper *s, double t0, double x_r, double v_r, double a_r)
+{
+    double F, g[2];
+    int j;
+    s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t0;
+    F = RigidStepper_force(s, t0);
+    rigid_g(s, t0, F, g);
+    for (j = 0; j < 2; j++) s->sides[j] = g[j] > 0.0 ? 1 : -1;
+    s->F_contact_max = F;
+    s->pushing = F > 0.0;
+}
+
+typedef struct RigidTrial { const RigidStepper *s; double t0_, J0, Fa; } RigidTrial;
+
+static void rigid_trial(void *ctx, double tau, double *y, double *g)
+{
+    const RigidTrial *c = (const RigidTrial *)ctx;
+    double fm = RigidStepper_force(c->s, c->t0_ + 0.5 * tau);
+    double f1 = RigidStepper_force(c->s, c->t0_ + tau);
+    y[0] = c->J0 + tau / 6.0 * (c->Fa + 2.0 * (fm + fm) + f1);
+    y[1] = f1;
+    rigid_g(c->s, c->t0_ + tau, f1, g);
+}
+
+int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                         char *msg, size_t msg_size)
+{
+    double in[3], F0, Fmax, g[2], J, b, x_o, F_thr, h_in, h_out, h_rest;
+    int pushing, n_onsets;
+    long long n_sub = 0, n_rhs = 0;
+    int *sides, *active;
+    if (s == NULL) { put_msg(msg, msg_size, "RigidStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
+    in[0] = x_r; in[1] = v_r; in[2] = a_r;
+    if (check_step("RigidStepper_advance", t, h, in, 3, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t;
+    F0 = RigidStepper_force(s, t);
+    Fmax = F0; pushing = F0 > 0.0; n_onsets = s->n_onsets;
+    rigid_g(s, t, F0, g);
+    if (rigid_crossed(s, g)) {
+        rigid_fire(s, t, g);
+        F0 = RigidStepper_force(s, t);
+    }
+    J = 0.0;
+    b = t + h;
+    sides = s->sides; active = s->active;
+    x_o = s->p.x_o; F_thr = s->p.F_threshold;
+    h_in = s->h_max; h_out = py_max(s->h_max, H_FREE_MAX);
+    h_rest = py_max(s->h_max, RIGID_H_REST);
+    while (t < b) {
+        double hb, rest, n, t_end, hs, Fm, F1, Jn, gc;
+        if (sides[0] < 0 && !rigid_reachable(s, t, b)) {
+            /* the flange stays short of the obstacle: zero force to the end of the step */
+            t = b; F0 = 0.0;
+            n_sub += 1;
+            pushing = 0;
+            break;
+        }
+        if (sides[0] > 0) {
+            /* in contact: h_max; resting on it (penetration changes by < 2 % per RIGID_H_REST) up to that */
+            double tau = t - s->t0;
+            double d = s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - x_o;
+            hb = fabs(s->vr + s->ar * tau) * h_rest < 0.02 * d ? h_rest : h_in;
+        } else {
+            hb = h_out;
+        }
+        rest = b - t;
+        n = ceil(rest / hb - 1e-9);
+        t_end = n <= 1 ? b : t + rest / n;
+        hs = t_end - t;
+        if (hs <= 0.0) {
+            t = t_end;
+            continue;
+        }
+        Fm = RigidStepper_force(s, t + 0.5 * hs);
+        F1 = RigidStepper_force(s, t_end);
+        Jn = J + hs / 6.0 * (F0 + 2.0 * (Fm + Fm) + F1);   /* Simpson */
+        n_sub += 1;
+        n_rhs += 2;
+        gc = RigidStepper_flange(s, t_end) - x_o;
+        if (((gc > 0.0) != (sides[0] > 0)) || (active[1] && ((F1 - F_thr > 0.0) != (sides[1] > 0)))) {
+            RigidTrial tr;
+            int sd[2], j;
+            double g_lo[2], g_hi[2], y_hi[2], y[2], tau_ev, gg[2];
+            tr.s = s; tr.t0_ = t; tr.J0 = J; tr.Fa = F0;
+            for (j = 0; j < 2; j++) sd[j] = active[j] ? sides[j] : 0;
+            rigid_g(s, t, F0, g_lo);
+            g_hi[0] = gc; g_hi[1] = F1 - F_thr;
+            y_hi[0] = Jn; y_hi[1] = F1;
+            if (locate(rigid_trial, &tr, 2, sd, g_lo, g_hi, 2, y_hi, hs, T_TOL, &tau_ev, y) != EECOSIM_OK) {
+                put_msg(msg, msg_size, "RigidStepper_advance: internal error in locate");
+                return EECOSIM_ERROR;
+            }
+            t = tau_ev == hs ? t_end : t + tau_ev;
+            J = y[0];
+            rigid_g(s, t, y[1], gg);
+            rigid_fire(s, t, gg);
+            F0 = RigidStepper_force(s, t);
+        } else {
+            t = t_end; J = Jn; F0 = F1;
+        }
+        if (F0 > Fmax) Fmax = F0;
+        if (F0 > 0.0) {
+            if (!pushing) n_onsets += 1;
+            pushing = 1;
+        } else {
+            pushing = 0;
+        }
+    }
+    s->F_robot_avg = J / h;
+    s->F_contact_max = Fmax; s->pushing = pushing; s->n_onsets = n_onsets;
+    s->n_substeps += n_sub;
+    s->n_rhs += n_rhs;
+    clear_msg(msg, msg_size);
+    return EECOSIM_OK;
+}
+
+/* ------------------------------------------------------------------ RobotStepper */
+int RobotStepper_init(RobotStepper *s, double m, double k_r, double c_r, const MotionLaw *law, double DT,
+                      int reading, double T_scan, double phase, double h_max, char *msg, size_t msg_size)
+{
+    if (s == NULL || law == NULL) { put_msg(msg, msg_size, "RobotStepper_init: NULL pointer"); return EECOSIM_ERROR; }
+    if (reading != READING_WORST_CASE && reading != READING_SAMPLED) {
+        put_msg(msg, msg_size, "unknown controller reading %d; expected one of ('worst_case', 'sampled')", reading);
+        return EECOSIM_ERROR;
+    }
+    if (check_h_max(h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    memset(s, 0, sizeof *s);
+    s->m = m; s->k_r = k_r; s->c_r = c_r;
+    s->law = *law;
+    s->DT = DT; s->reading = reading; s->T_scan = T_scan; s->phase = phase;
+    s->h_max = h_max;
+    s->x_r = s->v_r = 0.0;
+    s->F = 0.0;
+    s->t_detect = s->t_react = -1.0;
+    s->n_substeps = s->n_rhs = s->n_events = 0;
+    s->alpha = c_r / (2.0 * m);
+    s->w2 = k_r / m;
+    s->phi_n = s->phi_next = 0;
+    s->note[0] = '\0';
+    clear_msg(msg, msg_size);
+    return EECOSIM_OK;
+}
+
+/* transition matrix of u'' + 2 alpha u' + w2 u = 0 over h */
+void RobotStepper_phi(RobotStepper *s, double h, double phi[4])
+{
+    double a, w2, disc, C, S, E, wd;
+    int i;
+    for (i = 0; i < s->phi_n; i++) {
+        if (s->phi_h[i] == h) {
+            phi[0] = s->phi[i][0]; phi[1] = s->phi[i][1]; phi[2] = s->phi[i][2]; phi[3] = s->phi[i][3];
+            return;
+        }
+    }
+    a = s->alpha; w2 = s->w2;
+    disc = a * a - w2;
+    if (disc < 0.0) {
+        /* two reads of a volatile: no sincos fusion (the Python calls cos and sin) */
+        volatile double arg;
+        wd = sqrt(-disc);
+        arg = wd * h;
+        C = cos(arg);
+        S = sin(arg) / wd;
+    } else if (disc > 0.0) {
+        volatile double arg;
+        wd = sqrt(disc);
+        arg = wd * h;
+        C = cosh(arg);
+        S = sinh(arg) / wd;
+    } else {
+        C = 1.0; S = h;
+    }
+    E = exp(-a * h);
+    phi[0] = E * (C + a * S);
+    phi[1] = E * S;
+    phi[2] = -w2 * E * S;
+    phi[3] = E * (C - a * S);
+    i = s->phi_n < ROBOT_PHI_CACHE ? s->phi_n++ : s->phi_next;
+    if (s->phi_n == ROBOT_PHI_CACHE) s->phi_next = (i + 1) % ROBOT_PHI_CACHE;
+    s->phi_h[i] = h;
+    s->phi[i][0] = phi[0]; s->phi[i][1] = phi[1]; s->phi[i][2] = phi[2]; s->phi[i][3] = phi[3];
+}
+
+int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
+                         char *msg, size_t msg_size)
+{
+    double in[2], t1, cuts[5], st[4], x, v, a;
+    Command c0;
+    int nc = 0, ns, i, k;
+    MotionLaw *law;
+    if (s == NULL) { put_msg(msg, msg_size, "RobotStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
+    in[0] = F_robot; in[1] = t_sensor;
+    if (check_step("RobotStepper_advance", t, h, in, 2, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    s->note[0] = '\0';
+    law = &s->law;
+    if (sensor && s->t_detect < 0.0) {
+        /* the trip time may lie inside this step (Gauss-Seidel with the end-effector first) or before it */
+        double t_trip = (0.0 <= t_sensor && t_sensor <= t + h) ? t_sensor : t;
+        double t_detect, t_react;
+        if (controller_times(t_trip, s->DT, s->reading, &s->T_scan, s->phase, &t_detect, &t_react, msg, msg_size)
+            != EECOSIM_OK)
+            return EECOSIM_ERROR;
+        if (t_react < t) {
+            char r1[40], r2[40];
+            eecosim_repr(t_react, r1, sizeof r1);
+            eecosim_repr(t, r2, sizeof r2);
+            snprintf(s->note, sizeof s->note, "the controller reaction instant %s s had passed when the sensor "
+                     "reached the robot at %s s; braking from %s s (shorten the step)", r1, r2, r2);
+            t_react = t;
+            t_detect = s->reading == READING_WORST_CASE ? py_min(t_detect, t) : t;
+        }
+        s->t_detect = t_detect;
+        s->t_react = t_react;
+        MotionLaw_brake(law, t_react);
+    }
+    s->F = F_robot;
+    t1 = t + h;
+    ns = MotionLaw_switch_times(law, st);
+    for (i = 0; i < ns; i++) {          /* sorted(b for b in switch_times if t < b < t1) */
+        double bb = st[i];
+        if (t < bb && bb < t1) {
+            k = nc++;
+            while (k > 0 && cuts[k - 1] > bb) { cuts[k] = cuts[k - 1]; k--; }
+            cuts[k] = bb;
+        }
+    }
+    cuts[nc++] = t1;
+    x = s->x_r; v = s->v_r;
+    a = t;
+    c0 = MotionLaw_command(law, a);
+    for (i = 0; i < nc; i++) {
+        double bb = cuts[i], span = bb - a, acc, e_star, u, ud, phi[4];
+        Command c1;
+        if (span <= 0.0) continue;
+        c1 = MotionLaw_command(law, bb);
+        acc = MotionLaw_command(law, a + 0.5 * span).acc;
+        e_star = -(F_robot + s->m * acc) / s->k_r;
+        u = x - c0.x_c - e_star;
+        ud = v - c0.v_c;
+        RobotStepper_phi(s, span, phi);
+        x = c1.x_c + e_star + (phi[0] * u + phi[1] * ud);
+        v = c1.v_c + (phi[2] * u + phi[3] * ud);
+        s->n_substeps += 1;
+        a = bb;
+        c0 = c1;
+    }
+    s->x_r = x; s->v_r = v;
+    clear_msg(msg, msg_size);
+    return EECOSIM_OK;
+}
+
+double RobotStepper_acceleration(const RobotStepper *s, double t, const Command *c)
+{
+    Command cc;
+    if (c == NULL) {
+        cc = MotionLaw_command(&s->law, t);
+        c = &cc;
+    }
+    return robot_acceleration(c->x_c, c->v_c, s->x_r, s->v_r, s->F, s->m, s->k_r, s->c_r);
+}
+
+/* ------------------------------------------------------------------ FMU cores */
+static int fmu_h_max_check(double h_max, char *msg, size_t msg_size)
+{
+    char r[40];
+    if (!(h_max > 0)) {
+        put_msg(msg, msg_size, "Variable h_max: expected a substep bound > 0 s but was %s",
+                eecosim_repr(h_max, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    return EECOSIM_OK;
+}
+
+void BistableFmu_write(BistableFmu *f, double t)
+{
+    const BistableStepper *m = &f->model;
+    BistableForces o = BistableStepper_outputs(m, t);
+    f->F_robot = o.F_robot; f->F_contact = o.F_contact; f->a_t = o.a_t; f->x = o.x;
+    f->x_t = m->x_t; f->v_t = m->v_t; f->delta = m->x_t - m->p.x_o;
+    f->sensor = m->sensor; f->t_sensor = m->t_sensor;
+    f->F_contact_max = m->ext[0]; f->F_robot_max = m->ext[1]; f->F_robot_min = m->ext[2];
+    f->v_t_min = m->ext[3]; f->a_t_min = m->ext[4]; f->a_t_max = m->ext[5];
+    f->n_onsets = m->n_onsets; f->t_contact = m->t_contact; f->t_backstop = m->t_backstop;
+}
+
+int BistableFmu_initialize(BistableFmu *f, const Params *p, double h_max, double start_time, double x_r,
+                           double v_r, double a_r, char *msg, size_t msg_size)
+{
+    BistableStepper m;
+    double in[4];
+    if (f == NULL || p == NULL) { put_msg(msg, msg_size, "BistableFmu_initialize: NULL pointer"); return EECOSIM_ERROR; }
+    if (params_validate(p, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (fmu_h_max_check(h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    in[0] = start_time; in[1] = x_r; in[2] = v_r; in[3] = a_r;
+    if (check_step("BistableFmu_initialize", start_time, 1.0, in, 4, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (BistableStepper_init(&m, p, h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    memset(f, 0, sizeof *f);
+    f->model = m;
+    BistableStepper_start(&f->model, start_time, x_r, v_r, a_r);
+    BistableFmu_write(f, start_time);
+    f->F_robot_avg = f->F_robot;
+    return EECOSIM_OK;
+}
+
+int BistableFmu_do_step(BistableFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                        char *msg, size_t msg_size)
+{
+    if (f == NULL) { put_msg(msg, msg_size, "BistableFmu_do_step: NULL pointer"); return EECOSIM_ERROR; }
+    if (BistableStepper_advance(&f->model, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    BistableFmu_write(f, t + h);
+    f->F_robot_avg = f->model.F_robot_avg;
+    return EECOSIM_OK;
+}
+
+void RigidFmu_write(RigidFmu *f, double t)
+{
+    const RigidStepper *m = &f->model;
+    double F = RigidStepper_force(m, t);
+    f->F_robot = f->F_contact = F;
+    f->delta = RigidStepper_flange(m, t) - m->p.x_o;
+    f->sensor = m->sensor; f->t_sensor = m->t_sensor;
+    f->F_contact_max = f->F_robot_max = m->F_contact_max;
+    f->n_onsets = m->n_onsets; f->t_contact = m->t_contact;
+}
+
+int RigidFmu_initialize(RigidFmu *f, const Params *p, double h_max, double start_time, double x_r, double v_r,
+                        double a_r, char *msg, size_t msg_size)
+{
+    RigidStepper m;
+    double in[4];
+    if (f == NULL || p == NULL) { put_msg(msg, msg_size, "RigidFmu_initialize: NULL pointer"); return EECOSIM_ERROR; }
+    if (params_validate(p, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (fmu_h_max_check(h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    in[0] = start_time; in[1] = x_r; in[2] = v_r; in[3] = a_r;
+    if (check_step("RigidFmu_initialize", start_time, 1.0, in, 4, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (RigidStepper_init(&m, p, h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    memset(f, 0, sizeof *f);
+    f->model = m;
+    RigidStepper_start(&f->model, start_time, x_r, v_r, a_r);
+    RigidFmu_write(f, start_time);
+    f->F_robot_avg = f->F_robot;
+    return EECOSIM_OK;
+}
+
+int RigidFmu_do_step(RigidFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                     char *msg, size_t msg_size)
+{
+    if (f == NULL) { put_msg(msg, msg_size, "RigidFmu_do_step: NULL pointer"); return EECOSIM_ERROR; }
+    if (RigidStepper_advance(&f->model, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    RigidFmu_write(f, t + h);
+    f->F_robot_avg = f->model.F_robot_avg;
+    return EECOSIM_OK;
+}
+
+void RobotFmu_write(RobotFmu *f, double t)
+{
+    const RobotStepper *m = &f->model;
+    Command c = MotionLaw_command(&m->law, t);
+    double t_stop;
+    f->x_r = m->x_r; f->v_r = m->v_r; f->x_c = c.x_c; f->v_c = c.v_c;
+    f->a_r = RobotStepper_acceleration(m, t, &c);
+    f->braking = 0.0 <= m->t_react && m->t_react <= t;
+    f->t_detect = (0.0 <= m->t_detect && m->t_detect <= t) ? m->t_detect : -1.0;
+    f->t_react = (0.0 <= m->t_react && m->t_react <= t) ? m->t_react : -1.0;
+    t_stop = m->law.t_stop;
+    f->t_standstill = t_stop <= t ? t_stop : -1.0;
+}
+
+int RobotFmu_initialize(RobotFmu *f, const Params *p, double m_t, int reading, double T_scan, double scan_phase,
+                        double h_max, double start_time, char *msg, size_t msg_size)
+{
+    RobotStepper m;
+    MotionLaw law;
+    char r[40];
+    if (f == NULL || p == NULL) { put_msg(msg, msg_size, "RobotFmu_initialize: NULL pointer"); return EECOSIM_ERROR; }
+    if (params_validate(p, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (!(m_t >= 0)) {
+        put_msg(msg, msg_size, "Variable m_t: expected a tool mass >= 0 kg but was %s", eecosim_repr(m_t, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    if (reading != 0 && reading != 1) {
+        put_msg(msg, msg_size, "Variable reading: expected 0 (worst case) or 1 (sampled) but was %d", reading);
+        return EECOSIM_ERROR;
+    }
+    if (!(T_scan > 0 && isfinite(T_scan))) {
+        put_msg(msg, msg_size, "Variable T_scan: expected a scan period > 0 s but was %s",
+                eecosim_repr(T_scan, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    if (fmu_h_max_check(h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (start_time != 0.0) {
+        put_msg(msg, msg_size, "startTime: expected 0 (the motion law starts at t = 0) but was %s",
+                eecosim_repr(start_time, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    if (!isfinite(scan_phase)) {
+        put_msg(msg, msg_size, "Variable scan_phase: expected a finite time but was %s",
+                eecosim_repr(scan_phase, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    MotionLaw_init(&law, p->a_c, p->V_c, p->d_c);
+    if (RobotStepper_init(&m, p->m_r + m_t, p->k_r, p->c_r, &law, p->DT, reading, T_scan, scan_phase, h_max,
+                          msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    memset(f, 0, sizeof *f);
+    f->model = m;
+    RobotFmu_write(f, start_time);
+    f->warning[0] = '\0';
+    return EECOSIM_OK;
+}
+
+int RobotFmu_do_step(RobotFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
+                     char *msg, size_t msg_size)
+{
+    if (f == NULL) { put_msg(msg, msg_size, "RobotFmu_do_step: NULL pointer"); return EECOSIM_ERROR; }
+    f->warning[0] = '\0';
+    if (RobotStepper_advance(&f->model, t, h, F_robot, sensor != 0, t_sensor, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    if (f->model.note[0] != '\0') {
+        memcpy(f->warning, f->model.note, sizeof f->warning);
+        f->model.note[0] = '\0';      /* m.notes.clear() */
+    }
+    RobotFmu_write(f, t + h);
+    return EECOSIM_OK;
+}
+
+size_t eecosim_sizeof(const char *type_name)
+{
+    static const struct { const char *name; size_t size; } T[] = {
+        {"Params", sizeof(Params)}, {"BistableForces", sizeof(BistableForces)}, {"Command", sizeof(Command)},
+        {"MotionLaw", sizeof(MotionLaw)}, {"BistableRhs", sizeof(BistableRhs)},
+        {"BistableStepper", sizeof(BistableStepper)}, {"RigidStepper", sizeof(RigidStepper)},
+        {"RobotStepper", sizeof(RobotStepper)}, {"BistableFmu", sizeof(BistableFmu)},
+        {"RigidFmu", sizeof(RigidFmu)}, {"RobotFmu", sizeof(RobotFmu)},
+    };
+    size_t i;
+    if (type_name == NULL) return 0;
+    for (i = 0; i < sizeof T / sizeof T[0]; i++)
+        if (strcmp(T[i].name, type_name) == 0) return T[i].size;
+    return 0;
+}
