@@ -1,0 +1,1 @@
+"""Native (C) FMUs of the three models: sources in src/, builder in build.py."""

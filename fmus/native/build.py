@@ -1,0 +1,501 @@
+"""Build the native FMUs: the three models as FMI 2.0 and FMI 3.0 co-simulation FMUs in C99 (libm only).
+
+Six FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
+RigidEndEffector, Robot; the model identifier (and the binary's name) is the file's stem.
+
+The variable contract is not written twice: :func:`describe` instantiates the pythonfmu class of the model
+(``fmus/<module>.py``) and walks its variables (name, value reference, type, causality, variability, initial,
+unit, description, start value) and its model attributes (description, author, DefaultExperiment). From that one
+description this module writes
+
+* ``variables.h``: the C struct of the variables and the variable table of the FMI layer (value reference,
+  type, causality, variability, offset, start), compiled into the binary;
+* ``modelDescription.xml`` for FMI 2.0 and for FMI 3.0 (units, log categories, DefaultExperiment, variables,
+  ModelStructure), with the FMI 2.0 ``<SourceFiles>`` and the FMI 3.0 ``sources/buildDescription.xml``.
+
+Each FMU carries its C sources under ``sources/`` (one flat folder, FMI headers included) and binaries for
+Linux x86-64 (``cc``/``$CC``) and, when ``x86_64-w64-mingw32-gcc`` is installed, Windows x86-64; a missing
+cross compiler is reported and skipped, a missing C compiler is a :class:`BuildError`.
+
+Output folder (default ``fmus/build/native/``, git-ignored) with ``manifest.json`` like fmus/build.py's: per FMU
+the file, its sha256, the source hash, the FMI version, the platforms and the variables. A build is skipped when
+the manifest's source hash (over the C sources, the Python files the description comes from, this script and
+the compilers' versions) matches and every file is present with its sha256; one builder at a time (file lock).
+
+API: :func:`build_native_fmus`, :func:`ensure_native_fmus`, :func:`describe`; CLI ``python -m fmus.native.build``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, tostring
+from xml.dom import minidom
+
+HERE = Path(__file__).resolve().parent
+SRC = HERE / "src"
+ROOT = HERE.parent.parent
+DEFAULT_OUT = HERE.parent / "build" / "native"
+MANIFEST = "manifest.json"
+
+# model -> (module of fmus/ with the pythonfmu class, class name, glue C file in src/models)
+MODELS = {
+    "BistableEndEffector": ("fmus.bistable_end_effector", "BistableEndEffector", "bistable_end_effector.c"),
+    "RigidEndEffector": ("fmus.rigid_end_effector", "RigidEndEffector", "rigid_end_effector.c"),
+    "Robot": ("fmus.robot", "Robot", "robot.c"),
+}
+# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip
+EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector"}
+FMI_VERSIONS = (2, 3)
+
+CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")
+API = {2: ("fmi/fmi2.c",), 3: ("fmi/fmi3.c", "fmi/fmi3_unsupported.h")}
+PHYSICS = ("physics/eecosim_physics.h", "physics/eecosim_physics.c", "physics/eecosim_stepping.h",
+           "physics/eecosim_stepping.c")
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+# the Python files the contract is read from (a change there changes the description)
+DESCRIPTION_SOURCES = ("fmus/_base.py", "fmus/bistable_end_effector.py", "fmus/rigid_end_effector.py",
+                       "fmus/robot.py", "fmus/stepping.py", "models/params.py", "models/scenarios.py",
+                       "models/controller.py")
+
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-fvisibility=hidden")
+TARGETS = {   # target -> (FMI 2.0 platform folder, FMI 3.0 platform tuple, compiler, extension, extra flags)
+    "linux64": ("linux64", "x86_64-linux", None, ".so", ("-fPIC",)),
+    "win64": ("win64", "x86_64-windows", "x86_64-w64-mingw32-gcc", ".dll",
+              ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1")),
+}
+
+# SI base-unit exponents, as fmus/_base.py writes them (units with fractional exponents get no BaseUnit)
+from fmus._base import _BASE_UNITS  # noqa: E402
+
+LOG_CATEGORIES = (("logStatusWarning", "Log messages with status Warning."),
+                  ("logStatusDiscard", "Log messages with status Discard."),
+                  ("logStatusError", "Log messages with status Error."),
+                  ("logStatusFatal", "Log messages with status Fatal."),
+                  ("logAll", "Log all messages (informational ones only with debug logging on)."))
+
+
+class BuildError(RuntimeError):
+    """A native FMU could not be built; the message says which and why."""
+
+
+# ------------------------------------------------------------------------------------------ the description
+def describe(name: str) -> dict:
+    """The variable contract of model ``name``, read from its pythonfmu class (an instance's ``vars``)."""
+    import importlib
+
+    from pythonfmu.variables import Boolean, Integer, Real
+
+    module, cls_name, _ = MODELS[name]
+    cls = getattr(importlib.import_module(module), cls_name)
+    slave = cls(instance_name="describe")
+    variables = []
+    for vr, v in slave.vars.items():
+        kind = {Real: "Float64", Integer: "Int32", Boolean: "Boolean"}[type(v)]
+        value = getattr(slave, v.local_name)
+        start = float(value) if kind == "Float64" else (int(value) if kind == "Int32" else bool(value))
+        variables.append({
+            "name": v.name, "valueReference": int(vr), "type": kind,
+            "causality": v.causality.name, "variability": v.variability.name,
+            "initial": v.initial.name if v.initial is not None else None,
+            "description": v.description, "unit": slave._units.get(v.name), "start": start,
+        })
+    de = cls.default_experiment
+    return {
+        "name": name, "description": cls.description, "author": cls.author,
+        "default_experiment": {"startTime": de.start_time, "stopTime": de.stop_time, "stepSize": de.step_size},
+        "variables": variables,
+    }
+
+
+# ------------------------------------------------------------------------------------------ generated files
+_C_TYPE = {"Float64": "double", "Int32": "int32_t", "Boolean": "int"}
+_EE_TYPE = {"Float64": "EE_FLOAT64", "Int32": "EE_INT32", "Boolean": "EE_BOOLEAN"}
+_EE_CAUS = {"parameter": "EE_PARAMETER", "input": "EE_INPUT", "output": "EE_OUTPUT", "local": "EE_LOCAL"}
+_EE_VAR = {"fixed": "EE_FIXED", "tunable": "EE_TUNABLE", "discrete": "EE_DISCRETE", "continuous": "EE_CONTINUOUS"}
+
+
+def _c_double(x: float) -> str:
+    r = repr(float(x))
+    return r if any(c in r for c in ".en") else r + ".0"
+
+
+def variables_header(desc: dict, token: str, early_return: bool) -> str:
+    """``variables.h`` of a model: its variables as a C struct and the FMI layer's table."""
+    lines = [f"/* variables.h -- {desc['name']}: generated by fmus/native/build.py from the pythonfmu class; do not "
+             f"edit. */",
+             "#ifndef EECOSIM_VARIABLES_H", "#define EECOSIM_VARIABLES_H", "", "#include <stddef.h>",
+             "#include <stdint.h>", '#include "model.h"', "",
+             f'#define EE_MODEL_NAME "{desc["name"]}"', f'#define EE_TOKEN "{token}"',
+             f"#define EE_MIGHT_RETURN_EARLY {1 if early_return else 0}", "", "typedef struct {"]
+    for v in desc["variables"]:
+        unit = f" [{v['unit']}]" if v["unit"] else ""
+        lines.append(f"    {_C_TYPE[v['type']]} {v['name']};  /* vr {v['valueReference']}, {v['causality']}{unit} */")
+    lines += ["} ee_vars;", "", "enum {"]
+    lines += [f"    EE_VR_{v['name']} = {v['valueReference']}," for v in desc["variables"]]
+    lines += ["};", "", "/* the model glue defines EE_MODEL_STRUCT (which starts with ee_vars v) before using this */",
+              "#define EE_VARIABLE_TABLE \\"]
+    rows = []
+    for v in desc["variables"]:
+        start = v["start"]
+        start_c = _c_double(start) if v["type"] == "Float64" else (str(int(start)) + ".0")
+        rows.append(f'    {{{v["valueReference"]}u, "{v["name"]}", {_EE_TYPE[v["type"]]}, {_EE_CAUS[v["causality"]]}, '
+                    f'{_EE_VAR[v["variability"]]}, offsetof(EE_MODEL_STRUCT, v.{v["name"]}), {start_c}}}')
+    lines.append(", \\\n".join(rows))
+    lines += ["", "#endif", ""]
+    return "\n".join(lines)
+
+
+def _pretty(root: Element) -> str:
+    return minidom.parseString(tostring(root, encoding="unicode")).toprettyxml(indent="  ", encoding="UTF-8").decode()
+
+
+def _start_text(v: dict) -> str:
+    if v["type"] == "Boolean":
+        return "true" if v["start"] else "false"
+    if v["type"] == "Int32":
+        return str(int(v["start"]))
+    return repr(float(v["start"]))
+
+
+def model_description(desc: dict, fmi: int, identifier: str, token: str, sources: list[str],
+                      early_return: bool) -> str:
+    """modelDescription.xml (FMI 2.0 or 3.0) of the model."""
+    units = sorted({v["unit"] for v in desc["variables"] if v["unit"]})
+    attrs = {"fmiVersion": "2.0" if fmi == 2 else "3.0", "modelName": desc["name"],
+             "guid" if fmi == 2 else "instantiationToken": token, "description": desc["description"],
+             "author": desc["author"], "generationTool": "eecosim fmus/native/build.py",
+             "variableNamingConvention": "structured"}
+    if fmi == 2:
+        attrs["numberOfEventIndicators"] = "0"
+    root = Element("fmiModelDescription", attrs)
+    cs = {"modelIdentifier": identifier, "canHandleVariableCommunicationStepSize": "true",
+          "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "needsExecutionTool": "false",
+          "canBeInstantiatedOnlyOncePerProcess": "false"}
+    if fmi == 2:
+        cs.update({"canNotUseMemoryManagementFunctions": "true", "canInterpolateInputs": "false",
+                   "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+                   "providesDirectionalDerivative": "false"})
+        el = SubElement(root, "CoSimulation", cs)
+        sf = SubElement(el, "SourceFiles")
+        for s in sources:
+            if s.endswith(".c"):
+                SubElement(sf, "File", name=s)
+    else:
+        cs.update({"providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep":
+                   "true" if early_return else "false", "canReturnEarlyAfterIntermediateUpdate": "false",
+                   "hasEventMode": "false", "providesEvaluateDiscreteStates": "false",
+                   "canHandleVariableCommunicationStepSize": "true"})
+        SubElement(root, "CoSimulation", cs)
+    ud = SubElement(root, "UnitDefinitions")
+    for u in units:
+        ue = SubElement(ud, "Unit", name=u)
+        base = _BASE_UNITS.get(u)
+        if base:
+            SubElement(ue, "BaseUnit", {k: str(x) for k, x in base.items()})
+    lc = SubElement(root, "LogCategories")
+    for n, d in LOG_CATEGORIES:
+        SubElement(lc, "Category", name=n, description=d)
+    de = desc["default_experiment"]
+    SubElement(root, "DefaultExperiment", {k: repr(float(x)) for k, x in de.items() if x is not None})
+    mv = SubElement(root, "ModelVariables")
+    outputs = []
+    for i, v in enumerate(desc["variables"], start=1):
+        a = {"name": v["name"], "valueReference": str(v["valueReference"])}
+        if v["description"]:
+            a["description"] = v["description"]
+        a["causality"] = v["causality"]
+        a["variability"] = v["variability"]
+        if v["initial"]:
+            a["initial"] = v["initial"]
+        if v["causality"] == "output":
+            outputs.append((i, v["valueReference"]))
+        if fmi == 2:
+            sv = SubElement(mv, "ScalarVariable", a)
+            t = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}[v["type"]]
+            ta = {"start": _start_text(v)}
+            if v["unit"]:
+                ta["unit"] = v["unit"]
+            SubElement(sv, t, ta)
+        else:
+            if v["unit"]:
+                a["unit"] = v["unit"]
+            a["start"] = _start_text(v)
+            SubElement(mv, v["type"], a)
+    if fmi == 3:   # FMI 3.0 wants exactly one independent variable (not in the pythonfmu contract; not gettable)
+        SubElement(mv, "Float64", name="time", valueReference=str(time_value_reference(desc)),
+                   causality="independent", variability="continuous", unit="s",
+                   description="simulation time (the independent variable)")
+    ms = SubElement(root, "ModelStructure")
+    if fmi == 2:
+        out = SubElement(ms, "Outputs")
+        for i, _ in outputs:
+            SubElement(out, "Unknown", index=str(i))
+    else:
+        for _, vr in outputs:
+            SubElement(ms, "Output", valueReference=str(vr))
+    return _pretty(root)
+
+
+def time_value_reference(desc: dict) -> int:
+    """Value reference of the FMI 3.0 independent variable ``time``: the first one after the contract's."""
+    return max(v["valueReference"] for v in desc["variables"]) + 1
+
+
+def build_description(identifier: str, sources: list[str]) -> str:
+    """sources/buildDescription.xml (FMI 3.0)."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    bc = SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    fs = SubElement(bc, "SourceFileSet", language="C99", compilerOptions="-ffp-contract=off -fno-fast-math")
+    for s in sources:
+        if s.endswith(".c"):
+            SubElement(fs, "SourceFile", name=s)
+    SubElement(bc, "Library", name="m")
+    return _pretty(root)
+
+
+# ------------------------------------------------------------------------------------------ compiling
+def fmi_headers() -> Path:
+    import fmpy
+
+    d = Path(fmpy.__file__).parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file() or not (d / "fmi3Functions.h").is_file():
+        raise BuildError(f"the FMI headers are not in {d} (fmpy {fmpy.__version__})")
+    return d
+
+
+def c_compiler() -> str:
+    """The C compiler for Linux: $CC, else cc, gcc or clang on PATH; BuildError if there is none."""
+    for cand in ([os.environ["CC"]] if os.environ.get("CC") else []) + ["cc", "gcc", "clang"]:
+        if shutil.which(cand.split()[0]):
+            return cand
+    raise BuildError("no C compiler found ($CC, cc, gcc, clang): install one (Debian: apt-get install gcc) to "
+                     "build the native FMUs; the pythonfmu FMUs (fmus/build.py) need none")
+
+
+def _compiler_for(target: str) -> str | None:
+    cc = TARGETS[target][2]
+    if cc is None:
+        return c_compiler()
+    return cc if shutil.which(cc) else None
+
+
+def _compiler_version(cc: str) -> str:
+    try:
+        p = subprocess.run(cc.split() + ["--version"], capture_output=True, text=True, timeout=30)
+        return (p.stdout.splitlines() or [""])[0]
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+
+
+def compile_binary(cc: str, target: str, src_dir: Path, c_files: list[str], out: Path) -> None:
+    extra = TARGETS[target][4]
+    cmd = cc.split() + list(CFLAGS) + list(extra) + ["-shared", f"-I{src_dir}", "-o", str(out)] + \
+        [str(src_dir / f) for f in c_files] + ["-lm"]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode:
+        raise BuildError(f"compiling {out.name} for {target} failed:\n{' '.join(cmd)}\n{p.stderr}")
+
+
+# ------------------------------------------------------------------------------------------ one FMU
+def _glue_path(glue: str | Path) -> Path:
+    g = Path(glue)
+    return g if g.is_absolute() else SRC / "models" / g
+
+
+def source_files(fmi: int, glue: str | Path, physics: bool = True) -> list[tuple[str, Path]]:
+    """(name in sources/, path) of the C sources of one FMU (flat), FMI headers included."""
+    files = [(Path(f).name, SRC / f) for f in CORE + API[fmi]]
+    if physics:
+        files += [(Path(f).name, SRC / f) for f in PHYSICS]
+    g = _glue_path(glue)
+    files.append((g.name, g))
+    hd = fmi_headers()
+    files += [(h, hd / h) for h in FMI_HEADERS[fmi]]
+    return files
+
+
+def build_fmu(desc: dict, glue: str | Path, fmi: int, out_dir: Path, identifier: str, source_hash: str,
+              targets=("linux64", "win64"), early_return: bool = False, physics: bool = True,
+              notes: list | None = None) -> tuple[Path, list[str]]:
+    """Build one FMU ``out_dir/<identifier>.fmu``; returns (path, platforms built)."""
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"eecosim:{identifier}:{source_hash}")) + "}"
+    files = source_files(fmi, glue, physics)
+    missing = [str(p) for _, p in files if not p.is_file()]
+    if missing:
+        raise BuildError(f"{identifier}: missing sources {missing}")
+    with tempfile.TemporaryDirectory(prefix=f"eecosim_native_{identifier}_") as tmp:
+        tmp = Path(tmp)
+        src = tmp / "sources"
+        src.mkdir()
+        for name, path in files:
+            shutil.copyfile(path, src / name)
+        (src / "variables.h").write_text(variables_header(desc, token, early_return))
+        names = sorted(n for n, _ in files) + ["variables.h"]
+        c_files = [n for n in names if n.endswith(".c")]
+        if fmi == 3:
+            (src / "buildDescription.xml").write_text(build_description(identifier, c_files))
+        built = []
+        bins = {}
+        for target in targets:
+            if target not in TARGETS:
+                raise BuildError(f"unknown target {target!r}; known targets: {', '.join(TARGETS)}")
+            cc = _compiler_for(target)
+            if cc is None:
+                msg = (f"{identifier}: {TARGETS[target][2]} not found, no {target} binary (Debian: apt-get install "
+                       f"gcc-mingw-w64-x86-64)")
+                if notes is not None and msg not in notes:
+                    notes.append(msg)
+                continue
+            plat = TARGETS[target][0 if fmi == 2 else 1]
+            binary = tmp / "binaries" / plat / (identifier + TARGETS[target][3])
+            binary.parent.mkdir(parents=True)
+            compile_binary(cc, target, src, c_files, binary)
+            bins[f"binaries/{plat}/{binary.name}"] = binary
+            built.append(target)
+        md = model_description(desc, fmi, identifier, token, c_files, early_return)
+        fmu = out_dir / f"{identifier}.fmu"
+        part = out_dir / f".{identifier}.fmu.part"
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", md)
+            for arc, path in bins.items():
+                z.write(path, arc)
+            for n in sorted(os.listdir(src)):
+                z.write(src / n, f"sources/{n}")
+        os.replace(part, fmu)
+    return fmu, built
+
+
+# ------------------------------------------------------------------------------------------ all six
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def source_hash(targets=("linux64", "win64")) -> str:
+    """sha256 over the C sources, the description's Python files, this script and the compilers' versions."""
+    h = hashlib.sha256()
+    for d in ("fmi", "models", "physics"):
+        for p in sorted((SRC / d).glob("*")):
+            if p.suffix in (".c", ".h"):
+                h.update(f"{d}/{p.name}".encode() + b"\0" + p.read_bytes() + b"\0")
+    for rel in DESCRIPTION_SOURCES:
+        h.update(rel.encode() + b"\0" + (ROOT / rel).read_bytes() + b"\0")
+    h.update(Path(__file__).read_bytes())
+    for t in targets:
+        cc = _compiler_for(t)
+        h.update(f"{t}: {_compiler_version(cc) if cc else 'absent'}\n".encode())
+    return h.hexdigest()
+
+
+def identifier(name: str, fmi: int) -> str:
+    return f"{name}_native_fmi{fmi}"
+
+
+def _read_manifest(out: Path) -> dict | None:
+    try:
+        return json.loads((out / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _up_to_date(out: Path, manifest: dict | None, src: str) -> bool:
+    if not manifest or manifest.get("source_hash") != src:
+        return False
+    for name in MODELS:
+        for fmi in FMI_VERSIONS:
+            e = manifest.get("fmus", {}).get(identifier(name, fmi))
+            if not e or not (out / e["file"]).is_file() or _sha256(out / e["file"]) != e["sha256"]:
+                return False
+    return True
+
+
+def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
+                      targets=("linux64", "win64")) -> dict:
+    """Build the six native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
+    manifest (``fmus``: identifier -> file, sha256, source_hash, fmi, model, platforms, variables; ``notes``:
+    targets skipped and why)."""
+    targets = tuple(targets)
+    c_compiler()   # a clear error first when there is no C compiler at all
+    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    out.mkdir(parents=True, exist_ok=True)
+    src = source_hash(targets)
+    manifest = _read_manifest(out)
+    if not force and _up_to_date(out, manifest, src):
+        return manifest
+    try:
+        import fcntl
+    except ImportError:  # Windows: no lock (one builder assumed)
+        fcntl = None
+    with open(out / ".build.lock", "w") as lock:
+        if fcntl:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        manifest = _read_manifest(out)
+        if not force and _up_to_date(out, manifest, src):
+            return manifest
+        entries, notes = {}, []
+        for name in MODELS:
+            desc = describe(name)
+            for fmi in FMI_VERSIONS:
+                ident = identifier(name, fmi)
+                early = fmi == 3 and name in EARLY_RETURN and early_return_available()
+                fmu, built = build_fmu(desc, MODELS[name][2], fmi, out, ident, src, targets, early, notes=notes)
+                entries[ident] = {"file": fmu.name, "sha256": _sha256(fmu), "source_hash": src, "fmi": fmi,
+                                  "model": name, "platforms": built, "mightReturnEarlyFromDoStep": early,
+                                  "variables": [{k: v[k] for k in ("name", "valueReference", "type", "causality",
+                                                                   "variability", "unit", "start")}
+                                                for v in desc["variables"]]}
+        manifest = {"source_hash": src, "targets": list(targets), "cflags": list(CFLAGS), "notes": notes,
+                    "fmus": entries}
+        part = out / f".{MANIFEST}.part"
+        part.write_text(json.dumps(manifest, indent=2) + "\n")
+        os.replace(part, out / MANIFEST)
+        return manifest
+
+
+def early_return_available() -> bool:
+    """Whether the stepping API offers the 'advance until event' calls the FMI 3.0 early return needs
+    (fmus/native/API_REQUESTS.md, request 1)."""
+    h = SRC / "physics" / "eecosim_stepping.h"
+    return h.is_file() and "BistableFmu_do_step_until" in h.read_text() and "RigidFmu_do_step_until" in h.read_text()
+
+
+def ensure_native_fmus(out_dir: str | Path | None = None, targets=("linux64", "win64")) -> dict[str, Path]:
+    """Paths of the six .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
+    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    manifest = build_native_fmus(out, targets=targets)
+    return {ident: out / e["file"] for ident, e in manifest["fmus"].items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m fmus.native.build", description=__doc__.split("\n")[0])
+    ap.add_argument("--out-dir", default=None, help=f"output folder (default {DEFAULT_OUT})")
+    ap.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
+    ap.add_argument("--targets", default="linux64,win64", help="comma-separated: linux64, win64")
+    args = ap.parse_args(argv)
+    out = Path(args.out_dir) if args.out_dir else DEFAULT_OUT
+    try:
+        manifest = build_native_fmus(out, force=args.force, targets=args.targets.split(","))
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for ident, e in manifest["fmus"].items():
+        print(f"{out / e['file']}  sha256 {e['sha256'][:16]}  {len(e['variables'])} variables  "
+              f"platforms {', '.join(e['platforms']) or 'none'}")
+    for n in manifest.get("notes", []):
+        print(f"note: {n}")
+    print(f"manifest: {out / MANIFEST}  source hash {manifest['source_hash'][:16]}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
