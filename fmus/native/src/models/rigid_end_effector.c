@@ -1,0 +1,72 @@
+/* rigid_end_effector.c -- glue of the RigidEndEffector native FMU (fmus/rigid_end_effector.py): the variable
+ * table (variables.h, generated from the pythonfmu class) and calls into the stepper's FMU core (RigidFmu of
+ * eecosim_stepping.h). Parameters over the fig4 scenario's Params, as the pythonfmu class does. */
+#include <string.h>
+
+#include "model.h"
+#include "variables.h"
+#include "eecosim_stepping.h"
+
+typedef struct {
+    ee_vars v;          /* first: the FMI variables */
+    RigidFmu f;         /* the model with its hidden state (plain data) */
+} Model;
+
+#define EE_MODEL_STRUCT Model
+static const ee_variable VARIABLES[] = {EE_VARIABLE_TABLE};
+
+static void outputs(Model *m) {
+    const RigidFmu *f = &m->f;
+    m->v.F_robot = f->F_robot;
+    m->v.F_robot_avg = f->F_robot_avg;
+    m->v.F_contact = f->F_contact;
+    m->v.delta = f->delta;
+    m->v.sensor = f->sensor != 0;
+    m->v.t_sensor = f->t_sensor;
+    m->v.F_contact_max = f->F_contact_max;
+    m->v.F_robot_max = f->F_robot_max;
+    m->v.n_onsets = (int32_t)f->n_onsets;
+    m->v.t_contact = f->t_contact;
+}
+
+static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
+    Model *m = (Model *)mp;
+    Params p;
+    double t_hit, stop;
+    char msg[512];
+    if (eecosim_scenario("fig4", &p, &t_hit, &stop, NULL, msg, sizeof msg) != EECOSIM_OK) {
+        ee_log(inst, EE_ERROR, "fmiExitInitializationMode: %s", msg);
+        return EE_ERROR;
+    }
+    p.k_c = m->v.k_c; p.e_c = m->v.e_c; p.x_o = m->v.x_o; p.F_threshold = m->v.F_threshold;
+    if (RigidFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
+        != EECOSIM_OK) {
+        ee_log(inst, EE_ERROR, "%s", msg);
+        return EE_ERROR;
+    }
+    outputs(m);
+    return EE_OK;
+}
+
+static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int early, double *t_reached) {
+    Model *m = (Model *)mp;
+    char msg[512];
+    int rc;
+#if EE_MIGHT_RETURN_EARLY
+    rc = RigidFmu_do_step_until(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, early, t_reached, msg, sizeof msg);
+#else
+    (void)early;
+    rc = RigidFmu_do_step(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg);
+    *t_reached = t + h;
+#endif
+    if (rc != EECOSIM_OK) {
+        ee_log(inst, EE_ERROR, "do step at t = %.17g s: %s", t, msg);
+        return EE_ERROR;
+    }
+    outputs(m);
+    return EE_OK;
+}
+
+const ee_model EE_MODEL = {EE_MODEL_NAME, EE_TOKEN, sizeof(Model), VARIABLES,
+                           sizeof VARIABLES / sizeof VARIABLES[0], EE_MIGHT_RETURN_EARLY,
+                           NULL, exit_init, do_step};
