@@ -29,19 +29,46 @@ char *eecosim_repr(double v, char *buf, size_t size)
     if (isnan(v)) { snprintf(buf, size, "nan"); return buf; }
     if (isinf(v)) { snprintf(buf, size, v > 0 ? "inf" : "-inf"); return buf; }
     if (v == 0.0) { snprintf(buf, size, signbit(v) ? "-0.0" : "0.0"); return buf; }
-    /* shortest round-tripping digits (what Python's repr, dtoa mode 0, gives) */
-    for (prec = 1; prec <= 17; prec++) {
-        snprintf(tmp, sizeof tmp, "%.*e", prec - 1, v);
-        if (strtod(tmp, NULL) == v) break;
-    }
-    /* tmp: [-]d.ddde[+-]xx */
+    /* shortest round-tripping digits (what Python's repr, dtoa mode 0, gives): at each precision the correctly
+     * rounded digits, or (a tie next to a power of two) the neighbour in the last digit that round-trips */
     nd = 0;
-    for (i = 0; tmp[i] && tmp[i] != 'e'; i++)
-        if (tmp[i] >= '0' && tmp[i] <= '9') digits[nd++] = tmp[i];
-    digits[nd] = '\0';
+    for (prec = 1; prec <= 17; prec++) {
+        int expo, delta, found = 0;
+        snprintf(tmp, sizeof tmp, "%.*e", prec - 1, fabs(v));
+        nd = 0;
+        for (i = 0; tmp[i] && tmp[i] != 'e'; i++)
+            if (tmp[i] >= '0' && tmp[i] <= '9') digits[nd++] = tmp[i];
+        digits[nd] = '\0';
+        e = strchr(tmp, 'e');
+        expo = atoi(e + 1);
+        for (delta = 0; delta <= 2 && !found; delta++) {
+            char cand[32], num[48];
+            int ce = expo, j, carry;
+            memcpy(cand, digits, (size_t)nd + 1);
+            if (delta == 1) {            /* last digit + 1 */
+                carry = 1;
+                for (j = nd - 1; j >= 0 && carry; j--) {
+                    if (cand[j] == '9') cand[j] = '0';
+                    else { cand[j]++; carry = 0; }
+                }
+                if (carry) { memmove(cand + 1, cand, (size_t)nd); cand[0] = '1'; cand[nd] = '\0'; ce++; }
+            } else if (delta == 2) {     /* last digit - 1 (not below the precision) */
+                if (cand[nd - 1] == '0' || (nd == 1 && cand[0] == '1')) continue;
+                cand[nd - 1]--;
+            }
+            snprintf(num, sizeof num, "%c%s%se%d", cand[0], nd > 1 ? "." : "", cand + 1, ce);
+            if (strtod(num, NULL) == fabs(v)) {
+                memcpy(digits, cand, (size_t)nd + 1);
+                expo = ce;
+                found = 1;
+            }
+        }
+        if (found) {
+            decpt = expo + 1;   /* value = 0.d1d2... x 10^decpt */
+            break;
+        }
+    }
     while (nd > 1 && digits[nd - 1] == '0') digits[--nd] = '\0';
-    e = strchr(tmp, 'e');
-    decpt = atoi(e + 1) + 1;   /* value = 0.d1d2... x 10^decpt */
     if (v < 0) out[k++] = '-';
     if (decpt <= -4 || decpt > 16) {
         int exp10 = decpt - 1;
@@ -451,8 +478,8 @@ int controller_times(double t_trip, double DT, int reading, const double *T_scan
             return EECOSIM_ERROR;
         }
         k = ceil((t_trip - phase) / T - 1e-12);
-        if (!isfinite(k)) {   /* Python: math.ceil raises on nan / inf */
-            put_msg(msg, msg_size, "cannot convert float %s to integer", eecosim_repr(k, r, sizeof r));
+        if (!isfinite(k)) {   /* Python: math.ceil raises on nan (ValueError) / inf (OverflowError) */
+            put_msg(msg, msg_size, "cannot convert float %s to integer", isnan(k) ? "NaN" : "infinity");
             return EECOSIM_ERROR;
         }
         t_scan = phase + k * T;

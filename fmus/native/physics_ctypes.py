@@ -1,0 +1,200 @@
+"""ctypes view of the native physics library (``eecosim_physics.h``, ``eecosim_stepping.h``) for tests and
+benchmarks: the structs mirrored field by field (their sizes are checked against the library's
+``eecosim_sizeof``) and the functions' signatures declared.
+
+    lib = load()                      # builds with fmus.native.compile.build_physics_library if needed
+    p = params_from(models.scenarios.scenario("fig5").params)
+"""
+
+from __future__ import annotations
+
+import ctypes as C
+import dataclasses
+from pathlib import Path
+
+from models.params import PARAMETER_NAMES
+
+D, I, LL = C.c_double, C.c_int, C.c_longlong
+NOTE_SIZE = 320
+PHI_CACHE = 4
+
+
+class Params(C.Structure):
+    _fields_ = [(name, D) for name in PARAMETER_NAMES]
+
+
+class BistableForces(C.Structure):
+    _fields_ = [(n, D) for n in ("x", "x_dot", "F_b", "F_n", "F_contact", "F_e", "F_f", "F_robot", "a_t")]
+
+
+class Command(C.Structure):
+    _fields_ = [("x_c", D), ("v_c", D), ("acc", D)]
+
+
+class MotionLaw(C.Structure):
+    _fields_ = [(n, D) for n in ("a_c", "V_c", "d_c", "t_cruise", "t_brake", "xb", "vb", "t_stop", "x_cruise0")]
+
+
+class BistableRhs(C.Structure):
+    _fields_ = [(n, D) for n in ("C1", "H", "L0", "m_t", "HH", "NKb", "mC2", "x_o", "k_c", "k_be", "k_fe", "c_fe",
+                                 "mu", "v0", "t0", "xr0", "vr", "ar", "half_ar", "chi_c", "chi_be")]
+
+
+class BistableStepper(C.Structure):
+    _fields_ = [("p", Params), ("h_max", D), ("xr0", D), ("vr", D), ("ar", D), ("t0", D), ("x_t", D), ("v_t", D),
+                ("chi_c", D), ("chi_be", D), ("sensor", I), ("t_sensor", D), ("F_robot_avg", D), ("ext", D * 6),
+                ("n_onsets", I), ("pushing", I), ("t_contact", D), ("t_backstop", D), ("sides", I * 4),
+                ("active", I * 4), ("n_substeps", LL), ("n_rhs", LL), ("n_events", LL), ("h_stop", D),
+                ("h_cap", D), ("h_rest", D), ("h_near", D), ("h_spring", D), ("h_friction", D),
+                ("rhs", BistableRhs)]
+
+
+class RigidStepper(C.Structure):
+    _fields_ = [("p", Params), ("h_max", D), ("xr0", D), ("vr", D), ("ar", D), ("t0", D), ("chi_c", D),
+                ("sensor", I), ("t_sensor", D), ("F_robot_avg", D), ("F_contact_max", D), ("n_onsets", I),
+                ("pushing", I), ("t_contact", D), ("sides", I * 2), ("active", I * 2), ("n_substeps", LL),
+                ("n_rhs", LL), ("n_events", LL)]
+
+
+class RobotStepper(C.Structure):
+    _fields_ = [("m", D), ("k_r", D), ("c_r", D), ("law", MotionLaw), ("DT", D), ("reading", I), ("T_scan", D),
+                ("phase", D), ("h_max", D), ("x_r", D), ("v_r", D), ("F", D), ("t_detect", D), ("t_react", D),
+                ("n_substeps", LL), ("n_rhs", LL), ("n_events", LL), ("alpha", D), ("w2", D),
+                ("phi_h", D * PHI_CACHE), ("phi", (D * 4) * PHI_CACHE), ("phi_n", I), ("phi_next", I),
+                ("note", C.c_char * NOTE_SIZE)]
+
+
+BISTABLE_OUTPUTS = ("F_robot", "F_robot_avg", "F_contact", "x_t", "v_t", "a_t", "x", "delta", "sensor", "t_sensor",
+                    "F_contact_max", "F_robot_max", "F_robot_min", "v_t_min", "a_t_min", "a_t_max", "n_onsets",
+                    "t_contact", "t_backstop")
+RIGID_OUTPUTS = ("F_robot", "F_robot_avg", "F_contact", "delta", "sensor", "t_sensor", "F_contact_max",
+                 "F_robot_max", "n_onsets", "t_contact")
+ROBOT_OUTPUTS = ("x_r", "v_r", "x_c", "v_c", "braking", "t_detect", "t_react", "t_standstill", "a_r")
+_INTS = {"sensor", "n_onsets", "braking"}
+
+
+class BistableFmu(C.Structure):
+    _fields_ = [("model", BistableStepper)] + [(n, I if n in _INTS else D) for n in BISTABLE_OUTPUTS]
+
+
+class RigidFmu(C.Structure):
+    _fields_ = [("model", RigidStepper)] + [(n, I if n in _INTS else D) for n in RIGID_OUTPUTS]
+
+
+class RobotFmu(C.Structure):
+    _fields_ = [("model", RobotStepper)] + [(n, I if n in _INTS else D) for n in ROBOT_OUTPUTS] + \
+        [("warning", C.c_char * NOTE_SIZE)]
+
+
+STRUCTS = (Params, BistableForces, Command, MotionLaw, BistableRhs, BistableStepper, RigidStepper, RobotStepper,
+           BistableFmu, RigidFmu, RobotFmu)
+
+P = C.POINTER
+MSG = (C.c_char_p, C.c_size_t)
+TRIAL = C.CFUNCTYPE(None, C.c_void_p, D, P(D), P(D))
+
+_SIGNATURES = {
+    "eecosim_repr": (C.c_char_p, [D, C.c_char_p, C.c_size_t]),
+    "params_name": (C.c_char_p, [I]),
+    "params_index": (I, [C.c_char_p]),
+    "params_unit": (C.c_char_p, [C.c_char_p]),
+    "params_description": (C.c_char_p, [C.c_char_p]),
+    "params_defaults": (None, [P(Params)]),
+    "params_C": (D, [P(Params)]),
+    "params_validate": (I, [P(Params), *MSG]),
+    "simulation_params": (I, [P(Params), *MSG]),
+    "prototype_params": (I, [P(Params), *MSG]),
+    "hysteresis_coefficient": (D, [D, D, D]),
+    "hertz_force": (D, [D, D, D, D]),
+    "obstacle_penetration": (D, [D, D]),
+    "back_stop_force": (D, [D, D, D, D, D]),
+    "forward_stop_force": (D, [D, D, D, D, D]),
+    "friction_force": (D, [D, D, D, D, D]),
+    "spring_length": (D, [D, D]),
+    "bistable_force": (D, [D, D, D, D, D]),
+    "normal_force": (D, [D, D, D, D, D]),
+    "slider_coordinate": (D, [D, D, D]),
+    "bistable_forces": (BistableForces, [P(Params), D, D, D, D, D, D]),
+    "preload_slider_position": (D, [P(Params)]),
+    "obstacle_chi": (D, [P(Params), D]),
+    "back_stop_chi": (D, [P(Params), D]),
+    "rigid_contact_force": (D, [P(Params), D, D, D]),
+    "rigid_robot_mass": (D, [P(Params)]),
+    "robot_acceleration": (D, [D, D, D, D, D, D, D, D]),
+    "MotionLaw_init": (None, [P(MotionLaw), D, D, D]),
+    "MotionLaw_free": (Command, [P(MotionLaw), D]),
+    "MotionLaw_brake": (None, [P(MotionLaw), D]),
+    "MotionLaw_command": (Command, [P(MotionLaw), D]),
+    "MotionLaw_switch_times": (I, [P(MotionLaw), P(D)]),
+    "controller_times": (I, [D, D, I, P(D), D, P(D), P(D), *MSG]),
+    "commanded_position": (D, [P(Params), D]),
+    "place_obstacle": (I, [P(Params), D, P(D), *MSG]),
+    "eecosim_scenario": (I, [C.c_char_p, P(Params), P(D), P(D), P(C.c_char_p), *MSG]),
+    "locate": (I, [TRIAL, C.c_void_p, I, P(I), P(D), P(D), I, P(D), D, D, P(D), P(D)]),
+    "check_h_max": (I, [D, *MSG]),
+    "hertz_bound": (D, [D, D, D, D, D, D, D, D]),
+    "arrival": (D, [D, D, D]),
+    "bistable_rhs_init": (None, [P(BistableRhs), P(Params)]),
+    "bistable_rhs_bind": (None, [P(BistableRhs), D, D, D, D, D, D]),
+    "bistable_rhs": (None, [P(BistableRhs), D, D, D, P(D), P(D), P(D)]),
+    "BistableStepper_init": (I, [P(BistableStepper), P(Params), D, *MSG]),
+    "BistableStepper_start": (None, [P(BistableStepper), D, D, D, D]),
+    "BistableStepper_advance": (I, [P(BistableStepper), D, D, D, D, D, *MSG]),
+    "BistableStepper_outputs": (BistableForces, [P(BistableStepper), D]),
+    "BistableStepper_flange": (D, [P(BistableStepper), D]),
+    "BistableStepper_flange_v": (D, [P(BistableStepper), D]),
+    "BistableStepper_g": (None, [P(BistableStepper), D, D, P(D)]),
+    "BistableStepper_bound": (D, [P(BistableStepper), D, D, D, D]),
+    "RigidStepper_init": (I, [P(RigidStepper), P(Params), D, *MSG]),
+    "RigidStepper_start": (None, [P(RigidStepper), D, D, D, D]),
+    "RigidStepper_advance": (I, [P(RigidStepper), D, D, D, D, D, *MSG]),
+    "RigidStepper_force": (D, [P(RigidStepper), D]),
+    "RigidStepper_flange": (D, [P(RigidStepper), D]),
+    "RobotStepper_init": (I, [P(RobotStepper), D, D, D, P(MotionLaw), D, I, D, D, D, *MSG]),
+    "RobotStepper_advance": (I, [P(RobotStepper), D, D, D, I, D, *MSG]),
+    "RobotStepper_acceleration": (D, [P(RobotStepper), D, P(Command)]),
+    "RobotStepper_phi": (None, [P(RobotStepper), D, P(D)]),
+    "BistableFmu_initialize": (I, [P(BistableFmu), P(Params), D, D, D, D, D, *MSG]),
+    "BistableFmu_do_step": (I, [P(BistableFmu), D, D, D, D, D, *MSG]),
+    "BistableFmu_write": (None, [P(BistableFmu), D]),
+    "RigidFmu_initialize": (I, [P(RigidFmu), P(Params), D, D, D, D, D, *MSG]),
+    "RigidFmu_do_step": (I, [P(RigidFmu), D, D, D, D, D, *MSG]),
+    "RigidFmu_write": (None, [P(RigidFmu), D]),
+    "RobotFmu_initialize": (I, [P(RobotFmu), P(Params), D, I, D, D, D, D, *MSG]),
+    "RobotFmu_do_step": (I, [P(RobotFmu), D, D, D, I, D, *MSG]),
+    "RobotFmu_write": (None, [P(RobotFmu), D]),
+    "eecosim_sizeof": (C.c_size_t, [C.c_char_p]),
+}
+OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
+            "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG])}
+
+
+def load(path: Path | str | None = None) -> C.CDLL:
+    """The library at ``path`` (default: built by :func:`fmus.native.compile.build_physics_library`), with
+    signatures declared and struct sizes checked."""
+    if path is None:
+        from fmus.native.compile import build_physics_library
+        path = build_physics_library()
+    lib = C.CDLL(str(path))
+    for name, (res, args) in _SIGNATURES.items():
+        fn = getattr(lib, name)
+        fn.restype, fn.argtypes = res, args
+    for name, (res, args) in OPTIONAL.items():
+        if hasattr(lib, name):
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+    for s in STRUCTS:
+        n = lib.eecosim_sizeof(s.__name__.encode())
+        if n != C.sizeof(s):
+            raise RuntimeError(f"struct {s.__name__}: the library has {n} bytes, the ctypes mirror "
+                               f"{C.sizeof(s)}: update fmus/native/physics_ctypes.py")
+    return lib
+
+
+def params_from(p) -> Params:
+    """A C ``Params`` from a :class:`models.params.Params`."""
+    return Params(**{f.name: float(getattr(p, f.name)) for f in dataclasses.fields(p)})
+
+
+def msg_buffer(n: int = 512):
+    return C.create_string_buffer(n), n

@@ -1,0 +1,628 @@
+"""The native C physics and steppers (fmus/native/src/physics) against their Python twins, bit for bit.
+
+* every physics function of models/ and helper of fmus/stepping.py, on random inputs in physical ranges
+  (hypothesis): the C result has the same bits as the Python one (NaN only where both are NaN);
+* the parameter checks: the same ParameterError message, word for word;
+* whole co-simulations of the paper's scenarios (fig4, fig5, fig6, fig12, prototype) with a Gauss-Seidel loop at
+  1 ms (end-effector first, robot fed F_robot_avg, sensor and t_sensor; end-effector fed x_r, v_r, a_r, as
+  harness/systems/*.toml): the pythonfmu FMU classes of fmus/ (driven in-process) against the C FMU cores, every
+  output and the whole hidden state (substep and event counters included) identical at every step;
+* the FMU state as a plain struct: memcpy out, step, memcpy back, step again gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import ctypes as C
+import dataclasses
+import math
+import struct
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import fmus
+import models
+from fmus import stepping as S
+from fmus.native import physics_ctypes as pc
+from models import contact, controller, end_effector, mechanism, params as mparams, robot as mrobot
+from models.integrate import locate
+from models.scenarios import SCENARIO_NAMES, commanded_position, scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@pytest.fixture(scope="module")
+def lib():
+    from fmus.native.compile import CompilerNotFound
+    try:
+        return pc.load()
+    except CompilerNotFound as exc:   # pragma: no cover - CI has cc
+        pytest.skip(str(exc))
+
+
+def bits(x) -> bytes:
+    return struct.pack("<d", float(x))
+
+
+def same(c, py) -> bool:
+    """Bit-identical doubles (any NaN equals any NaN), or equal ints / bools."""
+    if isinstance(py, (bool, int)) and not isinstance(py, float):
+        return int(c) == int(py)
+    if math.isnan(py):
+        return math.isnan(c)
+    return bits(c) == bits(py)
+
+
+def assert_same(c, py, what=""):
+    assert same(c, py), f"{what}: C {c!r} != Python {py!r}"
+
+
+def test_imports_resolve_to_this_worktree():
+    """The Python twins are this checkout's (the package is pip-installed editable from another worktree)."""
+    for mod in (models, fmus):
+        assert Path(mod.__file__).resolve().is_relative_to(ROOT), mod.__file__
+
+
+# ---------------------------------------------------------------------------------------------- strategies
+def fl(lo, hi):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+pos_len = fl(-0.05, 0.05)
+vel = fl(-1.0, 1.0)
+delta_s = st.one_of(fl(-1e-3, 1e-3), fl(-1e-9, 1e-9), st.just(0.0))
+stiff = st.one_of(fl(1e4, 1e9), st.sampled_from([1e8, 1e6, 2.25e6, 0.6e5]))
+chi_s = st.one_of(st.just(0.0), fl(0.0, 1e10))
+rest_s = fl(0.05, 1.0)
+
+
+# ---------------------------------------------------------------------------------------------- repr
+@EXAMPLES
+@given(st.one_of(st.floats(), fl(-1e3, 1e3), fl(-1e-3, 1e-3), st.sampled_from(
+    [0.0, -0.0, 1e16, 1e17, 1e-4, 1e-5, 123456789012345678.0, 2.0, 0.05, 5e-324, 1.7976931348623157e308])))
+def test_repr_is_pythons(lib, x):
+    buf = C.create_string_buffer(64)
+    assert lib.eecosim_repr(x, buf, 64).decode() == repr(x)
+
+
+# ---------------------------------------------------------------------------------------------- params
+def c_params(lib, p):
+    return pc.params_from(p)
+
+
+def test_param_tables(lib):
+    for i, name in enumerate(mparams.PARAMETER_NAMES):
+        assert lib.params_name(i).decode() == name
+        assert lib.params_index(name.encode()) == i
+        assert lib.params_unit(name.encode()).decode() == mparams.unit(name)
+        assert lib.params_description(name.encode()).decode() == mparams.description(name)
+    assert lib.params_name(len(mparams.PARAMETER_NAMES)) is None and lib.params_index(b"nope") == -1
+    for preset, c_fn in ((mparams.simulation_params, lib.simulation_params),
+                         (mparams.prototype_params, lib.prototype_params)):
+        cp = pc.Params()
+        buf, n = pc.msg_buffer()
+        assert c_fn(C.byref(cp), buf, n) == 0
+        py = preset()
+        for name in mparams.PARAMETER_NAMES:
+            assert_same(getattr(cp, name), float(getattr(py, name)), name)
+        assert_same(lib.params_C(C.byref(cp)), py.C, "C")
+
+
+bad_value = st.one_of(st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, 1.0, 2.0, 0.5, 1.5, 1e-9]),
+                      st.floats(-10.0, 10.0), st.floats(allow_nan=False))
+
+
+@EXAMPLES
+@given(st.sampled_from(["simulation", "prototype"]), st.lists(st.tuples(st.sampled_from(mparams.PARAMETER_NAMES),
+                                                                        bad_value), min_size=1, max_size=3))
+def test_params_validate_gives_the_python_message(lib, preset, overrides):
+    py = dataclasses.replace(mparams.PRESETS[preset](), **dict(overrides))
+    try:
+        py.validate()
+        expected = None
+    except mparams.ParameterError as exc:
+        expected = str(exc)
+    buf, n = pc.msg_buffer()
+    rc = lib.params_validate(C.byref(pc.params_from(py)), buf, n)
+    assert (rc == 0) == (expected is None)
+    if expected is not None:
+        assert buf.value.decode() == expected
+
+
+# ---------------------------------------------------------------------------------------------- contact, mechanism
+@EXAMPLES
+@given(stiff, fl(0.01, 1.0), st.one_of(vel, st.just(0.0), fl(-1e-12, 1e-12)))
+def test_hysteresis_coefficient(lib, k, e, v_in):
+    assert_same(lib.hysteresis_coefficient(k, e, v_in), contact.hysteresis_coefficient(k, e, v_in))
+
+
+@EXAMPLES
+@given(delta_s, fl(-2.0, 2.0), stiff, chi_s)
+def test_hertz_force(lib, delta, delta_dot, k, chi):
+    assert_same(lib.hertz_force(delta, delta_dot, k, chi), contact.hertz_force(delta, delta_dot, k, chi))
+
+
+@EXAMPLES
+@given(pos_len, vel, fl(0.005, 0.03), stiff, chi_s, fl(0.0, 500.0))
+def test_end_stops(lib, x, x_dot, C12, k, chi, c_fe):
+    assert_same(lib.back_stop_force(x, x_dot, C12, k, chi), contact.back_stop_force(x, x_dot, C12, k, chi))
+    assert_same(lib.forward_stop_force(x, x_dot, C12, k, c_fe), contact.forward_stop_force(x, x_dot, C12, k, c_fe))
+    assert_same(lib.obstacle_penetration(x, x_dot), contact.obstacle_penetration(x, x_dot))
+
+
+@EXAMPLES
+@given(vel, vel, fl(-100.0, 100.0), st.one_of(st.just(0.0), fl(0.0, 0.5)), fl(1e-4, 1e-2))
+def test_friction_force(lib, v_r, v_t, F_n, mu, v0):
+    assert_same(lib.friction_force(v_r, v_t, F_n, mu, v0), contact.friction_force(v_r, v_t, F_n, mu, v0))
+
+
+@EXAMPLES
+@given(pos_len, st.sampled_from([1.0, 2.0, 3.0]), fl(10.0, 1000.0), fl(0.03, 0.08), fl(0.01, 0.06))
+def test_mechanism(lib, x, N, k_b, L0, H):
+    assert_same(lib.spring_length(x, H), mechanism.spring_length(x, H))
+    assert_same(lib.bistable_force(x, N, k_b, L0, H), mechanism.bistable_force(x, N, k_b, L0, H))
+    assert_same(lib.normal_force(x, N, k_b, L0, H), mechanism.normal_force(x, N, k_b, L0, H))
+
+
+# ---------------------------------------------------------------------------------------------- end_effector
+scenario_params = st.sampled_from(SCENARIO_NAMES).map(lambda n: scenario(n).params)
+
+
+@st.composite
+def varied_params(draw):
+    """A scenario's parameters with some physical ones varied (valid sets only)."""
+    p = draw(scenario_params)
+    over = {}
+    if draw(st.booleans()):
+        over.update(k_b=draw(fl(50.0, 1000.0)), k_fe=draw(fl(1e5, 1e7)), C1=draw(fl(0.005, 0.03)))
+    if draw(st.booleans()):
+        over.update(mu=draw(st.one_of(st.just(0.0), fl(0.0, 0.3))), c_fe=draw(fl(0.0, 500.0)))
+    if draw(st.booleans()):
+        over.update(H=draw(fl(0.02, 0.04)), L0=draw(fl(0.045, 0.07)), N=float(draw(st.integers(1, 3))))
+    try:
+        return p.replace(**over)
+    except mparams.ParameterError:
+        assume(False)
+
+
+@EXAMPLES
+@given(varied_params(), fl(-0.1, 0.3), vel, fl(-0.03, 0.03), vel, chi_s, chi_s, st.booleans())
+def test_bistable_forces(lib, p, x_r, v_r, dx, v_t, chi_c, chi_be, near_obstacle):
+    x_t = x_r + dx
+    if near_obstacle:
+        p = p.replace(x_o=x_t - dx * 1e-2)
+    cp = pc.params_from(p)
+    f_c = lib.bistable_forces(C.byref(cp), x_r, v_r, x_t, v_t, chi_c, chi_be)
+    f_py = end_effector.bistable_forces(p, x_r, v_r, x_t, v_t, chi_c, chi_be)
+    for name in end_effector.BistableForces._fields:
+        assert_same(getattr(f_c, name), getattr(f_py, name), name)
+    assert_same(lib.slider_coordinate(x_r, x_t, p.C1), end_effector.slider_coordinate(x_r, x_t, p.C1))
+    assert_same(lib.obstacle_chi(C.byref(cp), v_t), end_effector.obstacle_chi(p, v_t))
+    assert_same(lib.back_stop_chi(C.byref(cp), v_t), end_effector.back_stop_chi(p, v_t))
+    assert_same(lib.rigid_contact_force(C.byref(cp), x_t, v_t, chi_c),
+                end_effector.rigid_contact_force(p, x_t, v_t, chi_c))
+    assert_same(lib.rigid_robot_mass(C.byref(cp)), end_effector.rigid_robot_mass(p))
+
+
+@settings(max_examples=100, deadline=None)
+@given(varied_params())
+def test_preload_slider_position(lib, p):
+    assert_same(lib.preload_slider_position(C.byref(pc.params_from(p))), end_effector.preload_slider_position(p))
+
+
+@EXAMPLES
+@given(fl(-1.0, 1.0), vel, fl(-1.0, 1.0), vel, fl(-500.0, 500.0), fl(1.0, 20.0), fl(1e4, 1e6), fl(0.0, 1e5))
+def test_robot_acceleration(lib, x_c, v_c, x_r, v_r, F, m, k_r, c_r):
+    assert_same(lib.robot_acceleration(x_c, v_c, x_r, v_r, F, m, k_r, c_r),
+                mrobot.robot_acceleration(x_c, v_c, x_r, v_r, F, m, k_r, c_r))
+
+
+# ---------------------------------------------------------------------------------------------- controller
+@EXAMPLES
+@given(fl(0.1, 5.0), fl(0.01, 0.5), fl(0.1, 5.0), st.one_of(st.none(), fl(0.0, 2.0)), st.lists(fl(-0.1, 3.0),
+                                                                                              max_size=8))
+def test_motion_law(lib, a_c, V_c, d_c, t_brake, ts):
+    py = controller.MotionLaw(a_c, V_c, d_c)
+    law = pc.MotionLaw()
+    lib.MotionLaw_init(C.byref(law), a_c, V_c, d_c)
+    if t_brake is not None:
+        py.brake(t_brake)
+        lib.MotionLaw_brake(C.byref(law), t_brake)
+        py.brake(t_brake + 1.0)      # only the first call counts
+        lib.MotionLaw_brake(C.byref(law), t_brake + 1.0)
+    for t in ts + [0.0, py.t_cruise, py.t_stop if py.t_stop != math.inf else 1.0]:
+        c, cp = lib.MotionLaw_command(C.byref(law), t), py.command(t)
+        for name in ("x_c", "v_c", "acc"):
+            assert_same(getattr(c, name), getattr(cp, name), f"{name}({t})")
+        f, fp = lib.MotionLaw_free(C.byref(law), t), py._free(t)
+        assert_same(f.x_c, fp.x_c) and same(f.v_c, fp.v_c)
+    out = (C.c_double * 4)()
+    n = lib.MotionLaw_switch_times(C.byref(law), out)
+    assert [out[i] for i in range(n)] == py.switch_times()
+    assert [law.t_brake, law.xb, law.vb, law.t_stop] == list(py.state())
+
+
+@EXAMPLES
+@given(fl(0.0, 2.0), fl(0.0, 0.1), st.sampled_from([0, 1]), st.one_of(st.none(), fl(1e-3, 0.1), st.just(0.0)),
+       fl(0.0, 0.05))
+def test_controller_times(lib, t_trip, DT, reading, T_scan, phase):
+    assume(reading == 1 or T_scan != 0.0)
+    td, tr = C.c_double(), C.c_double()
+    buf, n = pc.msg_buffer()
+    Ts = None if T_scan is None else C.byref(C.c_double(T_scan))
+    rc = lib.controller_times(t_trip, DT, reading, Ts, phase, C.byref(td), C.byref(tr), buf, n)
+    try:
+        py = controller.controller_times(t_trip, DT, controller.READINGS[reading], T_scan, phase)
+    except (ValueError, OverflowError) as exc:
+        assert rc == 1 and buf.value.decode() == str(exc)
+        return
+    assert rc == 0
+    assert_same(td.value, py[0]) and same(tr.value, py[1])
+    assert_same(tr.value, py[1])
+
+
+def test_controller_times_refuses_an_unknown_reading(lib):
+    buf, n = pc.msg_buffer()
+    td, tr = C.c_double(), C.c_double()
+    assert lib.controller_times(0.1, 0.016, 7, None, 0.0, C.byref(td), C.byref(tr), buf, n) == 1
+    assert b"unknown controller reading" in buf.value
+
+
+# ---------------------------------------------------------------------------------------------- scenarios
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_scenarios(lib, name):
+    sc = scenario(name)
+    cp, th, ts, conf = pc.Params(), C.c_double(), C.c_double(), C.c_char_p()
+    buf, n = pc.msg_buffer()
+    assert lib.eecosim_scenario(name.encode(), C.byref(cp), C.byref(th), C.byref(ts), C.byref(conf), buf, n) == 0
+    for f in mparams.PARAMETER_NAMES:
+        assert_same(getattr(cp, f), float(getattr(sc.params, f)), f)
+    assert_same(th.value, sc.t_hit) and same(ts.value, sc.stop_time)
+    assert_same(ts.value, sc.stop_time)
+    assert conf.value.decode() == sc.configuration
+    for t in (0.0, 0.01, sc.t_hit, 2.0):
+        assert_same(lib.commanded_position(C.byref(cp), t), commanded_position(sc.params, t))
+    assert lib.eecosim_scenario(b"fig99", C.byref(cp), None, None, None, buf, n) == 1
+    assert b"unknown scenario 'fig99'" in buf.value
+
+
+# ---------------------------------------------------------------------------------------------- stepping helpers
+@EXAMPLES
+@given(st.one_of(fl(-1e-4, 1e-3), fl(0.0, 2e-7)), stiff, chi_s, fl(0.01, 10.0), fl(1e-6, 1e-3), fl(-2.0, 2.0),
+       fl(1e-5, 1e-2), st.sampled_from([0.02, 0.1]))
+def test_hertz_bound(lib, delta, k, chi, m, h_cap, delta_dot, h_rest, rel):
+    assert_same(lib.hertz_bound(delta, k, chi, m, h_cap, delta_dot, h_rest, rel),
+                S._hertz_bound(delta, k, chi, m, h_cap, delta_dot, h_rest, rel))
+
+
+@EXAMPLES
+@given(st.one_of(fl(-0.01, 0.05), st.just(0.0)), fl(-1.0, 1.0), st.one_of(st.just(0.0), fl(0.0, 1e4)))
+def test_arrival(lib, d, w, a):
+    assert_same(lib.arrival(d, w, a), S._arrival(d, w, a))
+
+
+def test_check_h_max(lib):
+    buf, n = pc.msg_buffer()
+    for h in (0.0, -1e-3, math.inf, math.nan):
+        assert lib.check_h_max(h, buf, n) == 1
+        with pytest.raises(ValueError) as exc:
+            S._check_h_max(h)
+        assert buf.value.decode() == str(exc.value)
+    assert lib.check_h_max(1e-3, buf, n) == 0
+
+
+@EXAMPLES
+@given(varied_params(), fl(0.0, 1.5), fl(-0.1, 0.3), vel, fl(-50.0, 50.0), chi_s, chi_s, fl(0.0, 1e-3),
+       st.sampled_from(["forward", "back", "free"]), vel, st.booleans(), fl(-1e-4, 1e-4))
+def test_bistable_rhs(lib, p, t0, xr0, vr, ar, chi_c, chi_be, dt, where, V, in_contact, pen):
+    t = t0 + dt
+    tau = t - t0
+    x_r = xr0 + tau * (vr + 0.5 * ar * tau)
+    x = {"forward": p.C1 + 1e-5 + abs(pen), "back": -p.C2 - abs(pen) * 5, "free": 0.5 * (p.C1 - p.C2)}[where]
+    X = x_r + x - p.C1
+    if in_contact:
+        p = p.replace(x_o=X - pen)
+    r = pc.BistableRhs()
+    cp = pc.params_from(p)
+    lib.bistable_rhs_init(C.byref(r), C.byref(cp))
+    lib.bistable_rhs_bind(C.byref(r), t0, xr0, vr, ar, chi_c, chi_be)
+    out = [C.c_double() for _ in range(3)]
+    lib.bistable_rhs(C.byref(r), t, X, V, *[C.byref(o) for o in out])
+    py = S.bistable_rhs(p)(t0, xr0, vr, ar, chi_c, chi_be)(t, X, V)
+    for o, v, name in zip(out, py, ("a_t", "F_robot", "F_contact")):
+        assert_same(o.value, v, name)
+
+
+@EXAMPLES
+@given(st.integers(1, 4).flatmap(lambda n: st.tuples(
+    st.lists(st.sampled_from([-1, 1, 0]), min_size=n, max_size=n),
+    st.lists(st.tuples(fl(-1.0, 1.0), fl(-3.0, 3.0), fl(-3.0, 3.0)), min_size=n, max_size=n))),
+    fl(1e-6, 1.0), st.sampled_from([1e-12, 1e-9, 1e-3]))
+def test_locate(lib, spec, width, tol):
+    """Illinois regula falsi on switch functions g_j(tau) = sum c_k (tau/width)^k, from a side where none is
+    crossed to one where one is: the same trial points, the same bracket end, the same state."""
+    sides, coefs = spec
+    n = len(sides)
+
+    def gfun(tau):
+        s = tau / width
+        return [c0 + s * (c1 + s * c2) for c0, c1, c2 in coefs]
+
+    def trial(tau):
+        return (tau, tau * tau), gfun(tau)
+
+    g_lo, g_hi = gfun(0.0), gfun(width)
+
+    def crossed(g):
+        return any(sd and ((v > 0.0) != (sd > 0)) for sd, v in zip(sides, g))
+
+    # put the start on the uncrossed side of every active switch
+    sides = [0 if sd == 0 else (1 if g > 0.0 else -1) for sd, g in zip(sides, g_lo)]
+    assume(crossed(g_hi))
+    py_tau, py_y = locate(trial, sides, g_lo, g_hi, (width, width * width), width, tol)
+    calls = []
+
+    @pc.TRIAL
+    def c_trial(ctx, tau, y, g):
+        calls.append(tau)
+        (y[0], y[1]), gv = trial(tau)
+        for j in range(n):
+            g[j] = gv[j]
+
+    D = C.c_double
+    tau_out, y_out = D(), (D * 2)()
+    rc = lib.locate(c_trial, None, n, (C.c_int * n)(*sides), (D * n)(*g_lo), (D * n)(*g_hi), 2,
+                    (D * 2)(width, width * width), width, tol, C.byref(tau_out), y_out)
+    assert rc == 0
+    assert_same(tau_out.value, py_tau)
+    assert_same(y_out[0], py_y[0]) and same(y_out[1], py_y[1])
+    assert_same(y_out[1], py_y[1])
+
+
+# ---------------------------------------------------------------------------------------------- whole co-simulations
+def _py_state_bistable(m):
+    return m.state()
+
+
+def _c_state_bistable(s):
+    out = [s.xr0, s.vr, s.t0, s.x_t, s.v_t, s.chi_c, s.chi_be, s.sensor, s.t_sensor, s.F_robot_avg, s.n_onsets,
+           s.pushing, s.t_contact, s.t_backstop, s.ar] + list(s.ext) + [s.n_substeps, s.n_rhs, s.n_events]
+    for j in range(4):
+        out += [s.sides[j], s.active[j]]
+    return out
+
+
+def _c_state_rigid(s):
+    out = [s.xr0, s.vr, s.t0, s.chi_c, s.sensor, s.t_sensor, s.F_robot_avg, s.F_contact_max, s.n_onsets,
+           s.pushing, s.t_contact, s.ar, s.n_substeps, s.n_rhs, s.n_events]
+    for j in range(2):
+        out += [s.sides[j], s.active[j]]
+    return out
+
+
+def _c_state_robot(s):
+    return [s.x_r, s.v_r, s.F, s.t_detect, s.t_react, s.law.t_brake, s.law.xb, s.law.vb, s.law.t_stop,
+            s.n_substeps, s.n_rhs, s.n_events]
+
+
+def _assert_list_same(c, py, what):
+    assert len(c) == len(py), what
+    for i, (a, b) in enumerate(zip(c, py)):
+        assert same(a, b), f"{what}[{i}]: C {a!r} != Python {b!r}"
+
+
+class _Pair:
+    """One co-simulation run twice: the pythonfmu FMU classes in-process and the C FMU cores."""
+
+    def __init__(self, lib, name, reading=0, scan_phase=0.0, h_max=None):
+        from fmus.bistable_end_effector import BistableEndEffector, PARAMETERS as BP
+        from fmus.rigid_end_effector import RigidEndEffector, PARAMETERS as RP
+        from fmus.robot import Robot, PARAMETERS as ROBOT_P
+
+        self.lib = lib
+        self.sc = sc = scenario(name)
+        p = sc.params
+        self.rigid = sc.configuration == "rigid"
+        ee_cls, ee_params, base = ((RigidEndEffector, RP, "fig4") if self.rigid else
+                                   (BistableEndEffector, BP, "fig5"))
+        self.py_ee, self.py_robot = ee_cls(instance_name="ee"), Robot(instance_name="robot")
+        # C params: the FMU's default scenario with its parameters overridden (what the FMU's _initialize does)
+        self.c_ee_p, self.c_robot_p = self._c_params(base, {k: getattr(p, k) for k in ee_params}), \
+            self._c_params("fig5", {k: getattr(p, k) for k in ROBOT_P})
+        for k in ee_params:
+            setattr(self.py_ee, k, float(getattr(p, k)))
+        if h_max is not None:
+            self.py_ee.h_max = h_max
+        for k in ROBOT_P:
+            setattr(self.py_robot, k, float(getattr(p, k)))
+        self.py_robot.m_t = float(p.m_t) if self.rigid else 0.0
+        self.py_robot.reading, self.py_robot.scan_phase = reading, scan_phase
+        for s in (self.py_ee, self.py_robot):
+            s.setup_experiment(0.0, None, None)
+            s.enter_initialization_mode()
+        self.py_robot.exit_initialization_mode()
+        for k in ("x_r", "v_r", "a_r"):
+            setattr(self.py_ee, k, getattr(self.py_robot, k))
+        self.py_ee.exit_initialization_mode()
+        assert self.py_ee._error is None and self.py_robot._error is None
+
+        self.c_ee = pc.RigidFmu() if self.rigid else pc.BistableFmu()
+        self.c_robot = pc.RobotFmu()
+        buf, n = pc.msg_buffer()
+        self.buf, self.n = buf, n
+        rc = lib.RobotFmu_initialize(C.byref(self.c_robot), C.byref(self.c_robot_p), self.py_robot.m_t, reading,
+                                     self.py_robot.T_scan, scan_phase, self.py_robot.h_max, 0.0, buf, n)
+        assert rc == 0, buf.value
+        init = lib.RigidFmu_initialize if self.rigid else lib.BistableFmu_initialize
+        r = self.c_robot
+        rc = init(C.byref(self.c_ee), C.byref(self.c_ee_p), self.py_ee.h_max, 0.0, r.x_r, r.v_r, r.a_r, buf, n)
+        assert rc == 0, buf.value
+        self.ee_outputs = pc.RIGID_OUTPUTS if self.rigid else pc.BISTABLE_OUTPUTS
+        self.check(0.0)
+
+    def _c_params(self, base, over):
+        cp = pc.Params()
+        buf, n = pc.msg_buffer()
+        assert self.lib.eecosim_scenario(base.encode(), C.byref(cp), None, None, None, buf, n) == 0
+        for k, v in over.items():
+            setattr(cp, k, float(v))
+        return cp
+
+    def step(self, t, h):
+        lib, buf, n = self.lib, self.buf, self.n
+        py_ee, py_r, c_ee, c_r = self.py_ee, self.py_robot, self.c_ee, self.c_robot
+        for k in ("x_r", "v_r", "a_r"):
+            setattr(py_ee, k, getattr(py_r, k))
+        assert py_ee.do_step(t, h)
+        do = lib.RigidFmu_do_step if self.rigid else lib.BistableFmu_do_step
+        assert do(C.byref(c_ee), t, h, c_r.x_r, c_r.v_r, c_r.a_r, buf, n) == 0, buf.value
+        py_r.F_robot, py_r.sensor, py_r.t_sensor = py_ee.F_robot_avg, py_ee.sensor, py_ee.t_sensor
+        assert py_r.do_step(t, h)
+        assert lib.RobotFmu_do_step(C.byref(c_r), t, h, c_ee.F_robot_avg, c_ee.sensor, c_ee.t_sensor, buf, n) == 0
+        self.check(t + h)
+
+    def check(self, t):
+        for name in self.ee_outputs:
+            assert same(getattr(self.c_ee, name), getattr(self.py_ee, name)), \
+                f"t = {t!r}: ee.{name}: C {getattr(self.c_ee, name)!r} != Python {getattr(self.py_ee, name)!r}"
+        for name in pc.ROBOT_OUTPUTS:
+            assert same(getattr(self.c_robot, name), getattr(self.py_robot, name)), \
+                f"t = {t!r}: robot.{name}: C {getattr(self.c_robot, name)!r} != Python " \
+                f"{getattr(self.py_robot, name)!r}"
+        c_state = _c_state_rigid(self.c_ee.model) if self.rigid else _c_state_bistable(self.c_ee.model)
+        _assert_list_same(c_state, self.py_ee._model.state(), f"t = {t!r}: ee hidden state")
+        _assert_list_same(_c_state_robot(self.c_robot.model), self.py_robot._model.state(),
+                          f"t = {t!r}: robot hidden state")
+
+
+H = 1e-3
+
+
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_cosimulation_bit_identical(physics_lib_or_skip, name):
+    """The whole scenario, every step: all FMU outputs and the complete hidden state identical."""
+    pair = _Pair(physics_lib_or_skip, name)
+    n_steps = int(round(pair.sc.stop_time / H))
+    for k in range(n_steps):
+        pair.step(k * H, H)
+    m = pair.c_ee.model
+    # the run went through the interesting parts
+    assert pair.c_ee.n_onsets >= 1 and pair.c_ee.sensor and pair.c_robot.braking
+    assert m.n_events >= 2
+    if not pair.rigid:
+        assert pair.c_ee.t_contact > 0.0 and m.chi_c > 0.0
+
+
+@pytest.mark.parametrize("name,reading,phase,h_max", [("fig5", 1, 0.0037, None), ("fig6", 0, 0.0, 1e-4),
+                                                      ("fig4", 1, 0.0, 1e-4)])
+def test_cosimulation_variants(physics_lib_or_skip, name, reading, phase, h_max):
+    """The sampled controller reading and other h_max, around the contact."""
+    pair = _Pair(physics_lib_or_skip, name, reading, phase, h_max)
+    t_end = pair.sc.t_hit + 0.15
+    for k in range(int(round(t_end / H))):
+        pair.step(k * H, H)
+    assert pair.c_ee.sensor and pair.c_robot.braking
+
+
+@pytest.fixture(scope="module")
+def physics_lib_or_skip(lib):
+    return lib
+
+
+# ---------------------------------------------------------------------------------------------- state save/restore
+def _snapshot(obj) -> bytes:
+    return C.string_at(C.addressof(obj), C.sizeof(obj))
+
+
+def _restore(obj, snap: bytes) -> None:
+    C.memmove(C.addressof(obj), snap, len(snap))
+
+
+@pytest.mark.parametrize("name", ["fig5", "fig4", "prototype"])
+def test_state_round_trip_is_exact(lib, name):
+    """memcpy of the FMU structs is a complete state: save, step, restore, step again: the same bytes."""
+    pair = _Pair(lib, name)
+    k0 = int(round((pair.sc.t_hit - 0.01) / H))
+    for k in range(k0):
+        pair.step(k * H, H)
+    c_ee, c_r = pair.c_ee, pair.c_robot
+    buf, n = pair.buf, pair.n
+    do = lib.RigidFmu_do_step if pair.rigid else lib.BistableFmu_do_step
+    s_ee, s_r = _snapshot(c_ee), _snapshot(c_r)
+
+    def run():
+        trace = []
+        for k in range(k0, k0 + 60):      # through the contact onset
+            t = k * H
+            assert do(C.byref(c_ee), t, H, c_r.x_r, c_r.v_r, c_r.a_r, buf, n) == 0
+            assert lib.RobotFmu_do_step(C.byref(c_r), t, H, c_ee.F_robot_avg, c_ee.sensor, c_ee.t_sensor,
+                                        buf, n) == 0
+            trace.append(_snapshot(c_ee) + _snapshot(c_r))
+        return trace
+
+    first = run()
+    assert c_ee.n_onsets >= 1
+    _restore(c_ee, s_ee)
+    _restore(c_r, s_r)
+    assert _snapshot(c_ee) == s_ee
+    second = run()
+    assert first == second
+    # and a copy into another struct runs the same as the original
+    other = type(c_ee)()
+    _restore(other, first[-1][:C.sizeof(c_ee)])
+    assert _snapshot(other) == _snapshot(c_ee)
+
+
+# ---------------------------------------------------------------------------------------------- checked arguments
+def test_bad_arguments_are_refused_with_a_message(lib):
+    buf, n = pc.msg_buffer()
+    p = pc.params_from(scenario("fig5").params)
+    s = pc.BistableStepper()
+    assert lib.BistableStepper_init(C.byref(s), C.byref(p), math.inf, buf, n) == 1
+    assert buf.value.decode() == "h_max must be a finite time > 0 s, got inf"
+    assert lib.BistableStepper_init(C.byref(s), C.byref(p), 1e-3, buf, n) == 0
+    lib.BistableStepper_start(C.byref(s), 0.0, 0.0, 0.0, 0.0)
+    before = _snapshot(s)
+    for t, h, x_r in ((0.0, 0.0, 0.0), (0.0, -1e-3, 0.0), (0.0, math.nan, 0.0), (math.inf, 1e-3, 0.0),
+                      (0.0, 1e-3, math.nan)):
+        assert lib.BistableStepper_advance(C.byref(s), t, h, x_r, 0.0, 0.0, buf, n) == 1
+        assert buf.value.startswith(b"BistableStepper_advance: expected")
+        assert _snapshot(s) == before
+    f = pc.BistableFmu()
+    assert lib.BistableFmu_initialize(C.byref(f), C.byref(p), 0.0, 0.0, 0.0, 0.0, 0.0, buf, n) == 1
+    assert buf.value.decode() == "Variable h_max: expected a substep bound > 0 s but was 0.0"
+    bad = pc.params_from(scenario("fig5").params)
+    bad.e_c = 1.5
+    assert lib.BistableFmu_initialize(C.byref(f), C.byref(bad), 1e-3, 0.0, 0.0, 0.0, 0.0, buf, n) == 1
+    assert buf.value.decode() == "parameter e_c (coefficient of restitution) must be in (0, 1], got 1.5"
+    r = pc.RobotFmu()
+    assert lib.RobotFmu_initialize(C.byref(r), C.byref(p), -1.0, 0, 0.016, 0.0, 1e-4, 0.0, buf, n) == 1
+    assert buf.value.decode() == "Variable m_t: expected a tool mass >= 0 kg but was -1.0"
+    assert lib.RobotFmu_initialize(C.byref(r), C.byref(p), 0.0, 2, 0.016, 0.0, 1e-4, 0.0, buf, n) == 1
+    assert buf.value.decode() == "Variable reading: expected 0 (worst case) or 1 (sampled) but was 2"
+    assert lib.RobotFmu_initialize(C.byref(r), C.byref(p), 0.0, 0, 0.016, 0.0, 1e-4, 0.5, buf, n) == 1
+    assert buf.value.decode() == "startTime: expected 0 (the motion law starts at t = 0) but was 0.5"
+
+
+def test_robot_warns_when_the_reaction_instant_has_passed(lib):
+    """A communication step longer than the dead time: the note of the Python RobotStepper, as a warning."""
+    buf, n = pc.msg_buffer()
+    p = pc.params_from(scenario("fig5").params)
+    r = pc.RobotFmu()
+    assert lib.RobotFmu_initialize(C.byref(r), C.byref(p), 0.0, 0, 0.016, 0.0, 1e-4, 0.0, buf, n) == 0
+    law = controller.MotionLaw(1.0, 0.05, 2.0)
+    py = S.RobotStepper(8.4, 2.3e5, 71.0, law, 0.016, "worst_case", 0.016, 0.0, 1e-4)
+    for k in range(5):
+        t, h = k * 0.05, 0.05
+        trip = k == 3
+        assert lib.RobotFmu_do_step(C.byref(r), t, h, 0.0, trip, 0.01 if trip else -1.0, buf, n) == 0
+        py.advance(t, h, 0.0, trip, 0.01 if trip else -1.0)
+        note = py.notes.pop() if py.notes else ""
+        assert r.warning.decode() == note
+        assert bool(note) == trip
+        assert same(r.x_r, py.x_r) and same(r.v_r, py.v_r)
+        assert same(r.model.t_react, py.t_react) and same(r.model.t_detect, py.t_detect)
+    assert r.t_react == 3 * 0.05
