@@ -82,5 +82,30 @@ def build_physics_library(out_dir: os.PathLike | str | None = None) -> Path:
     return lib
 
 
+def build_program(main_source: str, name: str, out_dir: os.PathLike | str | None = None,
+                  extra_flags: tuple[str, ...] = ("-O2",)) -> Path:
+    """Compile a C program (``main_source``: its text, which includes ``eecosim_stepping.h``) together with the
+    physics sources into an executable ``out_dir/name-<hash>`` (for benchmarks); reused while up to date."""
+    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    cc = _compiler()
+    flags = [f for f in CFLAGS if f not in ("-shared", "-fPIC", "-O2")] + list(extra_flags)
+    h = hashlib.sha256(main_source.encode())
+    for src in SOURCES + HEADERS:
+        h.update((SRC_DIR / src).read_bytes())
+    h.update(" ".join(cc + flags).encode())
+    exe = out / f"{name}-{h.hexdigest()[:12]}"
+    if exe.exists():
+        return exe
+    main_c = out / f"{name}-{h.hexdigest()[:12]}.c"
+    main_c.write_text(main_source)
+    argv = cc + flags + ["-I", str(SRC_DIR), str(main_c)] + [str(SRC_DIR / s) for s in SOURCES] + \
+        ["-o", str(exe)] + list(LIBS)
+    proc = subprocess.run(argv, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise CompileError(f"compiling {name} failed ({' '.join(argv)}):\n{proc.stdout}{proc.stderr}")
+    return exe
+
+
 if __name__ == "__main__":  # pragma: no cover
     print(build_physics_library(sys.argv[1] if len(sys.argv) > 1 else None))
