@@ -301,7 +301,12 @@ def test_hertz_bound(lib, delta, k, chi, m, h_cap, delta_dot, h_rest, rel):
 @EXAMPLES
 @given(st.one_of(fl(-0.01, 0.05), st.just(0.0)), fl(-1.0, 1.0), st.one_of(st.just(0.0), fl(0.0, 1e4)))
 def test_arrival(lib, d, w, a):
-    assert_same(lib.arrival(d, w, a), S._arrival(d, w, a))
+    try:
+        py = S._arrival(d, w, a)
+    except ZeroDivisionError:   # 2 a d underflows to 0 (a, d ~ 1e-160): Python raises, C divides by 0
+        assert lib.arrival(d, w, a) == math.inf
+        return
+    assert_same(lib.arrival(d, w, a), py)
 
 
 def test_check_h_max(lib):
@@ -626,3 +631,57 @@ def test_robot_warns_when_the_reaction_instant_has_passed(lib):
         assert same(r.x_r, py.x_r) and same(r.v_r, py.v_r)
         assert same(r.model.t_react, py.t_react) and same(r.model.t_detect, py.t_detect)
     assert r.t_react == 3 * 0.05
+
+
+# ---------------------------------------------------------------------------------------------- early return
+@pytest.mark.parametrize("name", ["fig5", "fig4", "prototype", "fig6"])
+def test_do_step_until(lib, name):
+    """*_do_step_until: without stop_at_events bit-identical to *_do_step; with it every step that contains a
+    contact onset or the sensor trip ends there (t_reached = the located time, outputs written there), and the
+    run, re-aligned on the 1 ms grid, ends close to the run without early returns."""
+    pair = _Pair(lib, name)
+    rigid = pair.rigid
+    until = lib.RigidFmu_do_step_until if rigid else lib.BistableFmu_do_step_until
+    do = lib.RigidFmu_do_step if rigid else lib.BistableFmu_do_step
+    buf, n = pair.buf, pair.n
+    a_ee, a_r = pair.c_ee, pair.c_robot                  # run A: do_step
+    b_ee, b_r = type(a_ee)(), type(a_r)()                # run B: do_step_until(..., 0)
+    c_ee, c_r = type(a_ee)(), type(a_r)()                # run C: do_step_until(..., 1)
+    for dst, src in ((b_ee, a_ee), (b_r, a_r), (c_ee, a_ee), (c_r, a_r)):
+        _restore(dst, _snapshot(src))
+    tr = C.c_double()
+    stop = pair.sc.t_hit + 0.3
+    k_end = int(round(stop / H))
+    for k in range(k_end):
+        t = k * H
+        assert do(C.byref(a_ee), t, H, a_r.x_r, a_r.v_r, a_r.a_r, buf, n) == 0
+        assert lib.RobotFmu_do_step(C.byref(a_r), t, H, a_ee.F_robot_avg, a_ee.sensor, a_ee.t_sensor, buf, n) == 0
+        assert until(C.byref(b_ee), t, H, b_r.x_r, b_r.v_r, b_r.a_r, 0, C.byref(tr), buf, n) == 0
+        assert tr.value == t + H
+        assert lib.RobotFmu_do_step(C.byref(b_r), t, H, b_ee.F_robot_avg, b_ee.sensor, b_ee.t_sensor, buf, n) == 0
+        assert _snapshot(a_ee) == _snapshot(b_ee) and _snapshot(a_r) == _snapshot(b_r)
+    stops = []
+    t, k = 0.0, 1
+    while k <= k_end:
+        h = k * H - t
+        onsets, tripped = c_ee.model.n_events, c_ee.sensor
+        assert until(C.byref(c_ee), t, h, c_r.x_r, c_r.v_r, c_r.a_r, 1, C.byref(tr), buf, n) == 0, buf.value
+        assert t < tr.value <= t + h
+        assert lib.RobotFmu_do_step(C.byref(c_r), t, tr.value - t, c_ee.F_robot_avg, c_ee.sensor, c_ee.t_sensor,
+                                    buf, n) == 0
+        if tr.value < t + h:
+            stops.append(tr.value)
+            assert c_ee.model.n_events > onsets
+            if c_ee.sensor and not tripped:
+                assert c_ee.t_sensor == tr.value
+            else:
+                assert rigid or abs(c_ee.delta) < 1e-9      # at the obstacle surface
+        else:
+            k += 1
+        t = tr.value
+    assert stops and stops[0] == c_ee.t_contact
+    assert c_ee.sensor and abs(c_ee.t_sensor - a_ee.t_sensor) < 1e-6
+    assert c_ee.t_contact == pytest.approx(a_ee.t_contact, abs=1e-9)
+    for name_ in ("F_robot", "F_contact") + (() if rigid else ("x_t", "v_t")):
+        assert getattr(c_ee, name_) == pytest.approx(getattr(a_ee, name_), rel=1e-3, abs=1e-3), name_
+    assert c_r.x_r == pytest.approx(a_r.x_r, abs=1e-6)

@@ -202,10 +202,10 @@ static int bistable_crossed(const BistableStepper *s, const double g[4])
 }
 
 /* _fire: flip the crossed switches, capture chi at an onset (eq 4), latch the sensor, note first onsets */
-static void bistable_fire(BistableStepper *s, double t, double X, double V, const double g[4])
+static int bistable_fire(BistableStepper *s, double t, double X, double V, const double g[4])
 {
     const Params *p = &s->p;
-    int j;
+    int j, rose = 0;
     (void)X;
     for (j = 0; j < 4; j++) {
         int rising;
@@ -215,6 +215,7 @@ static void bistable_fire(BistableStepper *s, double t, double X, double V, cons
         s->n_events += 1;
         if (j == 3) s->active[3] = 0;
         if (!rising) continue;
+        rose |= 1 << j;
         if (j == 0) {
             s->chi_c = hysteresis_coefficient(p->k_c, p->e_c, V);
             if (s->t_contact < 0.0) s->t_contact = t;
@@ -228,6 +229,7 @@ static void bistable_fire(BistableStepper *s, double t, double X, double V, cons
     }
     for (j = 0; j < 4; j++)   /* a discrete update may move a switching surface: re-read the sides */
         if (s->active[j]) s->sides[j] = g[j] > 0.0 ? 1 : -1;
+    return rose;
 }
 
 double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t)
@@ -325,11 +327,17 @@ static void bistable_trial(void *ctx, double tau, double *y, double *g)
 int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
                             char *msg, size_t msg_size)
 {
+    return BistableStepper_advance_until(s, t, h, x_r, v_r, a_r, 0, NULL, msg, msg_size);
+}
+
+int BistableStepper_advance_until(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                                  int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
     double in[3];
     BistableRhs rhs;
     double t0, X, V, J, a1, F1, Fc1, e0, e1, e2, e3, e4, e5, g[4];
     double x_o, C1, mC2, cs, half_ar, b, h_stop;
-    int pushing, n_onsets;
+    int pushing, n_onsets, stopped;
     long long n_sub = 0, n_rhs = 0;
     int *sides, *active;
     if (s == NULL) { put_msg(msg, msg_size, "BistableStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
@@ -337,6 +345,7 @@ int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, 
     if (check_step("BistableStepper_advance", t, h, in, 3, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
     s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t;
     t0 = t;
+    stopped = 0;
     rhs = s->rhs;
     bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
     X = s->x_t; V = s->v_t; J = 0.0;
@@ -399,6 +408,7 @@ int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, 
             BistableTrial tr;
             int sd[4], j;
             double g_lo[4], g_hi[4], y_hi[3], y[3], tau_ev, t_ev, gg[4];
+            int rose;
             tr.s = s; tr.rhs = &rhs; tr.t = t; tr.X = X; tr.V = V; tr.J = J; tr.a1 = a1; tr.F1 = F1; tr.trials = 0;
             for (j = 0; j < 4; j++) sd[j] = active[j] ? sides[j] : 0;
             BistableStepper_g(s, t, X, g_lo);
@@ -413,9 +423,12 @@ int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, 
             X = y[0]; V = y[1]; J = y[2];
             n_rhs += (long long)tr.trials * 3;
             BistableStepper_g(s, t_ev, X, gg);
-            bistable_fire(s, t_ev, X, V, gg);
+            rose = bistable_fire(s, t_ev, X, V, gg);
             bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
             t = t_ev;
+            /* early return: a contact onset or the sensor trip strictly inside the step */
+            if (stop_at_events && (rose & ((1 << BISTABLE_CONTACT) | (1 << BISTABLE_SENSOR))) && t0 < t && t < b)
+                stopped = 1;
         } else {
             t = t_end; X = Xn; V = Vn; J = Jn;
         }
@@ -434,9 +447,11 @@ int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, 
         } else {
             pushing = 0;
         }
+        if (stopped) break;
     }
     s->x_t = X; s->v_t = V;
-    s->F_robot_avg = J / h;
+    s->F_robot_avg = stopped ? J / (t - t0) : J / h;
+    if (t_reached != NULL) *t_reached = stopped ? t : t0 + h;
     s->ext[0] = e0; s->ext[1] = e1; s->ext[2] = e2; s->ext[3] = e3; s->ext[4] = e4; s->ext[5] = e5;
     s->n_onsets = n_onsets; s->pushing = pushing;
     s->n_substeps += n_sub;
@@ -497,10 +512,10 @@ static int rigid_crossed(const RigidStepper *s, const double g[2])
     return 0;
 }
 
-static void rigid_fire(RigidStepper *s, double t, const double g_in[2])
+static int rigid_fire(RigidStepper *s, double t, const double g_in[2])
 {
     double g[2];
-    int j;
+    int j, rose = 0;
     for (j = 0; j < 2; j++) {
         int rising;
         if (!(s->active[j] && ((g_in[j] > 0.0) != (s->sides[j] > 0)))) continue;
@@ -508,6 +523,7 @@ static void rigid_fire(RigidStepper *s, double t, const double g_in[2])
         s->sides[j] = -s->sides[j];
         s->n_events += 1;
         if (j == 1) s->active[1] = 0;
+        if (rising) rose |= 1 << j;
         if (rising && j == 0) {
             s->chi_c = hysteresis_coefficient(s->p.k_c, s->p.e_c, s->vr + s->ar * (t - s->t0));   /* eq 4 */
             if (s->t_contact < 0.0) s->t_contact = t;
@@ -519,6 +535,7 @@ static void rigid_fire(RigidStepper *s, double t, const double g_in[2])
     rigid_g(s, t, RigidStepper_force(s, t), g);   /* the captured chi changes the force: re-read the sides */
     for (j = 0; j < 2; j++)
         if (s->active[j]) s->sides[j] = g[j] > 0.0 ? 1 : -1;
+    return rose;
 }
 
 static int rigid_reachable(const RigidStepper *s, double t, double b)
@@ -560,8 +577,14 @@ static void rigid_trial(void *ctx, double tau, double *y, double *g)
 int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
                          char *msg, size_t msg_size)
 {
-    double in[3], F0, Fmax, g[2], J, b, x_o, F_thr, h_in, h_out, h_rest;
-    int pushing, n_onsets;
+    return RigidStepper_advance_until(s, t, h, x_r, v_r, a_r, 0, NULL, msg, msg_size);
+}
+
+int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                               int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
+    double in[3], F0, Fmax, g[2], J, b, x_o, F_thr, h_in, h_out, h_rest, t_start = t;
+    int pushing, n_onsets, stopped = 0;
     long long n_sub = 0, n_rhs = 0;
     int *sides, *active;
     if (s == NULL) { put_msg(msg, msg_size, "RigidStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
@@ -628,7 +651,7 @@ int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double
             t = tau_ev == hs ? t_end : t + tau_ev;
             J = y[0];
             rigid_g(s, t, y[1], gg);
-            rigid_fire(s, t, gg);
+            if ((rigid_fire(s, t, gg) & 3) && stop_at_events && t_start < t && t < b) stopped = 1;
             F0 = RigidStepper_force(s, t);
         } else {
             t = t_end; J = Jn; F0 = F1;
@@ -640,8 +663,10 @@ int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double
         } else {
             pushing = 0;
         }
+        if (stopped) break;
     }
-    s->F_robot_avg = J / h;
+    s->F_robot_avg = stopped ? J / (t - t_start) : J / h;
+    if (t_reached != NULL) *t_reached = stopped ? t : t_start + h;
     s->F_contact_max = Fmax; s->pushing = pushing; s->n_onsets = n_onsets;
     s->n_substeps += n_sub;
     s->n_rhs += n_rhs;
@@ -847,6 +872,24 @@ int BistableFmu_do_step(BistableFmu *f, double t, double h, double x_r, double v
     return EECOSIM_OK;
 }
 
+int BistableFmu_do_step_until(BistableFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                              int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
+    double te;
+    if (f == NULL) { put_msg(msg, msg_size, "BistableFmu_do_step_until: NULL pointer"); return EECOSIM_ERROR; }
+    if (!stop_at_events) {
+        if (BistableFmu_do_step(f, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        if (t_reached != NULL) *t_reached = t + h;
+        return EECOSIM_OK;
+    }
+    if (BistableStepper_advance_until(&f->model, t, h, x_r, v_r, a_r, 1, &te, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    BistableFmu_write(f, te);
+    f->F_robot_avg = f->model.F_robot_avg;
+    if (t_reached != NULL) *t_reached = te;
+    return EECOSIM_OK;
+}
+
 void RigidFmu_write(RigidFmu *f, double t)
 {
     const RigidStepper *m = &f->model;
@@ -884,6 +927,24 @@ int RigidFmu_do_step(RigidFmu *f, double t, double h, double x_r, double v_r, do
     if (RigidStepper_advance(&f->model, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
     RigidFmu_write(f, t + h);
     f->F_robot_avg = f->model.F_robot_avg;
+    return EECOSIM_OK;
+}
+
+int RigidFmu_do_step_until(RigidFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                           int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
+    double te;
+    if (f == NULL) { put_msg(msg, msg_size, "RigidFmu_do_step_until: NULL pointer"); return EECOSIM_ERROR; }
+    if (!stop_at_events) {
+        if (RigidFmu_do_step(f, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        if (t_reached != NULL) *t_reached = t + h;
+        return EECOSIM_OK;
+    }
+    if (RigidStepper_advance_until(&f->model, t, h, x_r, v_r, a_r, 1, &te, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    RigidFmu_write(f, te);
+    f->F_robot_avg = f->model.F_robot_avg;
+    if (t_reached != NULL) *t_reached = te;
     return EECOSIM_OK;
 }
 

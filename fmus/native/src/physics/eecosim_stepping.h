@@ -42,7 +42,9 @@ extern "C" {
 int check_h_max(double h_max, char *msg, size_t msg_size);                            /* _check_h_max */
 double hertz_bound(double delta, double k, double chi, double m, double h_cap, double delta_dot,
                    double h_rest, double rel);                                        /* _hertz_bound */
-double arrival(double d, double w, double a);                                          /* _arrival */
+/* _arrival; where 2 a d underflows to 0 (a d < ~1e-308, not physical) the Python raises ZeroDivisionError
+ * and this returns +inf */
+double arrival(double d, double w, double a);
 
 /* bistable_rhs(p) -> bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs(t, x_t, v_t) */
 typedef struct BistableRhs {
@@ -87,6 +89,13 @@ void BistableStepper_start(BistableStepper *s, double t0, double x_r, double v_r
 /* EECOSIM_ERROR (state unchanged) if h is not a finite number > 0 or an argument is not finite */
 int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
                             char *msg, size_t msg_size);
+/* advance with early return: with stop_at_events != 0 the integration ends at the first contact onset (rising
+ * edge of the contact switch, every one) or sensor trip located strictly inside (t, t + h); then x_t, v_t,
+ * the extremes and the counters are those at that instant t_e, F_robot_avg = impulse over [t, t_e] / (t_e - t)
+ * and *t_reached = t_e. Otherwise (no such event, or stop_at_events == 0) exactly BistableStepper_advance and
+ * *t_reached = t + h. t_reached may be NULL. */
+int BistableStepper_advance_until(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                                  int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 BistableForces BistableStepper_outputs(const BistableStepper *s, double t);
 double BistableStepper_flange(const BistableStepper *s, double t);     /* _flange */
 double BistableStepper_flange_v(const BistableStepper *s, double t);   /* _flange_v */
@@ -115,6 +124,9 @@ int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg,
 void RigidStepper_start(RigidStepper *s, double t0, double x_r, double v_r, double a_r);
 int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
                          char *msg, size_t msg_size);
+/* as BistableStepper_advance_until: contact onset or force-sensor trip */
+int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
+                               int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 double RigidStepper_force(const RigidStepper *s, double t);
 double RigidStepper_flange(const RigidStepper *s, double t);
 
@@ -171,6 +183,14 @@ int BistableFmu_initialize(BistableFmu *f, const Params *p, double h_max, double
                            double v_r, double a_r, char *msg, size_t msg_size);
 int BistableFmu_do_step(BistableFmu *f, double t, double h, double x_r, double v_r, double a_r,
                         char *msg, size_t msg_size);
+/* Like BistableFmu_do_step, but with stop_at_events != 0 the step ends at the first contact onset or sensor trip
+ * located strictly inside (t, t + h): the state, the step extremes and the outputs are those at t_e
+ * (_write(t_e)), F_robot_avg = impulse over [t, t_e] / (t_e - t), and *t_reached = t_e. Otherwise (no such
+ * event, or stop_at_events == 0) exactly BistableFmu_do_step (bit-identical) and *t_reached = t + h.
+ * An event located at t itself (a switch crossed by the input jump at the step start) does not stop the step;
+ * nor does one located exactly at t + h. (For FMI 3.0 early return; no Python twin.) */
+int BistableFmu_do_step_until(BistableFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                              int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 void BistableFmu_write(BistableFmu *f, double t);    /* _write(t) (F_robot_avg not touched) */
 
 /* RigidEndEffector. Parameters k_c, e_c, x_o, F_threshold over the fig4 scenario's Params, h_max
@@ -189,6 +209,8 @@ int RigidFmu_initialize(RigidFmu *f, const Params *p, double h_max, double start
                         double a_r, char *msg, size_t msg_size);
 int RigidFmu_do_step(RigidFmu *f, double t, double h, double x_r, double v_r, double a_r,
                      char *msg, size_t msg_size);
+int RigidFmu_do_step_until(RigidFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                           int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 void RigidFmu_write(RigidFmu *f, double t);
 
 /* Robot. Parameters m_r, k_r, c_r, a_c, d_c, V_c, DT over the fig5 scenario's Params; m_t (default 0),
