@@ -179,8 +179,9 @@ def model_description(desc: dict, fmi: int, identifier: str, token: str, sources
     if fmi == 2:
         attrs["numberOfEventIndicators"] = "0"
     root = Element("fmiModelDescription", attrs)
+    state = "FMUstate" if fmi == 2 else "FMUState"   # the attribute's spelling differs between the versions
     cs = {"modelIdentifier": identifier, "canHandleVariableCommunicationStepSize": "true",
-          "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "needsExecutionTool": "false",
+          f"canGetAndSet{state}": "true", f"canSerialize{state}": "true", "needsExecutionTool": "false",
           "canBeInstantiatedOnlyOncePerProcess": "false"}
     if fmi == 2:
         cs.update({"canNotUseMemoryManagementFunctions": "true", "canInterpolateInputs": "false",

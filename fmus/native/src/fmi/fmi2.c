@@ -4,6 +4,8 @@
  * modelDescription.xml written by fmus/native/build.py: canHandleVariableCommunicationStepSize,
  * canGetAndSetFMUstate, canSerializeFMUstate; no input interpolation, no output derivatives, no asynchronous
  * steps. Every function checks the component pointer first (NULL: fmi2Error, nothing can be logged). */
+#include <stdarg.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
@@ -14,9 +16,36 @@
     if (!c) return fmi2Error;                                                                                  \
     (void)fn
 
+/* The FMI 2.0 logger takes a printf format. Importers that format it (C hosts) and importers that print it as it
+ * is (fmpy and most Python ones) both show the message right if it is the format itself with every '%' doubled
+ * (our messages hardly ever contain one). */
 static void forward(ee_instance *inst, ee_status status, const char *category, const char *message) {
     fmi2CallbackLogger logger = (fmi2CallbackLogger)inst->logger;
-    if (logger) logger((fmi2ComponentEnvironment)inst->env, inst->name, (fmi2Status)status, category, "%s", message);
+    char buf[2100];
+    size_t i, j = 0;
+    if (!logger) return;
+    for (i = 0; message[i] && j + 2 < sizeof buf; i++) {
+        if (message[i] == '%') buf[j++] = '%';
+        buf[j++] = message[i];
+    }
+    buf[j] = '\0';
+    logger((fmi2ComponentEnvironment)inst->env, inst->name, (fmi2Status)status, category, buf);
+}
+
+/* a message from fmi2Instantiate, before there is an instance: formatted here, '%' doubled as in forward() */
+static void log_direct(const fmi2CallbackFunctions *f, const char *name, const char *fmt, ...) {
+    char msg[1024], buf[2100];
+    size_t i, j = 0;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    for (i = 0; msg[i] && j + 2 < sizeof buf; i++) {
+        if (msg[i] == '%') buf[j++] = '%';
+        buf[j++] = msg[i];
+    }
+    buf[j] = '\0';
+    f->logger(f->componentEnvironment, name, fmi2Error, "logStatusError", buf);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -50,27 +79,23 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)visible;
     if (!functions || !functions->logger) return NULL;   /* the standard requires a logger */
     if (!instanceName || !instanceName[0]) {
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: expected a non-empty instanceName");
+        log_direct(functions, name, "fmi2Instantiate: expected a non-empty instanceName");
         return NULL;
     }
     if (fmuType != fmi2CoSimulation) {
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: %s provides co-simulation only (fmuType = fmi2CoSimulation), "
-                          "not model exchange", EE_MODEL.model_name);
+        log_direct(functions, name, "fmi2Instantiate: %s provides co-simulation only (fmuType = "
+                   "fmi2CoSimulation), not model exchange", EE_MODEL.model_name);
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, EE_MODEL.token) != 0) {
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: expected GUID %s but was %s (modelDescription.xml and binary of "
-                          "different builds?)", EE_MODEL.token, fmuGUID ? fmuGUID : "(NULL)");
+        log_direct(functions, name, "fmi2Instantiate: expected GUID %s but was %s (modelDescription.xml and "
+                   "binary of different builds?)", EE_MODEL.token, fmuGUID ? fmuGUID : "(NULL)");
         return NULL;
     }
     inst = ee_new(&EE_MODEL, 2, name, forward, (void *)functions->logger, functions->componentEnvironment,
                   loggingOn != fmi2False);
     if (!inst)
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: out of memory");
+        log_direct(functions, name, "fmi2Instantiate: out of memory");
     return (fmi2Component)inst;
 }
 

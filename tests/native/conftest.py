@@ -1,0 +1,83 @@
+"""Fixtures of the native FMU tests: the six native FMUs and the three pythonfmu FMUs, built once per session
+into a temporary folder; the pythonfmu runs of the scenarios cached per session."""
+
+from __future__ import annotations
+
+import functools
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+if str(ROOT) not in sys.path:      # this worktree's fmus/, models/ (not an editable install's)
+    sys.path.insert(0, str(ROOT))
+
+
+def _check_imports() -> None:
+    import fmus
+
+    if Path(fmus.__file__).resolve().parent != ROOT / "fmus":
+        raise RuntimeError(f"fmus is imported from {fmus.__file__}, not from {ROOT}: put {ROOT} first on "
+                           f"PYTHONPATH")
+
+
+@pytest.fixture(scope="session")
+def native_build(tmp_path_factory):
+    """(out_dir, manifest) of the six native FMUs (Linux, and Windows when mingw-w64 is installed)."""
+    _check_imports()
+    from fmus.native.build import BuildError, build_native_fmus, c_compiler
+
+    try:
+        c_compiler()
+    except BuildError as exc:
+        pytest.skip(str(exc))
+    out = tmp_path_factory.mktemp("native_fmus")
+    return out, build_native_fmus(out)
+
+
+@pytest.fixture(scope="session")
+def native(native_build):
+    """identifier (e.g. 'BistableEndEffector_native_fmi3') -> .fmu path."""
+    out, manifest = native_build
+    return {ident: out / e["file"] for ident, e in manifest["fmus"].items()}
+
+
+@pytest.fixture(scope="session")
+def pyfmus(tmp_path_factory):
+    """name -> pythonfmu .fmu path."""
+    _check_imports()
+    from fmus.build import ensure_fmus
+
+    return ensure_fmus(tmp_path_factory.mktemp("pythonfmu_fmus"))
+
+
+@pytest.fixture(scope="session")
+def pyruns(pyfmus):
+    """scenario -> (columns, rows) of the Gauss-Seidel run of the pythonfmu FMUs (cached)."""
+    from tests.native import cosim
+
+    @functools.lru_cache(maxsize=None)
+    def run(name: str):
+        ee = "RigidEndEffector" if name == "fig4" else "BistableEndEffector"
+        return cosim.run(pyfmus[ee], pyfmus["Robot"], name)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def unzipped(native, tmp_path_factory):
+    """identifier -> extracted folder (shared by the instances of a test session)."""
+    from fmpy import extract
+
+    base = tmp_path_factory.mktemp("native_unzipped")
+    cache = {}
+
+    def get(ident: str) -> str:
+        if ident not in cache:
+            cache[ident] = extract(str(native[ident]), str(base / ident))
+        return cache[ident]
+
+    yield get
+    shutil.rmtree(base, ignore_errors=True)

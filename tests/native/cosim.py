@@ -1,0 +1,174 @@
+"""A plain Gauss-Seidel co-simulation of robot and end-effector with fmpy, for the native FMU tests.
+
+Coupling as harness/systems/<scenario>.toml: the end-effector steps first with the robot's x_r, v_r, a_r at the
+step start; the robot then steps with the end-effector's F_robot_avg, sensor and t_sensor at the step end.
+Parameters are read from the scenario's toml file. Works with FMI 2.0 (pythonfmu or native) and FMI 3.0 FMUs.
+"""
+
+from __future__ import annotations
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+ROOT = Path(__file__).resolve().parents[2]
+SYSTEMS = ROOT / "harness" / "systems"
+
+
+def scenario(name: str) -> dict:
+    return tomllib.loads((SYSTEMS / f"{name}.toml").read_text())
+
+
+def _callbacks2(messages: list):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    def log2(env, name, status, category, message):
+        messages.append((status, message.decode()))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(log2)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
+
+
+class Fmu:
+    """One instance of an FMU with name-based get/set (fmpy low level)."""
+
+    def __init__(self, path, instance: str, early_return: bool = False, unzip: str | None = None,
+                 messages: list | None = None, logging_on: bool = False):
+        """``messages``: a list that receives (status, message) of every log message."""
+        self.md = read_model_description(str(path))
+        self.messages = messages if messages is not None else []
+        self.fmi = 3 if self.md.fmiVersion.startswith("3") else 2
+        self.dir = unzip or extract(str(path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        kw = dict(guid=self.md.guid, unzipDirectory=self.dir,
+                  modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
+        if self.fmi == 2:
+            self.s = FMU2Slave(**kw)
+            self.s.instantiate(loggingOn=logging_on, callbacks=_callbacks2(self.messages))
+        else:
+            self.s = FMU3Slave(**kw)
+            msgs = self.messages
+
+            def log3(env, status, category, message):
+                msgs.append((status, message.decode()))
+
+            self.s.instantiate(loggingOn=logging_on, earlyReturnAllowed=early_return, logMessage=log3)
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+
+    def init(self, params: dict, start: float = 0.0, stop: float | None = None) -> None:
+        if self.fmi == 2:
+            self.s.setupExperiment(startTime=start, stopTime=stop)
+            self.s.enterInitializationMode()
+        else:
+            self.s.enterInitializationMode(startTime=start, stopTime=stop)
+        self.set(params)
+        self.s.exitInitializationMode()
+
+    def set(self, values: dict) -> None:
+        for name, x in values.items():
+            v = self.vars[name]
+            t = v.type
+            if t in ("Real", "Float64"):
+                (self.s.setReal if self.fmi == 2 else self.s.setFloat64)([v.valueReference], [float(x)])
+            elif t in ("Integer", "Int32"):
+                (self.s.setInteger if self.fmi == 2 else self.s.setInt32)([v.valueReference], [int(x)])
+            else:
+                self.s.setBoolean([v.valueReference], [bool(x)])
+
+    def get(self, names) -> list:
+        out = []
+        for name in names:
+            v = self.vars[name]
+            t = v.type
+            if t in ("Real", "Float64"):
+                out.append((self.s.getReal if self.fmi == 2 else self.s.getFloat64)([v.valueReference])[0])
+            elif t in ("Integer", "Int32"):
+                out.append(float((self.s.getInteger if self.fmi == 2 else self.s.getInt32)([v.valueReference])[0]))
+            else:
+                out.append(float(bool(self.s.getBoolean([v.valueReference])[0])))
+        return out
+
+    def step(self, t: float, h: float) -> float:
+        """Step; returns the time reached (FMI 3.0 may return early)."""
+        if self.fmi == 2:
+            self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            return t + h
+        _, _, early, last = self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        return last if early else t + h
+
+    def free(self) -> None:
+        try:
+            self.s.terminate()
+        finally:
+            self.s.freeInstance()
+
+
+class System:
+    """Robot and end-effector of scenario ``name`` coupled Gauss-Seidel (end-effector first)."""
+
+    def __init__(self, ee_path, robot_path, name: str, early_return: bool = False, unzip_ee: str | None = None,
+                 unzip_robot: str | None = None, suffix: str = ""):
+        sc = scenario(name)
+        self.sysd = sc["system"]
+        self.h = self.sysd["step"]
+        self.stop = self.sysd["stop_time"]
+        self.ee = Fmu(ee_path, "ee" + suffix, early_return=early_return, unzip=unzip_ee)
+        self.robot = Fmu(robot_path, "robot" + suffix, unzip=unzip_robot)
+        self.ee.init(sc["components"]["ee"]["parameters"], stop=self.stop)
+        self.robot.init(sc["components"]["robot"]["parameters"], stop=self.stop)
+        self.columns = ["time"] + [f"ee.{n}" for n in self.ee.outputs] + [f"robot.{n}" for n in self.robot.outputs]
+
+    def row(self, t: float) -> list:
+        return [t] + self.ee.get(self.ee.outputs) + self.robot.get(self.robot.outputs)
+
+    def step(self, t: float, h: float) -> float:
+        """One macro step from t over h; returns the time reached (< t + h after an early return of the
+        end-effector, to which the robot is then stepped too)."""
+        x_r, v_r, a_r = self.robot.get(["x_r", "v_r", "a_r"])
+        self.ee.set({"x_r": x_r, "v_r": v_r, "a_r": a_r})
+        reached = self.ee.step(t, h)
+        F, sensor, t_sensor = self.ee.get(["F_robot_avg", "sensor", "t_sensor"])
+        self.robot.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
+        self.robot.step(t, h if reached == t + h else reached - t)
+        return reached
+
+    def get_state(self):
+        return self.ee.s.getFMUState(), self.robot.s.getFMUState()
+
+    def set_state(self, state) -> None:
+        self.ee.s.setFMUState(state[0])
+        self.robot.s.setFMUState(state[1])
+
+    def free(self) -> None:
+        try:
+            self.ee.free()
+        finally:
+            self.robot.free()
+
+
+def run(ee_path, robot_path, name: str, stop_time: float | None = None, **kw) -> tuple[list[str], np.ndarray]:
+    """Gauss-Seidel run of scenario ``name``; returns the column names (time, ee.*, robot.*) and the rows at every
+    communication point (the initial one included)."""
+    s = System(ee_path, robot_path, name, **kw)
+    try:
+        stop = stop_time if stop_time is not None else s.stop
+        rows = [s.row(0.0)]
+        n = int(round(stop / s.h))
+        for k in range(n):
+            s.step(k * s.h, s.h)
+            rows.append(s.row((k + 1) * s.h))
+        return s.columns, np.array(rows)
+    finally:
+        s.free()

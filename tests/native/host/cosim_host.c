@@ -1,0 +1,253 @@
+/* cosim_host.c -- a minimal FMI 2.0 co-simulation host with no Python, for the native FMU tests: dlopen the
+ * robot's and the end-effector's binaries, fixed-step Gauss-Seidel coupling (end-effector first, with the robot's
+ * outputs at the step start; then the robot with the end-effector's outputs at the step end), CSV on stdout.
+ *
+ * Usage: cosim_host CONFIG. CONFIG lines (value references, not names: the host reads no XML):
+ *   ee PATH.so GUID | robot PATH.so GUID | step H | stop T
+ *   param ee|robot real|int|bool VR VALUE
+ *   connect real|int|bool SRC VR DST VR        (SRC, DST: ee or robot)
+ *   record ee|robot real|int|bool VR           (columns after time, in this order)
+ * Exit status 0 on success, 1 on a bad configuration, 2 when an FMI call fails. */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define MAXN 128
+
+typedef struct {
+    void *lib;
+    fmi2Component c;
+    char path[1024], guid[128];
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2TerminateTYPE *terminate;
+    fmi2GetRealTYPE *get_real;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetIntegerTYPE *get_int;
+    fmi2SetIntegerTYPE *set_int;
+    fmi2GetBooleanTYPE *get_bool;
+    fmi2SetBooleanTYPE *set_bool;
+    fmi2DoStepTYPE *do_step;
+} Fmu;
+
+typedef struct { int comp; int kind; unsigned vr; double value; } Param;          /* comp 0 ee, 1 robot */
+typedef struct { int kind; int src; unsigned svr; int dst; unsigned dvr; } Conn;  /* kind 0 real, 1 int, 2 bool */
+typedef struct { int comp; int kind; unsigned vr; } Rec;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
+    va_list ap;
+    (void)env;
+    va_start(ap, message);
+    fprintf(stderr, "[%s] status %d %s: ", name ? name : "?", (int)status, category ? category : "");
+    vfprintf(stderr, message, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+static void *sym(Fmu *f, const char *name) {
+    void *p = dlsym(f->lib, name);
+    if (!p) {
+        fprintf(stderr, "%s: no symbol %s\n", f->path, name);
+        exit(2);
+    }
+    return p;
+}
+
+static void load(Fmu *f) {
+    f->lib = dlopen(f->path, RTLD_NOW | RTLD_LOCAL);
+    if (!f->lib) {
+        fprintf(stderr, "dlopen %s: %s\n", f->path, dlerror());
+        exit(2);
+    }
+    *(void **)&f->instantiate = sym(f, "fmi2Instantiate");
+    *(void **)&f->free_instance = sym(f, "fmi2FreeInstance");
+    *(void **)&f->setup = sym(f, "fmi2SetupExperiment");
+    *(void **)&f->enter = sym(f, "fmi2EnterInitializationMode");
+    *(void **)&f->exit_init = sym(f, "fmi2ExitInitializationMode");
+    *(void **)&f->terminate = sym(f, "fmi2Terminate");
+    *(void **)&f->get_real = sym(f, "fmi2GetReal");
+    *(void **)&f->set_real = sym(f, "fmi2SetReal");
+    *(void **)&f->get_int = sym(f, "fmi2GetInteger");
+    *(void **)&f->set_int = sym(f, "fmi2SetInteger");
+    *(void **)&f->get_bool = sym(f, "fmi2GetBoolean");
+    *(void **)&f->set_bool = sym(f, "fmi2SetBoolean");
+    *(void **)&f->do_step = sym(f, "fmi2DoStep");
+}
+
+static void check(fmi2Status st, const char *what) {
+    if (st > fmi2Warning) {
+        fprintf(stderr, "%s returned status %d\n", what, (int)st);
+        exit(2);
+    }
+}
+
+static int kind_of(const char *s) {
+    if (!strcmp(s, "real")) return 0;
+    if (!strcmp(s, "int")) return 1;
+    if (!strcmp(s, "bool")) return 2;
+    fprintf(stderr, "unknown kind %s\n", s);
+    exit(1);
+}
+
+static int comp_of(const char *s) {
+    if (!strcmp(s, "ee")) return 0;
+    if (!strcmp(s, "robot")) return 1;
+    fprintf(stderr, "unknown component %s\n", s);
+    exit(1);
+}
+
+/* a value as a double (Integer, Boolean converted) */
+static double get(Fmu *f, int kind, unsigned vr) {
+    const fmi2ValueReference r = vr;
+    if (kind == 0) {
+        fmi2Real v;
+        check(f->get_real(f->c, &r, 1, &v), "fmi2GetReal");
+        return v;
+    } else if (kind == 1) {
+        fmi2Integer v;
+        check(f->get_int(f->c, &r, 1, &v), "fmi2GetInteger");
+        return (double)v;
+    } else {
+        fmi2Boolean v;
+        check(f->get_bool(f->c, &r, 1, &v), "fmi2GetBoolean");
+        return v ? 1.0 : 0.0;
+    }
+}
+
+static void set(Fmu *f, int kind, unsigned vr, double x) {
+    const fmi2ValueReference r = vr;
+    if (kind == 0) {
+        fmi2Real v = x;
+        check(f->set_real(f->c, &r, 1, &v), "fmi2SetReal");
+    } else if (kind == 1) {
+        fmi2Integer v = (fmi2Integer)x;
+        check(f->set_int(f->c, &r, 1, &v), "fmi2SetInteger");
+    } else {
+        fmi2Boolean v = x != 0.0;
+        check(f->set_bool(f->c, &r, 1, &v), "fmi2SetBoolean");
+    }
+}
+
+static void print_value(int kind, double v) {
+    if (kind == 0) printf(",%.17g", v);
+    else printf(",%d", (int)v);
+}
+
+int main(int argc, char **argv) {
+    Fmu fmu[2];
+    Param params[MAXN];
+    Conn conns[MAXN];
+    Rec recs[MAXN];
+    int np = 0, nc = 0, nr = 0, i, have[2] = {0, 0};
+    double h = 0.0, stop = 0.0;
+    long k, n;
+    char line[2048];
+    FILE *cfg;
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    const char *names[2] = {"ee", "robot"};
+
+    if (argc != 2) {
+        fprintf(stderr, "usage: %s CONFIG\n", argv[0]);
+        return 1;
+    }
+    cfg = fopen(argv[1], "r");
+    if (!cfg) {
+        perror(argv[1]);
+        return 1;
+    }
+    memset(fmu, 0, sizeof fmu);
+    while (fgets(line, sizeof line, cfg)) {
+        char a[64], b[64], c[64], d[64];
+        unsigned v1, v2;
+        double x;
+        if (sscanf(line, "%63s", a) != 1) continue;
+        if (!strcmp(a, "ee") || !strcmp(a, "robot")) {
+            Fmu *f = &fmu[comp_of(a)];
+            if (sscanf(line, "%*s %1023s %127s", f->path, f->guid) != 2) goto bad;
+            have[comp_of(a)] = 1;
+        } else if (!strcmp(a, "step")) {
+            if (sscanf(line, "%*s %lf", &h) != 1) goto bad;
+        } else if (!strcmp(a, "stop")) {
+            if (sscanf(line, "%*s %lf", &stop) != 1) goto bad;
+        } else if (!strcmp(a, "param") && np < MAXN) {
+            if (sscanf(line, "%*s %63s %63s %u %lf", b, c, &v1, &x) != 4) goto bad;
+            params[np].comp = comp_of(b);
+            params[np].kind = kind_of(c);
+            params[np].vr = v1;
+            params[np++].value = x;
+        } else if (!strcmp(a, "connect") && nc < MAXN) {
+            if (sscanf(line, "%*s %63s %63s %u %63s %u", b, c, &v1, d, &v2) != 5) goto bad;
+            conns[nc].kind = kind_of(b);
+            conns[nc].src = comp_of(c);
+            conns[nc].svr = v1;
+            conns[nc].dst = comp_of(d);
+            conns[nc++].dvr = v2;
+        } else if (!strcmp(a, "record") && nr < MAXN) {
+            if (sscanf(line, "%*s %63s %63s %u", b, c, &v1) != 3) goto bad;
+            recs[nr].comp = comp_of(b);
+            recs[nr].kind = kind_of(c);
+            recs[nr++].vr = v1;
+        } else {
+        bad:
+            fprintf(stderr, "bad configuration line: %s", line);
+            return 1;
+        }
+    }
+    fclose(cfg);
+    if (!have[0] || !have[1] || !(h > 0.0) || !(stop > 0.0)) {
+        fprintf(stderr, "the configuration needs ee, robot, step > 0 and stop > 0\n");
+        return 1;
+    }
+    for (i = 0; i < 2; i++) {
+        load(&fmu[i]);
+        fmu[i].c = fmu[i].instantiate(names[i], fmi2CoSimulation, fmu[i].guid, "", &cb, fmi2False, fmi2False);
+        if (!fmu[i].c) {
+            fprintf(stderr, "fmi2Instantiate of %s failed\n", names[i]);
+            return 2;
+        }
+    }
+    for (i = 0; i < 2; i++) {
+        int j;
+        check(fmu[i].setup(fmu[i].c, fmi2False, 0.0, 0.0, fmi2True, stop), "fmi2SetupExperiment");
+        check(fmu[i].enter(fmu[i].c), "fmi2EnterInitializationMode");
+        for (j = 0; j < np; j++)
+            if (params[j].comp == i) set(&fmu[i], params[j].kind, params[j].vr, params[j].value);
+        check(fmu[i].exit_init(fmu[i].c), "fmi2ExitInitializationMode");
+    }
+    printf("time");
+    for (i = 0; i < nr; i++) printf(",%s.%u", names[recs[i].comp], recs[i].vr);
+    printf("\n%.17g", 0.0);
+    for (i = 0; i < nr; i++) print_value(recs[i].kind, get(&fmu[recs[i].comp], recs[i].kind, recs[i].vr));
+    printf("\n");
+    n = lround(stop / h);
+    for (k = 0; k < n; k++) {
+        double t = k * h;
+        int order[2] = {0, 1}, o;
+        for (o = 0; o < 2; o++) {   /* Gauss-Seidel: ee, then robot; each gets its inputs just before its step */
+            int me = order[o];
+            for (i = 0; i < nc; i++)
+                if (conns[i].dst == me)
+                    set(&fmu[me], conns[i].kind, conns[i].dvr, get(&fmu[conns[i].src], conns[i].kind, conns[i].svr));
+            check(fmu[me].do_step(fmu[me].c, t, h, fmi2True), "fmi2DoStep");
+        }
+        printf("%.17g", (k + 1) * h);
+        for (i = 0; i < nr; i++) print_value(recs[i].kind, get(&fmu[recs[i].comp], recs[i].kind, recs[i].vr));
+        printf("\n");
+    }
+    for (i = 0; i < 2; i++) {
+        check(fmu[i].terminate(fmu[i].c), "fmi2Terminate");
+        fmu[i].free_instance(fmu[i].c);
+        dlclose(fmu[i].lib);
+    }
+    return 0;
+}

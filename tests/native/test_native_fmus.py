@@ -1,0 +1,483 @@
+"""The native FMUs (fmus/native): valid, the pythonfmu FMUs' contract, checked calls, exact FMU state, instances in
+threads, FMI 3.0 early return, and whole co-simulation runs bit-identical to the pythonfmu FMUs."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import shutil
+import subprocess
+import threading
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from tests.native import cosim
+
+MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
+IDENTS = [f"{m}_native_fmi{v}" for m in MODELS for v in (2, 3)]
+SCENARIOS = ("fig4", "fig5", "fig6", "fig12", "prototype")
+HERE = Path(__file__).resolve().parent
+
+
+def _ee(name: str) -> str:
+    return "RigidEndEffector" if name == "fig4" else "BistableEndEffector"
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+def _assert_identical(cols_a, rows_a, cols_b, rows_b, what: str) -> None:
+    assert cols_a == cols_b, what
+    assert rows_a.shape == rows_b.shape, what
+    diff = _bits(rows_a) != _bits(rows_b)
+    if diff.any():
+        i, j = np.argwhere(diff)[0]
+        raise AssertionError(f"{what}: {diff.sum()} values differ; first at t = {rows_a[i, 0]!r}, {cols_a[j]}: "
+                             f"{rows_a[i, j]!r} != {rows_b[i, j]!r}")
+
+
+# ---------------------------------------------------------------------------------------------------- build
+def test_six_fmus_validate(native):
+    assert sorted(native) == sorted(IDENTS)
+    for ident, path in native.items():
+        assert path.name == f"{ident}.fmu"
+        assert validate_fmu(str(path)) == [], ident
+
+
+def test_manifest_and_rebuild_only_on_change(native_build):
+    from fmus.native.build import _sha256, build_native_fmus
+
+    out, manifest = native_build
+    for ident, e in manifest["fmus"].items():
+        assert _sha256(out / e["file"]) == e["sha256"]
+        assert e["source_hash"] == manifest["source_hash"]
+        assert "linux64" in e["platforms"]
+    first = build_native_fmus(out)   # a no-op unless a source changed since the fixture built them
+    mtimes = {p: p.stat().st_mtime_ns for p in out.glob("*.fmu")}
+    again = build_native_fmus(out)
+    assert again == first
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*.fmu")} == mtimes
+
+
+def test_no_c_compiler_is_a_clear_error(monkeypatch, tmp_path):
+    from fmus.native.build import BuildError, build_native_fmus
+
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(BuildError, match="no C compiler found"):
+        build_native_fmus(tmp_path / "out")
+
+
+def test_binaries_and_sources_inside(native, tmp_path):
+    mingw = shutil.which("x86_64-w64-mingw32-gcc")
+    for ident, path in native.items():
+        fmi = 3 if ident.endswith("fmi3") else 2
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            lin = f"binaries/{'linux64' if fmi == 2 else 'x86_64-linux'}/{ident}.so"
+            win = f"binaries/{'win64' if fmi == 2 else 'x86_64-windows'}/{ident}.dll"
+            assert lin in names and z.read(lin)[:4] == b"\x7fELF"
+            if mingw:
+                assert win in names and z.read(win)[:2] == b"MZ"
+                assert f"fmi{fmi}DoStep".encode() in z.read(win)
+            c_files = sorted(n[len("sources/"):] for n in names if n.startswith("sources/") and n.endswith(".c"))
+            root = ElementTree.fromstring(z.read("modelDescription.xml"))
+            if fmi == 2:
+                listed = sorted(f.get("name") for f in root.find("CoSimulation/SourceFiles"))
+            else:
+                bd = ElementTree.fromstring(z.read("sources/buildDescription.xml"))
+                listed = sorted(f.get("name") for f in bd.iter("SourceFile"))
+            assert listed == c_files, ident
+    # the sources alone build the FMU (any platform with a C99 compiler): compile one FMU of each version
+    from fmus.native.build import c_compiler
+
+    for ident in ("BistableEndEffector_native_fmi2", "Robot_native_fmi3"):
+        d = tmp_path / ident
+        with zipfile.ZipFile(native[ident]) as z:
+            z.extractall(d)
+        src = d / "sources"
+        out = d / "rebuilt.so"
+        cmd = c_compiler().split() + ["-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall",
+                                      "-Wextra", "-Werror", f"-I{src}", "-o", str(out)] + \
+            sorted(str(p) for p in src.glob("*.c")) + ["-lm"]
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+
+
+# ---------------------------------------------------------------------------------------------------- contract
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_contract_equals_pythonfmu(native, pyfmus, model, fmi):
+    from fmus.native.build import describe
+
+    nat = read_model_description(str(native[f"{model}_native_fmi{fmi}"]))
+    py = read_model_description(str(pyfmus[model]))
+    assert nat.modelName == py.modelName == model
+    assert nat.description == py.description
+    for k in ("startTime", "stopTime", "stepSize"):
+        assert float(getattr(nat.defaultExperiment, k)) == float(getattr(py.defaultExperiment, k))
+    types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Float64": "Float64", "Int32": "Int32"}
+    nvars = [v for v in nat.modelVariables if not (fmi == 3 and v.causality == "independent")]
+    assert [v.name for v in nvars] == [v.name for v in py.modelVariables]
+    desc = {v["name"]: v for v in describe(model)["variables"]}
+    for a, b in zip(nvars, py.modelVariables):
+        assert (a.valueReference, types[a.type], a.causality, a.variability, a.initial, a.unit, a.description) == \
+            (b.valueReference, types[b.type], b.causality, b.variability, b.initial, b.unit, b.description), a.name
+        if types[a.type] == "Float64":
+            # the native XML holds the Python value exactly (repr); pythonfmu writes %.16g
+            assert float(a.start) == desc[a.name]["start"]
+            assert math.isclose(float(a.start), float(b.start), rel_tol=1e-15, abs_tol=0.0)
+        else:
+            assert str(a.start).lower() == str(b.start).lower(), a.name
+    assert nat.coSimulation.canGetAndSetFMUstate and nat.coSimulation.canSerializeFMUstate
+    assert nat.coSimulation.canHandleVariableCommunicationStepSize
+
+
+# ---------------------------------------------------------------------------------------------------- bad use
+def _fresh(native, unzipped, ident, messages, init=True, params=None):
+    f = cosim.Fmu(native[ident], "bad", unzip=unzipped(ident), messages=messages)
+    if init:
+        f.init(params or {}, stop=1.45)
+    return f
+
+
+def _error(messages) -> str:
+    errs = [m for st, m in messages if st == 3]
+    assert errs, f"no error logged: {messages}"
+    return errs[-1]
+
+
+def _refused(call) -> int:
+    with pytest.raises(Exception) as ei:
+        call()
+    return getattr(ei.value, "status", None)
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
+    ident = f"BistableEndEffector_native_fmi{fmi}"
+    vr = {v.name: v.valueReference for v in read_model_description(str(native[ident])).modelVariables}
+    fn = f"fmi{fmi}"
+    cases = []
+
+    def case(what, init, action, *expect):
+        msgs = []
+        f = _fresh(native, unzipped, ident, msgs, init=init)
+        try:
+            assert _refused(lambda: action(f)) == 3, what
+            text = _error(msgs)
+            for e in expect:
+                assert e in text, f"{what}: {e!r} not in {text!r}"
+            cases.append(what)
+        finally:
+            f.s.freeInstance()
+
+    real_set = "setReal" if fmi == 2 else "setFloat64"
+    real_get = "getReal" if fmi == 2 else "getFloat64"
+    int_get = "getInteger" if fmi == 2 else "getInt32"
+    case("step before initialization", False, lambda f: f.step(0.0, 1e-3), f"{fn}DoStep", "expected Step Mode",
+         "but was Instantiated")
+    case("get in Instantiated", False, lambda f: getattr(f.s, real_get)([vr["x_t"]]), "Instantiated")
+    case("bad value reference", True, lambda f: getattr(f.s, real_get)([vr["x_t"], 9999]),
+         "value reference 9999")
+    case("type mismatch", True, lambda f: getattr(f.s, int_get)([vr["x_t"]]), "x_t", "is a Float64" if fmi == 3
+         else "is a Real")
+    case("NaN parameter", False, lambda f: getattr(f.s, real_set)([vr["k_b"]], [math.nan]), "k_b",
+         "expected a finite value but was nan")
+    case("infinite input", True, lambda f: getattr(f.s, real_set)([vr["x_r"]], [math.inf]), "x_r",
+         "expected a finite value but was inf")
+    case("setting an output", True, lambda f: getattr(f.s, real_set)([vr["F_robot"]], [1.0]), "F_robot",
+         "is an output and cannot be set")
+    case("parameter after initialization", True, lambda f: getattr(f.s, real_set)([vr["k_b"]], [100.0]), "k_b",
+         "fixed parameter", "after initialisation")
+
+    def out_of_order(f):
+        f.step(0.0, 1e-3)
+        f.step(2e-3, 1e-3)
+    case("communication point", True, out_of_order, "expected currentCommunicationPoint = 0.001 but was 0.002")
+    case("step size 0", True, lambda f: f.step(0.0, 0.0), "expected communicationStepSize > 0 but was 0.0")
+    case("step size NaN", True, lambda f: f.step(0.0, math.nan), "communicationStepSize > 0 but was nan")
+    case("past stopTime", True, lambda f: f.step(0.0, 2.0), "stopTime = 1.45")
+
+    def invalid_parameter(f):
+        f.set({"e_c": 2.0})
+        f.s.exitInitializationMode()
+
+    def enter(f):
+        if fmi == 2:
+            f.s.setupExperiment(startTime=0.0)
+            f.s.enterInitializationMode()
+        else:
+            f.s.enterInitializationMode(startTime=0.0)
+        invalid_parameter(f)
+    case("invalid parameter value", False, enter, "e_c", "coefficient of restitution")
+
+    def after_error(f):
+        try:
+            f.step(0.0, -1.0)
+        except Exception:
+            pass
+        f.step(0.0, 1e-3)
+    case("step after an error", True, after_error, "but was Error")
+    assert len(cases) == 14
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_error_state_left_by_restoring_a_state_and_null_pointers(native, unzipped, fmi):
+    ident = f"RigidEndEffector_native_fmi{fmi}"
+    msgs = []
+    f = _fresh(native, unzipped, ident, msgs)
+    try:
+        s = f.s
+        f.step(0.0, 1e-3)
+        state = s.getFMUState()
+        _refused(lambda: f.step(0.0, 1e-3))            # out of order: Error state
+        _refused(lambda: f.step(1e-3, 1e-3))           # refused in the Error state
+        s.setFMUState(state)
+        f.step(1e-3, 1e-3)                              # continues
+        s.freeFMUState(state)
+        # NULL pointers: Error, no crash
+        d, c = s.dll, s.component
+        if fmi == 2:
+            d.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+            assert d.fmi2DoStep(None, 0.0, 1e-3, 0) == 3
+            d.fmi2GetReal.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+            assert d.fmi2GetReal(c, None, 1, None) == 3
+            assert "NULL" in _error(msgs)
+        else:
+            d.fmi3DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool] + \
+                [ctypes.c_void_p] * 4
+            assert d.fmi3DoStep(None, 2e-3, 1e-3, False, None, None, None, None) == 3
+            assert d.fmi3DoStep(c, 2e-3, 1e-3, False, None, None, None, None) == 3
+            assert "must not be NULL" in _error(msgs)
+    finally:
+        f.s.freeInstance()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_wrong_guid_is_refused(native, unzipped, fmi):
+    ident = f"Robot_native_fmi{fmi}"
+    md = read_model_description(str(native[ident]))
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    cls = FMU2Slave if fmi == 2 else FMU3Slave
+    s = cls(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=unzipped(ident),
+            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="wrong")
+    msgs = []
+    with pytest.raises(Exception):
+        if fmi == 2:
+            s.instantiate(callbacks=cosim._callbacks2(msgs))
+        else:
+            s.instantiate(logMessage=lambda env, st, cat, m: msgs.append((st, m.decode())))
+    assert "expected" in _error(msgs) and md.guid in _error(msgs)
+
+
+# ---------------------------------------------------------------------------------------------------- FMU state
+def _contact_index(pyruns, name="fig5") -> int:
+    cols, rows = pyruns(name)
+    k = np.argmax(rows[:, cols.index("ee.t_contact")] >= 0.0)
+    assert k > 10
+    return int(k)
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, fmi):
+    ee_id, robot_id = f"BistableEndEffector_native_fmi{fmi}", f"Robot_native_fmi{fmi}"
+    kc = _contact_index(pyruns)
+    k0, n = kc - 5, 20
+    sysa = cosim.System(native[ee_id], native[robot_id], "fig5", unzip_ee=unzipped(ee_id),
+                        unzip_robot=unzipped(robot_id))
+    sysb = cosim.System(native[ee_id], native[robot_id], "fig5", unzip_ee=unzipped(ee_id),
+                        unzip_robot=unzipped(robot_id), suffix="b")
+    try:
+        h = sysa.h
+        for k in range(k0):
+            sysa.step(k * h, h)
+        state = sysa.get_state()
+        ser = (sysa.ee.s.serializeFMUState(state[0]), sysa.robot.s.serializeFMUState(state[1]))
+
+        def cont(s):
+            rows = []
+            for k in range(k0, k0 + n):
+                s.step(k * h, h)
+                rows.append(s.row((k + 1) * h))
+            return np.array(rows)
+
+        first = cont(sysa)
+        assert first[:, sysa.columns.index("ee.t_contact")].max() >= 0.0      # the onset is inside
+        sysa.set_state(state)
+        again = cont(sysa)
+        # deserialized into other instances
+        sysb.set_state((sysb.ee.s.deserializeFMUState(ser[0]), sysb.robot.s.deserializeFMUState(ser[1])))
+        other = cont(sysb)
+        cols, ref = pyruns("fig5")
+        _assert_identical(sysa.columns, first, sysa.columns, again, "get/set state")
+        _assert_identical(sysa.columns, first, sysb.columns, other, "serialize/deserialize state")
+        _assert_identical(sysa.columns, first, cols, ref[k0 + 1:k0 + n + 1], "continuation vs pythonfmu run")
+        for s, st in zip((sysa.ee.s, sysa.robot.s), state):
+            s.freeFMUState(st)
+    finally:
+        sysa.free()
+        sysb.free()
+
+
+# ---------------------------------------------------------------------------------------------------- instances
+def test_many_instances_in_threads(native, unzipped, pyruns):
+    ref = {name: pyruns(name) for name in ("fig5", "fig12", "fig4")}
+    jobs = [(name, fmi) for name in ref for fmi in (2, 3)] * 2     # 12 co-simulations, 24 instances at once
+    results, errors = {}, []
+    barrier = threading.Barrier(len(jobs))
+
+    def work(i, name, fmi):
+        try:
+            ee, rb = f"{_ee(name)}_native_fmi{fmi}", f"Robot_native_fmi{fmi}"
+            s = cosim.System(native[ee], native[rb], name, unzip_ee=unzipped(ee), unzip_robot=unzipped(rb),
+                             suffix=f"_{i}")
+            barrier.wait()
+            try:
+                rows = [s.row(0.0)]
+                n = int(round(s.stop / s.h))
+                for k in range(n):
+                    s.step(k * s.h, s.h)
+                    rows.append(s.row((k + 1) * s.h))
+                results[i] = (s.columns, np.array(rows))
+            finally:
+                s.free()
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(f"{name} fmi{fmi}: {exc!r}")
+            barrier.abort()
+
+    for ident in {f"{_ee(n)}_native_fmi{v}" for n, v in jobs} | {f"Robot_native_fmi{v}" for v in (2, 3)}:
+        unzipped(ident)
+    threads = [threading.Thread(target=work, args=(i, *job)) for i, job in enumerate(jobs)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    for i, (name, fmi) in enumerate(jobs):
+        _assert_identical(*ref[name], *results[i], f"{name} fmi{fmi} thread {i}")
+
+
+def test_instances_side_by_side_interleaved(native, unzipped, pyruns):
+    """Two systems of different parameters in one process, stepped alternately, each equal to its own run."""
+    ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
+    a = cosim.System(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb), suffix="a")
+    b = cosim.System(native[ee], native[rb], "fig6", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb), suffix="b")
+    try:
+        ra, rb_ = [a.row(0.0)], [b.row(0.0)]
+        for k in range(int(round(a.stop / a.h))):
+            a.step(k * a.h, a.h)
+            ra.append(a.row((k + 1) * a.h))
+            b.step(k * b.h, b.h)
+            rb_.append(b.row((k + 1) * b.h))
+    finally:
+        a.free()
+        b.free()
+    ca, ya = pyruns("fig5")
+    cb, yb = pyruns("fig6")
+    _assert_identical(ca, ya, a.columns, np.array(ra), "fig5 beside fig6")
+    _assert_identical(cb, yb[:len(rb_)], b.columns, np.array(rb_), "fig6 beside fig5")
+
+
+# ---------------------------------------------------------------------------------------------------- whole runs
+@pytest.mark.parametrize("fmi", (2, 3))
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fmi):
+    ee, rb = f"{_ee(name)}_native_fmi{fmi}", f"Robot_native_fmi{fmi}"
+    cols, rows = cosim.run(native[ee], native[rb], name, unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
+    pcols, prow = pyruns(name)
+    # the run reaches the events the comparison is about
+    assert prow[-1, pcols.index("ee.t_contact")] > 0 and prow[-1, pcols.index("ee.t_sensor")] > 0
+    assert prow[-1, pcols.index("robot.braking")] == 1.0
+    _assert_identical(pcols, prow, cols, rows, f"{name} FMI {fmi}.0 native vs pythonfmu")
+
+
+# ---------------------------------------------------------------------------------------------------- early return
+@pytest.mark.parametrize("name", ("fig5", "fig4"))
+def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native, unzipped, pyruns, name):
+    out, manifest = native_build
+    ee = f"{_ee(name)}_native_fmi3"
+    if not manifest["fmus"][ee]["mightReturnEarlyFromDoStep"]:
+        pytest.skip("the stepping API has no 'advance until event' yet (fmus/native/API_REQUESTS.md, request 1): "
+                    "the FMI 3.0 end-effectors declare mightReturnEarlyFromDoStep = false")
+    md = read_model_description(str(native[ee]))
+    assert md.coSimulation.mightReturnEarlyFromDoStep
+    rb = "Robot_native_fmi3"
+    s = cosim.System(native[ee], native[rb], name, early_return=True, unzip_ee=unzipped(ee),
+                     unzip_robot=unzipped(rb))
+    early = []
+    try:
+        t, k, h = 0.0, 0, s.h
+        while k < int(round(s.stop / h)):
+            target = (k + 1) * h
+            reached = s.step(t, target - t)
+            if reached < target:
+                assert t < reached
+                early.append((reached, *s.ee.get(["t_contact", "t_sensor", "n_onsets"])))
+                t = reached
+            else:
+                t, k = target, k + 1
+    finally:
+        s.free()
+    assert early, "no early return"
+    t_e, t_contact, t_sensor, n = early[0]
+    assert t_e == t_contact and n == 1.0               # exact: lastSuccessfulTime is the located onset
+    assert any(te == ts for te, _, ts, _ in early)     # ... and the sensor trip
+    cols, ref = pyruns(name)
+    # the events are where the grid run locates them, to the event tolerance (the coupling differs after them)
+    assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
+
+
+# ---------------------------------------------------------------------------------------------------- C host
+def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
+    from fmus.native.build import c_compiler, fmi_headers
+
+    host = tmp_path / "cosim_host"
+    p = subprocess.run(c_compiler().split() + ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}",
+                                               "-o", str(host), str(HERE / "host" / "cosim_host.c"), "-ldl", "-lm"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    sc = cosim.scenario("fig5")
+    ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
+    mds = {c: read_model_description(str(native[i])) for c, i in (("ee", ee), ("robot", rb))}
+    vr = {c: {v.name: (v.valueReference, v.type) for v in md.modelVariables} for c, md in mds.items()}
+    kinds = {"Real": "real", "Integer": "int", "Boolean": "bool"}
+    lines = [f"ee {Path(unzipped(ee)) / 'binaries' / 'linux64' / (ee + '.so')} {mds['ee'].guid}",
+             f"robot {Path(unzipped(rb)) / 'binaries' / 'linux64' / (rb + '.so')} {mds['robot'].guid}",
+             f"step {sc['system']['step']!r}", f"stop {sc['system']['stop_time']!r}"]
+    for comp in ("ee", "robot"):
+        for name, value in sc["components"][comp]["parameters"].items():
+            r, t = vr[comp][name]
+            lines.append(f"param {comp} {kinds[t]} {r} {float(value)!r}")
+    for src, dst, s_var, d_var in (("robot", "ee", "x_r", "x_r"), ("robot", "ee", "v_r", "v_r"),
+                                   ("robot", "ee", "a_r", "a_r"), ("ee", "robot", "F_robot_avg", "F_robot"),
+                                   ("ee", "robot", "sensor", "sensor"), ("ee", "robot", "t_sensor", "t_sensor")):
+        (rs, t), (rd, _) = vr[src][s_var], vr[dst][d_var]
+        lines.append(f"connect {kinds[t]} {src} {rs} {dst} {rd}")
+    cols = []
+    for comp in ("ee", "robot"):
+        for v in mds[comp].modelVariables:
+            if v.causality == "output":
+                lines.append(f"record {comp} {kinds[v.type]} {v.valueReference}")
+                cols.append(f"{comp}.{v.name}")
+    cfg = tmp_path / "fig5.cfg"
+    cfg.write_text("\n".join(lines) + "\n")
+    p = subprocess.run([str(host), str(cfg)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    csv = p.stdout.strip().splitlines()
+    assert csv[0].split(",")[0] == "time"
+    rows = np.array([[float(x) for x in line.split(",")] for line in csv[1:]])
+    ref_cols, ref = cosim.run(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
+    assert ref_cols == ["time"] + cols
+    _assert_identical(ref_cols, ref, ["time"] + cols, rows, "C host vs fmpy loop on fig5")
+    assert os.path.getsize(cfg) > 0
