@@ -114,6 +114,10 @@ class Fmu:
         finally:
             self.s.freeInstance()
 
+    def free_after_error(self) -> None:
+        """Free without fmi?Terminate (not allowed in the error state)."""
+        self.s.freeInstance()
+
 
 class System:
     """Robot and end-effector of scenario ``name`` coupled Gauss-Seidel (end-effector first)."""

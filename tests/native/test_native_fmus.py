@@ -112,6 +112,22 @@ def test_binaries_and_sources_inside(native, tmp_path):
         assert p.returncode == 0, p.stderr
 
 
+def test_no_writable_global_data(native, unzipped):
+    """No global mutable state: the binaries have no writable data of their own (only the toolchain's), so
+    instances share nothing."""
+    objdump = shutil.which("objdump")
+    if not objdump:
+        pytest.skip("objdump not installed")
+    toolchain = {"completed.0", "__dso_handle", "__TMC_END__", "completed.1"}
+    for ident in native:
+        plat = "linux64" if ident.endswith("fmi2") else "x86_64-linux"
+        so = Path(unzipped(ident)) / "binaries" / plat / f"{ident}.so"
+        table = subprocess.run([objdump, "-t", str(so)], capture_output=True, text=True, check=True).stdout
+        writable = [line.split()[-1] for line in table.splitlines()
+                    if " O " in line and any(f" {sec}\t" in line or f" {sec} " in line for sec in (".data", ".bss"))]
+        assert set(writable) <= toolchain, f"{ident}: writable globals {sorted(set(writable) - toolchain)}"
+
+
 # ---------------------------------------------------------------------------------------------------- contract
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("fmi", (2, 3))
@@ -227,7 +243,15 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
             pass
         f.step(0.0, 1e-3)
     case("step after an error", True, after_error, "but was Error")
-    assert len(cases) == 14
+
+    def terminate_after_error(f):
+        try:
+            f.step(0.0, -1.0)
+        except Exception:
+            pass
+        f.s.terminate()
+    case("terminate after an error", True, terminate_after_error, f"{fn}Terminate", "but was Error")
+    assert len(cases) == 15
 
 
 @pytest.mark.parametrize("fmi", (2, 3))

@@ -2,8 +2,8 @@
  *
  * Every entry point checks the life-cycle state first, then its arguments; a refused call logs a message that
  * names the function, the variable (name and value reference) or the value, and what was expected, enters the
- * error state and returns EE_ERROR. From the error state only getters, FMU state functions, reset, terminate and
- * free are allowed; fmi?SetFMUState restores a state saved before and leaves the error state. */
+ * error state and returns EE_ERROR. From the error state only getters, FMU state functions, reset and free are
+ * allowed; fmi?SetFMUState restores a state saved before and leaves the error state. */
 #include "core.h"
 
 #include <math.h>
@@ -170,7 +170,8 @@ ee_status ee_exit_init(ee_instance *inst, const char *fn) {
 }
 
 ee_status ee_terminate(ee_instance *inst, const char *fn) {
-    if (ee_check_state(inst, fn, EE_STEP | EE_ERROR_STATE)) return EE_ERROR;
+    /* not from the error state: there the standard allows only getters, reset, restoring a state and free */
+    if (ee_check_state(inst, fn, EE_STEP)) return EE_ERROR;
     inst->life.state = EE_TERMINATED;
     return EE_OK;
 }

@@ -12,7 +12,7 @@ typedef enum {
     EE_INITIALIZATION = 1 << 1,
     EE_STEP = 1 << 2,           /* FMI 2.0 stepComplete, FMI 3.0 Step Mode */
     EE_TERMINATED = 1 << 3,
-    EE_ERROR_STATE = 1 << 4     /* an earlier call returned Error: only get, state, reset, terminate, free */
+    EE_ERROR_STATE = 1 << 4     /* an earlier call returned Error: only get, FMU state, reset, free */
 } ee_state;
 
 #define EE_ANY_STATE (EE_INSTANTIATED | EE_INITIALIZATION | EE_STEP | EE_TERMINATED | EE_ERROR_STATE)
