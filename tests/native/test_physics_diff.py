@@ -19,7 +19,7 @@ import struct
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 import fmus
@@ -521,14 +521,21 @@ def test_cosimulation_bit_identical(physics_lib_or_skip, name):
         assert pair.c_ee.t_contact > 0.0 and m.chi_c > 0.0
 
 
-@pytest.mark.parametrize("name,reading,phase,h_max", [("fig5", 1, 0.0037, None), ("fig6", 0, 0.0, 1e-4),
-                                                      ("fig4", 1, 0.0, 1e-4)])
-def test_cosimulation_variants(physics_lib_or_skip, name, reading, phase, h_max):
-    """The sampled controller reading and other h_max, around the contact."""
+@pytest.mark.parametrize("name,reading,phase,h_max,step", [
+    ("fig5", 1, 0.0037, None, H), ("fig6", 0, 0.0, 1e-4, H), ("fig4", 1, 0.0, 1e-4, H),
+    ("fig12", 0, 0.0, None, 1e-4), ("prototype", 1, 0.01, None, 5e-3), ("fig5", 0, 0.0, None, 0.02),
+    ("fig4", 0, 0.0, None, 0.02)])
+def test_cosimulation_variants(physics_lib_or_skip, name, reading, phase, h_max, step):
+    """The sampled controller reading, other h_max and communication steps (0.02 s: longer than the dead time,
+    the robot learns of the trip late), through the contact."""
     pair = _Pair(physics_lib_or_skip, name, reading, phase, h_max)
     t_end = pair.sc.t_hit + 0.15
-    for k in range(int(round(t_end / H))):
+    n0 = int((pair.sc.t_hit - 0.05) / H) if step < H else 0     # fine steps: from shortly before the contact
+    for k in range(n0):
         pair.step(k * H, H)
+    t0 = n0 * H
+    for k in range(int(round((t_end - t0) / step))):
+        pair.step(t0 + k * step, step)
     assert pair.c_ee.sensor and pair.c_robot.braking
 
 
@@ -685,3 +692,102 @@ def test_do_step_until(lib, name):
     for name_ in ("F_robot", "F_contact") + (() if rigid else ("x_t", "v_t")):
         assert getattr(c_ee, name_) == pytest.approx(getattr(a_ee, name_), rel=1e-3, abs=1e-3), name_
     assert c_r.x_r == pytest.approx(a_r.x_r, abs=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------- random drives
+def _c_bistable(lib, p, h_max):
+    s = pc.BistableStepper()
+    buf, n = pc.msg_buffer()
+    assert lib.BistableStepper_init(C.byref(s), C.byref(pc.params_from(p)), h_max, buf, n) == 0, buf.value
+    return s
+
+
+_h_s = st.sampled_from([1e-3, 5e-4, 2e-3, 1e-4])
+_wild = st.lists(st.tuples(_h_s, fl(-0.5, 0.5), fl(-200.0, 200.0), st.one_of(st.just(0.0), fl(-5e-3, 5e-3))),
+                 min_size=5, max_size=25)
+_cruise = st.lists(st.tuples(_h_s, fl(0.02, 0.5), fl(-5.0, 5.0), st.just(0.0)), min_size=5, max_size=25)
+# steady approaches (contacts, rebounds, re-contacts) and wild drives (jumps: switches crossed at a step start,
+# back end-stop, sensor), and an approach followed by a wild phase
+flange_steps = st.one_of(_cruise, _wild, st.tuples(_cruise, _wild).map(lambda ab: ab[0] + ab[1][:10]))
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(varied_params(), st.sampled_from([1e-3, 1e-4, 3e-4]), fl(-2e-3, 3e-3), flange_steps)
+def test_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
+    """Random flange motion (jumps between steps included: switches crossed at a step start), the obstacle a
+    few mm ahead: the Python and the C stepper keep the same state, bit for bit, step after step."""
+    p = p.replace(x_o=gap)
+    py = S.BistableStepper(p, h_max)
+    c = _c_bistable(lib, p, h_max)
+    buf, n = pc.msg_buffer()
+    v0 = steps[0][1]       # the tool at rest relative to the flange moving at the first step's velocity
+    py.start(0.0, 0.0, v0, 0.0)
+    lib.BistableStepper_start(C.byref(c), 0.0, 0.0, v0, 0.0)
+    t, x_r = 0.0, 0.0
+    for h, v_r, a_r, jump in steps:
+        x_r += jump
+        py.advance(t, h, x_r, v_r, a_r)
+        assert lib.BistableStepper_advance(C.byref(c), t, h, x_r, v_r, a_r, buf, n) == 0
+        t_end = t + h
+        _assert_list_same(_c_state_bistable(c), py.state(), f"t = {t_end!r}")
+        f_c, f_py = lib.BistableStepper_outputs(C.byref(c), t_end), py.outputs(t_end)
+        for name in end_effector.BistableForces._fields:
+            assert_same(getattr(f_c, name), getattr(f_py, name), name)
+        x_r = py._flange(t_end)
+        t = t_end
+    event("bistable: " + ", ".join(k for k, v in (("contact", py.t_contact >= 0), ("back stop", py.t_backstop >= 0),
+                                                 ("sensor", py.sensor), ("re-contact", py.n_onsets > 1)) if v))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario_params, st.sampled_from([1e-5, 1e-4, 1e-3]), fl(-1e-3, 1e-3), fl(1.0, 100.0), flange_steps)
+def test_rigid_stepper_random_drive(lib, p, h_max, gap, F_thr, steps):
+    p = p.replace(x_o=gap, F_threshold=F_thr)
+    py = S.RigidStepper(p, h_max)
+    c = pc.RigidStepper()
+    buf, n = pc.msg_buffer()
+    assert lib.RigidStepper_init(C.byref(c), C.byref(pc.params_from(p)), h_max, buf, n) == 0
+    py.start(0.0, 0.0, 0.0, 0.0)
+    lib.RigidStepper_start(C.byref(c), 0.0, 0.0, 0.0, 0.0)
+    t, x_r = 0.0, 0.0
+    for h, v_r, a_r, jump in steps:
+        x_r += 0.2 * jump
+        v_r *= 0.2
+        py.advance(t, h, x_r, v_r, a_r)
+        assert lib.RigidStepper_advance(C.byref(c), t, h, x_r, v_r, a_r, buf, n) == 0
+        t_end = t + h
+        _assert_list_same(_c_state_rigid(c), py.state(), f"t = {t_end!r}")
+        assert_same(lib.RigidStepper_force(C.byref(c), t_end), py.force(t_end))
+        x_r = py._flange(t_end)
+        t = t_end
+    event("rigid: " + ", ".join(k for k, v in (("contact", py.t_contact >= 0), ("sensor", py.sensor),
+                                              ("re-contact", py.n_onsets > 1)) if v))
+
+
+@settings(max_examples=150, deadline=None)
+@given(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.sampled_from([0.0, 71.0, 1e5]), fl(0.0, 2e5)), fl(0.1, 3.0),
+       fl(0.01, 0.5), fl(0.1, 5.0), fl(0.0, 0.08), st.sampled_from([0, 1]), fl(1e-3, 0.05), fl(0.0, 0.02),
+       st.lists(st.tuples(st.sampled_from([1e-3, 5e-4, 2e-3, 0.02]), fl(-50.0, 50.0), st.booleans(),
+                          fl(-0.01, 0.2)), min_size=3, max_size=30))
+def test_robot_stepper_random_drive(lib, m, k_r, c_r, a_c, V_c, d_c, DT, reading, T_scan, phase, steps):
+    """Any damping (under-, critically, over-damped), both readings, braking inside a step, trips reported
+    late (notes)."""
+    law = controller.MotionLaw(a_c, V_c, d_c)
+    py = S.RobotStepper(m, k_r, c_r, law, DT, controller.READINGS[reading], T_scan, phase, 1e-4)
+    c, claw = pc.RobotStepper(), pc.MotionLaw()
+    buf, n = pc.msg_buffer()
+    lib.MotionLaw_init(C.byref(claw), a_c, V_c, d_c)
+    assert lib.RobotStepper_init(C.byref(c), m, k_r, c_r, C.byref(claw), DT, reading, T_scan, phase, 1e-4,
+                                 buf, n) == 0
+    t = 0.0
+    for h, F, sensor, t_sensor in steps:
+        try:
+            py.advance(t, h, F, sensor, t_sensor)
+        except OverflowError:      # cosh / sinh overflow (math range error) of a very over-damped plant
+            assert lib.RobotStepper_advance(C.byref(c), t, h, F, sensor, t_sensor, buf, n) == 0
+            return
+        assert lib.RobotStepper_advance(C.byref(c), t, h, F, sensor, t_sensor, buf, n) == 0
+        _assert_list_same(_c_state_robot(c), py.state(), f"t = {t + h!r}")
+        assert c.note.decode() == (py.notes.pop() if py.notes else "")
+        assert_same(lib.RobotStepper_acceleration(C.byref(c), t + h, None), py.acceleration(t + h))
+        t += h
