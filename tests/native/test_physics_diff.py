@@ -791,3 +791,11 @@ def test_robot_stepper_random_drive(lib, m, k_r, c_r, a_c, V_c, d_c, DT, reading
         assert c.note.decode() == (py.notes.pop() if py.notes else "")
         assert_same(lib.RobotStepper_acceleration(C.byref(c), t + h, None), py.acceleration(t + h))
         t += h
+
+
+def test_build_without_a_compiler_says_so(tmp_path, monkeypatch):
+    from fmus.native.compile import CompilerNotFound, build_physics_library
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(CompilerNotFound, match="no C compiler found"):
+        build_physics_library(tmp_path)
+    assert not list(tmp_path.iterdir())
