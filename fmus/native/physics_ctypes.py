@@ -102,6 +102,7 @@ _SIGNATURES = {
     "params_defaults": (None, [P(Params)]),
     "params_C": (D, [P(Params)]),
     "params_validate": (I, [P(Params), *MSG]),
+    "params_replace": (I, [P(Params), C.c_char_p, D, *MSG]),
     "simulation_params": (I, [P(Params), *MSG]),
     "prototype_params": (I, [P(Params), *MSG]),
     "hysteresis_coefficient": (D, [D, D, D]),

@@ -132,6 +132,25 @@ def test_params_validate_gives_the_python_message(lib, preset, overrides):
         assert buf.value.decode() == expected
 
 
+@EXAMPLES
+@given(st.sampled_from(mparams.PARAMETER_NAMES + ("foo", "n", "")), bad_value)
+def test_params_replace(lib, name, value):
+    py = mparams.simulation_params()
+    cp = pc.params_from(py)
+    before = bytes(cp)
+    buf, n = pc.msg_buffer()
+    rc = lib.params_replace(C.byref(cp), name.encode(), value, buf, n)
+    try:
+        new = py.replace(**{name: value})
+    except mparams.ParameterError as exc:
+        assert rc == 1 and buf.value.decode() == str(exc)
+        assert bytes(cp) == before
+        return
+    assert rc == 0
+    for f in mparams.PARAMETER_NAMES:
+        assert_same(getattr(cp, f), getattr(new, f), f)
+
+
 # ---------------------------------------------------------------------------------------------- contact, mechanism
 @EXAMPLES
 @given(stiff, fl(0.01, 1.0), st.one_of(vel, st.just(0.0), fl(-1e-12, 1e-12)))

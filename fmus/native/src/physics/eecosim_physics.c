@@ -238,6 +238,24 @@ int params_validate(const Params *p, char *msg, size_t msg_size)
     return EECOSIM_OK;
 }
 
+int params_replace(Params *p, const char *name, double value, char *msg, size_t msg_size)
+{
+    Params q;
+    int i = params_index(name);
+    if (p == NULL) { put_msg(msg, msg_size, "params: NULL pointer"); return EECOSIM_ERROR; }
+    if (i < 0) {
+        put_msg(msg, msg_size, "unknown parameter '%s'; known parameters: C1, C2, DT, F_threshold, H, L0, N, V_c, a_c, "
+                "c_fe, c_r, d_c, e_be, e_c, k_b, k_be, k_c, k_fe, k_r, m_r, m_t, mu, s_sensor, v0, x_o",
+                name == NULL ? "" : name);
+        return EECOSIM_ERROR;
+    }
+    q = *p;
+    *params_field(&q, i) = value;
+    if (params_validate(&q, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    *p = q;
+    return EECOSIM_OK;
+}
+
 int simulation_params(Params *p, char *msg, size_t msg_size)
 {
     params_defaults(p);

@@ -78,6 +78,9 @@ void params_defaults(Params *p);               /* Params() */
 double params_C(const Params *p);              /* C = C1 + C2 */
 /* Params.validate(): EECOSIM_OK, or EECOSIM_ERROR with the ParameterError message naming the first bad one */
 int params_validate(const Params *p, char *msg, size_t msg_size);
+/* p.replace(name=value): unknown name -> the Python's "unknown parameter 'x'; known parameters: ..." message;
+ * the changed set is validated (params_validate); on error *p is unchanged */
+int params_replace(Params *p, const char *name, double value, char *msg, size_t msg_size);
 /* simulation_params() / prototype_params() (no overrides; override fields then call params_validate) */
 int simulation_params(Params *p, char *msg, size_t msg_size);
 int prototype_params(Params *p, char *msg, size_t msg_size);
