@@ -128,6 +128,57 @@ def test_no_writable_global_data(native, unzipped):
         assert set(writable) <= toolchain, f"{ident}: writable globals {sorted(set(writable) - toolchain)}"
 
 
+def _expected_status(state: str, call: str, fmi: int) -> int | None:
+    """What the standard's state machine says for the calls of call_matrix.py (None: not asserted)."""
+    ok = {
+        "get real valid": state != "instantiated",
+        "set real parameter": state in ("instantiated", "initialization"),
+        "set real input": state in ("instantiated", "initialization", "step"),
+        "doStep": state == "step", "terminate": state == "step", "reset": True,
+        "enterInitializationMode": state == "instantiated", "exitInitializationMode": state == "initialization",
+        "FMU state get/set/free": True, "FMU state serialize": True, "setDebugLogging": True,
+        "setupExperiment": state == "instantiated",
+        "getRealStatus": state in ("step", "terminated", "error"),
+        "getBooleanStatus": state in ("step", "terminated", "error"),
+    }
+    never = ("bad vr", "NaN", "output", "wrong type", "bad category", "getString", "getFloat32", "setFloat32",
+             "getInt8", "getUInt64", "EventMode", "StepMode", "ConfigurationMode", "updateDiscreteStates",
+             "cancelStep", "InputDerivatives")
+    if any(n in call for n in never):
+        return 3
+    if call in ok:
+        return 0 if ok[call] else 3
+    return None
+
+
+@pytest.mark.parametrize("ident", IDENTS)
+def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
+    """All common FMI calls (and the unsupported ones) in each life-cycle state, each on a fresh instance, in a
+    subprocess: it never crashes, every call returns an FMI status, and the statuses follow the state machine."""
+    import json
+    import sys
+
+    p = subprocess.run([sys.executable, str(HERE / "call_matrix.py"), str(native[ident]), unzipped(ident)],
+                       capture_output=True, text=True, timeout=300,
+                       env={**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE.parents[1]),
+                                                                          os.environ.get("PYTHONPATH", "")])})
+    assert p.returncode == 0, p.stderr[-3000:]
+    result = json.loads(p.stdout.strip().splitlines()[-1])
+    fmi = 3 if ident.endswith("fmi3") else 2
+    assert len(result) >= 100
+    checked = 0
+    for key, status in result.items():
+        state, call = key.split(" ", 1)
+        assert status in (0, 1, 2, 3), f"{key}: {status}"
+        if call in ("setBoolean", "getBoolean", "get integer"):
+            continue   # depends on the model's Boolean / Integer variables
+        exp = _expected_status(state, call, fmi)
+        if exp is not None:
+            assert status == exp, f"{ident}: {key} returned {status}, expected {exp}"
+            checked += 1
+    assert checked >= 90
+
+
 # ---------------------------------------------------------------------------------------------------- contract
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("fmi", (2, 3))
