@@ -443,19 +443,28 @@ def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
         manifest = _read_manifest(out)
         if not force and _up_to_date(out, manifest, src):
             return manifest
+        from concurrent.futures import ThreadPoolExecutor
+
         entries, notes = {}, []
+        jobs = []
         for name in MODELS:
             desc = describe(name)
             for fmi in FMI_VERSIONS:
-                ident = identifier(name, fmi)
                 early = fmi == 3 and name in EARLY_RETURN and early_return_available()
-                fmu, built = build_fmu(desc, MODELS[name][2], fmi, out, ident, src, targets, early, notes=notes)
-                entries[ident] = {"file": fmu.name, "sha256": _sha256(fmu), "source_hash": src, "fmi": fmi,
-                                  "model": name, "platforms": built, "mightReturnEarlyFromDoStep": early,
-                                  "variables": [{k: v[k] for k in ("name", "valueReference", "type", "causality",
-                                                                   "variability", "unit", "start")}
-                                                for v in desc["variables"]]}
-        manifest = {"source_hash": src, "targets": list(targets), "cflags": list(CFLAGS), "notes": notes,
+                jobs.append((name, desc, fmi, identifier(name, fmi), early))
+        # the compilers run in parallel (each FMU in its own temporary folder)
+        with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+            futures = [pool.submit(build_fmu, desc, MODELS[name][2], fmi, out, ident, src, targets, early,
+                                   notes=notes) for name, desc, fmi, ident, early in jobs]
+            built_all = [f.result() for f in futures]
+        for (name, desc, fmi, ident, early), (fmu, built) in zip(jobs, built_all):
+            entries[ident] = {"file": fmu.name, "sha256": _sha256(fmu), "source_hash": src, "fmi": fmi,
+                              "model": name, "platforms": built, "mightReturnEarlyFromDoStep": early,
+                              "variables": [{k: v[k] for k in ("name", "valueReference", "type", "causality",
+                                                               "variability", "unit", "start")}
+                                            for v in desc["variables"]]}
+        manifest = {"source_hash": src, "targets": list(targets), "cflags": list(CFLAGS),
+                    "notes": sorted(set(notes)),
                     "fmus": entries}
         part = out / f".{MANIFEST}.part"
         part.write_text(json.dumps(manifest, indent=2) + "\n")
