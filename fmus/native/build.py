@@ -233,7 +233,7 @@ def model_description(desc: dict, fmi: int, identifier: str, token: str, sources
                 a["unit"] = v["unit"]
             a["start"] = _start_text(v)
             SubElement(mv, v["type"], a)
-    if fmi == 3:   # FMI 3.0 wants exactly one independent variable (not in the pythonfmu contract; not gettable)
+    if fmi == 3:   # FMI 3.0 wants exactly one independent variable (not in the pythonfmu contract; get only)
         SubElement(mv, "Float64", name="time", valueReference=str(time_value_reference(desc)),
                    causality="independent", variability="continuous", unit="s",
                    description="simulation time (the independent variable)")

@@ -204,6 +204,9 @@ def test_contract_equals_pythonfmu(native, pyfmus, model, fmi):
             assert math.isclose(float(a.start), float(b.start), rel_tol=1e-15, abs_tol=0.0)
         else:
             assert str(a.start).lower() == str(b.start).lower(), a.name
+    if fmi == 3:
+        (time,) = [v for v in nat.modelVariables if v.causality == "independent"]
+        assert time.name == "time" and time.valueReference == max(v.valueReference for v in py.modelVariables) + 1
     assert nat.coSimulation.canGetAndSetFMUstate and nat.coSimulation.canSerializeFMUstate
     assert nat.coSimulation.canHandleVariableCommunicationStepSize
 
@@ -273,6 +276,9 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
     case("step size 0", True, lambda f: f.step(0.0, 0.0), "expected communicationStepSize > 0 but was 0.0")
     case("step size NaN", True, lambda f: f.step(0.0, math.nan), "communicationStepSize > 0 but was nan")
     case("past stopTime", True, lambda f: f.step(0.0, 2.0), "stopTime = 1.45")
+    if fmi == 3:
+        t_vr = max(vr.values())
+        case("setting time", True, lambda f: f.s.setFloat64([t_vr], [1.0]), "time", "independent variable")
 
     def invalid_parameter(f):
         f.set({"e_c": 2.0})
@@ -302,7 +308,7 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
             pass
         f.s.terminate()
     case("terminate after an error", True, terminate_after_error, f"{fn}Terminate", "but was Error")
-    assert len(cases) == 15
+    assert len(cases) == 15 + (fmi == 3)
 
 
 @pytest.mark.parametrize("fmi", (2, 3))
@@ -403,6 +409,34 @@ def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, 
     finally:
         sysa.free()
         sysb.free()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_reset_gives_a_fresh_run(native, unzipped, pyruns, fmi):
+    """fmi?Reset mid-run (and in the error state) back to Instantiated: initialised again, the run is the
+    pythonfmu one bit for bit; FMI 3.0 time reads the communication point."""
+    ee, rb = f"BistableEndEffector_native_fmi{fmi}", f"Robot_native_fmi{fmi}"
+    s = cosim.System(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
+    try:
+        for k in range(300):
+            s.step(k * s.h, s.h)
+        if fmi == 3:
+            t_vr = max(v.valueReference for v in s.ee.md.modelVariables)
+            assert s.ee.s.getFloat64([t_vr]) == [300 * s.h]
+        with pytest.raises(Exception):
+            s.ee.step(0.0, s.h)                 # out of order: the error state
+        for f in (s.ee, s.robot):
+            f.s.reset()
+        sc = cosim.scenario("fig5")
+        s.ee.init(sc["components"]["ee"]["parameters"], stop=s.stop)
+        s.robot.init(sc["components"]["robot"]["parameters"], stop=s.stop)
+        rows = [s.row(0.0)]
+        for k in range(int(round(s.stop / s.h))):
+            s.step(k * s.h, s.h)
+            rows.append(s.row((k + 1) * s.h))
+    finally:
+        s.free()
+    _assert_identical(*pyruns("fig5"), s.columns, np.array(rows), "after reset")
 
 
 # ---------------------------------------------------------------------------------------------------- instances

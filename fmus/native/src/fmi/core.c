@@ -109,6 +109,7 @@ static void write_starts(ee_instance *inst) {
 
 ee_instance *ee_new(const ee_model *model, int fmi, const char *name, ee_log_fn log, void *logger, void *env,
                     int logging_on) {
+    size_t i;
     ee_instance *inst = (ee_instance *)calloc(1, sizeof *inst);
     if (!inst) return NULL;
     inst->model = model;
@@ -121,6 +122,8 @@ ee_instance *ee_new(const ee_model *model, int fmi, const char *name, ee_log_fn 
     inst->m = (unsigned char *)malloc(model->size ? model->size : 1);
     if (!inst->name || !inst->m) { ee_free(inst); return NULL; }
     strcpy(inst->name, name ? name : "");
+    for (i = 0; i < model->n_variables; i++)
+        if (model->variables[i].vr >= inst->time_vr) inst->time_vr = model->variables[i].vr + 1;
     write_starts(inst);
     return inst;
 }
@@ -199,6 +202,11 @@ static const ee_variable *find(const ee_model *mo, unsigned int vr) {
     return NULL;
 }
 
+/* FMI 3.0: the independent variable time (in the modelDescription, not in the model's table) */
+static int is_time(const ee_instance *inst, ee_type type, unsigned int vr) {
+    return inst->fmi == 3 && type == EE_FLOAT64 && vr == inst->time_vr;
+}
+
 /* look up and type-check every value reference; NULL (after logging) on the first bad one */
 static const ee_variable *lookup(ee_instance *inst, const char *fn, ee_type type, unsigned int vr) {
     const ee_variable *v = find(inst->model, vr);
@@ -220,10 +228,16 @@ ee_status ee_get(ee_instance *inst, const char *fn, ee_type type, const unsigned
     if (n == 0) return EE_OK;
     if (!vr || !values) return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
     for (i = 0; i < n; i++)
-        if (!lookup(inst, fn, type, vr[i])) return EE_ERROR;
+        if (!is_time(inst, type, vr[i]) && !lookup(inst, fn, type, vr[i])) return EE_ERROR;
     for (i = 0; i < n; i++) {
-        const ee_variable *v = find(inst->model, vr[i]);
-        const unsigned char *p = inst->m + v->offset;
+        const ee_variable *v;
+        const unsigned char *p;
+        if (is_time(inst, type, vr[i])) {   /* FMI 3.0 time: the current communication point */
+            ((double *)values)[i] = inst->life.t_next;
+            continue;
+        }
+        v = find(inst->model, vr[i]);
+        p = inst->m + v->offset;
         if (type == EE_FLOAT64) ((double *)values)[i] = *(const double *)p;
         else if (type == EE_INT32) ((int32_t *)values)[i] = *(const int32_t *)p;
         else ((int *)values)[i] = *(const int *)p;
@@ -240,7 +254,11 @@ ee_status ee_set(ee_instance *inst, const char *fn, ee_type type, const unsigned
     if (n == 0) return EE_OK;
     if (!vr || !values) return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
     for (i = 0; i < n; i++) {
-        const ee_variable *v = lookup(inst, fn, type, vr[i]);
+        const ee_variable *v;
+        if (is_time(inst, type, vr[i]))
+            return ee_fail(inst, "%s: variable time (value reference %u) is the independent variable and cannot be "
+                                 "set", fn, vr[i]);
+        v = lookup(inst, fn, type, vr[i]);
         if (!v) return EE_ERROR;
         if (v->causality != EE_PARAMETER && v->causality != EE_INPUT)
             return ee_fail(inst, "%s: variable %s (value reference %u) is %s and cannot be set", fn, v->name, v->vr,

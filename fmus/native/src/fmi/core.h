@@ -38,6 +38,7 @@ struct ee_instance {
     void *env;                  /* componentEnvironment / instanceEnvironment */
     void *logger;               /* fmi2CallbackLogger / fmi3LogMessageCallback (cast by the version file) */
     int early_return_allowed;   /* FMI 3.0 */
+    unsigned int time_vr;       /* FMI 3.0: value reference of the independent variable time (last one + 1) */
     ee_life life;
     unsigned char *m;           /* the model struct, model->size bytes, aligned by malloc */
 };
