@@ -179,6 +179,43 @@ def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
     assert checked >= 90
 
 
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical(native, pyruns, tmp_path, fmi):
+    """A third-party build from the FMU's sources alone (fmpy's build_platform_binary: CMake from <SourceFiles> /
+    buildDescription.xml) gives binaries whose fig5 run is the pythonfmu run bit for bit."""
+    if not shutil.which("cmake"):
+        pytest.skip("cmake not installed")
+    from fmpy.build import build_platform_binary
+
+    dirs = {}
+    for model in ("BistableEndEffector", "Robot"):
+        ident = f"{model}_native_fmi{fmi}"
+        d = tmp_path / ident
+        with zipfile.ZipFile(native[ident]) as z:
+            z.extractall(d)
+        shutil.rmtree(d / "binaries")
+        build_platform_binary(str(d), build_dir=None)
+        assert list((d / "binaries").rglob(f"{ident}.so"))
+        dirs[model] = str(d)
+    cols, rows = cosim.run(native[f"BistableEndEffector_native_fmi{fmi}"], native[f"Robot_native_fmi{fmi}"], "fig5",
+                           unzip_ee=dirs["BistableEndEffector"], unzip_robot=dirs["Robot"])
+    _assert_identical(*pyruns("fig5"), cols, rows, f"fmpy-built FMI {fmi}.0 binaries on fig5")
+
+
+def test_build_description_is_schema_valid(native):
+    """sources/buildDescription.xml against the FMI 3.0 schema that ships with fmpy."""
+    lxml = pytest.importorskip("lxml.etree")
+    import fmpy
+
+    xsd = Path(fmpy.__file__).parent / "schema" / "fmi3" / "fmi3BuildDescription.xsd"
+    schema = lxml.XMLSchema(lxml.parse(str(xsd)))
+    for ident, path in native.items():
+        if ident.endswith("fmi3"):
+            with zipfile.ZipFile(path) as z:
+                doc = lxml.fromstring(z.read("sources/buildDescription.xml"))
+            assert schema.validate(doc), f"{ident}: {schema.error_log}"
+
+
 # ---------------------------------------------------------------------------------------------------- contract
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("fmi", (2, 3))
