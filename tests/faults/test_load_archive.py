@@ -235,9 +235,9 @@ def test_item06_total_size_over_the_limit_is_refused_with_the_sizes(counter, tmp
     total = sum(i.file_size for i in zipfile.ZipFile(counter).infolist())
     with pytest.raises(FmuLoadError, match=f"unpack to {total} bytes .*more than the 1000 bytes allowed"):
         check_archive(counter, max_bytes=1000)
-    monkeypatch.setattr(loader, "MAX_UNPACKED_BYTES", total - 1)
+    monkeypatch.setattr(loader.archive, "MAX_UNPACKED_BYTES", total - 1)
     assert_refused_everywhere(counter, f"unpack to {total} bytes", systmp, tmp_path)
-    monkeypatch.setattr(loader, "MAX_UNPACKED_BYTES", total)
+    monkeypatch.setattr(loader.archive, "MAX_UNPACKED_BYTES", total)
     assert check_archive(counter)
 
 

@@ -67,8 +67,8 @@ def test_item13_fmu_slave_refuses_a_model_exchange_fmu_before_extracting(vendor,
     def forbidden(*args, **kwargs):
         raise AssertionError("nothing may be extracted or checked for an FMU that is refused")
 
-    monkeypatch.setattr(loader, "extract_fmu", forbidden)
-    monkeypatch.setattr(loader, "check_binary", forbidden)
+    monkeypatch.setattr(loader.archive, "extract_fmu", forbidden)
+    monkeypatch.setattr(loader.binary, "check_binary", forbidden)
     with pytest.raises(UnsupportedFmu, match=f"{me}: not a co-simulation FMU .*only Model Exchange.*MeSlave"):
         FmuSlave(me, "robot")
     assert no_loading == [] and leftovers(systmp) == []

@@ -197,7 +197,7 @@ def test_item10_doctype_in_utf16_is_refused_too(counter, tmp_path, server, encod
 def test_item10_the_parser_itself_is_hardened(counter, server, monkeypatch, case):
     """Defence in depth: without the DOCTYPE pre-scan the hardened parser still expands nothing and fetches
     nothing (libxml2 refuses each case its own way), and a harmless DOCTYPE is still refused after parsing."""
-    monkeypatch.setattr(loader, "_DOCTYPE_NEEDLES", ())
+    monkeypatch.setattr(loader.description, "_DOCTYPE_NEEDLES", ())
     xml = _hostile(xml_of(counter), server.url)[case].encode()
     t0 = time.perf_counter()
     with pytest.raises(FmuValidationError, match="DOCTYPE" if case == "plain_doctype" else None) as err:

@@ -161,7 +161,7 @@ def test_item17_a_second_fmu_with_a_different_module_of_the_same_name_is_refused
         assert f"{one} (sha256 {p1[:12]})" in msg and "silently" in msg
     assert _y(one) == 1.0                                # the first one still loads (same code)
     # without the check, PythonFMU would run the first FMU's class: the twin's XML says k = 2, it returns 1
-    monkeypatch.setattr(loader, "claim_python_packages", lambda path, packages: None)
+    monkeypatch.setattr(loader.packages, "claim_python_packages", lambda path, packages: None)
     assert _y(two) == 1.0
 
 

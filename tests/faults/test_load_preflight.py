@@ -21,7 +21,7 @@ from harness.engine.loader import preflight_fmu
 def test_preflight_reports_what_run_metadata_needs_without_extracting_or_loading(fault_fmu, systmp, no_loading,
                                                                                  monkeypatch):
     fmu = fault_fmu("counter")
-    monkeypatch.setattr(loader, "extract_fmu", lambda *a, **k: pytest.fail("preflight must not extract"))
+    monkeypatch.setattr(loader.archive, "extract_fmu", lambda *a, **k: pytest.fail("preflight must not extract"))
     info = preflight_fmu(fmu)
     assert no_loading == [] and list(systmp.iterdir()) == []
     assert (info.fmi_version, info.interface, info.model_identifier) == ("2.0", "CoSimulation", "Counter")
@@ -71,7 +71,7 @@ def test_fall_through_analysis(body, falls):
     import ast
 
     fn = ast.parse(f"def do_step(self, x):\n    {body}\n").body[0]
-    assert loader._falls_through(fn.body) is falls
+    assert loader.packages._falls_through(fn.body) is falls
 
 
 def test_preflight_crc_check_can_be_skipped(fault_fmu, tmp_path):

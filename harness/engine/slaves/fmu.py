@@ -23,7 +23,8 @@ from fmpy.fmi1 import FMICallException
 
 from harness.engine.errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError,
                                    FmuWarningError, UnsupportedFmu)
-from harness.engine.loader import check_binary, extract_fmu, load_error, read_description
+from harness.engine.loader import archive, description
+from harness.engine.loader import binary as binaries
 from harness.engine.slaves.base import LOG_LINES, MAX_WARNINGS_KEPT, Accessor, Slave, Variable
 from harness.engine.slaves.fmi2 import Fmi2Adapter
 from harness.engine.slaves.fmi3 import Fmi3Adapter
@@ -110,7 +111,7 @@ class FmuSlave(Slave):
         self._instantiated = False
         self._t = None
         self._owned_dir = None
-        md = model_description or read_description(path)
+        md = model_description or description.read_description(path)
         self.md = md
         if md.fmiVersion not in ("2.0",) and not str(md.fmiVersion).startswith("3."):
             raise UnsupportedFmu(f"{path}: FMI version {md.fmiVersion!r} is not supported "
@@ -138,11 +139,11 @@ class FmuSlave(Slave):
         if Path(path).is_dir():
             self.unzipdir = str(path)
         else:
-            self.unzipdir = extract_fmu(path, extract_dir)
+            self.unzipdir = archive.extract_fmu(path, extract_dir)
             self._owned_dir = self.unzipdir
         cwd = os.getcwd()
         try:
-            check_binary(path, self.unzipdir, cs.modelIdentifier, self.fmi3)
+            binaries.check_binary(path, self.unzipdir, cs.modelIdentifier, self.fmi3)
             global _loaded
             _loaded += 1
             self._open(md, cs, name)
@@ -151,7 +152,7 @@ class FmuSlave(Slave):
             self._cleanup_dir()
             raise
         except Exception as exc:
-            err = load_error(path, name, exc, self.unzipdir)   # while the extracted folder is still there
+            err = binaries.load_error(path, name, exc, self.unzipdir)   # while the extracted folder is still there
             self._cleanup_dir()
             raise err from None
         finally:
