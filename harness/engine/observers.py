@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from harness.engine.errors import NonFiniteValue, OutputError, StepSizeError
-from harness.engine.time import TICKS_PER_SECOND
+from harness.engine.time import TICKS_PER_SECOND, seconds
 
 
 class Observer:
@@ -72,7 +72,7 @@ class Recorder(Observer):
         self._record(ex, tick)
 
     def _record(self, ex, tick):
-        row = [tick / TICKS_PER_SECOND]
+        row = [seconds(tick)]
         for comp, vs in self.order:
             row.extend(ex.get(comp, vs))
         x = sum(row)
@@ -150,7 +150,7 @@ class NonFiniteWatchdog(Observer):
         for comp, var in self.refs:
             x = ex.value(comp, var)
             if x is not None and not math.isfinite(x):
-                raise NonFiniteValue(f"{comp}.{var} = {x!r} at t = {tick / TICKS_PER_SECOND:.9g} s "
+                raise NonFiniteValue(f"{comp}.{var} = {x!r} at t = {seconds(tick):.9g} s "
                                      f"(component {comp!r}, {ex.slaves[comp].source})")
 
 
@@ -169,5 +169,5 @@ class Progress(Observer):
         if now - self.last >= self.every:
             self.last = now
             frac = (tick - self.start) / max(1, self.stop - self.start)
-            print(f"  t = {tick / TICKS_PER_SECOND:.4f} s ({100 * frac:.0f}%), wall {now - self.t0:.1f} s",
+            print(f"  t = {seconds(tick):.4f} s ({100 * frac:.0f}%), wall {now - self.t0:.1f} s",
                   file=self.stream)

@@ -275,7 +275,7 @@ class System:
                 total = None
         if base is not None and total is not None and total % base:
             bad(StepSizeError,
-                f"step {self.step!r} s does not divide the simulated time {total / TICKS_PER_SECOND!r} s "
+                f"step {self.step!r} s does not divide the simulated time {seconds(total)!r} s "
                 f"(stop_time - start_time); steps that would: {divisors_hint(total, base)}")
         for c in self.components:
             if c.step is not None:
@@ -289,7 +289,7 @@ class System:
                         f"{(k // base + 1) * base / TICKS_PER_SECOND:.9g} s")
                 elif total is not None and total % k:
                     bad(StepSizeError, f"component {c.name}: step {c.step!r} s does not divide the simulated "
-                                       f"time {total / TICKS_PER_SECOND!r} s; steps that would: "
+                                       f"time {seconds(total)!r} s; steps that would: "
                                        f"{divisors_hint(total, k)}")
         if self.record_interval is not None:
             k = ticks(self.record_interval, "record interval", positive=True)
@@ -358,7 +358,7 @@ class System:
                         stop_s = f"the stop time {self.stop_time!r} s"
                         when = (f"is after {stop_s}" if tick > stop else f"is at {stop_s}, after the last step"
                                 if tick == stop else f"applies at the next communication point, "
-                                f"{applies / TICKS_PER_SECOND:.9g} s = {stop_s}, after the last step")
+                                f"{seconds(applies):.9g} s = {stop_s}, after the last step")
                         p.append((SystemFileError, f"{label}: {ref} = {value!r} {when}; it would never take effect"))
                 if (tick, ref) in seen:
                     p.append((SystemFileError, f"{label}: {ref} is also set by event {seen[tick, ref] + 1} at the "
@@ -392,11 +392,11 @@ class System:
                     by_time.setdefault(applies, []).append(f"{ref} = {value!r}")
                 key = (applies, ref)
                 if key in last and last[key][0] != tick:
-                    out.append(f"events at {last[key][1]:.9g} s and {tick / TICKS_PER_SECOND:.9g} s both set {ref} "
-                               f"at {applies / TICKS_PER_SECOND:.9g} s; the later one ({value!r}) is used")
-                last[key] = (tick, tick / TICKS_PER_SECOND)
+                    out.append(f"events at {last[key][1]:.9g} s and {seconds(tick):.9g} s both set {ref} "
+                               f"at {seconds(applies):.9g} s; the later one ({value!r}) is used")
+                last[key] = (tick, seconds(tick))
             for applies, what in by_time.items():
-                out.append(f"event at {tick / TICKS_PER_SECOND:.9g} s applies at {applies / TICKS_PER_SECOND:.9g} s, "
+                out.append(f"event at {seconds(tick):.9g} s applies at {seconds(applies):.9g} s, "
                            f"the next communication point ({', '.join(what)})")
         return out
 
