@@ -87,9 +87,7 @@ def apply_overrides(system: System, *, step: float | None = None, stop_time: flo
     comps = [replace(c, parameters=dict(c.parameters)) for c in system.components]
     new = replace(system, components=comps)
     if step is not None:
-        new.step = step
-        for c in new.components:
-            c.step = None if c.step is None else c.step
+        new.step = step   # a component's own step (multi-rate) stays as the system file gives it
     if stop_time is not None:
         new.stop_time = stop_time
     if algorithm is not None:

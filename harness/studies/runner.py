@@ -140,8 +140,9 @@ def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | 
     _preflight_folder(out)
     lock = _lock(out)
     try:
-        return _run_locked(points, ids, task, func, out, workers, scheduler, progress, retry_failed, meta,
-                           {"timeout_s": timeout_s, "memory_limit_mb": memory_limit_mb, "retries": retries})
+        return _run_locked(points, ids, task, func, out, workers=workers, scheduler=scheduler, progress=progress,
+                           retry_failed=retry_failed, meta=meta,
+                           isolation={"timeout_s": timeout_s, "memory_limit_mb": memory_limit_mb, "retries": retries})
     finally:
         lock.close()
 
@@ -192,7 +193,7 @@ def _lock(out: Path):
     return f
 
 
-def _run_locked(points, ids, task, func, out, workers, scheduler, progress, retry_failed, meta, isolation):
+def _run_locked(points, ids, task, func, out, *, workers, scheduler, progress, retry_failed, meta, isolation):
     """The body of :func:`run_sweep`, run while holding the folder's lock."""
     sweep_path = out / SWEEP_FILE
     if sweep_path.exists():

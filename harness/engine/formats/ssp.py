@@ -72,7 +72,6 @@ from harness.engine.system import Adaptive, Component, Connection, System
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 EECOSIM_NS = "urn:eecosim:ssp:cosim:1"
 ANNOTATION_TYPE = "org.eecosim.cosim"
 SSD_ENTRY = "SystemStructure.ssd"
