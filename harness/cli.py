@@ -227,9 +227,9 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_build_fmus(args) -> int:
-    from fmus import build
+    from fmus import builtin
 
-    return int(build.main(args.rest) or 0)
+    return int(builtin.main(args.rest) or 0)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,8 +1,16 @@
-"""Shared fixtures: reference runs of the paper's scenarios are computed once per test session."""
+"""Shared fixtures: reference runs of the paper's scenarios are computed once per test session.
+
+The suite runs ``builtin:Robot`` & co. as the pythonfmu FMUs (the design card's FMUs, whose FMI behaviour many
+tests pin down); tests/native/ and tests/fmus/test_builtin_kinds.py run the native ones by name or with
+``EECOSIM_FMUS=native``. Subprocesses inherit the setting.
+"""
 
 import functools
+import os
 
 import pytest
+
+os.environ.setdefault("EECOSIM_FMUS", "pythonfmu")
 
 
 @functools.lru_cache(maxsize=None)

@@ -4,4 +4,4 @@ reproduce and sensitivity. Importing it registers eecosim's FMUs as ``builtin:``
 
 from harness.engine import builtins
 
-builtins.register("eecosim", "fmus.build:ensure_fmus")
+builtins.register("eecosim", "fmus.builtin:builtin_fmus")

@@ -1,0 +1,108 @@
+"""eecosim's ``builtin:NAME`` FMUs, both kinds, and ``eecosim build-fmus``.
+
+The harness resolves ``builtin:NAME`` in system files through :func:`builtin_fmus` (registered as the
+``eecosim`` resolver of :mod:`harness.engine.builtins`). Names:
+
+* ``Robot``, ``BistableEndEffector``, ``RigidEndEffector``: the FMU a study runs. The native FMI 2.0 FMU
+  (``fmus/native/``) where the native FMUs can be built, i.e. where there is a C compiler; else the pythonfmu FMU
+  (``fmus/build.py``). Both compute the same numbers bit for bit (tests/native), so only the speed differs.
+  ``EECOSIM_FMUS=pythonfmu`` (or ``native``) in the environment chooses the kind.
+* ``<Name>_pythonfmu``: the pythonfmu FMU (the design card's FMU), always.
+* ``<Name>_native_fmi2``, ``<Name>_native_fmi3``: the native FMI 2.0 / FMI 3.0 co-simulation FMUs.
+
+:func:`build_all_kinds` builds the pythonfmu FMUs into ``fmus/build/`` and the native ones into
+``fmus/build/native/``, each with its own manifest and build lock. Without a C compiler it says so and leaves the
+native FMUs out (``builtin:Robot`` then is the pythonfmu FMU).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from fmus import build as pythonfmu_build
+from fmus.native import build as native_build
+
+MODELS = tuple(native_build.MODELS)
+KIND_VARIABLE = "EECOSIM_FMUS"
+KINDS = ("native", "pythonfmu")
+
+
+def native_available() -> str | None:
+    """None where the native FMUs can be built here, else why not."""
+    try:
+        native_build.c_compiler()
+    except native_build.BuildError as exc:
+        return str(exc)
+    return None
+
+
+def preferred_kind() -> str:
+    """The kind ``builtin:Robot`` names: ``$EECOSIM_FMUS``, else native where a C compiler is found."""
+    kind = os.environ.get(KIND_VARIABLE, "").strip().lower()
+    if kind and kind not in KINDS:
+        raise ValueError(f"{KIND_VARIABLE}={kind!r}: expected one of {', '.join(KINDS)}")
+    return kind or ("native" if native_available() is None else "pythonfmu")
+
+
+def builtin_fmus() -> dict[str, Path]:
+    """Every builtin FMU by name (see the module docstring), building what is missing or stale."""
+    kind = preferred_kind()
+    py = pythonfmu_build.ensure_fmus()
+    out: dict[str, Path] = {f"{name}_pythonfmu": path for name, path in py.items()}
+    native = native_build.ensure_native_fmus() if kind == "native" or native_available() is None else {}
+    out.update(native)
+    for name in MODELS:
+        out[name] = native[native_build.identifier(name, 2)] if kind == "native" else py[name]
+    return out
+
+
+def build_all_kinds(out_dir: str | Path | None = None, force: bool = False) -> tuple[dict, dict | None, str | None]:
+    """(pythonfmu manifest, native manifest or None, why the native FMUs were not built or None)."""
+    out = Path(out_dir) if out_dir is not None else pythonfmu_build.DEFAULT_OUT
+    py = pythonfmu_build.build_all(out, force=force)
+    why = native_available()
+    if why is not None:
+        return py, None, why
+    return py, native_build.build_native_fmus(out / "native", force=force), None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``eecosim build-fmus [--out-dir DIR] [--force]``: both kinds, one line per FMU."""
+    ap = argparse.ArgumentParser(prog="eecosim build-fmus", description="build the pythonfmu FMUs and, where a C "
+                                 "compiler is found, the native FMI 2.0/3.0 FMUs (see fmus/README.md)")
+    ap.add_argument("--out-dir", default=None, help=f"output folder (default {pythonfmu_build.DEFAULT_OUT}; the "
+                                                    "native FMUs go into its native/ subfolder)")
+    ap.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
+    args = ap.parse_args(argv)
+    out = Path(args.out_dir) if args.out_dir else pythonfmu_build.DEFAULT_OUT
+    try:
+        py, native, why = build_all_kinds(out, force=args.force)
+    except (pythonfmu_build.BuildError, native_build.BuildError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for e in py["fmus"].values():
+        print(f"{out / e['file']}  sha256 {e['sha256'][:16]}  {len(e['variables'])} variables  (pythonfmu)")
+    if native is None:
+        print(f"note: native FMUs not built: {why}")
+    else:
+        for e in native["fmus"].values():
+            print(f"{out / 'native' / e['file']}  sha256 {e['sha256'][:16]}  {len(e['variables'])} variables  "
+                  f"(native FMI {e['fmi']}.0; {', '.join(e['platforms']) or 'no platform'})")
+        for n in native.get("notes", []):
+            print(f"note: {n}")
+    print(f"manifests: {out / pythonfmu_build.MANIFEST}"
+          + ("" if native is None else f", {out / 'native' / native_build.MANIFEST}"))
+    try:
+        kind = preferred_kind()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"builtin:Robot, builtin:BistableEndEffector, builtin:RigidEndEffector: the {kind} FMUs")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,86 @@
+"""builtin:NAME names either kind of FMU; studies run the native ones where they can be built, with the same numbers.
+
+fmus/builtin.py: ``builtin:Robot`` is the native FMI 2.0 FMU where a C compiler is found (``EECOSIM_FMUS``
+chooses), ``Robot_pythonfmu`` / ``Robot_native_fmi2`` / ``Robot_native_fmi3`` name one kind; without a compiler
+``eecosim build-fmus`` says so and the pythonfmu FMUs stand in.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from fmus import builtin
+from fmus.native import build as native_build
+from harness.engine import builtins
+from harness.engine.run import apply_overrides
+from harness.paper.collision import run_system
+from harness.paper.scenarios import find_system
+
+MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
+
+
+def test_every_kind_has_a_name(monkeypatch):
+    monkeypatch.setenv("EECOSIM_FMUS", "native")
+    fmus = builtin.builtin_fmus()
+    for m in MODELS:
+        assert fmus[m] == fmus[f"{m}_native_fmi2"] and fmus[m].name == f"{m}_native_fmi2.fmu"
+        assert fmus[f"{m}_pythonfmu"].name == f"{m}.fmu"
+        assert fmus[f"{m}_native_fmi3"].name == f"{m}_native_fmi3.fmu"
+        assert all(fmus[k].is_file() for k in (m, f"{m}_pythonfmu", f"{m}_native_fmi3"))
+    assert builtins.resolve("Robot") == fmus["Robot"]          # the engine's resolver finds the project's names
+    monkeypatch.setenv("EECOSIM_FMUS", "pythonfmu")
+    assert builtin.builtin_fmus()["Robot"].name == "Robot.fmu"
+    monkeypatch.setenv("EECOSIM_FMUS", "fortran")
+    with pytest.raises(ValueError, match="EECOSIM_FMUS='fortran': expected one of native, pythonfmu"):
+        builtin.builtin_fmus()
+
+
+def test_without_a_c_compiler_the_pythonfmu_fmus_stand_in(monkeypatch, capsys, tmp_path):
+    def no_compiler():
+        raise native_build.BuildError("no C compiler found ($CC, cc, gcc, clang): install one")
+
+    monkeypatch.delenv("EECOSIM_FMUS", raising=False)
+    monkeypatch.setattr(native_build, "c_compiler", no_compiler)
+    assert builtin.preferred_kind() == "pythonfmu"
+    fmus = builtin.builtin_fmus()
+    assert fmus["Robot"].name == "Robot.fmu" and "Robot_native_fmi2" not in fmus
+    assert builtin.main(["--out-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "note: native FMUs not built: no C compiler found" in out
+    assert "the pythonfmu FMUs" in out and not (tmp_path / "native").exists()
+
+
+def _columns(kind: str, name: str, stop: float, monkeypatch):
+    monkeypatch.setenv("EECOSIM_FMUS", kind)
+    return run_system(apply_overrides(find_system(name), stop_time=stop))
+
+
+@pytest.mark.parametrize("name, stop", [("fig5", 1.2), ("fig6", 1.3)])
+def test_the_master_gives_the_same_numbers_with_either_kind(name, stop, monkeypatch):
+    """Every recorded output at every communication point, and every metric, bit for bit."""
+    py = _columns("pythonfmu", name, stop, monkeypatch)
+    nat = _columns("native", name, stop, monkeypatch)
+    assert py.meta["fmus"]["ee"]["path"].endswith("BistableEndEffector.fmu")
+    assert nat.meta["fmus"]["ee"]["path"].endswith("BistableEndEffector_native_fmi2.fmu")
+    a, b = py.to_pandas(), nat.to_pandas()
+    assert list(a.columns) == list(b.columns) and len(a) == len(b) > 1000
+    for col in a.columns:
+        assert a[col].to_numpy().tobytes() == b[col].to_numpy().tobytes(), col
+    assert py.metrics() == nat.metrics()
+    assert py.metrics()["n_onsets"] >= 1     # the stretch holds the collision
+
+
+def test_eecosim_run_prints_the_same_metrics_with_either_kind():
+    out = {}
+    for kind in ("pythonfmu", "native"):
+        env = {**__import__("os").environ, "EECOSIM_FMUS": kind}
+        r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--json"], capture_output=True,
+                           text=True, env=env, timeout=300)
+        assert r.returncode == 0, r.stderr
+        out[kind] = json.loads(r.stdout)
+    assert out["native"] == out["pythonfmu"]
+    assert out["native"]["mode"] == 1 and out["native"]["n_onsets"] == 3   # Fig. 5: working mode 1, three onsets
