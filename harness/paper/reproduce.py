@@ -12,27 +12,19 @@ Names: time histories ``fig4``, ``fig5``, ``fig6``, ``fig12``, ``fig13`` (Fig. 6
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from models.scenarios import scenario
 
+from harness.paper.grids import GRIDS, V_C, V_C_COSIM  # noqa: F401  (V_C, V_C_COSIM: part of this module's API)
 from harness.paper.metrics import compute_metrics
 from harness.engine.results import write_json
 
-V_C = [round(0.05 + 0.025 * i, 3) for i in range(11)]   # m/s, 0.05 ... 0.30
-GRIDS = {   # name -> (base scenario, second parameter, its values); every map spans V_c too
-    "vm": ("fig5", "m_t", [0.25, 0.5, 0.75, 1.0]),
-    "vk": ("fig5", "k_c", [1e6, 1e7, 1e8, 1e9]),
-    "vkb": ("fig5", "k_b", [100.0, 200.0, 300.0, 400.0]),
-    "vdt": ("fig5", "DT", [0.008, 0.016, 0.032, 0.05]),
-}
 TIME_HISTORIES = {
     "fig4": ("fig4", ("velocity", "contact"), "Fig. 4 - rigid end-effector, V_c = 0.05 m/s"),
     "fig5": ("fig5", ("velocity", "forces"), "Fig. 5 - bi-stable end-effector, V_c = 0.05 m/s"),
@@ -99,9 +91,11 @@ def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True
     write_json(out / "metrics.json", metrics)
 
 
-def _map_task_points(grid: str) -> list[dict]:
+def _map_task_points(grid: str, source: str = "reference") -> list[dict]:
+    """The points of a map: the reference at the 11 V_c of :data:`V_C`, the co-simulation at the 41 of
+    :data:`V_C_COSIM` (the curves of the figures; the statements compare both sources at V_C)."""
     base, par, values = GRIDS[grid]
-    return [{"V_c": v, par: w} for w in values for v in V_C]
+    return [{"V_c": v, par: w} for w in values for v in (V_C_COSIM if source == "cosim" else V_C)]
 
 
 def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, scheduler: str | None,
@@ -112,10 +106,10 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
     from harness.studies.runner import run_sweep
 
     base, par, _ = GRIDS[grid]
-    points = _map_task_points(grid)
     rows = []
     sources = [("reference", "reference")] + ([("cosim", "cosim")] if cosim else [])
     for source, task in sources:
+        points = _map_task_points(grid, source)
         t0 = time.perf_counter()
         records = run_sweep(points, task=task, scenario_name=base, out_dir=out_root / "_sweeps" / f"{grid}-{source}",
                             workers=workers, scheduler=scheduler)

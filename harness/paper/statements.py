@@ -8,14 +8,14 @@ that says why.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import pandas as pd
 
 from models.scenarios import scenario
+
+from harness.paper.grids import V_C
 
 
 @dataclass
@@ -100,6 +100,7 @@ def _map(ctx, s, grid):
     if t is None:
         return None
     t = t[(t["source"] == s) & (t["status"] == "ok")]
+    t = t[np.isclose(t["V_c"].to_numpy()[:, None], V_C).any(axis=1)]   # both sources at the reference's V_c
     return t if not t.empty else None
 
 

@@ -18,7 +18,9 @@ import json
 from pathlib import Path
 from typing import Sequence
 
-from fmus.build import ensure_fmus, source_hash
+from fmus import builtin
+from fmus.build import source_hash
+from fmus.native import build as native_build
 from models.params import ParameterError, Params
 from models.reference import run_scenario
 from models.scenarios import SCENARIO_NAMES
@@ -74,7 +76,7 @@ def cosim_task(point: dict, system: str = "fig5", step: float | None = None,
 
 def _prepare_cosim(**options) -> None:
     """Build the FMUs once, in the parent, before points are dispatched."""
-    ensure_fmus()
+    builtin.builtin_fmus()
 
 
 def _preflight_cosim(points, system: str = "fig5", step: float | None = None, algorithm: str | None = None) -> None:
@@ -174,9 +176,11 @@ def _models_version() -> str:
 
 
 def _cosim_version() -> str:
-    """The FMUs' sources (models included) and the whole harness: a changed FMU, model or master gives new ids."""
+    """The FMUs' sources (models included; the native FMUs' C sources where ``builtin:`` names them) and the
+    whole harness: a changed FMU, model or master gives new ids."""
     code = files_digest([*(ROOT / "models").glob("*.py"), *(ROOT / "harness").rglob("*.py")])
-    return hashlib.sha256((source_hash() + code).encode()).hexdigest()[:16]
+    fmus = source_hash() + (native_build.source_hash() if builtin.preferred_kind() == "native" else "")
+    return hashlib.sha256((fmus + code).encode()).hexdigest()[:16]
 
 
 reference_task.code_version = _models_version
