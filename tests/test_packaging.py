@@ -13,8 +13,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_the_wheel_holds_every_module_and_data_file(tmp_path):
     src = tmp_path / "src"   # a copy, so the build leaves nothing in the work tree
+    src.mkdir()
     for name in ("pyproject.toml", "README.md"):
-        shutil.copy(ROOT / name, src / name) if src.exists() else (src.mkdir(), shutil.copy(ROOT / name, src / name))
+        shutil.copy(ROOT / name, src / name)
     for pkg in ("harness", "models", "fmus"):
         shutil.copytree(ROOT / pkg, src / pkg, ignore=shutil.ignore_patterns("build", "__pycache__", "*.fmu"))
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation", "-q",
