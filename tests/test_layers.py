@@ -119,10 +119,9 @@ def _within(name: str, prefix: str) -> bool:
 
 
 def test_no_import_cycles():
-    g = graph()
-    # a package's __init__ re-exporting its submodules is not a cycle of the code: drop package -> own child
-    g = {m: {d for d in deps if not _within(d, m)} for m, deps in g.items()}
-    assert cycles(g) == []
+    # ``from pkg import mod`` counts as importing ``pkg`` too (its __init__ runs), as ../shared/tools/import_cycles.py
+    # counts it: a package that re-exports its modules is imported by its modules as ``import pkg.mod as mod``
+    assert cycles(graph()) == []
 
 
 def layer_violations() -> list[str]:

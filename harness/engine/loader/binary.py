@@ -16,7 +16,9 @@ from pathlib import Path
 from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from harness.engine.errors import FmuLoadError, UnsupportedFmu
-from harness.engine.loader import archive, description, packages
+import harness.engine.loader.archive as archive
+import harness.engine.loader.description as description
+import harness.engine.loader.packages as packages
 
 
 def _platform(fmi3: bool) -> tuple[str, str]:

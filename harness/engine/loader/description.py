@@ -17,7 +17,7 @@ from fmpy.validation import validate_model_description
 from lxml import etree
 
 from harness.engine.errors import FmuLoadError, FmuValidationError, UnsupportedFmu
-from harness.engine.loader import archive
+import harness.engine.loader.archive as archive
 
 _DOCTYPE_NEEDLES = tuple((tag, tag.encode(enc)) for tag in ("<!DOCTYPE", "<!ENTITY")
                          for enc in ("utf-8", "utf-16-le", "utf-16-be", "utf-32-le", "utf-32-be"))

@@ -11,9 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from harness.engine.errors import FmuLoadError, UnsupportedFmu
-from harness.engine.loader import archive, description
-from harness.engine.loader import packages as pythonfmu_packages
-from harness.engine.loader import binary as binaries
+import harness.engine.loader.archive as archive
+import harness.engine.loader.description as description
+import harness.engine.loader.packages as pythonfmu_packages
+import harness.engine.loader.binary as binaries
 
 
 @dataclass

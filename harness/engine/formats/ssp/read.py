@@ -13,7 +13,7 @@ from lxml import etree
 
 from harness.engine.errors import ConnectionSpecError, SystemFileError
 from harness.engine.system import Adaptive, Component, Connection, System
-from harness.engine.formats.ssp import common
+import harness.engine.formats.ssp.common as common
 
 
 class _Ctx:

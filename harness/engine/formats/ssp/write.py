@@ -15,7 +15,7 @@ from lxml import etree
 
 from harness.engine.errors import ConnectionSpecError, SystemFileError
 from harness.engine.system import Connection, System
-from harness.engine.formats.ssp import common
+import harness.engine.formats.ssp.common as common
 
 
 def _model_variables(fmu: Path) -> dict[str, tuple[str, str]] | None:
