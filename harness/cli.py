@@ -229,7 +229,7 @@ def cmd_sensitivity(args) -> int:
 def cmd_build_fmus(args) -> int:
     from fmus import builtin
 
-    return int(builtin.main(args.rest) or 0)
+    return int(builtin.main(args if isinstance(args, list) else args.rest) or 0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -322,6 +322,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
     try:
+        if argv[:1] == ["build-fmus"]:   # its options are the builder's own (argparse.REMAINDER drops --help)
+            return cmd_build_fmus(argv[1:])
         args = build_parser().parse_args(argv)
         return args.func(args)
     except KeyboardInterrupt:

@@ -84,3 +84,16 @@ def test_eecosim_run_prints_the_same_metrics_with_either_kind():
         out[kind] = json.loads(r.stdout)
     assert out["native"] == out["pythonfmu"]
     assert out["native"]["mode"] == 1 and out["native"]["n_onsets"] == 3   # Fig. 5: working mode 1, three onsets
+
+
+def test_eecosim_build_fmus_takes_its_options(tmp_path):
+    cli = [sys.executable, "-m", "harness.cli", "build-fmus"]
+    r = subprocess.run(cli + ["--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "--out-dir" in r.stdout and "--force" in r.stdout
+    r = subprocess.run(cli + ["--out-dir", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert {p.name for p in tmp_path.glob("*.fmu")} == {f"{m}.fmu" for m in MODELS}
+    assert {p.name for p in (tmp_path / "native").glob("*.fmu")} == {f"{m}_native_fmi{v}.fmu" for m in MODELS
+                                                                       for v in (2, 3)}
+    r = subprocess.run(cli + ["--out-dir", str(tmp_path), "--bogus"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unrecognized arguments: --bogus" in r.stderr
