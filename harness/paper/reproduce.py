@@ -23,6 +23,7 @@ from models.scenarios import scenario
 
 from harness.paper.grids import GRIDS, V_C, V_C_COSIM  # noqa: F401  (V_C, V_C_COSIM: part of this module's API)
 from harness.paper.metrics import compute_metrics
+from fmus import builtin
 from harness.engine.results import write_json
 
 TIME_HISTORIES = {
@@ -143,6 +144,9 @@ def reproduce(names=("all",), out_root: str | Path = "results", workers: int | N
     out_root = Path(out_root)
     ctx = Context(cosim=cosim)
     t_all = time.perf_counter()
+    if cosim:   # the FMUs are built (when missing or stale) before any run is timed
+        builtin.builtin_fmus()
+        ctx.wall["building the FMUs (when stale)"] = time.perf_counter() - t_all
     for name in names:
         if name in TIME_HISTORIES:
             scen, panels, title = TIME_HISTORIES[name]

@@ -415,9 +415,30 @@ def write_summary(ctx, path, names) -> None:
         lines += ["", "## Where they differ, why", ""]
         for r in notes:
             lines.append(f"- **{r['id']}** ({r['verdict']}): {r['note']}")
-    if ctx.wall:
-        lines += ["", "## Wall time of this run (2 cores)", "", "| run | s |", "|---|---|"]
-        for k, v in ctx.wall.items():
-            lines.append(f"| {k} | {v:.1f} |")
+    wall = {**_wall_times(Path(path)), **{k: f"{v:.1f}" for k, v in ctx.wall.items()}}
+    if wall:
+        lines += ["", f"## {WALL_TITLE}", "", "| run | s |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in wall.items()]
     lines.append("")
     Path(path).write_text("\n".join(lines))
+
+
+WALL_TITLE = "Wall time (2 cores; each row from the last run that made it, total: of that run)"
+
+
+def _wall_times(path) -> dict[str, str]:
+    """The wall-time rows of an earlier summary.md at ``path`` (run -> seconds as written), so a run of some
+    figures refreshes its rows and keeps the others."""
+    try:
+        text = path.read_text()
+    except OSError:
+        return {}
+    out, inside = {}, False
+    for line in text.splitlines():
+        if line.startswith("## "):
+            inside = line.startswith("## Wall time")
+        elif inside and line.startswith("| ") and not line.startswith("| run |"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if len(cells) == 2:
+                out[cells[0]] = cells[1]
+    return out

@@ -44,3 +44,16 @@ def test_failed_map_points_are_reported_not_hidden(tmp_path, monkeypatch, capsys
     assert "**Failed points** (left out of the maps): grid vm cosim: 164 of 164 (FmuLoadError: injected)" in summary
     rows = {line.split(" | ")[0].strip("| "): line for line in summary.splitlines() if line.startswith("| S")}
     assert rows["S17"].rstrip(" |").endswith("co-simulation missing")
+
+
+def test_reproducing_one_figure_keeps_the_wall_times_of_the_others(tmp_path):
+    """The README's main job (reproduce fig5) refreshes its rows of the summary's wall-time table only."""
+    (tmp_path / "summary.md").write_text("# old\n\n## Wall time of this run (2 cores)\n\n| run | s |\n|---|---|\n"
+                                         "| fig6 reference | 0.9 |\n| fig5 reference | 99.0 |\n| total | 72.2 |\n")
+    reproduce(["fig5"], out_root=tmp_path)
+    text = (tmp_path / "summary.md").read_text()
+    rows = dict(line.strip("|").replace(" ", "").split("|") for line in text.split("## Wall time", 1)[1].splitlines()
+                if line.startswith("| ") and not line.startswith("| run"))
+    assert rows["fig6reference"] == "0.9"                       # another figure's row, kept
+    assert float(rows["fig5reference"]) < 99.0 and "fig5co-simulation" in rows   # this run's, refreshed
+    assert float(rows["total"]) < 72.2 and "building the FMUs (when stale)".replace(" ", "") in rows
