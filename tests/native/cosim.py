@@ -1,7 +1,8 @@
 """A plain Gauss-Seidel co-simulation of robot and end-effector with fmpy, for the native FMU tests.
 
-Coupling as harness/systems/<scenario>.toml: the end-effector steps first with the robot's x_r, v_r, a_r at the
-step start; the robot then steps with the end-effector's F_robot_avg, sensor and t_sensor at the step end.
+Coupling as harness/systems/<scenario>.toml and as the harness' master does it: the end-effector steps first with
+the robot's x_r, v_r, a_r at the step start; the robot then steps with the end-effector's F_robot_avg, sensor and
+t_sensor at the step end; communication point k is (k * step_ticks) / 1e9 (integer nanosecond ticks).
 Parameters are read from the scenario's toml file. Works with FMI 2.0 (pythonfmu or native) and FMI 3.0 FMUs.
 """
 
@@ -19,6 +20,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 ROOT = Path(__file__).resolve().parents[2]
+TICKS = 1_000_000_000   # the harness' time base: communication points are integer nanoseconds / 1e9
 SYSTEMS = ROOT / "harness" / "systems"
 
 
@@ -102,10 +104,12 @@ class Fmu:
 
     def step(self, t: float, h: float) -> float:
         """Step; returns the time reached (FMI 3.0 may return early)."""
+        self.early = False
         if self.fmi == 2:
             self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             return t + h
         _, _, early, last = self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        self.early = bool(early)
         return last if early else t + h
 
     def free(self) -> None:
@@ -126,13 +130,19 @@ class System:
                  unzip_robot: str | None = None, suffix: str = ""):
         sc = scenario(name)
         self.sysd = sc["system"]
-        self.h = self.sysd["step"]
+        self.h_ticks = round(self.sysd["step"] * TICKS)
+        self.h = self.h_ticks / TICKS
         self.stop = self.sysd["stop_time"]
+        self.n_steps = round(self.stop * TICKS) // self.h_ticks
         self.ee = Fmu(ee_path, "ee" + suffix, early_return=early_return, unzip=unzip_ee)
         self.robot = Fmu(robot_path, "robot" + suffix, unzip=unzip_robot)
         self.ee.init(sc["components"]["ee"]["parameters"], stop=self.stop)
         self.robot.init(sc["components"]["robot"]["parameters"], stop=self.stop)
         self.columns = ["time"] + [f"ee.{n}" for n in self.ee.outputs] + [f"robot.{n}" for n in self.robot.outputs]
+
+    def t(self, k: int) -> float:
+        """Communication point k as the harness computes it (integer nanosecond ticks / 1e9)."""
+        return (k * self.h_ticks) / TICKS
 
     def row(self, t: float) -> list:
         return [t] + self.ee.get(self.ee.outputs) + self.robot.get(self.robot.outputs)
@@ -145,7 +155,7 @@ class System:
         reached = self.ee.step(t, h)
         F, sensor, t_sensor = self.ee.get(["F_robot_avg", "sensor", "t_sensor"])
         self.robot.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
-        self.robot.step(t, h if reached == t + h else reached - t)
+        self.robot.step(t, reached - t if self.ee.early else h)
         return reached
 
     def get_state(self):
@@ -167,12 +177,45 @@ def run(ee_path, robot_path, name: str, stop_time: float | None = None, **kw) ->
     communication point (the initial one included)."""
     s = System(ee_path, robot_path, name, **kw)
     try:
-        stop = stop_time if stop_time is not None else s.stop
+        n = s.n_steps if stop_time is None else round(stop_time * TICKS) // s.h_ticks
         rows = [s.row(0.0)]
-        n = int(round(stop / s.h))
         for k in range(n):
-            s.step(k * s.h, s.h)
-            rows.append(s.row((k + 1) * s.h))
+            s.step(s.t(k), s.h)
+            rows.append(s.row(s.t(k + 1)))
         return s.columns, np.array(rows)
     finally:
         s.free()
+
+
+def host_config(ee_path, robot_path, ee_binary: str, robot_binary: str, name: str = "fig5") -> tuple[str, list[str]]:
+    """The configuration of tests/native/host/cosim_host.c for scenario ``name`` (FMI 2.0 FMUs; the binaries'
+    paths as the host sees them) and the recorded columns (time first), in the order of :func:`run`."""
+    sc = scenario(name)
+    mds = {"ee": read_model_description(str(ee_path)), "robot": read_model_description(str(robot_path))}
+    vr = {c: {v.name: (v.valueReference, v.type) for v in md.modelVariables} for c, md in mds.items()}
+    kinds = {"Real": "real", "Integer": "int", "Boolean": "bool"}
+    lines = [f"ee {ee_binary} {mds['ee'].guid}", f"robot {robot_binary} {mds['robot'].guid}",
+             f"step {sc['system']['step']!r}", f"stop {sc['system']['stop_time']!r}"]
+    for comp in ("ee", "robot"):
+        for pname, value in sc["components"][comp]["parameters"].items():
+            r, t = vr[comp][pname]
+            lines.append(f"param {comp} {kinds[t]} {r} {float(value)!r}")
+    for src, dst, s_var, d_var in (("robot", "ee", "x_r", "x_r"), ("robot", "ee", "v_r", "v_r"),
+                                   ("robot", "ee", "a_r", "a_r"), ("ee", "robot", "F_robot_avg", "F_robot"),
+                                   ("ee", "robot", "sensor", "sensor"), ("ee", "robot", "t_sensor", "t_sensor")):
+        (rs, t), (rd, _) = vr[src][s_var], vr[dst][d_var]
+        lines.append(f"connect {kinds[t]} {src} {rs} {dst} {rd}")
+    cols = ["time"]
+    for comp in ("ee", "robot"):
+        for v in mds[comp].modelVariables:
+            if v.causality == "output":
+                lines.append(f"record {comp} {kinds[v.type]} {v.valueReference}")
+                cols.append(f"{comp}.{v.name}")
+    return "\n".join(lines) + "\n", cols
+
+
+def parse_host_csv(text: str) -> np.ndarray:
+    lines = text.strip().splitlines()
+    if not lines or lines[0].split(",")[0] != "time":
+        raise ValueError(f"not the host's CSV: {text[:200]!r}")
+    return np.array([[float(x) for x in line.split(",")] for line in lines[1:]])

@@ -419,15 +419,15 @@ def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, 
     try:
         h = sysa.h
         for k in range(k0):
-            sysa.step(k * h, h)
+            sysa.step(sysa.t(k), h)
         state = sysa.get_state()
         ser = (sysa.ee.s.serializeFMUState(state[0]), sysa.robot.s.serializeFMUState(state[1]))
 
         def cont(s):
             rows = []
             for k in range(k0, k0 + n):
-                s.step(k * h, h)
-                rows.append(s.row((k + 1) * h))
+                s.step(s.t(k), h)
+                rows.append(s.row(s.t(k + 1)))
             return np.array(rows)
 
         first = cont(sysa)
@@ -456,10 +456,10 @@ def test_reset_gives_a_fresh_run(native, unzipped, pyruns, fmi):
     s = cosim.System(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
     try:
         for k in range(300):
-            s.step(k * s.h, s.h)
+            s.step(s.t(k), s.h)
         if fmi == 3:
             t_vr = max(v.valueReference for v in s.ee.md.modelVariables)
-            assert s.ee.s.getFloat64([t_vr]) == [300 * s.h]
+            assert s.ee.s.getFloat64([t_vr]) == [s.t(300)]
         with pytest.raises(Exception):
             s.ee.step(0.0, s.h)                 # out of order: the error state
         for f in (s.ee, s.robot):
@@ -468,9 +468,9 @@ def test_reset_gives_a_fresh_run(native, unzipped, pyruns, fmi):
         s.ee.init(sc["components"]["ee"]["parameters"], stop=s.stop)
         s.robot.init(sc["components"]["robot"]["parameters"], stop=s.stop)
         rows = [s.row(0.0)]
-        for k in range(int(round(s.stop / s.h))):
-            s.step(k * s.h, s.h)
-            rows.append(s.row((k + 1) * s.h))
+        for k in range(s.n_steps):
+            s.step(s.t(k), s.h)
+            rows.append(s.row(s.t(k + 1)))
     finally:
         s.free()
     _assert_identical(*pyruns("fig5"), s.columns, np.array(rows), "after reset")
@@ -491,10 +491,9 @@ def test_many_instances_in_threads(native, unzipped, pyruns):
             barrier.wait()
             try:
                 rows = [s.row(0.0)]
-                n = int(round(s.stop / s.h))
-                for k in range(n):
-                    s.step(k * s.h, s.h)
-                    rows.append(s.row((k + 1) * s.h))
+                for k in range(s.n_steps):
+                    s.step(s.t(k), s.h)
+                    rows.append(s.row(s.t(k + 1)))
                 results[i] = (s.columns, np.array(rows))
             finally:
                 s.free()
@@ -521,11 +520,11 @@ def test_instances_side_by_side_interleaved(native, unzipped, pyruns):
     b = cosim.System(native[ee], native[rb], "fig6", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb), suffix="b")
     try:
         ra, rb_ = [a.row(0.0)], [b.row(0.0)]
-        for k in range(int(round(a.stop / a.h))):
-            a.step(k * a.h, a.h)
-            ra.append(a.row((k + 1) * a.h))
-            b.step(k * b.h, b.h)
-            rb_.append(b.row((k + 1) * b.h))
+        for k in range(a.n_steps):
+            a.step(a.t(k), a.h)
+            ra.append(a.row(a.t(k + 1)))
+            b.step(b.t(k), b.h)
+            rb_.append(b.row(b.t(k + 1)))
     finally:
         a.free()
         b.free()
@@ -548,6 +547,28 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
     _assert_identical(pcols, prow, cols, rows, f"{name} FMI {fmi}.0 native vs pythonfmu")
 
 
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyruns, tmp_path, fmi):
+    """harness/systems/fig5.toml with only the FMU paths changed runs on our master (harness.run.run_system) with
+    the native FMUs: every recorded column bit-identical to the same file with the pythonfmu FMUs, and to this
+    module's fmpy loop (and so to the C host)."""
+    from harness.run import run_system
+    from harness.system import load_system
+
+    text = (cosim.SYSTEMS / "fig5.toml").read_text()
+    frames = {}
+    for kind, ee, rb in (("native", native[f"BistableEndEffector_native_fmi{fmi}"], native[f"Robot_native_fmi{fmi}"]),
+                         ("pythonfmu", pyfmus["BistableEndEffector"], pyfmus["Robot"])):
+        f = tmp_path / f"fig5_{kind}.toml"
+        f.write_text(text.replace('"builtin:BistableEndEffector"', f'"{ee.as_posix()}"')
+                     .replace('"builtin:Robot"', f'"{rb.as_posix()}"'))
+        frames[kind] = run_system(load_system(f)).to_pandas()
+    cols, rows = pyruns("fig5")
+    assert sorted(frames["native"].columns) == sorted(cols)
+    for kind, df in frames.items():
+        _assert_identical(cols, rows, cols, df[cols].to_numpy(dtype=float), f"harness master, {kind} FMUs")
+
+
 # ---------------------------------------------------------------------------------------------------- early return
 @pytest.mark.parametrize("name", ("fig5", "fig4"))
 def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native, unzipped, pyruns, name):
@@ -564,11 +585,11 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     early = []
     try:
         t, k, h = 0.0, 0, s.h
-        while k < int(round(s.stop / h)):
-            target = (k + 1) * h
+        while k < s.n_steps:
+            target = s.t(k + 1)
             reached = s.step(t, target - t)
-            if reached < target:
-                assert t < reached
+            if s.ee.early:
+                assert t < reached < target
                 early.append((reached, *s.ee.get(["t_contact", "t_sensor", "n_onsets"])))
                 t = reached
             else:
@@ -593,37 +614,14 @@ def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
                                                "-o", str(host), str(HERE / "host" / "cosim_host.c"), "-ldl", "-lm"],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    sc = cosim.scenario("fig5")
     ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
-    mds = {c: read_model_description(str(native[i])) for c, i in (("ee", ee), ("robot", rb))}
-    vr = {c: {v.name: (v.valueReference, v.type) for v in md.modelVariables} for c, md in mds.items()}
-    kinds = {"Real": "real", "Integer": "int", "Boolean": "bool"}
-    lines = [f"ee {Path(unzipped(ee)) / 'binaries' / 'linux64' / (ee + '.so')} {mds['ee'].guid}",
-             f"robot {Path(unzipped(rb)) / 'binaries' / 'linux64' / (rb + '.so')} {mds['robot'].guid}",
-             f"step {sc['system']['step']!r}", f"stop {sc['system']['stop_time']!r}"]
-    for comp in ("ee", "robot"):
-        for name, value in sc["components"][comp]["parameters"].items():
-            r, t = vr[comp][name]
-            lines.append(f"param {comp} {kinds[t]} {r} {float(value)!r}")
-    for src, dst, s_var, d_var in (("robot", "ee", "x_r", "x_r"), ("robot", "ee", "v_r", "v_r"),
-                                   ("robot", "ee", "a_r", "a_r"), ("ee", "robot", "F_robot_avg", "F_robot"),
-                                   ("ee", "robot", "sensor", "sensor"), ("ee", "robot", "t_sensor", "t_sensor")):
-        (rs, t), (rd, _) = vr[src][s_var], vr[dst][d_var]
-        lines.append(f"connect {kinds[t]} {src} {rs} {dst} {rd}")
-    cols = []
-    for comp in ("ee", "robot"):
-        for v in mds[comp].modelVariables:
-            if v.causality == "output":
-                lines.append(f"record {comp} {kinds[v.type]} {v.valueReference}")
-                cols.append(f"{comp}.{v.name}")
+    text, cols = cosim.host_config(native[ee], native[rb], Path(unzipped(ee)) / "binaries" / "linux64" / f"{ee}.so",
+                                   Path(unzipped(rb)) / "binaries" / "linux64" / f"{rb}.so", "fig5")
     cfg = tmp_path / "fig5.cfg"
-    cfg.write_text("\n".join(lines) + "\n")
+    cfg.write_text(text)
     p = subprocess.run([str(host), str(cfg)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
-    csv = p.stdout.strip().splitlines()
-    assert csv[0].split(",")[0] == "time"
-    rows = np.array([[float(x) for x in line.split(",")] for line in csv[1:]])
+    rows = cosim.parse_host_csv(p.stdout)
     ref_cols, ref = cosim.run(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
-    assert ref_cols == ["time"] + cols
-    _assert_identical(ref_cols, ref, ["time"] + cols, rows, "C host vs fmpy loop on fig5")
-    assert os.path.getsize(cfg) > 0
+    assert ref_cols == cols
+    _assert_identical(ref_cols, ref, cols, rows, "C host vs fmpy loop on fig5")

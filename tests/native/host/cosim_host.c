@@ -1,6 +1,8 @@
-/* cosim_host.c -- a minimal FMI 2.0 co-simulation host with no Python, for the native FMU tests: dlopen the
+/* cosim_host.c -- a minimal FMI 2.0 co-simulation host with no Python, for the native FMU tests: load the
  * robot's and the end-effector's binaries, fixed-step Gauss-Seidel coupling (end-effector first, with the robot's
  * outputs at the step start; then the robot with the end-effector's outputs at the step end), CSV on stdout.
+ *
+ * Builds for Linux (dlopen; link -ldl) and for Windows (LoadLibrary; e.g. x86_64-w64-mingw32-gcc, run under wine).
  *
  * Usage: cosim_host CONFIG. CONFIG lines (value references, not names: the host reads no XML):
  *   ee PATH.so GUID | robot PATH.so GUID | step H | stop T
@@ -9,7 +11,19 @@
  *   record ee|robot real|int|bool VR           (columns after time, in this order)
  * Exit status 0 on success, 1 on a bad configuration, 2 when an FMI call fails. */
 #define _POSIX_C_SOURCE 200809L
+#ifdef _WIN32
+#include <windows.h>
+#define LIB_OPEN(path) ((void *)LoadLibraryA(path))
+#define LIB_SYM(lib, name) ((void *)GetProcAddress((HMODULE)(lib), name))
+#define LIB_CLOSE(lib) FreeLibrary((HMODULE)(lib))
+static const char *lib_error(void) { return "LoadLibrary failed"; }
+#else
 #include <dlfcn.h>
+#define LIB_OPEN(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
+#define LIB_SYM(lib, name) dlsym(lib, name)
+#define LIB_CLOSE(lib) dlclose(lib)
+static const char *lib_error(void) { return dlerror(); }
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -55,7 +69,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 }
 
 static void *sym(Fmu *f, const char *name) {
-    void *p = dlsym(f->lib, name);
+    void *p = LIB_SYM(f->lib, name);
     if (!p) {
         fprintf(stderr, "%s: no symbol %s\n", f->path, name);
         exit(2);
@@ -64,9 +78,9 @@ static void *sym(Fmu *f, const char *name) {
 }
 
 static void load(Fmu *f) {
-    f->lib = dlopen(f->path, RTLD_NOW | RTLD_LOCAL);
+    f->lib = LIB_OPEN(f->path);
     if (!f->lib) {
-        fprintf(stderr, "dlopen %s: %s\n", f->path, dlerror());
+        fprintf(stderr, "loading %s: %s\n", f->path, lib_error());
         exit(2);
     }
     *(void **)&f->instantiate = sym(f, "fmi2Instantiate");
@@ -150,7 +164,7 @@ int main(int argc, char **argv) {
     Rec recs[MAXN];
     int np = 0, nc = 0, nr = 0, i, have[2] = {0, 0};
     double h = 0.0, stop = 0.0;
-    long k, n;
+    long long k, n, h_ticks;
     char line[2048];
     FILE *cfg;
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
@@ -229,9 +243,12 @@ int main(int argc, char **argv) {
     printf("\n%.17g", 0.0);
     for (i = 0; i < nr; i++) print_value(recs[i].kind, get(&fmu[recs[i].comp], recs[i].kind, recs[i].vr));
     printf("\n");
-    n = lround(stop / h);
+    /* the harness' time base: communication point k is (k * step_ticks) / 1e9, ticks of 1 ns */
+    h_ticks = llround(h * 1e9);
+    n = llround(stop * 1e9) / h_ticks;
+    h = (double)h_ticks / 1e9;
     for (k = 0; k < n; k++) {
-        double t = k * h;
+        double t = (double)(k * h_ticks) / 1e9;
         int order[2] = {0, 1}, o;
         for (o = 0; o < 2; o++) {   /* Gauss-Seidel: ee, then robot; each gets its inputs just before its step */
             int me = order[o];
@@ -240,14 +257,14 @@ int main(int argc, char **argv) {
                     set(&fmu[me], conns[i].kind, conns[i].dvr, get(&fmu[conns[i].src], conns[i].kind, conns[i].svr));
             check(fmu[me].do_step(fmu[me].c, t, h, fmi2True), "fmi2DoStep");
         }
-        printf("%.17g", (k + 1) * h);
+        printf("%.17g", (double)((k + 1) * h_ticks) / 1e9);
         for (i = 0; i < nr; i++) print_value(recs[i].kind, get(&fmu[recs[i].comp], recs[i].kind, recs[i].vr));
         printf("\n");
     }
     for (i = 0; i < 2; i++) {
         check(fmu[i].terminate(fmu[i].c), "fmi2Terminate");
         fmu[i].free_instance(fmu[i].c);
-        dlclose(fmu[i].lib);
+        LIB_CLOSE(fmu[i].lib);
     }
     return 0;
 }
