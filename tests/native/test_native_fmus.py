@@ -625,3 +625,88 @@ def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
     ref_cols, ref = cosim.run(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
     assert ref_cols == cols
     _assert_identical(ref_cols, ref, cols, rows, "C host vs fmpy loop on fig5")
+
+
+# ---------------------------------------------------------------------------------------------------- the layer alone
+TEST_MODEL = {
+    "name": "TestOscillator", "description": "damped oscillator of the FMI layer's tests", "author": "eecosim tests",
+    "default_experiment": {"startTime": 0.0, "stopTime": 1.0, "stepSize": 1e-3},
+    "variables": [dict(name=n, valueReference=i, type=t, causality=c, variability=v, initial=ini, description=n,
+                       unit=u, start=st) for i, (n, t, c, v, ini, u, st) in enumerate([
+                           ("m", "Float64", "parameter", "fixed", None, "kg", 1.0),
+                           ("k", "Float64", "parameter", "fixed", None, "N/m", 100.0),
+                           ("c", "Float64", "parameter", "fixed", None, "N.s/m", 0.5),
+                           ("x0", "Float64", "parameter", "fixed", None, "m", 0.1),
+                           ("n_sub", "Int32", "parameter", "fixed", None, None, 10),
+                           ("F", "Float64", "input", "continuous", None, "N", 0.0),
+                           ("on", "Boolean", "input", "discrete", None, None, True),
+                           ("x", "Float64", "output", "continuous", "exact", "m", 0.1),
+                           ("v", "Float64", "output", "continuous", "exact", "m/s", 0.0),
+                           ("crossed", "Boolean", "output", "discrete", "exact", None, False),
+                           ("n_cross", "Int32", "output", "discrete", "exact", None, 0),
+                           ("t_cross", "Float64", "output", "discrete", "exact", "s", -1.0)])],
+}
+
+
+@pytest.fixture(scope="module")
+def osc_fmus(tmp_path_factory):
+    from fmus.native.build import BuildError, build_fmu, c_compiler
+
+    try:
+        c_compiler()
+    except BuildError as exc:
+        pytest.skip(str(exc))
+    out = tmp_path_factory.mktemp("testmodel")
+    return {fmi: build_fmu(TEST_MODEL, "_testmodel.c", fmi, out, f"TestOscillator_fmi{fmi}", "0" * 64,
+                           targets=("linux64",), early_return=fmi == 3, physics=False)[0] for fmi in (2, 3)}
+
+
+def test_layer_is_model_agnostic_with_a_fourth_model(osc_fmus):
+    """The FMI layer with a model of its own tests (Int32 parameter, Boolean input and output, an event): valid
+    FMUs, the same results through FMI 2.0 and 3.0, FMI 3.0 early return at the event with lastSuccessfulTime =
+    the located event time, and invalid parameters refused by the model's own check."""
+    from fmpy import simulate_fmu
+
+    for fmu in osc_fmus.values():
+        assert validate_fmu(str(fmu)) == []
+    r2, r3 = (simulate_fmu(str(osc_fmus[v]), stop_time=0.5, output_interval=1e-3) for v in (2, 3))
+    assert r2.dtype.names == r3.dtype.names and (r2 == r3).all()
+    assert r2["n_cross"][-1] == 1 and 0 < r2["t_cross"][-1] < 0.5
+    f = cosim.Fmu(osc_fmus[3], "osc", early_return=True)
+    try:
+        f.init({}, stop=1.0)
+        t, k, early = 0.0, 0, []
+        while k < 500:
+            target = (k + 1) / 1000
+            reached = f.step(t, target - t)
+            if f.early:
+                assert t < reached < target
+                early.append((reached, f.get(["t_cross"])[0]))
+                t = reached
+            else:
+                t, k = target, k + 1
+    finally:
+        f.free()
+    assert len(early) == 1 and early[0][0] == early[0][1]          # lastSuccessfulTime is the event, exactly
+    assert abs(early[0][0] - r2["t_cross"][-1]) < 1e-12
+    msgs = []
+    g = cosim.Fmu(osc_fmus[2], "osc", messages=msgs)
+    try:
+        with pytest.raises(Exception):
+            g.init({"n_sub": 0})
+        assert "Variable n_sub: expected a number of substeps >= 1 but was 0" in _error(msgs)
+    finally:
+        g.free_after_error()
+
+
+def test_missing_cross_compiler_is_skipped_with_a_note(tmp_path, monkeypatch):
+    from fmus.native import build as nb
+
+    monkeypatch.setitem(nb.TARGETS, "win64", nb.TARGETS["win64"][:2] + ("no-such-mingw-gcc",) + nb.TARGETS["win64"][3:])
+    notes = []
+    fmu, built = nb.build_fmu(TEST_MODEL, "_testmodel.c", 2, tmp_path, "TestOscillator_fmi2", "0" * 64,
+                              targets=("linux64", "win64"), physics=False, notes=notes)
+    assert built == ["linux64"]
+    assert notes and "no-such-mingw-gcc not found" in notes[0] and "gcc-mingw-w64-x86-64" in notes[0]
+    with zipfile.ZipFile(fmu) as z:
+        assert not [n for n in z.namelist() if n.startswith("binaries/win64")]
