@@ -328,7 +328,8 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
         else:
             f.s.enterInitializationMode(startTime=0.0)
         invalid_parameter(f)
-    case("invalid parameter value", False, enter, "e_c", "coefficient of restitution")
+    case("invalid parameter value", False, enter, f"{fn}ExitInitializationMode: parameter e_c (coefficient of "
+         "restitution) must be in (0, 1], got 2.0")
 
     def after_error(f):
         try:
@@ -694,7 +695,7 @@ def test_layer_is_model_agnostic_with_a_fourth_model(osc_fmus):
     try:
         with pytest.raises(Exception):
             g.init({"n_sub": 0})
-        assert "Variable n_sub: expected a number of substeps >= 1 but was 0" in _error(msgs)
+        assert _error(msgs) == "fmi2ExitInitializationMode: Variable n_sub: expected a number of substeps >= 1 but was 0"
     finally:
         g.free_after_error()
 
@@ -710,3 +711,34 @@ def test_missing_cross_compiler_is_skipped_with_a_note(tmp_path, monkeypatch):
     assert notes and "no-such-mingw-gcc not found" in notes[0] and "gcc-mingw-w64-x86-64" in notes[0]
     with zipfile.ZipFile(fmu) as z:
         assert not [n for n in z.namelist() if n.startswith("binaries/win64")]
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_robot_late_sensor_is_a_warning_and_start_time_checked(native, unzipped, pyfmus, fmi):
+    """A sensor trip the robot learns of after its reaction instant: Warning status with the pythonfmu FMU's note,
+    outputs as the pythonfmu FMU's; startTime != 0 refused at initialisation."""
+    ident = f"Robot_native_fmi{fmi}"
+    outs = {}
+    for kind, path, unzip in (("native", native[ident], unzipped(ident)), ("pythonfmu", pyfmus["Robot"], None)):
+        msgs = []
+        f = cosim.Fmu(path, "robot", unzip=unzip, messages=msgs, logging_on=True)
+        try:
+            f.init({}, stop=1.0)
+            f.step(0.0, 0.05)
+            f.set({"sensor": True, "t_sensor": 0.01})
+            f.step(0.05, 0.05)
+            outs[kind] = (f.get(f.outputs), [m for st, m in msgs if st == 1])
+        finally:
+            f.free()
+    (nat, nat_warn), (py, py_warn) = outs["native"], outs["pythonfmu"]
+    assert _bits(np.array(nat)).tolist() == _bits(np.array(py)).tolist()
+    assert len(nat_warn) == 1 and nat_warn[0] == f"fmi{fmi}DoStep: {py_warn[0]}"
+    assert "had passed when the sensor reached the robot" in nat_warn[0]
+    msgs = []
+    f = cosim.Fmu(native[ident], "robot", unzip=unzipped(ident), messages=msgs)
+    try:
+        with pytest.raises(Exception):
+            f.init({}, start=0.5, stop=1.0)
+        assert "startTime: expected 0 (the motion law starts at t = 0) but was 0.5" in _error(msgs)
+    finally:
+        f.free_after_error()

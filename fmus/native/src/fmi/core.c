@@ -38,6 +38,12 @@ const char *ee_state_name(int fmi, int state) {
     }
 }
 
+static void ee_log_raw(ee_instance *inst, ee_status status, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
 static void vlog(ee_instance *inst, ee_status status, const char *fmt, va_list ap) {
     char msg[EE_MSG];
     const char *cat;
@@ -54,7 +60,18 @@ static void vlog(ee_instance *inst, ee_status status, const char *fmt, va_list a
     inst->log(inst, status, cat, msg);
 }
 
+/* for the model hooks: their messages are prefixed with the FMI function they run in */
 void ee_log(ee_instance *inst, ee_status status, const char *fmt, ...) {
+    char msg[EE_MSG];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (inst && inst->where) ee_log_raw(inst, status, "%s: %s", inst->where, msg);
+    else ee_log_raw(inst, status, "%s", msg);
+}
+
+static void ee_log_raw(ee_instance *inst, ee_status status, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     vlog(inst, status, fmt, ap);
@@ -163,7 +180,9 @@ ee_status ee_exit_init(ee_instance *inst, const char *fn) {
     if (ee_check_state(inst, fn, EE_INITIALIZATION)) return EE_ERROR;
     inst->life.t_next = inst->life.start_time;
     inst->life.last_successful_time = inst->life.start_time;
+    inst->where = fn;
     st = inst->model->exit_init(inst, inst->m, inst->life.start_time);
+    inst->where = NULL;
     if (st >= EE_ERROR) {
         inst->life.state = EE_ERROR_STATE;
         return st;
@@ -297,7 +316,9 @@ ee_status ee_step(ee_instance *inst, const char *fn, double t, double h, int ear
         return ee_fail(inst, "%s: expected currentCommunicationPoint + communicationStepSize <= stopTime = %s but "
                              "was %s + %s = %s", fn, ee_repr(inst->life.stop_time, a), ee_repr(t, b),
                        ee_repr(h, c), ee_repr(t_end, a));
+    inst->where = fn;
     st = inst->model->do_step(inst, inst->m, t, h, early_allowed && inst->model->might_return_early, &reached);
+    inst->where = NULL;
     if (st >= EE_ERROR) {
         inst->life.state = EE_ERROR_STATE;
         return st;

@@ -40,6 +40,7 @@ struct ee_instance {
     int early_return_allowed;   /* FMI 3.0 */
     unsigned int time_vr;       /* FMI 3.0: value reference of the independent variable time (last one + 1) */
     ee_life life;
+    const char *where;          /* the FMI function a model hook runs in (prefixes the hook's log messages) */
     unsigned char *m;           /* the model struct, model->size bytes, aligned by malloc */
 };
 

@@ -41,7 +41,8 @@ typedef struct {
 /* Handed to the hooks: logging goes through it (to the instance's logger, with its name). */
 typedef struct ee_instance ee_instance;
 
-/* Log a message. Warnings and errors are always passed to the logger; EE_OK messages only with debug logging on. */
+/* Log a message (from a hook: prefixed with the FMI function it runs in, e.g. "fmi2DoStep: "). Warnings and errors
+ * are always passed to the logger; EE_OK messages only with debug logging on. */
 void ee_log(ee_instance *inst, ee_status status, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))

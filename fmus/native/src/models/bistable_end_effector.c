@@ -44,7 +44,7 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     double t_hit, stop;
     char msg[512];
     if (eecosim_scenario("fig5", &p, &t_hit, &stop, NULL, msg, sizeof msg) != EECOSIM_OK) {
-        ee_log(inst, EE_ERROR, "fmiExitInitializationMode: %s", msg);
+        ee_log(inst, EE_ERROR, "%s", msg);
         return EE_ERROR;
     }
     /* _DEFAULT.params.replace(**{name: getattr(self, name) for name in PARAMETERS}) */
@@ -73,7 +73,7 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     *t_reached = t + h;
 #endif
     if (rc != EECOSIM_OK) {
-        ee_log(inst, EE_ERROR, "do step at t = %.17g s: %s", t, msg);
+        ee_log(inst, EE_ERROR, "step from t = %.17g s: %s", t, msg);
         return EE_ERROR;
     }
     outputs(m);

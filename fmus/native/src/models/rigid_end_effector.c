@@ -35,7 +35,7 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     double t_hit, stop;
     char msg[512];
     if (eecosim_scenario("fig4", &p, &t_hit, &stop, NULL, msg, sizeof msg) != EECOSIM_OK) {
-        ee_log(inst, EE_ERROR, "fmiExitInitializationMode: %s", msg);
+        ee_log(inst, EE_ERROR, "%s", msg);
         return EE_ERROR;
     }
     p.k_c = m->v.k_c; p.e_c = m->v.e_c; p.x_o = m->v.x_o; p.F_threshold = m->v.F_threshold;
@@ -60,7 +60,7 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     *t_reached = t + h;
 #endif
     if (rc != EECOSIM_OK) {
-        ee_log(inst, EE_ERROR, "do step at t = %.17g s: %s", t, msg);
+        ee_log(inst, EE_ERROR, "step from t = %.17g s: %s", t, msg);
         return EE_ERROR;
     }
     outputs(m);

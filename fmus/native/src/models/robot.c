@@ -35,7 +35,7 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     double t_hit, stop;
     char msg[512];
     if (eecosim_scenario("fig5", &p, &t_hit, &stop, NULL, msg, sizeof msg) != EECOSIM_OK) {
-        ee_log(inst, EE_ERROR, "fmiExitInitializationMode: %s", msg);
+        ee_log(inst, EE_ERROR, "%s", msg);
         return EE_ERROR;
     }
     p.m_r = m->v.m_r; p.k_r = m->v.k_r; p.c_r = m->v.c_r; p.a_c = m->v.a_c; p.d_c = m->v.d_c;
@@ -54,7 +54,7 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     char msg[512];
     (void)early;
     if (RobotFmu_do_step(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, msg, sizeof msg) != EECOSIM_OK) {
-        ee_log(inst, EE_ERROR, "do step at t = %.17g s: %s", t, msg);
+        ee_log(inst, EE_ERROR, "step from t = %.17g s: %s", t, msg);
         return EE_ERROR;
     }
     *t_reached = t + h;
