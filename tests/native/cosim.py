@@ -8,6 +8,7 @@ Parameters are read from the scenario's toml file. Works with FMI 2.0 (pythonfmu
 
 from __future__ import annotations
 
+import shutil
 try:
     import tomllib
 except ImportError:  # Python 3.10
@@ -52,6 +53,7 @@ class Fmu:
         self.md = read_model_description(str(path))
         self.messages = messages if messages is not None else []
         self.fmi = 3 if self.md.fmiVersion.startswith("3") else 2
+        self._owned_dir = unzip is None
         self.dir = unzip or extract(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         kw = dict(guid=self.md.guid, unzipDirectory=self.dir,
@@ -116,11 +118,15 @@ class Fmu:
         try:
             self.s.terminate()
         finally:
-            self.s.freeInstance()
+            self.free_after_error()
 
     def free_after_error(self) -> None:
-        """Free without fmi?Terminate (not allowed in the error state)."""
+        """Free without fmi?Terminate (not allowed in the error state); remove the folder this object extracted."""
         self.s.freeInstance()
+        if self._owned_dir:
+            if not (self.md.generationTool or "").startswith("PythonFMU"):   # never unload pythonfmu's binary
+                self.s.freeLibrary()
+            shutil.rmtree(self.dir, ignore_errors=True)
 
 
 class System:
