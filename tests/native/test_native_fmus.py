@@ -585,7 +585,7 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
                      unzip_robot=unzipped(rb))
     early = []
     try:
-        t, k, h = 0.0, 0, s.h
+        t, k = 0.0, 0
         while k < s.n_steps:
             target = s.t(k + 1)
             reached = s.step(t, target - t)
@@ -695,7 +695,8 @@ def test_layer_is_model_agnostic_with_a_fourth_model(osc_fmus):
     try:
         with pytest.raises(Exception):
             g.init({"n_sub": 0})
-        assert _error(msgs) == "fmi2ExitInitializationMode: Variable n_sub: expected a number of substeps >= 1 but was 0"
+        assert _error(msgs) == ("fmi2ExitInitializationMode: Variable n_sub: expected a number of substeps >= 1 "
+                                "but was 0")
     finally:
         g.free_after_error()
 

@@ -245,7 +245,8 @@ ee_status ee_get(ee_instance *inst, const char *fn, ee_type type, const unsigned
     size_t i;
     if (ee_check_state(inst, fn, EE_INITIALIZATION | EE_STEP | EE_TERMINATED | EE_ERROR_STATE)) return EE_ERROR;
     if (n == 0) return EE_OK;
-    if (!vr || !values) return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
+    if (!vr || !values)
+        return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
     for (i = 0; i < n; i++)
         if (!is_time(inst, type, vr[i]) && !lookup(inst, fn, type, vr[i])) return EE_ERROR;
     for (i = 0; i < n; i++) {
@@ -271,7 +272,8 @@ ee_status ee_set(ee_instance *inst, const char *fn, ee_type type, const unsigned
     int state = inst->life.state;
     if (ee_check_state(inst, fn, EE_INSTANTIATED | EE_INITIALIZATION | EE_STEP)) return EE_ERROR;
     if (n == 0) return EE_OK;
-    if (!vr || !values) return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
+    if (!vr || !values)
+        return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
     for (i = 0; i < n; i++) {
         const ee_variable *v;
         if (is_time(inst, type, vr[i]))
