@@ -195,7 +195,7 @@ def model_description(desc: dict, fmi: int, identifier: str, token: str, sources
     else:
         cs.update({"providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep":
                    "true" if early_return else "false", "canReturnEarlyAfterIntermediateUpdate": "false",
-                   "hasEventMode": "false", "providesEvaluateDiscreteStates": "false",
+                   "hasEventMode": "true", "providesEvaluateDiscreteStates": "false",
                    "canHandleVariableCommunicationStepSize": "true"})
         SubElement(root, "CoSimulation", cs)
     ud = SubElement(root, "UnitDefinitions")

@@ -48,7 +48,7 @@ class Fmu:
     """One instance of an FMU with name-based get/set (fmpy low level)."""
 
     def __init__(self, path, instance: str, early_return: bool = False, unzip: str | None = None,
-                 messages: list | None = None, logging_on: bool = False):
+                 messages: list | None = None, logging_on: bool = False, event_mode: bool = False):
         """``messages``: a list that receives (status, message) of every log message."""
         self.md = read_model_description(str(path))
         self.messages = messages if messages is not None else []
@@ -68,7 +68,9 @@ class Fmu:
             def log3(env, status, category, message):
                 msgs.append((status, message.decode()))
 
-            self.s.instantiate(loggingOn=logging_on, earlyReturnAllowed=early_return, logMessage=log3)
+            self.s.instantiate(loggingOn=logging_on, earlyReturnAllowed=early_return, eventModeUsed=event_mode,
+                               logMessage=log3)
+        self.event_mode = event_mode
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
 
     def init(self, params: dict, start: float = 0.0, stop: float | None = None) -> None:
@@ -79,6 +81,9 @@ class Fmu:
             self.s.enterInitializationMode(startTime=start, stopTime=stop)
         self.set(params)
         self.s.exitInitializationMode()
+        if self.fmi == 3 and self.event_mode:      # FMI 3.0 with eventModeUsed: Event Mode first
+            assert not self.s.updateDiscreteStates()[0]
+            self.s.enterStepMode()
 
     def set(self, values: dict) -> None:
         for name, x in values.items():

@@ -606,6 +606,56 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
 
 
+def test_fmi3_event_mode_when_the_importer_uses_it(native, unzipped, pyruns):
+    """eventModeUsed: Initialization -> Event Mode -> (fmi3EnterStepMode) Step Mode, and Step -> Event Mode ->
+    Step at every communication point, with inputs set in Event Mode: the fig5 run is the pythonfmu one bit for bit;
+    a step in Event Mode and fixed parameters there are refused."""
+    ee, rb = "BistableEndEffector_native_fmi3", "Robot_native_fmi3"
+    sc = cosim.scenario("fig5")
+    msgs = []
+    e = cosim.Fmu(native[ee], "ee", unzip=unzipped(ee), event_mode=True, messages=msgs)
+    r = cosim.Fmu(native[rb], "robot", unzip=unzipped(rb), event_mode=True)
+    try:
+        stop = sc["system"]["stop_time"]
+        e.init(sc["components"]["ee"]["parameters"], stop=stop)
+        r.init(sc["components"]["robot"]["parameters"], stop=stop)
+        ticks = round(sc["system"]["step"] * cosim.TICKS)
+        h = ticks / cosim.TICKS
+        rows = [[0.0] + e.get(e.outputs) + r.get(r.outputs)]
+        for k in range(round(stop * cosim.TICKS) // ticks):
+            t = (k * ticks) / cosim.TICKS
+            for f in (e, r):
+                f.s.enterEventMode()
+            x_r, v_r, a_r = r.get(["x_r", "v_r", "a_r"])
+            e.set({"x_r": x_r, "v_r": v_r, "a_r": a_r})           # inputs set in Event Mode
+            for f in (e, r):
+                assert f.s.updateDiscreteStates()[:2] == (False, False)
+                f.s.enterStepMode()
+            e.step(t, h)
+            F, sensor, t_sensor = e.get(["F_robot_avg", "sensor", "t_sensor"])
+            r.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
+            r.step(t, h)
+            rows.append([((k + 1) * ticks) / cosim.TICKS] + e.get(e.outputs) + r.get(r.outputs))
+        cols = ["time"] + [f"ee.{n}" for n in e.outputs] + [f"robot.{n}" for n in r.outputs]
+        _assert_identical(*pyruns("fig5"), cols, np.array(rows), "FMI 3.0 with Event Mode")
+        e.s.enterEventMode()
+        with pytest.raises(Exception):
+            e.step(stop, 1e-3)
+        assert "fmi3DoStep: expected Step Mode but was Event Mode" in _error(msgs)
+    finally:
+        e.free_after_error()
+        r.free()
+    f = cosim.Fmu(native[ee], "ee", unzip=unzipped(ee), event_mode=True, messages=msgs)
+    try:
+        f.init({}, stop=1.0)
+        f.s.enterEventMode()
+        with pytest.raises(Exception):
+            f.set({"k_b": 100.0})
+        assert "fixed parameter" in _error(msgs) and "but was Event Mode" in _error(msgs)
+    finally:
+        f.free_after_error()
+
+
 # ---------------------------------------------------------------------------------------------------- C host
 def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
     from fmus.native.build import c_compiler, fmi_headers

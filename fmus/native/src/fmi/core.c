@@ -34,6 +34,7 @@ const char *ee_state_name(int fmi, int state) {
     case EE_STEP: return fmi == 2 ? "Step Mode (stepComplete)" : "Step Mode";
     case EE_TERMINATED: return "Terminated";
     case EE_ERROR_STATE: return "Error";
+    case EE_EVENT: return "Event Mode";
     default: return "unknown";
     }
 }
@@ -88,10 +89,13 @@ ee_status ee_fail(ee_instance *inst, const char *fmt, ...) {
 }
 
 static const char *allowed_names(int fmi, int allowed, char *buf, size_t n) {
-    int s;
+    static const int order[] = {EE_INSTANTIATED, EE_INITIALIZATION, EE_EVENT, EE_STEP, EE_TERMINATED, EE_ERROR_STATE};
+    size_t k;
     buf[0] = '\0';
-    for (s = 1; s <= EE_ERROR_STATE; s <<= 1) {
+    for (k = 0; k < sizeof order / sizeof order[0]; k++) {
+        int s = order[k];
         if (!(allowed & s)) continue;
+        if (fmi == 2 && s == EE_EVENT) continue;
         if (buf[0]) strncat(buf, " or ", n - strlen(buf) - 1);
         strncat(buf, ee_state_name(fmi, s), n - strlen(buf) - 1);
     }
@@ -187,13 +191,13 @@ ee_status ee_exit_init(ee_instance *inst, const char *fn) {
         inst->life.state = EE_ERROR_STATE;
         return st;
     }
-    inst->life.state = EE_STEP;
+    inst->life.state = inst->event_mode_used ? EE_EVENT : EE_STEP;
     return st;
 }
 
 ee_status ee_terminate(ee_instance *inst, const char *fn) {
     /* not from the error state: there the standard allows only getters, reset, restoring a state and free */
-    if (ee_check_state(inst, fn, EE_STEP)) return EE_ERROR;
+    if (ee_check_state(inst, fn, EE_STEP | EE_EVENT)) return EE_ERROR;
     inst->life.state = EE_TERMINATED;
     return EE_OK;
 }
@@ -243,7 +247,8 @@ static const ee_variable *lookup(ee_instance *inst, const char *fn, ee_type type
 
 ee_status ee_get(ee_instance *inst, const char *fn, ee_type type, const unsigned int vr[], size_t n, void *values) {
     size_t i;
-    if (ee_check_state(inst, fn, EE_INITIALIZATION | EE_STEP | EE_TERMINATED | EE_ERROR_STATE)) return EE_ERROR;
+    if (ee_check_state(inst, fn, EE_INITIALIZATION | EE_EVENT | EE_STEP | EE_TERMINATED | EE_ERROR_STATE))
+        return EE_ERROR;
     if (n == 0) return EE_OK;
     if (!vr || !values)
         return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
@@ -270,7 +275,7 @@ ee_status ee_set(ee_instance *inst, const char *fn, ee_type type, const unsigned
     size_t i;
     char a[32];
     int state = inst->life.state;
-    if (ee_check_state(inst, fn, EE_INSTANTIATED | EE_INITIALIZATION | EE_STEP)) return EE_ERROR;
+    if (ee_check_state(inst, fn, EE_INSTANTIATED | EE_INITIALIZATION | EE_EVENT | EE_STEP)) return EE_ERROR;
     if (n == 0) return EE_OK;
     if (!vr || !values)
         return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
@@ -284,7 +289,7 @@ ee_status ee_set(ee_instance *inst, const char *fn, ee_type type, const unsigned
         if (v->causality != EE_PARAMETER && v->causality != EE_INPUT)
             return ee_fail(inst, "%s: variable %s (value reference %u) is %s and cannot be set", fn, v->name, v->vr,
                            causality_name(v->causality));
-        if (v->causality == EE_PARAMETER && v->variability == EE_FIXED && state == EE_STEP)
+        if (v->causality == EE_PARAMETER && v->variability == EE_FIXED && (state & (EE_STEP | EE_EVENT)))
             return ee_fail(inst, "%s: variable %s (value reference %u) is a fixed parameter and cannot be set after "
                                  "initialisation: expected Instantiated or Initialization Mode but was %s", fn,
                            v->name, v->vr, ee_state_name(inst->fmi, state));

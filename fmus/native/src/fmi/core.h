@@ -12,10 +12,11 @@ typedef enum {
     EE_INITIALIZATION = 1 << 1,
     EE_STEP = 1 << 2,           /* FMI 2.0 stepComplete, FMI 3.0 Step Mode */
     EE_TERMINATED = 1 << 3,
-    EE_ERROR_STATE = 1 << 4     /* an earlier call returned Error: only get, FMU state, reset, free */
+    EE_ERROR_STATE = 1 << 4,    /* an earlier call returned Error: only get, FMU state, reset, free */
+    EE_EVENT = 1 << 5           /* FMI 3.0 Event Mode (instances created with eventModeUsed) */
 } ee_state;
 
-#define EE_ANY_STATE (EE_INSTANTIATED | EE_INITIALIZATION | EE_STEP | EE_TERMINATED | EE_ERROR_STATE)
+#define EE_ANY_STATE (EE_INSTANTIATED | EE_INITIALIZATION | EE_STEP | EE_TERMINATED | EE_ERROR_STATE | EE_EVENT)
 
 /* What an FMU state holds: the life-cycle data and the model struct (after it, model->size bytes). */
 typedef struct {
@@ -38,6 +39,7 @@ struct ee_instance {
     void *env;                  /* componentEnvironment / instanceEnvironment */
     void *logger;               /* fmi2CallbackLogger / fmi3LogMessageCallback (cast by the version file) */
     int early_return_allowed;   /* FMI 3.0 */
+    int event_mode_used;        /* FMI 3.0: fmi3ExitInitializationMode enters Event Mode */
     unsigned int time_vr;       /* FMI 3.0: value reference of the independent variable time (last one + 1) */
     ee_life life;
     const char *where;          /* the FMI function a model hook runs in (prefixes the hook's log messages) */

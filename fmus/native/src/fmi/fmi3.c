@@ -1,6 +1,8 @@
 /* fmi3.c -- the FMI 3.0 co-simulation API of the eecosim native FMUs, on the model-agnostic core (core.c).
  *
- * Co-simulation only, without event mode, clocks or intermediate updates. A model that declares
+ * Co-simulation only, without clocks or intermediate updates. Event Mode is there for importers that use it
+ * (eventModeUsed): the model has no discrete events of its own to handle there, so fmi3UpdateDiscreteStates reports
+ * nothing to do, and fmi3DoStep never sets eventHandlingNeeded. A model that declares
  * might_return_early (the end-effectors: contact onset, sensor trip) returns early from fmi3DoStep when the
  * instance was created with earlyReturnAllowed: *earlyReturn = true and *lastSuccessfulTime = the event time,
  * which is where the next fmi3DoStep must start. Everything else not provided is in fmi3_unsupported.h. */
@@ -59,7 +61,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate) {
     ee_instance *inst;
-    (void)resourcePath; (void)visible; (void)eventModeUsed; (void)intermediateUpdate;
+    (void)resourcePath; (void)visible; (void)intermediateUpdate;
     (void)requiredIntermediateVariables;
     if (!instanceName || !instanceName[0]) {
         if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError",
@@ -89,6 +91,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         return NULL;
     }
     inst->early_return_allowed = earlyReturnAllowed;
+    inst->event_mode_used = eventModeUsed;
     return (fmi3Instance)inst;
 }
 
@@ -243,4 +246,39 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *lastSuccessfulTime = st >= EE_ERROR ? INST->life.last_successful_time : reached;
     *earlyReturn = st < EE_ERROR && reached < currentCommunicationPoint + communicationStepSize;
     return (fmi3Status)st;
+}
+
+/* ------------------------------------------------------------------ Event Mode (eventModeUsed = true) */
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    GUARD();
+    if (!INST->event_mode_used)
+        return (fmi3Status)ee_fail(INST, "fmi3EnterEventMode: the instance was created with eventModeUsed = false");
+    if (ee_check_state(INST, "fmi3EnterEventMode", EE_STEP)) return fmi3Error;
+    INST->life.state = EE_EVENT;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    GUARD();
+    if (ee_check_state(INST, "fmi3EnterStepMode", EE_EVENT)) return fmi3Error;
+    INST->life.state = EE_STEP;
+    return fmi3OK;
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    GUARD();
+    if (ee_check_state(INST, "fmi3UpdateDiscreteStates", EE_EVENT)) return fmi3Error;
+    if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
+        !valuesOfContinuousStatesChanged || !nextEventTimeDefined || !nextEventTime)
+        return (fmi3Status)ee_fail(INST, "fmi3UpdateDiscreteStates: an output argument is NULL");
+    *discreteStatesNeedUpdate = fmi3False;
+    *terminateSimulation = fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = fmi3False;
+    *nextEventTimeDefined = fmi3False;
+    *nextEventTime = 0.0;
+    return fmi3OK;
 }

@@ -1,5 +1,5 @@
 /* fmi3_unsupported.h -- the FMI 3.0 functions the eecosim native FMUs do not provide (model exchange, scheduled
- * execution, event mode, clocks, other variable types, derivatives, configuration mode): each logs an error
+ * execution, clocks, other variable types, derivatives, configuration mode): each logs an error
  * naming itself and returns fmi3Error; instantiation of the other interfaces returns NULL. Derived from
  * tests/vendor/fmi3_unsupported.h (generated from fmpy's fmi3FunctionTypes.h). fmi3.c defines
  * unsupported(instance, name) before including this. */
@@ -19,10 +19,6 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                                "fmi3InstantiateScheduledExecution: this FMU provides co-simulation only");
     return NULL;
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-     return unsupported(instance, "fmi3EnterEventMode");
 }
 
 fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float32 values[], size_t nValues) {
@@ -173,10 +169,6 @@ fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
      return unsupported(instance, "fmi3EvaluateDiscreteStates");
 }
 
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean* discreteStatesNeedUpdate, fmi3Boolean* terminateSimulation, fmi3Boolean* nominalsOfContinuousStatesChanged, fmi3Boolean* valuesOfContinuousStatesChanged, fmi3Boolean* nextEventTimeDefined, fmi3Float64* nextEventTime) {
-    (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged; (void)valuesOfContinuousStatesChanged; (void)nextEventTimeDefined; (void)nextEventTime; return unsupported(instance, "fmi3UpdateDiscreteStates");
-}
-
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
      return unsupported(instance, "fmi3EnterContinuousTimeMode");
 }
@@ -215,10 +207,6 @@ fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventI
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nContinuousStates) {
     (void)nContinuousStates; return unsupported(instance, "fmi3GetNumberOfContinuousStates");
-}
-
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
-     return unsupported(instance, "fmi3EnterStepMode");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
