@@ -252,7 +252,7 @@ fmi2Status fmi2CancelStep(fmi2Component c) {
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     GUARD("fmi2GetStatus");
     (void)s; (void)value;
-    ee_log(INST, EE_WARNING, "fmi2GetStatus: status kind %d is not available (no asynchronous steps)", (int)s);
+    ee_log(INST, EE_DISCARD, "fmi2GetStatus: status kind %d is not available (no asynchronous steps)", (int)s);
     return fmi2Discard;
 }
 
@@ -260,7 +260,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     GUARD("fmi2GetRealStatus");
     if (!value) return (fmi2Status)ee_fail(INST, "fmi2GetRealStatus: value is NULL");
     if (s != fmi2LastSuccessfulTime) {
-        ee_log(INST, EE_WARNING, "fmi2GetRealStatus: status kind %d is not available (only "
+        ee_log(INST, EE_DISCARD, "fmi2GetRealStatus: status kind %d is not available (only "
                                  "fmi2LastSuccessfulTime)", (int)s);
         return fmi2Discard;
     }
@@ -272,7 +272,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     GUARD("fmi2GetIntegerStatus");
     (void)value;
-    ee_log(INST, EE_WARNING, "fmi2GetIntegerStatus: status kind %d is not available", (int)s);
+    ee_log(INST, EE_DISCARD, "fmi2GetIntegerStatus: status kind %d is not available", (int)s);
     return fmi2Discard;
 }
 
@@ -280,7 +280,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     GUARD("fmi2GetBooleanStatus");
     if (!value) return (fmi2Status)ee_fail(INST, "fmi2GetBooleanStatus: value is NULL");
     if (s != fmi2Terminated) {
-        ee_log(INST, EE_WARNING, "fmi2GetBooleanStatus: status kind %d is not available (only fmi2Terminated)",
+        ee_log(INST, EE_DISCARD, "fmi2GetBooleanStatus: status kind %d is not available (only fmi2Terminated)",
                (int)s);
         return fmi2Discard;
     }
@@ -292,6 +292,6 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     GUARD("fmi2GetStringStatus");
     (void)value;
-    ee_log(INST, EE_WARNING, "fmi2GetStringStatus: status kind %d is not available", (int)s);
+    ee_log(INST, EE_DISCARD, "fmi2GetStringStatus: status kind %d is not available", (int)s);
     return fmi2Discard;
 }
