@@ -299,13 +299,15 @@ def _compiler_version(cc: str) -> str:
         return "?"
 
 
-def compile_binary(cc: str, target: str, src_dir: Path, c_files: list[str], out: Path) -> None:
+def compile_binary(cc: str, target: str, src_dir: Path, c_files: list[str], out: Path) -> str:
+    """Compile the shared library ``out``; returns the compiler's warnings ('' when none)."""
     extra = TARGETS[target][4]
     cmd = cc.split() + list(CFLAGS) + list(extra) + ["-shared", f"-I{src_dir}", "-o", str(out)] + \
         [str(src_dir / f) for f in c_files] + ["-lm"]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode:
         raise BuildError(f"compiling {out.name} for {target} failed:\n{' '.join(cmd)}\n{p.stderr}")
+    return p.stderr.strip()
 
 
 # ------------------------------------------------------------------------------------------ one FMU
@@ -361,7 +363,9 @@ def build_fmu(desc: dict, glue: str | Path, fmi: int, out_dir: Path, identifier:
             plat = TARGETS[target][0 if fmi == 2 else 1]
             binary = tmp / "binaries" / plat / (identifier + TARGETS[target][3])
             binary.parent.mkdir(parents=True)
-            compile_binary(cc, target, src, c_files, binary)
+            warnings = compile_binary(cc, target, src, c_files, binary)
+            if warnings and notes is not None:
+                notes.append(f"{identifier} ({target}): compiler warnings:\n{warnings}")
             bins[f"binaries/{plat}/{binary.name}"] = binary
             built.append(target)
         md = model_description(desc, fmi, identifier, token, c_files, early_return)

@@ -56,6 +56,7 @@ def test_manifest_and_rebuild_only_on_change(native_build):
     from fmus.native.build import _sha256, build_native_fmus
 
     out, manifest = native_build
+    assert not [n for n in manifest["notes"] if "warning" in n], manifest["notes"]   # the sources compile clean
     for ident, e in manifest["fmus"].items():
         assert _sha256(out / e["file"]) == e["sha256"]
         assert e["source_hash"] == manifest["source_hash"]
