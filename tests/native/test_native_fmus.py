@@ -798,10 +798,10 @@ def test_robot_late_sensor_is_a_warning_and_start_time_checked(native, unzipped,
 
 # ---------------------------------------------------------------------------------------------------- sanitizers
 def test_sanitized_build_abuse_and_fig5(native, tmp_path):
-    """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each
-    FMI 2.0 FMU (tests/native/host/abuse.c: NULL pointers, wrong states, garbage and truncated FMU states, absurd
-    steps) gets the statuses the standard asks for with no memory error, undefined behaviour or leak; and the C host
-    runs fig5 on the sanitized binaries bit-identical to the fmpy loop."""
+    """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each of
+    the six FMUs (tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong states, garbage and truncated FMU
+    states, absurd steps, Event Mode) gets the statuses the standard asks for with no memory error, undefined
+    behaviour or leak; and the C host runs fig5 on the sanitized binaries bit-identical to the fmpy loop."""
     from fmus.native.build import c_compiler, fmi_headers
 
     cc = c_compiler().split()
@@ -813,31 +813,32 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
            "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
     exe = {}
-    for prog, libs in (("abuse", ["-ldl", "-lm"]), ("cosim_host", ["-ldl", "-lm"])):
+    for prog, libs in (("abuse", ["-ldl", "-lm"]), ("abuse3", ["-ldl", "-lm"]), ("cosim_host", ["-ldl", "-lm"])):
         exe[prog] = tmp_path / prog
         p = subprocess.run(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o",
                                        str(exe[prog]), str(HERE / "host" / f"{prog}.c")] + libs,
                            capture_output=True, text=True)
         assert p.returncode == 0, p.stderr
     so = {}
-    for model in MODELS:
-        ident = f"{model}_native_fmi2"
+    for model, fmi in [(m, v) for m in MODELS for v in (2, 3)]:
+        ident = f"{model}_native_fmi{fmi}"
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:
             z.extractall(d)
-        so[model] = d / f"{ident}.so"
+        so[ident] = d / f"{ident}.so"
         p = subprocess.run(cc + san + ["-std=c99", "-fPIC", "-shared", "-ffp-contract=off", f"-I{d / 'sources'}",
-                                       "-o", str(so[model])] + sorted(str(f) for f in (d / "sources").glob("*.c"))
+                                       "-o", str(so[ident])] + sorted(str(f) for f in (d / "sources").glob("*.c"))
                            + ["-lm"], capture_output=True, text=True)
         assert p.returncode == 0, p.stderr
         md = read_model_description(str(native[ident]))
-        reals = [v for v in md.modelVariables if v.type == "Real"]
+        reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
         vr = {c: next(v.valueReference for v in reals if v.causality == c) for c in ("parameter", "input", "output")}
-        p = subprocess.run([str(exe["abuse"]), str(so[model]), md.guid, str(vr["parameter"]), str(vr["input"]),
-                            str(vr["output"])], capture_output=True, text=True, env=env, timeout=120)
-        assert p.returncode == 0 and not p.stderr.strip(), f"{model}: {p.stdout}\n{p.stderr[-4000:]}"
+        p = subprocess.run([str(exe["abuse" if fmi == 2 else "abuse3"]), str(so[ident]), md.guid,
+                            str(vr["parameter"]), str(vr["input"]), str(vr["output"])],
+                           capture_output=True, text=True, env=env, timeout=120)
+        assert p.returncode == 0 and not p.stderr.strip(), f"{ident}: {p.stdout}\n{p.stderr[-4000:]}"
     ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
-    text, cols = cosim.host_config(native[ee], native[rb], so["BistableEndEffector"], so["Robot"], "fig5")
+    text, cols = cosim.host_config(native[ee], native[rb], so[ee], so[rb], "fig5")
     cfg = tmp_path / "fig5.cfg"
     cfg.write_text(text)
     p = subprocess.run([str(exe["cosim_host"]), str(cfg)], capture_output=True, text=True, env=env, timeout=300)
