@@ -56,6 +56,7 @@ def test_manifest_and_rebuild_only_on_change(native_build):
     from fmus.native.build import _sha256, build_native_fmus
 
     out, manifest = native_build
+    assert not [n for n in manifest["notes"] if "warning" in n], manifest["notes"]   # the sources compile clean
     for ident, e in manifest["fmus"].items():
         assert _sha256(out / e["file"]) == e["sha256"]
         assert e["source_hash"] == manifest["source_hash"]
@@ -328,7 +329,8 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
         else:
             f.s.enterInitializationMode(startTime=0.0)
         invalid_parameter(f)
-    case("invalid parameter value", False, enter, "e_c", "coefficient of restitution")
+    case("invalid parameter value", False, enter, f"{fn}ExitInitializationMode: parameter e_c (coefficient of "
+         "restitution) must be in (0, 1], got 2.0")
 
     def after_error(f):
         try:
@@ -419,15 +421,15 @@ def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, 
     try:
         h = sysa.h
         for k in range(k0):
-            sysa.step(k * h, h)
+            sysa.step(sysa.t(k), h)
         state = sysa.get_state()
         ser = (sysa.ee.s.serializeFMUState(state[0]), sysa.robot.s.serializeFMUState(state[1]))
 
         def cont(s):
             rows = []
             for k in range(k0, k0 + n):
-                s.step(k * h, h)
-                rows.append(s.row((k + 1) * h))
+                s.step(s.t(k), h)
+                rows.append(s.row(s.t(k + 1)))
             return np.array(rows)
 
         first = cont(sysa)
@@ -456,10 +458,10 @@ def test_reset_gives_a_fresh_run(native, unzipped, pyruns, fmi):
     s = cosim.System(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
     try:
         for k in range(300):
-            s.step(k * s.h, s.h)
+            s.step(s.t(k), s.h)
         if fmi == 3:
             t_vr = max(v.valueReference for v in s.ee.md.modelVariables)
-            assert s.ee.s.getFloat64([t_vr]) == [300 * s.h]
+            assert s.ee.s.getFloat64([t_vr]) == [s.t(300)]
         with pytest.raises(Exception):
             s.ee.step(0.0, s.h)                 # out of order: the error state
         for f in (s.ee, s.robot):
@@ -468,9 +470,9 @@ def test_reset_gives_a_fresh_run(native, unzipped, pyruns, fmi):
         s.ee.init(sc["components"]["ee"]["parameters"], stop=s.stop)
         s.robot.init(sc["components"]["robot"]["parameters"], stop=s.stop)
         rows = [s.row(0.0)]
-        for k in range(int(round(s.stop / s.h))):
-            s.step(k * s.h, s.h)
-            rows.append(s.row((k + 1) * s.h))
+        for k in range(s.n_steps):
+            s.step(s.t(k), s.h)
+            rows.append(s.row(s.t(k + 1)))
     finally:
         s.free()
     _assert_identical(*pyruns("fig5"), s.columns, np.array(rows), "after reset")
@@ -491,10 +493,9 @@ def test_many_instances_in_threads(native, unzipped, pyruns):
             barrier.wait()
             try:
                 rows = [s.row(0.0)]
-                n = int(round(s.stop / s.h))
-                for k in range(n):
-                    s.step(k * s.h, s.h)
-                    rows.append(s.row((k + 1) * s.h))
+                for k in range(s.n_steps):
+                    s.step(s.t(k), s.h)
+                    rows.append(s.row(s.t(k + 1)))
                 results[i] = (s.columns, np.array(rows))
             finally:
                 s.free()
@@ -521,11 +522,11 @@ def test_instances_side_by_side_interleaved(native, unzipped, pyruns):
     b = cosim.System(native[ee], native[rb], "fig6", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb), suffix="b")
     try:
         ra, rb_ = [a.row(0.0)], [b.row(0.0)]
-        for k in range(int(round(a.stop / a.h))):
-            a.step(k * a.h, a.h)
-            ra.append(a.row((k + 1) * a.h))
-            b.step(k * b.h, b.h)
-            rb_.append(b.row((k + 1) * b.h))
+        for k in range(a.n_steps):
+            a.step(a.t(k), a.h)
+            ra.append(a.row(a.t(k + 1)))
+            b.step(b.t(k), b.h)
+            rb_.append(b.row(b.t(k + 1)))
     finally:
         a.free()
         b.free()
@@ -548,6 +549,28 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
     _assert_identical(pcols, prow, cols, rows, f"{name} FMI {fmi}.0 native vs pythonfmu")
 
 
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyruns, tmp_path, fmi):
+    """harness/systems/fig5.toml with only the FMU paths changed runs on our master (harness.run.run_system) with
+    the native FMUs: every recorded column bit-identical to the same file with the pythonfmu FMUs, and to this
+    module's fmpy loop (and so to the C host)."""
+    from harness.run import run_system
+    from harness.system import load_system
+
+    text = (cosim.SYSTEMS / "fig5.toml").read_text()
+    frames = {}
+    for kind, ee, rb in (("native", native[f"BistableEndEffector_native_fmi{fmi}"], native[f"Robot_native_fmi{fmi}"]),
+                         ("pythonfmu", pyfmus["BistableEndEffector"], pyfmus["Robot"])):
+        f = tmp_path / f"fig5_{kind}.toml"
+        f.write_text(text.replace('"builtin:BistableEndEffector"', f'"{ee.as_posix()}"')
+                     .replace('"builtin:Robot"', f'"{rb.as_posix()}"'))
+        frames[kind] = run_system(load_system(f)).to_pandas()
+    cols, rows = pyruns("fig5")
+    assert sorted(frames["native"].columns) == sorted(cols)
+    for kind, df in frames.items():
+        _assert_identical(cols, rows, cols, df[cols].to_numpy(dtype=float), f"harness master, {kind} FMUs")
+
+
 # ---------------------------------------------------------------------------------------------------- early return
 @pytest.mark.parametrize("name", ("fig5", "fig4"))
 def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native, unzipped, pyruns, name):
@@ -563,12 +586,12 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
                      unzip_robot=unzipped(rb))
     early = []
     try:
-        t, k, h = 0.0, 0, s.h
-        while k < int(round(s.stop / h)):
-            target = (k + 1) * h
+        t, k = 0.0, 0
+        while k < s.n_steps:
+            target = s.t(k + 1)
             reached = s.step(t, target - t)
-            if reached < target:
-                assert t < reached
+            if s.ee.early:
+                assert t < reached < target
                 early.append((reached, *s.ee.get(["t_contact", "t_sensor", "n_onsets"])))
                 t = reached
             else:
@@ -584,6 +607,56 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
 
 
+def test_fmi3_event_mode_when_the_importer_uses_it(native, unzipped, pyruns):
+    """eventModeUsed: Initialization -> Event Mode -> (fmi3EnterStepMode) Step Mode, and Step -> Event Mode ->
+    Step at every communication point, with inputs set in Event Mode: the fig5 run is the pythonfmu one bit for bit;
+    a step in Event Mode and fixed parameters there are refused."""
+    ee, rb = "BistableEndEffector_native_fmi3", "Robot_native_fmi3"
+    sc = cosim.scenario("fig5")
+    msgs = []
+    e = cosim.Fmu(native[ee], "ee", unzip=unzipped(ee), event_mode=True, messages=msgs)
+    r = cosim.Fmu(native[rb], "robot", unzip=unzipped(rb), event_mode=True)
+    try:
+        stop = sc["system"]["stop_time"]
+        e.init(sc["components"]["ee"]["parameters"], stop=stop)
+        r.init(sc["components"]["robot"]["parameters"], stop=stop)
+        ticks = round(sc["system"]["step"] * cosim.TICKS)
+        h = ticks / cosim.TICKS
+        rows = [[0.0] + e.get(e.outputs) + r.get(r.outputs)]
+        for k in range(round(stop * cosim.TICKS) // ticks):
+            t = (k * ticks) / cosim.TICKS
+            for f in (e, r):
+                f.s.enterEventMode()
+            x_r, v_r, a_r = r.get(["x_r", "v_r", "a_r"])
+            e.set({"x_r": x_r, "v_r": v_r, "a_r": a_r})           # inputs set in Event Mode
+            for f in (e, r):
+                assert f.s.updateDiscreteStates()[:2] == (False, False)
+                f.s.enterStepMode()
+            e.step(t, h)
+            F, sensor, t_sensor = e.get(["F_robot_avg", "sensor", "t_sensor"])
+            r.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
+            r.step(t, h)
+            rows.append([((k + 1) * ticks) / cosim.TICKS] + e.get(e.outputs) + r.get(r.outputs))
+        cols = ["time"] + [f"ee.{n}" for n in e.outputs] + [f"robot.{n}" for n in r.outputs]
+        _assert_identical(*pyruns("fig5"), cols, np.array(rows), "FMI 3.0 with Event Mode")
+        e.s.enterEventMode()
+        with pytest.raises(Exception):
+            e.step(stop, 1e-3)
+        assert "fmi3DoStep: expected Step Mode but was Event Mode" in _error(msgs)
+    finally:
+        e.free_after_error()
+        r.free()
+    f = cosim.Fmu(native[ee], "ee", unzip=unzipped(ee), event_mode=True, messages=msgs)
+    try:
+        f.init({}, stop=1.0)
+        f.s.enterEventMode()
+        with pytest.raises(Exception):
+            f.set({"k_b": 100.0})
+        assert "fixed parameter" in _error(msgs) and "but was Event Mode" in _error(msgs)
+    finally:
+        f.free_after_error()
+
+
 # ---------------------------------------------------------------------------------------------------- C host
 def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
     from fmus.native.build import c_compiler, fmi_headers
@@ -593,37 +666,182 @@ def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
                                                "-o", str(host), str(HERE / "host" / "cosim_host.c"), "-ldl", "-lm"],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    sc = cosim.scenario("fig5")
     ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
-    mds = {c: read_model_description(str(native[i])) for c, i in (("ee", ee), ("robot", rb))}
-    vr = {c: {v.name: (v.valueReference, v.type) for v in md.modelVariables} for c, md in mds.items()}
-    kinds = {"Real": "real", "Integer": "int", "Boolean": "bool"}
-    lines = [f"ee {Path(unzipped(ee)) / 'binaries' / 'linux64' / (ee + '.so')} {mds['ee'].guid}",
-             f"robot {Path(unzipped(rb)) / 'binaries' / 'linux64' / (rb + '.so')} {mds['robot'].guid}",
-             f"step {sc['system']['step']!r}", f"stop {sc['system']['stop_time']!r}"]
-    for comp in ("ee", "robot"):
-        for name, value in sc["components"][comp]["parameters"].items():
-            r, t = vr[comp][name]
-            lines.append(f"param {comp} {kinds[t]} {r} {float(value)!r}")
-    for src, dst, s_var, d_var in (("robot", "ee", "x_r", "x_r"), ("robot", "ee", "v_r", "v_r"),
-                                   ("robot", "ee", "a_r", "a_r"), ("ee", "robot", "F_robot_avg", "F_robot"),
-                                   ("ee", "robot", "sensor", "sensor"), ("ee", "robot", "t_sensor", "t_sensor")):
-        (rs, t), (rd, _) = vr[src][s_var], vr[dst][d_var]
-        lines.append(f"connect {kinds[t]} {src} {rs} {dst} {rd}")
-    cols = []
-    for comp in ("ee", "robot"):
-        for v in mds[comp].modelVariables:
-            if v.causality == "output":
-                lines.append(f"record {comp} {kinds[v.type]} {v.valueReference}")
-                cols.append(f"{comp}.{v.name}")
+    text, cols = cosim.host_config(native[ee], native[rb], Path(unzipped(ee)) / "binaries" / "linux64" / f"{ee}.so",
+                                   Path(unzipped(rb)) / "binaries" / "linux64" / f"{rb}.so", "fig5")
     cfg = tmp_path / "fig5.cfg"
-    cfg.write_text("\n".join(lines) + "\n")
+    cfg.write_text(text)
     p = subprocess.run([str(host), str(cfg)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
-    csv = p.stdout.strip().splitlines()
-    assert csv[0].split(",")[0] == "time"
-    rows = np.array([[float(x) for x in line.split(",")] for line in csv[1:]])
+    rows = cosim.parse_host_csv(p.stdout)
     ref_cols, ref = cosim.run(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
-    assert ref_cols == ["time"] + cols
-    _assert_identical(ref_cols, ref, ["time"] + cols, rows, "C host vs fmpy loop on fig5")
-    assert os.path.getsize(cfg) > 0
+    assert ref_cols == cols
+    _assert_identical(ref_cols, ref, cols, rows, "C host vs fmpy loop on fig5")
+
+
+# ---------------------------------------------------------------------------------------------------- the layer alone
+TEST_MODEL = {
+    "name": "TestOscillator", "description": "damped oscillator of the FMI layer's tests", "author": "eecosim tests",
+    "default_experiment": {"startTime": 0.0, "stopTime": 1.0, "stepSize": 1e-3},
+    "variables": [dict(name=n, valueReference=i, type=t, causality=c, variability=v, initial=ini, description=n,
+                       unit=u, start=st) for i, (n, t, c, v, ini, u, st) in enumerate([
+                           ("m", "Float64", "parameter", "fixed", None, "kg", 1.0),
+                           ("k", "Float64", "parameter", "fixed", None, "N/m", 100.0),
+                           ("c", "Float64", "parameter", "fixed", None, "N.s/m", 0.5),
+                           ("x0", "Float64", "parameter", "fixed", None, "m", 0.1),
+                           ("n_sub", "Int32", "parameter", "fixed", None, None, 10),
+                           ("F", "Float64", "input", "continuous", None, "N", 0.0),
+                           ("on", "Boolean", "input", "discrete", None, None, True),
+                           ("x", "Float64", "output", "continuous", "exact", "m", 0.1),
+                           ("v", "Float64", "output", "continuous", "exact", "m/s", 0.0),
+                           ("crossed", "Boolean", "output", "discrete", "exact", None, False),
+                           ("n_cross", "Int32", "output", "discrete", "exact", None, 0),
+                           ("t_cross", "Float64", "output", "discrete", "exact", "s", -1.0)])],
+}
+
+
+@pytest.fixture(scope="module")
+def osc_fmus(tmp_path_factory):
+    from fmus.native.build import BuildError, build_fmu, c_compiler
+
+    try:
+        c_compiler()
+    except BuildError as exc:
+        pytest.skip(str(exc))
+    out = tmp_path_factory.mktemp("testmodel")
+    return {fmi: build_fmu(TEST_MODEL, "_testmodel.c", fmi, out, f"TestOscillator_fmi{fmi}", "0" * 64,
+                           targets=("linux64",), early_return=fmi == 3, physics=False)[0] for fmi in (2, 3)}
+
+
+def test_layer_is_model_agnostic_with_a_fourth_model(osc_fmus):
+    """The FMI layer with a model of its own tests (Int32 parameter, Boolean input and output, an event): valid
+    FMUs, the same results through FMI 2.0 and 3.0, FMI 3.0 early return at the event with lastSuccessfulTime =
+    the located event time, and invalid parameters refused by the model's own check."""
+    from fmpy import simulate_fmu
+
+    for fmu in osc_fmus.values():
+        assert validate_fmu(str(fmu)) == []
+    r2, r3 = (simulate_fmu(str(osc_fmus[v]), stop_time=0.5, output_interval=1e-3) for v in (2, 3))
+    assert r2.dtype.names == r3.dtype.names and (r2 == r3).all()
+    assert r2["n_cross"][-1] == 1 and 0 < r2["t_cross"][-1] < 0.5
+    f = cosim.Fmu(osc_fmus[3], "osc", early_return=True)
+    try:
+        f.init({}, stop=1.0)
+        t, k, early = 0.0, 0, []
+        while k < 500:
+            target = (k + 1) / 1000
+            reached = f.step(t, target - t)
+            if f.early:
+                assert t < reached < target
+                early.append((reached, f.get(["t_cross"])[0]))
+                t = reached
+            else:
+                t, k = target, k + 1
+    finally:
+        f.free()
+    assert len(early) == 1 and early[0][0] == early[0][1]          # lastSuccessfulTime is the event, exactly
+    assert abs(early[0][0] - r2["t_cross"][-1]) < 1e-12
+    msgs = []
+    g = cosim.Fmu(osc_fmus[2], "osc", messages=msgs)
+    try:
+        with pytest.raises(Exception):
+            g.init({"n_sub": 0})
+        assert _error(msgs) == ("fmi2ExitInitializationMode: Variable n_sub: expected a number of substeps >= 1 "
+                                "but was 0")
+    finally:
+        g.free_after_error()
+
+
+def test_missing_cross_compiler_is_skipped_with_a_note(tmp_path, monkeypatch):
+    from fmus.native import build as nb
+
+    monkeypatch.setitem(nb.TARGETS, "win64", nb.TARGETS["win64"][:2] + ("no-such-mingw-gcc",) + nb.TARGETS["win64"][3:])
+    notes = []
+    fmu, built = nb.build_fmu(TEST_MODEL, "_testmodel.c", 2, tmp_path, "TestOscillator_fmi2", "0" * 64,
+                              targets=("linux64", "win64"), physics=False, notes=notes)
+    assert built == ["linux64"]
+    assert notes and "no-such-mingw-gcc not found" in notes[0] and "gcc-mingw-w64-x86-64" in notes[0]
+    with zipfile.ZipFile(fmu) as z:
+        assert not [n for n in z.namelist() if n.startswith("binaries/win64")]
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_robot_late_sensor_is_a_warning_and_start_time_checked(native, unzipped, pyfmus, fmi):
+    """A sensor trip the robot learns of after its reaction instant: Warning status with the pythonfmu FMU's note,
+    outputs as the pythonfmu FMU's; startTime != 0 refused at initialisation."""
+    ident = f"Robot_native_fmi{fmi}"
+    outs = {}
+    for kind, path, unzip in (("native", native[ident], unzipped(ident)), ("pythonfmu", pyfmus["Robot"], None)):
+        msgs = []
+        f = cosim.Fmu(path, "robot", unzip=unzip, messages=msgs, logging_on=True)
+        try:
+            f.init({}, stop=1.0)
+            f.step(0.0, 0.05)
+            f.set({"sensor": True, "t_sensor": 0.01})
+            f.step(0.05, 0.05)
+            outs[kind] = (f.get(f.outputs), [m for st, m in msgs if st == 1])
+        finally:
+            f.free()
+    (nat, nat_warn), (py, py_warn) = outs["native"], outs["pythonfmu"]
+    assert _bits(np.array(nat)).tolist() == _bits(np.array(py)).tolist()
+    assert len(nat_warn) == 1 and nat_warn[0] == f"fmi{fmi}DoStep: {py_warn[0]}"
+    assert "had passed when the sensor reached the robot" in nat_warn[0]
+    msgs = []
+    f = cosim.Fmu(native[ident], "robot", unzip=unzipped(ident), messages=msgs)
+    try:
+        with pytest.raises(Exception):
+            f.init({}, start=0.5, stop=1.0)
+        assert "startTime: expected 0 (the motion law starts at t = 0) but was 0.5" in _error(msgs)
+    finally:
+        f.free_after_error()
+
+
+# ---------------------------------------------------------------------------------------------------- sanitizers
+def test_sanitized_build_abuse_and_fig5(native, tmp_path):
+    """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each of
+    the six FMUs (tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong states, garbage and truncated FMU
+    states, absurd steps, Event Mode) gets the statuses the standard asks for with no memory error, undefined
+    behaviour or leak; and the C host runs fig5 on the sanitized binaries bit-identical to the fmpy loop."""
+    from fmus.native.build import c_compiler, fmi_headers
+
+    cc = c_compiler().split()
+    san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-g", "-O1"]
+    probe = subprocess.run(cc + san + ["-x", "c", "-", "-o", str(tmp_path / "probe")], input="int main(void){return 0;}",
+                           capture_output=True, text=True)
+    if probe.returncode:
+        pytest.skip(f"the C compiler cannot build with sanitizers: {probe.stderr[-300:]}")
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    exe = {}
+    for prog, libs in (("abuse", ["-ldl", "-lm"]), ("abuse3", ["-ldl", "-lm"]), ("cosim_host", ["-ldl", "-lm"])):
+        exe[prog] = tmp_path / prog
+        p = subprocess.run(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o",
+                                       str(exe[prog]), str(HERE / "host" / f"{prog}.c")] + libs,
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+    so = {}
+    for model, fmi in [(m, v) for m in MODELS for v in (2, 3)]:
+        ident = f"{model}_native_fmi{fmi}"
+        d = tmp_path / ident
+        with zipfile.ZipFile(native[ident]) as z:
+            z.extractall(d)
+        so[ident] = d / f"{ident}.so"
+        p = subprocess.run(cc + san + ["-std=c99", "-fPIC", "-shared", "-ffp-contract=off", f"-I{d / 'sources'}",
+                                       "-o", str(so[ident])] + sorted(str(f) for f in (d / "sources").glob("*.c"))
+                           + ["-lm"], capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        md = read_model_description(str(native[ident]))
+        reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
+        vr = {c: next(v.valueReference for v in reals if v.causality == c) for c in ("parameter", "input", "output")}
+        p = subprocess.run([str(exe["abuse" if fmi == 2 else "abuse3"]), str(so[ident]), md.guid,
+                            str(vr["parameter"]), str(vr["input"]), str(vr["output"])],
+                           capture_output=True, text=True, env=env, timeout=120)
+        assert p.returncode == 0 and not p.stderr.strip(), f"{ident}: {p.stdout}\n{p.stderr[-4000:]}"
+    ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
+    text, cols = cosim.host_config(native[ee], native[rb], so[ee], so[rb], "fig5")
+    cfg = tmp_path / "fig5.cfg"
+    cfg.write_text(text)
+    p = subprocess.run([str(exe["cosim_host"]), str(cfg)], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0 and not p.stderr.strip(), p.stderr[-4000:]
+    ref_cols, ref = cosim.run(native[ee], native[rb], "fig5")
+    _assert_identical(ref_cols, ref, cols, cosim.parse_host_csv(p.stdout), "sanitized binaries in the C host")

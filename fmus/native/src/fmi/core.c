@@ -34,9 +34,16 @@ const char *ee_state_name(int fmi, int state) {
     case EE_STEP: return fmi == 2 ? "Step Mode (stepComplete)" : "Step Mode";
     case EE_TERMINATED: return "Terminated";
     case EE_ERROR_STATE: return "Error";
+    case EE_EVENT: return "Event Mode";
     default: return "unknown";
     }
 }
+
+static void ee_log_raw(ee_instance *inst, ee_status status, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
 
 static void vlog(ee_instance *inst, ee_status status, const char *fmt, va_list ap) {
     char msg[EE_MSG];
@@ -54,7 +61,18 @@ static void vlog(ee_instance *inst, ee_status status, const char *fmt, va_list a
     inst->log(inst, status, cat, msg);
 }
 
+/* for the model hooks: their messages are prefixed with the FMI function they run in */
 void ee_log(ee_instance *inst, ee_status status, const char *fmt, ...) {
+    char msg[EE_MSG];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (inst && inst->where) ee_log_raw(inst, status, "%s: %s", inst->where, msg);
+    else ee_log_raw(inst, status, "%s", msg);
+}
+
+static void ee_log_raw(ee_instance *inst, ee_status status, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     vlog(inst, status, fmt, ap);
@@ -71,10 +89,13 @@ ee_status ee_fail(ee_instance *inst, const char *fmt, ...) {
 }
 
 static const char *allowed_names(int fmi, int allowed, char *buf, size_t n) {
-    int s;
+    static const int order[] = {EE_INSTANTIATED, EE_INITIALIZATION, EE_EVENT, EE_STEP, EE_TERMINATED, EE_ERROR_STATE};
+    size_t k;
     buf[0] = '\0';
-    for (s = 1; s <= EE_ERROR_STATE; s <<= 1) {
+    for (k = 0; k < sizeof order / sizeof order[0]; k++) {
+        int s = order[k];
         if (!(allowed & s)) continue;
+        if (fmi == 2 && s == EE_EVENT) continue;
         if (buf[0]) strncat(buf, " or ", n - strlen(buf) - 1);
         strncat(buf, ee_state_name(fmi, s), n - strlen(buf) - 1);
     }
@@ -163,18 +184,20 @@ ee_status ee_exit_init(ee_instance *inst, const char *fn) {
     if (ee_check_state(inst, fn, EE_INITIALIZATION)) return EE_ERROR;
     inst->life.t_next = inst->life.start_time;
     inst->life.last_successful_time = inst->life.start_time;
+    inst->where = fn;
     st = inst->model->exit_init(inst, inst->m, inst->life.start_time);
+    inst->where = NULL;
     if (st >= EE_ERROR) {
         inst->life.state = EE_ERROR_STATE;
         return st;
     }
-    inst->life.state = EE_STEP;
+    inst->life.state = inst->event_mode_used ? EE_EVENT : EE_STEP;
     return st;
 }
 
 ee_status ee_terminate(ee_instance *inst, const char *fn) {
     /* not from the error state: there the standard allows only getters, reset, restoring a state and free */
-    if (ee_check_state(inst, fn, EE_STEP)) return EE_ERROR;
+    if (ee_check_state(inst, fn, EE_STEP | EE_EVENT)) return EE_ERROR;
     inst->life.state = EE_TERMINATED;
     return EE_OK;
 }
@@ -224,9 +247,11 @@ static const ee_variable *lookup(ee_instance *inst, const char *fn, ee_type type
 
 ee_status ee_get(ee_instance *inst, const char *fn, ee_type type, const unsigned int vr[], size_t n, void *values) {
     size_t i;
-    if (ee_check_state(inst, fn, EE_INITIALIZATION | EE_STEP | EE_TERMINATED | EE_ERROR_STATE)) return EE_ERROR;
+    if (ee_check_state(inst, fn, EE_INITIALIZATION | EE_EVENT | EE_STEP | EE_TERMINATED | EE_ERROR_STATE))
+        return EE_ERROR;
     if (n == 0) return EE_OK;
-    if (!vr || !values) return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
+    if (!vr || !values)
+        return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
     for (i = 0; i < n; i++)
         if (!is_time(inst, type, vr[i]) && !lookup(inst, fn, type, vr[i])) return EE_ERROR;
     for (i = 0; i < n; i++) {
@@ -250,9 +275,10 @@ ee_status ee_set(ee_instance *inst, const char *fn, ee_type type, const unsigned
     size_t i;
     char a[32];
     int state = inst->life.state;
-    if (ee_check_state(inst, fn, EE_INSTANTIATED | EE_INITIALIZATION | EE_STEP)) return EE_ERROR;
+    if (ee_check_state(inst, fn, EE_INSTANTIATED | EE_INITIALIZATION | EE_EVENT | EE_STEP)) return EE_ERROR;
     if (n == 0) return EE_OK;
-    if (!vr || !values) return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
+    if (!vr || !values)
+        return ee_fail(inst, "%s: valueReferences or values is NULL (for %lu values)", fn, (unsigned long)n);
     for (i = 0; i < n; i++) {
         const ee_variable *v;
         if (is_time(inst, type, vr[i]))
@@ -263,7 +289,7 @@ ee_status ee_set(ee_instance *inst, const char *fn, ee_type type, const unsigned
         if (v->causality != EE_PARAMETER && v->causality != EE_INPUT)
             return ee_fail(inst, "%s: variable %s (value reference %u) is %s and cannot be set", fn, v->name, v->vr,
                            causality_name(v->causality));
-        if (v->causality == EE_PARAMETER && v->variability == EE_FIXED && state == EE_STEP)
+        if (v->causality == EE_PARAMETER && v->variability == EE_FIXED && (state & (EE_STEP | EE_EVENT)))
             return ee_fail(inst, "%s: variable %s (value reference %u) is a fixed parameter and cannot be set after "
                                  "initialisation: expected Instantiated or Initialization Mode but was %s", fn,
                            v->name, v->vr, ee_state_name(inst->fmi, state));
@@ -297,7 +323,9 @@ ee_status ee_step(ee_instance *inst, const char *fn, double t, double h, int ear
         return ee_fail(inst, "%s: expected currentCommunicationPoint + communicationStepSize <= stopTime = %s but "
                              "was %s + %s = %s", fn, ee_repr(inst->life.stop_time, a), ee_repr(t, b),
                        ee_repr(h, c), ee_repr(t_end, a));
+    inst->where = fn;
     st = inst->model->do_step(inst, inst->m, t, h, early_allowed && inst->model->might_return_early, &reached);
+    inst->where = NULL;
     if (st >= EE_ERROR) {
         inst->life.state = EE_ERROR_STATE;
         return st;
