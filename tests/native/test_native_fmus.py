@@ -551,11 +551,11 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
 
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyruns, tmp_path, fmi):
-    """harness/systems/fig5.toml with only the FMU paths changed runs on our master (harness.run.run_system) with
+    """harness/systems/fig5.toml with only the FMU paths changed runs on our master (harness.engine.run.run_system) with
     the native FMUs: every recorded column bit-identical to the same file with the pythonfmu FMUs, and to this
     module's fmpy loop (and so to the C host)."""
-    from harness.run import run_system
-    from harness.system import load_system
+    from harness.paper.collision import run_system
+    from harness.engine.formats import load_system
 
     text = (cosim.SYSTEMS / "fig5.toml").read_text()
     frames = {}
