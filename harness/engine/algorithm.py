@@ -25,6 +25,23 @@ states with half steps, at most ``max_retries`` times per base step, when every 
 infinite raises NonFiniteValue naming component, variable and time; a value outside its declared [min, max] is
 a warning (``bounds = "warn"``, kept in ``warnings``) or ValueOutOfBounds (``"error"``).
 
+Early return (FMI 3.0, ``early_return``): a slave that declares ``might_return_early`` is allowed to end a step
+early (``early_return_allowed``, set before its initialisation) when the option is on, the system is single-rate
+(multi-rate: never asked) and the algorithm can step the others to the early time without stepping one twice:
+under Gauss-Seidel the first component of the order, under Jacobi (every input is from the step start) the first
+such component; later ones only when every slave can get/set its state (then a step that one of them ends early
+is rolled back and redone up to that time, :data:`MAX_EARLY_RESTARTS` times; otherwise they are not asked).
+When a slave ends the step [t, t + h] early at t_e, the slaves after it (in the Gauss-Seidel order; under Jacobi
+all others, which step after the early-returning ones) are stepped to t_e instead, values are exchanged at t_e, the
+communication point t_e is accepted (observers, the recorder), and the base step goes on from t_e to t + h
+(which may end early again): the run stays on its grid. Time stays integer ticks: t_e gets the tick nearest to it,
+at least one after t and one before t + h (:meth:`FixedStepAlgorithm._early_tick`); the slaves are stepped to and
+from t_e exactly (the FMU's lastSuccessfulTime, not the rounded tick) and the recorder writes t_e exactly
+(:meth:`FixedStepAlgorithm.seconds`). An early return that cannot be placed (a step of one tick, or a slave not
+asked that returns early anyway, or restarts used up) is finished in place: that slave is stepped on from t_e to
+the end of the step with its inputs held (``early_finished`` counts them). With averaged coupling the receiver
+gets the average over the shortened step and steps over the same shortened step, so the impulse stays exact.
+
 Adaptive mode: a macro step in which a watched signal switches (a Real changes sign class, > 0 versus <= 0, or an
 Integer/Boolean changes value) is rolled back with get/set state on every slave and redone as two halves, each
 checked again, until the half holding the switch is no longer than the tolerance; steps without a switch are
@@ -43,6 +60,8 @@ from harness.engine.time import TICKS_PER_SECOND
 from harness.engine.system import Connection
 
 _S = 1.0 / TICKS_PER_SECOND
+MAX_EARLY_RESTARTS = 4   # a sweep redone up to an early return of a later component, at most this often per step
+MAX_EARLY_POINTS_KEPT = 1000   # early-return points listed in meta.json (all are counted)
 
 
 class _Discarded(Exception):
@@ -50,6 +69,13 @@ class _Discarded(Exception):
 
     def __init__(self, i: int, t: int, h: int):
         self.i, self.t, self.h = i, t, h
+
+
+class _Restart(Exception):
+    """Internal: a component after the first stepped ended the sweep early at tick ``tick``; redo up to it."""
+
+    def __init__(self, tick: int):
+        self.tick = tick
 
 
 class _Link:
@@ -135,7 +161,7 @@ class FixedStepAlgorithm:
                  order: list[str] | None = None, extrapolation: int = 0, coupling: str = "sampled",
                  step_ticks: dict[str, int] | None = None, base_ticks: int, adaptive_watch: list[str] | None = None,
                  adaptive_tolerance: float = 1e-6, adaptive_min_step: float = 1e-6, max_retries: int = 0,
-                 bounds: str = "warn"):
+                 bounds: str = "warn", early_return: bool = True):
         if algorithm not in ("jacobi", "gauss-seidel"):
             raise SystemFileError(f"algorithm must be 'jacobi' or 'gauss-seidel', got {algorithm!r}")
         self.names = list(slaves)
@@ -158,9 +184,66 @@ class FixedStepAlgorithm:
         self.on_point = None               # callable(tick) run at every accepted communication point
         self.accepted: list[int] = []     # communication points (ticks) of the last do_step
         self.switch_ticks: list[int] = []  # where watched switches were landed
+        self.exact: dict[int, float] = {}  # tick -> exact time [s] of the early-return points
+        self.early_points: list[tuple[str, float, int]] = []   # (component, t_e [s], tick) the run went on from
+        self.early_finished = 0            # early returns finished in place (see the module docstring)
+        self.early_restarts = 0            # sweeps redone up to a later component's early return
+        self._plan_early_return(bool(early_return))
         self._ready = False
 
     # ------------------------------------------------------------------ set-up
+    def _plan_early_return(self, enabled: bool) -> None:
+        """Decide which slaves may return early (:meth:`tell_slaves` tells them); ``early_notes`` says why a
+        slave that could was not asked."""
+        self.early_notes: list[str] = []
+        capable = [i for i in self.order if self.slaves[i].might_return_early]
+        allowed: list[int] = []
+        if capable and not enabled:
+            self.early_notes.append("early return is off (early_return = false)")
+        elif capable and len(set(self.step_ticks)) > 1:
+            self.early_notes.append("early return is not used in a multi-rate system (every component must step "
+                                    "at the base step)")
+        elif capable:
+            first = self.order[0] if self.algorithm == "gauss-seidel" else capable[0]
+            can_restart = all(s.can_save_state for s in self.slaves)
+            for i in capable:
+                if i == first or can_restart:
+                    allowed.append(i)
+                else:
+                    self.early_notes.append(
+                        f"component {self.names[i]!r} is not asked to return early: it is not the first "
+                        f"{'in the Gauss-Seidel order' if self.algorithm == 'gauss-seidel' else 'one stepped'}, "
+                        f"and redoing a step up to its early return needs every component to get/set its state")
+        self.early_allowed = [i in allowed for i in range(len(self.slaves))]
+        self.any_early = bool(allowed)
+        # a sweep needs saved states only when an allowed slave may end it after another slave has stepped
+        first = self.order[0] if self.algorithm == "gauss-seidel" else (allowed[0] if allowed else None)
+        self.early_restart = any(i != first for i in allowed)
+        # Jacobi steps the slaves that may return early first (their inputs do not depend on the others)
+        self.jacobi_order = [i for i in self.order if self.early_allowed[i]] + \
+                            [i for i in self.order if not self.early_allowed[i]]
+
+    def tell_slaves(self) -> None:
+        """Set every slave's ``early_return_allowed`` as planned; call before the slaves are initialised (FMI 3.0
+        fixes earlyReturnAllowed at instantiation)."""
+        for s, allowed in zip(self.slaves, self.early_allowed):
+            s.early_return_allowed = allowed
+
+    def early_return_info(self) -> dict:
+        """What meta.json says about early return: allowed components, notes, how many and where."""
+        return {"components": [n for n, a in zip(self.names, self.early_allowed) if a], "notes": self.early_notes,
+                "count": len(self.early_points), "finished_in_place": self.early_finished,
+                "restarts": self.early_restarts,
+                "points": [{"component": c, "time": t} for c, t, _ in self.early_points[:MAX_EARLY_POINTS_KEPT]]}
+
+    def seconds(self, tick: int) -> float:
+        """The time of communication point ``tick`` [s]: the exact early-return time where the point is one."""
+        e = self.exact.get(tick) if self.exact else None
+        return tick / TICKS_PER_SECOND if e is None else e
+
+    def is_early_point(self, tick: int) -> bool:
+        return tick in self.exact
+
     def _index(self, name: str, conn=None) -> int:
         try:
             return self.names.index(name)
@@ -336,16 +419,53 @@ class FixedStepAlgorithm:
             self.slaves[i].set_input_derivatives(self.in_acc[i], slopes)
 
     def _step(self, i, t, h):
+        """Step slave ``i`` over [t, t + h] (ticks); returns the tick reached: t + h, or an early-return point."""
         s = self.slaves[i]
-        if s.do_step((t / TICKS_PER_SECOND), (h / TICKS_PER_SECOND)):
-            return
-        terminated, last = s.discard if s.discard is not None else (True, (t / TICKS_PER_SECOND))
+        if not self.exact or (t not in self.exact and t + h not in self.exact):
+            ts = t / TICKS_PER_SECOND
+            ok = s.do_step(ts, h / TICKS_PER_SECOND)
+        else:   # from or to an early-return point: exactly its time
+            ts = self.seconds(t)
+            ok = s.do_step(ts, self.seconds(t + h) - ts)
+        if ok:
+            if s.early is None:
+                return t + h
+            tick = self._early_tick(t, t + h, s.early)
+            if tick is None:
+                self._finish_in_place(i, s.early, t + h)
+                return t + h
+            return tick
+        terminated, last = s.discard if s.discard is not None else (True, ts)
         if terminated:
-            last = (t / TICKS_PER_SECOND) if last is None else last
+            last = ts if last is None else last
             raise TerminatedByFmu(f"component {s.name!r} ({s.source}) asked to terminate the simulation in its "
-                                  f"step from t = {(t / TICKS_PER_SECOND):.9g} s (last successful time {last:.9g} s)",
-                                  component=s.name, fmu=s.source, time=last, step_start=(t / TICKS_PER_SECOND))
+                                  f"step from t = {ts:.9g} s (last successful time {last:.9g} s)",
+                                  component=s.name, fmu=s.source, time=last, step_start=ts)
         raise _Discarded(i, t, h)
+
+    def _early_tick(self, t: int, end: int, t_e: float) -> int | None:
+        """The tick of an early return at ``t_e`` [s] in the step [t, end]: the nearest one, at least one tick
+        after t and one before end (the exact time is kept in ``exact``); None when there is no room (a step of
+        one tick) or t_e is not inside the step."""
+        if end - t < 2 or not self.seconds(t) < t_e < self.seconds(end):
+            return None
+        tick = min(max(round(t_e * TICKS_PER_SECOND), t + 1), end - 1)
+        self.exact[tick] = t_e
+        return tick
+
+    def _finish_in_place(self, i: int, t_e: float, end: int) -> None:
+        """Step slave ``i`` on from ``t_e`` [s] to tick ``end`` with its inputs held (an early return the
+        master cannot continue from: see the module docstring)."""
+        s, te = self.slaves[i], self.seconds(end)
+        self.early_finished += 1
+        for _ in range(10000):
+            if not s.do_step(t_e, te - t_e):
+                raise _Discarded(i, round(t_e * TICKS_PER_SECOND), end - round(t_e * TICKS_PER_SECOND))
+            if s.early is None or not t_e < s.early < te:
+                return
+            t_e = s.early
+        raise FmuStepError(f"component {s.name!r} returned early 10000 times in one step", fmu=s.source,
+                           instance=s.name, function="doStep", time=t_e)
 
     def _discard_error(self, d: _Discarded, why: str) -> FmuStepError:
         s = self.slaves[d.i]
@@ -380,15 +500,97 @@ class FixedStepAlgorithm:
             self._bounds_warned.add((i, var))
             self.warnings.append(((tick / TICKS_PER_SECOND), msg))
 
+    def _forget_after(self, t: int) -> None:
+        """Drop the early-return points after tick ``t`` (a rolled-back attempt's)."""
+        for k in [k for k in self.exact if k > t]:
+            del self.exact[k]
+        while self.early_points and self.early_points[-1][2] > t:
+            self.early_points.pop()
+
+    def _sweep(self, t: int, end: int) -> int:
+        """One step from tick ``t`` towards ``end`` of a single-rate system in which some slave may return
+        early; returns the tick reached (``end`` or an early-return point, every slave there)."""
+        states = cache = None
+        if self.early_restart:
+            states = [s.save_state() for s in self.slaves]
+            cache = (list(self.out), list(self.out_t), list(self.prev), list(self.prev_t))
+        try:
+            goal = end
+            for attempt in range(MAX_EARLY_RESTARTS + 1):
+                try:
+                    reached = self._sweep_once(t, end, restart=states is not None and attempt < MAX_EARLY_RESTARTS)
+                except _Restart as r:
+                    self.early_restarts += 1
+                    for s, st in zip(self.slaves, states):
+                        s.restore_state(st)
+                    self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in cache)
+                    keep = self.exact.get(r.tick)
+                    self._forget_after(t)
+                    self.exact[r.tick] = keep
+                    end = r.tick
+                    continue
+                if reached < goal:
+                    self.early_points.append((self.names[self._early_src], self.exact[reached], reached))
+                return reached
+            raise AssertionError("unreachable")  # pragma: no cover - the last attempt cannot restart
+        finally:
+            if states is not None:
+                for s, st in zip(self.slaves, states):
+                    s.free_state(st)
+
+    def _sweep_once(self, t: int, end: int, restart: bool) -> int:
+        horizon = end
+        stepped = False
+        if self.algorithm == "jacobi":
+            for i in self.order:
+                self._set_inputs(i, t, end - t)
+            for i in self.jacobi_order:
+                reached = self._step(i, t, horizon - t)
+                if reached < horizon:
+                    horizon = self._early(i, reached, horizon, stepped, restart)
+                stepped = True
+            for i in self.order:
+                self._read(i, horizon)
+        else:
+            for i in self.order:
+                self._set_inputs(i, t, horizon - t)
+                reached = self._step(i, t, horizon - t)
+                if reached < horizon:
+                    horizon = self._early(i, reached, horizon, stepped, restart)
+                stepped = True
+                self._read(i, horizon)
+        return horizon
+
+    def _early(self, i: int, reached: int, horizon: int, stepped: bool, restart: bool) -> int:
+        """Slave ``i`` ended its step at tick ``reached`` < ``horizon``: the new horizon of the sweep (the others
+        are stepped to it), a restart of the sweep up to it, or (no slave before it may be redone) the step
+        finished in place."""
+        if not stepped:
+            self._early_src = i
+            return reached
+        if restart:
+            self._early_src = i
+            raise _Restart(reached)
+        del self.exact[reached]
+        self._finish_in_place(i, self.slaves[i].early, horizon)
+        return horizon
+
     def _read(self, i, t_end):
         self.prev[i], self.prev_t[i] = self.out[i], self.out_t[i]
         self.out[i] = self._checked(i, self.slaves[i].get(self.out_acc[i]), t_end)
         self.out_t[i] = t_end
 
-    def _plain_step(self, t: int, h: int) -> None:
-        """One base step [t, t + h]. A multi-rate slave steps when its own step starts and, under Jacobi, its
-        outputs are released to the others only when the master reaches that step's end (never from the future);
-        under Gauss-Seidel the others see them at once."""
+    def _plain_step(self, t: int, h: int) -> int:
+        """One base step [t, t + h]; returns the tick reached (t + h, or an early-return point). A multi-rate
+        slave steps when its own step starts and, under Jacobi, its outputs are released to the others only when
+        the master reaches that step's end (never from the future); under Gauss-Seidel the others see them at
+        once."""
+        if self.any_early:
+            return self._sweep(t, t + h)
+        self._plain_step_grid(t, h)
+        return t + h
+
+    def _plain_step_grid(self, t: int, h: int) -> None:
         if self.single_rate or self.watch or self.retry:  # every slave takes the (possibly split) step h
             if self.algorithm == "jacobi":
                 for i in self.order:
@@ -437,7 +639,11 @@ class FixedStepAlgorithm:
         self.accepted = []
         if not self.watch and not self.retry:
             try:
-                self._plain_step(t, h)
+                pos, end = t, t + h
+                while pos < end:
+                    pos = self._plain_step(pos, end - pos)
+                    if pos < end:
+                        self._accept(pos)
             except _Discarded as d:
                 why = (f"component(s) {', '.join(self.no_state)} cannot get/set their state, so the step cannot "
                        f"be redone" if self.no_state and self.max_retries else
@@ -476,8 +682,9 @@ class FixedStepAlgorithm:
         cache = (list(self.out), list(self.out_t), list(self.prev), list(self.prev_t))
         try:
             try:
-                self._plain_step(t, h)
+                reached = self._plain_step(t, h)
             except _Discarded as d:
+                self._forget_after(t)
                 if self._budget <= 0 or h < 2:
                     raise self._discard_error(d, f"{self.max_retries} retries with smaller steps did not help "
                                                  f"(max_retries)" if self.max_retries else
@@ -488,14 +695,17 @@ class FixedStepAlgorithm:
                 return
             if self.watch and self._switched(before) and h > self.tol_ticks and h >= 2 * self.min_ticks:
                 self.rollbacks += 1
+                self._forget_after(t)
                 self._redo_in_halves(t, h, states, cache)
                 return
             if self.watch and self._switched(before):
-                self.switch_ticks.append(t + h)
-            self._accept(t + h)
+                self.switch_ticks.append(reached)
+            self._accept(reached)
         finally:
             for s, st in zip(self.slaves, states):
                 s.free_state(st)
+        if reached < t + h:  # an early return: on from there to the end of the step
+            self._adaptive(reached, t + h - reached)
 
     # ------------------------------------------------------------------ observable
     def value(self, comp: str, var: str) -> float | None:

@@ -45,7 +45,8 @@ class Execution:
             extrapolation=system.extrapolation, coupling=system.coupling, base_ticks=system.base_ticks(),
             step_ticks={c.name: system.component_ticks(c.name) for c in system.components},
             adaptive_watch=ad.watch if ad else None, adaptive_tolerance=ad.tolerance if ad else 1e-6,
-            adaptive_min_step=ad.min_step if ad else 1e-6, max_retries=system.max_retries, bounds=system.bounds)
+            adaptive_min_step=ad.min_step if ad else 1e-6, max_retries=system.max_retries, bounds=system.bounds,
+            early_return=system.early_return)
         for s in self.slaves.values():
             s.strict = bool(system.strict)
         self.handle_sigint = handle_sigint
@@ -62,6 +63,14 @@ class Execution:
     @property
     def time(self) -> float:
         return self.tick / TICKS_PER_SECOND
+
+    def time_of(self, tick: int) -> float:
+        """The time [s] of communication point ``tick``: an FMU's early-return time exactly where it is one."""
+        return self.algorithm.seconds(tick)
+
+    def is_early_point(self, tick: int) -> bool:
+        """Whether ``tick`` is an early-return point (off the grid; see harness.engine.algorithm)."""
+        return self.algorithm.is_early_point(tick)
 
     def get(self, comp: str, names: list[str]) -> list[float]:
         """Current values of ``comp``'s variables ``names`` (read from the slave)."""
@@ -130,6 +139,7 @@ class Execution:
         if self.handle_sigint and threading.current_thread() is threading.main_thread():
             old_handler = signal.signal(signal.SIGINT, self._on_sigint)
         try:
+            self.algorithm.tell_slaves()   # earlyReturnAllowed is fixed at instantiation
             for name, slave in self.slaves.items():
                 slave.initialize(t0 / TICKS_PER_SECOND, t_end / TICKS_PER_SECOND, self.parameters.get(name, {}))
                 initialized.append(slave)

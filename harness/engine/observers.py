@@ -29,7 +29,8 @@ class Observer:
 
 
 class Recorder(Observer):
-    """Records ``variables`` ("comp.var") every ``interval`` [s] (None: at every communication point).
+    """Records ``variables`` ("comp.var") every ``interval`` [s] (None: at every communication point) and at every
+    early-return point (an FMU's lastSuccessfulTime, written exactly: ``ex.time_of``).
 
     Rows are kept in memory and, with ``path``, appended to a CSV file every ``flush_rows`` rows, at least every
     ``flush_seconds`` of wall time and at the end, so a run that fails (or is killed) keeps what it computed. Column names are "comp.var"; the first column is ``time``.
@@ -72,7 +73,8 @@ class Recorder(Observer):
         self._record(ex, tick)
 
     def _record(self, ex, tick):
-        row = [tick / TICKS_PER_SECOND]
+        time_of = getattr(ex, "time_of", None)
+        row = [tick / TICKS_PER_SECOND if time_of is None else time_of(tick)]
         for comp, vs in self.order:
             row.extend(ex.get(comp, vs))
         x = sum(row)
@@ -91,7 +93,8 @@ class Recorder(Observer):
             self.flush()
 
     def step_complete(self, ex, tick):
-        if self.every is None or (tick - self.t0) % self.every == 0:
+        if self.every is None or (tick - self.t0) % self.every == 0 or (
+                getattr(ex, "is_early_point", None) is not None and ex.is_early_point(tick)):
             self._record(ex, tick)
 
     def final_sample(self, ex, tick):

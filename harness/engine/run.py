@@ -6,7 +6,8 @@ an unwritable folder fails before any FMU is loaded) and again at the end, and `
 caller's :class:`RunHooks`) when the run completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
 terminated_by_fmu, or the failure category of harness.engine.errors.outcome_of), the error with its FMU, instance,
 function, variable, time, step and the FMU's last log lines, the warning count with the first and last warnings,
-the retry count, and where an FMU ended the run, which one and when.
+the retry count, early returns (``early_return``: enabled, the components asked, notes, ``count``, where), and where
+an FMU ended the run, which one and when.
 
 A run that an FMU ends (terminated_by_fmu) returns its result (``result.status``); every other failure raises
 after the files are written.
@@ -223,6 +224,7 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
                          "error": _error_info(error),
                          "wall_time_s": time.perf_counter() - wall0, "steps": ex.steps_done,
                          "rollbacks": ex.algorithm.rollbacks, "retries": ex.algorithm.retries,
+                         "early_return": {"enabled": system.early_return, **ex.algorithm.early_return_info()},
                          "rows": len(recorder.rows), "last_time": recorder.rows[-1][0] if recorder.rows else None,
                          "warnings": {"count": ex.warning_count(),
                                       "first": _warning_info(warns[0]) if warns else None,

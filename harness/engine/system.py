@@ -146,6 +146,7 @@ class System:
     strict: bool = False             # an FMU Warning fails the run (FmuWarningError)
     bounds: str = "warn"             # an output outside its declared min/max: "ignore" | "warn" | "error"
     max_retries: int = 0             # Discard without Terminated: roll back and halve the step, at most this often
+    early_return: bool = True        # FMUs that declare mightReturnEarlyFromDoStep may end a step early (FMI 3.0)
     events: list[Event] = field(default_factory=list)   # scenario events, played by manipulators.ScenarioPlayer
 
     def component(self, name: str) -> Component:
@@ -208,6 +209,8 @@ class System:
             bad(SystemFileError, f"bounds must be 'ignore', 'warn' or 'error', got {self.bounds!r}")
         if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) or self.max_retries < 0:
             bad(SystemFileError, f"max_retries must be a whole number >= 0, got {self.max_retries!r}")
+        if not isinstance(self.early_return, bool):
+            bad(SystemFileError, f"early_return must be true or false, got {self.early_return!r}")
         for c in self.connections:
             no_comp(c.src, f"connection {c}: ")
             no_comp(c.dst, f"connection {c}: ")

@@ -15,6 +15,7 @@ writes one back. Layout::
     strict = false              # true: an FMU Warning fails the run
     bounds = "warn"             # an output outside its declared min/max: "ignore", "warn" or "error"
     max_retries = 0             # a Discard (not terminated) is retried from saved states with half steps
+    early_return = true         # FMI 3.0: FMUs that declare mightReturnEarlyFromDoStep may end a step early
 
     [system.adaptive]           # optional: redo steps in which a watched signal switches
     watch = ["ee.sensor", "ee.F_contact"]
@@ -36,6 +37,16 @@ writes one back. Layout::
         { from = "robot.x_r", to = "ee.x_r", extrapolation = 1, derivative = "robot.v_r" },
         { from = "ee.F_robot", to = "vendor.load_kN", negate = true },   # transforms, see below
     ]
+
+``early_return`` (default true): an FMU that declares ``mightReturnEarlyFromDoStep`` (FMI 3.0; FMI 2.0 has no early
+return) is instantiated with ``earlyReturnAllowed`` when the algorithm can continue from an early return (see
+:mod:`harness.engine.algorithm`: Gauss-Seidel's first component, Jacobi's first such component, others only when
+every component can get/set its state; never in a multi-rate system). When it ends a step early at t_e (its
+lastSuccessfulTime), the other components are stepped to t_e in the algorithm's order, values are exchanged and
+recorded at t_e, and the run goes on from t_e to the next point of its grid. t_e is kept on the tick nearest to it
+(at least one tick after the step start and one before its end); the FMUs are stepped from and to t_e exactly and
+the recorded time is t_e exactly. ``meta.json`` (``early_return``) lists the components asked, how many early
+returns happened and where. ``false`` asks no FMU to return early (every step on the grid, as in FMI 2.0).
 
 Scenario events (``[[events]]`` tables, or an ``events = [...]`` list before the first table) set inputs and
 tunable parameters during the run::
@@ -180,7 +191,7 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
     if not isinstance(s, dict):
         raise SystemFileError(f"{where}missing [system] table")
     check_keys(s, {"name", "step", "stop_time", "start_time", "algorithm", "order", "extrapolation", "coupling",
-                   "adaptive", "strict", "bounds", "max_retries"}, "[system]")
+                   "adaptive", "strict", "bounds", "max_retries", "early_return"}, "[system]")
     for key in ("step", "stop_time"):
         if key not in s:
             raise_problems(problems + [(SystemFileError, f"[system] needs {key!r}")], where, "the system file")
@@ -224,7 +235,7 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
                     coupling=s.get("coupling", "sampled"), adaptive=adaptive,
                     record_variables=rec.get("variables"), record_interval=rec.get("interval"), source=source,
                     strict=s.get("strict", False), bounds=s.get("bounds", "warn"),
-                    max_retries=s.get("max_retries", 0), events=events)
+                    max_retries=s.get("max_retries", 0), early_return=s.get("early_return", True), events=events)
     raise_problems(problems + system.parameter_problems() + system.problems(), where, "the system file" if source else "the system")
     return system
 
@@ -275,6 +286,8 @@ def dump_toml(system: System) -> str:
         lines.append(f"bounds = {_toml_value(system.bounds)}")
     if system.max_retries:
         lines.append(f"max_retries = {system.max_retries!r}")
+    if system.early_return is not True:
+        lines.append(f"early_return = {_toml_value(system.early_return)}")
     if system.adaptive:
         a = system.adaptive
         lines += ["", "[system.adaptive]", f"watch = {_toml_value(a.watch)}", f"tolerance = {a.tolerance!r}",

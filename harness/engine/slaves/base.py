@@ -6,9 +6,14 @@ Contract (libcosim's slave, in Python). Calls come in this order::
     accessor(names) -> Accessor                      any time after initialize; resolve names once, reuse
     get(acc) / set(acc, values)                      values are floats (Booleans 0.0/1.0, Integers whole)
     set_input_derivatives(acc, slopes)               only where ``can_interpolate_inputs``
-    do_step(t, h) -> bool                            True: step complete; False: discarded (FMI Discard)
+    do_step(t, h) -> bool                            True: step complete (or ended early, see ``early``);
+                                                     False: discarded (FMI Discard)
     save_state() / restore_state(s) / free_state(s)  only where ``can_save_state``
     terminate(); free()                              once, in a finally block
+
+Early return (FMI 3.0): a slave with ``might_return_early`` may end a step before ``t + h`` when the master set
+``early_return_allowed`` before ``initialize``; ``do_step`` then returns True with ``early`` = the time reached
+[s] (None after a whole step), and the next step must start there.
 
 Failures raise :class:`harness.engine.errors.FmuCallError` subclasses naming FMU file, instance, FMI function,
 variable, time and step, with the FMU's last log lines. After Fatal nothing more is called on that FMU.
@@ -70,6 +75,9 @@ class Slave:
     _warnings: list | None = None
     strict: bool = False             # a Warning raises FmuWarningError
     discard: tuple | None = None     # after do_step returned False: (terminated, last_successful_time [s])
+    might_return_early: bool = False  # FMI 3.0 mightReturnEarlyFromDoStep
+    early_return_allowed: bool = False  # set by the master before initialize (FMI 3.0 earlyReturnAllowed)
+    early: float | None = None       # after do_step returned True: the time reached [s] when the step ended early
 
     @property
     def warnings(self) -> list:
@@ -144,12 +152,15 @@ class MockSlave(Slave):
     [t, t + h] with inputs ``u`` (dict of floats; with ``can_interpolate_inputs`` also ``u["d:" + name]`` slopes
     [unit/s]) and returns the outputs at t + h. ``outputs`` gives the initial output values; ``inputs`` the
     inputs' start values. ``init(s, params) -> dict`` may compute initial outputs from parameters.
+    With ``might_return_early``, ``step`` may return ``("early", t_e, outputs)``: the step ended at t_e < t + h
+    with those outputs -- only when the master allowed it (``early_return_allowed``; otherwise FmuStepError).
     """
 
     def __init__(self, name: str, inputs: dict[str, float], outputs: dict[str, float],
                  step: Callable[[float, float, dict, dict], dict], state: dict | None = None, *,
                  parameters: dict[str, float] | None = None, init: Callable | None = None,
-                 can_save_state: bool = True, can_interpolate_inputs: bool = False, kinds: dict | None = None):
+                 can_save_state: bool = True, can_interpolate_inputs: bool = False, kinds: dict | None = None,
+                 might_return_early: bool = False):
         self.name, self.source = name, f"<mock {name}>"
         kinds = kinds or {}
         self.variables = {}
@@ -161,6 +172,7 @@ class MockSlave(Slave):
         self.state = dict(state or {})
         self._step, self._init = step, init
         self.can_save_state, self.can_interpolate_inputs = can_save_state, can_interpolate_inputs
+        self.might_return_early = might_return_early
         self.log = collections.deque(maxlen=LOG_LINES)
         self.calls: list[tuple] = []    # (what, t, h) history for tests
         self.t = None
@@ -200,7 +212,19 @@ class MockSlave(Slave):
         u = {n: self.values[n] for n, v in self.variables.items() if v.causality == "input"}
         if self.can_interpolate_inputs:
             u.update({"d:" + n: s for n, s in self.slopes.items()})
+        self.early = None
         out = self._step(t, h, u, self.state)
+        if isinstance(out, tuple) and out and out[0] == "early":
+            _, t_e, out = out
+            if not (self.might_return_early and self.early_return_allowed):
+                raise FmuStepError("returned early without being allowed to (earlyReturnAllowed = false)",
+                                   instance=self.name, function="doStep", time=t, step=h)
+            if not t < t_e < t + h:
+                raise FmuStepError(f"returned early at {t_e!r}, outside ({t!r}, {t + h!r})", instance=self.name,
+                                   function="doStep", time=t, step=h)
+            self.values.update(out)
+            self.t = self.early = t_e
+            return True
         if out is False or isinstance(out, tuple):
             # False: Discard + terminated at t (pythonfmu's meaning); ("discard", terminated, last_time)
             self.discard = (True, t) if out is False else (bool(out[1]), out[2])

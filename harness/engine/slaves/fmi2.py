@@ -33,6 +33,9 @@ class Fmi2Adapter:
     def can_interpolate_inputs(self, cs) -> bool:
         return bool(getattr(cs, "canInterpolateInputs", False))
 
+    def might_return_early(self, cs) -> bool:
+        return False    # FMI 2.0 has no early return from doStep
+
     def open(self, md, cs, unzipdir: str, name: str):
         return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)
@@ -74,7 +77,7 @@ class Fmi2Adapter:
         slave._call("fmi2EnterInitializationMode", f.enterInitializationMode, time=start_time)
 
     def do_step(self, slave, t: float, h: float) -> tuple[bool, bool, float | None]:
-        """(complete, terminated, last successful time) of fmi2DoStep(t, h)."""
+        """(complete, terminated, time reached or last successful time) of fmi2DoStep(t, h)."""
         if slave._raw("fmi2DoStep", slave.fmu.component, t, h, 1, time=t, step=h, discard_ok=True):
             return True, False, t + h
         terminated, last = self.discard_status(slave)

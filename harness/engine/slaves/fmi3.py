@@ -20,6 +20,9 @@ class Fmi3Adapter:
     def can_interpolate_inputs(self, cs) -> bool:
         return False    # FMI 3.0 has no input derivatives in co-simulation (only intermediate update)
 
+    def might_return_early(self, cs) -> bool:
+        return bool(getattr(cs, "mightReturnEarlyFromDoStep", False))
+
     def open(self, md, cs, unzipdir: str, name: str):
         return FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)
@@ -38,17 +41,22 @@ class Fmi3Adapter:
 
     def instantiate(self, slave) -> None:
         f = slave.fmu
-        slave._call("fmi3InstantiateCoSimulation", f.instantiate, False, True, False, False, slave._logger3)
+        # earlyReturnAllowed: what the master decided (FmuSlave.early_return_allowed, only where declared)
+        slave._call("fmi3InstantiateCoSimulation", f.instantiate, False, True, False,
+                    bool(slave.early_return_allowed and slave.might_return_early), slave._logger3)
 
     def enter_initialization(self, slave, start_time: float, stop_time: float | None) -> None:
         slave._call("fmi3EnterInitializationMode", slave.fmu.enterInitializationMode, None, start_time, stop_time,
                     time=start_time)
 
     def do_step(self, slave, t: float, h: float) -> tuple[bool, bool, float | None]:
-        """(complete, terminated, last successful time) of fmi3DoStep(t, h)."""
+        """(complete, terminated, time reached or last successful time) of fmi3DoStep(t, h). An early return
+        (earlyReturn, not terminated) is a complete step that reached lastSuccessfulTime < t + h."""
         ev, term, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
         ok = slave._raw("fmi3DoStep", slave.fmu.component, t, h, True, ctypes.byref(ev), ctypes.byref(term),
                         ctypes.byref(early), ctypes.byref(last), time=t, step=h, discard_ok=True)
         if ok and not term.value:
+            if early.value and t < last.value < t + h:
+                return True, False, last.value
             return True, False, t + h
         return False, bool(term.value), last.value if (early.value or not ok) else t + h

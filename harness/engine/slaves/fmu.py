@@ -135,6 +135,8 @@ class FmuSlave(Slave):
         self.can_save_state = bool(getattr(cs, "canGetAndSetFMUstate", False) or
                                    getattr(cs, "canGetAndSetFMUState", False))
         self.can_interpolate_inputs = self.api.can_interpolate_inputs(cs)
+        self.might_return_early = self.api.might_return_early(cs)
+        self.early_return_allowed = False   # the master sets it before initialize
         if Path(path).is_dir():
             self.unzipdir = str(path)
         else:
@@ -375,13 +377,18 @@ class FmuSlave(Slave):
                    list(slopes), time=self._t)
 
     def do_step(self, t, h):
-        """Step [t, t + h]: True when complete; False after a Discard, with ``self.discard`` = (terminated,
+        """Step [t, t + h]: True when complete (``self.early`` = the time reached when the FMU returned early,
+        else None); False after a Discard, with ``self.discard`` = (terminated,
         last successful time). A Discard after the FMU logged an Error (pythonfmu cannot return fmi2Error: our
         FMUs log the refusal at status Error and return Discard) raises FmuStepError with that message."""
         self.discard = None
+        self.early = None
         complete, terminated, last_t = self.api.do_step(self, t, h)
         if complete:
-            self._t = t + h
+            if last_t is not None and last_t < t + h:
+                self.early = self._t = last_t
+            else:
+                self._t = t + h
             return True
         if self._error_logged is not None:
             self._errored = True  # treated as fmi2Error: from here on only fmi2FreeInstance is called
