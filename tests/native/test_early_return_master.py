@@ -1,0 +1,118 @@
+"""Our master with the native FMI 3.0 FMUs and early return (harness.engine.algorithm): fig5 at a coarse step.
+
+The end-effector returns early at each contact onset and at the sensor trip; the robot is stepped to that time,
+the time column holds the located times exactly, the run ends on its grid at the stop time; with early return
+off the run is the grid run (bit-identical to the FMI 2.0 native FMUs); the physics against the reference."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+STEP = 0.01      # s: 10 ms, ten times the recommended step
+RECORD = ["ee.time", "robot.time", "ee.t_contact", "ee.t_sensor", "ee.n_onsets", "robot.t_react"]
+
+
+def _system(native, fmi: int, step: float, early_return: bool, algorithm: str = "gauss-seidel", name="fig5"):
+    from harness.paper.scenarios import scenario_system
+
+    s = scenario_system(name, step=step)
+    for c in s.components:
+        c.fmu = str(native[f"{'BistableEndEffector' if c.name == 'ee' else 'Robot'}_native_fmi{fmi}"])
+    s.early_return = early_return
+    if algorithm == "jacobi":
+        s.algorithm, s.order = "jacobi", None
+    return s
+
+
+def _run(native, fmi, step, early_return, algorithm="gauss-seidel", extra=()):
+    from harness.paper.collision import run_system
+
+    s = _system(native, fmi, step, early_return, algorithm)
+    record = None
+    if fmi == 3 and extra:
+        from harness.engine.slaves import make_slave
+
+        outs = []
+        for c in s.components:
+            sl = make_slave(s.fmu_path(c), c.name)
+            try:
+                outs += [f"{c.name}.{o}" for o in sl.outputs()]
+            finally:
+                sl.free()
+        record = outs + [v for v in extra if v not in outs]
+    return run_system(s, record=record)
+
+
+@functools.lru_cache(maxsize=None)
+def _reference(name="fig5"):
+    from models.reference import run_scenario
+    from models.scenarios import scenario
+
+    from harness.paper.metrics import compute_metrics
+
+    sc = scenario(name)
+    return compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_fig5_early_return_lands_on_the_contact_onset_and_the_sensor_trip(native, algorithm):
+    res = _run(native, 3, STEP, True, algorithm, extra=RECORD)
+    df = res.frame
+    t = df["time"].to_numpy()
+    t_contact, t_sensor = df["ee.t_contact"].iloc[-1], df["ee.t_sensor"].iloc[-1]
+    assert t_contact > 0 and t_sensor > t_contact
+    # the recorded time column holds the located event times exactly, as the FMU reports them
+    assert t_contact in set(t) and t_sensor in set(t)
+    info = res.meta["early_return"]
+    assert info["enabled"] and info["components"] == ["ee"] and info["finished_in_place"] == 0
+    points = [p["time"] for p in info["points"]]
+    assert points[0] == t_contact and t_sensor in points
+    assert info["count"] == len(points) == int(df["ee.n_onsets"].iloc[-1]) + 1   # every onset, and the trip
+    for te in points:
+        row = df[df["time"] == te].iloc[0]
+        assert row["ee.time"] == te                       # the end-effector stopped exactly there ...
+        assert row["robot.time"] == pytest.approx(te, abs=1e-15)   # ... and the robot was stepped to it
+    # off the early points the run is on its grid and ends at the stop time
+    grid = np.round(np.arange(0, 1.45 + STEP / 2, STEP), 9)
+    off_grid = ~np.isin(np.round(t, 9), grid)
+    assert sorted(t[off_grid]) == sorted(points)
+    assert np.isin(grid, np.round(t, 9)).all() and t[-1] == 1.45
+    assert np.all(np.diff(t) > 0)
+    # the robot learns of the trip at the trip: worst-case reading, t_react = t_sensor + DT exactly
+    assert df["robot.t_react"].iloc[-1] == pytest.approx(t_sensor + 0.016, abs=1e-12)
+
+
+def test_fig5_early_return_off_is_the_grid_run(native):
+    on = _run(native, 3, STEP, True).frame
+    off = _run(native, 3, STEP, False)
+    assert off.meta["early_return"]["count"] == 0 and off.meta["early_return"]["components"] == []
+    fmi2 = _run(native, 2, STEP, True)      # FMI 2.0 has no early return: the option changes nothing
+    assert fmi2.meta["early_return"]["components"] == []
+    cols = [c for c in fmi2.frame.columns if c in off.frame.columns]
+    assert len(off.frame) == len(fmi2.frame) == round(1.45 / STEP) + 1
+    assert np.array_equal(off.frame[cols].to_numpy(), fmi2.frame[cols].to_numpy())    # bit-identical
+    # before the first early return both runs are the same
+    t_e = on["ee.t_contact"].iloc[-1]
+    a = on[on["time"] < t_e][cols].to_numpy()
+    assert np.array_equal(a, off.frame[cols].to_numpy()[:len(a)])
+
+
+@pytest.mark.parametrize("step", [0.005, 0.01])
+def test_fig5_early_return_peaks_against_the_reference(native, step):
+    ref = _reference()
+    m_on = _run(native, 3, step, True).metrics()
+    m_off = _run(native, 3, step, False).metrics()
+
+    def err(m, k):
+        return abs(m[k] - ref[k]) / abs(ref[k])
+
+    # the peak contact force within the 0.5 % the integration tests hold at 1 ms, and no worse than on the grid
+    assert err(m_on, "peak_contact_force") < 0.005
+    assert err(m_on, "peak_contact_force") <= err(m_off, "peak_contact_force")
+    assert m_on["mode"] == ref["mode"] == 1 and m_on["n_onsets"] == ref["n_onsets"]
+    # the runs are the same up to the first onset; the coarse step's start-up coupling moves it by ~40 us
+    assert m_on["t_contact"] == m_off["t_contact"] == pytest.approx(ref["t_contact"], abs=1e-4)
+    assert m_on["t_react"] == pytest.approx(ref["t_react"], rel=1e-3)
