@@ -1,0 +1,27 @@
+"""The definitions of a step-size sensitivity study (:mod:`harness.paper.sensitivity`), shared with its report
+(:mod:`harness.paper.sensitivity_report`): the settings' dimensions and choices, defaults, bounds and windows."""
+
+from __future__ import annotations
+
+OSCILLATOR = "oscillator"
+DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange")
+CHOICES = {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1), "coupling": ("sampled", "averaged"),
+           "adaptive": ("off", "on"), "flange": ("moving", "held")}
+# default grid per scenario kind; flange "held" is opt-in (--flange moving,held): it doubles the study
+DEFAULTS = {"scenario": {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1),
+                         "coupling": ("sampled", "averaged"), "adaptive": ("off", "on"), "flange": ("moving",)},
+            OSCILLATOR: {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1),
+                         "coupling": ("sampled", "averaged"), "adaptive": ("off",), "flange": ("moving",)}}
+DEFAULT_STEPS = {"scenario": "1e-5:1e-2:13", OSCILLATOR: "1e-4:1e-1:13"}
+RECOMMENDED = {"algorithm": "gauss-seidel", "extrapolation": 0, "coupling": "averaged", "adaptive": "off",
+               "flange": "moving"}  # the README's recommended settings (scenario files), at 1 ms
+RMS_WINDOW = (-0.01, 0.25)      # s around the reference's contact onset
+FORCE_BOUND_FACTOR = 100.0      # a force beyond 100 x the reference's largest force is a blow-up
+X_BOUND = 0.01                  # m: the slider 1 cm past an end-stop (10x the reference's deepest penetration)
+TRACKING_BOUND = 0.1            # m: the flange 10 cm from the commanded motion (the servo holds it to < 1 mm)
+OSC_ENERGY_FACTOR = 10.0       # the undamped oscillator holding 10 x its initial energy has blown up
+DEFAULT_BUDGET = 900.0          # s of wall time per run
+ORDER_FLOOR, ORDER_CEILING = 1e-6, 0.3
+REFERENCE_SAMPLE = 1e-5         # s, sampling of the stored reference (linear interpolation error ~1e-5 relative)
+ERROR_KEYS = ("err_peak_contact", "err_peak_robot", "err_t_react", "err_v_t_min")
+
