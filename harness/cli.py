@@ -3,7 +3,8 @@
     eecosim reference NAME [--json] [--set NAME=VALUE ...] [--out DIR] [--reading worst_case|sampled]
     eecosim run SYSTEM [--step H] [--algorithm jacobi|gauss-seidel] [--stop T] [--out DIR] [--set C.V=X] [--json]
     eecosim info FMU
-    eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--tol 0.01] [--out DIR]
+    eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--early-return off,on] [--tol 0.01]
+                        [--out DIR]
     eecosim build-fmus [--out-dir DIR] [--force]
 
 Errors print one line on stderr (``--debug`` shows the traceback) and exit with the code of their outcome
@@ -304,6 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
                    " oscillator: off)")
     q.add_argument("--flange", help="moving,held: v_r/a_r to the end-effector or not (default moving; held is the "
                    "plain zero-order-hold baseline)")
+    q.add_argument("--early-return", help="off,on: FMI 3.0 early return at the contact onsets and the sensor trip; "
+                   "runs the native FMI 3.0 FMUs (built when missing) with [system] early_return off or on (default: "
+                   "not a dimension: the builtin FMUs, no early return)")
     q.add_argument("--tol", type=float, default=0.01, help="relative tolerance on the peak forces (default 0.01)")
     q.add_argument("--budget", type=float, default=900.0, metavar="S",
                    help="wall-time budget per run [s]; a run over it is aborted and reported unstable (default 900)")

@@ -13,7 +13,11 @@ monolithic reference (and with the finest co-simulation of the same setting).
   step-averaged F_robot_avg), ``adaptive`` (off, on: steps in which ee.F_contact or ee.sensor switches are rolled
   back and halved to 1 us) and ``flange`` (moving: robot.v_r and robot.a_r feed the end-effector, which moves the
   flange inside the step; held: they are not connected, so the end-effector holds the flange where the last
-  communication point left it -- the plain zero-order-hold baseline).
+  communication point left it -- the plain zero-order-hold baseline) and, opt-in, ``early_return`` (off, on: the
+  native FMI 3.0 FMUs of :mod:`fmus.native` with the system option ``early_return`` off or on, so the end-effector
+  ends a step at each contact onset and at the sensor trip and the robot is stepped there; see
+  :mod:`harness.engine.algorithm`). Without the dimension the points run the builtin FMUs (FMI 2.0, bit-identical
+  to the native ones without early return) and carry no ``early_return`` key.
 * Each (setting, step) is one point on the sweep engine (:mod:`harness.studies.runner`: parallel, resumable). The reference
   is solved once in the parent; its time series goes to ``OUT/reference/timeseries.npz`` (git-ignored) and its
   path to every task.
@@ -142,6 +146,9 @@ def parse_choices(dim: str, text: str | None, kind: str) -> tuple:
             raise SensitivityError(f"--{dim}: {item!r} is not one of {', '.join(map(str, CHOICES[dim]))}")
         if item not in vals:
             vals.append(item)
+    if kind == OSCILLATOR and dim == "early_return":
+        raise SensitivityError(f"--early-return {text}: the oscillator's components are mock slaves that never "
+                               f"return early")
     if kind == OSCILLATOR and dim in ("adaptive", "flange") and tuple(vals) != DEFAULTS[OSCILLATOR][dim]:
         raise SensitivityError(f"--{dim} {text}: the oscillator has no {'switch to watch' if dim == 'adaptive' else 'flange'}"
                                f"; only {DEFAULTS[OSCILLATOR][dim][0]!r} applies")
@@ -149,7 +156,9 @@ def parse_choices(dim: str, text: str | None, kind: str) -> tuple:
 
 
 def settings_product(choices: dict[str, Sequence]) -> list[dict]:
-    return [dict(zip(DIMENSIONS, combo)) for combo in itertools.product(*(choices[d] for d in DIMENSIONS))]
+    """Every combination of the choices; a dimension with no choices (early_return by default) is left out."""
+    dims = [d for d in DIMENSIONS if choices.get(d)]
+    return [dict(zip(dims, combo)) for combo in itertools.product(*(choices[d] for d in dims))]
 
 
 def setting_label(s: dict, kind: str = "scenario") -> str:
@@ -157,6 +166,8 @@ def setting_label(s: dict, kind: str = "scenario") -> str:
              "averaged" if s["coupling"] == "averaged" else "sampled"]
     if kind != OSCILLATOR:
         parts += ["adaptive" if s["adaptive"] == "on" else "fixed", f"flange {s['flange']}"]
+    if s.get("early_return") is not None:
+        parts.append(f"early return {s['early_return']}")
     return ", ".join(parts)
 
 
@@ -194,8 +205,21 @@ def study_system(scenario_name: str, step: float, setting: dict):
     sysm.extrapolation = ext
     sysm.coupling = "sampled"
     sysm.adaptive = Adaptive(["ee.F_contact", "ee.sensor"], 1e-6, 1e-6) if setting["adaptive"] == "on" else None
+    if setting.get("early_return") is not None:
+        paths = native_fmu_paths()
+        for c in sysm.components:
+            c.fmu = str(paths[f"{c.fmu.partition(':')[2] or Path(c.fmu).stem}_native_fmi3"])
+        sysm.early_return = setting["early_return"] == "on"
     sysm.validate()
     return sysm
+
+
+def native_fmu_paths() -> dict[str, Path]:
+    """identifier (e.g. 'Robot_native_fmi3') -> .fmu of the native FMUs in their default folder (built by the
+    study's prepare step, :func:`fmus.native.build.build_native_fmus`)."""
+    from fmus.native.build import DEFAULT_OUT, MODELS
+
+    return {f"{m}_native_fmi{v}": DEFAULT_OUT / f"{m}_native_fmi{v}.fmu" for m in MODELS for v in (2, 3)}
 
 
 # ------------------------------------------------------------------------------------------------ watchdogs
@@ -306,15 +330,16 @@ def _rel(a, b):
 
 # ------------------------------------------------------------------------------------------------ the task
 def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None = None,
-                     budget_s: float = DEFAULT_BUDGET) -> dict:
+                     budget_s: float = DEFAULT_BUDGET, native: bool = False) -> dict:
     """One (setting, step) of a study: co-simulate, compare with the reference, classify stability.
 
     ``point``: the setting (see :data:`DIMENSIONS`) and ``ticks`` (the step in ns). ``reference``: the json file
-    written by :func:`write_reference`. Returns a dict with ``status`` ("ok" or "unstable"), ``reason``, the
+    written by :func:`write_reference`. ``native``: the study has the early-return dimension (its prepare step
+    builds the native FMUs; :func:`study_system` picks them by the point's ``early_return``). Returns a dict with ``status`` ("ok" or "unstable"), ``reason``, the
     run's metrics and errors, ``wall_s``; any other exception propagates (the sweep records it as failed).
     """
     step = int(point["ticks"]) / TICKS_PER_SECOND
-    setting = {d: point[d] for d in DIMENSIONS}
+    setting = {d: point[d] for d in DIMENSIONS if d in point}
     sysm = study_system(scenario, step, setting)
     out = {"status": "ok", "reason": None, "step": step, "wall_s": None}
     budget = WallTimeBudget(budget_s)
@@ -345,6 +370,8 @@ def sensitivity_task(point: dict, scenario: str = "fig5", reference: str | None 
     out["wall_s"] = time.perf_counter() - t0
     out["steps"] = res.meta.get("steps")
     out["rollbacks"] = res.meta.get("rollbacks")
+    if "early_return" in setting:
+        out["early_returns"] = (res.meta.get("early_return") or {}).get("count")
     if scenario == OSCILLATOR:
         out.update(_oscillator_errors(res.frame))
         if out["energy_drift_max"] > OSC_ENERGY_FACTOR - 1:  # between the communication points the bounds see
@@ -373,6 +400,10 @@ def _prepare(**options) -> None:
         from fmus.build import ensure_fmus
 
         ensure_fmus()
+    if options.get("native"):
+        from fmus.native.build import build_native_fmus
+
+        build_native_fmus()
 
 
 sensitivity_task.prepare = _prepare
@@ -453,7 +484,7 @@ def analyse(records: list[dict], kind: str, tol: float) -> tuple[list[dict], lis
     for r in records:
         p = r["point"]
         m = r.get("metrics") or {}
-        row = {d: p[d] for d in DIMENSIONS}
+        row = {d: p[d] for d in DIMENSIONS if d in p}
         row["setting"] = setting_label(p, kind)
         row["step"] = int(p["ticks"]) / TICKS_PER_SECOND
         row["requested"] = p.get("requested")
@@ -475,7 +506,7 @@ def analyse(records: list[dict], kind: str, tol: float) -> tuple[list[dict], lis
                 if metric is None or finest is None or r["status"] != "ok":
                     continue
                 r[key] = _rel(r.get(metric), finest.get(metric))
-        s = {d: rs[0][d] for d in DIMENSIONS}
+        s = {d: rs[0][d] for d in DIMENSIONS if d in rs[0]}
         s["setting"] = label
         s["unstable"] = [r["step"] for r in rs if r["status"] == "unstable"]
         s["failed"] = [r["step"] for r in rs if r["status"] == "failed"]
@@ -542,6 +573,8 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     if steps is None or isinstance(steps, str):
         steps = parse_steps(steps or DEFAULT_STEPS[kind])
     choices = {d: tuple((choices or {}).get(d) or DEFAULTS[kind][d]) for d in DIMENSIONS}
+    if choices["early_return"] and kind == OSCILLATOR:
+        raise SensitivityError("the oscillator's components never return early: no --early-return")
     out = Path(out_dir or f"results/sensitivity/{scenario_name}")
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
@@ -553,6 +586,8 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     opts = {"scenario": scenario_name, "budget_s": budget_s}
     if kind != OSCILLATOR:
         opts["reference"] = str((out / "reference" / "metrics.json").resolve())
+    if choices["early_return"]:
+        opts["native"] = True   # the early-return dimension runs the native FMI 3.0 FMUs (built by prepare)
     task = Task("harness.paper.sensitivity:sensitivity_task", opts)
     records = run_sweep(points, task, out / "sweep", workers=workers, scheduler=scheduler, progress=progress,
                         meta={"study": "sensitivity", "scenario": scenario_name, "tol": tol})

@@ -29,7 +29,7 @@ CSV_COLUMNS = ("setting", *DIMENSIONS, "requested", "step", "status", "err_peak_
                "err_t_react", "err_v_t_min", "mode", "mode_ref", "mode_ok", "rms_F_robot", "fin_err_peak_contact",
                "fin_err_peak_robot", "fin_err_t_react", "fin_err_v_t_min", "peak_contact", "peak_robot", "t_react",
                "v_t_min", "err_displacement", "rms_F", "energy_drift", "energy_drift_max", "wall_s", "steps",
-               "rollbacks", "reason")
+               "rollbacks", "early_returns", "reason")
 
 
 def write_csv(rows: list[dict], path: Path, kind: str) -> None:
@@ -122,7 +122,8 @@ def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path:
         lines.append(f"**Recommended: {rec['setting']}, step up to {rec['largest_within_tol']:.3g} s** (largest step "
                      f"within tol {tol:g}; settings reaching the same step: {'; '.join(same)}).")
         if kind != OSCILLATOR:
-            readme = [s for s in summaries if all(s[d] == RECOMMENDED[d] for d in DIMENSIONS)]
+            readme = [s for s in summaries if all(s.get(d) == RECOMMENDED[d] for d in RECOMMENDED)
+                      and s.get("early_return") in (None, "off")]
             if readme:
                 r0 = readme[0]
                 verdict = ("agrees" if r0["setting"] == rec["setting"] or r0["setting"] in same else "DISAGREES")
@@ -174,7 +175,8 @@ def plot(rows: list[dict], summaries: list[dict], path: Path, kind: str, tol: fl
             pts = [(r["step"], max(abs(r[key]), floor)) for r in rs
                    if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key])]
             style = dict(color=colors[(s["algorithm"], s["coupling"])],
-                         linestyle="-" if int(s["extrapolation"]) == 0 else "--",
+                         linestyle=("-" if int(s["extrapolation"]) == 0 else "--") if s.get("early_return") != "on"
+                         else ("-." if int(s["extrapolation"]) == 0 else ":"),
                          marker="o" if s["adaptive"] == "off" else "s",
                          markerfacecolor="none" if s.get("flange") == "held" else None, markersize=4,
                          linewidth=1.4 if s.get("flange") != "held" else 0.9, alpha=0.85)

@@ -4,14 +4,18 @@
 from __future__ import annotations
 
 OSCILLATOR = "oscillator"
-DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange")
+DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange", "early_return")
 CHOICES = {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1), "coupling": ("sampled", "averaged"),
-           "adaptive": ("off", "on"), "flange": ("moving", "held")}
-# default grid per scenario kind; flange "held" is opt-in (--flange moving,held): it doubles the study
+           "adaptive": ("off", "on"), "flange": ("moving", "held"), "early_return": ("off", "on")}
+# default grid per scenario kind; flange "held" is opt-in (--flange moving,held): it doubles the study.
+# early_return is opt-in too (--early-return off,on): () = not a dimension of the study, whose points then run the
+# builtin FMUs (FMI 2.0, no early return) and carry no early_return key (their ids stay those of earlier studies)
 DEFAULTS = {"scenario": {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1),
-                         "coupling": ("sampled", "averaged"), "adaptive": ("off", "on"), "flange": ("moving",)},
+                         "coupling": ("sampled", "averaged"), "adaptive": ("off", "on"), "flange": ("moving",),
+                         "early_return": ()},
             OSCILLATOR: {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1),
-                         "coupling": ("sampled", "averaged"), "adaptive": ("off",), "flange": ("moving",)}}
+                         "coupling": ("sampled", "averaged"), "adaptive": ("off",), "flange": ("moving",),
+                         "early_return": ()}}
 DEFAULT_STEPS = {"scenario": "1e-5:1e-2:13", OSCILLATOR: "1e-4:1e-1:13"}
 RECOMMENDED = {"algorithm": "gauss-seidel", "extrapolation": 0, "coupling": "averaged", "adaptive": "off",
                "flange": "moving"}  # the README's recommended settings (scenario files), at 1 ms

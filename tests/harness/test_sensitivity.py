@@ -158,3 +158,40 @@ def test_fig5_short_study(tmp_path):
     ref = json.loads((tmp_path / "reference" / "metrics.json").read_text())
     assert ref["metrics"]["mode"] == 1 and ref["metrics"]["peak_robot_force"] == pytest.approx(2.944, rel=1e-3)
     assert len((tmp_path / "sensitivity.csv").read_text().splitlines()) == 1 + 16
+
+
+def test_early_return_dimension_is_opt_in():
+    from harness.paper.sensitivity import DEFAULTS, parse_choices, setting_label, settings_product
+
+    default = {d: DEFAULTS["scenario"][d] for d in DEFAULTS["scenario"]}
+    assert all("early_return" not in s for s in settings_product(default))    # the points of earlier studies
+    assert parse_choices("early_return", "off,on", "scenario") == ("off", "on")
+    with pytest.raises(SensitivityError, match="one of off, on"):
+        parse_choices("early_return", "maybe", "scenario")
+    with pytest.raises(SensitivityError, match="never return early"):
+        parse_choices("early_return", "on", "oscillator")
+    both = settings_product({**default, "early_return": ("off", "on")})
+    assert len(both) == 2 * len(settings_product(default))
+    assert setting_label(both[1]) == "Jacobi, ext0, sampled, fixed, flange moving, early return on"
+
+
+def test_fig5_short_study_with_and_without_early_return(tmp_path):
+    """The early-return dimension runs the native FMI 3.0 FMUs: on, the end-effector returns early at the three
+    contact onsets and the sensor trip; off, never. At 10 ms both are in the right mode."""
+    from fmus.native.build import BuildError, c_compiler
+
+    try:
+        c_compiler()
+    except BuildError as exc:
+        pytest.skip(str(exc))
+    st = run_study("fig5", steps="1e-2",
+                   choices={"algorithm": ("gauss-seidel",), "extrapolation": (0,), "coupling": ("averaged",),
+                            "adaptive": ("off",), "flange": ("moving",), "early_return": ("off", "on")},
+                   out_dir=tmp_path, workers=1, progress=False, plot_file=False)
+    rows = {r["early_return"]: r for r in st.rows}
+    assert rows["off"]["status"] == rows["on"]["status"] == "ok"
+    assert rows["off"]["early_returns"] == 0 and rows["on"]["early_returns"] == 4
+    assert rows["on"]["mode_ok"] and rows["off"]["mode_ok"]
+    assert abs(rows["on"]["err_peak_contact"]) <= abs(rows["off"]["err_peak_contact"]) < 0.005
+    assert "early return on" in (tmp_path / "sensitivity.md").read_text()
+    assert "early_returns" in (tmp_path / "sensitivity.csv").read_text().splitlines()[0]
