@@ -224,10 +224,13 @@ class FixedStepAlgorithm:
                             [i for i in self.order if not self.early_allowed[i]]
 
     def tell_slaves(self) -> None:
-        """Set every slave's ``early_return_allowed`` as planned; call before the slaves are initialised (FMI 3.0
-        fixes earlyReturnAllowed at instantiation)."""
+        """Set every slave's ``early_return_allowed`` as planned, and ``may_restore_state`` (whether this master
+        may set a state saved earlier: adaptive, retries, early-return restarts); call before the slaves are
+        initialised (FMI 3.0 fixes earlyReturnAllowed at instantiation)."""
+        may_restore = bool(self.watch) or self.max_retries > 0 or self.early_restart
         for s, allowed in zip(self.slaves, self.early_allowed):
             s.early_return_allowed = allowed
+            s.may_restore_state = may_restore   # FMI 3.0 doStep's noSetFMUStatePriorToCurrentPoint is its negation
 
     def early_return_info(self) -> dict:
         """What meta.json says about early return: allowed components, notes, how many and where."""

@@ -78,6 +78,7 @@ class Slave:
     might_return_early: bool = False  # FMI 3.0 mightReturnEarlyFromDoStep
     early_return_allowed: bool = False  # set by the master before initialize (FMI 3.0 earlyReturnAllowed)
     early: float | None = None       # after do_step returned True: the time reached [s] when the step ended early
+    may_restore_state: bool = True   # set by the master: it may set a state saved before the current time
 
     @property
     def warnings(self) -> list:

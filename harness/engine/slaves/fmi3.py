@@ -53,7 +53,8 @@ class Fmi3Adapter:
         """(complete, terminated, time reached or last successful time) of fmi3DoStep(t, h). An early return
         (earlyReturn, not terminated) is a complete step that reached lastSuccessfulTime < t + h."""
         ev, term, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
-        ok = slave._raw("fmi3DoStep", slave.fmu.component, t, h, True, ctypes.byref(ev), ctypes.byref(term),
+        no_set_prior = not getattr(slave, "may_restore_state", True)   # noSetFMUStatePriorToCurrentPoint
+        ok = slave._raw("fmi3DoStep", slave.fmu.component, t, h, no_set_prior, ctypes.byref(ev), ctypes.byref(term),
                         ctypes.byref(early), ctypes.byref(last), time=t, step=h, discard_ok=True)
         if ok and not term.value:
             if early.value and t < last.value < t + h:
