@@ -39,7 +39,8 @@ at least one after t and one before t + h (:meth:`FixedStepAlgorithm._early_tick
 from t_e exactly (the FMU's lastSuccessfulTime, not the rounded tick) and the recorder writes t_e exactly
 (:meth:`FixedStepAlgorithm.seconds`). An early return that cannot be placed (a step of one tick, or a slave not
 asked that returns early anyway, or restarts used up) is finished in place: that slave is stepped on from t_e to
-the end of the step with its inputs held (``early_finished`` counts them). With averaged coupling the receiver
+the end of the step with its inputs held (``early_finished`` counts them; its step-averaged outputs are combined
+over the whole step). With averaged coupling the receiver
 gets the average over the shortened step and steps over the same shortened step, so the impulse stays exact.
 
 Adaptive mode: a macro step in which a watched signal switches (a Real changes sign class, > 0 versus <= 0, or an
@@ -357,6 +358,11 @@ class FixedStepAlgorithm:
                 raise SystemFileError("adaptive stepping needs every component at the base step (no multi-rate)")
         self.out_names, self.in_names = out_names, in_names
         self.out_acc = [s.accessor(out_names[i]) for i, s in enumerate(self.slaves)]
+        # positions of the step-averaged outputs (averaged links), combined over a step finished in place
+        self.avg_pos = [sorted({l.src_pos for links in self.links for l in links
+                                if l.src == i and (l.conn.coupling or self.default_coupling) == "averaged"})
+                        for i in range(n)]
+        self._avg_override: dict[int, dict[int, float]] = {}
         self.out_bounds = []
         for i, s in enumerate(self.slaves):
             b = []
@@ -433,9 +439,10 @@ class FixedStepAlgorithm:
         if ok:
             if s.early is None:
                 return t + h
-            tick = self._early_tick(t, t + h, s.early)
+            # the grid path (no slave was asked) cannot continue from an early return: finish it in place
+            tick = self._early_tick(t, t + h, s.early) if self.any_early else None
             if tick is None:
-                self._finish_in_place(i, s.early, t + h)
+                self._finish_in_place(i, t, s.early, t + h)
                 return t + h
             return tick
         terminated, last = s.discard if s.discard is not None else (True, ts)
@@ -456,17 +463,29 @@ class FixedStepAlgorithm:
         self.exact[tick] = t_e
         return tick
 
-    def _finish_in_place(self, i: int, t_e: float, end: int) -> None:
+    def _finish_in_place(self, i: int, t: int, t_e: float, end: int) -> None:
         """Step slave ``i`` on from ``t_e`` [s] to tick ``end`` with its inputs held (an early return the
-        master cannot continue from: see the module docstring)."""
-        s, te = self.slaves[i], self.seconds(end)
+        master cannot continue from: see the module docstring). Its step-averaged outputs (averaged links) are
+        the averages over the whole step from tick ``t``: the parts' averages weighted by their lengths."""
+        s, ts, te = self.slaves[i], self.seconds(t), self.seconds(end)
         self.early_finished += 1
+        pos = self.avg_pos[i] if self._ready else []
+        impulse = None
+        if pos:
+            vals = s.get(self.out_acc[i])
+            impulse = {p: vals[p] * (t_e - ts) for p in pos}
         for _ in range(10000):
             if not s.do_step(t_e, te - t_e):
                 raise _Discarded(i, round(t_e * TICKS_PER_SECOND), end - round(t_e * TICKS_PER_SECOND))
-            if s.early is None or not t_e < s.early < te:
+            reached = te if s.early is None or not t_e < s.early < te else s.early
+            if impulse is not None:
+                vals = s.get(self.out_acc[i])
+                for p in pos:
+                    impulse[p] += vals[p] * (reached - t_e)
+                self._avg_override[i] = {p: v / (reached - ts) for p, v in impulse.items()}
+            if reached == te:
                 return
-            t_e = s.early
+            t_e = reached
         raise FmuStepError(f"component {s.name!r} returned early 10000 times in one step", fmu=s.source,
                            instance=s.name, function="doStep", time=t_e)
 
@@ -542,6 +561,7 @@ class FixedStepAlgorithm:
                     s.free_state(st)
 
     def _sweep_once(self, t: int, end: int, restart: bool) -> int:
+        self._avg_override.clear()
         horizon = end
         stepped = False
         if self.algorithm == "jacobi":
@@ -550,7 +570,7 @@ class FixedStepAlgorithm:
             for i in self.jacobi_order:
                 reached = self._step(i, t, horizon - t)
                 if reached < horizon:
-                    horizon = self._early(i, reached, horizon, stepped, restart)
+                    horizon = self._early(i, t, reached, horizon, stepped, restart)
                 stepped = True
             for i in self.order:
                 self._read(i, horizon)
@@ -559,12 +579,12 @@ class FixedStepAlgorithm:
                 self._set_inputs(i, t, horizon - t)
                 reached = self._step(i, t, horizon - t)
                 if reached < horizon:
-                    horizon = self._early(i, reached, horizon, stepped, restart)
+                    horizon = self._early(i, t, reached, horizon, stepped, restart)
                 stepped = True
                 self._read(i, horizon)
         return horizon
 
-    def _early(self, i: int, reached: int, horizon: int, stepped: bool, restart: bool) -> int:
+    def _early(self, i: int, t: int, reached: int, horizon: int, stepped: bool, restart: bool) -> int:
         """Slave ``i`` ended its step at tick ``reached`` < ``horizon``: the new horizon of the sweep (the others
         are stepped to it), a restart of the sweep up to it, or (no slave before it may be redone) the step
         finished in place."""
@@ -575,12 +595,16 @@ class FixedStepAlgorithm:
             self._early_src = i
             raise _Restart(reached)
         del self.exact[reached]
-        self._finish_in_place(i, self.slaves[i].early, horizon)
+        self._finish_in_place(i, t, self.slaves[i].early, horizon)
         return horizon
 
     def _read(self, i, t_end):
         self.prev[i], self.prev_t[i] = self.out[i], self.out_t[i]
-        self.out[i] = self._checked(i, self.slaves[i].get(self.out_acc[i]), t_end)
+        vals = self.slaves[i].get(self.out_acc[i])
+        if self._avg_override and i in self._avg_override:
+            for pos, v in self._avg_override.pop(i).items():
+                vals[pos] = v
+        self.out[i] = self._checked(i, vals, t_end)
         self.out_t[i] = t_end
 
     def _plain_step(self, t: int, h: int) -> int:
@@ -588,6 +612,8 @@ class FixedStepAlgorithm:
         slave steps when its own step starts and, under Jacobi, its outputs are released to the others only when
         the master reaches that step's end (never from the future); under Gauss-Seidel the others see them at
         once."""
+        if self._avg_override:
+            self._avg_override.clear()   # left by a step that was rolled back
         if self.any_early:
             return self._sweep(t, t + h)
         self._plain_step_grid(t, h)

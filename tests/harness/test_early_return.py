@@ -14,7 +14,7 @@ T_EV = 0.2371234567891   # s: the onset, not on a whole nanosecond
 STOP = 1.0
 
 
-def force_source(t_ev=T_EV, name="E", **kw):
+def force_source(t_ev=T_EV, name="E", cls=MockSlave, **kw):
     """F = 1 from t_ev on (0 before); F_avg its step average; returns early at the onset when allowed."""
     slave = None
 
@@ -26,8 +26,8 @@ def force_source(t_ev=T_EV, name="E", **kw):
         return {"F": 1.0 if end >= t_ev else 0.0, "F_avg": max(0.0, end - max(t, t_ev)) / h,
                 "t_event": t_ev if end >= t_ev else -1.0}
 
-    slave = MockSlave(name, {"p": 0.0}, {"F": 0.0, "F_avg": 0.0, "t_event": -1.0}, step, {"steps": []},
-                      might_return_early=True, **kw)
+    slave = cls(name, {"p": 0.0}, {"F": 0.0, "F_avg": 0.0, "t_event": -1.0}, step, {"steps": []},
+                might_return_early=True, **kw)
     return slave
 
 
@@ -183,3 +183,31 @@ def test_the_option_is_read_and_written_by_the_toml_format():
     with pytest.raises(SystemFileError, match="early_return must be true or false"):
         system_from_dict(d)
     assert TICKS_PER_SECOND == 1_000_000_000
+
+
+def test_an_fmu_that_returns_early_unasked_is_finished_in_place():
+    """A slave that ends a step early although it was not allowed to (a misbehaving FMU) is stepped on to the
+    end of the step with its inputs held: the run stays on its grid."""
+    class Unasked(MockSlave):
+        might = False                       # declares no early return ...
+
+        @property
+        def might_return_early(self):
+            return self.might
+
+        @might_return_early.setter
+        def might_return_early(self, v):
+            pass
+
+        def do_step(self, t, h):            # ... and returns early anyway
+            self.might, self.early_return_allowed = True, True
+            try:
+                return super().do_step(t, h)
+            finally:
+                self.might, self.early_return_allowed = False, False
+
+    ex, rec, e, r = run(e=force_source(cls=Unasked))
+    assert T_EV not in times(rec) and len(rec.rows) == 101
+    assert ex.algorithm.early_finished == 1 and ex.algorithm.early_return_info()["count"] == 0
+    assert T_EV in starts(e)                # it was stepped on from t_e
+    assert r.state["p"] == pytest.approx(STOP - T_EV, rel=1e-12)
