@@ -566,3 +566,10 @@ def test_adaptive_and_record_none_survive(demo, tmp_path):
     demo.record_interval = 1e-3
     back = load_ssp(save_ssp(demo, tmp_path / "adaptive.ssp"))
     assert (back.adaptive, back.record_variables, back.record_interval) == (Adaptive(["a.y"]), None, 1e-3)
+
+
+def test_early_return_off_survives_the_round_trip(demo, tmp_path):
+    off = dataclasses.replace(demo, early_return=False)
+    back = load_ssp(save_ssp(off, tmp_path / "off.ssp"))
+    assert back.early_return is False and normalised(back) == normalised(off)
+    assert load_ssp(save_ssp(demo, tmp_path / "on.ssp")).early_return is True

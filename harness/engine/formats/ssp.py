@@ -22,7 +22,7 @@ elements of type :data:`ANNOTATION_TYPE` (``"org.eecosim.cosim"``) holding one e
 
     <ssd:System name="fig5">                                    (in ssd:System/ssd:Annotations)
       <ssc:Annotation type="org.eecosim.cosim">
-        <ec:System step="0.001" algorithm="gauss-seidel" extrapolation="0" coupling="sampled">
+        <ec:System step="0.001" algorithm="gauss-seidel" extrapolation="0" coupling="sampled">  (early_return="false": off)
           <ec:Order><ec:Element name="ee"/><ec:Element name="robot"/></ec:Order>
           <ec:Adaptive tolerance="1e-06" min_step="1e-06"><ec:Watch signal="ee.sensor"/></ec:Adaptive>
           <ec:Record interval="0.0001"><ec:Variables><ec:Variable name="robot.x_r"/></ec:Variables></ec:Record>
@@ -543,7 +543,7 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             start_time = _parse_float(de.get("startTime"), f"{w}: DefaultExperiment startTime")
         if "stopTime" in de.attrib:
             file_stop = _parse_float(de.get("stopTime"), f"{w}: DefaultExperiment stopTime")
-    ann = _read_annotation(sys_el, "System", {"step", "algorithm", "extrapolation", "coupling"},
+    ann = _read_annotation(sys_el, "System", {"step", "algorithm", "extrapolation", "coupling", "early_return"},
                            f"{w}: system {name!r}")
     settings: dict[str, Any] = {}
     file_step = None
@@ -556,6 +556,11 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             settings["coupling"] = ann.get("coupling")
         if "extrapolation" in ann.attrib:
             settings["extrapolation"] = _parse_int(ann.get("extrapolation"), f"{aw}: extrapolation")
+        if "early_return" in ann.attrib:
+            v = ann.get("early_return")
+            if v not in ("true", "false"):
+                raise SystemFileError(f"{aw}: early_return must be 'true' or 'false', got {v!r}")
+            settings["early_return"] = v == "true"
         for child in _children(ann):
             tag = child.tag
             if tag == _q(EECOSIM_NS, "Order"):
@@ -784,6 +789,8 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
     a.set("algorithm", _text(system.algorithm, "algorithm"))
     a.set("extrapolation", str(int(system.extrapolation)))
     a.set("coupling", _text(system.coupling, "coupling"))
+    if system.early_return is not True:
+        a.set("early_return", "false")
     if system.order is not None:
         order = _sub(a, EECOSIM_NS, "Order")
         for n in system.order:
