@@ -121,8 +121,10 @@ def cmd_run(args) -> int:
         if not args.json:
             print(f"wrote {out}/timeseries.csv, {out}/metrics.json, {out}/meta.json, {png}")
     if m is not None:
+        n_early = (res.meta.get("early_return") or {}).get("count") or 0
         _print_metrics(m, args.json, f"{system.name}: co-simulation ({system.algorithm}, step {system.step:g} s, "
-                                     f"{res.meta['wall_time_s']:.2f} s wall)")
+                                     + (f"{n_early} early return(s), " if n_early else "")
+                                     + f"{res.meta['wall_time_s']:.2f} s wall)")
     from harness.engine.errors import EXIT_CODES
 
     return EXIT_CODES.get(res.status, 1)

@@ -62,7 +62,7 @@ class Execution:
     # ---------------------------------------------------------------- observable / manipulable
     @property
     def time(self) -> float:
-        return self.tick / TICKS_PER_SECOND
+        return self.algorithm.seconds(self.tick)
 
     def time_of(self, tick: int) -> float:
         """The time [s] of communication point ``tick``: an FMU's early-return time exactly where it is one."""
