@@ -211,3 +211,26 @@ def test_an_fmu_that_returns_early_unasked_is_finished_in_place():
     assert ex.algorithm.early_finished == 1 and ex.algorithm.early_return_info()["count"] == 0
     assert T_EV in starts(e)                # it was stepped on from t_e
     assert r.state["p"] == pytest.approx(STOP - T_EV, rel=1e-12)
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_two_components_returning_early_in_one_step(algorithm):
+    """Both sources may return early (every slave can get/set its state): the later one in the order ends the
+    step earlier, so the sweep is redone up to its time; both times are communication points."""
+    t1, t2 = T_EV, 0.2334567890123
+    e1, e2, r = force_source(t1, "E1"), force_source(t2, "E2"), integrator()
+    conns = [Connection("E1", "F", "R", "F", coupling="averaged"), Connection("E2", "F", "E1", "p"),
+             Connection("R", "p", "E2", "p")]
+    sysm = System("two", [Component("E1", "-"), Component("E2", "-"), Component("R", "-")], conns, step=0.01,
+                  stop_time=STOP, algorithm=algorithm, order=["E1", "E2", "R"])
+    rec = Recorder(["E1.F", "E2.F", "R.p"])
+    ex = Execution(sysm, {"E1": e1, "E2": e2, "R": r}, observers=[rec])
+    ex.run()
+    t = times(rec)
+    assert t1 in t and t2 in t and len(t) == 103 and t[-1] == STOP
+    info = ex.algorithm.early_return_info()
+    assert info["components"] == ["E1", "E2"] and info["count"] == 2 and info["restarts"] == 1
+    assert [p["component"] for p in info["points"]] == ["E2", "E1"]
+    if algorithm == "gauss-seidel":     # R after E1: the impulse of E1's force step is exact
+        assert r.state["p"] == pytest.approx(STOP - t1, rel=1e-12)
+    assert all(t[i] < t[i + 1] for i in range(len(t) - 1))
