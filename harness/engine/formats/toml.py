@@ -46,7 +46,10 @@ lastSuccessfulTime), the other components are stepped to t_e in the algorithm's 
 recorded at t_e, and the run goes on from t_e to the next point of its grid. t_e is kept on the tick nearest to it
 (at least one tick after the step start and one before its end); the FMUs are stepped from and to t_e exactly and
 the recorded time is t_e exactly. ``meta.json`` (``early_return``) lists the components asked, how many early
-returns happened and where. ``false`` asks no FMU to return early (every step on the grid, as in FMI 2.0).
+returns happened and where; the recorder writes a row at t_e also when it records at an ``interval``. ``false``
+asks no FMU to return early: every step ends on the grid, as with FMI 2.0 FMUs (the native FMI 3.0 FMUs then give
+the FMI 2.0 run bit for bit). The default is on because an FMU declares the capability to have its events
+reported where they happen; scenario events and the base grid are not moved by it.
 
 Scenario events (``[[events]]`` tables, or an ``events = [...]`` list before the first table) set inputs and
 tunable parameters during the run::
