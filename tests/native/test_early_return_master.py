@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 STEP = 0.01      # s: 10 ms, ten times the recommended step
-RECORD = ["ee.time", "robot.time", "ee.t_contact", "ee.t_sensor", "ee.n_onsets", "robot.t_react"]
+RECORD = ["ee.time", "robot.time", "ee.t_contact", "ee.t_sensor", "ee.n_onsets", "robot.t_react", "robot.F_robot"]
 
 
 def _system(native, fmi: int, step: float, early_return: bool, algorithm: str = "gauss-seidel", name="fig5"):
@@ -81,6 +81,12 @@ def test_fig5_early_return_lands_on_the_contact_onset_and_the_sensor_trip(native
     assert sorted(t[off_grid]) == sorted(points)
     assert np.isin(grid, np.round(t, 9)).all() and t[-1] == 1.45
     assert np.all(np.diff(t) > 0)
+    if algorithm == "gauss-seidel":
+        # the robot steps each (shortened) step with the end-effector's average over that same step: the impulse
+        # F_robot_avg x step length it gets is the end-effector's, at every row (early points included)
+        assert np.array_equal(df["robot.F_robot"].to_numpy()[1:], df["ee.F_robot_avg"].to_numpy()[1:])
+        k = int(np.flatnonzero(t == points[0])[0])
+        assert df["ee.F_robot_avg"].iloc[k] != df["ee.F_robot_avg"].iloc[k + 1]
     # the robot learns of the trip at the trip: worst-case reading, t_react = t_sensor + DT exactly
     assert df["robot.t_react"].iloc[-1] == pytest.approx(t_sensor + 0.016, abs=1e-12)
 
