@@ -40,8 +40,10 @@ from t_e exactly (the FMU's lastSuccessfulTime, not the rounded tick) and the re
 (:meth:`FixedStepAlgorithm.seconds`). An early return that cannot be placed (a step of one tick, or a slave not
 asked that returns early anyway, or restarts used up) is finished in place: that slave is stepped on from t_e to
 the end of the step with its inputs held (``early_finished`` counts them; its step-averaged outputs are combined
-over the whole step). With averaged coupling the receiver
-gets the average over the shortened step and steps over the same shortened step, so the impulse stays exact.
+over the whole step). With averaged coupling under Gauss-Seidel (source first) the receiver gets the
+average over the shortened step and steps over the same shortened step, so the impulse stays exact. Under Jacobi
+the receiver holds the previous step's average over its next step, whatever its length: around an early return
+(as after an adaptive split) the impulse it gets is then not the source's.
 
 Adaptive mode: a macro step in which a watched signal switches (a Real changes sign class, > 0 versus <= 0, or an
 Integer/Boolean changes value) is rolled back with get/set state on every slave and redone as two halves, each
