@@ -558,6 +558,9 @@ def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyr
     from harness.engine.formats import load_system
 
     text = (cosim.SYSTEMS / "fig5.toml").read_text()
+    if fmi == 3:   # the grid run: our master takes FMI 3.0 early returns by default (rows at the event times too)
+        text = text.replace("[system]\n", "[system]\nearly_return = false\n", 1)
+        assert "early_return = false" in text
     frames = {}
     for kind, ee, rb in (("native", native[f"BistableEndEffector_native_fmi{fmi}"], native[f"Robot_native_fmi{fmi}"]),
                          ("pythonfmu", pyfmus["BistableEndEffector"], pyfmus["Robot"])):

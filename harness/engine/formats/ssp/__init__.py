@@ -24,7 +24,7 @@ elements of type :data:`ANNOTATION_TYPE` (``"org.eecosim.cosim"``) holding one e
 
     <ssd:System name="fig5">                                    (in ssd:System/ssd:Annotations)
       <ssc:Annotation type="org.eecosim.cosim">
-        <ec:System step="0.001" algorithm="gauss-seidel" extrapolation="0" coupling="sampled">
+        <ec:System step="0.001" algorithm="gauss-seidel" extrapolation="0" coupling="sampled">  (early_return="false": off)
           <ec:Order><ec:Element name="ee"/><ec:Element name="robot"/></ec:Order>
           <ec:Adaptive tolerance="1e-06" min_step="1e-06"><ec:Watch signal="ee.sensor"/></ec:Adaptive>
           <ec:Record interval="0.0001"><ec:Variables><ec:Variable name="robot.x_r"/></ec:Variables></ec:Record>

@@ -294,7 +294,7 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             start_time = common._parse_float(de.get("startTime"), f"{w}: DefaultExperiment startTime")
         if "stopTime" in de.attrib:
             file_stop = common._parse_float(de.get("stopTime"), f"{w}: DefaultExperiment stopTime")
-    ann = common._read_annotation(sys_el, "System", {"step", "algorithm", "extrapolation", "coupling"},
+    ann = common._read_annotation(sys_el, "System", {"step", "algorithm", "extrapolation", "coupling", "early_return"},
                            f"{w}: system {name!r}")
     settings: dict[str, Any] = {}
     file_step = None
@@ -307,6 +307,11 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             settings["coupling"] = ann.get("coupling")
         if "extrapolation" in ann.attrib:
             settings["extrapolation"] = common._parse_int(ann.get("extrapolation"), f"{aw}: extrapolation")
+        if "early_return" in ann.attrib:
+            v = ann.get("early_return")
+            if v not in ("true", "false"):
+                raise SystemFileError(f"{aw}: early_return must be 'true' or 'false', got {v!r}")
+            settings["early_return"] = v == "true"
         for child in common._children(ann):
             tag = child.tag
             if tag == common._q(common.EECOSIM_NS, "Order"):

@@ -206,6 +206,8 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
     a.set("algorithm", common._text(system.algorithm, "algorithm"))
     a.set("extrapolation", str(int(system.extrapolation)))
     a.set("coupling", common._text(system.coupling, "coupling"))
+    if system.early_return is not True:
+        a.set("early_return", "false")
     if system.order is not None:
         order = common._sub(a, common.EECOSIM_NS, "Order")
         for n in system.order:
