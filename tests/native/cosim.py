@@ -111,12 +111,12 @@ class Fmu:
 
     def step(self, t: float, h: float) -> float:
         """Step; returns the time reached (FMI 3.0 may return early)."""
-        self.early = False
+        self.early = self.event = False
         if self.fmi == 2:
             self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             return t + h
-        _, _, early, last = self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        self.early = bool(early)
+        event, _, early, last = self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        self.early, self.event = bool(early), bool(event)
         return last if early else t + h
 
     def free(self) -> None:

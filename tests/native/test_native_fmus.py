@@ -607,6 +607,42 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
 
 
+def test_fmi3_early_return_with_event_mode(native, unzipped):
+    """earlyReturnAllowed and eventModeUsed together: each early return asks for Event Mode (eventHandlingNeeded),
+    the importer enters it, has nothing to update and goes on in Step Mode; full steps never ask."""
+    ee, rb = "BistableEndEffector_native_fmi3", "Robot_native_fmi3"
+    sc = cosim.scenario("fig5")
+    e = cosim.Fmu(native[ee], "ee", unzip=unzipped(ee), early_return=True, event_mode=True)
+    r = cosim.Fmu(native[rb], "robot", unzip=unzipped(rb))
+    events = []
+    try:
+        stop = sc["system"]["stop_time"]
+        e.init(sc["components"]["ee"]["parameters"], stop=stop)
+        r.init(sc["components"]["robot"]["parameters"], stop=stop)
+        ticks = round(sc["system"]["step"] * cosim.TICKS)
+        t, k = 0.0, 0
+        while k < round(stop * cosim.TICKS) // ticks:
+            target = ((k + 1) * ticks) / cosim.TICKS
+            x_r, v_r, a_r = r.get(["x_r", "v_r", "a_r"])
+            e.set({"x_r": x_r, "v_r": v_r, "a_r": a_r})
+            reached = e.step(t, target - t)
+            assert e.event == e.early
+            if e.event:
+                events.append(reached)
+                e.s.enterEventMode()
+                assert e.s.updateDiscreteStates()[:2] == (False, False)
+                e.s.enterStepMode()
+            F, sensor, t_sensor = e.get(["F_robot_avg", "sensor", "t_sensor"])
+            r.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
+            r.step(t, reached - t)
+            t, k = (reached, k) if e.early else (target, k + 1)
+        t_contact, t_sensor = e.get(["t_contact", "t_sensor"])
+    finally:
+        e.free()
+        r.free()
+    assert events and events[0] == t_contact and t_sensor in events
+
+
 def test_fmi3_event_mode_when_the_importer_uses_it(native, unzipped, pyruns):
     """eventModeUsed: Initialization -> Event Mode -> (fmi3EnterStepMode) Step Mode, and Step -> Event Mode ->
     Step at every communication point, with inputs set in Event Mode: the fig5 run is the pythonfmu one bit for bit;

@@ -1,8 +1,8 @@
 /* fmi3.c -- the FMI 3.0 co-simulation API of the eecosim native FMUs, on the model-agnostic core (core.c).
  *
  * Co-simulation only, without clocks or intermediate updates. Event Mode is there for importers that use it
- * (eventModeUsed): the model has no discrete events of its own to handle there, so fmi3UpdateDiscreteStates reports
- * nothing to do, and fmi3DoStep never sets eventHandlingNeeded. A model that declares
+ * (eventModeUsed): the model has no discrete states for the importer to update there, so fmi3UpdateDiscreteStates
+ * reports nothing to do; fmi3DoStep sets eventHandlingNeeded only with an early return at an event. A model that declares
  * might_return_early (the end-effectors: contact onset, sensor trip) returns early from fmi3DoStep when the
  * instance was created with earlyReturnAllowed: *earlyReturn = true and *lastSuccessfulTime = the event time,
  * which is where the next fmi3DoStep must start. Everything else not provided is in fmi3_unsupported.h. */
@@ -245,6 +245,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                  &reached);
     *lastSuccessfulTime = st >= EE_ERROR ? INST->life.last_successful_time : reached;
     *earlyReturn = st < EE_ERROR && reached < currentCommunicationPoint + communicationStepSize;
+    /* the step stopped at a state event (contact onset, sensor trip): an importer that uses Event Mode is asked to
+     * enter it there (there is nothing to update, but the discrete outputs changed at that instant) */
+    *eventHandlingNeeded = *earlyReturn && INST->event_mode_used;
     return (fmi3Status)st;
 }
 
