@@ -299,15 +299,69 @@ def _compiler_version(cc: str) -> str:
         return "?"
 
 
+class ObjectCache:
+    """Object files of the sources every FMU of one build shares (the FMI layer, the physics), compiled once per
+    target and FMI version instead of once per FMU; only the model glue (which includes the FMU's variables.h) is
+    compiled per FMU. Thread-safe; lives as long as its folder (one build_native_fmus call)."""
+
+    def __init__(self, folder: Path):
+        import threading
+
+        self.folder = folder
+        self._lock = threading.Lock()
+        self._entries: dict = {}
+
+    def get(self, cc: str, target: str, fmi: int, src_dir: Path, c_file: str) -> tuple[Path, str]:
+        """(object, compiler warnings) of ``src_dir/c_file``, compiled on first use."""
+        import threading
+
+        key = (cc, target, fmi, c_file)
+        with self._lock:
+            entry = self._entries.get(key)
+            if entry is None:
+                entry = self._entries[key] = {"event": threading.Event(), "result": None, "error": None}
+                mine = True
+            else:
+                mine = False
+        if mine:
+            try:
+                obj = self.folder / f"{target}_fmi{fmi}_{Path(c_file).stem}.o"
+                entry["result"] = (obj, compile_object(cc, target, src_dir, c_file, obj))
+            except BaseException as exc:  # noqa: BLE001 - handed to every waiter
+                entry["error"] = exc
+            finally:
+                entry["event"].set()
+        entry["event"].wait()
+        if entry["error"] is not None:
+            raise entry["error"]
+        return entry["result"]
+
+
+def _run_compiler(cmd: list[str], what: str) -> str:
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode:
+        raise BuildError(f"{what} failed:\n{' '.join(cmd)}\n{p.stderr}")
+    return p.stderr.strip()
+
+
+def compile_object(cc: str, target: str, src_dir: Path, c_file: str, out: Path) -> str:
+    """Compile ``src_dir/c_file`` into the object ``out``; returns the compiler's warnings ('' when none)."""
+    cmd = cc.split() + list(CFLAGS) + list(TARGETS[target][4]) + ["-c", f"-I{src_dir}", "-o", str(out),
+                                                                  str(src_dir / c_file)]
+    return _run_compiler(cmd, f"compiling {c_file} for {target}")
+
+
+def link_binary(cc: str, target: str, objects: list[Path], out: Path) -> str:
+    cmd = cc.split() + list(TARGETS[target][4]) + ["-shared", "-o", str(out)] + [str(o) for o in objects] + ["-lm"]
+    return _run_compiler(cmd, f"linking {out.name} for {target}")
+
+
 def compile_binary(cc: str, target: str, src_dir: Path, c_files: list[str], out: Path) -> str:
-    """Compile the shared library ``out``; returns the compiler's warnings ('' when none)."""
+    """Compile the shared library ``out`` from ``c_files`` in one go; returns the compiler's warnings."""
     extra = TARGETS[target][4]
     cmd = cc.split() + list(CFLAGS) + list(extra) + ["-shared", f"-I{src_dir}", "-o", str(out)] + \
         [str(src_dir / f) for f in c_files] + ["-lm"]
-    p = subprocess.run(cmd, capture_output=True, text=True)
-    if p.returncode:
-        raise BuildError(f"compiling {out.name} for {target} failed:\n{' '.join(cmd)}\n{p.stderr}")
-    return p.stderr.strip()
+    return _run_compiler(cmd, f"compiling {out.name} for {target}")
 
 
 # ------------------------------------------------------------------------------------------ one FMU
@@ -330,8 +384,9 @@ def source_files(fmi: int, glue: str | Path, physics: bool = True) -> list[tuple
 
 def build_fmu(desc: dict, glue: str | Path, fmi: int, out_dir: Path, identifier: str, source_hash: str,
               targets=("linux64", "win64"), early_return: bool = False, physics: bool = True,
-              notes: list | None = None) -> tuple[Path, list[str]]:
-    """Build one FMU ``out_dir/<identifier>.fmu``; returns (path, platforms built)."""
+              notes: list | None = None, objects: ObjectCache | None = None) -> tuple[Path, list[str]]:
+    """Build one FMU ``out_dir/<identifier>.fmu``; returns (path, platforms built). With ``objects`` the shared
+    sources come precompiled from that cache (same sources for every FMU of the build)."""
     token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"eecosim:{identifier}:{source_hash}")) + "}"
     files = source_files(fmi, glue, physics)
     missing = [str(p) for _, p in files if not p.is_file()]
@@ -363,7 +418,21 @@ def build_fmu(desc: dict, glue: str | Path, fmi: int, out_dir: Path, identifier:
             plat = TARGETS[target][0 if fmi == 2 else 1]
             binary = tmp / "binaries" / plat / (identifier + TARGETS[target][3])
             binary.parent.mkdir(parents=True)
-            warnings = compile_binary(cc, target, src, c_files, binary)
+            if objects is None:
+                warnings = [compile_binary(cc, target, src, c_files, binary)]
+            else:
+                glue_name = _glue_path(glue).name
+                objs, warnings = [], []
+                for f in c_files:
+                    if f == glue_name:   # includes this FMU's variables.h
+                        obj = tmp / f"{target}_{Path(f).stem}.o"
+                        warnings.append(compile_object(cc, target, src, f, obj))
+                    else:
+                        obj, w = objects.get(cc, target, fmi, src, f)
+                        warnings.append(w)
+                    objs.append(obj)
+                warnings.append(link_binary(cc, target, objs, binary))
+            warnings = "\n".join(w for w in warnings if w)
             if warnings and notes is not None:
                 notes.append(f"{identifier} ({target}): compiler warnings:\n{warnings}")
             bins[f"binaries/{plat}/{binary.name}"] = binary
@@ -456,10 +525,12 @@ def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
             for fmi in FMI_VERSIONS:
                 early = fmi == 3 and name in EARLY_RETURN and early_return_available()
                 jobs.append((name, desc, fmi, identifier(name, fmi), early))
-        # the compilers run in parallel (each FMU in its own temporary folder)
-        with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+        # the compilers run in parallel (each FMU in its own temporary folder, the shared objects compiled once)
+        with tempfile.TemporaryDirectory(prefix="eecosim_native_objects_") as objdir, \
+                ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+            cache = ObjectCache(Path(objdir))
             futures = [pool.submit(build_fmu, desc, MODELS[name][2], fmi, out, ident, src, targets, early,
-                                   notes=notes) for name, desc, fmi, ident, early in jobs]
+                                   notes=notes, objects=cache) for name, desc, fmi, ident, early in jobs]
             built_all = [f.result() for f in futures]
         for (name, desc, fmi, ident, early), (fmu, built) in zip(jobs, built_all):
             entries[ident] = {"file": fmu.name, "sha256": _sha256(fmu), "source_hash": src, "fmi": fmi,

@@ -848,28 +848,46 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
         pytest.skip(f"the C compiler cannot build with sanitizers: {probe.stderr[-300:]}")
     env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
            "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
-    exe = {}
-    for prog, libs in (("abuse", ["-ldl", "-lm"]), ("abuse3", ["-ldl", "-lm"]), ("cosim_host", ["-ldl", "-lm"])):
+    jobs, exe, so, mds = [], {}, {}, {}
+    for prog in ("abuse", "abuse3", "cosim_host"):
         exe[prog] = tmp_path / prog
-        p = subprocess.run(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o",
-                                       str(exe[prog]), str(HERE / "host" / f"{prog}.c")] + libs,
-                           capture_output=True, text=True)
-        assert p.returncode == 0, p.stderr
-    so = {}
+        jobs.append(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o", str(exe[prog]),
+                                str(HERE / "host" / f"{prog}.c"), "-ldl", "-lm"])
+    from concurrent.futures import ThreadPoolExecutor
+
+    from fmus.native.build import MODELS as GLUE
+
+    # the shared sources (FMI layer, physics) compiled once per FMI version, each model's glue with its variables.h
+    objects, links = {}, []
     for model, fmi in [(m, v) for m in MODELS for v in (2, 3)]:
         ident = f"{model}_native_fmi{fmi}"
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:
             z.extractall(d)
         so[ident] = d / f"{ident}.so"
-        p = subprocess.run(cc + san + ["-std=c99", "-fPIC", "-shared", "-ffp-contract=off", f"-I{d / 'sources'}",
-                                       "-o", str(so[ident])] + sorted(str(f) for f in (d / "sources").glob("*.c"))
-                           + ["-lm"], capture_output=True, text=True)
-        assert p.returncode == 0, p.stderr
-        md = read_model_description(str(native[ident]))
+        mds[ident] = read_model_description(str(native[ident]))
+        objs = []
+        for c_file in sorted((d / "sources").glob("*.c")):
+            own = c_file.name == GLUE[model][2]
+            key = (ident if own else fmi, c_file.name)
+            if key not in objects:
+                objects[key] = tmp_path / f"{key[0]}_{c_file.stem}.o"
+                jobs.append(cc + san + ["-std=c99", "-fPIC", "-ffp-contract=off", "-c", f"-I{d / 'sources'}", "-o",
+                                        str(objects[key]), str(c_file)])
+            objs.append(str(objects[key]))
+        links.append(cc + san + ["-shared", "-o", str(so[ident])] + objs + ["-lm"])
+
+    def run(cmd):
+        return subprocess.run(cmd, capture_output=True, text=True)
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        for batch in (jobs, links):
+            for p in pool.map(run, batch):
+                assert p.returncode == 0, p.stderr
+    for ident, md in mds.items():
         reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
         vr = {c: next(v.valueReference for v in reals if v.causality == c) for c in ("parameter", "input", "output")}
-        p = subprocess.run([str(exe["abuse" if fmi == 2 else "abuse3"]), str(so[ident]), md.guid,
+        p = subprocess.run([str(exe["abuse" if ident.endswith("fmi2") else "abuse3"]), str(so[ident]), md.guid,
                             str(vr["parameter"]), str(vr["input"]), str(vr["output"])],
                            capture_output=True, text=True, env=env, timeout=120)
         assert p.returncode == 0 and not p.stderr.strip(), f"{ident}: {p.stdout}\n{p.stderr[-4000:]}"
