@@ -338,7 +338,8 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
         except Exception:
             pass
         f.step(0.0, 1e-3)
-    case("step after an error", True, after_error, "but was Error")
+    case("step after an error", True, after_error, "but was Error (after: ", "expected communicationStepSize > 0 "
+         "but was -1.0")
 
     def terminate_after_error(f):
         try:

@@ -48,9 +48,14 @@ static void ee_log_raw(ee_instance *inst, ee_status status, const char *fmt, ...
 static void vlog(ee_instance *inst, ee_status status, const char *fmt, va_list ap) {
     char msg[EE_MSG];
     const char *cat;
-    if (!inst || !inst->log) return;
+    if (!inst) return;
     if (status == EE_OK && !inst->logging_on) return;
     vsnprintf(msg, sizeof msg, fmt, ap);
+    if (status >= EE_ERROR && !inst->life.error[0]) {     /* latch the first error */
+        strncpy(inst->life.error, msg, sizeof inst->life.error - 1);
+        inst->life.error[sizeof inst->life.error - 1] = '\0';
+    }
+    if (!inst->log) return;
     switch (status) {
     case EE_OK: cat = "logAll"; break;
     case EE_WARNING: cat = "logStatusWarning"; break;
@@ -105,10 +110,11 @@ static const char *allowed_names(int fmi, int allowed, char *buf, size_t n) {
 ee_status ee_check_state(ee_instance *inst, const char *fn, int allowed) {
     char names[200];
     if (inst->life.state & allowed) return EE_OK;
-    return ee_fail(inst, "%s: expected %s but was %s%s", fn, allowed_names(inst->fmi, allowed, names, sizeof names),
-                   ee_state_name(inst->fmi, inst->life.state),
-                   inst->life.state == EE_ERROR_STATE ? " (an earlier call failed; reset the instance or restore "
-                                                        "an FMU state)" : "");
+    if (inst->life.state == EE_ERROR_STATE)
+        return ee_fail(inst, "%s: expected %s but was Error (after: %s; reset the instance or restore an FMU state)",
+                       fn, allowed_names(inst->fmi, allowed, names, sizeof names), inst->life.error);
+    return ee_fail(inst, "%s: expected %s but was %s", fn, allowed_names(inst->fmi, allowed, names, sizeof names),
+                   ee_state_name(inst->fmi, inst->life.state));
 }
 
 static void write_starts(ee_instance *inst) {

@@ -26,6 +26,7 @@ typedef struct {
     int stop_defined;
     double t_next;              /* the communication point the next step must start at */
     double last_successful_time;
+    char error[240];            /* the first error since instantiation / reset (latched; "" if none) */
 } ee_life;
 
 typedef void (*ee_log_fn)(ee_instance *inst, ee_status status, const char *category, const char *message);
