@@ -900,3 +900,23 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     assert p.returncode == 0 and not p.stderr.strip(), p.stderr[-4000:]
     ref_cols, ref = cosim.run(native[ee], native[rb], "fig5")
     _assert_identical(ref_cols, ref, cols, cosim.parse_host_csv(p.stdout), "sanitized binaries in the C host")
+
+
+def test_concurrent_builds_share_the_lock(tmp_path):
+    """Two processes building into one folder at once: one builds, the other waits and finds the FMUs up to date;
+    both get the same manifest and valid FMUs (sweep workers share fmus/build/native/)."""
+    import json
+    import sys
+
+    script = ("import json, sys; from fmus.native.build import build_native_fmus; "
+              "print(json.dumps(build_native_fmus(sys.argv[1], targets=('linux64',))))")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE.parents[1]), os.environ.get("PYTHONPATH", "")])}
+    procs = [subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=env) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
+    manifests = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
+    assert manifests[0] == manifests[1]
+    for e in manifests[0]["fmus"].values():
+        assert validate_fmu(str(tmp_path / e["file"])) == []
+    assert not list(tmp_path.glob(".*.part"))
