@@ -920,3 +920,29 @@ def test_concurrent_builds_share_the_lock(tmp_path):
     for e in manifests[0]["fmus"].values():
         assert validate_fmu(str(tmp_path / e["file"])) == []
     assert not list(tmp_path.glob(".*.part"))
+
+
+def test_binaries_export_the_whole_api(native, unzipped):
+    """Every function the standard's header declares for co-simulation (FMI 2.0: common + co-simulation; FMI 3.0:
+    all of fmi3Functions.h, the unsupported ones returning fmi3Error) is exported, and nothing else."""
+    import re
+
+    from fmus.native.build import fmi_headers
+
+    model_exchange = {"fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+                      "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives",
+                      "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates"}
+    h2, h3 = ((fmi_headers() / f"fmi{v}Functions.h").read_text() for v in (2, 3))
+    declared = {2: set(re.findall(r"FMI2_Export \w+TYPE\s+(fmi2\w+);", h2)) - model_exchange,
+                3: set(re.findall(r"FMI3_Export \w+TYPE\s+(fmi3\w+);", h3))}
+    assert len(declared[2]) == 34 and len(declared[3]) == 75
+    for ident in native:
+        fmi = 3 if ident.endswith("fmi3") else 2
+        so = Path(unzipped(ident)) / "binaries" / ("linux64" if fmi == 2 else "x86_64-linux") / f"{ident}.so"
+        lib = ctypes.CDLL(str(so))
+        missing = sorted(f for f in declared[fmi] if not hasattr(lib, f))
+        assert not missing, f"{ident}: not exported: {missing}"
+        if shutil.which("nm"):
+            out = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True).stdout
+            exported = {line.split()[-1] for line in out.splitlines() if " T " in line}
+            assert exported == declared[fmi], f"{ident}: extra {sorted(exported - declared[fmi])}"
