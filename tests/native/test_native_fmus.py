@@ -946,3 +946,24 @@ def test_binaries_export_the_whole_api(native, unzipped):
             out = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True).stdout
             exported = {line.split()[-1] for line in out.splitlines() if " T " in line}
             assert exported == declared[fmi], f"{ident}: extra {sorted(exported - declared[fmi])}"
+
+
+@pytest.mark.parametrize("ident", ["BistableEndEffector_native_fmi2", "BistableEndEffector_native_fmi3",
+                                   "RigidEndEffector_native_fmi3", "Robot_native_fmi2"])
+def test_random_call_sequences_never_crash(native, unzipped, ident):
+    """20 000 random calls (tests/native/fuzz_calls.py: mostly the call that moves an instance on, one in five any
+    call; NaN / inf / negative arguments, unknown value references, FMU states passed between up to six instances,
+    mangled serialized states), in a subprocess: it exits normally, every call returns an FMI status, and the
+    sequences get deep into stepping."""
+    import json
+    import sys
+
+    p = subprocess.run([sys.executable, str(HERE / "fuzz_calls.py"), str(native[ident]), unzipped(ident), "20261215",
+                        "20000"], capture_output=True, text=True, timeout=600,
+                       env={**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE.parents[1]),
+                                                                          os.environ.get("PYTHONPATH", "")])})
+    assert p.returncode == 0, p.stderr[-3000:]
+    counts = json.loads(p.stdout.strip().splitlines()[-1])
+    assert not [k for k in counts if k.startswith("python")], counts
+    assert counts.get("status 0", 0) + counts.get("status 1", 0) + counts.get("status 3", 0) == 20000, counts
+    assert counts.get("step: status 0", 0) >= 300 and counts.get("step: status 3", 0) >= 300, counts
