@@ -198,15 +198,42 @@ def run(ee_path, robot_path, name: str, stop_time: float | None = None, **kw) ->
         s.free()
 
 
-def host_config(ee_path, robot_path, ee_binary: str, robot_binary: str, name: str = "fig5") -> tuple[str, list[str]]:
-    """The configuration of tests/native/host/cosim_host.c for scenario ``name`` (FMI 2.0 FMUs; the binaries'
-    paths as the host sees them) and the recorded columns (time first), in the order of :func:`run`."""
+def run_early(ee_path, robot_path, name: str, **kw) -> tuple[list[str], np.ndarray, list[float]]:
+    """Like :func:`run` with the FMI 3.0 end-effector created with earlyReturnAllowed: after an early return at
+    t_e the robot is stepped to t_e too, a row is recorded at t_e, and the next step goes from t_e to the next grid
+    point (on the grid the step is h). Returns the columns, the rows and the early-return times. The C host's
+    ``early_return 1`` does the same."""
+    s = System(ee_path, robot_path, name, early_return=True, **kw)
+    try:
+        rows, early = [s.row(0.0)], []
+        t, k, on_grid = 0.0, 0, True
+        while k < s.n_steps:
+            target = s.t(k + 1)
+            reached = s.step(t, s.h if on_grid else target - t)
+            if s.ee.early:
+                early.append(reached)
+                rows.append(s.row(reached))
+                t, on_grid = reached, False
+            else:
+                rows.append(s.row(target))
+                t, k, on_grid = target, k + 1, True
+        return s.columns, np.array(rows), early
+    finally:
+        s.free()
+
+
+def host_config(ee_path, robot_path, ee_binary: str, robot_binary: str, name: str = "fig5",
+                early_return: bool = False) -> tuple[str, list[str]]:
+    """The configuration of tests/native/host/cosim_host.c for scenario ``name`` (FMI 2.0 or 3.0 FMUs; the
+    binaries' paths as the host sees them) and the recorded columns (time first), in the order of :func:`run`."""
     sc = scenario(name)
     mds = {"ee": read_model_description(str(ee_path)), "robot": read_model_description(str(robot_path))}
     vr = {c: {v.name: (v.valueReference, v.type) for v in md.modelVariables} for c, md in mds.items()}
-    kinds = {"Real": "real", "Integer": "int", "Boolean": "bool"}
+    kinds = {"Real": "real", "Integer": "int", "Boolean": "bool", "Float64": "real", "Int32": "int"}
+    fmi = 3 if mds["ee"].fmiVersion.startswith("3") else 2
     lines = [f"ee {ee_binary} {mds['ee'].guid}", f"robot {robot_binary} {mds['robot'].guid}",
-             f"step {sc['system']['step']!r}", f"stop {sc['system']['stop_time']!r}"]
+             f"step {sc['system']['step']!r}", f"stop {sc['system']['stop_time']!r}", f"fmi {fmi}",
+             f"early_return {1 if early_return else 0}"]
     for comp in ("ee", "robot"):
         for pname, value in sc["components"][comp]["parameters"].items():
             r, t = vr[comp][pname]

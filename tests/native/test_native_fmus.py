@@ -695,6 +695,37 @@ def test_fmi3_event_mode_when_the_importer_uses_it(native, unzipped, pyruns):
 
 
 # ---------------------------------------------------------------------------------------------------- C host
+@pytest.mark.parametrize("early_return", (False, True))
+def test_c_host_runs_fmi3_fig5_like_the_fmpy_loop(native, unzipped, pyruns, tmp_path, early_return):
+    """The C host with the FMI 3.0 FMUs: fig5 bit-identical to the pythonfmu run; with earlyReturnAllowed it
+    returns early where the fmpy loop does (rows at the same t_e), every value bit-identical."""
+    from fmus.native.build import c_compiler, fmi_headers
+
+    host = tmp_path / "cosim_host"
+    p = subprocess.run(c_compiler().split() + ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}",
+                                               "-o", str(host), str(HERE / "host" / "cosim_host.c"), "-ldl", "-lm"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    ee, rb = "BistableEndEffector_native_fmi3", "Robot_native_fmi3"
+    text, cols = cosim.host_config(native[ee], native[rb],
+                                   Path(unzipped(ee)) / "binaries" / "x86_64-linux" / f"{ee}.so",
+                                   Path(unzipped(rb)) / "binaries" / "x86_64-linux" / f"{rb}.so", "fig5",
+                                   early_return=early_return)
+    cfg = tmp_path / "fig5.cfg"
+    cfg.write_text(text)
+    p = subprocess.run([str(host), str(cfg)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    rows = cosim.parse_host_csv(p.stdout)
+    if early_return:
+        ref_cols, ref, early = cosim.run_early(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee),
+                                               unzip_robot=unzipped(rb))
+        assert len(early) >= 2 and len(ref) == 1451 + len(early)
+        assert set(early) <= set(rows[:, 0].tolist())
+    else:
+        ref_cols, ref = pyruns("fig5")
+    _assert_identical(ref_cols, ref, cols, rows, f"C host, FMI 3.0, early return {early_return}")
+
+
 def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
     from fmus.native.build import c_compiler, fmi_headers
 
