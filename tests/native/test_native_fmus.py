@@ -338,7 +338,8 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
         except Exception:
             pass
         f.step(0.0, 1e-3)
-    case("step after an error", True, after_error, "but was Error")
+    case("step after an error", True, after_error, "but was Error (after: ", "expected communicationStepSize > 0 "
+         "but was -1.0")
 
     def terminate_after_error(f):
         try:
@@ -610,6 +611,42 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
 
 
+def test_fmi3_early_return_with_event_mode(native, unzipped):
+    """earlyReturnAllowed and eventModeUsed together: each early return asks for Event Mode (eventHandlingNeeded),
+    the importer enters it, has nothing to update and goes on in Step Mode; full steps never ask."""
+    ee, rb = "BistableEndEffector_native_fmi3", "Robot_native_fmi3"
+    sc = cosim.scenario("fig5")
+    e = cosim.Fmu(native[ee], "ee", unzip=unzipped(ee), early_return=True, event_mode=True)
+    r = cosim.Fmu(native[rb], "robot", unzip=unzipped(rb))
+    events = []
+    try:
+        stop = sc["system"]["stop_time"]
+        e.init(sc["components"]["ee"]["parameters"], stop=stop)
+        r.init(sc["components"]["robot"]["parameters"], stop=stop)
+        ticks = round(sc["system"]["step"] * cosim.TICKS)
+        t, k = 0.0, 0
+        while k < round(stop * cosim.TICKS) // ticks:
+            target = ((k + 1) * ticks) / cosim.TICKS
+            x_r, v_r, a_r = r.get(["x_r", "v_r", "a_r"])
+            e.set({"x_r": x_r, "v_r": v_r, "a_r": a_r})
+            reached = e.step(t, target - t)
+            assert e.event == e.early
+            if e.event:
+                events.append(reached)
+                e.s.enterEventMode()
+                assert e.s.updateDiscreteStates()[:2] == (False, False)
+                e.s.enterStepMode()
+            F, sensor, t_sensor = e.get(["F_robot_avg", "sensor", "t_sensor"])
+            r.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
+            r.step(t, reached - t)
+            t, k = (reached, k) if e.early else (target, k + 1)
+        t_contact, t_sensor = e.get(["t_contact", "t_sensor"])
+    finally:
+        e.free()
+        r.free()
+    assert events and events[0] == t_contact and t_sensor in events
+
+
 def test_fmi3_event_mode_when_the_importer_uses_it(native, unzipped, pyruns):
     """eventModeUsed: Initialization -> Event Mode -> (fmi3EnterStepMode) Step Mode, and Step -> Event Mode ->
     Step at every communication point, with inputs set in Event Mode: the fig5 run is the pythonfmu one bit for bit;
@@ -661,6 +698,37 @@ def test_fmi3_event_mode_when_the_importer_uses_it(native, unzipped, pyruns):
 
 
 # ---------------------------------------------------------------------------------------------------- C host
+@pytest.mark.parametrize("early_return", (False, True))
+def test_c_host_runs_fmi3_fig5_like_the_fmpy_loop(native, unzipped, pyruns, tmp_path, early_return):
+    """The C host with the FMI 3.0 FMUs: fig5 bit-identical to the pythonfmu run; with earlyReturnAllowed it
+    returns early where the fmpy loop does (rows at the same t_e), every value bit-identical."""
+    from fmus.native.build import c_compiler, fmi_headers
+
+    host = tmp_path / "cosim_host"
+    p = subprocess.run(c_compiler().split() + ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}",
+                                               "-o", str(host), str(HERE / "host" / "cosim_host.c"), "-ldl", "-lm"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    ee, rb = "BistableEndEffector_native_fmi3", "Robot_native_fmi3"
+    text, cols = cosim.host_config(native[ee], native[rb],
+                                   Path(unzipped(ee)) / "binaries" / "x86_64-linux" / f"{ee}.so",
+                                   Path(unzipped(rb)) / "binaries" / "x86_64-linux" / f"{rb}.so", "fig5",
+                                   early_return=early_return)
+    cfg = tmp_path / "fig5.cfg"
+    cfg.write_text(text)
+    p = subprocess.run([str(host), str(cfg)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    rows = cosim.parse_host_csv(p.stdout)
+    if early_return:
+        ref_cols, ref, early = cosim.run_early(native[ee], native[rb], "fig5", unzip_ee=unzipped(ee),
+                                               unzip_robot=unzipped(rb))
+        assert len(early) >= 2 and len(ref) == 1451 + len(early)
+        assert set(early) <= set(rows[:, 0].tolist())
+    else:
+        ref_cols, ref = pyruns("fig5")
+    _assert_identical(ref_cols, ref, cols, rows, f"C host, FMI 3.0, early return {early_return}")
+
+
 def test_c_host_runs_fig5_like_the_fmpy_loop(native, unzipped, tmp_path):
     from fmus.native.build import c_compiler, fmi_headers
 
@@ -815,28 +883,46 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
         pytest.skip(f"the C compiler cannot build with sanitizers: {probe.stderr[-300:]}")
     env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
            "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
-    exe = {}
-    for prog, libs in (("abuse", ["-ldl", "-lm"]), ("abuse3", ["-ldl", "-lm"]), ("cosim_host", ["-ldl", "-lm"])):
+    jobs, exe, so, mds = [], {}, {}, {}
+    for prog in ("abuse", "abuse3", "cosim_host"):
         exe[prog] = tmp_path / prog
-        p = subprocess.run(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o",
-                                       str(exe[prog]), str(HERE / "host" / f"{prog}.c")] + libs,
-                           capture_output=True, text=True)
-        assert p.returncode == 0, p.stderr
-    so = {}
+        jobs.append(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o", str(exe[prog]),
+                                str(HERE / "host" / f"{prog}.c"), "-ldl", "-lm"])
+    from concurrent.futures import ThreadPoolExecutor
+
+    from fmus.native.build import MODELS as GLUE
+
+    # the shared sources (FMI layer, physics) compiled once per FMI version, each model's glue with its variables.h
+    objects, links = {}, []
     for model, fmi in [(m, v) for m in MODELS for v in (2, 3)]:
         ident = f"{model}_native_fmi{fmi}"
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:
             z.extractall(d)
         so[ident] = d / f"{ident}.so"
-        p = subprocess.run(cc + san + ["-std=c99", "-fPIC", "-shared", "-ffp-contract=off", f"-I{d / 'sources'}",
-                                       "-o", str(so[ident])] + sorted(str(f) for f in (d / "sources").glob("*.c"))
-                           + ["-lm"], capture_output=True, text=True)
-        assert p.returncode == 0, p.stderr
-        md = read_model_description(str(native[ident]))
+        mds[ident] = read_model_description(str(native[ident]))
+        objs = []
+        for c_file in sorted((d / "sources").glob("*.c")):
+            own = c_file.name == GLUE[model][2]
+            key = (ident if own else fmi, c_file.name)
+            if key not in objects:
+                objects[key] = tmp_path / f"{key[0]}_{c_file.stem}.o"
+                jobs.append(cc + san + ["-std=c99", "-fPIC", "-ffp-contract=off", "-c", f"-I{d / 'sources'}", "-o",
+                                        str(objects[key]), str(c_file)])
+            objs.append(str(objects[key]))
+        links.append(cc + san + ["-shared", "-o", str(so[ident])] + objs + ["-lm"])
+
+    def run(cmd):
+        return subprocess.run(cmd, capture_output=True, text=True)
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        for batch in (jobs, links):
+            for p in pool.map(run, batch):
+                assert p.returncode == 0, p.stderr
+    for ident, md in mds.items():
         reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
         vr = {c: next(v.valueReference for v in reals if v.causality == c) for c in ("parameter", "input", "output")}
-        p = subprocess.run([str(exe["abuse" if fmi == 2 else "abuse3"]), str(so[ident]), md.guid,
+        p = subprocess.run([str(exe["abuse" if ident.endswith("fmi2") else "abuse3"]), str(so[ident]), md.guid,
                             str(vr["parameter"]), str(vr["input"]), str(vr["output"])],
                            capture_output=True, text=True, env=env, timeout=120)
         assert p.returncode == 0 and not p.stderr.strip(), f"{ident}: {p.stdout}\n{p.stderr[-4000:]}"
@@ -848,3 +934,70 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     assert p.returncode == 0 and not p.stderr.strip(), p.stderr[-4000:]
     ref_cols, ref = cosim.run(native[ee], native[rb], "fig5")
     _assert_identical(ref_cols, ref, cols, cosim.parse_host_csv(p.stdout), "sanitized binaries in the C host")
+
+
+def test_concurrent_builds_share_the_lock(tmp_path):
+    """Two processes building into one folder at once: one builds, the other waits and finds the FMUs up to date;
+    both get the same manifest and valid FMUs (sweep workers share fmus/build/native/)."""
+    import json
+    import sys
+
+    script = ("import json, sys; from fmus.native.build import build_native_fmus; "
+              "print(json.dumps(build_native_fmus(sys.argv[1], targets=('linux64',))))")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE.parents[1]), os.environ.get("PYTHONPATH", "")])}
+    procs = [subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=env) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
+    manifests = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
+    assert manifests[0] == manifests[1]
+    for e in manifests[0]["fmus"].values():
+        assert validate_fmu(str(tmp_path / e["file"])) == []
+    assert not list(tmp_path.glob(".*.part"))
+
+
+def test_binaries_export_the_whole_api(native, unzipped):
+    """Every function the standard's header declares for co-simulation (FMI 2.0: common + co-simulation; FMI 3.0:
+    all of fmi3Functions.h, the unsupported ones returning fmi3Error) is exported, and nothing else."""
+    import re
+
+    from fmus.native.build import fmi_headers
+
+    model_exchange = {"fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+                      "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives",
+                      "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates"}
+    h2, h3 = ((fmi_headers() / f"fmi{v}Functions.h").read_text() for v in (2, 3))
+    declared = {2: set(re.findall(r"FMI2_Export \w+TYPE\s+(fmi2\w+);", h2)) - model_exchange,
+                3: set(re.findall(r"FMI3_Export \w+TYPE\s+(fmi3\w+);", h3))}
+    assert len(declared[2]) == 34 and len(declared[3]) == 75
+    for ident in native:
+        fmi = 3 if ident.endswith("fmi3") else 2
+        so = Path(unzipped(ident)) / "binaries" / ("linux64" if fmi == 2 else "x86_64-linux") / f"{ident}.so"
+        lib = ctypes.CDLL(str(so))
+        missing = sorted(f for f in declared[fmi] if not hasattr(lib, f))
+        assert not missing, f"{ident}: not exported: {missing}"
+        if shutil.which("nm"):
+            out = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True).stdout
+            exported = {line.split()[-1] for line in out.splitlines() if " T " in line}
+            assert exported == declared[fmi], f"{ident}: extra {sorted(exported - declared[fmi])}"
+
+
+@pytest.mark.parametrize("ident", ["BistableEndEffector_native_fmi2", "BistableEndEffector_native_fmi3",
+                                   "RigidEndEffector_native_fmi3", "Robot_native_fmi2"])
+def test_random_call_sequences_never_crash(native, unzipped, ident):
+    """20 000 random calls (tests/native/fuzz_calls.py: mostly the call that moves an instance on, one in five any
+    call; NaN / inf / negative arguments, unknown value references, FMU states passed between up to six instances,
+    mangled serialized states), in a subprocess: it exits normally, every call returns an FMI status, and the
+    sequences get deep into stepping."""
+    import json
+    import sys
+
+    p = subprocess.run([sys.executable, str(HERE / "fuzz_calls.py"), str(native[ident]), unzipped(ident), "20261215",
+                        "20000"], capture_output=True, text=True, timeout=600,
+                       env={**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE.parents[1]),
+                                                                          os.environ.get("PYTHONPATH", "")])})
+    assert p.returncode == 0, p.stderr[-3000:]
+    counts = json.loads(p.stdout.strip().splitlines()[-1])
+    assert not [k for k in counts if k.startswith("python")], counts
+    assert counts.get("status 0", 0) + counts.get("status 1", 0) + counts.get("status 3", 0) == 20000, counts
+    assert counts.get("step: status 0", 0) >= 300 and counts.get("step: status 3", 0) >= 300, counts
