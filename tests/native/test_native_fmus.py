@@ -580,9 +580,7 @@ def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyr
 def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native, unzipped, pyruns, name):
     out, manifest = native_build
     ee = f"{_ee(name)}_native_fmi3"
-    if not manifest["fmus"][ee]["mightReturnEarlyFromDoStep"]:
-        pytest.skip("the stepping API has no 'advance until event' yet (fmus/native/API_REQUESTS.md, request 1): "
-                    "the FMI 3.0 end-effectors declare mightReturnEarlyFromDoStep = false")
+    assert manifest["fmus"][ee]["mightReturnEarlyFromDoStep"] is True
     md = read_model_description(str(native[ee]))
     assert md.coSimulation.mightReturnEarlyFromDoStep
     rb = "Robot_native_fmi3"
