@@ -11,9 +11,13 @@ force coupling). Compare them with our harness run with ``algorithm = "jacobi"``
 Ecos applies an SSP's parameter values only from the parameter set named at start-up; save_ssp names every
 component's set :data:`harness.engine.formats.ssp.PARAMETER_SET` ("initialValues"), which these functions pass.
 
-Our FMUs are pythonfmu FMUs: their binary embeds a Python interpreter through libpython. A Python host (libcosimpy,
-ecospy) has it loaded already; the ``ecos`` program does not, and the FMU then crashes the process (a segmentation
-fault), so :func:`run_ecos_cli` preloads it (``LD_PRELOAD`` = :func:`libpython_path`).
+Our FMUs come in two kinds (fmus/builtin.py). The native FMUs (C, FMI 2.0 and 3.0) need nothing from the host:
+run them with ``run_ecos_cli(..., preload_libpython=False)``. The pythonfmu FMUs' binary embeds a Python
+interpreter through libpython: a Python host (libcosimpy, ecospy) has it loaded already; the ``ecos`` program does
+not, and the FMU then crashes the process (a segmentation fault), so :func:`run_ecos_cli` preloads it by default
+(``LD_PRELOAD`` = :func:`libpython_path`). FMI versions: libcosim (libcosimpy 0.0.6) runs FMI 1.0 and 2.0 FMUs
+only and refuses an FMI 3.0 FMU ("Unsupported FMI version", in the EngineError); Ecos (ecospy and ``ecos``) runs
+FMI 2.0 and 3.0.
 """
 
 from __future__ import annotations
@@ -64,7 +68,8 @@ def run_libcosim(ssp: str | Path, step: float, stop: float) -> pd.DataFrame:
     try:
         ex = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(step * 1e9)))
     except AssertionError:
-        raise EngineError(f"libcosim could not create an execution from {ssp}") from None
+        why = _libcosim_error()
+        raise EngineError(f"libcosim could not create an execution from {ssp}{': ' + why if why else ''}") from None
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     cols: list[tuple[int, str, list[int], list[str]]] = []
@@ -86,6 +91,17 @@ def run_libcosim(ssp: str | Path, step: float, stop: float) -> pd.DataFrame:
             row += obs.last_real_values(idx, refs)
         rows.append(row)
     return pd.DataFrame(rows, columns=["time"] + [c for *_, names in cols for c in names])
+
+
+def _libcosim_error() -> str:
+    """libcosim's last error message ('' where libcosimpy cannot tell)."""
+    try:
+        from libcosimpy.CosimExecution import get_last_error_message
+
+        msg = get_last_error_message()
+        return msg.decode() if isinstance(msg, bytes) else str(msg or "")
+    except Exception:
+        return ""
 
 
 # ------------------------------------------------------------------------------------------------ Ecos
@@ -156,6 +172,7 @@ def run_ecos_cli(ssp: str | Path, step: float, stop: float, workdir: str | Path,
 
     With ``preload_libpython`` (needed for pythonfmu FMUs) ``LD_PRELOAD`` holds this Python's libpython; the
     embedded interpreter then finds its standard library and pythonfmu's runtime from that library's prefix.
+    Without it (native FMUs) ``LD_PRELOAD`` is left out of the program's environment altogether.
     """
     exe = ecos_binaries() / "ecos"
     workdir = Path(workdir)
@@ -163,6 +180,8 @@ def run_ecos_cli(ssp: str | Path, step: float, stop: float, workdir: str | Path,
     env = dict(os.environ)
     if preload_libpython:
         env["LD_PRELOAD"] = libpython_path()
+    else:
+        env.pop("LD_PRELOAD", None)
     cmd = [str(exe), "simulate", "--path", str(Path(ssp).resolve()), "--stepSize", repr(step), "--stopTime",
            repr(stop), "--parameterSet", PARAMETER_SET, "--noParallel", "-l", "warn"]
     proc = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
