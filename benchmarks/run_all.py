@@ -9,7 +9,9 @@ Sections, each run in its own interpreter (pythonfmu FMUs share sys.modules with
 * ``figures`` -- :mod:`figures_walltime` (2): Figs. 5 and 6 co-simulated vs the reference, with a profile;
 * ``accuracy`` -- :mod:`time_to_accuracy` (3): wall time to 0.5 % on the peak forces, ours vs plain couplings;
 * ``sweep`` -- :mod:`sweep_throughput` (4): 1 and 2 workers and a Dask LocalCluster;
-* ``reproduce`` -- :mod:`reproduce_all` (5): ``eecosim reproduce all`` (minutes; skipped with ``--quick``).
+* ``reproduce`` -- :mod:`reproduce_all` (5): ``eecosim reproduce all`` (minutes; skipped with ``--quick``);
+* ``native`` -- :mod:`native_fmus` (issue 14): Figs. 5 and 6 with the native FMUs against the reference and the
+  pythonfmu FMUs, ``eecosim run fig5`` against ``eecosim reference fig5``, where a macro step's time goes.
 
 ``--before-commit REV`` (default ``0217ce8``, the tree before issue 9's FMU and reference work) exports that commit
 with ``git archive`` and runs the internals and Fig. 5/6 benchmarks on it as well (``EECOSIM_SRC``), for a
@@ -41,6 +43,7 @@ SECTIONS = {
     "accuracy": "time_to_accuracy",
     "sweep": "sweep_throughput",
     "reproduce": "reproduce_all",
+    "native": "native_fmus",
 }
 
 

@@ -1,0 +1,408 @@
+"""Benchmark: the native FMUs (issue 14's numbers): Figs. 5 and 6 co-simulated with them against the monolithic
+reference and against the pythonfmu FMUs, the whole ``eecosim run fig5`` command against ``eecosim reference
+fig5``, and where a macro step's time goes once the FMUs are cheap.
+
+    python benchmarks/native_fmus.py [--repeat 5] [--quick]
+
+1. **Figs. 5 and 6 at 1 ms.** Our master runs the scenario's system file (Gauss-Seidel, end-effector first,
+   averaged force, every output recorded at every point, as ``eecosim run`` does) on the native FMI 2.0 FMUs
+   (``builtin:<Name>_native_fmi2``, what ``builtin:<Name>`` is where a C compiler is found), on the native FMI 3.0
+   FMUs and on the pythonfmu FMUs, in this process. Timed: *initialization to stop time* -- from the start of
+   :meth:`harness.engine.execution.Execution.run` (instantiation and initialization of the FMUs) to the end of
+   the last step with the recorder's rows complete (a timing observer placed after the recorder), i.e. without
+   loading the FMU files, preflight and teardown; and the whole :func:`harness.engine.run.run_system` call
+   (loading, extraction, preflight, teardown and the DataFrame included). Reference:
+   ``models.reference.run_scenario`` in the same process. Medians of ``--repeat``.
+2. **The command.** ``python -m harness.cli run fig5 --json`` (``EECOSIM_FMUS=native``, and ``pythonfmu``)
+   against ``python -m harness.cli reference fig5 --json``, each a fresh process, wall time from the parent
+   (interpreter start-up and imports included), median of ``--repeat``. The FMUs are built before.
+3. **Where the time goes (fig5).** Microseconds per macro step over the same trajectory: the physics alone (the
+   C stepper of both models coupled by the C driver of :mod:`native_substep`, no FMI, no Python); the same FMI
+   functions the master calls, called with ctypes from a bare Python loop on the native FMI 2.0 FMUs (coupling
+   only: 8 calls per step; with the recorder's reads and a row appended: 13 calls) -- the calls are counted on
+   the master's run and must match; our master with nothing recorded (``record=[]``) and with the scenario's
+   recording, initialization to stop time. The split: FMU time (physics), FMI call cost (ctypes loop minus
+   physics), master (ours with ``record=[]`` minus the ctypes loop), recording (ours recording minus ours with
+   ``record=[]``, next to what the same reads cost in the ctypes loop).
+
+Targets (issue 14): initialization to stop >= 20x faster than the reference and >= 10x faster than the
+pythonfmu FMUs; the whole ``eecosim run fig5`` command >= 5x faster than ``eecosim reference fig5``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import ctypes
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import _common as C
+
+SCENARIOS = ("fig5", "fig6")
+KINDS = {"native FMI 2.0": "native_fmi2", "native FMI 3.0": "native_fmi3", "pythonfmu": "pythonfmu"}
+
+
+# ------------------------------------------------------------------------------------------------ timing
+class _Clock:
+    """An observer placed after the recorder: the time the run's last row is complete."""
+
+    t_end = None
+
+    def simulation_initialized(self, ex, tick):
+        pass
+
+    def step_complete(self, ex, tick):
+        pass
+
+    def simulation_finished(self, ex, error):
+        self.t_end = time.perf_counter()
+        self.t_start = getattr(ex, "_bench_t0", None)
+
+
+def _patch_execution():
+    """Stamp the start of Execution.run (the FMUs' instantiation) on the execution; idempotent."""
+    from harness.engine import execution
+
+    if getattr(execution.Execution.run, "_bench", False):
+        return
+    orig = execution.Execution.run
+
+    def run(self):
+        self._bench_t0 = time.perf_counter()
+        return orig(self)
+
+    run._bench = True
+    execution.Execution.run = run
+
+
+def system_of(name: str, kind: str):
+    """The scenario's system file with every builtin FMU named as ``kind`` (native_fmi2, native_fmi3, pythonfmu)."""
+    from harness.paper.scenarios import find_system
+
+    s = find_system(name)
+    return replace(s, components=[replace(c, fmu=f"{c.fmu}_{kind}") if c.fmu.startswith("builtin:") else c
+                                  for c in s.components])
+
+
+def cosim(system, record=None) -> tuple[float, float]:
+    """(initialization to stop [s], whole run_system [s]) of one run."""
+    from harness.engine.run import run_system
+
+    _patch_execution()
+    clock = _Clock()
+    t0 = time.perf_counter()
+    run_system(system, observers=[clock], record=record)
+    total = time.perf_counter() - t0
+    return clock.t_end - clock.t_start, total
+
+
+def reference(name: str) -> float:
+    from models.reference import run_scenario
+    from models.scenarios import scenario
+
+    t0 = time.perf_counter()
+    run_scenario(scenario(name))
+    return time.perf_counter() - t0
+
+
+def figures(repeat: int) -> dict:
+    out = {}
+    for name in SCENARIOS:
+        r = {}
+        for label, kind in KINDS.items():
+            s = system_of(name, kind)
+            s.fmu_path(s.components[0])      # builds the FMUs if needed, outside the timing
+            cosim(s)                         # warm-up: imports, first load of the binaries
+            runs = [cosim(s) for _ in range(repeat if kind != "pythonfmu" else max(1, min(repeat, 3)))]
+            r[label] = (statistics.median(x[0] for x in runs), statistics.median(x[1] for x in runs))
+        reference(name)
+        r["reference"] = statistics.median(reference(name) for _ in range(max(1, min(repeat, 3))))
+        s = system_of(name, "native_fmi2")
+        r["steps"] = round((s.stop_time - s.start_time) / s.step)
+        out[name] = r
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ the command
+def command(args: list[str], kind: str | None) -> float:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(C.SRC)] + [p for p in os.environ.get(
+        "PYTHONPATH", "").split(os.pathsep) if p]))
+    if kind:
+        env["EECOSIM_FMUS"] = kind
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, env=env,
+                       cwd=str(C.SRC))
+    wall = time.perf_counter() - t0
+    if p.returncode:
+        raise RuntimeError(f"eecosim {' '.join(args)} failed: {p.stderr[-2000:]}")
+    json.loads(p.stdout.strip().splitlines()[-1])
+    return wall
+
+
+def commands(repeat: int) -> dict:
+    from fmus.builtin import build_all_kinds
+
+    build_all_kinds()
+    cases = {"eecosim run fig5 (native)": (["run", "fig5", "--json"], "native"),
+             "eecosim run fig5 (pythonfmu)": (["run", "fig5", "--json"], "pythonfmu"),
+             "eecosim reference fig5": (["reference", "fig5", "--json"], None)}
+    out = {}
+    for label, (args, kind) in cases.items():
+        command(args, kind)   # warm-up: the OS's file cache, .pyc files
+        ts = [command(args, kind) for _ in range(repeat)]
+        out[label] = (statistics.median(ts), min(ts))
+    code = "import time; t = time.perf_counter(); import harness.paper.collision, harness.engine.run; " \
+           "print(time.perf_counter() - t)"
+    env = dict(os.environ, PYTHONPATH=str(C.SRC))
+    imp = [float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                cwd=str(C.SRC)).stdout) for _ in range(repeat)]
+    out["imports of eecosim run (in-process)"] = (statistics.median(imp), min(imp))
+    t = [_bare_python() for _ in range(repeat)]
+    out["python -c pass"] = (statistics.median(t), min(t))
+    return out
+
+
+def _bare_python() -> float:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    return time.perf_counter() - t0
+
+
+# ------------------------------------------------------------------------------------------------ the split
+def _open(path, name):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path), validate=False)
+    d = extract(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName=name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0, stopTime=None)
+    return fmu, md, d
+
+
+def _arr(ct, vals):
+    return (ct * len(vals))(*vals)
+
+
+def raw_ctypes(name: str, record: bool) -> tuple[float, int, float]:
+    """The master's FMI calls on the native FMI 2.0 FMUs from a bare Python loop (Gauss-Seidel, end-effector
+    first, F_robot fed from F_robot_avg, held inputs): (seconds from initialization to stop, FMI calls per
+    step, final ee.x_t)."""
+    import shutil
+
+    from harness.engine.time import TICKS_PER_SECOND
+
+    s = system_of(name, "native_fmi2")
+    ee_c, rb_c = s.component("ee"), s.component("robot")
+    paths = {"ee": s.fmu_path(ee_c), "robot": s.fmu_path(rb_c)}
+    t0 = time.perf_counter()
+    (ee, ee_md, ee_d), (rb, rb_md, rb_d) = _open(paths["ee"], "ee"), _open(paths["robot"], "robot")
+    vr = {c: {v.name: (v.valueReference, v.type, v.causality) for v in md.modelVariables}
+          for c, md in (("ee", ee_md), ("robot", rb_md))}
+    for fmu, comp in ((ee, ee_c), (rb, rb_c)):
+        fmu.enterInitializationMode()
+        for k, v in comp.parameters.items():
+            r, typ, _ = vr[comp.name][k]
+            if typ == "Real":
+                fmu.setReal([r], [float(v)])
+            elif typ == "Integer":
+                fmu.setInteger([r], [int(v)])
+            else:
+                fmu.setBoolean([r], [bool(v)])
+        fmu.exitInitializationMode()
+    lib_e, lib_r = ee.dll, rb.dll
+    ce, cr = ee.component, rb.component
+    set_r, get_r, get_b, set_b, get_i = lib_e.fmi2SetReal, lib_e.fmi2GetReal, lib_e.fmi2GetBoolean, \
+        lib_e.fmi2SetBoolean, lib_e.fmi2GetInteger
+    rset_r, rget_r, rset_b, rget_b, rstep = lib_r.fmi2SetReal, lib_r.fmi2GetReal, lib_r.fmi2SetBoolean, \
+        lib_r.fmi2GetBoolean, lib_r.fmi2DoStep
+    estep = lib_e.fmi2DoStep
+    u32, dbl, cint = ctypes.c_uint32, ctypes.c_double, ctypes.c_int
+    flange = [vr["robot"][n][0] for n in ("x_r", "v_r", "a_r")]
+    ee_in = _arr(u32, [vr["ee"][n][0] for n in ("x_r", "v_r", "a_r")])
+    rb_out = _arr(u32, flange)
+    buf_flange = (dbl * 3)()
+    ee_out_r = _arr(u32, [vr["ee"]["F_robot_avg"][0], vr["ee"]["t_sensor"][0]])
+    rb_in_r = _arr(u32, [vr["robot"]["F_robot"][0], vr["robot"]["t_sensor"][0]])
+    buf_force = (dbl * 2)()
+    ee_sensor, rb_sensor, buf_sensor = _arr(u32, [vr["ee"]["sensor"][0]]), _arr(u32, [vr["robot"]["sensor"][0]]), \
+        (cint * 1)()
+    rec = {}
+    for c in ("ee", "robot"):
+        for typ in ("Real", "Integer", "Boolean"):
+            rs = [r for r, t, caus in vr[c].values() if caus == "output" and t == typ]
+            if rs:
+                rec[c, typ] = (_arr(u32, rs), len(rs), ((dbl if typ == "Real" else cint) * len(rs))())
+    er, ei, eb = rec["ee", "Real"], rec["ee", "Integer"], rec["ee", "Boolean"]
+    rr, rbb = rec["robot", "Real"], rec["robot", "Boolean"]
+    rows = []
+    if rget_r(cr, rb_out, 3, buf_flange):
+        raise RuntimeError("fmi2GetReal failed")
+    h = s.step
+    n = int(round((s.stop_time - s.start_time) / h))
+    h_ticks = round(h * TICKS_PER_SECOND)
+    calls = 8 + (5 if record else 0)
+    for k in range(n):
+        t = k * h_ticks / TICKS_PER_SECOND
+        if (set_r(ce, ee_in, 3, buf_flange) or estep(ce, t, h, 1) or get_r(ce, ee_out_r, 2, buf_force)
+                or get_b(ce, ee_sensor, 1, buf_sensor)
+                or rset_r(cr, rb_in_r, 2, buf_force) or rset_b(cr, rb_sensor, 1, buf_sensor) or rstep(cr, t, h, 1)
+                or rget_r(cr, rb_out, 3, buf_flange)):
+            raise RuntimeError(f"an FMI call failed at step {k}")
+        if record:
+            if (get_r(ce, er[0], er[1], er[2]) or get_i(ce, ei[0], ei[1], ei[2]) or get_b(ce, eb[0], eb[1], eb[2])
+                    or rget_r(cr, rr[0], rr[1], rr[2]) or rget_b(cr, rbb[0], rbb[1], rbb[2])):
+                raise RuntimeError(f"an FMI call failed at step {k}")
+            row = [(k + 1) * h]
+            row += er[2][:]
+            row += ei[2][:]
+            row += eb[2][:]
+            row += rr[2][:]
+            row += rbb[2][:]
+            rows.append(row)
+    wall = time.perf_counter() - t0
+    peak = (dbl * 1)()
+    get_r(ce, _arr(u32, [vr["ee"]["x_t"][0]]), 1, peak)
+    for fmu, d in ((ee, ee_d), (rb, rb_d)):
+        fmu.terminate()
+        fmu.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)
+    return wall, calls, peak[0]
+
+
+def master_calls(name: str, record) -> dict:
+    """FMI calls per macro step of our master on the native FMI 2.0 FMUs (counted on its function table)."""
+    from harness.engine.run import run_system
+    from harness.engine.slaves import make_slave
+
+    s = system_of(name, "native_fmi2")
+    slaves = {c.name: make_slave(s.fmu_path(c), c.name) for c in s.components}
+    counts = collections.Counter()
+    for n, sl in slaves.items():
+        def wrap(fname, f, n=n):
+            def w(*a):
+                counts[fname] += 1
+                return f(*a)
+            return w
+        sl._fns = {k: wrap(k, f) for k, f in sl._fns.items()}
+    res = run_system(s, slaves=slaves, record=record)
+    steps = round((s.stop_time - s.start_time) / s.step)
+    per = {k: v / steps for k, v in counts.items() if k.startswith(("fmi2Get", "fmi2Set", "fmi2DoStep"))}
+    return {"per_step": sum(per.values()), "x_t": float(res.frame["ee.x_t"].iloc[-1]) if record is None else None}
+
+
+def split(repeat: int) -> dict:
+    from native_substep import native
+
+    name = "fig5"
+    s = system_of(name, "native_fmi2")
+    steps = round((s.stop_time - s.start_time) / s.step)
+    phys = native(max(3, repeat))
+    assert phys["steps"] == steps, (phys["steps"], steps)
+    out = {"steps": steps, "physics": phys["cosim_s"]}
+    for rec in (False, True):
+        raw_ctypes(name, rec)
+        runs = [raw_ctypes(name, rec) for _ in range(repeat)]
+        out[f"ctypes_{rec}"] = statistics.median(r[0] for r in runs)
+        out[f"ctypes_calls_{rec}"] = runs[0][1]
+        out["ctypes_peak"] = runs[0][2]
+    for label, rec in (("ours_norecord", []), ("ours_record", None)):
+        cosim(s, record=rec)
+        out[label] = statistics.median(cosim(s, record=rec)[0] for _ in range(repeat))
+    out["calls_norecord"] = master_calls(name, [])["per_step"]
+    mc = master_calls(name, None)
+    out["calls_record"], out["ours_peak"] = mc["per_step"], mc["x_t"]
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ Markdown
+def _verdict(x: float, target: float) -> str:
+    return f"{x:.1f}x, **{'met' if x >= target else 'missed'}** (target >= {target:g}x)"
+
+
+def section(quick: bool = False, repeat: int = 5) -> str:
+    load0 = C.load()
+    r = 1 if quick else repeat
+    fig = figures(r)
+    rows = []
+    for name, v in fig.items():
+        for label in KINDS:
+            i2s, tot = v[label]
+            rows.append([f"`{name}`", label, f"{1e3 * i2s:.0f}", f"{1e6 * i2s / v['steps']:.0f}", f"{1e3 * tot:.0f}",
+                         f"{v['reference'] / i2s:.1f}x", f"{v['pythonfmu'][0] / i2s:.1f}x" if label != "pythonfmu"
+                         else "1x"])
+        rows.append([f"`{name}`", "monolithic reference", f"{1e3 * v['reference']:.0f}", "-", "-", "1x", "-"])
+    t1 = C.table(["scenario", "FMUs", "initialization to stop [ms]", "us / macro step", "whole run_system [ms]",
+                  "reference / this", "pythonfmu / this"], rows)
+    lines1 = []
+    for name, v in fig.items():
+        n2 = v["native FMI 2.0"][0]
+        lines1.append(f"- `{name}`, native FMI 2.0: against the reference {_verdict(v['reference'] / n2, 20)}; "
+                      f"against the pythonfmu FMUs {_verdict(v['pythonfmu'][0] / n2, 10)}. Whole run_system "
+                      f"(loading included): {v['reference'] / v['native FMI 2.0'][1]:.1f}x the reference, "
+                      f"{v['pythonfmu'][1] / v['native FMI 2.0'][1]:.1f}x the pythonfmu run.")
+    load1 = C.load()
+    cmd = commands(max(3, r))
+    crow = [[label, f"{med:.2f}", f"{best:.2f}"] for label, (med, best) in cmd.items()]
+    t2 = C.table(["command (fresh process)", "median [s]", "best [s]"], crow)
+    ratio = cmd["eecosim reference fig5"][0] / cmd["eecosim run fig5 (native)"][0]
+    load2 = C.load()
+    sp = split(r)
+    n = sp["steps"]
+
+    def us(x):
+        return 1e6 * x / n
+
+    phys, c0, c1 = us(sp["physics"]), us(sp["ctypes_False"]), us(sp["ctypes_True"])
+    m0, m1 = us(sp["ours_norecord"]), us(sp["ours_record"])
+    srows = [["physics alone (C driver, no FMI)", "-", f"{phys:.1f}"],
+             ["ctypes loop, coupling calls", f"{sp['ctypes_calls_False']}", f"{c0:.1f}"],
+             ["ctypes loop, + recorder's reads and a row", f"{sp['ctypes_calls_True']}", f"{c1:.1f}"],
+             ["our master, `record=[]`", f"{sp['calls_norecord']:.2f}", f"{m0:.1f}"],
+             ["our master, scenario recording (29 outputs)", f"{sp['calls_record']:.2f}", f"{m1:.1f}"]]
+    t3 = C.table(["loop (fig5, native FMI 2.0, initialization to stop)", "FMI calls / step", "us / macro step"],
+                 srows)
+    tot = m1
+    share = (f"FMU time (physics) {phys:.1f} us ({100 * phys / tot:.0f} %), FMI calls through ctypes "
+             f"{c0 - phys:.1f} us ({100 * (c0 - phys) / tot:.0f} %), master {m0 - c0:.1f} us "
+             f"({100 * (m0 - c0) / tot:.0f} %), recording {m1 - m0:.1f} us ({100 * (m1 - m0) / tot:.0f} %; the same "
+             f"reads and row in the ctypes loop: {c1 - c0:.1f} us). Our master (recording) is {m1 / c1:.2f}x the "
+             f"ctypes loop that makes the same calls, {m0 / c0:.2f}x without recording. The floor of a Python "
+             f"master: the ctypes loop with the recorder's reads would take {1e3 * sp['ctypes_True']:.0f} ms for "
+             f"fig5, {fig['fig5']['reference'] / sp['ctypes_True']:.1f}x faster than the reference.")
+    same = sp["ctypes_peak"] == sp["ours_peak"]
+    return "\n".join([
+        "### Native FMUs (issue 14): Figs. 5 and 6 at 1 ms, the command, where a step's time goes", "",
+        f"Script `benchmarks/native_fmus.py` (its docstring defines every figure). Our master on the scenario's "
+        f"system file (Gauss-Seidel, averaged force, every output recorded at every point), medians of {r} "
+        f"(pythonfmu and reference: of {max(1, min(r, 3))}).", "", t1, "", *lines1, "", C.load_note(load0), "",
+        f"The whole command, a fresh process each, median of {max(3, r)}:", "", t2, "",
+        f"`eecosim run fig5` (native) against `eecosim reference fig5`: {_verdict(ratio, 5)}. Both pay the "
+        f"interpreter's start-up and their imports (`eecosim run` imports pandas, numpy and fmpy: the in-process "
+        f"import time above), which the FMUs cannot shorten.", "", C.load_note(load1), "",
+        f"Where a fig5 macro step's time goes ({n} steps, native FMI 2.0):", "", t3, "", share,
+        f" Same trajectory: the final ee.x_t of the ctypes loop {'equals' if same else 'DIFFERS FROM'} ours "
+        f"({sp['ctypes_peak']!r} / {sp['ours_peak']!r}).", "", C.load_note(load2), ""])
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    print(C.machine())
+    print()
+    print(section(a.quick, a.repeat))
+
+
+if __name__ == "__main__":
+    main()
