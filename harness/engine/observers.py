@@ -37,6 +37,8 @@ class Recorder(Observer):
     A write that fails (disk full) raises OutputError naming the file; the rows written before stay intact.
     """
 
+    _readers = None     # [(slave, accessor)] per component, set at simulation_initialized
+
     def __init__(self, variables: list[str], interval: float | None = None, path: str | Path | None = None,
                  flush_rows: int = 2000, flush_seconds: float = 1.0):
         self.variables = list(variables)
@@ -58,6 +60,11 @@ class Recorder(Observer):
             self.groups.setdefault(comp, []).append(var)
         self.order = [(c, vs) for c, vs in self.groups.items()]
         self.columns = ["time"] + [f"{c}.{v}" for c, vs in self.order for v in vs]
+        # each component's accessor resolved once (what ex.get looks up per call); ex.get where there are no slaves
+        slaves = getattr(ex, "slaves", None)
+        self._readers = None
+        if isinstance(slaves, dict) and all(c in slaves for c, _ in self.order):
+            self._readers = [(slaves[c], slaves[c].accessor(list(vs))) for c, vs in self.order]
         self.t0 = tick
         self.every = None
         if self.interval is not None:
@@ -73,8 +80,12 @@ class Recorder(Observer):
 
     def _record(self, ex, tick):
         row = [seconds(tick)]
-        for comp, vs in self.order:
-            row.extend(ex.get(comp, vs))
+        if self._readers is not None:
+            for slave, acc in self._readers:
+                row.extend(slave.get(acc))
+        else:
+            for comp, vs in self.order:
+                row.extend(ex.get(comp, vs))
         x = sum(row)
         if x - x != 0.0:
             for col, v in zip(self.columns, row):

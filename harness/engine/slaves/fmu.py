@@ -330,16 +330,33 @@ class FmuSlave(Slave):
             acc.simple = (out[0][1], out[0][2], len(names), api.function("Get", "real"), api.function("Set", "real"))
         return acc
 
+    # get/set are the hot path (every connection and every recorded value, every step): they call the FMI function
+    # with _raw's rules inlined -- blocked after Fatal, a non-OK status through _status, a warning logged during the
+    # call raised under strict -- without its frame and keyword arguments
     def get(self, acc, time: float | None = None):
         c = self.fmu.component
-        t = self._t if time is None else time
-        if acc.simple is not None:
-            vr_arr, val_arr, n, fname, _ = acc.simple
-            self._raw(fname, c, vr_arr, n, val_arr, time=t)
+        fns = self._fns
+        blocked = self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS)
+        simple = acc.simple
+        if simple is not None:
+            vr_arr, val_arr, n, fname, _ = simple
+            if blocked:
+                self._blocked(fname, self._t if time is None else time)
+            st = fns[fname](c, vr_arr, n, val_arr)
+            if st:
+                self._status(st, fname, time=self._t if time is None else time)
+            elif self._strict_hit is not None:
+                self._raise_strict(fname, None, self._t if time is None else time, None)
             return val_arr[:]
         out = [0.0] * acc.n
         for kind, vr_arr, val_arr, pos, fname, count in acc.get_fns:
-            self._raw(fname, c, vr_arr, len(pos), val_arr, *count, time=t)
+            if blocked:
+                self._blocked(fname, self._t if time is None else time)
+            st = fns[fname](c, vr_arr, len(pos), val_arr, *count)
+            if st:
+                self._status(st, fname, time=self._t if time is None else time)
+            elif self._strict_hit is not None:
+                self._raise_strict(fname, None, self._t if time is None else time, None)
             if kind == "real":
                 for j, i in enumerate(pos):
                     out[i] = val_arr[j]
@@ -350,11 +367,20 @@ class FmuSlave(Slave):
 
     def set(self, acc, values, time: float | None = None):
         c = self.fmu.component
-        t = self._t if time is None else time
-        if acc.simple is not None:
-            vr_arr, val_arr, n, _, fname = acc.simple
+        fns = self._fns
+        blocked = self._fatal or (_FATAL_FMUS and self._key in _FATAL_FMUS)
+        simple = acc.simple
+        if simple is not None:
+            vr_arr, val_arr, n, _, fname = simple
             val_arr[:] = values
-            self._raw(fname, c, vr_arr, n, val_arr, variable=acc.names[0] if n == 1 else None, time=t)
+            if blocked:
+                self._blocked(fname, self._t if time is None else time)
+            st = fns[fname](c, vr_arr, n, val_arr)
+            if st:
+                self._status(st, fname, variable=acc.names[0] if n == 1 else None,
+                             time=self._t if time is None else time)
+            elif self._strict_hit is not None:
+                self._raise_strict(fname, acc.names[0] if n == 1 else None, self._t if time is None else time, None)
             return
         boolean = self.api.boolean
         for kind, vr_arr, val_arr, pos, fname, count in acc.set_fns:
@@ -367,8 +393,15 @@ class FmuSlave(Slave):
                 else:
                     val_arr[j] = boolean(v)
             n = len(pos)
-            variable = acc.names[pos[0]] if n == 1 else None
-            self._raw(fname, c, vr_arr, n, val_arr, *count, variable=variable, time=t)
+            if blocked:
+                self._blocked(fname, self._t if time is None else time)
+            st = fns[fname](c, vr_arr, n, val_arr, *count)
+            if st:
+                self._status(st, fname, variable=acc.names[pos[0]] if n == 1 else None,
+                             time=self._t if time is None else time)
+            elif self._strict_hit is not None:
+                self._raise_strict(fname, acc.names[pos[0]] if n == 1 else None, self._t if time is None else time,
+                                   None)
 
     def set_input_derivatives(self, acc, slopes):
         vrs = [self.variable(n).vr for n in acc.names]
