@@ -57,10 +57,11 @@ import math
 from typing import Sequence
 
 from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
-                     TerminatedByFmu, ValueOutOfBounds)
+                                   TerminatedByFmu, ValueOutOfBounds)
 from harness.engine.slaves import Slave
-from harness.engine.time import TICKS_PER_SECOND
 from harness.engine.system import Connection
+from harness.engine.time import TICKS_PER_SECOND, seconds
+from harness.engine.units import UnitError, conversion, per_second, unit_of
 
 _S = 1.0 / TICKS_PER_SECOND
 MAX_EARLY_RESTARTS = 4   # a sweep redone up to an early return of a later component, at most this often per step
@@ -87,7 +88,7 @@ class _Link:
     __slots__ = ("conn", "src", "src_pos", "dst", "dst_pos", "order", "slope_src", "slope_pos", "a", "b",
                  "slope_a", "logical_not")
 
-    def __init__(self, conn, src, src_pos, dst, dst_pos, order, slope_src, slope_pos, a=1.0, b=0.0, slope_a=1.0,
+    def __init__(self, conn, *, src, src_pos, dst, dst_pos, order, slope_src, slope_pos, a=1.0, b=0.0, slope_a=1.0,
                  logical_not=False):
         self.conn, self.src, self.src_pos, self.dst, self.dst_pos = conn, src, src_pos, dst, dst_pos
         self.order, self.slope_src, self.slope_pos = order, slope_src, slope_pos
@@ -96,8 +97,6 @@ class _Link:
 
 
 def _unit(slave: Slave, var, conn, end: str):
-    from harness.engine.units import UnitError, unit_of
-
     try:
         return unit_of(var.unit, getattr(slave, "unit_definitions", None))
     except UnitError as exc:
@@ -110,8 +109,6 @@ def transform(conn: Connection, src_slave: Slave, src_var, dst_slave: Slave, dst
     """(a, b, slope_a, logical_not) of a connection: unit conversion from the declared units, then sign, gain and
     offset (see harness.engine.system). ConnectionSpecError naming the connection and both units when they do not
     convert, or when a transform is applied to a non-Real variable."""
-    from harness.engine.units import UnitError, conversion, per_second
-
     kinds = (src_var.kind, dst_var.kind)
     negate = bool(conn.negate)
     if "real" not in kinds or kinds[0] != kinds[1] and not (set(kinds) <= {"real", "int"}):
@@ -245,7 +242,7 @@ class FixedStepAlgorithm:
     def seconds(self, tick: int) -> float:
         """The time of communication point ``tick`` [s]: the exact early-return time where the point is one."""
         e = self.exact.get(tick) if self.exact else None
-        return tick / TICKS_PER_SECOND if e is None else e
+        return seconds(tick) if e is None else e
 
     def is_early_point(self, tick: int) -> bool:
         return tick in self.exact
@@ -337,8 +334,9 @@ class FixedStepAlgorithm:
             if c.dst_var in in_names[di]:
                 raise ConnectionSpecError(f"connection {c}: input {c.dst}.{c.dst_var} is connected twice")
             in_names[di].append(c.dst_var)
-            self.links[di].append(_Link(c, si, out_pos(si, src_var), di, len(in_names[di]) - 1, order,
-                                        slope_src, slope_pos, a, b, slope_a, lnot))
+            self.links[di].append(_Link(c, src=si, src_pos=out_pos(si, src_var), dst=di,
+                                        dst_pos=len(in_names[di]) - 1, order=order, slope_src=slope_src,
+                                        slope_pos=slope_pos, a=a, b=b, slope_a=slope_a, logical_not=lnot))
         self.watch_refs = []
         for w in self.watch:
             comp, dot, var = w.partition(".")
@@ -494,7 +492,7 @@ class FixedStepAlgorithm:
     def _discard_error(self, d: _Discarded, why: str) -> FmuStepError:
         s = self.slaves[d.i]
         return FmuStepError(f"doStep returned Discard without asking to terminate; {why}", fmu=s.source,
-                            instance=s.name, function="doStep", time=(d.t / TICKS_PER_SECOND), step=(d.h / TICKS_PER_SECOND), status="Discard",
+                            instance=s.name, function="doStep", time=seconds(d.t), step=seconds(d.h), status="Discard",
                             sha256=getattr(s, "sha256", None), log_tail=s.log_tail())
 
     def _checked(self, i: int, vals: list[float], tick: int) -> list[float]:
@@ -504,9 +502,9 @@ class FixedStepAlgorithm:
             for var, v in zip(self.out_names[i], vals):
                 if not math.isfinite(v):
                     s = self.slaves[i]
-                    raise NonFiniteValue(f"{s.name}.{var} = {v!r} at t = {(tick / TICKS_PER_SECOND):.9g} s (component {s.name!r}, "
+                    raise NonFiniteValue(f"{s.name}.{var} = {v!r} at t = {seconds(tick):.9g} s (component {s.name!r}, "
                                          f"FMU {s.source}); the value was not passed on", component=s.name,
-                                         variable=var, time=(tick / TICKS_PER_SECOND), fmu=s.source, value=v)
+                                         variable=var, time=seconds(tick), fmu=s.source, value=v)
         for pos, lo, hi, var in self.out_bounds[i]:
             v = vals[pos]
             if v < lo or v > hi:
@@ -515,14 +513,14 @@ class FixedStepAlgorithm:
 
     def _out_of_bounds(self, i, var, v, lo, hi, tick):
         s = self.slaves[i]
-        msg = (f"{s.name}.{var} = {v!r} at t = {(tick / TICKS_PER_SECOND):.9g} s is outside its declared range [{lo!r}, {hi!r}] "
+        msg = (f"{s.name}.{var} = {v!r} at t = {seconds(tick):.9g} s is outside its declared range [{lo!r}, {hi!r}] "
                f"(FMU {s.source})")
         if self.bounds_policy == "error":
             raise ValueOutOfBounds(msg)
         self.n_warnings += 1
         if (i, var) not in self._bounds_warned:
             self._bounds_warned.add((i, var))
-            self.warnings.append(((tick / TICKS_PER_SECOND), msg))
+            self.warnings.append((seconds(tick), msg))
 
     def _forget_after(self, t: int) -> None:
         """Drop the early-return points after tick ``t`` (a rolled-back attempt's)."""

@@ -22,7 +22,7 @@ from typing import Sequence
 from harness.engine.algorithm import FixedStepAlgorithm
 from harness.engine.errors import ConfigError, CosimError, Interrupted, TerminatedByFmu
 from harness.engine.slaves import Slave
-from harness.engine.time import TICKS_PER_SECOND
+from harness.engine.time import TICKS_PER_SECOND, seconds
 from harness.engine.system import System
 
 
@@ -141,7 +141,7 @@ class Execution:
         try:
             self.algorithm.tell_slaves()   # earlyReturnAllowed is fixed at instantiation
             for name, slave in self.slaves.items():
-                slave.initialize(t0 / TICKS_PER_SECOND, t_end / TICKS_PER_SECOND, self.parameters.get(name, {}))
+                slave.initialize(seconds(t0), seconds(t_end), self.parameters.get(name, {}))
                 initialized.append(slave)
             self.algorithm.setup()
             self.algorithm.initialize(t0)
@@ -157,7 +157,7 @@ class Execution:
                 self.algorithm.do_step(t, h)   # observers are told at each accepted point (_point_reached)
                 self.steps_done += 1
                 if self._interrupt:
-                    raise Interrupted(f"interrupted (SIGINT) after the step to t = {(t + h) / TICKS_PER_SECOND:.9g} "
+                    raise Interrupted(f"interrupted (SIGINT) after the step to t = {seconds(t + h):.9g} "
                                       f"s; results up to there were kept")
             if self.algorithm.retries:
                 self.outcome = "recovered"

@@ -39,7 +39,8 @@ def test_failed_map_points_are_reported_not_hidden(tmp_path, monkeypatch, capsys
 
     monkeypatch.setattr(sweep, "run_sweep", failing_cosim)
     assert main(["reproduce", "fig7", "--out", str(tmp_path), "--workers", "2"]) == 1
-    assert "164 of 164 points of grid vm (cosim) failed; first: FmuLoadError: injected"   # 4 m_t x 41 V_c in capsys.readouterr().err
+    err = capsys.readouterr().err   # 4 m_t x 41 V_c points
+    assert "164 of 164 points of grid vm (cosim) failed; first: FmuLoadError: injected" in err
     summary = (tmp_path / "summary.md").read_text()
     assert "**Failed points** (left out of the maps): grid vm cosim: 164 of 164 (FmuLoadError: injected)" in summary
     rows = {line.split(" | ")[0].strip("| "): line for line in summary.splitlines() if line.startswith("| S")}

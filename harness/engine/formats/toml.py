@@ -239,7 +239,8 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
                     record_variables=rec.get("variables"), record_interval=rec.get("interval"), source=source,
                     strict=s.get("strict", False), bounds=s.get("bounds", "warn"),
                     max_retries=s.get("max_retries", 0), early_return=s.get("early_return", True), events=events)
-    raise_problems(problems + system.parameter_problems() + system.problems(), where, "the system file" if source else "the system")
+    raise_problems(problems + system.parameter_problems() + system.problems(),
+                   where, "the system file" if source else "the system")
     return system
 
 

@@ -31,7 +31,8 @@ class FmuInfo:
     model_name: str
     guid: str | None
     generation_tool: str | None
-    interface: str                 # "CoSimulation" (preferred) or "ModelExchange" (integrated by harness.engine.slaves.me)
+    # "CoSimulation" (preferred) or "ModelExchange" (integrated by harness.engine.slaves.me)
+    interface: str
     interfaces: list[str]
     model_identifier: str
     platform: str

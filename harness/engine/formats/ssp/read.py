@@ -257,7 +257,8 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
                 if offset != 0.0:
                     linear["offset"] = offset
                 continue
-            raise SystemFileError(f"{w}: {label}: connection transformations (ssc:{common._local(t)}) are not supported")
+            raise SystemFileError(
+                f"{w}: {label}: connection transformations (ssc:{common._local(t)}) are not supported")
         ks, ke = kinds[se].get(sc), kinds[ee].get(ec)
         sinks, sources = ("input", "parameter"), ("output", "calculatedParameter")
         if (ks in sinks and ke in sinks) or (ks in sources and ke in sources):

@@ -155,7 +155,8 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
     elements = common._sub(sys_el, common.SSD_NS, "Elements")
     for c in system.components:
         md = mds[c.name]
-        el = common._sub(elements, common.SSD_NS, "Component", name=c.name, type=common.FMU_MIME, source=sources[c.name])
+        el = common._sub(elements, common.SSD_NS, "Component", name=c.name,
+                         type=common.FMU_MIME, source=sources[c.name])
         if md is not None:
             el.set("implementation", "CoSimulation")
         if conn_of[c.name]:
