@@ -68,7 +68,7 @@ from harness.engine.time import TICKS_PER_SECOND, divisors
 # the definitions and the outputs live in their own modules; their names are this module's too
 from harness.paper.sensitivity_report import plot, recommend, write_csv, write_markdown  # noqa: F401
 from harness.paper.sensitivity_settings import (CHOICES, DEFAULT_BUDGET, DEFAULT_STEPS, DEFAULTS, DIMENSIONS,  # noqa: F401
-                                                ERROR_KEYS, FORCE_BOUND_FACTOR, ORDER_CEILING, ORDER_FLOOR,
+                                                FORCE_BOUND_FACTOR, ORDER_CEILING, ORDER_FLOOR,
                                                 OSC_ENERGY_FACTOR, OSCILLATOR, RECOMMENDED, REFERENCE_SAMPLE,
                                                 RMS_WINDOW, TRACKING_BOUND, X_BOUND)
 

@@ -27,5 +27,4 @@ OSC_ENERGY_FACTOR = 10.0       # the undamped oscillator holding 10 x its initia
 DEFAULT_BUDGET = 900.0          # s of wall time per run
 ORDER_FLOOR, ORDER_CEILING = 1e-6, 0.3
 REFERENCE_SAMPLE = 1e-5         # s, sampling of the stored reference (linear interpolation error ~1e-5 relative)
-ERROR_KEYS = ("err_peak_contact", "err_peak_robot", "err_t_react", "err_v_t_min")
 
