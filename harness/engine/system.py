@@ -239,13 +239,21 @@ class System:
         if self.order is not None:
             if not isinstance(self.order, (list, tuple)) or sorted(map(str, self.order)) != sorted(names):
                 bad(SystemFileError, f"order {self.order} must list every component once: {names}")
-        for ref in self.record_variables or []:
+        record = self.record_variables
+        if record is not None and not isinstance(record, (list, tuple)):
+            bad(SystemFileError, f"record variables must be an array of 'component.variable' names, got "
+                                 f"{record!r:.80}")
+            record = []
+        for ref in record or []:
             comp, dot, var = str(ref).partition(".")
             if not dot or not var:
                 bad(SystemFileError, f"record entry {ref!r} must be 'component.variable' or 'component.*'")
             else:
                 no_comp(comp, f"record entry {ref}: ")
-        if self.adaptive is not None:
+        if self.adaptive is not None and not isinstance(self.adaptive.watch, (list, tuple)):
+            bad(SystemFileError, f"adaptive watch must be an array of 'component.variable' names, got "
+                                 f"{self.adaptive.watch!r:.80}")
+        elif self.adaptive is not None:
             for ref in self.adaptive.watch:
                 comp, dot, var = str(ref).partition(".")
                 if not dot or not var:

@@ -13,10 +13,16 @@ from harness.engine.errors import StepSizeError
 TICKS_PER_SECOND = 1_000_000_000  # time is an integer count of nanoseconds
 
 
+MAX_SECONDS = 1e9               # about 31.7 years: longer durations are refused (their ticks overflow floats)
+
+
 def to_ticks(seconds: float, what: str) -> int:
-    """``seconds`` as a whole number of nanosecond ticks; StepSizeError naming ``what`` when it is not one."""
+    """``seconds`` as a whole number of nanosecond ticks; StepSizeError naming ``what`` when it is not one (or
+    is longer than :data:`MAX_SECONDS`)."""
     if not isinstance(seconds, (int, float)) or isinstance(seconds, bool) or not math.isfinite(seconds):
         raise StepSizeError(f"{what} must be a finite number of seconds, got {seconds!r}")
+    if abs(seconds) > MAX_SECONDS:
+        raise StepSizeError(f"{what} = {seconds!r} s is longer than the {MAX_SECONDS:g} s the harness handles")
     ticks = round(seconds * TICKS_PER_SECOND)
     if abs(ticks - seconds * TICKS_PER_SECOND) > 1e-6 * max(1.0, abs(seconds) * TICKS_PER_SECOND):
         raise StepSizeError(f"{what} = {seconds!r} s is not a whole number of 1 ns ticks")
@@ -28,11 +34,15 @@ def seconds(ticks: int) -> float:
     return ticks / TICKS_PER_SECOND
 
 
+_MAX_TRIAL = 1_000_000
+
+
 def divisors(n: int) -> list[int]:
     """Every divisor of ``n`` > 0, from its prime factors (trial division: fast for tick counts, which are
-    products of small primes times at most one large one)."""
+    products of small primes times at most one large one). Trial division stops at :data:`_MAX_TRIAL`: a rest
+    without a factor below it is taken as one factor (the list may then miss some divisors; it is for hints)."""
     factors, p, m = {}, 2, n
-    while p * p <= m:
+    while p * p <= m and p <= _MAX_TRIAL:
         while m % p == 0:
             factors[p] = factors.get(p, 0) + 1
             m //= p

@@ -128,7 +128,10 @@ def points_from_csv(path: str | Path) -> list[dict[str, float]]:
              if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise SweepError(f"points table {path} is empty (expected a header of parameter names and rows)")
-    rows = list(csv.reader([line for _, line in lines], skipinitialspace=True))
+    try:
+        rows = list(csv.reader([line for _, line in lines], skipinitialspace=True))
+    except csv.Error as exc:                  # a cell over the csv module's field limit (128 KiB), a NUL byte
+        raise SweepError(f"points table {path} cannot be read as CSV: {exc}") from None
     header = [h.strip() for h in rows[0]]
     problems = []
     for c, h in enumerate(header, 1):

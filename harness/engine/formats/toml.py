@@ -162,6 +162,11 @@ def parse_events(items: Any, problems: list[tuple[type, str]]) -> list[Event]:
     return out
 
 
+def _short(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def system_from_dict(data: dict, source: str | None = None) -> System:
     """Build and validate a System from the parsed TOML structure; one SystemFileError (or subclass) lists
     every problem found."""
@@ -175,6 +180,8 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
             problems.append((SystemFileError, f"unknown keys in {what}: {', '.join(sorted(extra))} "
                                               f"(allowed: {', '.join(sorted(allowed))}){hints}"))
 
+    if not isinstance(data, dict):
+        raise SystemFileError(f"{where}the system must be a table, got {_short(data)}")
     check_keys(data, {"system", "components", "connections", "record", "events"}, "the file")
     s = data.get("system")
     if not isinstance(s, dict):
@@ -184,8 +191,17 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
     for key in ("step", "stop_time"):
         if key not in s:
             raise_problems(problems + [(SystemFileError, f"[system] needs {key!r}")], where, "the system file")
+    def table(key: str, what: str) -> dict:
+        v = data.get(key)
+        if v is None:
+            return {}
+        if not isinstance(v, dict):
+            problems.append((SystemFileError, f"{what} must be a table, got {_short(v)}"))
+            return {}
+        return v
+
     comps = []
-    for name, cd in (data.get("components") or {}).items():
+    for name, cd in table("components", "[components]").items():
         if not isinstance(cd, dict) or "fmu" not in cd:
             problems.append((SystemFileError, f"[components.{name}] needs an 'fmu' entry"))
             continue
@@ -201,7 +217,11 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
             params = {}
         comps.append(Component(name, str(cd["fmu"]), _flatten(params), cd.get("step"), dict(signals)))
     conns = []
-    for item in data.get("connections") or []:
+    items = data.get("connections") or []
+    if not isinstance(items, list):
+        problems.append((ConnectionSpecError, f"connections must be an array, got {_short(items)}"))
+        items = []
+    for item in items:
         try:
             conns.append(parse_connection(item, ""))
         except ConnectionSpecError as exc:
@@ -213,8 +233,13 @@ def system_from_dict(data: dict, source: str | None = None) -> System:
             problems.append((SystemFileError, f"[system.adaptive] must be a table, got {a!r}"))
         else:
             check_keys(a, {"watch", "tolerance", "min_step"}, "[system.adaptive]")
-            adaptive = Adaptive(list(a.get("watch") or []), a.get("tolerance", 1e-6), a.get("min_step", 1e-6))
-    rec = data.get("record") or {}
+            watch = a.get("watch") or []
+            if not isinstance(watch, list):
+                problems.append((SystemFileError, f"[system.adaptive] watch must be an array of 'comp.var' "
+                                                  f"names, got {_short(watch)}"))
+                watch = []
+            adaptive = Adaptive(list(watch), a.get("tolerance", 1e-6), a.get("min_step", 1e-6))
+    rec = table("record", "[record]")
     check_keys(rec, {"variables", "interval"}, "[record]")
     events = parse_events(data.get("events"), problems)
     system = System(name=str(s.get("name", Path(source).stem if source else "system")), components=comps,
@@ -233,9 +258,15 @@ def load_toml(path: str | Path) -> System:
     """Read and validate a TOML system file."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise SystemFileError(f"system file {path} does not exist") from None
+    except UnicodeDecodeError as exc:
+        line = path.read_bytes()[:exc.start].count(b"\n") + 1
+        raise SystemFileError(f"{path}: not UTF-8 text (TOML files are UTF-8): {exc.reason} at byte {exc.start} "
+                              f"(line {line})") from None
+    except OSError as exc:
+        raise SystemFileError(f"system file {path} cannot be read: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise SystemFileError(f"{path}: not valid TOML: {exc}") from None
     return system_from_dict(data, str(path))

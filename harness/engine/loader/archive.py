@@ -86,8 +86,10 @@ def check_zip(path: str | Path, *, what: str = "FMU", error: type[Exception] = F
         zf = zipfile.ZipFile(path)
     except zipfile.BadZipFile as exc:
         raise error(_not_a_zip(path, what, exc)) from None
-    except (OSError, ValueError, EOFError) as exc:
-        raise error(f"{path} is not a ZIP archive (not a valid {what} archive): {exc}") from None
+    except (OSError, ValueError, EOFError, NotImplementedError, struct.error, zipfile.LargeZipFile) as exc:
+        # NotImplementedError: a central directory asking for a zip version zipfile does not read (a flipped byte)
+        raise error(f"{path} is not a readable ZIP archive (not a valid {what} archive): "
+                    f"{type(exc).__name__}: {exc}") from None
     with zf:
         infos = zf.infolist()
     if len(infos) > max_entries:

@@ -1,0 +1,186 @@
+"""Fuzzing the loaders (issue 17 item 1): generated and mutated modelDescription.xml files, FMU archives, system
+TOML tables and text, scenario event tables, SSP files and ``--points`` CSVs (tests/faults/fuzz_cases.py).
+
+The promise, for every case: the loader returns, or raises one of our error types
+(harness.engine.errors.CosimError; the studies' SweepError is one) with a message naming the file; never another
+exception, a hang or a leftover temporary folder. A few hundred cases here (``FUZZ_EXAMPLES`` scales them);
+benchmarks/fuzz.py runs the same generators 10,000 times per kind. The regression tests at the end pin down the
+failures the fuzzing found.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from tests.faults import fuzz_cases as fc
+
+SCALE = float(os.environ.get("FUZZ_EXAMPLES", "1"))
+
+EXAMPLES = {"xml": 120, "archive": 120, "toml": 100, "toml_text": 100, "events": 100, "ssp": 100, "points": 100}
+
+
+@pytest.fixture(scope="session")
+def seeds(fault_fmu, tmp_path_factory) -> fc.Seeds:
+    fmus = [fault_fmu("counter")]
+    try:
+        from fmus.native.build import ensure_native_fmus
+
+        native = ensure_native_fmus()
+        fmus += [native[k] for k in ("Robot_native_fmi2", "BistableEndEffector_native_fmi3") if k in native]
+    except Exception:  # pragma: no cover - no C compiler: the pythonfmu FMU alone
+        pass
+    return fc.make_seeds(fmus, tmp_path_factory.mktemp("fuzz_seeds"))
+
+
+@pytest.fixture(scope="session")
+def fuzz_tmp(tmp_path_factory):
+    """A private system temporary folder for the whole fuzz module (leftovers are looked for in it)."""
+    d = tmp_path_factory.mktemp("fuzz_systmp")
+    old = tempfile.tempdir
+    tempfile.tempdir = str(d)
+    yield d
+    tempfile.tempdir = old
+
+
+def _fuzz(kind):
+    strategy, _ = fc.KINDS[kind]
+
+    @settings(max_examples=max(1, int(EXAMPLES[kind] * SCALE)), deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(case=strategy)
+    def test(case, seeds, fuzz_tmp):
+        fc.run_case(kind, case, seeds, fuzz_tmp)
+
+    test.__name__ = f"test_fuzz_{kind}"
+    test.__doc__ = f"Generated {kind} cases load or raise our errors naming the file."
+    return test
+
+
+test_fuzz_xml = _fuzz("xml")
+test_fuzz_archive = _fuzz("archive")
+test_fuzz_toml = _fuzz("toml")
+test_fuzz_toml_text = _fuzz("toml_text")
+test_fuzz_events = _fuzz("events")
+test_fuzz_ssp = _fuzz("ssp")
+test_fuzz_points = _fuzz("points")
+
+
+def test_unmutated_seeds_load(seeds, fuzz_tmp):
+    """The seeds themselves load: the fuzzing starts from valid inputs."""
+    from harness.engine.errors import CosimError
+
+    for kind, case in (("xml", (0, [("text", 0, "")], "zip")), ("toml", ("mutate", [("del", "foo")])),
+                       ("events", [{"time": 0.5, "set": {"robot.V_c": 0.04}}]), ("ssp", ("ssd", [], [], None, None)),
+                       ("points", (["V_c", "DT"], [["0.1", "0.016"]], "utf-8", ","))):
+        result = fc.run_case(kind, case, seeds, fuzz_tmp)
+        assert not isinstance(result, CosimError), (kind, result)
+
+
+def test_a_foreign_exception_breaks_the_promise(tmp_path):
+    """The checker itself: a KeyError is a broken promise, a CosimError without the file name too."""
+    from harness.engine.errors import ConfigError
+
+    with pytest.raises(fc.Broken, match="KeyError"):
+        fc.expect(lambda: {}["x"], ["f.toml"], "demo")
+    with pytest.raises(fc.Broken, match="does not name the file"):
+        fc.expect(lambda: (_ for _ in ()).throw(ConfigError("bad")), ["f.toml"], "demo")
+    assert isinstance(fc.expect(lambda: (_ for _ in ()).throw(ConfigError("f.toml: bad")), ["f.toml"], "d"),
+                      ConfigError)
+
+
+# ---------------------------------------------------------------------------------- regressions found by fuzzing
+
+def test_regression_toml_file_not_utf8(tmp_path):
+    """load_toml of a UTF-16 or Latin-1 file raised UnicodeDecodeError (fuzz: toml_text, encoding/flip)."""
+    from harness.engine.errors import SystemFileError
+    from harness.engine.formats.toml import load_toml
+
+    text = (fc.ROOT / "harness" / "systems" / "fig5.toml").read_text()
+    for name, data in (("utf16.toml", text.encode("utf-16")), ("latin1.toml", text.replace("fig5", "fig5é").encode("latin-1"))):
+        p = tmp_path / name
+        p.write_bytes(data)
+        with pytest.raises(SystemFileError, match=rf"{name}: not UTF-8 text .*line \d+"):
+            load_toml(p)
+
+
+@pytest.mark.parametrize("change", [
+    {"components": [1, 2]}, {"connections": {"a": 1}}, {"record": ["x"]}, {"record": {"variables": 1.45}},
+    {"system": {"step": 1e-3, "stop_time": 1.45, "adaptive": {"watch": "ee.sensor"}}},
+])
+def test_regression_system_tables_of_the_wrong_type(change):
+    """A table given as an array (or a number for an array) raised AttributeError/TypeError (fuzz: toml)."""
+    import tomllib
+
+    from harness.engine.errors import SystemFileError
+    from harness.engine.formats.toml import system_from_dict
+
+    data = tomllib.loads((fc.ROOT / "harness" / "systems" / "fig5.toml").read_text())
+    data.update(change)
+    with pytest.raises(SystemFileError, match="(?s)fuzz.toml: .*(must be|needs)"):
+        system_from_dict(data, "fuzz.toml")
+    with pytest.raises(SystemFileError, match="must be a table"):
+        system_from_dict([1, 2], "fuzz.toml")
+
+
+def test_regression_huge_durations_are_step_size_errors(seeds, tmp_path):
+    """step = 1e300 s overflowed the tick conversion (OverflowError, fuzz: ssp with step=1e300)."""
+    from harness.engine.errors import StepSizeError
+    from harness.engine.formats.ssp import load_ssp
+    from harness.engine.time import to_ticks
+
+    with pytest.raises(StepSizeError, match="step = 1e\\+300 s is longer than"):
+        to_ticks(1e300, "step")
+    ssd = tmp_path / "huge.ssd"
+    ssd.write_bytes(seeds.ssd)
+    with pytest.raises(StepSizeError, match="huge.ssd"):
+        load_ssp(ssd, step=1e300)
+
+
+def test_regression_step_hint_for_a_long_run_is_fast():
+    """The 'steps that would divide' hint factorised the tick count by unbounded trial division: seconds for a
+    stop time near 1e9 s, minutes for a tick count with a large prime factor (found reading the overflow)."""
+    import time
+
+    from harness.engine.errors import StepSizeError
+    from harness.engine.system import Component, System
+    from harness.engine.time import divisors_hint
+
+    t0 = time.perf_counter()
+    divisors_hint(1000000000000000003, 7)          # a prime near 1e18: 5e8 trial divisions before
+    system = System("long", [Component("a", "a.fmu")], [], step=0.0007, stop_time=987654321.987)
+    with pytest.raises(StepSizeError, match="does not divide"):
+        system.validate()
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_regression_points_cell_over_the_csv_field_limit(tmp_path):
+    """A cell longer than 128 KiB raised _csv.Error (fuzz: points)."""
+    from harness.studies.errors import SweepError
+    from harness.studies.grid import points_from_csv
+
+    p = tmp_path / "points.csv"
+    p.write_text("V_c,DT\n0.1," + "9" * 200_000 + "\n")
+    with pytest.raises(SweepError, match="points.csv cannot be read as CSV: field larger"):
+        points_from_csv(p)
+
+
+def test_regression_zip_asking_for_an_unknown_version(seeds, tmp_path):
+    """A flipped 'version needed' byte in the central directory raised NotImplementedError from zipfile
+    (fuzz: archive)."""
+    from harness.engine.errors import FmuLoadError
+    from harness.engine.loader import check_archive, preflight_fmu, read_description
+
+    data = bytearray(seeds.fmus[0].read_bytes())
+    cd = bytes(data).rfind(b"PK\x01\x02")
+    data[cd + 6:cd + 8] = (86).to_bytes(2, "little")     # version needed to extract: 8.6
+    p = tmp_path / "version.fmu"
+    p.write_bytes(bytes(data))
+    for call in (check_archive, read_description, preflight_fmu):
+        with pytest.raises(FmuLoadError, match="version.fmu is not a readable ZIP archive.*zip file version 8.6"):
+            call(p)
