@@ -43,6 +43,16 @@ def _parse_sets(items: list[str], dotted: bool = False) -> dict[str, float]:
 
 
 def cmd_reference(args) -> int:
+    """``eecosim reference``: with ``--out`` the command holds the folder's lock, like ``eecosim run``."""
+    if args.out:
+        from harness.engine.results import results_lock
+
+        with results_lock(args.out):
+            return _cmd_reference(args)
+    return _cmd_reference(args)
+
+
+def _cmd_reference(args) -> int:
     from models.reference import run_scenario
     from models.scenarios import scenario
 
@@ -86,6 +96,17 @@ def _print_metrics(m: dict, as_json: bool, header: str) -> None:
 
 
 def cmd_run(args) -> int:
+    """``eecosim run``: with ``--out`` the whole command (run, metrics, figure) holds the folder's lock, so a
+    second process writing there is refused before it loads anything (harness.engine.results.results_lock)."""
+    if args.out:
+        from harness.engine.results import results_lock
+
+        with results_lock(args.out):
+            return _cmd_run(args)
+    return _cmd_run(args)
+
+
+def _cmd_run(args) -> int:
     from harness.engine.run import apply_overrides
     from harness.paper.collision import run_system
     from harness.paper.scenarios import find_system
@@ -322,7 +343,15 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        i = argv.index("build-fmus") if "build-fmus" in argv else -1
+        if i >= 0 and all(a.startswith("-") for a in argv[:i]):
+            # argparse's REMAINDER does not take a first argument that looks like an option (--out-dir, --force):
+            # build-fmus parses its own arguments
+            args = parser.parse_args(argv[:i + 1])
+            args.rest = argv[i + 1:]
+        else:
+            args = parser.parse_args(argv)
         return args.func(args)
     except KeyboardInterrupt:
         print("eecosim: interrupted", file=sys.stderr)

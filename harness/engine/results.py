@@ -1,13 +1,96 @@
-"""Writing a finished run to a folder: time series (CSV), metrics (JSON), metadata (JSON)."""
+"""Writing a finished run to a folder: time series (CSV), metrics (JSON), metadata (JSON); the folder's lock.
+
+:func:`results_lock` makes one process at a time the writer of a results folder: an exclusive ``flock`` on
+``<folder>/.lock`` (the file sweeps lock too, so a run and a sweep exclude each other as well), released by the
+system when the holder ends, even by SIGKILL. A second process is refused at once with an
+:class:`harness.engine.errors.OutputError` naming the folder and the holder's pid; it has written nothing there.
+The lock is re-entrant within a process (``eecosim run`` holds it around :func:`harness.engine.run.run_system`,
+which takes it again).
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import sys
+import threading
+from contextlib import contextmanager
 from importlib import metadata as importlib_metadata
 from pathlib import Path
+
+from harness.engine.errors import OutputError
+
+LOCK_FILE = ".lock"
+
+_HELD: dict[str, list] = {}        # real path of a folder -> [lock file, depth], the folders this process holds
+
+_HELD_GUARD = threading.Lock()
+
+
+def _holder(lock: Path) -> str:
+    try:
+        text = lock.read_text().split()
+    except OSError:
+        return ""
+    return f" (pid {text[0]})" if text and text[0].isdigit() else ""
+
+
+@contextmanager
+def results_lock(out_dir: str | Path, what: str = "results"):
+    """Hold the exclusive lock of the results folder ``out_dir`` (created if missing) for the ``with`` block; an
+    OutputError naming the folder if another process holds it (nothing is waited for, nothing written)."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{what} folder {out} is not writable (cannot create it): {exc.strerror or exc}") from None
+    key = os.path.realpath(out)
+    with _HELD_GUARD:
+        held = _HELD.get(key)
+        if held is not None:
+            held[1] += 1
+    if held is not None:
+        try:
+            yield out
+        finally:
+            with _HELD_GUARD:
+                held[1] -= 1
+        return
+    lock = out / LOCK_FILE
+    try:
+        f = open(lock, "a+")
+    except OSError as exc:
+        raise OutputError(f"{what} folder {out} is not writable (cannot create its lock file {lock.name}): "
+                          f"{exc.strerror or exc}") from None
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        fcntl = None
+    if fcntl is not None:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            raise OutputError(f"another process{_holder(lock)} is writing to the {what} folder {out} (it holds "
+                              f"{lock}); refused, nothing written: wait for it to finish or choose another "
+                              f"folder") from None
+    try:
+        f.seek(0)
+        f.truncate()
+        f.write(f"{os.getpid()}\n")
+        f.flush()
+    except OSError:
+        pass
+    with _HELD_GUARD:
+        _HELD[key] = [f, 1]
+    try:
+        yield out
+    finally:
+        with _HELD_GUARD:
+            _HELD.pop(key, None)
+        f.close()                  # closing the file releases the lock
 
 PACKAGES = ("eecosim", "numpy", "scipy", "pandas", "matplotlib", "fmpy", "pythonfmu")
 

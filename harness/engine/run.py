@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -26,7 +27,7 @@ from harness.engine.execution import Execution
 from harness.engine.manipulators import ScenarioPlayer
 from harness.engine.observers import Progress, Recorder
 from harness.engine.preflight import UNKNOWN_DEPENDENCIES, check_system
-from harness.engine.results import package_versions, write_json
+from harness.engine.results import package_versions, results_lock, write_json
 from harness.engine.slaves import FmuSlave, file_sha256, make_slave
 from harness.engine.system import System
 from harness.engine.units import UnitError, conversion, si_unit, unit_of
@@ -129,7 +130,7 @@ def _error_info(exc: BaseException | None) -> dict | None:
 def _trial_write(out: Path) -> None:
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".eecosim-write-test"
+        probe = out / f".eecosim-write-test-{os.getpid()}"
         probe.write_text("ok")
         probe.unlink()
     except OSError as exc:
@@ -142,8 +143,21 @@ def run_system(system: System, *, out_dir: str | Path | None = None, record: lis
                hooks: RunHooks | None = None) -> CosimResult:
     """Co-simulate ``system`` and return its result (see the module docstring for what is written).
     ``strict`` overrides the system's ``strict`` (a Warning fails the run); ``hooks`` (:class:`RunHooks`) add
-    metadata and the metrics."""
+    metadata and the metrics. With ``out_dir`` the run holds the folder's lock
+    (:func:`harness.engine.results.results_lock`): a second process writing there is refused before it loads
+    anything."""
     system.validate()
+    if out_dir:
+        with results_lock(out_dir):
+            return _run_system(system, out_dir=out_dir, record=record, record_interval=record_interval,
+                               progress=progress, observers=observers, manipulators=manipulators, slaves=slaves,
+                               strict=strict, hooks=hooks)
+    return _run_system(system, out_dir=out_dir, record=record, record_interval=record_interval, progress=progress,
+                       observers=observers, manipulators=manipulators, slaves=slaves, strict=strict, hooks=hooks)
+
+
+def _run_system(system: System, *, out_dir, record, record_interval, progress, observers, manipulators, slaves,
+                strict, hooks) -> CosimResult:
     if strict is not None:
         system = replace(system, strict=bool(strict))
     wall0 = time.perf_counter()
