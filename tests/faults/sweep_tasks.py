@@ -76,3 +76,29 @@ def exit_task(point: dict) -> dict:
         os.kill(os.getpid(), -code)
         time.sleep(5)
     return {"y": float(point.get("x", 1.0))}
+
+
+def pid_task(point: dict, flag_dir: str, delay: float = 0.4) -> dict:
+    """Announces itself (the file ``flag_dir/<x>.<n>``, n = 1, 2, ... the attempt, holding this worker's pid),
+    then sleeps ``delay`` [s] reporting progress; y = a deterministic function of x (so a rerun equals the first
+    run bit for bit). The worker-kill tests SIGKILL the pid they read."""
+    import math
+    import os
+
+    from harness.studies.pool import report_progress
+
+    n = 1
+    while True:
+        try:
+            fd = os.open(f"{flag_dir}/{point['x']}.{n}", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            break
+        except FileExistsError:
+            n += 1
+    os.write(fd, f"{os.getpid()}\n".encode())
+    os.close(fd)
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < delay:
+        report_progress(time.perf_counter() - t0)
+        time.sleep(0.01)
+    x = float(point["x"])
+    return {"y": math.sin(x) * math.exp(-x / 7.0), "x2": x * x}
