@@ -586,6 +586,11 @@ event_key = st.one_of(st.sampled_from(["robot.V_c", "ee.N", "ee.mu", "robot.x_r"
 event_value = st.one_of(toml_scalar, st.lists(st.floats(), max_size=2), st.dictionaries(st.text(max_size=3),
                                                                                       st.floats(), max_size=2))
 event_item = st.one_of(
+    st.fixed_dictionaries({"time": st.sampled_from([0.0, 0.5, 0.0005, 0.001, 1.0, 1.449, 0.25]),   # mostly valid
+                           "set": st.dictionaries(st.sampled_from(["robot.V_c", "ee.mu", "robot.DT", "ee.N",
+                                                                   "robot.m_r", "ee.k_b"]),
+                                                  st.one_of(st.floats(-10, 10), st.integers(-3, 3)),
+                                                  min_size=1, max_size=3)}),
     st.fixed_dictionaries({"time": event_time, "set": st.dictionaries(event_key, event_value, max_size=3)}),
     st.dictionaries(st.sampled_from(["time", "set", "at", "sets", "value"]), toml_value, max_size=3),
     toml_scalar)

@@ -38,7 +38,7 @@ def seeds(fault_fmu, tmp_path_factory) -> fc.Seeds:
     return fc.make_seeds(fmus, tmp_path_factory.mktemp("fuzz_seeds"))
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def fuzz_tmp(tmp_path_factory):
     """A private system temporary folder for the whole fuzz module (leftovers are looked for in it)."""
     d = tmp_path_factory.mktemp("fuzz_systmp")
