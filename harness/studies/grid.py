@@ -12,6 +12,9 @@ from typing import Sequence
 from harness.studies.errors import SweepError
 
 
+MAX_POINTS = 1_000_000      # a grid (one item, or the product of all) may have at most this many points
+
+
 def _number(text: str, item: str, what: str) -> float:
     try:
         v = float(text)
@@ -48,6 +51,12 @@ def parse_grid_item(item: str) -> tuple[str, list[float]]:
             raise SweepError(f"grid item {item!r}: count {parts[2].strip()!r} is not a whole number") from None
         if count < 1:
             raise SweepError(f"grid item {item!r}: count must be >= 1, got {count}")
+        if count > MAX_POINTS:
+            raise SweepError(f"grid item {item!r}: count {count} is more than the {MAX_POINTS} points a grid "
+                             f"may have")
+        if not math.isfinite(stop - start):
+            raise SweepError(f"grid item {item!r}: the range from {start!r} to {stop!r} is too wide for floating "
+                             f"point numbers")
         if count == 1 and start != stop:
             raise SweepError(f"grid item {item!r}: count 1 needs start == stop (use NAME=VALUE for one value)")
         if count == 1:
@@ -70,11 +79,17 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[float]]:
     if not items:
         raise SweepError("empty grid: give at least one NAME=START:STOP:COUNT or NAME=V1,V2,... item")
     grid: dict[str, list[float]] = {}
+    total = 1
     for item in items:
         name, values = parse_grid_item(item)
         if name in grid:
             raise SweepError(f"grid item {item!r}: parameter {name!r} given twice")
         grid[name] = values
+        total *= len(values)
+        if total > MAX_POINTS:
+            raise SweepError(f"the grid {' '.join(map(repr, items))} has {math.prod(map(len, grid.values()))}"
+                             f"{' or more' if item != items[-1] else ''} points, more than the {MAX_POINTS} "
+                             f"allowed")
     return grid
 
 

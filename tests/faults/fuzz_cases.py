@@ -10,7 +10,7 @@ never another exception, a hang (:data:`TIMEOUT` s) or a leftover temporary fold
 
 Kinds: ``xml`` (modelDescription.xml to :func:`read_description`, as a folder, a bare .xml or inside a zip),
 ``archive`` (FMU archives to ``check_archive``/``read_description``/``preflight_fmu``/``extract_fmu``),
-``toml`` (system tables to :func:`system_from_dict`), ``toml_text`` (system file text to :func:`load_toml`),
+``grid`` (``--grid`` items to :func:`parse_grid`; no file to name), ``toml`` (system tables to :func:`system_from_dict`), ``toml_text`` (system file text to :func:`load_toml`),
 ``events`` (scenario event tables to :func:`system_from_dict`, then the scenario player), ``ssp`` (SSD files
 and SSP archives to :func:`load_ssp`) and ``points`` (``--points`` CSVs to :func:`points_from_csv`).
 """
@@ -683,11 +683,36 @@ def run_points(case, seeds: Seeds, work: Path):
     return expect(lambda: points_from_csv(path), [str(path)], f"points_from_csv {case!r:.300}")
 
 
+# ----------------------------------------------------------------------------------------- --grid items
+
+grid_number = st.one_of(st.sampled_from(["0", "0.05", "-1", "1e308", "-1e308", "1e-320", "nan", "inf", "", " ",
+                                         "1,5", "0x1", "1_0", "abc", "99999999999999999999", "2", "11", "-3",
+                                         "1000001", "3.5", "1e6"]),
+                        st.floats(allow_nan=True, allow_infinity=True).map(repr), st.text(max_size=5))
+grid_item = st.one_of(
+    st.builds(lambda n, a, b, c: f"{n}={a}:{b}:{c}", st.sampled_from(["V_c", "m_t", "", " ", "V_c"]),
+              grid_number, grid_number, grid_number),
+    st.builds(lambda n, vs: f"{n}={','.join(vs)}", st.sampled_from(["V_c", "mu", "x"]),
+              st.lists(grid_number, max_size=5)),
+    st.text(max_size=20))
+grid_case = st.lists(grid_item, max_size=5)
+
+
+def run_grid(case, seeds: Seeds, work: Path):
+    from harness.studies.grid import grid_points, parse_grid
+
+    def load():
+        grid = parse_grid(case)
+        return grid_points(grid)
+
+    return expect(load, [], f"parse_grid {case!r:.300}")
+
+
 # ------------------------------------------------------------------------------------------------- all
 
 KINDS = {"xml": (xml_case, run_xml), "archive": (archive_case, run_archive), "toml": (toml_case, run_toml),
          "toml_text": (toml_text_case, run_toml_text), "events": (events_case, run_events),
-         "ssp": (ssp_case, run_ssp), "points": (points_case, run_points)}
+         "ssp": (ssp_case, run_ssp), "points": (points_case, run_points), "grid": (grid_case, run_grid)}
 
 
 def leftover_temp(before: set[str]) -> list[str]:

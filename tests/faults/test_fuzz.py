@@ -1,5 +1,6 @@
 """Fuzzing the loaders (issue 17 item 1): generated and mutated modelDescription.xml files, FMU archives, system
-TOML tables and text, scenario event tables, SSP files and ``--points`` CSVs (tests/faults/fuzz_cases.py).
+TOML tables and text, scenario event tables, SSP files, ``--points`` CSVs and ``--grid`` items
+(tests/faults/fuzz_cases.py).
 
 The promise, for every case: the loader returns, or raises one of our error types
 (harness.engine.errors.CosimError; the studies' SweepError is one) with a message naming the file; never another
@@ -22,7 +23,8 @@ from tests.faults import fuzz_cases as fc
 
 SCALE = float(os.environ.get("FUZZ_EXAMPLES", "1"))
 
-EXAMPLES = {"xml": 120, "archive": 120, "toml": 100, "toml_text": 100, "events": 100, "ssp": 100, "points": 100}
+EXAMPLES = {"xml": 120, "archive": 120, "toml": 100, "toml_text": 100, "events": 100, "ssp": 100, "points": 100,
+            "grid": 100}
 
 
 @pytest.fixture(scope="session")
@@ -69,6 +71,7 @@ test_fuzz_toml_text = _fuzz("toml_text")
 test_fuzz_events = _fuzz("events")
 test_fuzz_ssp = _fuzz("ssp")
 test_fuzz_points = _fuzz("points")
+test_fuzz_grid = _fuzz("grid")
 
 
 def test_unmutated_seeds_load(seeds, fuzz_tmp):
@@ -184,3 +187,18 @@ def test_regression_zip_asking_for_an_unknown_version(seeds, tmp_path):
     for call in (check_archive, read_description, preflight_fmu):
         with pytest.raises(FmuLoadError, match="version.fmu is not a readable ZIP archive.*zip file version 8.6"):
             call(p)
+
+
+def test_regression_grid_with_a_huge_count():
+    """``V_c=0:1:99999999999999999999`` built the list of values: MemoryError (or minutes) instead of a SweepError
+    (fuzz: grid); the product of several items is capped the same way."""
+    from harness.studies.errors import SweepError
+    from harness.studies.grid import MAX_POINTS, parse_grid
+
+    with pytest.raises(SweepError, match="count 99999999999999999999 is more than the 1000000 points"):
+        parse_grid(["V_c=0:1:99999999999999999999"])
+    with pytest.raises(SweepError, match="has 1000000000 or more points, more than the 1000000 allowed"):
+        parse_grid(["V_c=0:1:1000", "m_t=0:1:1000", "mu=0:1:1000", "DT=0.01,0.02"])
+    with pytest.raises(SweepError, match="too wide"):
+        parse_grid(["V_c=-1e308:1e308:3"])
+    assert len(parse_grid([f"V_c=0:1:{MAX_POINTS}"])["V_c"]) == MAX_POINTS
