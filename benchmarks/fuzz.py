@@ -1,7 +1,7 @@
 """Fuzzing the loaders for long (issue 17 item 1): the generators of tests/faults/fuzz_cases.py, 10,000 cases per
 input kind by default, reporting per kind the number of cases, the time and every broken promise (a foreign
-exception, a message not naming the file, a hang, a leftover temporary folder), each failure once by its first
-line::
+exception, a message not naming the file, a hang, a leftover temporary folder), each distinct failure once (by
+exception type and the line of our code it passed, with the first case that hit it) and how many cases hit it::
 
     python benchmarks/fuzz.py                       # every kind, 10,000 cases each
     python benchmarks/fuzz.py --cases 500 --kind xml --kind points
@@ -34,7 +34,7 @@ def fuzz_kind(kind: str, cases: int, seeds, base: Path, out=print, max_failures:
     from harness.engine.errors import CosimError
 
     strategy, _ = fc.KINDS[kind]
-    stats = {"kind": kind, "cases": 0, "loaded": 0, "refused": 0, "broken": 0, "failures": {}}
+    stats = {"kind": kind, "cases": 0, "loaded": 0, "refused": 0, "broken": 0, "failures": {}, "hits": {}}
 
     @settings(max_examples=cases, deadline=None, database=None, phases=[Phase.generate],
               suppress_health_check=list(HealthCheck))
@@ -46,10 +46,10 @@ def fuzz_kind(kind: str, cases: int, seeds, base: Path, out=print, max_failures:
         except fc.Broken as exc:
             stats["broken"] += 1
             text = str(exc)
-            key = text.split("\n")[0][:160]
-            key = key.split(": ", 1)[-1] if "Error" in key else key
+            key = exc.key or text.split("\n")[0][:160]
             if len(stats["failures"]) < max_failures and key not in stats["failures"]:
                 stats["failures"][key] = text[:2000]
+            stats["hits"][key] = stats["hits"].get(key, 0) + 1
             return
         stats["refused" if isinstance(result, CosimError) else "loaded"] += 1
 
@@ -59,8 +59,8 @@ def fuzz_kind(kind: str, cases: int, seeds, base: Path, out=print, max_failures:
     if out:
         out(f"{kind:>10}: {stats['cases']:>6} cases in {stats['seconds']:7.1f} s "
             f"({stats['loaded']} loaded, {stats['refused']} refused with our error, {stats['broken']} broken)")
-        for text in stats["failures"].values():
-            out("    BROKEN " + text.replace("\n", "\n      "))
+        for key, text in stats["failures"].items():
+            out(f"    BROKEN ({stats['hits'][key]} cases) {key}: " + text.replace("\n", "\n      "))
     return stats
 
 

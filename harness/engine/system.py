@@ -40,8 +40,10 @@ def value_problem(value: Any) -> str | None:
 
     Finite numbers, Booleans and strings pass (a string may set a String variable; :mod:`harness.engine.preflight`
     checks the kind). NaN, inf, strings that spell a number ("0.5", "nan") and tables/arrays/dates do not."""
-    if isinstance(value, bool) or isinstance(value, int):
+    if isinstance(value, bool):
         return None
+    if isinstance(value, int):             # TOML reads integers of any length; FMI's are 32 (3.0: 64) bits
+        return None if -2 ** 63 <= value < 2 ** 63 else f"{str(value)[:12]}... ({len(str(value))} digits) is too large"
     if isinstance(value, float):
         return None if math.isfinite(value) else f"{value!r} is not a finite number"
     if isinstance(value, str):

@@ -19,10 +19,12 @@ MAX_SECONDS = 1e9               # about 31.7 years: longer durations are refused
 def to_ticks(seconds: float, what: str) -> int:
     """``seconds`` as a whole number of nanosecond ticks; StepSizeError naming ``what`` when it is not one (or
     is longer than :data:`MAX_SECONDS`)."""
-    if not isinstance(seconds, (int, float)) or isinstance(seconds, bool) or not math.isfinite(seconds):
+    if (not isinstance(seconds, (int, float)) or isinstance(seconds, bool)
+            or isinstance(seconds, float) and not math.isfinite(seconds)):
         raise StepSizeError(f"{what} must be a finite number of seconds, got {seconds!r}")
-    if abs(seconds) > MAX_SECONDS:
-        raise StepSizeError(f"{what} = {seconds!r} s is longer than the {MAX_SECONDS:g} s the harness handles")
+    if abs(seconds) > MAX_SECONDS:           # compared as given: an int too large for a float is no OverflowError
+        shown = repr(seconds) if len(repr(seconds)) <= 30 else f"{repr(seconds)[:12]}... ({len(repr(seconds))} digits)"
+        raise StepSizeError(f"{what} = {shown} s is longer than the {MAX_SECONDS:g} s the harness handles")
     ticks = round(seconds * TICKS_PER_SECOND)
     if abs(ticks - seconds * TICKS_PER_SECOND) > 1e-6 * max(1.0, abs(seconds) * TICKS_PER_SECOND):
         raise StepSizeError(f"{what} = {seconds!r} s is not a whole number of 1 ns ticks")

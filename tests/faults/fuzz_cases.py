@@ -38,7 +38,10 @@ TIMEOUT = 20          # seconds one case may take before it counts as a hang
 
 
 class Broken(AssertionError):
-    """A case broke the promise: a foreign exception, a message not naming the file, a hang or a leftover."""
+    """A case broke the promise: a foreign exception, a message not naming the file, a hang or a leftover.
+    ``key`` identifies the failure (exception type and where in our code it passed) to count it once."""
+
+    key = None
 
 
 class _Hang(BaseException):
@@ -79,7 +82,11 @@ def expect(call, names: list[str], what: str, timeout: float = TIMEOUT):
             raise Broken(f"{what}: {type(exc).__name__} does not name the file ({names[0]}): {msg[:300]}") from None
         return exc
     except Exception as exc:
-        raise Broken(f"{what}: {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}") from None
+        where = traceback.extract_tb(exc.__traceback__)
+        ours = [f for f in where if "/harness/" in f.filename] or where
+        broken = Broken(f"{what}: {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}")
+        broken.key = f"{type(exc).__name__} at {Path(ours[-1].filename).name}:{ours[-1].lineno}"
+        raise broken from None
 
 
 # ---------------------------------------------------------------------------------------------- the seeds

@@ -12,6 +12,7 @@ failures the fuzzing found.
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import zipfile
 from pathlib import Path
@@ -202,3 +203,41 @@ def test_regression_grid_with_a_huge_count():
     with pytest.raises(SweepError, match="too wide"):
         parse_grid(["V_c=-1e308:1e308:3"])
     assert len(parse_grid([f"V_c=0:1:{MAX_POINTS}"])["V_c"]) == MAX_POINTS
+
+
+def test_regression_entry_claiming_lzma_compression(seeds, tmp_path):
+    """An entry whose central directory record says LZMA (method 14) over deflated data raised LZMAError from
+    the decompressor (fuzz: archive, 10,000 cases)."""
+    from harness.engine.errors import FmuLoadError
+    from harness.engine.loader import extract_fmu, verify_crc
+
+    p = tmp_path / "lzma.fmu"
+    with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as zf:
+        zf.writestr("modelDescription.xml", seeds.xmls[0])
+        zf.writestr("resources/data.bin", b"\x09\x14\x05\x00" + b"\xff" * 5 + b"\x00" * 32)  # bad LZMA props
+    data = bytearray(p.read_bytes())
+    for sig, off in ((b"PK\x01\x02", 10), (b"PK\x03\x04", 8)):     # method 14 (LZMA) in both headers
+        at = bytes(data).rfind(sig)
+        data[at + off:at + off + 2] = (14).to_bytes(2, "little")
+    p.write_bytes(bytes(data))
+    for call in (lambda: extract_fmu(p, str(tmp_path)), lambda: verify_crc(p)):
+        with pytest.raises(FmuLoadError, match=r"lzma.fmu: entry .* is corrupt or truncated .*LZMAError"):
+            call()
+    assert not list(tmp_path.glob("eecosim-fmu-*"))
+
+
+@pytest.mark.parametrize("key", ["step", "stop_time", "start_time"])
+def test_regression_integers_too_large_for_a_float(tmp_path, key):
+    """``stop_time = 999...9`` (300 digits; TOML integers have no size limit in tomllib) raised OverflowError in
+    math.isfinite (fuzz: toml_text, 10,000 cases); a parameter that large is refused too."""
+    from harness.engine.errors import StepSizeError, SystemFileError
+    from harness.engine.formats.toml import load_toml
+
+    text = (fc.ROOT / "harness" / "systems" / "fig5.toml").read_text()
+    p = tmp_path / "big.toml"
+    p.write_text(re.sub(rf"^{key} = .*$", f"{key} = {'9' * 300}", text, flags=re.M))
+    with pytest.raises(StepSizeError, match=rf"big.toml: .*{key} = 999999999999\.\.\. \(300 digits\) s is longer"):
+        load_toml(p)
+    p.write_text(text.replace("V_c = 0.05", "V_c = " + "9" * 30))
+    with pytest.raises(SystemFileError, match=r"parameter V_c = 999999999999\.\.\. \(30 digits\) is too large"):
+        load_toml(p)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import lzma
 import os
 import shutil
 import stat
@@ -169,7 +170,7 @@ def _copy_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, dst, path, error) -
                     raise error(f"{path}: entry {info.filename!r} holds more data than the {info.file_size} "
                                 f"bytes it declares; refused")
                 dst.write(chunk)
-    except (zipfile.BadZipFile, zlib.error, EOFError, RuntimeError, NotImplementedError, ValueError,
+    except (zipfile.BadZipFile, zlib.error, lzma.LZMAError, EOFError, RuntimeError, NotImplementedError, ValueError,
             OSError, struct.error) as exc:
         raise error(f"{path}: entry {info.filename!r} is corrupt or truncated (cannot be extracted): "
                     f"{type(exc).__name__}: {exc}") from None
