@@ -16,7 +16,8 @@ def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
     A point whose worker died (Dask's KilledWorker, after Dask's own ``allowed-failures``) is resubmitted up to
     ``retries`` times, one such retry at a time: Dask blames every task that was on a dying worker, so a
     neighbour of the culprit is retried while nothing else suspect runs, and only the culprit's point ends as a
-    failed record (``crash(worker lost)``)."""
+    failed record (``crash(worker lost)``). If the scheduler goes away, the points not finished are not recorded
+    (they are not at fault) and a SweepError says so once every future has ended: run the sweep again to resume."""
     try:
         import distributed
     except ImportError:
@@ -39,6 +40,7 @@ def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
         history: dict = collections.defaultdict(list)
         suspects: collections.deque = collections.deque()
         retrying = None  # key of the one retry in flight
+        unfinished, scheduler_error = 0, None
         pending = distributed.as_completed(submitted)
         for fut in pending:
             job = futs.pop(fut.key)
@@ -50,7 +52,11 @@ def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
                     _restart_worker_of(client, fut)
             except Exception as exc:  # the worker died or the task could not be deserialized
                 lost = type(exc).__name__ == "KilledWorker"
-                if lost and attempts[index] <= retries:
+                if _scheduler_lost(client, exc):
+                    unfinished += 1         # not the point's fault: no record, a later run evaluates it
+                    scheduler_error = scheduler_error or f"{type(exc).__name__}: {exc}"
+                    rec = None
+                elif lost and attempts[index] <= retries:
                     history[index].append(f"crash(worker lost): Dask: {type(exc).__name__}: {exc}")
                     suspects.append(job)
                     rec = None
@@ -72,9 +78,24 @@ def _dask_backend(jobs, scheduler, on_record, retries: int = DEFAULT_RETRIES):
                 if history[index]:
                     rec["earlier_attempts"] = history[index]
                 on_record(rec)
+        if unfinished:
+            raise SweepError(f"lost the connection to the Dask scheduler {_address(scheduler)}: {unfinished} "
+                             f"point(s) not finished and not recorded (the finished ones are stored); run the "
+                             f"sweep again, with a scheduler, to resume ({scheduler_error.splitlines()[0]})")
     finally:
         if own:
             client.close()
+
+
+def _address(scheduler) -> str:
+    return repr(getattr(scheduler, "scheduler", None) and scheduler.scheduler.address or scheduler)
+
+
+def _scheduler_lost(client, exc: BaseException) -> bool:
+    """Whether ``exc`` (from a future's result) means the scheduler went away, not that the point failed."""
+    if type(exc).__name__ not in ("FutureCancelledError", "CancelledError", "CommClosedError"):
+        return False
+    return "scheduler-connection-lost" in str(exc) or getattr(client, "status", "running") != "running"
 
 
 def _restart_worker_of(client, fut) -> None:

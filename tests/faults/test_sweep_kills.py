@@ -125,3 +125,49 @@ def test_dask_survives_several_sigkilled_workers(tmp_path):
     for x in (3.0, 6.0, 9.0):                      # each killed point ran again
         assert (flags / f"{x}.2").exists()
     same_points(resumed, ref, tmp_path / "out")
+
+
+def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
+    """The scheduler goes away after three points: the sweep stops with a SweepError saying how many points were
+    not finished (none of them recorded as failed); a plain rerun on a new scheduler evaluates just those."""
+    import distributed
+
+    from harness.studies.errors import SweepError
+    from harness.studies.store import POINTS_FILE
+
+    ref = undisturbed(tmp_path)
+    flags = tmp_path / "flags"
+    flags.mkdir()
+    out = tmp_path / "out"
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       dashboard_address=None)
+
+    def stop_after_three():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            try:
+                if len((out / POINTS_FILE).read_text().splitlines()) >= 3:
+                    break
+            except OSError:
+                pass
+            time.sleep(0.02)
+        cluster.close()
+
+    stopper = threading.Thread(target=stop_after_three, daemon=True)
+    stopper.start()
+    try:
+        with pytest.raises(SweepError, match=r"lost the connection to the Dask scheduler .*: \d+ point\(s\) not "
+                                             r"finished and not recorded"):
+            run_sweep(POINTS, task(flags), out, scheduler=cluster.scheduler_address, progress=False)
+    finally:
+        stopper.join()
+        cluster.close()
+    first = read_records(out)
+    assert 3 <= len(first) < len(POINTS) and all(r["status"] == "ok" for r in first)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as second:
+        resumed = run_sweep(POINTS, task(flags), out, scheduler=second.scheduler_address, progress=False)
+    done_first = {r["point"]["x"] for r in first}
+    assert not [p for p in flags.iterdir() if float(p.name.rsplit(".", 1)[0]) in done_first
+                and p.name.endswith(".2")]           # the stored points were not run again
+    same_points(resumed, ref, out)
