@@ -21,7 +21,9 @@ of the sweep completes. ``timeout_s`` [s] kills a point's worker after that much
 ``crash(SIGSEGV)``, ``crash(SIGABRT)``, ..., ``memory_limit_mb`` [MB] caps each worker's address space
 (``oom``); such infrastructure failures are retried ``retries`` times (default 1) on a new worker. A worker
 whose point ended ``fatal`` (an FMU returned Fatal) is retired. On Dask a worker that dies becomes a failed
-record (``crash(worker lost)``) of that point only; timeouts and memory limits there are Dask's settings.
+record (``crash(worker lost)``) of that point only; timeouts and memory limits there are Dask's settings. A Dask
+scheduler that goes away stops the sweep with a SweepError; the points it left unfinished get no record, so
+running the sweep again (on a new scheduler) evaluates just those.
 
 Failure categories (``record["category"]``; None for "ok"): ``model_error``, ``fatal``, ``terminated_by_fmu``,
 ``non_finite``, ``timeout``, ``crash(SIGNAL)``, ``oom``, ``config_error``, ``load_error``, ``output_error``
