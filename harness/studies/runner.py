@@ -192,6 +192,13 @@ def _lock(out: Path):
     except OSError:
         f.close()
         raise SweepError(f"another sweep is running in {out} (it holds {out / '.lock'})") from None
+    try:                      # the holder's pid, which a refused `eecosim run --out` names (engine.results)
+        f.seek(0)
+        f.truncate()
+        f.write(f"{os.getpid()}\n")
+        f.flush()
+    except OSError:
+        pass
     return f
 
 

@@ -128,7 +128,8 @@ def test_a_run_is_refused_while_a_sweep_holds_the_folder(tmp_path):
     out.mkdir()
     held = _lock(out)
     try:
-        with pytest.raises(OutputError, match=f"is writing to the results folder {out}"):
+        with pytest.raises(OutputError, match=rf"another process \(pid {os.getpid()}\) is writing to the results "
+                                              rf"folder {out}"):
             with results_lock(out):
                 pass
     finally:
