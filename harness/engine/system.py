@@ -40,8 +40,10 @@ def value_problem(value: Any) -> str | None:
 
     Finite numbers, Booleans and strings pass (a string may set a String variable; :mod:`harness.engine.preflight`
     checks the kind). NaN, inf, strings that spell a number ("0.5", "nan") and tables/arrays/dates do not."""
-    if isinstance(value, bool) or isinstance(value, int):
+    if isinstance(value, bool):
         return None
+    if isinstance(value, int):             # TOML reads integers of any length; FMI's are 32 (3.0: 64) bits
+        return None if -2 ** 63 <= value < 2 ** 63 else f"{str(value)[:12]}... ({len(str(value))} digits) is too large"
     if isinstance(value, float):
         return None if math.isfinite(value) else f"{value!r} is not a finite number"
     if isinstance(value, str):
@@ -242,13 +244,21 @@ class System:
         if self.order is not None:
             if not isinstance(self.order, (list, tuple)) or sorted(map(str, self.order)) != sorted(names):
                 bad(SystemFileError, f"order {self.order} must list every component once: {names}")
-        for ref in self.record_variables or []:
+        record = self.record_variables
+        if record is not None and not isinstance(record, (list, tuple)):
+            bad(SystemFileError, f"record variables must be an array of 'component.variable' names, got "
+                                 f"{record!r:.80}")
+            record = []
+        for ref in record or []:
             comp, dot, var = str(ref).partition(".")
             if not dot or not var:
                 bad(SystemFileError, f"record entry {ref!r} must be 'component.variable' or 'component.*'")
             else:
                 no_comp(comp, f"record entry {ref}: ")
-        if self.adaptive is not None:
+        if self.adaptive is not None and not isinstance(self.adaptive.watch, (list, tuple)):
+            bad(SystemFileError, f"adaptive watch must be an array of 'component.variable' names, got "
+                                 f"{self.adaptive.watch!r:.80}")
+        elif self.adaptive is not None:
             for ref in self.adaptive.watch:
                 comp, dot, var = str(ref).partition(".")
                 if not dot or not var:

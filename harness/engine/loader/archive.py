@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import lzma
 import os
 import shutil
 import stat
@@ -86,8 +87,10 @@ def check_zip(path: str | Path, *, what: str = "FMU", error: type[Exception] = F
         zf = zipfile.ZipFile(path)
     except zipfile.BadZipFile as exc:
         raise error(_not_a_zip(path, what, exc)) from None
-    except (OSError, ValueError, EOFError) as exc:
-        raise error(f"{path} is not a ZIP archive (not a valid {what} archive): {exc}") from None
+    except (OSError, ValueError, EOFError, NotImplementedError, struct.error, zipfile.LargeZipFile) as exc:
+        # NotImplementedError: a central directory asking for a zip version zipfile does not read (a flipped byte)
+        raise error(f"{path} is not a readable ZIP archive (not a valid {what} archive): "
+                    f"{type(exc).__name__}: {exc}") from None
     with zf:
         infos = zf.infolist()
     if len(infos) > max_entries:
@@ -167,7 +170,7 @@ def _copy_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, dst, path, error) -
                     raise error(f"{path}: entry {info.filename!r} holds more data than the {info.file_size} "
                                 f"bytes it declares; refused")
                 dst.write(chunk)
-    except (zipfile.BadZipFile, zlib.error, EOFError, RuntimeError, NotImplementedError, ValueError,
+    except (zipfile.BadZipFile, zlib.error, lzma.LZMAError, EOFError, RuntimeError, NotImplementedError, ValueError,
             OSError, struct.error) as exc:
         raise error(f"{path}: entry {info.filename!r} is corrupt or truncated (cannot be extracted): "
                     f"{type(exc).__name__}: {exc}") from None
