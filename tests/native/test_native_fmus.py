@@ -870,7 +870,9 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each of
     the six FMUs (tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong states, garbage and truncated FMU
     states, absurd steps, Event Mode) gets the statuses the standard asks for with no memory error, undefined
-    behaviour or leak; and the C host runs fig5 on the sanitized binaries bit-identical to the fmpy loop."""
+    behaviour or leak; many FMI 2.0 instances in threads (host/threads.c: 8 threads x 2 instances, FMU state saved
+    and restored) agree bit for bit with no report; and the C host runs fig5 on the sanitized binaries
+    bit-identical to the fmpy loop."""
     from fmus.native.build import c_compiler, fmi_headers
 
     cc = c_compiler().split()
@@ -882,10 +884,10 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
            "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
     jobs, exe, so, mds = [], {}, {}, {}
-    for prog in ("abuse", "abuse3", "cosim_host"):
+    for prog in ("abuse", "abuse3", "cosim_host", "threads"):
         exe[prog] = tmp_path / prog
         jobs.append(cc + san + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers()}", "-o", str(exe[prog]),
-                                str(HERE / "host" / f"{prog}.c"), "-ldl", "-lm"])
+                                str(HERE / "host" / f"{prog}.c"), "-ldl", "-lm", "-lpthread"])
     from concurrent.futures import ThreadPoolExecutor
 
     from fmus.native.build import MODELS as GLUE
@@ -924,6 +926,11 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
                             str(vr["parameter"]), str(vr["input"]), str(vr["output"])],
                            capture_output=True, text=True, env=env, timeout=120)
         assert p.returncode == 0 and not p.stderr.strip(), f"{ident}: {p.stdout}\n{p.stderr[-4000:]}"
+        if ident.endswith("fmi2"):   # 8 threads x 2 instances, state saved and restored, every output the same
+            p = subprocess.run([str(exe["threads"]), str(so[ident]), md.guid, str(vr["input"]), str(vr["output"]), "8"],
+                               capture_output=True, text=True, env=env, timeout=300)
+            assert p.returncode == 0 and not p.stderr.strip(), f"{ident} in threads: {p.stdout}\n{p.stderr[-4000:]}"
+            assert "8 threads x 2 instances: output" in p.stdout
     ee, rb = "BistableEndEffector_native_fmi2", "Robot_native_fmi2"
     text, cols = cosim.host_config(native[ee], native[rb], so[ee], so[rb], "fig5")
     cfg = tmp_path / "fig5.cfg"
