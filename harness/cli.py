@@ -315,7 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     w.set_defaults(func=cmd_sweep)
     q = sub.add_parser("sensitivity", help="step-size sensitivity of the master: macro steps x settings vs the "
-                       "reference (sweep engine: parallel, resumable); writes results/sensitivity/SCENARIO/")
+                       "reference (sweep engine: parallel, resumable); writes runs/sensitivity/SCENARIO/ (or --out)")
     q.add_argument("scenario", help="fig5, fig6, fig12, prototype, or oscillator (split undamped two-mass "
                    "oscillator vs its exact solution)")
     q.add_argument("--steps", metavar="START:STOP:COUNT", help="log-spaced macro steps [s], inclusive, or a list "
@@ -336,7 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-time budget per run [s]; a run over it is aborted and reported unstable (default 900)")
     q.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
     q.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
-    q.add_argument("--out", metavar="DIR", help="output folder (default results/sensitivity/SCENARIO); resumed")
+    q.add_argument("--out", metavar="DIR", help="output folder (default runs/sensitivity/SCENARIO, git-ignored; the reviewed study: "
+                   "--out results/sensitivity/SCENARIO); resumed")
     q.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     q.set_defaults(func=cmd_sensitivity)
     b = sub.add_parser("build-fmus", help="build the .fmu files (see fmus/README.md)", add_help=False)

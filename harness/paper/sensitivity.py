@@ -43,7 +43,8 @@ monolithic reference (and with the finest co-simulation of the same setting).
 amplitude, the RMS error of the coupling force relative to its peak, and the energy drift (E(T) - E(0)) / E(0);
 the adaptive and flange dimensions do not apply there.
 
-Outputs in ``OUT`` (default ``results/sensitivity/SCENARIO``; written by :mod:`harness.paper.sensitivity_report`;
+Outputs in ``OUT`` (default ``runs/sensitivity/SCENARIO``, git-ignored: an exploratory run never replaces the
+reviewed study in ``results/sensitivity/``, which ``--out results/sensitivity/SCENARIO`` refreshes; written by :mod:`harness.paper.sensitivity_report`;
 the constants are in :mod:`harness.paper.sensitivity_settings`): ``sensitivity.csv`` (one row per setting x step),
 ``sensitivity.md`` (per setting: largest step within tol, errors at 1 ms, order, unstable steps; the
 recommendation), ``sensitivity.png`` (log-log error against step, one line per setting), ``reference/``
@@ -65,6 +66,8 @@ import numpy as np
 from harness.engine.errors import CosimError, FmuCallError, NonFiniteValue
 from harness.engine.observers import Observer
 from harness.engine.time import TICKS_PER_SECOND, divisors
+STUDY_OUT = "runs/sensitivity"   # exploratory studies; results/sensitivity/ holds the reviewed ones
+
 # the definitions and the outputs live in their own modules; their names are this module's too
 from harness.paper.sensitivity_report import plot, recommend, write_csv, write_markdown  # noqa: F401
 from harness.paper.sensitivity_settings import (CHOICES, DEFAULT_BUDGET, DEFAULT_STEPS, DEFAULTS, DIMENSIONS,  # noqa: F401
@@ -575,7 +578,7 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     choices = {d: tuple((choices or {}).get(d) or DEFAULTS[kind][d]) for d in DIMENSIONS}
     if choices["early_return"] and kind == OSCILLATOR:
         raise SensitivityError("the oscillator's components never return early: no --early-return")
-    out = Path(out_dir or f"results/sensitivity/{scenario_name}")
+    out = Path(out_dir or f"{STUDY_OUT}/{scenario_name}")
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
     info = write_reference(scenario_name, out)

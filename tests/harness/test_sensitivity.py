@@ -195,3 +195,20 @@ def test_fig5_short_study_with_and_without_early_return(tmp_path):
     assert abs(rows["on"]["err_peak_contact"]) <= abs(rows["off"]["err_peak_contact"]) < 0.005
     assert "early return on" in (tmp_path / "sensitivity.md").read_text()
     assert "early_returns" in (tmp_path / "sensitivity.csv").read_text().splitlines()[0]
+
+
+def test_an_exploratory_study_never_replaces_the_reviewed_one(tmp_path):
+    """Without --out the study goes to runs/sensitivity/SCENARIO (git-ignored), not to results/sensitivity/."""
+    import subprocess
+    import sys
+
+    (tmp_path / "results" / "sensitivity" / "oscillator").mkdir(parents=True)
+    reviewed = tmp_path / "results" / "sensitivity" / "oscillator" / "sensitivity.csv"
+    reviewed.write_text("the reviewed study\n")
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "sensitivity", "oscillator", "--steps", "1e-3,5e-4"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert reviewed.read_text() == "the reviewed study\n"
+    out = tmp_path / "runs" / "sensitivity" / "oscillator"
+    assert {p.name for p in out.iterdir()} >= {"sensitivity.csv", "sensitivity.md", "sensitivity.png"}
+    assert len((out / "sensitivity.csv").read_text().splitlines()) == 1 + 8 * 2   # 8 settings x 2 steps
