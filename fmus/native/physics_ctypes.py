@@ -53,7 +53,7 @@ class RigidStepper(C.Structure):
     _fields_ = [("p", Params), ("h_max", D), ("xr0", D), ("vr", D), ("ar", D), ("t0", D), ("chi_c", D),
                 ("sensor", I), ("t_sensor", D), ("F_robot_avg", D), ("F_contact_max", D), ("n_onsets", I),
                 ("pushing", I), ("t_contact", D), ("sides", I * 2), ("active", I * 2), ("n_substeps", LL),
-                ("n_rhs", LL), ("n_events", LL)]
+                ("n_rhs", LL), ("n_events", LL), ("resume_contact", I)]
 
 
 class RobotStepper(C.Structure):

@@ -122,3 +122,27 @@ def test_fig5_early_return_peaks_against_the_reference(native, step):
     # the runs are the same up to the first onset; the coarse step's start-up coupling moves it by ~40 us
     assert m_on["t_contact"] == m_off["t_contact"] == pytest.approx(ref["t_contact"], abs=1e-4)
     assert m_on["t_react"] == pytest.approx(ref["t_react"], rel=1e-3)
+
+
+def test_fig4_early_return_once_per_event(native):
+    """fig4 (rigid end-effector) through our master with the native FMI 3.0 FMUs at 1 ms: early returns at the
+    contact onset and the sensor trip only (API_REQUESTS.md finding 3: no second onset 1.3e-12 s after the first),
+    n_onsets 1 as in the grid run, the peak contact force within 0.5 % of the grid run's."""
+    from harness.paper.collision import run_system
+    from harness.paper.scenarios import scenario_system
+
+    runs = {}
+    for early_return in (False, True):
+        s = scenario_system("fig4", step=0.001)
+        for c in s.components:
+            c.fmu = str(native[f"{'RigidEndEffector' if c.name == 'ee' else 'Robot'}_native_fmi3"])
+        s.early_return = early_return
+        runs[early_return] = run_system(s)
+    on, grid = runs[True].frame, runs[False].frame
+    info = runs[True].meta["early_return"]
+    points = [p["time"] for p in info["points"]]
+    assert info["count"] == 2 and points == [on["ee.t_contact"].iloc[-1], on["ee.t_sensor"].iloc[-1]]
+    assert len(on) == len(grid) + 2
+    assert on["ee.n_onsets"].iloc[-1] == grid["ee.n_onsets"].iloc[-1] == 1
+    peak, peak_grid = on["ee.F_contact_max"].max(), grid["ee.F_contact_max"].max()
+    assert abs(peak - peak_grid) <= 0.005 * peak_grid

@@ -609,6 +609,28 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
 
 
+@pytest.mark.parametrize("name, n_early", (("fig4", 2), ("fig5", 4)))
+def test_fmi3_early_return_once_per_event(native, unzipped, pyruns, name, n_early):
+    """Each event returns early exactly once (API_REQUESTS.md finding 3): fig4 at the contact onset and the sensor
+    trip, fig5 at its three onsets and the trip; n_onsets as in the grid run, peak contact force within 0.5 % of
+    the grid run at 1 ms. (fig4: the robot's x_r at the onset lies ~4e-14 m short of the obstacle; the rigid
+    end-effector holds the located contact instead of counting a second onset 1.3e-12 s later.)"""
+    ee, rb = f"{_ee(name)}_native_fmi3", "Robot_native_fmi3"
+    cols, rows, early = cosim.run_early(native[ee], native[rb], name, unzip_ee=unzipped(ee),
+                                        unzip_robot=unzipped(rb))
+    assert len(early) == n_early, early
+    last = dict(zip(cols, rows[-1]))
+    assert early[0] == last["ee.t_contact"] and early[-1] == last["ee.t_sensor"]
+    ref_cols, ref = pyruns(name)
+    grid = dict(zip(ref_cols, ref[-1]))
+    assert last["ee.n_onsets"] == grid["ee.n_onsets"] == n_early - 1
+    peak = rows[:, cols.index("ee.F_contact_max")].max()
+    peak_grid = ref[:, ref_cols.index("ee.F_contact_max")].max()
+    assert abs(peak - peak_grid) <= 0.005 * peak_grid
+    assert abs(last["ee.t_contact"] - grid["ee.t_contact"]) < 1e-9
+    assert len(rows) == 1 + round(cosim.scenario(name)["system"]["stop_time"] / 1e-3) + n_early
+
+
 def test_fmi3_early_return_with_event_mode(native, unzipped):
     """earlyReturnAllowed and eventModeUsed together: each early return asks for Event Mode (eventHandlingNeeded),
     the importer enters it, has nothing to update and goes on in Step Mode; full steps never ask."""

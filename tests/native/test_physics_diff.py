@@ -713,6 +713,60 @@ def test_do_step_until(lib, name):
     assert c_r.x_r == pytest.approx(a_r.x_r, abs=1e-6)
 
 
+def _rigid_at_onset(lib):
+    """A RigidFmu (fig4) stopped by RigidFmu_do_step_until at its contact onset: (fmu, t_e, x_o)."""
+    buf, n = pc.msg_buffer()
+    p = pc.Params()
+    assert lib.eecosim_scenario(b"fig4", C.byref(p), None, None, None, buf, n) == 0
+    f = pc.RigidFmu()
+    x_o = p.x_o
+    assert lib.RigidFmu_initialize(C.byref(f), C.byref(p), 1e-5, 0.0, x_o - 1e-6, 0.05, 0.0, buf, n) == 0
+    tr = C.c_double()
+    assert lib.RigidFmu_do_step_until(C.byref(f), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, 1, C.byref(tr), buf, n) == 0
+    assert tr.value < 1e-3 and tr.value == f.t_contact and f.n_onsets == 1 and f.model.resume_contact == 1
+    return f, tr.value, x_o
+
+
+def test_rigid_early_return_holds_the_contact(lib):
+    """Finding 3 (API_REQUESTS.md): after an early return at a contact onset, a flange input a hair short of the
+    obstacle (the robot's exact x_r(t_e) vs the end-effector's extrapolation) is not a separation: no falling
+    edge, no second onset, no second early return -- also when the next step is too short to reach the obstacle
+    (the hold goes on into the step after)."""
+    until, buf, n, tr = lib.RigidFmu_do_step_until, *pc.msg_buffer(), C.c_double()
+    f, t_e, x_o = _rigid_at_onset(lib)
+    events = f.model.n_events
+    h1 = 1e-13                                      # ends 3.5e-14 m short of the obstacle
+    assert until(C.byref(f), t_e, h1, x_o - 4e-14, 0.05, 0.0, 1, C.byref(tr), buf, n) == 0
+    assert tr.value == t_e + h1 and f.model.resume_contact == 1 and f.model.sides[0] == 1
+    assert f.n_onsets == 1 and f.F_contact == 0.0 and f.model.n_events == events
+    t1 = t_e + h1
+    assert until(C.byref(f), t1, 1e-4, x_o - 3.5e-14, 0.05, 0.0, 1, C.byref(tr), buf, n) == 0   # no trip yet
+    assert tr.value == t1 + 1e-4 and f.model.resume_contact == 0 and f.model.sides[0] == 1
+    assert f.n_onsets == 1 and f.F_contact > 0.0 and f.model.n_events == events and f.t_contact == t_e
+
+
+def test_rigid_early_return_hold_ends_when_the_flange_turns_back(lib):
+    """The hold lasts while the flange approaches: turning back short of the obstacle ends the contact (a falling
+    edge), and the next approach is a new onset with its own early return."""
+    until, buf, n, tr = lib.RigidFmu_do_step_until, *pc.msg_buffer(), C.c_double()
+    f, t_e, x_o = _rigid_at_onset(lib)
+    events = f.model.n_events
+    assert until(C.byref(f), t_e, 1e-3, x_o - 1e-9, 1e-4, -100.0, 1, C.byref(tr), buf, n) == 0
+    assert tr.value == t_e + 1e-3 and f.model.sides[0] == -1 and f.model.resume_contact == 0
+    assert f.n_onsets == 1 and f.F_contact == 0.0 and f.model.n_events == events + 1
+    t = tr.value
+    assert until(C.byref(f), t, 1e-3, x_o - 1e-6, 0.05, 0.0, 1, C.byref(tr), buf, n) == 0
+    assert t < tr.value < t + 1e-3 and f.n_onsets == 2 and f.model.resume_contact == 1
+
+
+def test_rigid_no_hold_without_stop_at_events(lib):
+    """With stop_at_events = 0 the hold never starts (and a pending one is dropped): do_step's behaviour."""
+    until, buf, n, tr = lib.RigidFmu_do_step_until, *pc.msg_buffer(), C.c_double()
+    f, t_e, x_o = _rigid_at_onset(lib)
+    assert until(C.byref(f), t_e, 1e-13, x_o - 4e-14, 0.05, 0.0, 0, C.byref(tr), buf, n) == 0
+    assert f.model.sides[0] == -1 and f.model.resume_contact == 0
+
+
 # ---------------------------------------------------------------------------------------------- random drives
 def _c_bistable(lib, p, h_max):
     s = pc.BistableStepper()

@@ -480,6 +480,7 @@ int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg,
     s->sides[0] = s->sides[1] = -1;
     s->active[0] = s->active[1] = 1;
     s->n_substeps = s->n_rhs = s->n_events = 0;
+    s->resume_contact = 0;
     clear_msg(msg, msg_size);
     return EECOSIM_OK;
 }
@@ -584,7 +585,7 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
                                int stop_at_events, double *t_reached, char *msg, size_t msg_size)
 {
     double in[3], F0, Fmax, g[2], J, b, x_o, F_thr, h_in, h_out, h_rest, t_start = t;
-    int pushing, n_onsets, stopped = 0;
+    int pushing, n_onsets, stopped = 0, holding = 0, stopped_onset = 0;
     long long n_sub = 0, n_rhs = 0;
     int *sides, *active;
     if (s == NULL) { put_msg(msg, msg_size, "RigidStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
@@ -594,8 +595,18 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
     F0 = RigidStepper_force(s, t);
     Fmax = F0; pushing = F0 > 0.0; n_onsets = s->n_onsets;
     rigid_g(s, t, F0, g);
+    if (stop_at_events && s->resume_contact && s->sides[0] > 0 && !(g[0] > 0.0) && v_r > 0.0) {
+        /* (early return only) the step continues from an early return at a contact onset, and the flange input
+         * lies a hair short of the obstacle (the robot's x_r(t_e) vs this stepper's extrapolation over the
+         * stopped step) while it still approaches: that onset stands -- hold the contact side (no falling edge
+         * here, no second onset, no second early return) until the flange passes x_o */
+        holding = 1;
+        pushing = 1;
+        g[0] = 1.0;            /* the contact switch is not crossed at the step start */
+    }
     if (rigid_crossed(s, g)) {
         rigid_fire(s, t, g);
+        if (holding) s->sides[0] = 1;
         F0 = RigidStepper_force(s, t);
     }
     J = 0.0;
@@ -606,6 +617,7 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
     h_rest = py_max(s->h_max, RIGID_H_REST);
     while (t < b) {
         double hb, rest, n, t_end, hs, Fm, F1, Jn, gc;
+        int held = holding;    /* the contact side is held over this substep (no contact crossing in it) */
         if (sides[0] < 0 && !rigid_reachable(s, t, b)) {
             /* the flange stays short of the obstacle: zero force to the end of the step */
             t = b; F0 = 0.0;
@@ -635,12 +647,26 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
         n_sub += 1;
         n_rhs += 2;
         gc = RigidStepper_flange(s, t_end) - x_o;
-        if (((gc > 0.0) != (sides[0] > 0)) || (active[1] && ((F1 - F_thr > 0.0) != (sides[1] > 0)))) {
+        if (held) {
+            if (gc > 0.0) {
+                holding = 0;   /* the flange has passed the obstacle: the held contact is the inputs' too */
+            } else if (!(s->vr + s->ar * (t_end - s->t0) > 0.0)) {
+                /* the flange turned back short of the obstacle: the contact ends at this substep end */
+                holding = 0;
+                held = 0;
+                sides[0] = -1;
+                s->n_events += 1;
+                pushing = 0;
+            }
+        }
+        if ((!held && ((gc > 0.0) != (sides[0] > 0))) || (active[1] && ((F1 - F_thr > 0.0) != (sides[1] > 0)))) {
             RigidTrial tr;
             int sd[2], j;
             double g_lo[2], g_hi[2], y_hi[2], y[2], tau_ev, gg[2];
+            int rose;
             tr.s = s; tr.t0_ = t; tr.J0 = J; tr.Fa = F0;
             for (j = 0; j < 2; j++) sd[j] = active[j] ? sides[j] : 0;
+            if (held) sd[0] = 0;   /* the held contact switch is no candidate (its g is short at the start) */
             rigid_g(s, t, F0, g_lo);
             g_hi[0] = gc; g_hi[1] = F1 - F_thr;
             y_hi[0] = Jn; y_hi[1] = F1;
@@ -651,7 +677,18 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
             t = tau_ev == hs ? t_end : t + tau_ev;
             J = y[0];
             rigid_g(s, t, y[1], gg);
-            if ((rigid_fire(s, t, gg) & 3) && stop_at_events && t_start < t && t < b) stopped = 1;
+            if (held) gg[0] = sides[0] > 0 ? 1.0 : -1.0;   /* (cannot be crossed: F = 0 while short) */
+            rose = rigid_fire(s, t, gg);
+            if ((rose & 3) && stop_at_events && t_start < t && t < b) {
+                stopped = 1;
+                stopped_onset = rose & 1;
+            }
+            if (held && RigidStepper_flange(s, t) - x_o <= 0.0) {
+                sides[0] = 1;  /* rigid_fire re-read the sides: the hold goes on */
+                holding = 1;
+            } else if (held) {
+                holding = 0;
+            }
             F0 = RigidStepper_force(s, t);
         } else {
             t = t_end; J = Jn; F0 = F1;
@@ -660,13 +697,16 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
         if (F0 > 0.0) {
             if (!pushing) n_onsets += 1;
             pushing = 1;
-        } else {
+        } else if (!holding) {
             pushing = 0;
         }
         if (stopped) break;
     }
     s->F_robot_avg = stopped ? J / (t - t_start) : J / h;
     if (t_reached != NULL) *t_reached = stopped ? t : t_start + h;
+    /* the hold goes on into the next step (the flange still short at this step's end), or starts after a stop at
+       a contact onset; never without stop_at_events */
+    s->resume_contact = stop_at_events && (holding || stopped_onset);
     s->F_contact_max = Fmax; s->pushing = pushing; s->n_onsets = n_onsets;
     s->n_substeps += n_sub;
     s->n_rhs += n_rhs;

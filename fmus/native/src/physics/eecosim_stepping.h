@@ -118,13 +118,24 @@ typedef struct RigidStepper {
     int sides[2];                 /* contact: g = x_r - x_o; sensor: g = F_contact - F_threshold */
     int active[2];
     long long n_substeps, n_rhs, n_events;
+    /* C only (early return, no Python twin; always 0 without stop_at_events): 1 after an advance_until that
+     * stopped at a contact onset, until the flange (with the next steps' inputs) has reached the obstacle again;
+     * see RigidStepper_advance_until */
+    int resume_contact;
 } RigidStepper;
 
 int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg, size_t msg_size);
 void RigidStepper_start(RigidStepper *s, double t0, double x_r, double v_r, double a_r);
 int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
                          char *msg, size_t msg_size);
-/* as BistableStepper_advance_until: contact onset or force-sensor trip */
+/* as BistableStepper_advance_until: contact onset or force-sensor trip. The contact is held across an early
+ * return at a contact onset: the next advance_until (stop_at_events != 0) that finds the flange input a hair short
+ * of the obstacle while it still approaches (the robot's exact x_r(t_e) vs this stepper's quadratic
+ * extrapolation of the flange over the stopped step, ~1e-13 m) keeps the contact side (no falling edge, no
+ * second onset, no second early return, chi not re-captured) until the flange passes x_o; the force is 0 until
+ * then. If the flange turns back before reaching the obstacle, the contact ends there (a falling edge at that
+ * substep end). The bi-stable stepper needs no such rule: its contact switch is its own state x_t - x_o,
+ * continuous across steps, and its sensor latches. */
 int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
                                int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 double RigidStepper_force(const RigidStepper *s, double t);
