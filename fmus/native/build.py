@@ -53,8 +53,9 @@ MODELS = {
     "RigidEndEffector": ("fmus.rigid_end_effector", "RigidEndEffector", "rigid_end_effector.c"),
     "Robot": ("fmus.robot", "Robot", "robot.c"),
 }
-# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip
-EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector"}
+# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip, the robot at
+# its motion law's breakpoints (end of acceleration, t_react, standstill)
+EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot"}
 FMI_VERSIONS = (2, 3)
 
 CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")

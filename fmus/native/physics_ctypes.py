@@ -167,7 +167,8 @@ _SIGNATURES = {
     "eecosim_sizeof": (C.c_size_t, [C.c_char_p]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
-            "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG])}
+            "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),
+            "RobotFmu_do_step_until": (I, [P(RobotFmu), D, D, D, I, D, I, P(D), *MSG])}
 
 
 def load(path: Path | str | None = None) -> C.CDLL:

@@ -177,7 +177,8 @@ def test_early_return_dimension_is_opt_in():
 
 def test_fig5_short_study_with_and_without_early_return(tmp_path):
     """The early-return dimension runs the native FMI 3.0 FMUs: on, the end-effector returns early at the three
-    contact onsets and the sensor trip; off, never. At 10 ms both are in the right mode."""
+    contact onsets and the sensor trip, the robot at its braking start and standstill; off, never. At 10 ms both
+    are in the right mode."""
     from fmus.native.build import BuildError, c_compiler
 
     try:
@@ -190,7 +191,7 @@ def test_fig5_short_study_with_and_without_early_return(tmp_path):
                    out_dir=tmp_path, workers=1, progress=False, plot_file=False)
     rows = {r["early_return"]: r for r in st.rows}
     assert rows["off"]["status"] == rows["on"]["status"] == "ok"
-    assert rows["off"]["early_returns"] == 0 and rows["on"]["early_returns"] == 4
+    assert rows["off"]["early_returns"] == 0 and rows["on"]["early_returns"] == 6
     assert rows["on"]["mode_ok"] and rows["off"]["mode_ok"]
     assert abs(rows["on"]["err_peak_contact"]) <= abs(rows["off"]["err_peak_contact"]) < 0.005
     assert "early return on" in (tmp_path / "sensitivity.md").read_text()

@@ -1,7 +1,8 @@
 """Our master with the native FMI 3.0 FMUs and early return (harness.engine.algorithm): fig5 at a coarse step.
 
-The end-effector returns early at each contact onset and at the sensor trip; the robot is stepped to that time,
-the time column holds the located times exactly, the run ends on its grid at the stop time; with early return
+The end-effector returns early at each contact onset and at the sensor trip; the robot is stepped to that time;
+the robot returns early at its braking start and standstill (the sweep redone up to there, the end-effector
+restored and stepped to it); the time column holds the located times exactly, the run ends on its grid at the stop time; with early return
 off the run is the grid run (bit-identical to the FMI 2.0 native FMUs); the physics against the reference."""
 
 from __future__ import annotations
@@ -67,14 +68,25 @@ def test_fig5_early_return_lands_on_the_contact_onset_and_the_sensor_trip(native
     # the recorded time column holds the located event times exactly, as the FMU reports them
     assert t_contact in set(t) and t_sensor in set(t)
     info = res.meta["early_return"]
-    assert info["enabled"] and info["components"] == ["ee"] and info["finished_in_place"] == 0
-    points = [p["time"] for p in info["points"]]
+    # both native FMI 3.0 FMUs return early; the robot (second in the Gauss-Seidel order) is asked because every
+    # slave can get/set its state: a sweep it ends early is redone up to there (one restart per early return)
+    assert info["enabled"] and sorted(info["components"]) == ["ee", "robot"] and info["finished_in_place"] == 0
+    points = [p["time"] for p in info["points"] if p["component"] == "ee"]
+    robot_points = [p["time"] for p in info["points"] if p["component"] == "robot"]
     assert points[0] == t_contact and t_sensor in points
-    assert info["count"] == len(points) == int(df["ee.n_onsets"].iloc[-1]) + 1   # every onset, and the trip
+    assert len(points) == int(df["ee.n_onsets"].iloc[-1]) + 1   # every onset, and the trip
+    # the robot at its breakpoints inside a step: braking start and standstill (V_c / a_c = 0.05 s is on the grid)
+    t_react, t_stop = df["robot.t_react"].iloc[-1], df["robot.t_standstill"].iloc[-1]
+    assert robot_points == [t_react, t_stop] and info["restarts"] == 2
+    assert info["count"] == len(points) + len(robot_points)
     for te in points:
         row = df[df["time"] == te].iloc[0]
         assert row["ee.time"] == te                       # the end-effector stopped exactly there ...
         assert row["robot.time"] == pytest.approx(te, abs=1e-15)   # ... and the robot was stepped to it
+    for te in robot_points:
+        row = df[df["time"] == te].iloc[0]
+        assert row["robot.time"] == te and row["ee.time"] == pytest.approx(te, abs=1e-15)
+    points = sorted(points + robot_points)
     # off the early points the run is on its grid and ends at the stop time
     grid = np.round(np.arange(0, 1.45 + STEP / 2, STEP), 9)
     off_grid = ~np.isin(np.round(t, 9), grid)
@@ -140,9 +152,12 @@ def test_fig4_early_return_once_per_event(native):
         runs[early_return] = run_system(s)
     on, grid = runs[True].frame, runs[False].frame
     info = runs[True].meta["early_return"]
-    points = [p["time"] for p in info["points"]]
-    assert info["count"] == 2 and points == [on["ee.t_contact"].iloc[-1], on["ee.t_sensor"].iloc[-1]]
-    assert len(on) == len(grid) + 2
+    points = [p["time"] for p in info["points"] if p["component"] == "ee"]
+    assert points == [on["ee.t_contact"].iloc[-1], on["ee.t_sensor"].iloc[-1]]
+    # ... and the robot's at its braking start and standstill
+    robot_points = [p["time"] for p in info["points"] if p["component"] == "robot"]
+    assert robot_points == [on["robot.t_react"].iloc[-1], on["robot.t_standstill"].iloc[-1]]
+    assert info["count"] == 4 and len(on) == len(grid) + 4
     assert on["ee.n_onsets"].iloc[-1] == grid["ee.n_onsets"].iloc[-1] == 1
     peak, peak_grid = on["ee.F_contact_max"].max(), grid["ee.F_contact_max"].max()
     assert abs(peak - peak_grid) <= 0.005 * peak_grid

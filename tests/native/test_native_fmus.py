@@ -1021,3 +1021,42 @@ def test_random_call_sequences_never_crash(native, unzipped, ident):
     assert not [k for k in counts if k.startswith("python")], counts
     assert counts.get("status 0", 0) + counts.get("status 1", 0) + counts.get("status 3", 0) == 20000, counts
     assert counts.get("step: status 0", 0) >= 300 and counts.get("step: status 3", 0) >= 300, counts
+
+
+def test_fmi3_robot_returns_early_at_its_breakpoints(native_build, native, unzipped):
+    """The FMI 3.0 robot declares mightReturnEarlyFromDoStep and, with earlyReturnAllowed, ends a step at the
+    motion law's breakpoints inside it: the end of acceleration V_c / a_c, the reaction instant t_react and the
+    standstill, with lastSuccessfulTime exactly there; without earlyReturnAllowed it steps over them."""
+    out, manifest = native_build
+    assert manifest["fmus"]["Robot_native_fmi3"]["mightReturnEarlyFromDoStep"] is True
+    assert manifest["fmus"]["Robot_native_fmi2"]["mightReturnEarlyFromDoStep"] is False
+    assert read_model_description(str(native["Robot_native_fmi3"])).coSimulation.mightReturnEarlyFromDoStep
+    params = cosim.scenario("fig5")["components"]["robot"]["parameters"]
+    runs = {}
+    for allowed in (True, False):
+        r = cosim.Fmu(native["Robot_native_fmi3"], "robot", unzip=unzipped("Robot_native_fmi3"),
+                      early_return=allowed)
+        r.init(params, stop=1.45)
+        t, early, tripped, rows = 0.0, [], False, []
+        try:
+            while t < 0.5:
+                if not tripped and t >= 0.3:
+                    r.set({"sensor": True, "t_sensor": 0.3005})
+                    tripped = True
+                reached = r.step(t, min(0.003, 0.5 - t))     # 3 ms: 0.05 s is inside a step
+                if r.early:
+                    early.append((reached, *r.get(["t_react", "t_standstill", "braking"])))
+                rows.append((reached, *r.get(["x_r", "v_r"])))
+                t = reached
+        finally:
+            r.free()
+        runs[allowed] = early, rows
+    early, rows = runs[True]
+    t_cruise = params["V_c"] / params["a_c"]
+    t_react = 0.3005 + params["DT"]                                   # worst-case reading
+    t_stop = t_react + params["V_c"] / params["d_c"]
+    assert [e[0] for e in early] == [t_cruise, t_react, t_stop]
+    assert early[1][1] == t_react and early[1][3] == 1.0 and early[2][2] == t_stop
+    assert runs[False][0] == []
+    # the state at a grid point before the first breakpoint is the same; after it the steps differ (other pieces)
+    assert rows[0] == runs[False][1][0]

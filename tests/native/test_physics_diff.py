@@ -767,6 +767,44 @@ def test_rigid_no_hold_without_stop_at_events(lib):
     assert f.model.sides[0] == -1 and f.model.resume_contact == 0
 
 
+def test_robot_do_step_until_stops_at_the_breakpoints(lib):
+    """RobotFmu_do_step_until: with stop_at_events = 0 RobotFmu_do_step byte for byte; with it a step ends at the
+    first motion-law breakpoint inside (end of acceleration V_c / a_c = 0.05 s, t_react, standstill), and the
+    stopped step continued to the step end (same force) is the whole step, bit for bit (the exact propagation has
+    a piece boundary there anyway)."""
+    buf, n = pc.msg_buffer()
+    p = pc.params_from(scenario("fig5").params)
+    tr = C.c_double()
+
+    def fresh():
+        r = pc.RobotFmu()
+        assert lib.RobotFmu_initialize(C.byref(r), C.byref(p), 0.0, 0, 0.016, 0.0, 1e-4, 0.0, buf, n) == 0
+        return r
+
+    whole, split, zero = fresh(), fresh(), fresh()
+    t, h, stops = 0.0, 0.003, []
+    for k in range(150):          # 0 .. 0.45 s; the sensor trips at 0.3005 s (t_react 0.3165, standstill 0.3415)
+        t = k * h
+        trip = t >= 0.3
+        F, t_s = 1.5 * math.sin(30 * t), (0.3005 if trip else -1.0)
+        assert lib.RobotFmu_do_step(C.byref(whole), t, h, F, trip, t_s, buf, n) == 0
+        assert lib.RobotFmu_do_step_until(C.byref(zero), t, h, F, trip, t_s, 0, C.byref(tr), buf, n) == 0
+        assert tr.value == t + h and _snapshot(zero) == _snapshot(whole)
+        tt = t
+        while True:
+            assert lib.RobotFmu_do_step_until(C.byref(split), tt, t + h - tt, F, trip, t_s, 1, C.byref(tr), buf,
+                                              n) == 0
+            if tr.value == t + h:
+                break
+            assert tt < tr.value < t + h
+            stops.append(tr.value)
+            tt = tr.value
+        for name in ("x_r", "v_r", "x_c", "v_c", "a_r", "braking", "t_react", "t_standstill"):
+            assert same(getattr(split, name), getattr(whole, name)), (t, name)
+    assert stops == [0.05, 0.3005 + 0.016, 0.3005 + 0.016 + 0.05 / 2.0]
+    assert stops[1] == whole.t_react and stops[2] == whole.t_standstill
+
+
 # ---------------------------------------------------------------------------------------------- random drives
 def _c_bistable(lib, p, h_max):
     s = pc.BistableStepper()

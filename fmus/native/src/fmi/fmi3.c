@@ -3,8 +3,8 @@
  * Co-simulation only, without clocks or intermediate updates. Event Mode is there for importers that use it
  * (eventModeUsed): the model has no discrete states for the importer to update there, so fmi3UpdateDiscreteStates
  * reports nothing to do; fmi3DoStep sets eventHandlingNeeded only with an early return at an event. A model that declares
- * might_return_early (the end-effectors: contact onset, sensor trip) returns early from fmi3DoStep when the
- * instance was created with earlyReturnAllowed: *earlyReturn = true and *lastSuccessfulTime = the event time,
+ * might_return_early (the end-effectors: contact onset, sensor trip; the robot: its motion law's breakpoints)
+ * returns early from fmi3DoStep when the instance was created with earlyReturnAllowed: *earlyReturn = true and *lastSuccessfulTime = the event time,
  * which is where the next fmi3DoStep must start. Everything else not provided is in fmi3_unsupported.h. */
 #include <stdio.h>
 #include <stdlib.h>

@@ -52,12 +52,20 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
 static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int early, double *t_reached) {
     Model *m = (Model *)mp;
     char msg[512];
+    int rc;
+#if EE_MIGHT_RETURN_EARLY
+    /* FMI 3.0 early return: at the motion law's breakpoints (end of acceleration, t_react, standstill) */
+    rc = RobotFmu_do_step_until(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, early, t_reached, msg,
+                                sizeof msg);
+#else
     (void)early;
-    if (RobotFmu_do_step(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, msg, sizeof msg) != EECOSIM_OK) {
+    rc = RobotFmu_do_step(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, msg, sizeof msg);
+    *t_reached = t + h;
+#endif
+    if (rc != EECOSIM_OK) {
         ee_log(inst, EE_ERROR, "step from t = %.17g s: %s", t, msg);
         return EE_ERROR;
     }
-    *t_reached = t + h;
     outputs(m);
     if (m->f.warning[0]) {
         ee_log(inst, EE_WARNING, "%s", m->f.warning);

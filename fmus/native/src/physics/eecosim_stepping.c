@@ -784,6 +784,12 @@ void RobotStepper_phi(RobotStepper *s, double h, double phi[4])
 int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
                          char *msg, size_t msg_size)
 {
+    return RobotStepper_advance_until(s, t, h, F_robot, sensor, t_sensor, 0, NULL, msg, msg_size);
+}
+
+int RobotStepper_advance_until(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
+                               int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
     double in[2], t1, cuts[5], st[4], x, v, a;
     Command c0;
     int nc = 0, ns, i, k;
@@ -825,6 +831,7 @@ int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, in
         }
     }
     cuts[nc++] = t1;
+    if (stop_at_events && nc > 1) nc = 1;   /* (early return, C only) end at the first breakpoint inside */
     x = s->x_r; v = s->v_r;
     a = t;
     c0 = MotionLaw_command(law, a);
@@ -845,6 +852,7 @@ int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, in
         c0 = c1;
     }
     s->x_r = x; s->v_r = v;
+    if (t_reached != NULL) *t_reached = cuts[nc - 1];
     clear_msg(msg, msg_size);
     return EECOSIM_OK;
 }
@@ -1057,6 +1065,29 @@ int RobotFmu_do_step(RobotFmu *f, double t, double h, double F_robot, int sensor
         f->model.note[0] = '\0';      /* m.notes.clear() */
     }
     RobotFmu_write(f, t + h);
+    return EECOSIM_OK;
+}
+
+int RobotFmu_do_step_until(RobotFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
+                           int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
+    double te;
+    if (f == NULL) { put_msg(msg, msg_size, "RobotFmu_do_step_until: NULL pointer"); return EECOSIM_ERROR; }
+    if (!stop_at_events) {
+        if (RobotFmu_do_step(f, t, h, F_robot, sensor, t_sensor, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        if (t_reached != NULL) *t_reached = t + h;
+        return EECOSIM_OK;
+    }
+    f->warning[0] = '\0';
+    if (RobotStepper_advance_until(&f->model, t, h, F_robot, sensor != 0, t_sensor, 1, &te, msg, msg_size)
+        != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    if (f->model.note[0] != '\0') {
+        memcpy(f->warning, f->model.note, sizeof f->warning);
+        f->model.note[0] = '\0';
+    }
+    RobotFmu_write(f, te);
+    if (t_reached != NULL) *t_reached = te;
     return EECOSIM_OK;
 }
 

@@ -169,6 +169,14 @@ int RobotStepper_init(RobotStepper *s, double m, double k_r, double c_r, const M
                       int reading, double T_scan, double phase, double h_max, char *msg, size_t msg_size);
 int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
                          char *msg, size_t msg_size);
+/* advance with early return (C only): with stop_at_events != 0 the step ends at the first breakpoint of the
+ * motion law strictly inside (t, t + h) -- end of acceleration (V_c / a_c), braking start (t_react), standstill
+ * (t_stop) -- where the exact propagation has a piece boundary anyway: the state there is the one the whole step
+ * passes through, bit for bit, and *t_reached = that breakpoint. Otherwise exactly RobotStepper_advance and
+ * *t_reached = t + h (t_reached may be NULL). The braking start is known from the step in which the sensor input
+ * is first true (t_react = controller_times of the trip), so a later step stops there. */
+int RobotStepper_advance_until(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
+                               int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 /* acceleration(t, c): c may be NULL (then law.command(t)) */
 double RobotStepper_acceleration(const RobotStepper *s, double t, const Command *c);
 void RobotStepper_phi(RobotStepper *s, double h, double phi[4]);   /* _phi */
@@ -240,6 +248,11 @@ int RobotFmu_initialize(RobotFmu *f, const Params *p, double m_t, int reading, d
                         double h_max, double start_time, char *msg, size_t msg_size);
 int RobotFmu_do_step(RobotFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
                      char *msg, size_t msg_size);
+/* Like RobotFmu_do_step, but with stop_at_events != 0 the step ends at the first motion-law breakpoint strictly
+ * inside (t, t + h) (RobotStepper_advance_until): state and outputs there (_write(t_e)), *t_reached = t_e.
+ * Otherwise exactly RobotFmu_do_step and *t_reached = t + h. (For FMI 3.0 early return; no Python twin.) */
+int RobotFmu_do_step_until(RobotFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
+                           int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 void RobotFmu_write(RobotFmu *f, double t);
 
 /* sizeof of the structs, for bindings (ctypes) to check their layout */
