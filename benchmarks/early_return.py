@@ -5,7 +5,8 @@
 Per scenario (default fig5 and fig6) a step-size sensitivity study (:mod:`harness.paper.sensitivity`) over every
 master setting (algorithm, extrapolation, coupling, adaptive; flange moving) x ``early_return`` off/on, on the
 native FMI 3.0 FMUs: off, every step ends on the grid; on, the end-effector ends a step at each contact onset and
-at the sensor trip, the robot is stepped there, and the run goes back onto its grid. Two grids: the study's
+at the sensor trip, the robot is stepped there, and the run goes back onto its grid; the robot ends a step at its
+motion law's breakpoints (end of acceleration, t_react, standstill; the sweep is redone up to there). Two grids: the study's
 ``1e-5:1e-2:7`` (as ``results/sensitivity/``) and, for the largest step, 16 log-spaced steps from 1 ms to 10 ms
 (each snapped to a whole-ns divisor of the simulated time). "Largest step within 1 %": both peak forces within
 1 % of the monolithic reference, the right working mode, stable, at that step and every finer one of the grid.
@@ -51,7 +52,8 @@ def section(quick: bool = False, names=("fig5", "fig6"), workers: int | None = N
     load0 = C.load()
     lines = ["## FMI 3.0 early return: largest step within 1 %", "",
              "Native FMI 3.0 FMUs, flange moving; `off`: every step on the grid; `on`: the end-effector returns early "
-             "at each contact onset and at the sensor trip and the robot is stepped there "
+             "at each contact onset and at the sensor trip and the robot is stepped there, the robot at its motion law's "
+             "breakpoints "
              "(`harness.engine.algorithm`). Largest step with both peak forces within 1 % of the reference, the right "
              f"mode and stable at it and every finer step; grids `{grids['coarse']}` and `{grids['fine']}` "
              "(snapped to whole-ns divisors of the simulated time). `python benchmarks/early_return.py`.", "",
