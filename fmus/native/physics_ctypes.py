@@ -53,7 +53,7 @@ class RigidStepper(C.Structure):
     _fields_ = [("p", Params), ("h_max", D), ("xr0", D), ("vr", D), ("ar", D), ("t0", D), ("chi_c", D),
                 ("sensor", I), ("t_sensor", D), ("F_robot_avg", D), ("F_contact_max", D), ("n_onsets", I),
                 ("pushing", I), ("t_contact", D), ("sides", I * 2), ("active", I * 2), ("n_substeps", LL),
-                ("n_rhs", LL), ("n_events", LL)]
+                ("n_rhs", LL), ("n_events", LL), ("resume_contact", I)]
 
 
 class RobotStepper(C.Structure):
@@ -167,7 +167,8 @@ _SIGNATURES = {
     "eecosim_sizeof": (C.c_size_t, [C.c_char_p]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
-            "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG])}
+            "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),
+            "RobotFmu_do_step_until": (I, [P(RobotFmu), D, D, D, I, D, I, P(D), *MSG])}
 
 
 def load(path: Path | str | None = None) -> C.CDLL:

@@ -609,6 +609,28 @@ def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native
     assert abs(t_contact - ref[-1, cols.index("ee.t_contact")]) < 1e-9
 
 
+@pytest.mark.parametrize("name, n_early", (("fig4", 2), ("fig5", 4)))
+def test_fmi3_early_return_once_per_event(native, unzipped, pyruns, name, n_early):
+    """Each event returns early exactly once (API_REQUESTS.md finding 3): fig4 at the contact onset and the sensor
+    trip, fig5 at its three onsets and the trip; n_onsets as in the grid run, peak contact force within 0.5 % of
+    the grid run at 1 ms. (fig4: the robot's x_r at the onset lies ~4e-14 m short of the obstacle; the rigid
+    end-effector holds the located contact instead of counting a second onset 1.3e-12 s later.)"""
+    ee, rb = f"{_ee(name)}_native_fmi3", "Robot_native_fmi3"
+    cols, rows, early = cosim.run_early(native[ee], native[rb], name, unzip_ee=unzipped(ee),
+                                        unzip_robot=unzipped(rb))
+    assert len(early) == n_early, early
+    last = dict(zip(cols, rows[-1]))
+    assert early[0] == last["ee.t_contact"] and early[-1] == last["ee.t_sensor"]
+    ref_cols, ref = pyruns(name)
+    grid = dict(zip(ref_cols, ref[-1]))
+    assert last["ee.n_onsets"] == grid["ee.n_onsets"] == n_early - 1
+    peak = rows[:, cols.index("ee.F_contact_max")].max()
+    peak_grid = ref[:, ref_cols.index("ee.F_contact_max")].max()
+    assert abs(peak - peak_grid) <= 0.005 * peak_grid
+    assert abs(last["ee.t_contact"] - grid["ee.t_contact"]) < 1e-9
+    assert len(rows) == 1 + round(cosim.scenario(name)["system"]["stop_time"] / 1e-3) + n_early
+
+
 def test_fmi3_early_return_with_event_mode(native, unzipped):
     """earlyReturnAllowed and eventModeUsed together: each early return asks for Event Mode (eventHandlingNeeded),
     the importer enters it, has nothing to update and goes on in Step Mode; full steps never ask."""
@@ -1006,3 +1028,42 @@ def test_random_call_sequences_never_crash(native, unzipped, ident):
     assert not [k for k in counts if k.startswith("python")], counts
     assert counts.get("status 0", 0) + counts.get("status 1", 0) + counts.get("status 3", 0) == 20000, counts
     assert counts.get("step: status 0", 0) >= 300 and counts.get("step: status 3", 0) >= 300, counts
+
+
+def test_fmi3_robot_returns_early_at_its_breakpoints(native_build, native, unzipped):
+    """The FMI 3.0 robot declares mightReturnEarlyFromDoStep and, with earlyReturnAllowed, ends a step at the
+    motion law's breakpoints inside it: the end of acceleration V_c / a_c, the reaction instant t_react and the
+    standstill, with lastSuccessfulTime exactly there; without earlyReturnAllowed it steps over them."""
+    out, manifest = native_build
+    assert manifest["fmus"]["Robot_native_fmi3"]["mightReturnEarlyFromDoStep"] is True
+    assert manifest["fmus"]["Robot_native_fmi2"]["mightReturnEarlyFromDoStep"] is False
+    assert read_model_description(str(native["Robot_native_fmi3"])).coSimulation.mightReturnEarlyFromDoStep
+    params = cosim.scenario("fig5")["components"]["robot"]["parameters"]
+    runs = {}
+    for allowed in (True, False):
+        r = cosim.Fmu(native["Robot_native_fmi3"], "robot", unzip=unzipped("Robot_native_fmi3"),
+                      early_return=allowed)
+        r.init(params, stop=1.45)
+        t, early, tripped, rows = 0.0, [], False, []
+        try:
+            while t < 0.5:
+                if not tripped and t >= 0.3:
+                    r.set({"sensor": True, "t_sensor": 0.3005})
+                    tripped = True
+                reached = r.step(t, min(0.003, 0.5 - t))     # 3 ms: 0.05 s is inside a step
+                if r.early:
+                    early.append((reached, *r.get(["t_react", "t_standstill", "braking"])))
+                rows.append((reached, *r.get(["x_r", "v_r"])))
+                t = reached
+        finally:
+            r.free()
+        runs[allowed] = early, rows
+    early, rows = runs[True]
+    t_cruise = params["V_c"] / params["a_c"]
+    t_react = 0.3005 + params["DT"]                                   # worst-case reading
+    t_stop = t_react + params["V_c"] / params["d_c"]
+    assert [e[0] for e in early] == [t_cruise, t_react, t_stop]
+    assert early[1][1] == t_react and early[1][3] == 1.0 and early[2][2] == t_stop
+    assert runs[False][0] == []
+    # the state at a grid point before the first breakpoint is the same; after it the steps differ (other pieces)
+    assert rows[0] == runs[False][1][0]
