@@ -12,6 +12,7 @@ with v_r, macro step 1 ms.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from models.scenarios import SCENARIO_NAMES, scenario
@@ -48,7 +49,9 @@ def scenario_system(name: str, step: float = RECOMMENDED_STEP, **overrides: floa
         Connection("ee", "sensor", "robot", "sensor"),
         Connection("ee", "t_sensor", "robot", "t_sensor"),
     ]
-    stop = round(sc.stop_time, 6)
+    # the scenario's stop time (0.6 s after the contact), moved on to the next multiple of the step where it is not
+    # one (a V_c between the paper's grid points places the contact off the millisecond grid)
+    stop = round(math.ceil(round(sc.stop_time, 6) / step - 1e-9) * step, 9)
     return System(name=name, components=[robot, ee], connections=conns, step=step, stop_time=stop,
                   algorithm="gauss-seidel", order=["ee", "robot"])
 
