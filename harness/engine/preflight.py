@@ -460,8 +460,10 @@ def algebraic_loops(system: System, slaves: dict) -> list[str]:
             how = "Jacobi delays every value of the cycle one step"
         else:
             how = f"Gauss-Seidel (order {', '.join(order)}) breaks each cycle at its first component in the order"
-        out.append(f"{UNKNOWN_DEPENDENCIES}: {', '.join(sorted(unknown_comps))} declare{'s' if len(unknown_comps) == 1 else ''} "
-                   f"no ModelStructure dependencies (pythonfmu writes none), so "
+        made_by = {getattr(getattr(slaves.get(c), "md", None), "pythonfmu", None) is not None for c in unknown_comps}
+        why = " (pythonfmu writes none)" if made_by == {True} else ""   # said only of FMUs pythonfmu made
+        out.append(f"{UNKNOWN_DEPENDENCIES}: {', '.join(sorted(unknown_comps))} "
+                   f"declare{'s' if len(unknown_comps) == 1 else ''} no ModelStructure dependencies{why}, so "
                    + (f"the connection cycle {next(iter(unknown))} may be an algebraic loop" if len(unknown) == 1 else
                       f"the connection cycles {'; '.join(unknown)} may be algebraic loops")
                    + f"; the master does not iterate: {how}")

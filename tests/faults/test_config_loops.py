@@ -172,7 +172,9 @@ def test_unknown_dependencies_name_each_component_cycle_once():
              Connection("b", "y2", "a", "u2"), Connection("b", "z", "c", "v"), Connection("c", "x", "a", "w")]
     sysm = System("s", [Component(n, "-") for n in "abc"], conns, step=0.1, stop_time=1.0)
     (w,) = algebraic_loops(sysm, slaves)
-    assert w.startswith("output dependencies unknown: a, b, c declare no ModelStructure dependencies (pythonfmu "
-                        "writes none), so the connection cycles ")
+    # mock slaves, not pythonfmu FMUs: the note does not blame pythonfmu (tests/fmus/test_builtin_kinds.py: it does
+    # for pythonfmu's own FMUs)
+    assert w.startswith("output dependencies unknown: a, b, c declare no ModelStructure dependencies, so the "
+                        "connection cycles ")
     cycles = w.split("connection cycles ")[1].split(" may be")[0].split("; ")
     assert sorted(cycles) == ["a -> b -> a", "a -> b -> c -> a"]

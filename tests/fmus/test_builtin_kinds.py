@@ -97,3 +97,13 @@ def test_eecosim_build_fmus_takes_its_options(tmp_path):
                                                                        for v in (2, 3)}
     r = subprocess.run(cli + ["--out-dir", str(tmp_path), "--bogus"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "unrecognized arguments: --bogus" in r.stderr
+
+
+def test_the_dependency_note_blames_pythonfmu_only_for_its_own_fmus(monkeypatch):
+    notes = {}
+    for kind in ("pythonfmu", "native"):
+        monkeypatch.setenv("EECOSIM_FMUS", kind)
+        notes[kind] = " ".join(run_system(apply_overrides(find_system("fig5"), stop_time=0.01)).meta["notes"])
+        assert "declare no ModelStructure dependencies" in notes[kind]
+    assert "(pythonfmu writes none)" in notes["pythonfmu"]
+    assert "pythonfmu" not in notes["native"]
