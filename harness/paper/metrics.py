@@ -138,7 +138,10 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     def finite(v):
         return v if math.isfinite(v) else None
 
-    return {
+    touched = t_contact is not None or n_onsets > 0 or peak_c > 0
+    if not touched:   # a run that ends before the collision: no working mode, no penetration to report
+        mode = stroke = None
+    out = {
         "peak_contact_force": peak_c,
         "peak_robot_force": peak_r,
         "t_contact": t_contact,
@@ -152,8 +155,14 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
         "a_t_max_g": finite(max(float(np.max(a_t)), _extreme(ts, "a_t_max", np.max)) / G),
         "stroke_exceeded": stroke,
         # deepest penetration of the obstacle at the recorded points [m] (None without a delta signal)
-        "delta_max": float(np.max(delta)) if delta is not None and delta.size else None,
+        "delta_max": float(np.max(delta)) if touched and delta is not None and delta.size else None,
     }
+    if not touched:
+        out["note"] = NO_CONTACT
+    return out
+
+
+NO_CONTACT = "no contact happened in the run: no working mode, no penetration"
 
 
 def _extreme(ts, name: str, fn) -> float:
@@ -186,7 +195,8 @@ def format_table(metrics: dict) -> str:
             txt = "-" if v is None else str(v)
         rows.append((k, txt, u))
     w = max(len(r[0]) for r in rows)
-    return "\n".join(f"{k:<{w}}  {v:>12} {u}".rstrip() for k, v, u in rows)
+    table = "\n".join(f"{k:<{w}}  {v:>12} {u}".rstrip() for k, v, u in rows)
+    return table + (f"\nnote: {metrics['note']}" if metrics.get("note") else "")
 
 
 def relative_error(a: float, b: float) -> float:
