@@ -13,6 +13,7 @@ the simulation time and step, and carry the FMU's last log lines (``log_tail``):
     ├── FmuCallError           an FMI function returned Error/Discard/Pending (or failed in ctypes)
     │   ├── FmuStepError       doStep failed
     │   ├── FmuFatalError      Fatal: nothing more is called on any instance of that FMU in this process
+    │   ├── ParameterRejected  the FMU refused the parameter values of its initialization (also a ConfigError)
     │   └── FmuWarningError    a Warning under ``strict``
     ├── NonFiniteValue         NaN/inf output, caught before it reaches any input
     ├── ValueOutOfBounds       an output outside its declared min/max (when bounds = "error")
@@ -97,6 +98,12 @@ class FmuCallError(CosimError):
         if self.log_tail:
             parts.append("; FMU log: " + " | ".join(self.log_tail[-3:]))
         super().__init__(" ".join(parts))
+
+
+class ParameterRejected(FmuCallError, ConfigError):
+    """An FMU refused the parameter values it was initialised with (Error while setting them or leaving
+    initialization, or an Error it logged then and reported at its first step, as pythonfmu FMUs do): bad input,
+    outcome ``config_error``, whatever FMI call carried it."""
 
 
 class FmuStepError(FmuCallError):

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.engine.errors import (EXIT_CODES, FmuFatalError, FmuStepError, FmuWarningError, NonFiniteValue, OutputError,
-                            ValueOutOfBounds)
+from harness.engine.errors import (EXIT_CODES, ConfigError, FmuFatalError, FmuStepError, FmuWarningError,
+                                   NonFiniteValue, OutputError, ParameterRejected, ValueOutOfBounds, outcome_of)
 from harness.paper.collision import run_system
 from harness.engine.system import Component, Connection, System
 from harness.engine.formats.toml import dump_toml
@@ -108,7 +108,7 @@ def test_20_do_step_returning_none_is_terminated_with_a_hint(fault_fmu, tmp_path
     assert w["count"] == 1 and "did you forget `return True`?" in w["first"]["message"]
 
 
-def test_21_an_fmu_that_refuses_a_bad_input_gives_fmu_step_error_and_others_terminate(tmp_path):
+def test_21_an_fmu_that_refuses_a_bad_parameter_gives_a_config_error_and_others_terminate(tmp_path):
     """Our Robot FMU refuses a negative mass (logged at status Error; pythonfmu can only return Discard)."""
     from harness.paper.scenarios import scenario_system
     from harness.engine.slaves import FmuSlave
@@ -128,9 +128,10 @@ def test_21_an_fmu_that_refuses_a_bad_input_gives_fmu_step_error_and_others_term
 
     slaves = {c.name: Spy(sysm.fmu_path(c), c.name) for c in sysm.components}
     out = tmp_path / "run"
-    with pytest.raises(FmuStepError) as ei:
+    with pytest.raises(ParameterRejected) as ei:   # a refused parameter is bad input (issue 16), not a model error
         run_system(sysm, out_dir=out, slaves=slaves)
     e = ei.value
+    assert isinstance(e, ConfigError) and EXIT_CODES[outcome_of(e)] == 2
     assert e.instance == "robot" and "m_r" in str(e) and "-1" in str(e)
     assert e.status == "Error (reported as Discard)" and e.time == 0.0
     # the refusing instance is only freed (fmi2Error rule); the others are terminated normally and freed
@@ -138,7 +139,7 @@ def test_21_an_fmu_that_refuses_a_bad_input_gives_fmu_step_error_and_others_term
     assert slaves["robot"]._errored is True and slaves["ee"]._errored is False  # robot: fmi2Terminate skipped
     assert not slaves["robot"]._instantiated and not slaves["ee"]._instantiated
     m = meta(out)
-    assert m["status"] == "model_error" and "m_r" in m["error"]["message"]
+    assert m["status"] == "config_error" and "m_r" in m["error"]["message"]
     assert rows(out)[0][0] == 0.0  # the initial row is kept
 
 

@@ -107,3 +107,15 @@ def test_the_dependency_note_blames_pythonfmu_only_for_its_own_fmus(monkeypatch)
         assert "declare no ModelStructure dependencies" in notes[kind]
     assert "(pythonfmu writes none)" in notes["pythonfmu"]
     assert "pythonfmu" not in notes["native"]
+
+
+@pytest.mark.parametrize("kind", ["pythonfmu", "native"])
+def test_a_parameter_the_fmu_refuses_is_bad_input_exit_2(kind):
+    """--set ee.k_b=-1: the FMU refuses it (native: at fmi2ExitInitializationMode; pythonfmu: logged there,
+    reported by its first step); either way a configuration error, exit code 2, naming the parameter."""
+    env = {**__import__("os").environ, "EECOSIM_FMUS": kind}
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--set", "ee.k_b=-1", "--stop", "0.1"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 2, r.stderr
+    assert "ParameterRejected: the FMU refused its parameters" in r.stderr
+    assert "parameter k_b must be > 0 [N/m], got -1.0" in r.stderr

@@ -22,7 +22,7 @@ from typing import Callable
 from fmpy.fmi1 import FMICallException
 
 from harness.engine.errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError,
-                                   FmuWarningError, UnsupportedFmu)
+                                   FmuWarningError, ParameterRejected, UnsupportedFmu)
 from harness.engine.loader import archive, description
 from harness.engine.loader import binary as binaries
 from harness.engine.slaves.base import LOG_LINES, MAX_WARNINGS_KEPT, Accessor, Slave, Variable
@@ -290,9 +290,22 @@ class FmuSlave(Slave):
                     f"component {self.name!r} ({self.source}): variable {name!r} has causality {var.causality} "
                     f"and variability {var.variability}; only parameters and inputs can be set")
         self.api.enter_initialization(self, start_time, stop_time)
-        for name, value in parameters.items():
-            self._set_one(name, value, start_time)
-        self._call("ExitInitializationMode", f.exitInitializationMode, time=start_time)
+        try:
+            for name, value in parameters.items():
+                self._set_one(name, value, start_time)
+            self._call("ExitInitializationMode", f.exitInitializationMode, time=start_time)
+        except (FmuFatalError, FmuWarningError):
+            raise
+        except FmuCallError as exc:
+            if not parameters:
+                raise
+            why = self._error_logged or f"{exc.function} returned {exc.status}"
+            raise ParameterRejected(f"the FMU refused its parameters: {why}",
+                                    fmu=self.source, instance=self.name, function=exc.function,
+                                    variable=exc.variable, time=start_time, status=exc.status, sha256=self.sha256,
+                                    log_tail=self.log_tail()) from None
+        # an Error logged during initialization that the FMU reports only at its first step (pythonfmu 0.7)
+        self._init_error = self._error_logged if parameters else None
         self._t = start_time
 
     def _set_one(self, name, value, t):
@@ -426,6 +439,12 @@ class FmuSlave(Slave):
             return True
         if self._error_logged is not None:
             self._errored = True  # treated as fmi2Error: from here on only fmi2FreeInstance is called
+            if getattr(self, "_init_error", None) is not None:
+                raise ParameterRejected(f"the FMU refused its parameters at initialization (it logged an Error, "
+                                        f"reported by its first step): {self._init_error}", fmu=self.source,
+                                        instance=self.name, function=f"fmi{self.api.major}DoStep", time=t, step=h,
+                                        status="Error (reported as Discard)", sha256=self.sha256,
+                                        log_tail=self.log_tail())
             raise FmuStepError(f"the FMU refused to continue (it logged an Error and returned Discard): "
                                f"{self._error_logged}", fmu=self.source, instance=self.name,
                                function=f"fmi{self.api.major}DoStep", time=t, step=h,
