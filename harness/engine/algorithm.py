@@ -58,10 +58,10 @@ from typing import Sequence
 
 from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
                                    TerminatedByFmu, ValueOutOfBounds)
+from harness.engine.connections import Link, transform
 from harness.engine.slaves import Slave
 from harness.engine.system import Connection
 from harness.engine.time import TICKS_PER_SECOND, seconds
-from harness.engine.units import UnitError, conversion, per_second, unit_of
 
 _S = 1.0 / TICKS_PER_SECOND
 MAX_EARLY_RESTARTS = 4   # a sweep redone up to an early return of a later component, at most this often per step
@@ -80,74 +80,6 @@ class _Restart(Exception):
 
     def __init__(self, tick: int):
         self.tick = tick
-
-
-class _Link:
-    """A resolved connection: where its value comes from and goes to."""
-
-    __slots__ = ("conn", "src", "src_pos", "dst", "dst_pos", "order", "slope_src", "slope_pos", "a", "b",
-                 "slope_a", "logical_not")
-
-    def __init__(self, conn, *, src, src_pos, dst, dst_pos, order, slope_src, slope_pos, a=1.0, b=0.0, slope_a=1.0,
-                 logical_not=False):
-        self.conn, self.src, self.src_pos, self.dst, self.dst_pos = conn, src, src_pos, dst, dst_pos
-        self.order, self.slope_src, self.slope_pos = order, slope_src, slope_pos
-        # the receiver gets a * value + b (slopes: slope_a * slope); Booleans with logical_not get 1 - value
-        self.a, self.b, self.slope_a, self.logical_not = a, b, slope_a, logical_not
-
-
-def _unit(slave: Slave, var, conn, end: str):
-    try:
-        return unit_of(var.unit, getattr(slave, "unit_definitions", None))
-    except UnitError as exc:
-        raise ConnectionSpecError(f"connection {conn}: {end} {slave.name}.{var.name} ({slave.source}): {exc}") \
-            from None
-
-
-def transform(conn: Connection, src_slave: Slave, src_var, dst_slave: Slave, dst_var,
-              slope_slave: Slave | None = None, slope_var=None) -> tuple[float, float, float, bool]:
-    """(a, b, slope_a, logical_not) of a connection: unit conversion from the declared units, then sign, gain and
-    offset (see harness.engine.system). ConnectionSpecError naming the connection and both units when they do not
-    convert, or when a transform is applied to a non-Real variable."""
-    kinds = (src_var.kind, dst_var.kind)
-    negate = bool(conn.negate)
-    if "real" not in kinds or kinds[0] != kinds[1] and not (set(kinds) <= {"real", "int"}):
-        if conn.gain is not None or conn.offset is not None:
-            raise ConnectionSpecError(f"connection {conn}: gain/offset apply to Real variables, but "
-                                      f"{conn.src}.{src_var.name} is {src_var.kind} and {conn.dst}.{dst_var.name} is "
-                                      f"{dst_var.kind}")
-        if negate and kinds != ("bool", "bool"):
-            raise ConnectionSpecError(f"connection {conn}: negate applies to Real or Boolean variables, not "
-                                      f"{src_var.kind} -> {dst_var.kind}")
-        return 1.0, 0.0, 1.0, negate
-    factor, uoff = 1.0, 0.0
-    su = du = None
-    if conn.convert_units is not False:
-        su, du = _unit(src_slave, src_var, conn, "source"), _unit(dst_slave, dst_var, conn, "receiver")
-        if su is not None and du is not None:
-            try:
-                factor, uoff = conversion(su, du)
-            except UnitError:
-                raise ConnectionSpecError(
-                    f"connection {conn}: incompatible units: {conn.src}.{src_var.name} is in {su.name!r} "
-                    f"({su.describe()}) but {conn.dst}.{dst_var.name} is in {du.name!r} ({du.describe()}); "
-                    f"fix the unit or set convert_units = false on this connection") from None
-    sign = -1.0 if negate else 1.0
-    gain = 1.0 if conn.gain is None else float(conn.gain)
-    offset = 0.0 if conn.offset is None else float(conn.offset)
-    a, b = sign * gain * factor, sign * gain * uoff + offset
-    slope_a = a
-    if slope_var is not None and su is not None and du is not None:
-        # the derivative output may be in its own unit (e.g. m/s for a position in mm): to receiver-unit / s
-        ds = _unit(slope_slave, slope_var, conn, "derivative")
-        if ds is not None:
-            try:
-                slope_a = sign * gain * conversion(ds, per_second(du))[0]
-            except UnitError:
-                raise ConnectionSpecError(
-                    f"connection {conn}: derivative {conn.derivative} is in {ds.name!r} ({ds.describe()}), "
-                    f"not a rate of {du.name!r}") from None
-    return a, b, slope_a, False
 
 
 class FixedStepAlgorithm:
@@ -300,7 +232,7 @@ class FixedStepAlgorithm:
                 out_names[i].append(var)
             return out_names[i].index(var)
 
-        self.links: list[list[_Link]] = [[] for _ in range(n)]
+        self.links: list[list[Link]] = [[] for _ in range(n)]
         for c in self.connections:
             si, di = self._index(c.src, c), self._index(c.dst, c)
             coupling = c.coupling or self.default_coupling
@@ -334,7 +266,7 @@ class FixedStepAlgorithm:
             if c.dst_var in in_names[di]:
                 raise ConnectionSpecError(f"connection {c}: input {c.dst}.{c.dst_var} is connected twice")
             in_names[di].append(c.dst_var)
-            self.links[di].append(_Link(c, src=si, src_pos=out_pos(si, src_var), dst=di,
+            self.links[di].append(Link(c, src=si, src_pos=out_pos(si, src_var), dst=di,
                                         dst_pos=len(in_names[di]) - 1, order=order, slope_src=slope_src,
                                         slope_pos=slope_pos, a=a, b=b, slope_a=slope_a, logical_not=lnot))
         self.watch_refs = []

@@ -23,7 +23,7 @@ unknown, the closest names the FMU does have -- difflib)
   inputs and *tunable* parameters only: ``variable 'k' (fixed parameter) can only be set in
   Instantiated/Initialization mode``.
 * Whatever :meth:`harness.engine.system.System.problems` finds (steps, stop time, event times), and the unit checks of
-  each connection (:func:`harness.engine.algorithm.transform`), so that one run of the preflight lists everything.
+  each connection (:func:`harness.engine.connections.transform`), so that one run of the preflight lists everything.
 
 Warnings
 
@@ -53,6 +53,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from harness.engine.algorithm import FixedStepAlgorithm
+from harness.engine.connections import transform
 from harness.engine.errors import ConfigError, ConnectionSpecError, SystemFileError
 from harness.engine.system import Connection, System, raise_problems, suggest, value_problem
 
@@ -204,8 +206,6 @@ class _Checker:
                     self.bad(SystemFileError, f"{where}{name!r} is {KIND_NAMES[var.kind]}; signals must be numbers")
 
     def connections(self):
-        from harness.engine.algorithm import transform
-
         sysm = self.system
         for c in sysm.connections:
             if c.src not in self.slaves or c.dst not in self.slaves:
@@ -343,8 +343,6 @@ def _gs_order(system: System, slaves: dict) -> list[str]:
     if system.order:
         return list(system.order)
     try:
-        from harness.engine.algorithm import FixedStepAlgorithm
-
         alg = FixedStepAlgorithm(slaves, system.connections, algorithm="gauss-seidel", coupling=system.coupling,
                                  base_ticks=system.base_ticks())
         names = list(slaves)
