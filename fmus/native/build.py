@@ -28,6 +28,7 @@ API: :func:`build_native_fmus`, :func:`ensure_native_fmus`, :func:`describe`; CL
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import os
@@ -292,6 +293,7 @@ def _compiler_for(target: str) -> str | None:
     return cc if shutil.which(cc) else None
 
 
+@functools.lru_cache(maxsize=None)   # a compiler does not change under a running process
 def _compiler_version(cc: str) -> str:
     try:
         p = subprocess.run(cc.split() + ["--version"], capture_output=True, text=True, timeout=30)
