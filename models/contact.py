@@ -1,4 +1,5 @@
-"""Contact laws: obstacle (eqs 3-4), back end-stop (eq 9), forward end-stop (eq 10), slide friction (eq 13).
+"""Contact laws: obstacle (eqs 3-4, or a body region of ISO/TS 15066 Annex A), back end-stop (eq 9), forward
+end-stop (eq 10), slide friction (eq 13).
 
 Every contact force only pushes: a law whose expression changes sign while the bodies still overlap (hysteresis
 damping on a fast restitution, the forward end-stop's damper when the slider leaves it) gives 0 instead.
@@ -42,6 +43,28 @@ def hertz_force(delta: float, delta_dot: float, k: float, chi: float) -> float:
 def obstacle_penetration(x_t: float, x_o: float) -> float:
     """Penetration delta = x_t - x_o [m] of the tool into the obstacle (positive in contact)."""
     return x_t - x_o
+
+
+def body_region_force(delta: float, delta_dot: float, k_o: float, c_o: float) -> float:
+    """Pushing force [N] of a body region (ISO/TS 15066 Annex A: a linear spring-damper), >= 0.
+
+    F = k_o delta + c_o delta_dot for penetration ``delta`` = x_t - x_s > 0 [m] of the tool into the body surface
+    x_s (rate ``delta_dot`` = v_t - v_s [m/s]); 0 without penetration, and 0 where the damper would make it pull
+    (the body region acts only in compression). No hysteresis coefficient: k_c and e_c do not enter.
+    """
+    if delta <= 0.0:
+        return 0.0
+    f = k_o * delta + c_o * delta_dot
+    return f if f > 0.0 else 0.0
+
+
+def body_region_acceleration(F_c: float, m_o: float) -> float:
+    """Acceleration [m/s^2] of a transient body region of effective mass ``m_o`` [kg]: m_o a_s = +F_c.
+
+    The contact force ``F_c`` [N] pushes the body region forward (away from the tool); nothing else acts on it
+    (the free collision of ISO/TS 15066 Annex A). A clamped body region does not move (x_s = x_o, v_s = 0).
+    """
+    return F_c / m_o
 
 
 def back_stop_force(x: float, x_dot: float, C2: float, k_be: float, chi_be: float) -> float:

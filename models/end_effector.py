@@ -2,7 +2,9 @@
 
 Coordinates [m], all positive towards the obstacle:
 
-* ``x_r`` -- robot flange; ``x_t`` -- tool (end-effector mass m_t); ``x_o`` -- obstacle surface.
+* ``x_r`` -- robot flange; ``x_t`` -- tool (end-effector mass m_t); ``x_o`` -- obstacle surface at rest;
+  ``x_s``, ``v_s`` -- the obstacle surface now (x_o, 0 for the fixed wall and a clamped body region; the state of
+  the body region's effective mass for a transient contact, ``obstacle`` = 1).
 * slider coordinate ``x = x_t - x_r + C1``: the tool's position relative to the springs' neutral position, so that
   ``x = C1`` on the forward end-stop and ``x_t = x_r`` there; the back end-stop is at ``x = -C2``.
 
@@ -18,7 +20,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .contact import (back_stop_force, forward_stop_force, friction_force, hertz_force,
+from .contact import (back_stop_force, body_region_force, forward_stop_force, friction_force, hertz_force,
                       hysteresis_coefficient)
 from .mechanism import bistable_force, normal_force
 from .params import Params
@@ -43,12 +45,26 @@ def slider_coordinate(x_r: float, x_t: float, C1: float) -> float:
     return x_t - x_r + C1
 
 
+def obstacle_force(p: Params, x_t: float, v_t: float, chi_c: float, x_s: float, v_s: float) -> float:
+    """Push [N] of the obstacle on the tool at ``x_t`` [m] moving at ``v_t`` [m/s], >= 0.
+
+    The fixed wall (``obstacle`` = 0): the Hertz contact of eq 3 at x_o with the captured ``chi_c``. A body region
+    (1, 2): :func:`models.contact.body_region_force` with the penetration x_t - ``x_s`` and its rate v_t - ``v_s``
+    (the surface position and velocity; x_o and 0 when clamped).
+    """
+    if p.obstacle == 0:
+        return hertz_force(x_t - p.x_o, v_t, p.k_c, chi_c)
+    return body_region_force(x_t - x_s, v_t - v_s, p.k_o, p.c_o)
+
+
 def bistable_forces(p: Params, x_r: float, v_r: float, x_t: float, v_t: float,
-                    chi_c: float, chi_be: float) -> BistableForces:
+                    chi_c: float, chi_be: float, x_s: float | None = None, v_s: float = 0.0) -> BistableForces:
     """All forces on the tool and the flange (eqs 1-3, 9, 10, 12-14).
 
     ``chi_c`` and ``chi_be`` [N.s/m^2.5] are the hysteresis coefficients of the current (or last) obstacle and
     back end-stop contacts, fixed at each contact onset by :func:`models.contact.hysteresis_coefficient` (eq 4).
+    ``x_s``, ``v_s`` [m, m/s]: the obstacle surface (default x_o, at rest); with a body region its contact force
+    replaces the Hertz one in eq 12 (:func:`obstacle_force`).
     """
     x = x_t - x_r + p.C1
     x_dot = v_t - v_r
@@ -56,7 +72,7 @@ def bistable_forces(p: Params, x_r: float, v_r: float, x_t: float, v_t: float,
     spring = p.N * p.k_b * (p.L0 - L) / L
     F_b = spring * x
     F_n = spring * p.H
-    F_c = hertz_force(x_t - p.x_o, v_t, p.k_c, chi_c)
+    F_c = obstacle_force(p, x_t, v_t, chi_c, p.x_o if x_s is None else x_s, v_s)
     if x > p.C1:
         F_e = forward_stop_force(x, x_dot, p.C1, p.k_fe, p.c_fe)
     elif x < -p.C2:
@@ -95,9 +111,11 @@ def back_stop_chi(p: Params, v_approach: float) -> float:
     return hysteresis_coefficient(p.k_be, p.e_be, v_approach)
 
 
-def rigid_contact_force(p: Params, x_t: float, v_t: float, chi_c: float) -> float:
-    """Contact force [N] on the rigid end-effector (tool bolted to the flange, x_t = x_r); equals the robot force."""
-    return hertz_force(x_t - p.x_o, v_t, p.k_c, chi_c)
+def rigid_contact_force(p: Params, x_t: float, v_t: float, chi_c: float, x_s: float | None = None,
+                        v_s: float = 0.0) -> float:
+    """Contact force [N] on the rigid end-effector (tool bolted to the flange, x_t = x_r); equals the robot force.
+    ``x_s``, ``v_s``: the obstacle surface (default x_o, at rest; :func:`obstacle_force`)."""
+    return obstacle_force(p, x_t, v_t, chi_c, p.x_o if x_s is None else x_s, v_s)
 
 
 def rigid_robot_mass(p: Params) -> float:

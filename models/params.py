@@ -64,6 +64,13 @@ class Params:
     F_threshold: float = _p(25.0, "N", "contact force that trips the rigid end-effector's force sensor")
     # --- obstacle
     x_o: float = _p(1.0, "m", "obstacle position in the tool coordinate x_t (x_t = 0 at the start); the scenarios place it")
+    # --- obstacle model: the paper's fixed wall, or a body region of ISO/TS 15066 Annex A (models.contact)
+    obstacle: float = _p(0, "1", "obstacle model: 0 = the paper's fixed obstacle with Hertz contact (k_c, e_c), "
+                                 "1 = body region, transient contact (its effective mass m_o free to move), "
+                                 "2 = body region, clamped (quasi-static: the body region cannot move)")
+    k_o: float = _p(25e3, "N/m", "linear stiffness of the body region (obstacle 1, 2); default the chest")
+    c_o: float = _p(0.0, "N.s/m", "damping coefficient of the body region (obstacle 1, 2)")
+    m_o: float = _p(40.0, "kg", "effective mass of the body region (obstacle 1); default the chest")
 
     def replace(self, **overrides: float) -> "Params":
         """A copy with the named parameters changed; unknown names and invalid values raise ParameterError."""
@@ -82,11 +89,14 @@ class Params:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ParameterError(f"parameter {f.name} must be a finite number, got {v!r}")
         positive = ("k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "k_be", "k_fe", "v0", "m_r", "k_r",
-                    "a_c", "d_c", "V_c", "s_sensor", "F_threshold")
+                    "a_c", "d_c", "V_c", "s_sensor", "F_threshold", "k_o", "m_o")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ParameterError(f"parameter {name} must be > 0 [{unit(name)}], got {getattr(self, name)!r}")
-        for name in ("c_fe", "mu", "c_r", "DT"):
+        if self.obstacle not in OBSTACLES:
+            raise ParameterError(f"parameter obstacle must be 0 (fixed wall, Hertz contact), 1 (body region, "
+                                 f"transient) or 2 (body region, clamped), got {self.obstacle!r}")
+        for name in ("c_fe", "mu", "c_r", "DT", "c_o"):
             if getattr(self, name) < 0:
                 raise ParameterError(f"parameter {name} must be >= 0 [{unit(name)}], got {getattr(self, name)!r}")
         if self.N < 1 or self.N != int(self.N):
@@ -124,6 +134,12 @@ def description(name: str) -> str:
 
 _FIELDS = {f.name: f for f in dataclasses.fields(Params)}
 PARAMETER_NAMES = tuple(_FIELDS)
+
+# obstacle models (parameter obstacle)
+OBSTACLE_WALL = 0        # the paper's fixed obstacle, Hertz contact with hysteresis damping (eqs 3-4)
+OBSTACLE_TRANSIENT = 1   # body region, transient contact: its effective mass m_o is pushed (ISO/TS 15066 Annex A)
+OBSTACLE_CLAMPED = 2     # body region, clamped: the surface stays at x_o
+OBSTACLES = (OBSTACLE_WALL, OBSTACLE_TRANSIENT, OBSTACLE_CLAMPED)
 
 # Hertz exponents of eqs 3 and 9: the paper sets m = n = 3/2.
 HERTZ_M = 1.5

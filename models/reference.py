@@ -5,6 +5,11 @@ and restarts at every switch: obstacle contact on/off, forward end-stop on/off, 
 end of the acceleration phase, reaction (braking start) and standstill. Contact onsets capture the approach
 velocity that fixes the hysteresis coefficient (eq 4). This is the truth that co-simulation is measured against.
 
+Obstacle models (parameter ``obstacle``): the paper's fixed wall (0, Hertz contact at x_o), a clamped body region
+(2, a linear spring-damper at x_o) or a transient one (1): then the body region's effective mass m_o adds two
+states, its surface position x_s and velocity v_s (m_o a_s = F_contact, ISO/TS 15066 Annex A). The outputs
+``x_obstacle``, ``v_obstacle`` are that surface (x_o and 0 for the wall and a clamped body region).
+
 Each switch watches only the crossing away from the side it is on, so an event located a round-off before the
 switching surface cannot fire twice.
 """
@@ -20,14 +25,16 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .controller import MotionLaw, controller_times
+from .contact import body_region_acceleration
 from .end_effector import (back_stop_chi, bistable_forces, obstacle_chi, preload_slider_position,
                            rigid_contact_force, rigid_robot_mass)
-from .params import Params
+from .params import OBSTACLE_TRANSIENT, OBSTACLE_WALL, Params
 from .robot import robot_acceleration
 from .scenarios import CONFIGURATIONS, Scenario
 
 COLUMNS = ("t", "x_c", "v_c", "acc_c", "x_r", "v_r", "a_r", "x_t", "v_t", "a_t", "x", "delta",
-           "F_b", "F_e", "F_f", "F_contact", "F_robot", "sensor", "braking", "t_sensor", "t_detect", "t_react")
+           "F_b", "F_e", "F_f", "F_contact", "F_robot", "sensor", "braking", "t_sensor", "t_detect", "t_react",
+           "x_obstacle", "v_obstacle")
 
 
 class SolverError(RuntimeError):
@@ -72,10 +79,14 @@ class _Switch:
 class _Model:
     """Continuous dynamics, switches and discrete state of one configuration."""
 
-    def __init__(self, configuration: str, p: Params, reading: str, T_scan: float | None, phase: float):
+    def __init__(self, configuration: str, p: Params, reading: str, T_scan: float | None, phase: float,
+                 initial: dict | None = None, drive: bool = True):
         if configuration not in CONFIGURATIONS:
             raise ValueError(f"unknown configuration {configuration!r}; expected one of {CONFIGURATIONS}")
         self.cfg, self.p = configuration, p
+        # the robot's drive (eq 11's k_r and c_r terms); without it the flange is a free mass
+        self.k_r, self.c_r = (p.k_r, p.c_r) if drive else (0.0, 0.0)
+        self.body = p.obstacle == OBSTACLE_TRANSIENT   # x_s, v_s are the last two states
         self.reading, self.T_scan, self.phase = reading, T_scan, phase
         self.law = MotionLaw(p.a_c, p.V_c, p.d_c)
         self.chi_c = 0.0
@@ -84,46 +95,75 @@ class _Model:
         self.events: list[tuple[float, str]] = []
         if configuration == "bistable":
             x0 = preload_slider_position(p)
-            self.y0 = np.array([0.0, 0.0, x0 - p.C1, 0.0])
+            self.y0 = np.array([0.0, 0.0, x0 - p.C1, 0.0] + ([p.x_o, 0.0] if self.body else []))
             self.rhs = self._rhs_bistable
             C1, C2, s = p.C1, p.C2, p.s_sensor
+            contact = (lambda t, y: y[2] - y[4]) if self.body else (lambda t, y: y[2] - p.x_o)
             self.switches = [
-                _Switch("contact", lambda t, y: y[2] - p.x_o, -1, self._contact_on, self._contact_off),
+                _Switch("contact", contact, -1, self._contact_on, self._contact_off),
                 _Switch("forward_stop", lambda t, y: y[2] - y[0], +1),  # x - C1 = x_t - x_r
                 _Switch("back_stop", lambda t, y: -C2 - (y[2] - y[0] + C1), -1, self._back_on, self._back_off),
                 _Switch("sensor", lambda t, y: (C1 - s) - (y[2] - y[0] + C1), -1, self._trip, once=True),
             ]
         else:
             self.m = rigid_robot_mass(p)
-            self.y0 = np.array([0.0, 0.0])
+            self.y0 = np.array([0.0, 0.0] + ([p.x_o, 0.0] if self.body else []))
             self.rhs = self._rhs_rigid
+            if self.body:
+                contact = lambda t, y: y[0] - y[2]  # noqa: E731
+                force = lambda t, y: rigid_contact_force(p, y[0], y[1], self.chi_c, y[2], y[3])  # noqa: E731
+            else:
+                contact = lambda t, y: y[0] - p.x_o  # noqa: E731
+                force = lambda t, y: rigid_contact_force(p, y[0], y[1], self.chi_c)  # noqa: E731
             self.switches = [
-                _Switch("contact", lambda t, y: y[0] - p.x_o, -1, self._contact_on, self._contact_off),
-                _Switch("sensor", lambda t, y: rigid_contact_force(p, y[0], y[1], self.chi_c) - p.F_threshold,
-                        -1, self._trip, once=True),
+                _Switch("contact", contact, -1, self._contact_on, self._contact_off),
+                _Switch("sensor", lambda t, y: force(t, y) - p.F_threshold, -1, self._trip, once=True),
             ]
+        for name, v in (initial or {}).items():
+            if name not in ("v_r", "v_s") or not math.isfinite(v):
+                raise ValueError(f"initial: expected a finite 'v_r' or 'v_s' [m/s], got {name!r} = {v!r}")
+            if name == "v_s" and not self.body:
+                raise ValueError("initial: 'v_s' needs a transient body region (obstacle = 1)")
+            if name == "v_r":
+                self.y0[1] = v
+                if configuration == "bistable":
+                    self.y0[3] = v           # the tool moves with the flange
+            else:
+                self.y0[-1] = v
 
     # -- dynamics (y arrives as an ndarray: unpacked to Python floats, whose arithmetic is the same IEEE double
     # arithmetic as numpy's scalars but several times faster)
     def _rhs_bistable(self, t, y):
-        x_r, v_r, x_t, v_t = y.tolist()
+        if self.body:
+            x_r, v_r, x_t, v_t, x_s, v_s = y.tolist()
+        else:
+            x_r, v_r, x_t, v_t = y.tolist()
+            x_s, v_s = self.p.x_o, 0.0
         c = self.law.command(t)
-        f = bistable_forces(self.p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be)
-        a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, f.F_robot, self.p.m_r, self.p.k_r, self.p.c_r)
+        f = bistable_forces(self.p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be, x_s, v_s)
+        a_r = robot_acceleration(c.x_c, c.v_c, x_r, v_r, f.F_robot, self.p.m_r, self.k_r, self.c_r)
+        if self.body:
+            return [v_r, a_r, v_t, f.a_t, v_s, body_region_acceleration(f.F_contact, self.p.m_o)]
         return [v_r, a_r, v_t, f.a_t]
 
     def _rhs_rigid(self, t, y):
-        x_r, v_r = y.tolist()
         c = self.law.command(t)
+        if self.body:
+            x_r, v_r, x_s, v_s = y.tolist()
+            F_c = rigid_contact_force(self.p, x_r, v_r, self.chi_c, x_s, v_s)
+            return [v_r, robot_acceleration(c.x_c, c.v_c, x_r, v_r, F_c, self.m, self.k_r, self.c_r), v_s,
+                    body_region_acceleration(F_c, self.p.m_o)]
+        x_r, v_r = y.tolist()
         F_c = rigid_contact_force(self.p, x_r, v_r, self.chi_c)
-        return [v_r, robot_acceleration(c.x_c, c.v_c, x_r, v_r, F_c, self.m, self.p.k_r, self.p.c_r)]
+        return [v_r, robot_acceleration(c.x_c, c.v_c, x_r, v_r, F_c, self.m, self.k_r, self.c_r)]
 
     # -- switch handlers (t, y at the switch)
     def _tool_v(self, y):
         return y[3] if self.cfg == "bistable" else y[1]
 
     def _contact_on(self, t, y):
-        self.chi_c = obstacle_chi(self.p, self._tool_v(y))
+        if self.p.obstacle == OBSTACLE_WALL:   # a body region has no hysteresis coefficient
+            self.chi_c = obstacle_chi(self.p, self._tool_v(y))
         self.events.append((t, "contact_on"))
 
     def _contact_off(self, t, y):
@@ -157,20 +197,25 @@ class _Model:
         n = len(t)
         x_c, v_c, acc_c = _commands(self.law, np.asarray(t, dtype=float))
         out = {"t": np.array(t, dtype=float), "x_c": x_c.copy(), "v_c": v_c.copy(), "acc_c": acc_c.copy()}
+        if self.body:
+            x_s, v_s = np.array(Y[-2], dtype=float), np.array(Y[-1], dtype=float)
+        else:
+            x_s, v_s = np.full(n, p.x_o), np.zeros(n)
         if self.cfg == "bistable":
             x_r, v_r, x_t, v_t = (np.array(Y[i], dtype=float) for i in range(4))
-            f = _bistable_arrays(p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be)
-            a_r = robot_acceleration(x_c, v_c, x_r, v_r, f["F_robot"], p.m_r, p.k_r, p.c_r)
-            out.update(x_r=x_r, v_r=v_r, a_r=a_r, x_t=x_t, v_t=v_t, a_t=f["a_t"], x=f["x"], delta=x_t - p.x_o,
+            f = _bistable_arrays(p, x_r, v_r, x_t, v_t, self.chi_c, self.chi_be, x_s, v_s)
+            a_r = robot_acceleration(x_c, v_c, x_r, v_r, f["F_robot"], p.m_r, self.k_r, self.c_r)
+            out.update(x_r=x_r, v_r=v_r, a_r=a_r, x_t=x_t, v_t=v_t, a_t=f["a_t"], x=f["x"], delta=x_t - x_s,
                        F_b=f["F_b"], F_e=f["F_e"], F_f=f["F_f"], F_contact=f["F_contact"], F_robot=f["F_robot"])
         else:
             x_r, v_r = (np.array(Y[i], dtype=float) for i in range(2))
-            F_c = _hertz_array(x_r - p.x_o, v_r, p.k_c, self.chi_c)
-            a_r = robot_acceleration(x_c, v_c, x_r, v_r, F_c, self.m, p.k_r, p.c_r)
+            F_c = _obstacle_array(p, x_r, v_r, self.chi_c, x_s, v_s)
+            a_r = robot_acceleration(x_c, v_c, x_r, v_r, F_c, self.m, self.k_r, self.c_r)
             zero = np.zeros(n)
             out.update(x_r=x_r, v_r=v_r, a_r=a_r, x_t=x_r.copy(), v_t=v_r.copy(), a_t=a_r.copy(),
-                       x=np.full(n, math.nan), delta=x_r - p.x_o, F_b=zero, F_e=zero.copy(), F_f=zero.copy(),
+                       x=np.full(n, math.nan), delta=x_r - x_s, F_b=zero, F_e=zero.copy(), F_f=zero.copy(),
                        F_contact=F_c, F_robot=F_c.copy())
+        out["x_obstacle"], out["v_obstacle"] = x_s, v_s
         out["sensor"] = ((self.t_sensor >= 0) & (t >= self.t_sensor)).astype(float)
         out["braking"] = ((self.t_react >= 0) & (t >= self.t_react)).astype(float)
         for k in ("t_sensor", "t_detect", "t_react"):
@@ -208,14 +253,28 @@ def _hertz_array(delta: np.ndarray, rate: np.ndarray, k: float, chi: float) -> n
     return np.where((delta > 0.0) & (f > 0.0), f, 0.0)
 
 
-def _bistable_arrays(p: Params, x_r, v_r, x_t, v_t, chi_c: float, chi_be: float) -> dict[str, np.ndarray]:
+def _body_array(delta: np.ndarray, rate: np.ndarray, k_o: float, c_o: float) -> np.ndarray:
+    """:func:`models.contact.body_region_force` on arrays: k_o d + c_o rate where d > 0 and it pushes, else 0."""
+    f = k_o * delta + c_o * rate
+    return np.where((delta > 0.0) & (f > 0.0), f, 0.0)
+
+
+def _obstacle_array(p: Params, x_t, v_t, chi_c: float, x_s, v_s) -> np.ndarray:
+    """:func:`models.end_effector.obstacle_force` on arrays."""
+    if p.obstacle == OBSTACLE_WALL:
+        return _hertz_array(x_t - p.x_o, v_t, p.k_c, chi_c)
+    return _body_array(x_t - x_s, v_t - v_s, p.k_o, p.c_o)
+
+
+def _bistable_arrays(p: Params, x_r, v_r, x_t, v_t, chi_c: float, chi_be: float, x_s=None,
+                     v_s=None) -> dict[str, np.ndarray]:
     """:func:`models.end_effector.bistable_forces` on arrays (same operations, same order, same results)."""
     x = x_t - x_r + p.C1
     x_dot = v_t - v_r
     L = np.sqrt(p.H * p.H + x * x)
     spring = p.N * p.k_b * (p.L0 - L) / L
     F_b = spring * x
-    F_c = _hertz_array(x_t - p.x_o, v_t, p.k_c, chi_c)
+    F_c = _obstacle_array(p, x_t, v_t, chi_c, x_s, v_s)
     fwd = -p.k_fe * (x - p.C1) - p.c_fe * x_dot
     back = _hertz_array(-p.C2 - x, -x_dot, p.k_be, chi_be)
     F_e = np.where(x > p.C1, np.where(fwd < 0.0, fwd, 0.0), np.where(x < -p.C2, back, 0.0))
@@ -234,7 +293,7 @@ def _bistable_arrays(p: Params, x_r, v_r, x_t, v_t, chi_c: float, chi_be: float)
 def simulate(configuration: str, params: Params, stop_time: float, *, reading: str = "worst_case",
              T_scan: float | None = None, scan_phase: float = 0.0, rtol: float = 1e-10, atol: float = 1e-13,
              sample_interval: float = 1e-4, fine_interval: float = 1e-5, max_step: float = 1e-3,
-             include_steps: bool = True) -> ReferenceResult:
+             include_steps: bool = True, initial: dict | None = None, drive: bool = True) -> ReferenceResult:
     """Integrate the whole system from rest to ``stop_time`` [s].
 
     ``configuration``: 'bistable' or 'rigid'. ``reading``: controller reading ('worst_case' or 'sampled' with
@@ -242,12 +301,17 @@ def simulate(configuration: str, params: Params, stop_time: float, *, reading: s
     with ``include_steps``, every accepted solver step (dense where the dynamics are fast, so peaks are resolved).
     While the tool touches the obstacle or the slider its back end-stop, samples come every ``fine_interval``
     [s] instead, so that force peaks are resolved to well below 0.1%. ``max_step`` [s] bounds the solver step.
+
+    ``initial`` sets initial velocities [m/s] other than rest: ``"v_r"`` the flange (and, bi-stable, the tool on
+    its forward end-stop with it), ``"v_s"`` a transient body region (``obstacle`` = 1). ``drive=False`` removes
+    the robot's drive (k_r and c_r of eq 11 taken as 0: the flange is a free mass m_r, + m_t rigid) -- with
+    ``initial={"v_r": v}`` the free two-mass collision of ISO/TS 15066 Annex A.
     """
     params.validate()
     if not (stop_time > 0 and math.isfinite(stop_time)):
         raise ValueError(f"stop_time must be a finite time > 0 s, got {stop_time!r}")
     wall0 = time.perf_counter()
-    m = _Model(configuration, params, reading, T_scan, scan_phase)
+    m = _Model(configuration, params, reading, T_scan, scan_phase, initial, drive)
     t, y = 0.0, m.y0.copy()
     for sw in m.switches:
         g = sw.g(t, y)
