@@ -44,6 +44,9 @@ _BASE_UNITS = {
 _ORDER = ("CoSimulation", "ModelExchange", "UnitDefinitions", "TypeDefinitions", "LogCategories",
           "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure")
 
+# the end-effectors' obstacle-model parameters (models.params), after their paper parameters and h_max
+OBSTACLE_PARAMETERS = ("obstacle", "k_o", "c_o", "m_o")
+
 _INSTANTIATED, _INITIALIZATION, _STEP, _TERMINATED = ("Instantiated", "Initialization", "Step", "Terminated")
 
 
@@ -86,6 +89,21 @@ class GuardedSlave(Fmi2Slave):
         """Fixed parameters named by the paper's symbols, start values from ``p`` (a models.params.Params)."""
         for name in names:
             self.parameter(name, float(getattr(p, name)), unit(name), description(name))
+
+    def obstacle_parameters(self, p) -> None:
+        """The end-effectors' obstacle model: ``obstacle`` (Integer: 0 the paper's fixed wall, 1 a transient body
+        region, 2 a clamped one) and the body region's ``k_o``, ``c_o``, ``m_o`` (models.params), starts from
+        ``p``."""
+        self.parameter("obstacle", int(p.obstacle), None, description("obstacle"), kind=Integer)
+        self.paper_parameters(OBSTACLE_PARAMETERS[1:], p)
+
+    def obstacle_outputs(self) -> None:
+        """The obstacle surface: ``x_obstacle`` [m] (x_o for the fixed wall and a clamped body region) and
+        ``v_obstacle`` [m/s] (0 for them)."""
+        self.output("x_obstacle", 0.0, "m", "obstacle surface position (x_o for the fixed wall and a clamped body "
+                                            "region; a transient body region moves)")
+        self.output("v_obstacle", 0.0, "m/s", "obstacle surface velocity (0 for the fixed wall and a clamped body "
+                                              "region)")
 
     def flange_inputs(self, position_note: str = "") -> None:
         """The end-effectors' inputs x_r [m], v_r [m/s], a_r [m/s^2]: the flange moves as x_r + v_r tau +

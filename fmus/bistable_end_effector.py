@@ -1,4 +1,6 @@
-"""FMU class BistableEndEffector: the bi-stable end-effector of the paper (eqs 1-4, 8-10, 12-14).
+"""FMU class BistableEndEffector: the bi-stable end-effector of the paper (eqs 1-4, 8-10, 12-14) against the
+paper's fixed obstacle or a body region (parameters ``obstacle``, ``k_o``, ``c_o``, ``m_o``; outputs
+``x_obstacle``, ``v_obstacle``: the obstacle surface).
 
 Inputs: flange position ``x_r`` [m] and velocity ``v_r`` [m/s]. Outputs: force on the flange ``F_robot`` [N]
 (positive pushing the robot back), its step average ``F_robot_avg`` [N], contact force ``F_contact`` [N], tool
@@ -12,7 +14,7 @@ from __future__ import annotations
 from pythonfmu import DefaultExperiment
 from pythonfmu.variables import Boolean, Integer
 
-from fmus._base import GuardedSlave
+from fmus._base import OBSTACLE_PARAMETERS, GuardedSlave
 from fmus.stepping import BISTABLE_H_MAX, BistableStepper
 from models.params import ParameterError
 from models.scenarios import scenario
@@ -43,6 +45,7 @@ class BistableEndEffector(GuardedSlave):
                                                      "the substep follows the local stiffness: forward end-stop, "
                                                      "Hertz contacts down to 1e-7 s, the approach to a switching "
                                                      "surface)")
+        self.obstacle_parameters(p)
         self.flange_inputs()
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(F_b + F_e + F_f)")
@@ -52,7 +55,7 @@ class BistableEndEffector(GuardedSlave):
         self.output("v_t", 0.0, "m/s", "tool velocity")
         self.output("a_t", 0.0, "m/s^2", "tool acceleration")
         self.output("x", 0.0, "m", "slider coordinate x = x_t - x_r + C1 (C1 on the forward end-stop)")
-        self.output("delta", 0.0, "m", "penetration of the tool into the obstacle x_t - x_o (> 0 in contact)")
+        self.output("delta", 0.0, "m", "penetration of the tool into the obstacle x_t - x_obstacle (> 0 in contact)")
         self.output("sensor", False, None, "inductive sensor: the slider moved s_sensor back from the forward "
                                            "end-stop (latched)", kind=Boolean)
         self.output("t_sensor", -1.0, "s", "simulation time at which the sensor tripped (-1 before)", discrete=True)
@@ -63,6 +66,7 @@ class BistableEndEffector(GuardedSlave):
                     discrete=True)
         self.output("t_backstop", -1.0, "s", "time the slider first reached the back end-stop, located inside the "
                                              "step (-1 before)", discrete=True)
+        self.obstacle_outputs()
         self._model = None
         self._build(p)
         self._model.start(0.0, self.x_r, self.v_r, self.a_r)
@@ -74,7 +78,7 @@ class BistableEndEffector(GuardedSlave):
 
     def _initialize(self, start_time: float) -> None:
         try:
-            p = _DEFAULT.params.replace(**{name: getattr(self, name) for name in PARAMETERS})
+            p = _DEFAULT.params.replace(**{name: getattr(self, name) for name in PARAMETERS + OBSTACLE_PARAMETERS})
         except ParameterError as exc:
             self._fail(str(exc))
         if not self.h_max > 0:
@@ -93,7 +97,8 @@ class BistableEndEffector(GuardedSlave):
         m = self._model
         f = m.outputs(t)
         self.F_robot, self.F_contact, self.a_t, self.x = f.F_robot, f.F_contact, f.a_t, f.x
-        self.x_t, self.v_t, self.delta = m.x_t, m.v_t, m.x_t - m.p.x_o
+        self.x_t, self.v_t, self.delta = m.x_t, m.v_t, m.x_t - m.x_s
+        self.x_obstacle, self.v_obstacle = m.x_s, m.v_s
         self.sensor, self.t_sensor = m.sensor, m.t_sensor
         (self.F_contact_max, self.F_robot_max, self.F_robot_min, self.v_t_min, self.a_t_min,
          self.a_t_max) = m.ext

@@ -1,4 +1,6 @@
-"""FMU class RigidEndEffector: the tool bolted to the flange with a force sensor (section 3, case 1).
+"""FMU class RigidEndEffector: the tool bolted to the flange with a force sensor (section 3, case 1), against the
+paper's fixed obstacle or a body region (parameters ``obstacle``, ``k_o``, ``c_o``, ``m_o``; outputs
+``x_obstacle``, ``v_obstacle``).
 
 Inputs: flange position ``x_r`` [m] and velocity ``v_r`` [m/s]. Outputs: contact force ``F_contact`` [N], equal
 to the force on the flange ``F_robot`` (positive pushing the robot back), its step average ``F_robot_avg``,
@@ -11,7 +13,7 @@ from __future__ import annotations
 from pythonfmu import DefaultExperiment
 from pythonfmu.variables import Boolean, Integer
 
-from fmus._base import GuardedSlave
+from fmus._base import OBSTACLE_PARAMETERS, GuardedSlave
 from fmus.stepping import RIGID_H_MAX, RigidStepper
 from models.params import ParameterError
 from models.scenarios import scenario
@@ -36,12 +38,13 @@ class RigidEndEffector(GuardedSlave):
         self.parameter("h_max", RIGID_H_MAX, "s", "bound of the internal integration substep while the tool hits "
                                                   "the obstacle (resting on it 1e-3 s, elsewhere 1e-4 s; a step "
                                                   "the flange cannot reach the obstacle in is one substep)")
+        self.obstacle_parameters(p)
         self.flange_inputs(" (= tool position)")
         self.output("F_robot", 0.0, "N", "force of the end-effector on the flange, positive pushing the robot back "
                                          "(= F_contact)")
         self.output("F_robot_avg", 0.0, "N", "F_robot averaged over the last communication step (impulse / step)")
         self.output("F_contact", 0.0, "N", "contact force between tool and obstacle (>= 0)")
-        self.output("delta", 0.0, "m", "penetration of the tool into the obstacle x_r - x_o (> 0 in contact)")
+        self.output("delta", 0.0, "m", "penetration of the tool into the obstacle x_r - x_obstacle (> 0 in contact)")
         self.output("sensor", False, None, "force sensor: F_contact exceeded F_threshold (latched)", kind=Boolean)
         self.output("t_sensor", -1.0, "s", "simulation time at which the sensor tripped (-1 before)", discrete=True)
         self.output("F_contact_max", 0.0, "N", "largest contact force over the last communication step "
@@ -50,13 +53,14 @@ class RigidEndEffector(GuardedSlave):
         self.output("n_onsets", 0, None, "number of contact onsets so far (rising edges of F_contact)", kind=Integer)
         self.output("t_contact", -1.0, "s", "time of the first contact onset, located inside the step (-1 before)",
                     discrete=True)
+        self.obstacle_outputs()
         self._model = RigidStepper(p, self.h_max)
         self._model.start(0.0, self.x_r, self.v_r, self.a_r)
         self._write(0.0)
 
     def _initialize(self, start_time: float) -> None:
         try:
-            p = _DEFAULT.params.replace(**{name: getattr(self, name) for name in PARAMETERS})
+            p = _DEFAULT.params.replace(**{name: getattr(self, name) for name in PARAMETERS + OBSTACLE_PARAMETERS})
         except ParameterError as exc:
             self._fail(str(exc))
         if not self.h_max > 0:
@@ -75,7 +79,8 @@ class RigidEndEffector(GuardedSlave):
         m = self._model
         F = m.force(t)
         self.F_robot = self.F_contact = F
-        self.delta = m._flange(t) - m.p.x_o
+        self.delta = m._flange(t) - m.x_s
+        self.x_obstacle, self.v_obstacle = m.x_s, m.v_s
         self.sensor, self.t_sensor = m.sensor, m.t_sensor
         self.F_contact_max = self.F_robot_max = m.F_contact_max
         self.n_onsets, self.t_contact = m.n_onsets, m.t_contact

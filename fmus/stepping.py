@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 
 from models.controller import READINGS, MotionLaw, controller_times
-from models.contact import hertz_force, hysteresis_coefficient
+from models.contact import body_region_force, hertz_force, hysteresis_coefficient
 from models.end_effector import bistable_forces, preload_slider_position
 from models.integrate import locate
 from models.params import Params
@@ -80,6 +80,22 @@ def _hertz_bound(delta: float, k: float, chi: float, m: float, h_cap: float = 1e
     return min(h, h_rest if resting and h_rest > h_cap else h_cap)
 
 
+def _linear_bound(delta: float, k: float, c: float, m: float, h_cap: float, delta_dot: float, h_rest: float,
+                  rel: float = 0.02) -> float:
+    """Substep bound [s] for a linear spring-damper contact (a body region, :func:`models.contact.body_region_force`)
+    of stiffness ``k`` [N/m] and damping ``c`` [N.s/m] on mass ``m`` [kg]: omega h <= 0.05 with omega = sqrt(k / m)
+    and damping rate c / m times h <= 0.5, at most ``h_cap`` while the penetration ``delta`` [m] moves (more than
+    ``rel`` of itself in ``h_rest`` at the rate ``delta_dot`` [m/s]: an impact), else omega h <= W_REST and at most
+    ``h_rest`` (resting on it)."""
+    omega = math.sqrt(k / m)
+    resting = delta > 1e-7 and abs(delta_dot) * h_rest < rel * delta
+    h = (W_REST if resting else 0.05) / omega
+    rate = c / m
+    if rate * h > 0.5:
+        h = 0.5 / rate
+    return min(h, h_rest if resting and h_rest > h_cap else h_cap)
+
+
 def _arrival(d: float, w: float, a: float) -> float:
     """Lower bound [s] of the time to close a gap ``d`` > 0 [m] at closing speed ``w`` [m/s] with a closing
     acceleration of at most ``a`` >= 0 [m/s^2] (0 for a closed gap)."""
@@ -93,11 +109,15 @@ def _arrival(d: float, w: float, a: float) -> float:
 
 
 def bistable_rhs(p: Params):
-    """``bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs``, with ``rhs(t, x_t, v_t) -> (a_t, F_robot, F_contact)``
-    [m/s^2, N, N]: :func:`models.end_effector.bistable_forces` for the flange at x_r0 + v_r tau + a_r tau^2 / 2,
-    tau = t - t0, written out on local floats (no NamedTuple, no attribute look-ups). Same operations in the same
-    order as the laws of :mod:`models.contact` and :mod:`models.end_effector`, so the results are identical."""
+    """``bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs``, with ``rhs(t, x_t, v_t, x_s, v_s) -> (a_t, F_robot,
+    F_contact)`` [m/s^2, N, N]: :func:`models.end_effector.bistable_forces` for the flange at x_r0 + v_r tau +
+    a_r tau^2 / 2, tau = t - t0, and the obstacle surface at x_s moving at v_s (used by a body region only; the
+    wall is at x_o), written out on local floats (no NamedTuple, no attribute look-ups). Same operations in the
+    same order as the laws of :mod:`models.contact` and :mod:`models.end_effector`, so the results are
+    identical."""
     sqrt, tanh = math.sqrt, math.tanh
+    wall = p.obstacle == 0
+    k_o, c_o = p.k_o, p.c_o
     C1, H, L0, m_t = p.C1, p.H, p.L0, p.m_t
     HH = p.H * p.H
     NKb = p.N * p.k_b
@@ -108,20 +128,29 @@ def bistable_rhs(p: Params):
     def bind(t0: float, xr0: float, vr: float, ar: float, chi_c: float, chi_be: float):
         half_ar = 0.5 * ar
 
-        def rhs(t: float, X: float, V: float):
+        def rhs(t: float, X: float, V: float, S: float, W: float):
             tau = t - t0
             vf = vr + ar * tau
             x = X - (xr0 + tau * (vr + half_ar * tau)) + C1
             L = sqrt(HH + x * x)
             spring = NKb * (L0 - L) / L
             F_b = spring * x
-            d = X - x_o
-            if d > 0.0:
-                F_c = d * sqrt(d) * (k_c + chi_c * V)
-                if F_c <= 0.0:
+            if wall:
+                d = X - x_o
+                if d > 0.0:
+                    F_c = d * sqrt(d) * (k_c + chi_c * V)
+                    if F_c <= 0.0:
+                        F_c = 0.0
+                else:
                     F_c = 0.0
             else:
-                F_c = 0.0
+                d = X - S
+                if d > 0.0:
+                    F_c = k_o * d + c_o * (V - W)
+                    if F_c <= 0.0:
+                        F_c = 0.0
+                else:
+                    F_c = 0.0
             if x > C1:
                 F_e = -k_fe * (x - C1) - c_fe * (V - vf)
                 if F_e >= 0.0:
@@ -150,14 +179,21 @@ class BistableStepper:
     integrated alongside (``F_robot_avg`` [N] = impulse / step). Initial state (``start(t0, x_r, v_r)``): at rest
     relative to the flange on the preloaded forward end-stop, x = :func:`preload_slider_position`.
 
-    Switches (side +1: g > 0): ``contact`` g = x_t - x_o, ``forward_stop`` g = x - C1, ``back_stop`` g = -C2 - x,
+    Obstacle (``p.obstacle``): the fixed wall (Hertz, eq 3), or a body region (linear, a clamped one at x_o, a
+    transient one whose effective mass m_o is two more states, its surface ``x_s`` [m] and velocity ``v_s``
+    [m/s], integrated with the tool by the same RK4: m_o a_s = F_contact). For the wall and a clamped body region
+    x_s = x_o and v_s = 0 stay constant.
+
+    Switches (side +1: g > 0): ``contact`` g = x_t - x_s, ``forward_stop`` g = x - C1, ``back_stop`` g = -C2 - x,
     ``sensor`` g = (C1 - s_sensor) - x (latched: watched until it first fires). Substeps (:meth:`_bound`, asked
     at every substep, so re-planned after every event), at most ``h_max``, at least :data:`H_MIN`:
 
     * on the forward end-stop :data:`K_STOP` / omega_fe, omega_fe = sqrt(k_fe / m_t);
     * in a Hertz contact (obstacle, back end-stop) omega h <= 0.05 and damping rate h <= 0.5, at most
       :data:`H_CONTACT`, in an impact; once the penetration changes by less than 2 % per ``h_max`` (a body
-      resting on the contact) omega h <= :data:`W_REST` and up to ``h_max`` (:func:`_hertz_bound`);
+      resting on the contact) omega h <= :data:`W_REST` and up to ``h_max`` (:func:`_hertz_bound`); in a body
+      region the same with its constant omega = sqrt(k_o / m), m = m_t clamped, the reduced mass
+      m_t m_o / (m_t + m_o) transient (:func:`_linear_bound`);
     * a free slider: omega h <= 0.05 on the springs' largest stiffness and half the time it needs to reach the
       nearest switching surface at its current speed and acceleration, but never less than :data:`H_NEAR`
       there (a graze shorter than that is not seen);
@@ -176,6 +212,10 @@ class BistableStepper:
         self.h_max = h_max
         self._xr0 = self._vr = self._ar = self._t0 = 0.0
         self.x_t = self.v_t = 0.0
+        self.x_s, self.v_s = p.x_o, 0.0     # obstacle surface (moves only for a transient body region)
+        self.body = p.obstacle == 1
+        # mass that oscillates on a body region's spring: the tool, or the tool against the free body mass
+        self.m_contact = p.m_t if p.obstacle != 1 else p.m_t * p.m_o / (p.m_t + p.m_o)
         self.chi_c = self.chi_be = 0.0
         self.sensor = False
         self.t_sensor = -1.0
@@ -208,12 +248,12 @@ class BistableStepper:
     def _flange_v(self, t: float) -> float:
         return self._vr + self._ar * (t - self._t0)
 
-    def _g(self, t: float, X: float) -> list:
-        """The switch values at (t, x_t = X)."""
+    def _g(self, t: float, X: float, S: float) -> list:
+        """The switch values at (t, x_t = X, x_s = S)."""
         p = self.p
         tau = t - self._t0
         d = X - (self._xr0 + tau * (self._vr + 0.5 * self._ar * tau))
-        return [X - p.x_o, d, -p.C2 - (d + p.C1), (p.C1 - p.s_sensor) - (d + p.C1)]
+        return [X - S, d, -p.C2 - (d + p.C1), (p.C1 - p.s_sensor) - (d + p.C1)]
 
     def _crossed(self, g: list) -> bool:
         sides, active = self.sides, self.active
@@ -237,7 +277,8 @@ class BistableStepper:
             if not rising:
                 continue
             if j == 0:
-                self.chi_c = hysteresis_coefficient(p.k_c, p.e_c, V)
+                if p.obstacle == 0:     # a body region has no hysteresis coefficient
+                    self.chi_c = hysteresis_coefficient(p.k_c, p.e_c, V)
                 if self.t_contact < 0.0:
                     self.t_contact = t
             elif j == 2:
@@ -251,13 +292,13 @@ class BistableStepper:
             if active[j]:
                 sides[j] = 1 if g[j] > 0.0 else -1
 
-    def _bound(self, t: float, X: float, V: float, a_t: float) -> float:
-        """Substep bound [s] at (t, x_t = X, v_t = V, a_t): in a Hertz contact (obstacle, back end-stop) from its
-        local stiffness and damping (RK4 resolves omega h <= 0.05 and rate h <= 0.5; force peaks then sampled to
-        ~3e-4), on the forward end-stop K_STOP / omega_fe; a free slider from the springs' stiffness and, while it
-        is far from every switching surface, half the time it needs to reach the nearest one (never less than
-        ``h_near`` there); with friction never more than on the forward end-stop; ``h_max`` at most, H_MIN at
-        least."""
+    def _bound(self, t: float, X: float, V: float, a_t: float, S: float, W: float) -> float:
+        """Substep bound [s] at (t, x_t = X, v_t = V, a_t, obstacle surface x_s = S, v_s = W): in a Hertz contact
+        (obstacle, back end-stop) from its local stiffness and damping (RK4 resolves omega h <= 0.05 and rate h <=
+        0.5; force peaks then sampled to ~3e-4), in a body region from its omega (:func:`_linear_bound`), on the
+        forward end-stop K_STOP / omega_fe; a free slider from the springs' stiffness and, while it is far from
+        every switching surface, half the time it needs to reach the nearest one (never less than ``h_near``
+        there); with friction never more than on the forward end-stop; ``h_max`` at most, H_MIN at least."""
         p = self.p
         sides = self.sides
         h = self.h_max
@@ -266,7 +307,10 @@ class BistableStepper:
             h = self.h_stop
             free = False
         if sides[0] > 0:
-            b = _hertz_bound(X - p.x_o, p.k_c, self.chi_c, p.m_t, self.h_cap, V, self.h_rest)
+            if p.obstacle == 0:
+                b = _hertz_bound(X - p.x_o, p.k_c, self.chi_c, p.m_t, self.h_cap, V, self.h_rest)
+            else:
+                b = _linear_bound(X - S, p.k_o, p.c_o, self.m_contact, self.h_cap, V - W, self.h_rest)
             if b < h:
                 h = b
             free = False
@@ -282,7 +326,7 @@ class BistableStepper:
                 # free slider: the obstacle ahead of the tool, the end-stops and the sensor plane around x
                 xd = V - (self._vr + self._ar * tau)
                 acc = abs(a_t) + abs(self._ar)
-                T = _arrival(p.x_o - X, V, abs(a_t))
+                T = _arrival(S - X, V - W, abs(a_t))
                 T = min(T, _arrival(p.C1 - x, xd, acc), _arrival(x + p.C2, -xd, acc))
                 if self.active[3]:
                     T = min(T, _arrival(x - (p.C1 - p.s_sensor), -xd, acc))
@@ -303,7 +347,8 @@ class BistableStepper:
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t0
         self.x_t = x_r + preload_slider_position(self.p) - self.p.C1
         self.v_t = v_r
-        g = self._g(t0, self.x_t)
+        self.x_s, self.v_s = self.p.x_o, 0.0
+        g = self._g(t0, self.x_t, self.x_s)
         for j in range(4):
             self.sides[j] = 1 if g[j] > 0.0 else -1
         f = self.outputs(t0)
@@ -317,20 +362,22 @@ class BistableStepper:
         bind = self._bind
         rhs = bind(t0, x_r, v_r, a_r, self.chi_c, self.chi_be)
         X, V, J = self.x_t, self.v_t, 0.0
-        a1, F1, Fc1 = rhs(t, X, V)
+        S, W = self.x_s, self.v_s
+        a1, F1, Fc1 = rhs(t, X, V, S, W)
         e0, e1, e2, e3, e4, e5 = Fc1, F1, F1, V, a1, a1     # extremes over the step, from its start
         pushing = Fc1 > 0.0
         n_onsets = self.n_onsets
         n_sub = n_rhs = 0
-        g = self._g(t, X)
+        g = self._g(t, X, S)
         if self._crossed(g):        # an input jump between steps moved the state across a switch
             self._fire(t, X, V, g)
             rhs = bind(t0, x_r, v_r, a_r, self.chi_c, self.chi_be)
-            a1, F1, Fc1 = rhs(t, X, V)
+            a1, F1, Fc1 = rhs(t, X, V, S, W)
             n_rhs += 1
         # local copies for the switch tests (the hot path)
         p = self.p
-        x_o, C1 = p.x_o, p.C1
+        body, m_o = self.body, p.m_o
+        C1 = p.C1
         mC2 = -p.C2
         cs = p.C1 - p.s_sensor
         half_ar = 0.5 * a_r
@@ -342,7 +389,7 @@ class BistableStepper:
             if sides[1] > 0 and sides[0] < 0 and sides[2] < 0:
                 hb = h_stop         # on the forward end-stop only: the common case, and its bound is a constant
             else:
-                hb = self._bound(t, X, V, a1)
+                hb = self._bound(t, X, V, a1, S, W)
             rest = b - t
             n = math.ceil(rest / hb - 1e-9)
             t_end = b if n <= 1 else t + rest / n
@@ -354,12 +401,30 @@ class BistableStepper:
             hh = 0.5 * hs
             tm = t + hh
             X2, V2 = X + hh * V, V + hh * a1
-            a2, F2, _ = rhs(tm, X2, V2)
-            X3, V3 = X + hh * V2, V + hh * a2
-            a3, F3, _ = rhs(tm, X3, V3)
-            X4, V4 = X + hs * V3, V + hs * a3
-            a4, F4, _ = rhs(t_end, X4, V4)
-            h6 = hs / 6.0
+            if body:    # the body region's mass: x_s' = v_s, v_s' = F_contact / m_o
+                b1 = Fc1 / m_o
+                S2, W2 = S + hh * W, W + hh * b1
+                a2, F2, Fc = rhs(tm, X2, V2, S2, W2)
+                b2 = Fc / m_o
+                X3, V3 = X + hh * V2, V + hh * a2
+                S3, W3 = S + hh * W2, W + hh * b2
+                a3, F3, Fc = rhs(tm, X3, V3, S3, W3)
+                b3 = Fc / m_o
+                X4, V4 = X + hs * V3, V + hs * a3
+                S4, W4 = S + hs * W3, W + hs * b3
+                a4, F4, Fc = rhs(t_end, X4, V4, S4, W4)
+                b4 = Fc / m_o
+                h6 = hs / 6.0
+                Sn = S + h6 * (W + 2.0 * (W2 + W3) + W4)
+                Wn = W + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+            else:
+                a2, F2, _ = rhs(tm, X2, V2, S, W)
+                X3, V3 = X + hh * V2, V + hh * a2
+                a3, F3, _ = rhs(tm, X3, V3, S, W)
+                X4, V4 = X + hs * V3, V + hs * a3
+                a4, F4, _ = rhs(t_end, X4, V4, S, W)
+                h6 = hs / 6.0
+                Sn, Wn = S, W
             Xn = X + h6 * (V + 2.0 * (V2 + V3) + V4)
             Vn = V + h6 * (a1 + 2.0 * (a2 + a3) + a4)
             Jn = J + h6 * (F1 + 2.0 * (F2 + F3) + F4)
@@ -368,18 +433,19 @@ class BistableStepper:
             # the switches at the substep end
             tau = t_end - t0
             d = Xn - (x_r + tau * (v_r + half_ar * tau))
-            if ((((Xn - x_o) > 0.0) != (sides[0] > 0)) or
+            if ((((Xn - Sn) > 0.0) != (sides[0] > 0)) or
                     (active[1] and (d > 0.0) != (sides[1] > 0)) or
                     (active[2] and (mC2 - (d + C1) > 0.0) != (sides[2] > 0)) or
                     (active[3] and (cs - (d + C1) > 0.0) != (sides[3] > 0))):
-                t_ev, X, V, J = self._locate(rhs, t, X, V, J, a1, F1, t_end, Xn, Vn, Jn, t_tol)
+                t_ev, X, V, J, S, W = self._locate(rhs, t, X, V, J, S, W, a1, F1, Fc1, t_end,
+                                                   (Xn, Vn, Jn, Sn, Wn), t_tol)
                 n_rhs += self._trials * 3
-                self._fire(t_ev, X, V, self._g(t_ev, X))
+                self._fire(t_ev, X, V, self._g(t_ev, X, S))
                 rhs = bind(t0, x_r, v_r, a_r, self.chi_c, self.chi_be)
                 t = t_ev
             else:
-                t, X, V, J = t_end, Xn, Vn, Jn
-            a1, F1, Fc1 = rhs(t, X, V)
+                t, X, V, J, S, W = t_end, Xn, Vn, Jn, Sn, Wn
+            a1, F1, Fc1 = rhs(t, X, V, S, W)
             n_rhs += 1
             # step extremes and contact onsets at the substep end (or the event)
             if Fc1 > e0:
@@ -401,40 +467,61 @@ class BistableStepper:
             else:
                 pushing = False
         self.x_t, self.v_t = X, V
+        self.x_s, self.v_s = S, W
         self.F_robot_avg = J / h
         self.ext = [e0, e1, e2, e3, e4, e5]
         self.n_onsets, self._pushing = n_onsets, pushing
         self.n_substeps += n_sub
         self.n_rhs += n_rhs
 
-    def _locate(self, rhs, t, X, V, J, a1, F1, t_end, Xn, Vn, Jn, t_tol):
-        """The earliest switch crossing in (t, t_end]: (t_event, x_t, v_t, impulse) just past it."""
+    def _locate(self, rhs, t, X, V, J, S, W, a1, F1, Fc1, t_end, y_end, t_tol):
+        """The earliest switch crossing in (t, t_end] (``y_end`` = (x_t, v_t, impulse, x_s, v_s) at t_end):
+        (t_event, x_t, v_t, impulse, x_s, v_s) just past it."""
         hs = t_end - t
         self._trials = 0
+        body, m_o = self.body, self.p.m_o
 
         def trial(tau):
             self._trials += 1
             hh = 0.5 * tau
             tm = t + hh
             X2, V2 = X + hh * V, V + hh * a1
-            a2, F2, _ = rhs(tm, X2, V2)
-            X3, V3 = X + hh * V2, V + hh * a2
-            a3, F3, _ = rhs(tm, X3, V3)
-            X4, V4 = X + tau * V3, V + tau * a3
-            a4, F4, _ = rhs(t + tau, X4, V4)
-            h6 = tau / 6.0
+            if body:
+                b1 = Fc1 / m_o
+                S2, W2 = S + hh * W, W + hh * b1
+                a2, F2, Fc = rhs(tm, X2, V2, S2, W2)
+                b2 = Fc / m_o
+                X3, V3 = X + hh * V2, V + hh * a2
+                S3, W3 = S + hh * W2, W + hh * b2
+                a3, F3, Fc = rhs(tm, X3, V3, S3, W3)
+                b3 = Fc / m_o
+                X4, V4 = X + tau * V3, V + tau * a3
+                S4, W4 = S + tau * W3, W + tau * b3
+                a4, F4, Fc = rhs(t + tau, X4, V4, S4, W4)
+                b4 = Fc / m_o
+                h6 = tau / 6.0
+                Sn = S + h6 * (W + 2.0 * (W2 + W3) + W4)
+                Wn = W + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+            else:
+                a2, F2, _ = rhs(tm, X2, V2, S, W)
+                X3, V3 = X + hh * V2, V + hh * a2
+                a3, F3, _ = rhs(tm, X3, V3, S, W)
+                X4, V4 = X + tau * V3, V + tau * a3
+                a4, F4, _ = rhs(t + tau, X4, V4, S, W)
+                h6 = tau / 6.0
+                Sn, Wn = S, W
             y = (X + h6 * (V + 2.0 * (V2 + V3) + V4), V + h6 * (a1 + 2.0 * (a2 + a3) + a4),
-                 J + h6 * (F1 + 2.0 * (F2 + F3) + F4))
-            return y, self._g(t + tau, y[0])
+                 J + h6 * (F1 + 2.0 * (F2 + F3) + F4), Sn, Wn)
+            return y, self._g(t + tau, y[0], Sn)
 
         sides = [s if a else 0 for s, a in zip(self.sides, self.active)]
-        tau, y = locate(trial, sides, self._g(t, X), self._g(t_end, Xn), (Xn, Vn, Jn), hs, t_tol)
-        return (t_end if tau == hs else t + tau), y[0], y[1], y[2]
+        tau, y = locate(trial, sides, self._g(t, X, S), self._g(t_end, y_end[0], y_end[3]), y_end, hs, t_tol)
+        return (t_end if tau == hs else t + tau), y[0], y[1], y[2], y[3], y[4]
 
     def outputs(self, t: float):
         """:class:`models.end_effector.BistableForces` at ``t`` [s] (flange extrapolated with the step's v_r)."""
         return bistable_forces(self.p, self._flange(t), self._flange_v(t), self.x_t, self.v_t, self.chi_c,
-                               self.chi_be)
+                               self.chi_be, self.x_s, self.v_s)
 
     def state(self) -> list:
         s = [self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, self.sensor,
@@ -442,7 +529,7 @@ class BistableStepper:
              self.t_backstop, self._ar] + list(self.ext) + [self.n_substeps, self.n_rhs, self.n_events]
         for side, act in zip(self.sides, self.active):
             s += [side, 1 if act else 0]
-        return s
+        return s + [self.x_s, self.v_s]
 
     def set_state(self, s) -> None:
         (self._xr0, self._vr, self._t0, self.x_t, self.v_t, self.chi_c, self.chi_be, sensor,
@@ -453,6 +540,7 @@ class BistableStepper:
         for j in range(4):
             self.sides[j] = int(s[24 + 2 * j])
             self.active[j] = bool(s[25 + 2 * j])
+        self.x_s, self.v_s = s[32], s[33]
 
 
 class RigidStepper:
@@ -464,6 +552,11 @@ class RigidStepper:
     contact, of :data:`RIGID_H_REST` while the tool rests on the obstacle -- its penetration changing by less than
     2 % per that time --, :data:`H_FREE_MAX` elsewhere); a step over which the flange cannot reach the obstacle is
     one substep with zero force.
+
+    A body region (``p.obstacle`` 1, 2) pushes with :func:`models.contact.body_region_force` on the penetration
+    x_r - x_s. Clamped, x_s = x_o and the force is again a function of the flange motion alone (Simpson). A
+    transient one's mass is the state (``x_s``, ``v_s``: m_o a_s = F_contact, free flight out of contact),
+    integrated with the impulse by RK4 in contact at most 0.05 / omega_o, omega_o = sqrt(k_o / m_o).
     """
 
     def __init__(self, p: Params, h_max: float):
@@ -479,27 +572,39 @@ class RigidStepper:
         self.n_onsets = 0
         self._pushing = False
         self.t_contact = -1.0
-        self.sides = [-1, -1]           # contact: g = x_r - x_o; sensor: g = F_contact - F_threshold
+        self.sides = [-1, -1]           # contact: g = x_r - x_s; sensor: g = F_contact - F_threshold
         self.active = [True, True]
         self.n_substeps = self.n_rhs = self.n_events = 0
+        self.x_s, self.v_s = p.x_o, 0.0  # obstacle surface (moves only for a transient body region)
+        self.body = p.obstacle == 1
+        self.h_body = 0.05 / math.sqrt(p.k_o / p.m_o) if self.body else math.inf
 
     def _flange(self, t: float) -> float:
         tau = t - self._t0
         return self._xr0 + tau * (self._vr + 0.5 * self._ar * tau)
 
     def force(self, t: float) -> float:
-        """Contact force [N] at ``t`` [s]."""
-        tau = t - self._t0
-        return hertz_force(self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - self.p.x_o,
-                           self._vr + self._ar * tau, self.p.k_c, self.chi_c)
+        """Contact force [N] at ``t`` [s] (the obstacle surface where it is now)."""
+        return self.force_at(t, self.x_s, self.v_s)
 
-    def _g(self, t: float, F: float) -> list:
-        return [self._flange(t) - self.p.x_o, F - self.p.F_threshold]
+    def force_at(self, t: float, S: float, W: float) -> float:
+        """Contact force [N] at ``t`` [s] with the obstacle surface at ``S`` [m] moving at ``W`` [m/s] (the wall
+        is at x_o)."""
+        tau = t - self._t0
+        p = self.p
+        if p.obstacle == 0:
+            return hertz_force(self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - p.x_o,
+                               self._vr + self._ar * tau, p.k_c, self.chi_c)
+        return body_region_force(self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - S,
+                                 (self._vr + self._ar * tau) - W, p.k_o, p.c_o)
+
+    def _g(self, t: float, F: float, S: float) -> list:
+        return [self._flange(t) - S, F - self.p.F_threshold]
 
     def _crossed(self, g) -> bool:
         return any(a and (x > 0.0) != (s > 0) for x, s, a in zip(g, self.sides, self.active))
 
-    def _fire(self, t: float, g: list) -> None:
+    def _fire(self, t: float, g: list, S: float, W: float) -> None:
         for j in range(2):
             if not (self.active[j] and (g[j] > 0.0) != (self.sides[j] > 0)):
                 continue
@@ -509,32 +614,44 @@ class RigidStepper:
             if j == 1:
                 self.active[1] = False
             if rising and j == 0:
-                self.chi_c = hysteresis_coefficient(self.p.k_c, self.p.e_c, self._vr + self._ar * (t - self._t0))
+                if self.p.obstacle == 0:     # a body region has no hysteresis coefficient
+                    self.chi_c = hysteresis_coefficient(self.p.k_c, self.p.e_c,
+                                                        self._vr + self._ar * (t - self._t0))
                 if self.t_contact < 0.0:
                     self.t_contact = t
             elif rising and j == 1:
                 self.sensor = True
                 self.t_sensor = t
-        g = self._g(t, self.force(t))   # the captured chi changes the force: re-read the sides
+        g = self._g(t, self.force_at(t, S, W), S)   # the captured chi changes the force: re-read the sides
         for j in range(2):
             if self.active[j]:
                 self.sides[j] = 1 if g[j] > 0.0 else -1
 
-    def _reachable(self, t: float, b: float) -> bool:
-        """Whether the flange may reach the obstacle (within 1 pm) somewhere in [t, b]."""
+    def _reachable(self, t: float, b: float, S: float, W: float) -> bool:
+        """Whether the flange may reach the obstacle surface (within 1 pm) somewhere in [t, b]; the surface is at
+        ``S`` [m] at ``t`` and moves at ``W`` [m/s] (a free body region, out of contact)."""
         t1, t2 = t - self._t0, b - self._t0
-        top = max(self._flange(t), self._flange(b))
         ar = self._ar
+        if W == 0.0:
+            top = max(self._flange(t), self._flange(b))
+            if ar < 0.0:
+                tv = -self._vr / ar
+                if t1 < tv < t2:
+                    top = max(top, self._flange(self._t0 + tv))
+            return top > S - 1e-12
+        # the gap flange - surface, a quadratic in time with velocity v_r - W at the step start
+        top = max(self._flange(t) - S, self._flange(b) - (S + W * (b - t)))
         if ar < 0.0:
-            tv = -self._vr / ar
+            tv = (W - self._vr) / ar
             if t1 < tv < t2:
-                top = max(top, self._flange(self._t0 + tv))
-        return top > self.p.x_o - 1e-12
+                top = max(top, self._flange(self._t0 + tv) - (S + W * (self._t0 + tv - t)))
+        return top > -1e-12
 
     def start(self, t0: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t0
+        self.x_s, self.v_s = self.p.x_o, 0.0
         F = self.force(t0)
-        g = self._g(t0, F)
+        g = self._g(t0, F, self.x_s)
         for j in range(2):
             self.sides[j] = 1 if g[j] > 0.0 else -1
         self.F_contact_max = F
@@ -542,23 +659,26 @@ class RigidStepper:
 
     def advance(self, t: float, h: float, x_r: float, v_r: float, a_r: float = 0.0) -> None:
         self._xr0, self._vr, self._ar, self._t0 = x_r, v_r, a_r, t
-        force = self.force
-        F0 = force(t)
+        force = self.force_at
+        S, W = self.x_s, self.v_s
+        F0 = force(t, S, W)
         Fmax, pushing, n_onsets = F0, F0 > 0.0, self.n_onsets
-        g = self._g(t, F0)
+        g = self._g(t, F0, S)
         if self._crossed(g):
-            self._fire(t, g)
-            F0 = force(t)
+            self._fire(t, g, S, W)
+            F0 = force(t, S, W)
         J = 0.0
         b = t + h
         sides, active = self.sides, self.active
-        x_o, F_thr = self.p.x_o, self.p.F_threshold
+        F_thr = self.p.F_threshold
+        body, m_o, h_body = self.body, self.p.m_o, self.h_body
         h_in, h_out = self.h_max, max(self.h_max, H_FREE_MAX)
         h_rest = max(self.h_max, RIGID_H_REST)
         n_sub = n_rhs = 0
         while t < b:
-            if sides[0] < 0 and not self._reachable(t, b):
+            if sides[0] < 0 and not self._reachable(t, b, S, W):
                 # the flange stays short of the obstacle: zero force to the end of the step
+                S = S + W * (b - t)
                 t, F0 = b, 0.0
                 n_sub += 1
                 pushing = False
@@ -566,8 +686,10 @@ class RigidStepper:
             if sides[0] > 0:
                 # in contact: h_max; resting on it (the penetration changes by < 2 % per RIGID_H_REST) up to that
                 tau = t - self._t0
-                d = self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - x_o
-                hb = h_rest if abs(self._vr + self._ar * tau) * h_rest < 0.02 * d else h_in
+                d = self._xr0 + tau * (self._vr + 0.5 * self._ar * tau) - S
+                hb = h_rest if abs((self._vr + self._ar * tau) - W) * h_rest < 0.02 * d else h_in
+                if h_body < hb:
+                    hb = h_body
             else:
                 hb = h_out
             rest = b - t
@@ -577,28 +699,38 @@ class RigidStepper:
             if hs <= 0.0:
                 t = t_end
                 continue
-            Fm = force(t + 0.5 * hs)
-            F1 = force(t_end)
-            Jn = J + hs / 6.0 * (F0 + 2.0 * (Fm + Fm) + F1)
+            if body:
+                Sn, Wn, Jn = self._rk4(t, hs, S, W, J, F0)
+                F1 = force(t_end, Sn, Wn)
+                n_rhs += 4
+            else:
+                Fm = force(t + 0.5 * hs, S, W)
+                F1 = force(t_end, S, W)
+                Jn = J + hs / 6.0 * (F0 + 2.0 * (Fm + Fm) + F1)
+                Sn, Wn = S, W
+                n_rhs += 2
             n_sub += 1
-            n_rhs += 2
-            gc = self._flange(t_end) - x_o
+            gc = self._flange(t_end) - Sn
             if (((gc > 0.0) != (sides[0] > 0)) or (active[1] and (F1 - F_thr > 0.0) != (sides[1] > 0))):
-                t0_, J0, Fa = t, J, F0
+                t0_, J0, Fa, S0, W0 = t, J, F0, S, W
 
                 def trial(tau):
-                    fm = force(t0_ + 0.5 * tau)
-                    f1 = force(t0_ + tau)
-                    return (J0 + tau / 6.0 * (Fa + 2.0 * (fm + fm) + f1), f1), self._g(t0_ + tau, f1)
+                    if body:
+                        s1, w1, j1 = self._rk4(t0_, tau, S0, W0, J0, Fa)
+                        f1 = force(t0_ + tau, s1, w1)
+                        return (j1, f1, s1, w1), self._g(t0_ + tau, f1, s1)
+                    fm = force(t0_ + 0.5 * tau, S0, W0)
+                    f1 = force(t0_ + tau, S0, W0)
+                    return (J0 + tau / 6.0 * (Fa + 2.0 * (fm + fm) + f1), f1, S0, W0), self._g(t0_ + tau, f1, S0)
 
                 s = [sd if a else 0 for sd, a in zip(sides, active)]
-                tau, y = locate(trial, s, self._g(t, F0), [gc, F1 - F_thr], (Jn, F1), hs, T_TOL)
+                tau, y = locate(trial, s, self._g(t, F0, S), [gc, F1 - F_thr], (Jn, F1, Sn, Wn), hs, T_TOL)
                 t = t_end if tau == hs else t + tau
-                J = y[0]
-                self._fire(t, self._g(t, y[1]))
-                F0 = force(t)
+                J, S, W = y[0], y[2], y[3]
+                self._fire(t, self._g(t, y[1], S), S, W)
+                F0 = force(t, S, W)
             else:
-                t, J, F0 = t_end, Jn, F1
+                t, J, F0, S, W = t_end, Jn, F1, Sn, Wn
             if F0 > Fmax:
                 Fmax = F0
             if F0 > 0.0:
@@ -607,10 +739,31 @@ class RigidStepper:
                 pushing = True
             else:
                 pushing = False
+        self.x_s, self.v_s = S, W
         self.F_robot_avg = J / h
         self.F_contact_max, self._pushing, self.n_onsets = Fmax, pushing, n_onsets
         self.n_substeps += n_sub
         self.n_rhs += n_rhs
+
+    def _rk4(self, t: float, hs: float, S: float, W: float, J: float, F0: float) -> tuple:
+        """One RK4 step of length ``hs`` [s] from ``t`` of the transient body region (x_s' = v_s, v_s' = F / m_o)
+        and the impulse (J' = F), F = :meth:`force_at` and ``F0`` the force at the start: (x_s, v_s, impulse)."""
+        force, m_o = self.force_at, self.p.m_o
+        hh = 0.5 * hs
+        tm = t + hh
+        b1 = F0 / m_o
+        S2, W2 = S + hh * W, W + hh * b1
+        F2 = force(tm, S2, W2)
+        b2 = F2 / m_o
+        S3, W3 = S + hh * W2, W + hh * b2
+        F3 = force(tm, S3, W3)
+        b3 = F3 / m_o
+        S4, W4 = S + hs * W3, W + hs * b3
+        F4 = force(t + hs, S4, W4)
+        b4 = F4 / m_o
+        h6 = hs / 6.0
+        return (S + h6 * (W + 2.0 * (W2 + W3) + W4), W + h6 * (b1 + 2.0 * (b2 + b3) + b4),
+                J + h6 * (F0 + 2.0 * (F2 + F3) + F4))
 
     def state(self) -> list:
         s = [self._xr0, self._vr, self._t0, self.chi_c, self.sensor, self.t_sensor,
@@ -618,7 +771,7 @@ class RigidStepper:
              self.t_contact, self._ar, self.n_substeps, self.n_rhs, self.n_events]
         for side, act in zip(self.sides, self.active):
             s += [side, 1 if act else 0]
-        return s
+        return s + [self.x_s, self.v_s]
 
     def set_state(self, s) -> None:
         (self._xr0, self._vr, self._t0, self.chi_c, sensor, self.t_sensor, self.F_robot_avg,
@@ -628,6 +781,7 @@ class RigidStepper:
         for j in range(2):
             self.sides[j] = int(s[15 + 2 * j])
             self.active[j] = bool(s[16 + 2 * j])
+        self.x_s, self.v_s = s[19], s[20]
 
 
 class RobotStepper:

@@ -24,8 +24,8 @@ SYSTEMS_DIR = Path(__file__).resolve().parent.parent / "systems"
 RECOMMENDED_STEP = 1e-3
 
 EE_PARAMETERS = ("N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be", "e_be", "k_fe", "c_fe", "mu",
-                 "v0", "x_o", "s_sensor")
-RIGID_PARAMETERS = ("k_c", "e_c", "x_o", "F_threshold")
+                 "v0", "x_o", "s_sensor", "obstacle", "k_o", "c_o", "m_o")
+RIGID_PARAMETERS = ("k_c", "e_c", "x_o", "F_threshold", "obstacle", "k_o", "c_o", "m_o")
 ROBOT_PARAMETERS = ("m_r", "k_r", "c_r", "a_c", "d_c", "V_c", "DT")
 
 
@@ -35,11 +35,13 @@ def scenario_system(name: str, step: float = RECOMMENDED_STEP, **overrides: floa
     p = sc.params
     rigid = sc.configuration == "rigid"
     robot_par = {k: getattr(p, k) for k in ROBOT_PARAMETERS}
+    ee_par = {k: getattr(p, k) for k in (RIGID_PARAMETERS if rigid else EE_PARAMETERS)}
+    ee_par["obstacle"] = int(p.obstacle)      # an Integer parameter of the FMUs
     if rigid:
         robot_par["m_t"] = p.m_t
-        ee = Component("ee", "builtin:RigidEndEffector", {k: getattr(p, k) for k in RIGID_PARAMETERS})
+        ee = Component("ee", "builtin:RigidEndEffector", ee_par)
     else:
-        ee = Component("ee", "builtin:BistableEndEffector", {k: getattr(p, k) for k in EE_PARAMETERS})
+        ee = Component("ee", "builtin:BistableEndEffector", ee_par)
     robot = Component("robot", "builtin:Robot", robot_par)
     conns = [
         Connection("robot", "x_r", "ee", "x_r"),

@@ -18,17 +18,17 @@ EE_PARAMS = {"N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be", "e_
              "x_o", "s_sensor"}
 CONTRACT = {
     "BistableEndEffector": {
-        "parameter": EE_PARAMS | {"h_max"},
+        "parameter": EE_PARAMS | {"h_max", "obstacle", "k_o", "c_o", "m_o"},
         "input": {"x_r", "v_r", "a_r"},
         "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "x_t", "v_t", "a_t", "x", "delta",
                    "F_contact_max", "F_robot_max", "F_robot_min", "v_t_min", "a_t_min", "a_t_max", "n_onsets",
-                   "t_contact", "t_backstop"},
+                   "t_contact", "t_backstop", "x_obstacle", "v_obstacle"},
     },
     "RigidEndEffector": {
-        "parameter": {"k_c", "e_c", "x_o", "F_threshold", "h_max"},
+        "parameter": {"k_c", "e_c", "x_o", "F_threshold", "h_max", "obstacle", "k_o", "c_o", "m_o"},
         "input": {"x_r", "v_r", "a_r"},
         "output": {"F_robot", "F_robot_avg", "F_contact", "sensor", "t_sensor", "delta", "F_contact_max",
-                   "F_robot_max", "n_onsets", "t_contact"},
+                   "F_robot_max", "n_onsets", "t_contact", "x_obstacle", "v_obstacle"},
     },
     "Robot": {
         "parameter": {"m_r", "k_r", "c_r", "m_t", "a_c", "d_c", "V_c", "DT", "reading", "T_scan", "scan_phase",

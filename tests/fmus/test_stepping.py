@@ -15,9 +15,10 @@ from models.robot import robot_acceleration
 from models.scenarios import scenario
 
 
-@pytest.mark.parametrize("name", ["fig5", "prototype"])      # prototype: with friction (mu = 0.12)
-def test_inlined_right_hand_side_is_bistable_forces_bit_for_bit(name):
-    p = scenario(name).params
+@pytest.mark.parametrize("name,obstacle", [("fig5", 0), ("prototype", 0), ("fig5", 1), ("prototype", 2)])
+def test_inlined_right_hand_side_is_bistable_forces_bit_for_bit(name, obstacle):
+    """prototype: with friction (mu = 0.12); obstacle 1, 2: body regions (surface x_s, v_s)"""
+    p = scenario(name).params.replace(obstacle=obstacle, c_o=50.0)
     bind = bistable_rhs(p)
     rnd = random.Random(1)
     n_branch = {"forward": 0, "back": 0, "free": 0, "contact": 0}
@@ -35,8 +36,10 @@ def test_inlined_right_hand_side_is_bistable_forces_bit_for_bit(name):
             p = p.replace(x_o=X - rnd.uniform(-1e-4, 1e-4))
             bind = bistable_rhs(p)
         V = rnd.uniform(-0.5, 0.5)
-        a_t, F_robot, F_c = bind(t0, xr0, vr, ar, chi_c, chi_be)(t, X, V)
-        f = bistable_forces(p, x_r, vr + ar * tau, X, V, chi_c, chi_be)
+        S = p.x_o if obstacle != 1 else X - rnd.uniform(-1e-3, 1e-3)
+        W = 0.0 if obstacle != 1 else rnd.uniform(-0.5, 0.5)
+        a_t, F_robot, F_c = bind(t0, xr0, vr, ar, chi_c, chi_be)(t, X, V, S, W)
+        f = bistable_forces(p, x_r, vr + ar * tau, X, V, chi_c, chi_be, S, W)
         assert (a_t, F_robot, F_c) == (f.a_t, f.F_robot, f.F_contact)
         n_branch["forward" if f.x > p.C1 else "back" if f.x < -p.C2 else "free"] += 1
         n_branch["contact"] += f.F_contact > 0
