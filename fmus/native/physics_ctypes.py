@@ -37,7 +37,8 @@ class MotionLaw(C.Structure):
 
 class BistableRhs(C.Structure):
     _fields_ = [(n, D) for n in ("C1", "H", "L0", "m_t", "HH", "NKb", "mC2", "x_o", "k_c", "k_be", "k_fe", "c_fe",
-                                 "mu", "v0", "t0", "xr0", "vr", "ar", "half_ar", "chi_c", "chi_be")]
+                                 "mu", "v0", "t0", "xr0", "vr", "ar", "half_ar", "chi_c", "chi_be", "obstacle", "k_o",
+                                 "c_o")]
 
 
 class BistableStepper(C.Structure):
@@ -46,14 +47,15 @@ class BistableStepper(C.Structure):
                 ("n_onsets", I), ("pushing", I), ("t_contact", D), ("t_backstop", D), ("sides", I * 4),
                 ("active", I * 4), ("n_substeps", LL), ("n_rhs", LL), ("n_events", LL), ("h_stop", D),
                 ("h_cap", D), ("h_rest", D), ("h_near", D), ("h_spring", D), ("h_friction", D),
-                ("rhs", BistableRhs)]
+                ("rhs", BistableRhs), ("x_s", D), ("v_s", D), ("m_contact", D), ("body", I)]
 
 
 class RigidStepper(C.Structure):
     _fields_ = [("p", Params), ("h_max", D), ("xr0", D), ("vr", D), ("ar", D), ("t0", D), ("chi_c", D),
                 ("sensor", I), ("t_sensor", D), ("F_robot_avg", D), ("F_contact_max", D), ("n_onsets", I),
                 ("pushing", I), ("t_contact", D), ("sides", I * 2), ("active", I * 2), ("n_substeps", LL),
-                ("n_rhs", LL), ("n_events", LL), ("resume_contact", I)]
+                ("n_rhs", LL), ("n_events", LL), ("resume_contact", I), ("x_s", D), ("v_s", D), ("h_body", D),
+                ("body", I)]
 
 
 class RobotStepper(C.Structure):
@@ -66,9 +68,9 @@ class RobotStepper(C.Structure):
 
 BISTABLE_OUTPUTS = ("F_robot", "F_robot_avg", "F_contact", "x_t", "v_t", "a_t", "x", "delta", "sensor", "t_sensor",
                     "F_contact_max", "F_robot_max", "F_robot_min", "v_t_min", "a_t_min", "a_t_max", "n_onsets",
-                    "t_contact", "t_backstop")
+                    "t_contact", "t_backstop", "x_obstacle", "v_obstacle")
 RIGID_OUTPUTS = ("F_robot", "F_robot_avg", "F_contact", "delta", "sensor", "t_sensor", "F_contact_max",
-                 "F_robot_max", "n_onsets", "t_contact")
+                 "F_robot_max", "n_onsets", "t_contact", "x_obstacle", "v_obstacle")
 ROBOT_OUTPUTS = ("x_r", "v_r", "x_c", "v_c", "braking", "t_detect", "t_react", "t_standstill", "a_r")
 _INTS = {"sensor", "n_onsets", "braking"}
 
@@ -111,15 +113,18 @@ _SIGNATURES = {
     "back_stop_force": (D, [D, D, D, D, D]),
     "forward_stop_force": (D, [D, D, D, D, D]),
     "friction_force": (D, [D, D, D, D, D]),
+    "body_region_force": (D, [D, D, D, D]),
+    "body_region_acceleration": (D, [D, D]),
+    "obstacle_force": (D, [P(Params), D, D, D, D, D]),
     "spring_length": (D, [D, D]),
     "bistable_force": (D, [D, D, D, D, D]),
     "normal_force": (D, [D, D, D, D, D]),
     "slider_coordinate": (D, [D, D, D]),
-    "bistable_forces": (BistableForces, [P(Params), D, D, D, D, D, D]),
+    "bistable_forces": (BistableForces, [P(Params), D, D, D, D, D, D, D, D]),
     "preload_slider_position": (D, [P(Params)]),
     "obstacle_chi": (D, [P(Params), D]),
     "back_stop_chi": (D, [P(Params), D]),
-    "rigid_contact_force": (D, [P(Params), D, D, D]),
+    "rigid_contact_force": (D, [P(Params), D, D, D, D, D]),
     "rigid_robot_mass": (D, [P(Params)]),
     "robot_acceleration": (D, [D, D, D, D, D, D, D, D]),
     "MotionLaw_init": (None, [P(MotionLaw), D, D, D]),
@@ -134,22 +139,25 @@ _SIGNATURES = {
     "locate": (I, [TRIAL, C.c_void_p, I, P(I), P(D), P(D), I, P(D), D, D, P(D), P(D)]),
     "check_h_max": (I, [D, *MSG]),
     "hertz_bound": (D, [D, D, D, D, D, D, D, D]),
+    "linear_bound": (D, [D, D, D, D, D, D, D, D]),
     "arrival": (D, [D, D, D]),
     "bistable_rhs_init": (None, [P(BistableRhs), P(Params)]),
     "bistable_rhs_bind": (None, [P(BistableRhs), D, D, D, D, D, D]),
-    "bistable_rhs": (None, [P(BistableRhs), D, D, D, P(D), P(D), P(D)]),
+    "bistable_rhs": (None, [P(BistableRhs), D, D, D, D, D, P(D), P(D), P(D)]),
     "BistableStepper_init": (I, [P(BistableStepper), P(Params), D, *MSG]),
     "BistableStepper_start": (None, [P(BistableStepper), D, D, D, D]),
     "BistableStepper_advance": (I, [P(BistableStepper), D, D, D, D, D, *MSG]),
     "BistableStepper_outputs": (BistableForces, [P(BistableStepper), D]),
     "BistableStepper_flange": (D, [P(BistableStepper), D]),
     "BistableStepper_flange_v": (D, [P(BistableStepper), D]),
-    "BistableStepper_g": (None, [P(BistableStepper), D, D, P(D)]),
-    "BistableStepper_bound": (D, [P(BistableStepper), D, D, D, D]),
+    "BistableStepper_g": (None, [P(BistableStepper), D, D, D, P(D)]),
+    "BistableStepper_bound": (D, [P(BistableStepper), D, D, D, D, D, D]),
     "RigidStepper_init": (I, [P(RigidStepper), P(Params), D, *MSG]),
     "RigidStepper_start": (None, [P(RigidStepper), D, D, D, D]),
     "RigidStepper_advance": (I, [P(RigidStepper), D, D, D, D, D, *MSG]),
     "RigidStepper_force": (D, [P(RigidStepper), D]),
+    "RigidStepper_force_at": (D, [P(RigidStepper), D, D, D]),
+    "RigidStepper_rk4": (None, [P(RigidStepper), D, D, D, D, D, D, P(D)]),
     "RigidStepper_flange": (D, [P(RigidStepper), D]),
     "RobotStepper_init": (I, [P(RobotStepper), D, D, D, P(MotionLaw), D, I, D, D, D, *MSG]),
     "RobotStepper_advance": (I, [P(RobotStepper), D, D, D, I, D, *MSG]),

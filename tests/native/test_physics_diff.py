@@ -179,6 +179,22 @@ def test_friction_force(lib, v_r, v_t, F_n, mu, v0):
 
 
 @EXAMPLES
+@given(delta_s, fl(-2.0, 2.0), fl(1e2, 1e7), st.one_of(st.just(0.0), fl(0.0, 1e3)), fl(-1e3, 1e3), fl(0.05, 200.0))
+def test_body_region_force(lib, delta, delta_dot, k_o, c_o, F, m_o):
+    assert_same(lib.body_region_force(delta, delta_dot, k_o, c_o),
+                contact.body_region_force(delta, delta_dot, k_o, c_o))
+    assert_same(lib.body_region_acceleration(F, m_o), contact.body_region_acceleration(F, m_o))
+
+
+@EXAMPLES
+@given(delta_s, fl(1e2, 1e7), st.one_of(st.just(0.0), fl(0.0, 1e4)), fl(0.01, 100.0), fl(1e-5, 1e-3),
+       st.one_of(vel, fl(-1e-6, 1e-6)), fl(1e-5, 1e-2))
+def test_linear_bound(lib, delta, k, c, m, h_cap, delta_dot, h_rest):
+    assert_same(lib.linear_bound(delta, k, c, m, h_cap, delta_dot, h_rest, 0.02),
+                S._linear_bound(delta, k, c, m, h_cap, delta_dot, h_rest))
+
+
+@EXAMPLES
 @given(pos_len, st.sampled_from([1.0, 2.0, 3.0]), fl(10.0, 1000.0), fl(0.03, 0.08), fl(0.01, 0.06))
 def test_mechanism(lib, x, N, k_b, L0, H):
     assert_same(lib.spring_length(x, H), mechanism.spring_length(x, H))
@@ -201,6 +217,9 @@ def varied_params(draw):
         over.update(mu=draw(st.one_of(st.just(0.0), fl(0.0, 0.3))), c_fe=draw(fl(0.0, 500.0)))
     if draw(st.booleans()):
         over.update(H=draw(fl(0.02, 0.04)), L0=draw(fl(0.045, 0.07)), N=float(draw(st.integers(1, 3))))
+    if draw(st.booleans()):   # a body region (ISO/TS 15066 Annex A)
+        over.update(obstacle=draw(st.sampled_from([1, 2])), k_o=draw(fl(1e3, 1e6)),
+                    c_o=draw(st.one_of(st.just(0.0), fl(0.0, 200.0))), m_o=draw(fl(0.1, 100.0)))
     try:
         return p.replace(**over)
     except mparams.ParameterError:
@@ -208,21 +227,24 @@ def varied_params(draw):
 
 
 @EXAMPLES
-@given(varied_params(), fl(-0.1, 0.3), vel, fl(-0.03, 0.03), vel, chi_s, chi_s, st.booleans())
-def test_bistable_forces(lib, p, x_r, v_r, dx, v_t, chi_c, chi_be, near_obstacle):
+@given(varied_params(), fl(-0.1, 0.3), vel, fl(-0.03, 0.03), vel, chi_s, chi_s, st.booleans(), fl(-1e-3, 1e-3), vel)
+def test_bistable_forces(lib, p, x_r, v_r, dx, v_t, chi_c, chi_be, near_obstacle, ds, v_s):
     x_t = x_r + dx
     if near_obstacle:
         p = p.replace(x_o=x_t - dx * 1e-2)
+    x_s = x_t - ds                  # a body region's surface near the tool
     cp = pc.params_from(p)
-    f_c = lib.bistable_forces(C.byref(cp), x_r, v_r, x_t, v_t, chi_c, chi_be)
-    f_py = end_effector.bistable_forces(p, x_r, v_r, x_t, v_t, chi_c, chi_be)
+    f_c = lib.bistable_forces(C.byref(cp), x_r, v_r, x_t, v_t, chi_c, chi_be, x_s, v_s)
+    f_py = end_effector.bistable_forces(p, x_r, v_r, x_t, v_t, chi_c, chi_be, x_s, v_s)
     for name in end_effector.BistableForces._fields:
         assert_same(getattr(f_c, name), getattr(f_py, name), name)
     assert_same(lib.slider_coordinate(x_r, x_t, p.C1), end_effector.slider_coordinate(x_r, x_t, p.C1))
     assert_same(lib.obstacle_chi(C.byref(cp), v_t), end_effector.obstacle_chi(p, v_t))
     assert_same(lib.back_stop_chi(C.byref(cp), v_t), end_effector.back_stop_chi(p, v_t))
-    assert_same(lib.rigid_contact_force(C.byref(cp), x_t, v_t, chi_c),
-                end_effector.rigid_contact_force(p, x_t, v_t, chi_c))
+    assert_same(lib.rigid_contact_force(C.byref(cp), x_t, v_t, chi_c, x_s, v_s),
+                end_effector.rigid_contact_force(p, x_t, v_t, chi_c, x_s, v_s))
+    assert_same(lib.obstacle_force(C.byref(cp), x_t, v_t, chi_c, x_s, v_s),
+                end_effector.obstacle_force(p, x_t, v_t, chi_c, x_s, v_s))
     assert_same(lib.rigid_robot_mass(C.byref(cp)), end_effector.rigid_robot_mass(p))
 
 
@@ -340,8 +362,8 @@ def test_check_h_max(lib):
 
 @EXAMPLES
 @given(varied_params(), fl(0.0, 1.5), fl(-0.1, 0.3), vel, fl(-50.0, 50.0), chi_s, chi_s, fl(0.0, 1e-3),
-       st.sampled_from(["forward", "back", "free"]), vel, st.booleans(), fl(-1e-4, 1e-4))
-def test_bistable_rhs(lib, p, t0, xr0, vr, ar, chi_c, chi_be, dt, where, V, in_contact, pen):
+       st.sampled_from(["forward", "back", "free"]), vel, st.booleans(), fl(-1e-4, 1e-4), vel)
+def test_bistable_rhs(lib, p, t0, xr0, vr, ar, chi_c, chi_be, dt, where, V, in_contact, pen, W):
     t = t0 + dt
     tau = t - t0
     x_r = xr0 + tau * (vr + 0.5 * ar * tau)
@@ -349,13 +371,16 @@ def test_bistable_rhs(lib, p, t0, xr0, vr, ar, chi_c, chi_be, dt, where, V, in_c
     X = x_r + x - p.C1
     if in_contact:
         p = p.replace(x_o=X - pen)
+    S_ = X - pen if p.obstacle == 1 else p.x_o     # a transient body region's surface near the tool
+    if p.obstacle != 1:
+        W = 0.0
     r = pc.BistableRhs()
     cp = pc.params_from(p)
     lib.bistable_rhs_init(C.byref(r), C.byref(cp))
     lib.bistable_rhs_bind(C.byref(r), t0, xr0, vr, ar, chi_c, chi_be)
     out = [C.c_double() for _ in range(3)]
-    lib.bistable_rhs(C.byref(r), t, X, V, *[C.byref(o) for o in out])
-    py = S.bistable_rhs(p)(t0, xr0, vr, ar, chi_c, chi_be)(t, X, V)
+    lib.bistable_rhs(C.byref(r), t, X, V, S_, W, *[C.byref(o) for o in out])
+    py = S.bistable_rhs(p)(t0, xr0, vr, ar, chi_c, chi_be)(t, X, V, S_, W)
     for o, v, name in zip(out, py, ("a_t", "F_robot", "F_contact")):
         assert_same(o.value, v, name)
 
@@ -416,7 +441,7 @@ def _c_state_bistable(s):
            s.pushing, s.t_contact, s.t_backstop, s.ar] + list(s.ext) + [s.n_substeps, s.n_rhs, s.n_events]
     for j in range(4):
         out += [s.sides[j], s.active[j]]
-    return out
+    return out + [s.x_s, s.v_s]
 
 
 def _c_state_rigid(s):
@@ -424,7 +449,7 @@ def _c_state_rigid(s):
            s.pushing, s.t_contact, s.ar, s.n_substeps, s.n_rhs, s.n_events]
     for j in range(2):
         out += [s.sides[j], s.active[j]]
-    return out
+    return out + [s.x_s, s.v_s]
 
 
 def _c_state_robot(s):
@@ -441,13 +466,15 @@ def _assert_list_same(c, py, what):
 class _Pair:
     """One co-simulation run twice: the pythonfmu FMU classes in-process and the C FMU cores."""
 
-    def __init__(self, lib, name, reading=0, scan_phase=0.0, h_max=None):
+    def __init__(self, lib, name, reading=0, scan_phase=0.0, h_max=None, **overrides):
+        from fmus._base import OBSTACLE_PARAMETERS
         from fmus.bistable_end_effector import BistableEndEffector, PARAMETERS as BP
         from fmus.rigid_end_effector import RigidEndEffector, PARAMETERS as RP
         from fmus.robot import Robot, PARAMETERS as ROBOT_P
 
+        BP, RP = BP + OBSTACLE_PARAMETERS, RP + OBSTACLE_PARAMETERS
         self.lib = lib
-        self.sc = sc = scenario(name)
+        self.sc = sc = scenario(name, **overrides)
         p = sc.params
         self.rigid = sc.configuration == "rigid"
         ee_cls, ee_params, base = ((RigidEndEffector, RP, "fig4") if self.rigid else
@@ -457,7 +484,7 @@ class _Pair:
         self.c_ee_p, self.c_robot_p = self._c_params(base, {k: getattr(p, k) for k in ee_params}), \
             self._c_params("fig5", {k: getattr(p, k) for k in ROBOT_P})
         for k in ee_params:
-            setattr(self.py_ee, k, float(getattr(p, k)))
+            setattr(self.py_ee, k, int(p.obstacle) if k == "obstacle" else float(getattr(p, k)))
         if h_max is not None:
             self.py_ee.h_max = h_max
         for k in ROBOT_P:
@@ -525,19 +552,33 @@ class _Pair:
 H = 1e-3
 
 
-@pytest.mark.parametrize("name", SCENARIO_NAMES)
-def test_cosimulation_bit_identical(physics_lib_or_skip, name):
-    """The whole scenario, every step: all FMU outputs and the complete hidden state identical."""
-    pair = _Pair(physics_lib_or_skip, name)
+BODY_REGIONS = {"chest1": dict(obstacle=1, k_o=25e3, m_o=40.0, c_o=0.0),
+                "hand1": dict(obstacle=1, k_o=75e3, m_o=0.6, c_o=20.0),
+                "chest2": dict(obstacle=2, k_o=25e3, m_o=40.0, c_o=50.0),
+                "hand2": dict(obstacle=2, k_o=75e3, m_o=0.6, c_o=0.0)}
+
+
+@pytest.mark.parametrize("name,region", [(n, None) for n in SCENARIO_NAMES] + [
+    ("fig5", "chest1"), ("fig5", "hand1"), ("fig6", "chest2"), ("fig5", "hand2"), ("fig4", "chest1"),
+    ("fig4", "hand1"), ("fig4", "chest2"), ("fig4", "hand2")])
+def test_cosimulation_bit_identical(physics_lib_or_skip, name, region):
+    """The whole scenario, every step: all FMU outputs and the complete hidden state identical (the paper's wall,
+    and body regions: transient (1) and clamped (2), chest and hand, with and without damping)."""
+    pair = _Pair(physics_lib_or_skip, name, **(BODY_REGIONS[region] if region else {}))
     n_steps = int(round(pair.sc.stop_time / H))
     for k in range(n_steps):
         pair.step(k * H, H)
     m = pair.c_ee.model
-    # the run went through the interesting parts
-    assert pair.c_ee.n_onsets >= 1 and pair.c_ee.sensor and pair.c_robot.braking
+    # the run went through the interesting parts (the free hand is pushed away before any sensor trips)
+    assert pair.c_ee.n_onsets >= 1
+    assert (pair.c_ee.sensor and pair.c_robot.braking) == (region != "hand1")
     assert m.n_events >= 2
+    if region and region.endswith("1"):
+        assert pair.c_ee.x_obstacle > pair.sc.params.x_o and m.body == 1    # the body region was pushed
+    elif region:
+        assert pair.c_ee.x_obstacle == pair.sc.params.x_o
     if not pair.rigid:
-        assert pair.c_ee.t_contact > 0.0 and m.chi_c > 0.0
+        assert pair.c_ee.t_contact > 0.0 and (m.chi_c > 0.0) == (region is None)
 
 
 @pytest.mark.parametrize("name,reading,phase,h_max,step", [

@@ -36,6 +36,8 @@ static void outputs(Model *m) {
     m->v.n_onsets = (int32_t)f->n_onsets;
     m->v.t_contact = f->t_contact;
     m->v.t_backstop = f->t_backstop;
+    m->v.x_obstacle = f->x_obstacle;
+    m->v.v_obstacle = f->v_obstacle;
 }
 
 static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
@@ -52,6 +54,7 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     p.m_t = m->v.m_t; p.k_c = m->v.k_c; p.e_c = m->v.e_c; p.k_be = m->v.k_be; p.e_be = m->v.e_be;
     p.k_fe = m->v.k_fe; p.c_fe = m->v.c_fe; p.mu = m->v.mu; p.v0 = m->v.v0; p.x_o = m->v.x_o;
     p.s_sensor = m->v.s_sensor;
+    p.obstacle = (double)m->v.obstacle; p.k_o = m->v.k_o; p.c_o = m->v.c_o; p.m_o = m->v.m_o;
     if (BistableFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
         != EECOSIM_OK) {
         ee_log(inst, EE_ERROR, "%s", msg);

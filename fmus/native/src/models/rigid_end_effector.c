@@ -27,6 +27,8 @@ static void outputs(Model *m) {
     m->v.F_robot_max = f->F_robot_max;
     m->v.n_onsets = (int32_t)f->n_onsets;
     m->v.t_contact = f->t_contact;
+    m->v.x_obstacle = f->x_obstacle;
+    m->v.v_obstacle = f->v_obstacle;
 }
 
 static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
@@ -39,6 +41,7 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
         return EE_ERROR;
     }
     p.k_c = m->v.k_c; p.e_c = m->v.e_c; p.x_o = m->v.x_o; p.F_threshold = m->v.F_threshold;
+    p.obstacle = (double)m->v.obstacle; p.k_o = m->v.k_o; p.c_o = m->v.c_o; p.m_o = m->v.m_o;
     if (RigidFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
         != EECOSIM_OK) {
         ee_log(inst, EE_ERROR, "%s", msg);

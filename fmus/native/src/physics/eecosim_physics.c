@@ -129,6 +129,12 @@ static const ParamInfo PARAM_INFO[EECOSIM_N_PARAMS] = {
     {"s_sensor", "m", "slide of the slider back from the forward end-stop that trips the inductive sensor"},
     {"F_threshold", "N", "contact force that trips the rigid end-effector's force sensor"},
     {"x_o", "m", "obstacle position in the tool coordinate x_t (x_t = 0 at the start); the scenarios place it"},
+    {"obstacle", "1", "obstacle model: 0 = the paper's fixed obstacle with Hertz contact (k_c, e_c), 1 = body region, "
+                      "transient contact (its effective mass m_o free to move), 2 = body region, clamped "
+                      "(quasi-static: the body region cannot move)"},
+    {"k_o", "N/m", "linear stiffness of the body region (obstacle 1, 2); default the chest"},
+    {"c_o", "N.s/m", "damping coefficient of the body region (obstacle 1, 2)"},
+    {"m_o", "kg", "effective mass of the body region (obstacle 1); default the chest"},
 };
 
 const char *params_name(int i)
@@ -174,6 +180,7 @@ void params_defaults(Params *p)
     p->a_c = 1.0; p->d_c = 2.0; p->V_c = 0.05; p->DT = 16e-3;
     p->s_sensor = 0.005; p->F_threshold = 25.0;
     p->x_o = 1.0;
+    p->obstacle = 0.0; p->k_o = 25e3; p->c_o = 0.0; p->m_o = 40.0;
 }
 
 double params_C(const Params *p) { return p->C1 + p->C2; }
@@ -181,8 +188,9 @@ double params_C(const Params *p) { return p->C1 + p->C2; }
 int params_validate(const Params *p, char *msg, size_t msg_size)
 {
     static const char *const positive[] = {"k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "k_be", "k_fe", "v0",
-                                           "m_r", "k_r", "a_c", "d_c", "V_c", "s_sensor", "F_threshold"};
-    static const char *const nonneg[] = {"c_fe", "mu", "c_r", "DT"};
+                                           "m_r", "k_r", "a_c", "d_c", "V_c", "s_sensor", "F_threshold", "k_o",
+                                           "m_o"};
+    static const char *const nonneg[] = {"c_fe", "mu", "c_r", "DT", "c_o"};
     static const char *const restitution[] = {"e_c", "e_be"};
     char r1[40], r2[40];
     size_t j;
@@ -203,6 +211,11 @@ int params_validate(const Params *p, char *msg, size_t msg_size)
                     eecosim_repr(field_value(p, i), r1, sizeof r1));
             return EECOSIM_ERROR;
         }
+    }
+    if (!(p->obstacle == 0.0 || p->obstacle == 1.0 || p->obstacle == 2.0)) {
+        put_msg(msg, msg_size, "parameter obstacle must be 0 (fixed wall, Hertz contact), 1 (body region, transient) "
+                "or 2 (body region, clamped), got %s", eecosim_repr(p->obstacle, r1, sizeof r1));
+        return EECOSIM_ERROR;
     }
     for (j = 0; j < sizeof nonneg / sizeof nonneg[0]; j++) {
         i = params_index(nonneg[j]);
@@ -245,7 +258,8 @@ int params_replace(Params *p, const char *name, double value, char *msg, size_t 
     if (p == NULL) { put_msg(msg, msg_size, "params: NULL pointer"); return EECOSIM_ERROR; }
     if (i < 0) {
         put_msg(msg, msg_size, "unknown parameter '%s'; known parameters: C1, C2, DT, F_threshold, H, L0, N, V_c, a_c, "
-                "c_fe, c_r, d_c, e_be, e_c, k_b, k_be, k_c, k_fe, k_r, m_r, m_t, mu, s_sensor, v0, x_o",
+                "c_fe, c_o, c_r, d_c, e_be, e_c, k_b, k_be, k_c, k_fe, k_o, k_r, m_o, m_r, m_t, mu, obstacle, s_sensor, v0, "
+                "x_o",
                 name == NULL ? "" : name);
         return EECOSIM_ERROR;
     }
@@ -313,6 +327,17 @@ double friction_force(double v_r, double v_t, double F_n, double mu, double v0)
     return mu * fabs(F_n) * tanh((v_r - v_t) / v0);
 }
 
+/* ISO/TS 15066 Annex A body region: k_o delta + c_o delta_dot in compression, 0 where it would pull */
+double body_region_force(double delta, double delta_dot, double k_o, double c_o)
+{
+    double f;
+    if (delta <= 0.0) return 0.0;
+    f = k_o * delta + c_o * delta_dot;
+    return f > 0.0 ? f : 0.0;
+}
+
+double body_region_acceleration(double F_c, double m_o) { return F_c / m_o; }
+
 /* ------------------------------------------------------------------ mechanism.py */
 /* eq 2 */
 double spring_length(double x, double H) { return sqrt(H * H + x * x); }
@@ -335,8 +360,14 @@ double normal_force(double x, double N, double k_b, double L0, double H)
 double slider_coordinate(double x_r, double x_t, double C1) { return x_t - x_r + C1; }
 
 /* eqs 1-3, 9, 10, 12-14 */
+double obstacle_force(const Params *p, double x_t, double v_t, double chi_c, double x_s, double v_s)
+{
+    if (p->obstacle == 0.0) return hertz_force(x_t - p->x_o, v_t, p->k_c, chi_c);
+    return body_region_force(x_t - x_s, v_t - v_s, p->k_o, p->c_o);
+}
+
 BistableForces bistable_forces(const Params *p, double x_r, double v_r, double x_t, double v_t,
-                               double chi_c, double chi_be)
+                               double chi_c, double chi_be, double x_s, double v_s)
 {
     BistableForces f;
     double x = x_t - x_r + p->C1;
@@ -345,7 +376,7 @@ BistableForces bistable_forces(const Params *p, double x_r, double v_r, double x
     double spring = p->N * p->k_b * (p->L0 - L) / L;
     double F_b = spring * x;
     double F_n = spring * p->H;
-    double F_c = hertz_force(x_t - p->x_o, v_t, p->k_c, chi_c);
+    double F_c = obstacle_force(p, x_t, v_t, chi_c, x_s, v_s);
     double F_e, F_f;
     if (x > p->C1)
         F_e = forward_stop_force(x, x_dot, p->C1, p->k_fe, p->c_fe);
@@ -390,9 +421,9 @@ double back_stop_chi(const Params *p, double v_approach)
     return hysteresis_coefficient(p->k_be, p->e_be, v_approach);
 }
 
-double rigid_contact_force(const Params *p, double x_t, double v_t, double chi_c)
+double rigid_contact_force(const Params *p, double x_t, double v_t, double chi_c, double x_s, double v_s)
 {
-    return hertz_force(x_t - p->x_o, v_t, p->k_c, chi_c);
+    return obstacle_force(p, x_t, v_t, chi_c, x_s, v_s);
 }
 
 double rigid_robot_mass(const Params *p) { return p->m_r + p->m_t; }

@@ -63,9 +63,17 @@ typedef struct Params {
     double F_threshold; /* N */
     /* obstacle */
     double x_o;     /* m */
+    /* obstacle model: 0 the paper's fixed wall (Hertz), 1 body region transient, 2 body region clamped */
+    double obstacle; /* 1 (0, 1 or 2) */
+    double k_o;     /* N/m     body region stiffness */
+    double c_o;     /* N.s/m   body region damping */
+    double m_o;     /* kg      body region effective mass (transient) */
 } Params;
 
-#define EECOSIM_N_PARAMS 25
+#define EECOSIM_N_PARAMS 29
+#define OBSTACLE_WALL 0
+#define OBSTACLE_TRANSIENT 1
+#define OBSTACLE_CLAMPED 2
 #define HERTZ_M 1.5
 #define HERTZ_N 1.5
 
@@ -92,6 +100,8 @@ double obstacle_penetration(double x_t, double x_o);
 double back_stop_force(double x, double x_dot, double C2, double k_be, double chi_be); /* eq 9 */
 double forward_stop_force(double x, double x_dot, double C1, double k_fe, double c_fe);/* eq 10 */
 double friction_force(double v_r, double v_t, double F_n, double mu, double v0);       /* eq 13 */
+double body_region_force(double delta, double delta_dot, double k_o, double c_o);      /* ISO/TS 15066 A */
+double body_region_acceleration(double F_c, double m_o);
 
 /* ------------------------------------------------------------------ models/mechanism.py */
 double spring_length(double x, double H);                                          /* eq 2 */
@@ -112,12 +122,15 @@ typedef struct BistableForces {
 } BistableForces;
 
 double slider_coordinate(double x_r, double x_t, double C1);
+/* obstacle_force: the wall (Hertz at x_o, chi_c) or a body region (surface x_s moving at v_s) */
+double obstacle_force(const Params *p, double x_t, double v_t, double chi_c, double x_s, double v_s);
+/* x_s, v_s: the obstacle surface (the Python defaults are x_o, 0) */
 BistableForces bistable_forces(const Params *p, double x_r, double v_r, double x_t, double v_t,
-                               double chi_c, double chi_be);
+                               double chi_c, double chi_be, double x_s, double v_s);
 double preload_slider_position(const Params *p);
 double obstacle_chi(const Params *p, double v_approach);
 double back_stop_chi(const Params *p, double v_approach);
-double rigid_contact_force(const Params *p, double x_t, double v_t, double chi_c);
+double rigid_contact_force(const Params *p, double x_t, double v_t, double chi_c, double x_s, double v_s);
 double rigid_robot_mass(const Params *p);
 
 /* ------------------------------------------------------------------ models/robot.py */

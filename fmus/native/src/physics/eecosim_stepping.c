@@ -77,6 +77,18 @@ double hertz_bound(double delta, double k, double chi, double m, double h_cap, d
     return py_min(h, (resting && h_rest > h_cap) ? h_rest : h_cap);
 }
 
+/* Substep bound for a body region's linear contact: omega h <= 0.05 (W_REST resting), damping rate h <= 0.5 */
+double linear_bound(double delta, double k, double c, double m, double h_cap, double delta_dot, double h_rest,
+                    double rel)
+{
+    double omega = sqrt(k / m);
+    int resting = delta > 1e-7 && fabs(delta_dot) * h_rest < rel * delta;
+    double h = (resting ? W_REST : 0.05) / omega;
+    double rate = c / m;
+    if (rate * h > 0.5) h = 0.5 / rate;
+    return py_min(h, (resting && h_rest > h_cap) ? h_rest : h_cap);
+}
+
 double arrival(double d, double w, double a)
 {
     if (d <= 0.0) return 0.0;
@@ -95,6 +107,7 @@ void bistable_rhs_init(BistableRhs *r, const Params *p)
     r->x_o = p->x_o; r->k_c = p->k_c; r->k_be = p->k_be; r->k_fe = p->k_fe; r->c_fe = p->c_fe;
     r->mu = p->mu; r->v0 = p->v0;
     r->t0 = r->xr0 = r->vr = r->ar = r->half_ar = r->chi_c = r->chi_be = 0.0;
+    r->obstacle = p->obstacle; r->k_o = p->k_o; r->c_o = p->c_o;
 }
 
 void bistable_rhs_bind(BistableRhs *r, double t0, double xr0, double vr, double ar, double chi_c, double chi_be)
@@ -104,8 +117,8 @@ void bistable_rhs_bind(BistableRhs *r, double t0, double xr0, double vr, double 
 }
 
 /* models.end_effector.bistable_forces inlined (eqs 1-3, 9, 10, 12-14), flange at xr0 + vr tau + ar tau^2 / 2 */
-void bistable_rhs(const BistableRhs *r, double t, double X, double V, double *a_t, double *F_robot,
-                  double *F_contact)
+void bistable_rhs(const BistableRhs *r, double t, double X, double V, double S, double W, double *a_t,
+                  double *F_robot, double *F_contact)
 {
     double tau = t - r->t0;
     double vf = r->vr + r->ar * tau;
@@ -113,13 +126,23 @@ void bistable_rhs(const BistableRhs *r, double t, double X, double V, double *a_
     double L = sqrt(r->HH + x * x);                       /* eq 2 */
     double spring = r->NKb * (r->L0 - L) / L;
     double F_b = spring * x;                              /* eq 1 */
-    double d = X - r->x_o;
-    double F_c, F_e;
-    if (d > 0.0) {                                        /* eq 3 */
-        F_c = d * sqrt(d) * (r->k_c + r->chi_c * V);
-        if (F_c <= 0.0) F_c = 0.0;
+    double d, F_c, F_e;
+    if (r->obstacle == 0.0) {
+        d = X - r->x_o;
+        if (d > 0.0) {                                    /* eq 3 */
+            F_c = d * sqrt(d) * (r->k_c + r->chi_c * V);
+            if (F_c <= 0.0) F_c = 0.0;
+        } else {
+            F_c = 0.0;
+        }
     } else {
-        F_c = 0.0;
+        d = X - S;
+        if (d > 0.0) {                                    /* body region (ISO/TS 15066 Annex A) */
+            F_c = r->k_o * d + r->c_o * (V - W);
+            if (F_c <= 0.0) F_c = 0.0;
+        } else {
+            F_c = 0.0;
+        }
     }
     if (x > r->C1) {                                      /* eq 10 */
         F_e = -r->k_fe * (x - r->C1) - r->c_fe * (V - vf);
@@ -153,6 +176,9 @@ int BistableStepper_init(BistableStepper *s, const Params *p, double h_max, char
     s->h_max = h_max;
     s->xr0 = s->vr = s->ar = s->t0 = 0.0;
     s->x_t = s->v_t = 0.0;
+    s->x_s = p->x_o; s->v_s = 0.0;
+    s->body = p->obstacle == 1.0;
+    s->m_contact = p->obstacle != 1.0 ? p->m_t : p->m_t * p->m_o / (p->m_t + p->m_o);
     s->chi_c = s->chi_be = 0.0;
     s->sensor = 0;
     s->t_sensor = -1.0;
@@ -182,12 +208,12 @@ double BistableStepper_flange(const BistableStepper *s, double t)
 
 double BistableStepper_flange_v(const BistableStepper *s, double t) { return s->vr + s->ar * (t - s->t0); }
 
-void BistableStepper_g(const BistableStepper *s, double t, double X, double g[4])
+void BistableStepper_g(const BistableStepper *s, double t, double X, double S, double g[4])
 {
     const Params *p = &s->p;
     double tau = t - s->t0;
     double d = X - (s->xr0 + tau * (s->vr + 0.5 * s->ar * tau));
-    g[0] = X - p->x_o;
+    g[0] = X - S;
     g[1] = d;
     g[2] = -p->C2 - (d + p->C1);
     g[3] = (p->C1 - p->s_sensor) - (d + p->C1);
@@ -217,7 +243,7 @@ static int bistable_fire(BistableStepper *s, double t, double X, double V, const
         if (!rising) continue;
         rose |= 1 << j;
         if (j == 0) {
-            s->chi_c = hysteresis_coefficient(p->k_c, p->e_c, V);
+            if (p->obstacle == 0.0) s->chi_c = hysteresis_coefficient(p->k_c, p->e_c, V);   /* not a body region */
             if (s->t_contact < 0.0) s->t_contact = t;
         } else if (j == 2) {
             s->chi_be = hysteresis_coefficient(p->k_be, p->e_be, -(V - BistableStepper_flange_v(s, t)));
@@ -232,7 +258,8 @@ static int bistable_fire(BistableStepper *s, double t, double X, double V, const
     return rose;
 }
 
-double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t)
+double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t, double S,
+                             double W)
 {
     const Params *p = &s->p;
     const int *sides = s->sides;
@@ -243,7 +270,10 @@ double BistableStepper_bound(const BistableStepper *s, double t, double X, doubl
         is_free = 0;
     }
     if (sides[0] > 0) {
-        b = hertz_bound(X - p->x_o, p->k_c, s->chi_c, p->m_t, s->h_cap, V, s->h_rest, 0.02);
+        if (p->obstacle == 0.0)
+            b = hertz_bound(X - p->x_o, p->k_c, s->chi_c, p->m_t, s->h_cap, V, s->h_rest, 0.02);
+        else
+            b = linear_bound(X - S, p->k_o, p->c_o, s->m_contact, s->h_cap, V - W, s->h_rest, 0.02);
         if (b < h) h = b;
         is_free = 0;
     }
@@ -258,7 +288,7 @@ double BistableStepper_bound(const BistableStepper *s, double t, double X, doubl
             /* free slider: the obstacle ahead of the tool, the end-stops and the sensor plane around x */
             double xd = V - (s->vr + s->ar * tau);
             double acc = fabs(a_t) + fabs(s->ar);
-            double T = arrival(p->x_o - X, V, fabs(a_t));
+            double T = arrival(S - X, V - W, fabs(a_t));
             double T1 = arrival(p->C1 - x, xd, acc), T2 = arrival(x + p->C2, -xd, acc);
             T = py_min(py_min(T, T1), T2);
             if (s->active[3]) T = py_min(T, arrival(x - (p->C1 - p->s_sensor), -xd, acc));
@@ -275,7 +305,7 @@ double BistableStepper_bound(const BistableStepper *s, double t, double X, doubl
 BistableForces BistableStepper_outputs(const BistableStepper *s, double t)
 {
     return bistable_forces(&s->p, BistableStepper_flange(s, t), BistableStepper_flange_v(s, t), s->x_t, s->v_t,
-                           s->chi_c, s->chi_be);
+                           s->chi_c, s->chi_be, s->x_s, s->v_s);
 }
 
 void BistableStepper_start(BistableStepper *s, double t0, double x_r, double v_r, double a_r)
@@ -286,7 +316,8 @@ void BistableStepper_start(BistableStepper *s, double t0, double x_r, double v_r
     s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t0;
     s->x_t = x_r + preload_slider_position(&s->p) - s->p.C1;
     s->v_t = v_r;
-    BistableStepper_g(s, t0, s->x_t, g);
+    s->x_s = s->p.x_o; s->v_s = 0.0;
+    BistableStepper_g(s, t0, s->x_t, s->x_s, g);
     for (j = 0; j < 4; j++) s->sides[j] = g[j] > 0.0 ? 1 : -1;
     f = BistableStepper_outputs(s, t0);
     s->ext[0] = f.F_contact; s->ext[1] = f.F_robot; s->ext[2] = f.F_robot;
@@ -294,34 +325,61 @@ void BistableStepper_start(BistableStepper *s, double t0, double x_r, double v_r
     s->pushing = f.F_contact > 0.0;
 }
 
-/* the trial of _locate: one RK4 step of length tau from the substep start (first stage a1, F1 kept) */
+/* one fused RK4 step of length hs from (t, X, V, J, S, W) to t_end (= t + hs as the caller has it), first stage
+ * (a1, F1, Fc1) kept: the tool, the impulse
+ * and (body != 0) the body region's mass (x_s' = v_s, v_s' = F_contact / m_o); y = x_t, v_t, impulse, x_s, v_s */
+static void bistable_rk4(const BistableRhs *rhs, int body, double m_o, double t, double hs, double t_end, double X,
+                         double V, double J, double S, double W, double a1, double F1, double Fc1, double y[5])
+{
+    double hh = 0.5 * hs, tm = t + hh;
+    double X2, V2, X3, V3, X4, V4, a2, a3, a4, F2, F3, F4, Fc, h6;
+    X2 = X + hh * V; V2 = V + hh * a1;
+    if (body) {
+        double b1, b2, b3, b4, S2, W2, S3, W3, S4, W4;
+        b1 = Fc1 / m_o;
+        S2 = S + hh * W; W2 = W + hh * b1;
+        bistable_rhs(rhs, tm, X2, V2, S2, W2, &a2, &F2, &Fc);
+        b2 = Fc / m_o;
+        X3 = X + hh * V2; V3 = V + hh * a2;
+        S3 = S + hh * W2; W3 = W + hh * b2;
+        bistable_rhs(rhs, tm, X3, V3, S3, W3, &a3, &F3, &Fc);
+        b3 = Fc / m_o;
+        X4 = X + hs * V3; V4 = V + hs * a3;
+        S4 = S + hs * W3; W4 = W + hs * b3;
+        bistable_rhs(rhs, t_end, X4, V4, S4, W4, &a4, &F4, &Fc);
+        b4 = Fc / m_o;
+        h6 = hs / 6.0;
+        y[3] = S + h6 * (W + 2.0 * (W2 + W3) + W4);
+        y[4] = W + h6 * (b1 + 2.0 * (b2 + b3) + b4);
+    } else {
+        bistable_rhs(rhs, tm, X2, V2, S, W, &a2, &F2, &Fc);
+        X3 = X + hh * V2; V3 = V + hh * a2;
+        bistable_rhs(rhs, tm, X3, V3, S, W, &a3, &F3, &Fc);
+        X4 = X + hs * V3; V4 = V + hs * a3;
+        bistable_rhs(rhs, t_end, X4, V4, S, W, &a4, &F4, &Fc);
+        h6 = hs / 6.0;
+        y[3] = S; y[4] = W;
+    }
+    y[0] = X + h6 * (V + 2.0 * (V2 + V3) + V4);
+    y[1] = V + h6 * (a1 + 2.0 * (a2 + a3) + a4);
+    y[2] = J + h6 * (F1 + 2.0 * (F2 + F3) + F4);
+}
+
+/* the trial of _locate: one RK4 step of length tau from the substep start (first stage a1, F1, Fc1 kept) */
 typedef struct BistableTrial {
     const BistableStepper *s;
     const BistableRhs *rhs;
-    double t, X, V, J, a1, F1;
+    double t, X, V, J, S, W, a1, F1, Fc1;
     int trials;
 } BistableTrial;
 
 static void bistable_trial(void *ctx, double tau, double *y, double *g)
 {
     BistableTrial *c = (BistableTrial *)ctx;
-    const BistableRhs *rhs = c->rhs;
-    double t = c->t, X = c->X, V = c->V, J = c->J, a1 = c->a1, F1 = c->F1;
-    double hh, tm, X2, V2, X3, V3, X4, V4, a2, a3, a4, F2, F3, F4, Fc, h6;
     c->trials += 1;
-    hh = 0.5 * tau;
-    tm = t + hh;
-    X2 = X + hh * V; V2 = V + hh * a1;
-    bistable_rhs(rhs, tm, X2, V2, &a2, &F2, &Fc);
-    X3 = X + hh * V2; V3 = V + hh * a2;
-    bistable_rhs(rhs, tm, X3, V3, &a3, &F3, &Fc);
-    X4 = X + tau * V3; V4 = V + tau * a3;
-    bistable_rhs(rhs, t + tau, X4, V4, &a4, &F4, &Fc);
-    h6 = tau / 6.0;
-    y[0] = X + h6 * (V + 2.0 * (V2 + V3) + V4);
-    y[1] = V + h6 * (a1 + 2.0 * (a2 + a3) + a4);
-    y[2] = J + h6 * (F1 + 2.0 * (F2 + F3) + F4);
-    BistableStepper_g(c->s, t + tau, y[0], g);
+    bistable_rk4(c->rhs, c->s->body, c->s->p.m_o, c->t, tau, c->t + tau, c->X, c->V, c->J, c->S, c->W, c->a1, c->F1,
+                 c->Fc1, y);
+    BistableStepper_g(c->s, c->t + tau, y[0], y[3], g);
 }
 
 int BistableStepper_advance(BistableStepper *s, double t, double h, double x_r, double v_r, double a_r,
@@ -335,8 +393,8 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
 {
     double in[3];
     BistableRhs rhs;
-    double t0, X, V, J, a1, F1, Fc1, e0, e1, e2, e3, e4, e5, g[4];
-    double x_o, C1, mC2, cs, half_ar, b, h_stop;
+    double t0, X, V, J, S, W, a1, F1, Fc1, e0, e1, e2, e3, e4, e5, g[4];
+    double C1, mC2, cs, half_ar, b, h_stop;
     int pushing, n_onsets, stopped;
     long long n_sub = 0, n_rhs = 0;
     int *sides, *active;
@@ -349,18 +407,19 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
     rhs = s->rhs;
     bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
     X = s->x_t; V = s->v_t; J = 0.0;
-    bistable_rhs(&rhs, t, X, V, &a1, &F1, &Fc1);
+    S = s->x_s; W = s->v_s;
+    bistable_rhs(&rhs, t, X, V, S, W, &a1, &F1, &Fc1);
     e0 = Fc1; e1 = F1; e2 = F1; e3 = V; e4 = a1; e5 = a1;   /* extremes over the step, from its start */
     pushing = Fc1 > 0.0;
     n_onsets = s->n_onsets;
-    BistableStepper_g(s, t, X, g);
+    BistableStepper_g(s, t, X, S, g);
     if (bistable_crossed(s, g)) {        /* an input jump between steps moved the state across a switch */
         bistable_fire(s, t, X, V, g);
         bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
-        bistable_rhs(&rhs, t, X, V, &a1, &F1, &Fc1);
+        bistable_rhs(&rhs, t, X, V, S, W, &a1, &F1, &Fc1);
         n_rhs += 1;
     }
-    x_o = s->p.x_o; C1 = s->p.C1;
+    C1 = s->p.C1;
     mC2 = -s->p.C2;
     cs = s->p.C1 - s->p.s_sensor;
     half_ar = 0.5 * a_r;
@@ -368,12 +427,12 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
     b = t + h;
     h_stop = s->h_stop;
     while (t < b) {
-        double hb, rest, n, t_end, hs, hh, tm, X2, V2, X3, V3, X4, V4, a2, a3, a4, F2, F3, F4, Fc, h6;
-        double Xn, Vn, Jn, tau, d;
+        double hb, rest, n, t_end, hs, yn[5];
+        double tau, d;
         if (sides[1] > 0 && sides[0] < 0 && sides[2] < 0)
             hb = h_stop;     /* on the forward end-stop only: the common case, a constant bound */
         else
-            hb = BistableStepper_bound(s, t, X, V, a1);
+            hb = BistableStepper_bound(s, t, X, V, a1, S, W);
         rest = b - t;
         n = ceil(rest / hb - 1e-9);
         t_end = n <= 1 ? b : t + rest / n;
@@ -383,46 +442,35 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
             continue;
         }
         /* one fused RK4 step (first stage = the right-hand side at the substep start, kept from the last one) */
-        hh = 0.5 * hs;
-        tm = t + hh;
-        X2 = X + hh * V; V2 = V + hh * a1;
-        bistable_rhs(&rhs, tm, X2, V2, &a2, &F2, &Fc);
-        X3 = X + hh * V2; V3 = V + hh * a2;
-        bistable_rhs(&rhs, tm, X3, V3, &a3, &F3, &Fc);
-        X4 = X + hs * V3; V4 = V + hs * a3;
-        bistable_rhs(&rhs, t_end, X4, V4, &a4, &F4, &Fc);
-        h6 = hs / 6.0;
-        Xn = X + h6 * (V + 2.0 * (V2 + V3) + V4);
-        Vn = V + h6 * (a1 + 2.0 * (a2 + a3) + a4);
-        Jn = J + h6 * (F1 + 2.0 * (F2 + F3) + F4);
+        bistable_rk4(&rhs, s->body, s->p.m_o, t, hs, t_end, X, V, J, S, W, a1, F1, Fc1, yn);
         n_sub += 1;
         n_rhs += 4;
         /* the switches at the substep end */
         tau = t_end - t0;
-        d = Xn - (x_r + tau * (v_r + half_ar * tau));
-        if ((((Xn - x_o) > 0.0) != (sides[0] > 0)) ||
+        d = yn[0] - (x_r + tau * (v_r + half_ar * tau));
+        if ((((yn[0] - yn[3]) > 0.0) != (sides[0] > 0)) ||
             (active[1] && ((d > 0.0) != (sides[1] > 0))) ||
             (active[2] && ((mC2 - (d + C1) > 0.0) != (sides[2] > 0))) ||
             (active[3] && ((cs - (d + C1) > 0.0) != (sides[3] > 0)))) {
             /* _locate: the earliest switch crossing in (t, t_end] */
             BistableTrial tr;
             int sd[4], j;
-            double g_lo[4], g_hi[4], y_hi[3], y[3], tau_ev, t_ev, gg[4];
+            double g_lo[4], g_hi[4], y[5], tau_ev, t_ev, gg[4];
             int rose;
-            tr.s = s; tr.rhs = &rhs; tr.t = t; tr.X = X; tr.V = V; tr.J = J; tr.a1 = a1; tr.F1 = F1; tr.trials = 0;
+            tr.s = s; tr.rhs = &rhs; tr.t = t; tr.X = X; tr.V = V; tr.J = J; tr.S = S; tr.W = W; tr.a1 = a1;
+            tr.F1 = F1; tr.Fc1 = Fc1; tr.trials = 0;
             for (j = 0; j < 4; j++) sd[j] = active[j] ? sides[j] : 0;
-            BistableStepper_g(s, t, X, g_lo);
-            BistableStepper_g(s, t_end, Xn, g_hi);
-            y_hi[0] = Xn; y_hi[1] = Vn; y_hi[2] = Jn;
-            if (locate(bistable_trial, &tr, 4, sd, g_lo, g_hi, 3, y_hi, hs, T_TOL, &tau_ev, y) != EECOSIM_OK) {
+            BistableStepper_g(s, t, X, S, g_lo);
+            BistableStepper_g(s, t_end, yn[0], yn[3], g_hi);
+            if (locate(bistable_trial, &tr, 4, sd, g_lo, g_hi, 5, yn, hs, T_TOL, &tau_ev, y) != EECOSIM_OK) {
                 /* cannot happen: a crossing was just seen at g_hi */
                 put_msg(msg, msg_size, "BistableStepper_advance: internal error in locate");
                 return EECOSIM_ERROR;
             }
             t_ev = tau_ev == hs ? t_end : t + tau_ev;
-            X = y[0]; V = y[1]; J = y[2];
+            X = y[0]; V = y[1]; J = y[2]; S = y[3]; W = y[4];
             n_rhs += (long long)tr.trials * 3;
-            BistableStepper_g(s, t_ev, X, gg);
+            BistableStepper_g(s, t_ev, X, S, gg);
             rose = bistable_fire(s, t_ev, X, V, gg);
             bistable_rhs_bind(&rhs, t0, x_r, v_r, a_r, s->chi_c, s->chi_be);
             t = t_ev;
@@ -430,9 +478,9 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
             if (stop_at_events && (rose & ((1 << BISTABLE_CONTACT) | (1 << BISTABLE_SENSOR))) && t0 < t && t < b)
                 stopped = 1;
         } else {
-            t = t_end; X = Xn; V = Vn; J = Jn;
+            t = t_end; X = yn[0]; V = yn[1]; J = yn[2]; S = yn[3]; W = yn[4];
         }
-        bistable_rhs(&rhs, t, X, V, &a1, &F1, &Fc1);
+        bistable_rhs(&rhs, t, X, V, S, W, &a1, &F1, &Fc1);
         n_rhs += 1;
         /* step extremes and contact onsets at the substep end (or the event) */
         if (Fc1 > e0) e0 = Fc1;
@@ -450,6 +498,7 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
         if (stopped) break;
     }
     s->x_t = X; s->v_t = V;
+    s->x_s = S; s->v_s = W;
     s->F_robot_avg = stopped ? J / (t - t0) : J / h;
     if (t_reached != NULL) *t_reached = stopped ? t : t0 + h;
     s->ext[0] = e0; s->ext[1] = e1; s->ext[2] = e2; s->ext[3] = e3; s->ext[4] = e4; s->ext[5] = e5;
@@ -481,6 +530,9 @@ int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg,
     s->active[0] = s->active[1] = 1;
     s->n_substeps = s->n_rhs = s->n_events = 0;
     s->resume_contact = 0;
+    s->x_s = p->x_o; s->v_s = 0.0;
+    s->body = p->obstacle == 1.0;
+    s->h_body = s->body ? 0.05 / sqrt(p->k_o / p->m_o) : INFINITY;
     clear_msg(msg, msg_size);
     return EECOSIM_OK;
 }
@@ -491,17 +543,45 @@ double RigidStepper_flange(const RigidStepper *s, double t)
     return s->xr0 + tau * (s->vr + 0.5 * s->ar * tau);
 }
 
-/* eq 3 on the prescribed flange motion */
-double RigidStepper_force(const RigidStepper *s, double t)
+/* eq 3 (or the body region's law, surface at S moving at W) on the prescribed flange motion */
+double RigidStepper_force_at(const RigidStepper *s, double t, double S, double W)
 {
     double tau = t - s->t0;
-    return hertz_force(s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - s->p.x_o, s->vr + s->ar * tau, s->p.k_c,
-                       s->chi_c);
+    const Params *p = &s->p;
+    if (p->obstacle == 0.0)
+        return hertz_force(s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - p->x_o, s->vr + s->ar * tau, p->k_c,
+                           s->chi_c);
+    return body_region_force(s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - S, (s->vr + s->ar * tau) - W, p->k_o,
+                             p->c_o);
 }
 
-static void rigid_g(const RigidStepper *s, double t, double F, double g[2])
+double RigidStepper_force(const RigidStepper *s, double t) { return RigidStepper_force_at(s, t, s->x_s, s->v_s); }
+
+void RigidStepper_rk4(const RigidStepper *s, double t, double hs, double S, double W, double J, double F0,
+                      double out[3])
 {
-    g[0] = RigidStepper_flange(s, t) - s->p.x_o;
+    double m_o = s->p.m_o;
+    double hh = 0.5 * hs, tm = t + hh;
+    double b1, b2, b3, b4, S2, W2, S3, W3, S4, W4, F2, F3, F4, h6;
+    b1 = F0 / m_o;
+    S2 = S + hh * W; W2 = W + hh * b1;
+    F2 = RigidStepper_force_at(s, tm, S2, W2);
+    b2 = F2 / m_o;
+    S3 = S + hh * W2; W3 = W + hh * b2;
+    F3 = RigidStepper_force_at(s, tm, S3, W3);
+    b3 = F3 / m_o;
+    S4 = S + hs * W3; W4 = W + hs * b3;
+    F4 = RigidStepper_force_at(s, t + hs, S4, W4);
+    b4 = F4 / m_o;
+    h6 = hs / 6.0;
+    out[0] = S + h6 * (W + 2.0 * (W2 + W3) + W4);
+    out[1] = W + h6 * (b1 + 2.0 * (b2 + b3) + b4);
+    out[2] = J + h6 * (F0 + 2.0 * (F2 + F3) + F4);
+}
+
+static void rigid_g(const RigidStepper *s, double t, double F, double S, double g[2])
+{
+    g[0] = RigidStepper_flange(s, t) - S;
     g[1] = F - s->p.F_threshold;
 }
 
@@ -513,7 +593,7 @@ static int rigid_crossed(const RigidStepper *s, const double g[2])
     return 0;
 }
 
-static int rigid_fire(RigidStepper *s, double t, const double g_in[2])
+static int rigid_fire(RigidStepper *s, double t, const double g_in[2], double S, double W)
 {
     double g[2];
     int j, rose = 0;
@@ -526,29 +606,39 @@ static int rigid_fire(RigidStepper *s, double t, const double g_in[2])
         if (j == 1) s->active[1] = 0;
         if (rising) rose |= 1 << j;
         if (rising && j == 0) {
-            s->chi_c = hysteresis_coefficient(s->p.k_c, s->p.e_c, s->vr + s->ar * (t - s->t0));   /* eq 4 */
+            if (s->p.obstacle == 0.0)   /* eq 4; a body region has no hysteresis coefficient */
+                s->chi_c = hysteresis_coefficient(s->p.k_c, s->p.e_c, s->vr + s->ar * (t - s->t0));
             if (s->t_contact < 0.0) s->t_contact = t;
         } else if (rising && j == 1) {
             s->sensor = 1;
             s->t_sensor = t;
         }
     }
-    rigid_g(s, t, RigidStepper_force(s, t), g);   /* the captured chi changes the force: re-read the sides */
+    rigid_g(s, t, RigidStepper_force_at(s, t, S, W), S, g);   /* the captured chi changes the force: re-read */
     for (j = 0; j < 2; j++)
         if (s->active[j]) s->sides[j] = g[j] > 0.0 ? 1 : -1;
     return rose;
 }
 
-static int rigid_reachable(const RigidStepper *s, double t, double b)
+/* _reachable: the surface at S at t, moving at W */
+static int rigid_reachable(const RigidStepper *s, double t, double b, double S, double W)
 {
     double t1 = t - s->t0, t2 = b - s->t0;
-    double top = py_max(RigidStepper_flange(s, t), RigidStepper_flange(s, b));
-    double ar = s->ar;
-    if (ar < 0.0) {
-        double tv = -s->vr / ar;
-        if (t1 < tv && tv < t2) top = py_max(top, RigidStepper_flange(s, s->t0 + tv));
+    double ar = s->ar, top;
+    if (W == 0.0) {
+        top = py_max(RigidStepper_flange(s, t), RigidStepper_flange(s, b));
+        if (ar < 0.0) {
+            double tv = -s->vr / ar;
+            if (t1 < tv && tv < t2) top = py_max(top, RigidStepper_flange(s, s->t0 + tv));
+        }
+        return top > S - 1e-12;
     }
-    return top > s->p.x_o - 1e-12;
+    top = py_max(RigidStepper_flange(s, t) - S, RigidStepper_flange(s, b) - (S + W * (b - t)));
+    if (ar < 0.0) {
+        double tv = (W - s->vr) / ar;
+        if (t1 < tv && tv < t2) top = py_max(top, RigidStepper_flange(s, s->t0 + tv) - (S + W * (s->t0 + tv - t)));
+    }
+    return top > -1e-12;
 }
 
 void RigidStepper_start(RigidStepper *s, double t0, double x_r, double v_r, double a_r)
@@ -556,23 +646,32 @@ void RigidStepper_start(RigidStepper *s, double t0, double x_r, double v_r, doub
     double F, g[2];
     int j;
     s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t0;
+    s->x_s = s->p.x_o; s->v_s = 0.0;
     F = RigidStepper_force(s, t0);
-    rigid_g(s, t0, F, g);
+    rigid_g(s, t0, F, s->x_s, g);
     for (j = 0; j < 2; j++) s->sides[j] = g[j] > 0.0 ? 1 : -1;
     s->F_contact_max = F;
     s->pushing = F > 0.0;
 }
 
-typedef struct RigidTrial { const RigidStepper *s; double t0_, J0, Fa; } RigidTrial;
+typedef struct RigidTrial { const RigidStepper *s; double t0_, J0, Fa, S0, W0; } RigidTrial;
 
+/* y = impulse, force at the end, x_s, v_s */
 static void rigid_trial(void *ctx, double tau, double *y, double *g)
 {
     const RigidTrial *c = (const RigidTrial *)ctx;
-    double fm = RigidStepper_force(c->s, c->t0_ + 0.5 * tau);
-    double f1 = RigidStepper_force(c->s, c->t0_ + tau);
-    y[0] = c->J0 + tau / 6.0 * (c->Fa + 2.0 * (fm + fm) + f1);
-    y[1] = f1;
-    rigid_g(c->s, c->t0_ + tau, f1, g);
+    if (c->s->body) {
+        double o[3];
+        RigidStepper_rk4(c->s, c->t0_, tau, c->S0, c->W0, c->J0, c->Fa, o);
+        y[1] = RigidStepper_force_at(c->s, c->t0_ + tau, o[0], o[1]);
+        y[0] = o[2]; y[2] = o[0]; y[3] = o[1];
+    } else {
+        double fm = RigidStepper_force_at(c->s, c->t0_ + 0.5 * tau, c->S0, c->W0);
+        double f1 = RigidStepper_force_at(c->s, c->t0_ + tau, c->S0, c->W0);
+        y[0] = c->J0 + tau / 6.0 * (c->Fa + 2.0 * (fm + fm) + f1);
+        y[1] = f1; y[2] = c->S0; y[3] = c->W0;
+    }
+    rigid_g(c->s, c->t0_ + tau, y[1], y[2], g);
 }
 
 int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
@@ -584,7 +683,7 @@ int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double
 int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
                                int stop_at_events, double *t_reached, char *msg, size_t msg_size)
 {
-    double in[3], F0, Fmax, g[2], J, b, x_o, F_thr, h_in, h_out, h_rest, t_start = t;
+    double in[3], F0, Fmax, g[2], J, S, W, b, F_thr, h_in, h_out, h_rest, t_start = t;
     int pushing, n_onsets, stopped = 0, holding = 0, stopped_onset = 0;
     long long n_sub = 0, n_rhs = 0;
     int *sides, *active;
@@ -592,9 +691,10 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
     in[0] = x_r; in[1] = v_r; in[2] = a_r;
     if (check_step("RigidStepper_advance", t, h, in, 3, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
     s->xr0 = x_r; s->vr = v_r; s->ar = a_r; s->t0 = t;
-    F0 = RigidStepper_force(s, t);
+    S = s->x_s; W = s->v_s;
+    F0 = RigidStepper_force_at(s, t, S, W);
     Fmax = F0; pushing = F0 > 0.0; n_onsets = s->n_onsets;
-    rigid_g(s, t, F0, g);
+    rigid_g(s, t, F0, S, g);
     if (stop_at_events && s->resume_contact && s->sides[0] > 0 && !(g[0] > 0.0) && v_r > 0.0) {
         /* (early return only) the step continues from an early return at a contact onset, and the flange input
          * lies a hair short of the obstacle (the robot's x_r(t_e) vs this stepper's extrapolation over the
@@ -605,21 +705,22 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
         g[0] = 1.0;            /* the contact switch is not crossed at the step start */
     }
     if (rigid_crossed(s, g)) {
-        rigid_fire(s, t, g);
+        rigid_fire(s, t, g, S, W);
         if (holding) s->sides[0] = 1;
-        F0 = RigidStepper_force(s, t);
+        F0 = RigidStepper_force_at(s, t, S, W);
     }
     J = 0.0;
     b = t + h;
     sides = s->sides; active = s->active;
-    x_o = s->p.x_o; F_thr = s->p.F_threshold;
+    F_thr = s->p.F_threshold;
     h_in = s->h_max; h_out = py_max(s->h_max, H_FREE_MAX);
     h_rest = py_max(s->h_max, RIGID_H_REST);
     while (t < b) {
-        double hb, rest, n, t_end, hs, Fm, F1, Jn, gc;
+        double hb, rest, n, t_end, hs, F1, Jn, Sn, Wn, gc;
         int held = holding;    /* the contact side is held over this substep (no contact crossing in it) */
-        if (sides[0] < 0 && !rigid_reachable(s, t, b)) {
+        if (sides[0] < 0 && !rigid_reachable(s, t, b, S, W)) {
             /* the flange stays short of the obstacle: zero force to the end of the step */
+            S = S + W * (b - t);
             t = b; F0 = 0.0;
             n_sub += 1;
             pushing = 0;
@@ -628,8 +729,9 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
         if (sides[0] > 0) {
             /* in contact: h_max; resting on it (penetration changes by < 2 % per RIGID_H_REST) up to that */
             double tau = t - s->t0;
-            double d = s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - x_o;
-            hb = fabs(s->vr + s->ar * tau) * h_rest < 0.02 * d ? h_rest : h_in;
+            double d = s->xr0 + tau * (s->vr + 0.5 * s->ar * tau) - S;
+            hb = fabs((s->vr + s->ar * tau) - W) * h_rest < 0.02 * d ? h_rest : h_in;
+            if (s->h_body < hb) hb = s->h_body;
         } else {
             hb = h_out;
         }
@@ -641,12 +743,21 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
             t = t_end;
             continue;
         }
-        Fm = RigidStepper_force(s, t + 0.5 * hs);
-        F1 = RigidStepper_force(s, t_end);
-        Jn = J + hs / 6.0 * (F0 + 2.0 * (Fm + Fm) + F1);   /* Simpson */
+        if (s->body) {
+            double o[3];
+            RigidStepper_rk4(s, t, hs, S, W, J, F0, o);
+            Sn = o[0]; Wn = o[1]; Jn = o[2];
+            F1 = RigidStepper_force_at(s, t_end, Sn, Wn);
+            n_rhs += 4;
+        } else {
+            double Fm = RigidStepper_force_at(s, t + 0.5 * hs, S, W);
+            F1 = RigidStepper_force_at(s, t_end, S, W);
+            Jn = J + hs / 6.0 * (F0 + 2.0 * (Fm + Fm) + F1);   /* Simpson */
+            Sn = S; Wn = W;
+            n_rhs += 2;
+        }
         n_sub += 1;
-        n_rhs += 2;
-        gc = RigidStepper_flange(s, t_end) - x_o;
+        gc = RigidStepper_flange(s, t_end) - Sn;
         if (held) {
             if (gc > 0.0) {
                 holding = 0;   /* the flange has passed the obstacle: the held contact is the inputs' too */
@@ -662,36 +773,36 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
         if ((!held && ((gc > 0.0) != (sides[0] > 0))) || (active[1] && ((F1 - F_thr > 0.0) != (sides[1] > 0)))) {
             RigidTrial tr;
             int sd[2], j;
-            double g_lo[2], g_hi[2], y_hi[2], y[2], tau_ev, gg[2];
+            double g_lo[2], g_hi[2], y_hi[4], y[4], tau_ev, gg[2];
             int rose;
-            tr.s = s; tr.t0_ = t; tr.J0 = J; tr.Fa = F0;
+            tr.s = s; tr.t0_ = t; tr.J0 = J; tr.Fa = F0; tr.S0 = S; tr.W0 = W;
             for (j = 0; j < 2; j++) sd[j] = active[j] ? sides[j] : 0;
             if (held) sd[0] = 0;   /* the held contact switch is no candidate (its g is short at the start) */
-            rigid_g(s, t, F0, g_lo);
+            rigid_g(s, t, F0, S, g_lo);
             g_hi[0] = gc; g_hi[1] = F1 - F_thr;
-            y_hi[0] = Jn; y_hi[1] = F1;
-            if (locate(rigid_trial, &tr, 2, sd, g_lo, g_hi, 2, y_hi, hs, T_TOL, &tau_ev, y) != EECOSIM_OK) {
+            y_hi[0] = Jn; y_hi[1] = F1; y_hi[2] = Sn; y_hi[3] = Wn;
+            if (locate(rigid_trial, &tr, 2, sd, g_lo, g_hi, 4, y_hi, hs, T_TOL, &tau_ev, y) != EECOSIM_OK) {
                 put_msg(msg, msg_size, "RigidStepper_advance: internal error in locate");
                 return EECOSIM_ERROR;
             }
             t = tau_ev == hs ? t_end : t + tau_ev;
-            J = y[0];
-            rigid_g(s, t, y[1], gg);
+            J = y[0]; S = y[2]; W = y[3];
+            rigid_g(s, t, y[1], S, gg);
             if (held) gg[0] = sides[0] > 0 ? 1.0 : -1.0;   /* (cannot be crossed: F = 0 while short) */
-            rose = rigid_fire(s, t, gg);
+            rose = rigid_fire(s, t, gg, S, W);
             if ((rose & 3) && stop_at_events && t_start < t && t < b) {
                 stopped = 1;
                 stopped_onset = rose & 1;
             }
-            if (held && RigidStepper_flange(s, t) - x_o <= 0.0) {
+            if (held && RigidStepper_flange(s, t) - S <= 0.0) {
                 sides[0] = 1;  /* rigid_fire re-read the sides: the hold goes on */
                 holding = 1;
             } else if (held) {
                 holding = 0;
             }
-            F0 = RigidStepper_force(s, t);
+            F0 = RigidStepper_force_at(s, t, S, W);
         } else {
-            t = t_end; J = Jn; F0 = F1;
+            t = t_end; J = Jn; F0 = F1; S = Sn; W = Wn;
         }
         if (F0 > Fmax) Fmax = F0;
         if (F0 > 0.0) {
@@ -707,6 +818,7 @@ int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, 
     /* the hold goes on into the next step (the flange still short at this step's end), or starts after a stop at
        a contact onset; never without stop_at_events */
     s->resume_contact = stop_at_events && (holding || stopped_onset);
+    s->x_s = S; s->v_s = W;
     s->F_contact_max = Fmax; s->pushing = pushing; s->n_onsets = n_onsets;
     s->n_substeps += n_sub;
     s->n_rhs += n_rhs;
@@ -884,7 +996,8 @@ void BistableFmu_write(BistableFmu *f, double t)
     const BistableStepper *m = &f->model;
     BistableForces o = BistableStepper_outputs(m, t);
     f->F_robot = o.F_robot; f->F_contact = o.F_contact; f->a_t = o.a_t; f->x = o.x;
-    f->x_t = m->x_t; f->v_t = m->v_t; f->delta = m->x_t - m->p.x_o;
+    f->x_t = m->x_t; f->v_t = m->v_t; f->delta = m->x_t - m->x_s;
+    f->x_obstacle = m->x_s; f->v_obstacle = m->v_s;
     f->sensor = m->sensor; f->t_sensor = m->t_sensor;
     f->F_contact_max = m->ext[0]; f->F_robot_max = m->ext[1]; f->F_robot_min = m->ext[2];
     f->v_t_min = m->ext[3]; f->a_t_min = m->ext[4]; f->a_t_max = m->ext[5];
@@ -943,7 +1056,8 @@ void RigidFmu_write(RigidFmu *f, double t)
     const RigidStepper *m = &f->model;
     double F = RigidStepper_force(m, t);
     f->F_robot = f->F_contact = F;
-    f->delta = RigidStepper_flange(m, t) - m->p.x_o;
+    f->delta = RigidStepper_flange(m, t) - m->x_s;
+    f->x_obstacle = m->x_s; f->v_obstacle = m->v_s;
     f->sensor = m->sensor; f->t_sensor = m->t_sensor;
     f->F_contact_max = f->F_robot_max = m->F_contact_max;
     f->n_onsets = m->n_onsets; f->t_contact = m->t_contact;

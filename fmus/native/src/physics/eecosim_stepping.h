@@ -42,24 +42,30 @@ extern "C" {
 int check_h_max(double h_max, char *msg, size_t msg_size);                            /* _check_h_max */
 double hertz_bound(double delta, double k, double chi, double m, double h_cap, double delta_dot,
                    double h_rest, double rel);                                        /* _hertz_bound */
+/* _linear_bound: a body region's linear contact */
+double linear_bound(double delta, double k, double c, double m, double h_cap, double delta_dot, double h_rest,
+                    double rel);
 /* _arrival; where 2 a d underflows to 0 (a d < ~1e-308, not physical) the Python raises ZeroDivisionError
  * and this returns +inf */
 double arrival(double d, double w, double a);
 
-/* bistable_rhs(p) -> bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs(t, x_t, v_t) */
+/* bistable_rhs(p) -> bind(t0, x_r0, v_r, a_r, chi_c, chi_be) -> rhs(t, x_t, v_t, x_s, v_s) */
 typedef struct BistableRhs {
     /* constants from p (bistable_rhs_init) */
     double C1, H, L0, m_t, HH, NKb, mC2, x_o, k_c, k_be, k_fe, c_fe, mu, v0;
     /* binding (bistable_rhs_bind) */
     double t0, xr0, vr, ar, half_ar, chi_c, chi_be;
+    /* the obstacle model (p->obstacle; Python: wall = p.obstacle == 0) and the body region's law */
+    double obstacle, k_o, c_o;
 } BistableRhs;
 void bistable_rhs_init(BistableRhs *r, const Params *p);
 void bistable_rhs_bind(BistableRhs *r, double t0, double xr0, double vr, double ar, double chi_c, double chi_be);
-void bistable_rhs(const BistableRhs *r, double t, double X, double V, double *a_t, double *F_robot,
-                  double *F_contact);
+/* S, W: the obstacle surface x_s, v_s (used by a body region only) */
+void bistable_rhs(const BistableRhs *r, double t, double X, double V, double S, double W, double *a_t,
+                  double *F_robot, double *F_contact);
 
 /* ------------------------------------------------------------------ BistableStepper */
-#define BISTABLE_CONTACT 0       /* switch g = x_t - x_o */
+#define BISTABLE_CONTACT 0       /* switch g = x_t - x_s */
 #define BISTABLE_FORWARD_STOP 1  /* g = x - C1 */
 #define BISTABLE_BACK_STOP 2     /* g = -C2 - x */
 #define BISTABLE_SENSOR 3        /* g = (C1 - s_sensor) - x, latched */
@@ -82,6 +88,9 @@ typedef struct BistableStepper {
     long long n_substeps, n_rhs, n_events;
     double h_stop, h_cap, h_rest, h_near, h_spring, h_friction;
     BistableRhs rhs;              /* constants of bistable_rhs(p); the binding fields are scratch */
+    double x_s, v_s;              /* obstacle surface (moves only for a transient body region, p.obstacle = 1) */
+    double m_contact;             /* mass on a body region's spring: m_t, or m_t m_o / (m_t + m_o) transient */
+    int body;                     /* p.obstacle == 1 */
 } BistableStepper;
 
 int BistableStepper_init(BistableStepper *s, const Params *p, double h_max, char *msg, size_t msg_size);
@@ -99,8 +108,9 @@ int BistableStepper_advance_until(BistableStepper *s, double t, double h, double
 BistableForces BistableStepper_outputs(const BistableStepper *s, double t);
 double BistableStepper_flange(const BistableStepper *s, double t);     /* _flange */
 double BistableStepper_flange_v(const BistableStepper *s, double t);   /* _flange_v */
-void BistableStepper_g(const BistableStepper *s, double t, double X, double g[4]);  /* _g */
-double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t); /* _bound */
+void BistableStepper_g(const BistableStepper *s, double t, double X, double S, double g[4]);  /* _g */
+double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t, double S,
+                             double W);                                                         /* _bound */
 
 /* ------------------------------------------------------------------ RigidStepper */
 typedef struct RigidStepper {
@@ -122,6 +132,9 @@ typedef struct RigidStepper {
      * stopped at a contact onset, until the flange (with the next steps' inputs) has reached the obstacle again;
      * see RigidStepper_advance_until */
     int resume_contact;
+    double x_s, v_s;              /* obstacle surface (moves only for a transient body region) */
+    double h_body;                /* 0.05 / sqrt(k_o / m_o) transient, inf otherwise */
+    int body;                     /* p.obstacle == 1 */
 } RigidStepper;
 
 int RigidStepper_init(RigidStepper *s, const Params *p, double h_max, char *msg, size_t msg_size);
@@ -138,7 +151,11 @@ int RigidStepper_advance(RigidStepper *s, double t, double h, double x_r, double
  * continuous across steps, and its sensor latches. */
 int RigidStepper_advance_until(RigidStepper *s, double t, double h, double x_r, double v_r, double a_r,
                                int stop_at_events, double *t_reached, char *msg, size_t msg_size);
-double RigidStepper_force(const RigidStepper *s, double t);
+double RigidStepper_force(const RigidStepper *s, double t);                       /* force (surface now) */
+double RigidStepper_force_at(const RigidStepper *s, double t, double S, double W); /* force_at */
+/* _rk4: x_s, v_s, impulse after hs from t */
+void RigidStepper_rk4(const RigidStepper *s, double t, double hs, double S, double W, double J, double F0,
+                      double out[3]);
 double RigidStepper_flange(const RigidStepper *s, double t);
 
 /* ------------------------------------------------------------------ RobotStepper */
@@ -193,6 +210,7 @@ typedef struct BistableFmu {
     double F_contact_max, F_robot_max, F_robot_min, v_t_min, a_t_min, a_t_max;
     int n_onsets;                 /* Integer */
     double t_contact, t_backstop;
+    double x_obstacle, v_obstacle;
 } BistableFmu;
 
 /* _initialize(start_time) (also what the constructor does with the default params at t = 0): p validated
@@ -222,6 +240,7 @@ typedef struct RigidFmu {
     double F_contact_max, F_robot_max;
     int n_onsets;
     double t_contact;
+    double x_obstacle, v_obstacle;
 } RigidFmu;
 
 int RigidFmu_initialize(RigidFmu *f, const Params *p, double h_max, double start_time, double x_r, double v_r,
