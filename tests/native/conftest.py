@@ -60,7 +60,7 @@ def pyruns(pyfmus):
 
     @functools.lru_cache(maxsize=None)
     def run(name: str):
-        ee = "RigidEndEffector" if name == "fig4" else "BistableEndEffector"
+        ee = "RigidEndEffector" if name.partition("+")[0] == "fig4" else "BistableEndEffector"
         return cosim.run(pyfmus[ee], pyfmus["Robot"], name)
 
     return run

@@ -3,7 +3,7 @@
 Coupling as harness/systems/<scenario>.toml and as the harness' master does it: the end-effector steps first with
 the robot's x_r, v_r, a_r at the step start; the robot then steps with the end-effector's F_robot_avg, sensor and
 t_sensor at the step end; communication point k is (k * step_ticks) / 1e9 (integer nanosecond ticks).
-Parameters are read from the scenario's toml file. Works with FMI 2.0 (pythonfmu or native) and FMI 3.0 FMUs.
+Parameters are read from the scenario's toml file (with end-effector overrides, :func:`scenario`). Works with FMI 2.0 (pythonfmu or native) and FMI 3.0 FMUs.
 """
 
 from __future__ import annotations
@@ -26,7 +26,14 @@ SYSTEMS = ROOT / "harness" / "systems"
 
 
 def scenario(name: str) -> dict:
-    return tomllib.loads((SYSTEMS / f"{name}.toml").read_text())
+    """The system file of scenario ``name``; ``"fig5+obstacle=1,k_o=75000.0"`` overrides end-effector parameters
+    (a body-region obstacle on the fig5 system)."""
+    base, _, over = name.partition("+")
+    sc = tomllib.loads((SYSTEMS / f"{base}.toml").read_text())
+    for item in filter(None, over.split(",")):
+        key, _, value = item.partition("=")
+        sc["components"]["ee"]["parameters"][key] = int(value) if key == "obstacle" else float(value)
+    return sc
 
 
 def _callbacks2(messages: list):

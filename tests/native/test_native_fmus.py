@@ -23,11 +23,15 @@ from tests.native import cosim
 MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
 IDENTS = [f"{m}_native_fmi{v}" for m in MODELS for v in (2, 3)]
 SCENARIOS = ("fig4", "fig5", "fig6", "fig12", "prototype")
+# body-region obstacles (ISO/TS 15066 Annex A) on the fig5 / fig4 systems: transient (1) and clamped (2), chest
+# (the defaults k_o = 25e3 N/m, m_o = 40 kg) and hand
+BODY_REGIONS = ("fig5+obstacle=1", "fig5+obstacle=2,k_o=75000.0,m_o=0.6,c_o=20.0", "fig4+obstacle=1,c_o=10.0",
+                "fig4+obstacle=2,k_o=75000.0,m_o=0.6")
 HERE = Path(__file__).resolve().parent
 
 
 def _ee(name: str) -> str:
-    return "RigidEndEffector" if name == "fig4" else "BistableEndEffector"
+    return "RigidEndEffector" if name.partition("+")[0] == "fig4" else "BistableEndEffector"
 
 
 def _bits(a: np.ndarray) -> np.ndarray:
@@ -332,6 +336,24 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
     case("invalid parameter value", False, enter, f"{fn}ExitInitializationMode: parameter e_c (coefficient of "
          "restitution) must be in (0, 1], got 2.0")
 
+    def bad_obstacle(values):
+        def run(f):
+            if fmi == 2:
+                f.s.setupExperiment(startTime=0.0)
+                f.s.enterInitializationMode()
+            else:
+                f.s.enterInitializationMode(startTime=0.0)
+            f.set(values)
+            f.s.exitInitializationMode()
+        return run
+    case("obstacle model 3", False, bad_obstacle({"obstacle": 3}), f"{fn}ExitInitializationMode: parameter "
+         "obstacle must be 0 (fixed wall, Hertz contact), 1 (body region, transient) or 2 (body region, clamped), "
+         "got 3.0")
+    case("negative body stiffness", False, bad_obstacle({"obstacle": 1, "k_o": -1.0}),
+         f"{fn}ExitInitializationMode: parameter k_o must be > 0 [N/m], got -1.0")
+    case("NaN body mass", False, lambda f: getattr(f.s, real_set)([vr["m_o"]], [math.nan]), "m_o",
+         "expected a finite value but was nan")
+
     def after_error(f):
         try:
             f.step(0.0, -1.0)
@@ -348,7 +370,7 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
             pass
         f.s.terminate()
     case("terminate after an error", True, terminate_after_error, f"{fn}Terminate", "but was Error")
-    assert len(cases) == 15 + (fmi == 3)
+    assert len(cases) == 18 + (fmi == 3)
 
 
 @pytest.mark.parametrize("fmi", (2, 3))
@@ -539,7 +561,7 @@ def test_instances_side_by_side_interleaved(native, unzipped, pyruns):
 
 # ---------------------------------------------------------------------------------------------------- whole runs
 @pytest.mark.parametrize("fmi", (2, 3))
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", SCENARIOS + BODY_REGIONS)
 def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fmi):
     ee, rb = f"{_ee(name)}_native_fmi{fmi}", f"Robot_native_fmi{fmi}"
     cols, rows = cosim.run(native[ee], native[rb], name, unzip_ee=unzipped(ee), unzip_robot=unzipped(rb))
@@ -548,6 +570,11 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
     assert prow[-1, pcols.index("ee.t_contact")] > 0 and prow[-1, pcols.index("ee.t_sensor")] > 0
     assert prow[-1, pcols.index("robot.braking")] == 1.0
     _assert_identical(pcols, prow, cols, rows, f"{name} FMI {fmi}.0 native vs pythonfmu")
+    x_s = prow[:, pcols.index("ee.x_obstacle")]
+    if "obstacle=1" in name:     # the transient body region was pushed forward
+        assert x_s[-1] > x_s[0] and prow[:, pcols.index("ee.v_obstacle")].max() > 0
+    else:
+        assert (x_s == x_s[0]).all()
 
 
 @pytest.mark.parametrize("fmi", (2, 3))
