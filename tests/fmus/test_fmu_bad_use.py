@@ -88,3 +88,22 @@ def test_good_use_logs_no_error(slave):
     for k in range(10):
         s.fmu.doStep(k * 1e-3, 1e-3)
     assert s.errors() == []
+
+
+@pytest.mark.parametrize("name", ["BistableEndEffector", "RigidEndEffector"])
+@pytest.mark.parametrize("values,message", [
+    ({"obstacle": 3}, "parameter obstacle must be 0 (fixed wall, Hertz contact), 1 (body region, transient) or 2 "
+                      "(body region, clamped), got 3.0"),
+    ({"obstacle": 1, "k_o": -1.0}, "parameter k_o must be > 0 [N/m], got -1.0"),
+    ({"obstacle": 2, "c_o": -5.0}, "parameter c_o must be >= 0 [N.s/m], got -5.0")])
+def test_invalid_obstacle_parameters_are_refused_at_initialisation(slave, name, values, message):
+    s = slave(name, start_values=values)
+    refused_step(s, 0.0, 1e-4)
+    assert any(message in m for m in s.errors()), s.messages
+
+
+def test_nan_body_mass_is_refused(slave):
+    s = slave("BistableEndEffector", start_values={"obstacle": 1, "m_o": math.nan})
+    assert s.get("m_o") == [40.0]                  # the NaN is not taken ...
+    refused_step(s, 0.0, 1e-4)                     # ... and the step reports it
+    assert any("Variable m_o" in m and "expected a finite value but was nan" in m for m in s.errors()), s.messages

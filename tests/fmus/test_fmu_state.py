@@ -85,3 +85,34 @@ def test_rollback_restores_hidden_state_not_only_variables(slave):
     assert run(a, name, 490, 60) == run(b, name, 490, 60)
     a.fmu.freeFMUstate(state)
     assert math.isfinite(a.get("F_contact")[0])
+
+
+@pytest.mark.parametrize("name", ["BistableEndEffector", "RigidEndEffector"])
+def test_rollback_restores_a_transient_body_region(slave, name):
+    """The body region's mass (x_obstacle, v_obstacle) is FMU state: get -> step through the contact -> set ->
+    step gives the same outputs, and serialization keeps it."""
+    s = slave(name, start_values={"x_o": X_O, "obstacle": 1, "k_o": 75e3, "m_o": 0.6})
+    outputs = OUTPUTS[name] + ["x_obstacle", "v_obstacle"]
+
+    def go(k0, n):
+        rows = []
+        for k in range(k0, k0 + n):
+            drive(s, name, k)
+            s.fmu.doStep(k * H, H)
+            rows.append(tuple(s.get(*outputs)))
+        return rows
+
+    go(0, 490)
+    state = s.fmu.getFMUstate()
+    first = go(490, 200)
+    blob = s.fmu.serializeFMUstate(state)
+    s.fmu.setFMUstate(state)
+    assert go(490, 200) == first
+    s.fmu.freeFMUstate(state)
+    restored = s.fmu.deSerializeFMUstate(blob)
+    s.fmu.setFMUstate(restored)
+    assert go(490, 200) == first
+    s.fmu.freeFMUstate(restored)
+    i, j = outputs.index("x_obstacle"), outputs.index("v_obstacle")
+    assert first[0][i] == X_O and first[0][j] == 0.0
+    assert first[-1][i] > X_O and first[-1][j] > 0.0          # the hand was hit and moves
