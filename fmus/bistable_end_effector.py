@@ -32,9 +32,10 @@ class BistableEndEffector(GuardedSlave):
     """Bi-stable collision-mitigating end-effector (FMI 2.0 co-simulation)."""
 
     author = "eecosim"
-    description = ("Bi-stable end-effector on a robot flange against a fixed obstacle: chevron bi-stable "
-                   "mechanism, Hertz contacts with hysteresis damping, forward/back end-stops, slide friction, "
-                   "inductive sensor. Inputs x_r, v_r; output F_robot pushes the robot back when positive.")
+    description = ("Bi-stable end-effector on a robot flange against a fixed obstacle or a body region "
+                   "(ISO/TS 15066, transient or clamped): chevron bi-stable mechanism, Hertz contacts with "
+                   "hysteresis damping, forward/back end-stops, slide friction, inductive sensor. Inputs x_r, v_r; "
+                   "output F_robot pushes the robot back when positive.")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=round(_DEFAULT.stop_time, 9), step_size=1e-4)
 
     def __init__(self, **kwargs):

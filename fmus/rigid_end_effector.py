@@ -26,9 +26,9 @@ class RigidEndEffector(GuardedSlave):
     """Rigid end-effector with a force sensor (FMI 2.0 co-simulation)."""
 
     author = "eecosim"
-    description = ("Rigid end-effector (tool bolted to the flange) against a fixed obstacle: Hertz contact with "
-                   "hysteresis damping and a force sensor with a threshold. Inputs x_r, v_r; output F_robot = "
-                   "F_contact pushes the robot back.")
+    description = ("Rigid end-effector (tool bolted to the flange) against a fixed obstacle (Hertz contact with "
+                   "hysteresis damping) or a body region (ISO/TS 15066, transient or clamped), with a force sensor "
+                   "with a threshold. Inputs x_r, v_r; output F_robot = F_contact pushes the robot back.")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=round(_DEFAULT.stop_time, 9), step_size=1e-4)
 
     def __init__(self, **kwargs):

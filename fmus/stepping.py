@@ -172,6 +172,43 @@ def bistable_rhs(p: Params):
     return bind
 
 
+def _bistable_rk4(rhs, body: bool, m_o: float, t: float, hs: float, t_end: float, X: float, V: float, J: float,
+                  S: float, W: float, a1: float, F1: float, Fc1: float) -> tuple:
+    """One RK4 step of length ``hs`` [s] from ``t`` to ``t_end`` (= t + hs as the caller has it) of the tool
+    (``X``, ``V``), the impulse ``J`` and, with ``body``, a transient body region's mass ``m_o`` (x_s = ``S``,
+    v_s = ``W``: x_s' = v_s, v_s' = F_contact / m_o), first stage (a1, F1, Fc1) given:
+    (x_t, v_t, impulse, x_s, v_s) at t_end. :meth:`BistableStepper.advance` writes the wall's case out inline."""
+    hh = 0.5 * hs
+    tm = t + hh
+    X2, V2 = X + hh * V, V + hh * a1
+    if body:
+        b1 = Fc1 / m_o
+        S2, W2 = S + hh * W, W + hh * b1
+        a2, F2, Fc = rhs(tm, X2, V2, S2, W2)
+        b2 = Fc / m_o
+        X3, V3 = X + hh * V2, V + hh * a2
+        S3, W3 = S + hh * W2, W + hh * b2
+        a3, F3, Fc = rhs(tm, X3, V3, S3, W3)
+        b3 = Fc / m_o
+        X4, V4 = X + hs * V3, V + hs * a3
+        S4, W4 = S + hs * W3, W + hs * b3
+        a4, F4, Fc = rhs(t_end, X4, V4, S4, W4)
+        b4 = Fc / m_o
+        h6 = hs / 6.0
+        Sn = S + h6 * (W + 2.0 * (W2 + W3) + W4)
+        Wn = W + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+    else:
+        a2, F2, _ = rhs(tm, X2, V2, S, W)
+        X3, V3 = X + hh * V2, V + hh * a2
+        a3, F3, _ = rhs(tm, X3, V3, S, W)
+        X4, V4 = X + hs * V3, V + hs * a3
+        a4, F4, _ = rhs(t_end, X4, V4, S, W)
+        h6 = hs / 6.0
+        Sn, Wn = S, W
+    return (X + h6 * (V + 2.0 * (V2 + V3) + V4), V + h6 * (a1 + 2.0 * (a2 + a3) + a4),
+            J + h6 * (F1 + 2.0 * (F2 + F3) + F4), Sn, Wn)
+
+
 class BistableStepper:
     """Bi-stable end-effector (eqs 1-4, 8-10, 12-14) driven by the flange motion.
 
@@ -398,36 +435,7 @@ class BistableStepper:
                 t = t_end
                 continue
             # one fused RK4 step (first stage = the right-hand side at the substep start, kept from the last one)
-            hh = 0.5 * hs
-            tm = t + hh
-            X2, V2 = X + hh * V, V + hh * a1
-            if body:    # the body region's mass: x_s' = v_s, v_s' = F_contact / m_o
-                b1 = Fc1 / m_o
-                S2, W2 = S + hh * W, W + hh * b1
-                a2, F2, Fc = rhs(tm, X2, V2, S2, W2)
-                b2 = Fc / m_o
-                X3, V3 = X + hh * V2, V + hh * a2
-                S3, W3 = S + hh * W2, W + hh * b2
-                a3, F3, Fc = rhs(tm, X3, V3, S3, W3)
-                b3 = Fc / m_o
-                X4, V4 = X + hs * V3, V + hs * a3
-                S4, W4 = S + hs * W3, W + hs * b3
-                a4, F4, Fc = rhs(t_end, X4, V4, S4, W4)
-                b4 = Fc / m_o
-                h6 = hs / 6.0
-                Sn = S + h6 * (W + 2.0 * (W2 + W3) + W4)
-                Wn = W + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            else:
-                a2, F2, _ = rhs(tm, X2, V2, S, W)
-                X3, V3 = X + hh * V2, V + hh * a2
-                a3, F3, _ = rhs(tm, X3, V3, S, W)
-                X4, V4 = X + hs * V3, V + hs * a3
-                a4, F4, _ = rhs(t_end, X4, V4, S, W)
-                h6 = hs / 6.0
-                Sn, Wn = S, W
-            Xn = X + h6 * (V + 2.0 * (V2 + V3) + V4)
-            Vn = V + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            Jn = J + h6 * (F1 + 2.0 * (F2 + F3) + F4)
+            Xn, Vn, Jn, Sn, Wn = _bistable_rk4(rhs, body, m_o, t, hs, t_end, X, V, J, S, W, a1, F1, Fc1)
             n_sub += 1
             n_rhs += 4
             # the switches at the substep end
@@ -483,36 +491,8 @@ class BistableStepper:
 
         def trial(tau):
             self._trials += 1
-            hh = 0.5 * tau
-            tm = t + hh
-            X2, V2 = X + hh * V, V + hh * a1
-            if body:
-                b1 = Fc1 / m_o
-                S2, W2 = S + hh * W, W + hh * b1
-                a2, F2, Fc = rhs(tm, X2, V2, S2, W2)
-                b2 = Fc / m_o
-                X3, V3 = X + hh * V2, V + hh * a2
-                S3, W3 = S + hh * W2, W + hh * b2
-                a3, F3, Fc = rhs(tm, X3, V3, S3, W3)
-                b3 = Fc / m_o
-                X4, V4 = X + tau * V3, V + tau * a3
-                S4, W4 = S + tau * W3, W + tau * b3
-                a4, F4, Fc = rhs(t + tau, X4, V4, S4, W4)
-                b4 = Fc / m_o
-                h6 = tau / 6.0
-                Sn = S + h6 * (W + 2.0 * (W2 + W3) + W4)
-                Wn = W + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            else:
-                a2, F2, _ = rhs(tm, X2, V2, S, W)
-                X3, V3 = X + hh * V2, V + hh * a2
-                a3, F3, _ = rhs(tm, X3, V3, S, W)
-                X4, V4 = X + tau * V3, V + tau * a3
-                a4, F4, _ = rhs(t + tau, X4, V4, S, W)
-                h6 = tau / 6.0
-                Sn, Wn = S, W
-            y = (X + h6 * (V + 2.0 * (V2 + V3) + V4), V + h6 * (a1 + 2.0 * (a2 + a3) + a4),
-                 J + h6 * (F1 + 2.0 * (F2 + F3) + F4), Sn, Wn)
-            return y, self._g(t + tau, y[0], Sn)
+            y = _bistable_rk4(rhs, body, m_o, t, tau, t + tau, X, V, J, S, W, a1, F1, Fc1)
+            return y, self._g(t + tau, y[0], y[3])
 
         sides = [s if a else 0 for s, a in zip(self.sides, self.active)]
         tau, y = locate(trial, sides, self._g(t, X, S), self._g(t_end, y_end[0], y_end[3]), y_end, hs, t_tol)

@@ -322,21 +322,8 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
         t_vr = max(vr.values())
         case("setting time", True, lambda f: f.s.setFloat64([t_vr], [1.0]), "time", "independent variable")
 
-    def invalid_parameter(f):
-        f.set({"e_c": 2.0})
-        f.s.exitInitializationMode()
-
-    def enter(f):
-        if fmi == 2:
-            f.s.setupExperiment(startTime=0.0)
-            f.s.enterInitializationMode()
-        else:
-            f.s.enterInitializationMode(startTime=0.0)
-        invalid_parameter(f)
-    case("invalid parameter value", False, enter, f"{fn}ExitInitializationMode: parameter e_c (coefficient of "
-         "restitution) must be in (0, 1], got 2.0")
-
-    def bad_obstacle(values):
+    def invalid_parameters(values):
+        """enter Initialization Mode, set ``values``, leave it"""
         def run(f):
             if fmi == 2:
                 f.s.setupExperiment(startTime=0.0)
@@ -346,10 +333,12 @@ def test_bad_use_is_an_error_naming_it(native, unzipped, fmi):
             f.set(values)
             f.s.exitInitializationMode()
         return run
-    case("obstacle model 3", False, bad_obstacle({"obstacle": 3}), f"{fn}ExitInitializationMode: parameter "
+    case("invalid parameter value", False, invalid_parameters({"e_c": 2.0}), f"{fn}ExitInitializationMode: "
+         "parameter e_c (coefficient of restitution) must be in (0, 1], got 2.0")
+    case("obstacle model 3", False, invalid_parameters({"obstacle": 3}), f"{fn}ExitInitializationMode: parameter "
          "obstacle must be 0 (fixed wall, Hertz contact), 1 (body region, transient) or 2 (body region, clamped), "
          "got 3.0")
-    case("negative body stiffness", False, bad_obstacle({"obstacle": 1, "k_o": -1.0}),
+    case("negative body stiffness", False, invalid_parameters({"obstacle": 1, "k_o": -1.0}),
          f"{fn}ExitInitializationMode: parameter k_o must be > 0 [N/m], got -1.0")
     case("NaN body mass", False, lambda f: getattr(f.s, real_set)([vr["m_o"]], [math.nan]), "m_o",
          "expected a finite value but was nan")

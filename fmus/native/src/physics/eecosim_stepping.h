@@ -199,8 +199,8 @@ double RobotStepper_acceleration(const RobotStepper *s, double t, const Command 
 void RobotStepper_phi(RobotStepper *s, double h, double phi[4]);   /* _phi */
 
 /* ------------------------------------------------------------------ FMU cores */
-/* BistableEndEffector. Inputs x_r, v_r, a_r; parameters: the 17 of PARAMETERS (N .. s_sensor) over the fig5
- * scenario's Params, and h_max (default BISTABLE_H_MAX). */
+/* BistableEndEffector. Inputs x_r, v_r, a_r; parameters: the 17 of PARAMETERS (N .. s_sensor) and the obstacle
+ * model's obstacle, k_o, c_o, m_o over the fig5 scenario's Params, and h_max (default BISTABLE_H_MAX). */
 typedef struct BistableFmu {
     BistableStepper model;        /* hidden state */
     /* outputs, named as the FMU variables */
@@ -230,8 +230,8 @@ int BistableFmu_do_step_until(BistableFmu *f, double t, double h, double x_r, do
                               int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 void BistableFmu_write(BistableFmu *f, double t);    /* _write(t) (F_robot_avg not touched) */
 
-/* RigidEndEffector. Parameters k_c, e_c, x_o, F_threshold over the fig4 scenario's Params, h_max
- * (default RIGID_H_MAX). */
+/* RigidEndEffector. Parameters k_c, e_c, x_o, F_threshold, obstacle, k_o, c_o, m_o over the fig4 scenario's
+ * Params, h_max (default RIGID_H_MAX). */
 typedef struct RigidFmu {
     RigidStepper model;
     double F_robot, F_robot_avg, F_contact, delta;
