@@ -386,6 +386,27 @@ def test_bistable_rhs(lib, p, t0, xr0, vr, ar, chi_c, chi_be, dt, where, V, in_c
 
 
 @EXAMPLES
+@given(st.sampled_from([0, 1, 2]), fl(1e3, 1e6), st.one_of(st.just(0.0), fl(0.0, 200.0)), fl(0.1, 100.0),
+       fl(0.0, 1.0), fl(-0.05, 0.05), vel, fl(-20.0, 20.0), fl(0.0, 2e-3), fl(1e-7, 1e-3), fl(-1e-3, 1e-3), vel,
+       fl(-1.0, 1.0), fl(0.0, 200.0))
+def test_rigid_force_at_and_rk4(lib, obstacle, k_o, c_o, m_o, t0, x_r, v_r, a_r, dt, hs, gap, W, J, F0):
+    """RigidStepper.force_at (the surface at S moving at W) and _rk4 (the transient body mass with the impulse)."""
+    p = scenario("fig4").params.replace(obstacle=obstacle, k_o=k_o, c_o=c_o, m_o=m_o, x_o=x_r - gap)
+    py = S.RigidStepper(p, 1e-5)
+    py.start(t0, x_r, v_r, a_r)
+    cs = pc.RigidStepper()
+    buf, n = pc.msg_buffer()
+    assert lib.RigidStepper_init(C.byref(cs), C.byref(pc.params_from(p)), 1e-5, buf, n) == 0
+    lib.RigidStepper_start(C.byref(cs), t0, x_r, v_r, a_r)
+    t, S_ = t0 + dt, x_r - gap * 0.5
+    assert_same(lib.RigidStepper_force_at(C.byref(cs), t, S_, W), py.force_at(t, S_, W), "force_at")
+    out = (C.c_double * 3)()
+    lib.RigidStepper_rk4(C.byref(cs), t, hs, S_, W, J, F0, out)
+    for o, v, name in zip(out, py._rk4(t, hs, S_, W, J, F0), ("x_s", "v_s", "impulse")):
+        assert_same(o, v, name)
+
+
+@EXAMPLES
 @given(st.integers(1, 4).flatmap(lambda n: st.tuples(
     st.lists(st.sampled_from([-1, 1, 0]), min_size=n, max_size=n),
     st.lists(st.tuples(fl(-1.0, 1.0), fl(-3.0, 3.0), fl(-3.0, 3.0)), min_size=n, max_size=n))),
