@@ -36,7 +36,7 @@ int main(int argc, char **argv) {
     fmi3Instance c;
     fmi3ValueReference par, inp, out, bad = 999999u, vrs[2];
     fmi3Float64 x, xs[2], last = -1.0;
-    fmi3Boolean ev, term, early, bs[2];
+    fmi3Boolean ev, term, early, bs[2] = {fmi3False, fmi3False};   /* read by SetBoolean: initialised (UBSan) */
     fmi3FMUState st = NULL, st2 = NULL;
     size_t size = 0, i;
     unsigned char *buf, *junk;
