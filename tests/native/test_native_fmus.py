@@ -592,7 +592,7 @@ def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyr
 
 
 # ---------------------------------------------------------------------------------------------------- early return
-@pytest.mark.parametrize("name", ("fig5", "fig4"))
+@pytest.mark.parametrize("name", ("fig5", "fig4") + BODY_REGIONS[0:3:2])   # + transient chest, both end-effectors
 def test_fmi3_early_return_at_contact_onset_and_sensor_trip(native_build, native, unzipped, pyruns, name):
     out, manifest = native_build
     ee = f"{_ee(name)}_native_fmi3"
