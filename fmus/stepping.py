@@ -177,7 +177,8 @@ def _bistable_rk4(rhs, body: bool, m_o: float, t: float, hs: float, t_end: float
     """One RK4 step of length ``hs`` [s] from ``t`` to ``t_end`` (= t + hs as the caller has it) of the tool
     (``X``, ``V``), the impulse ``J`` and, with ``body``, a transient body region's mass ``m_o`` (x_s = ``S``,
     v_s = ``W``: x_s' = v_s, v_s' = F_contact / m_o), first stage (a1, F1, Fc1) given:
-    (x_t, v_t, impulse, x_s, v_s) at t_end. :meth:`BistableStepper.advance` writes the wall's case out inline."""
+    (x_t, v_t, impulse, x_s, v_s) at t_end. The substeps of :meth:`BistableStepper.advance` and the trials of its
+    event location (the C port's ``bistable_rk4``)."""
     hh = 0.5 * hs
     tm = t + hh
     X2, V2 = X + hh * V, V + hh * a1
