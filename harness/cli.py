@@ -340,6 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "--out results/sensitivity/SCENARIO); resumed")
     q.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     q.set_defaults(func=cmd_sensitivity)
+    from harness.safety.cli import add_parsers
+
+    add_parsers(sub, parse_sets=_parse_sets, usage_error=UsageError)
     b = sub.add_parser("build-fmus", help="build the .fmu files (see fmus/README.md)", add_help=False)
     b.add_argument("rest", nargs=argparse.REMAINDER)
     b.set_defaults(func=cmd_build_fmus)
@@ -359,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
             args.rest = argv[i + 1:]
         else:
             args = parser.parse_args(argv)
+        args.argv = [a for a in argv if a != "--debug"]
         return args.func(args)
     except KeyboardInterrupt:
         print("eecosim: interrupted", file=sys.stderr)

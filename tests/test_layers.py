@@ -7,7 +7,8 @@ project modules, and checked:
 * ``harness.engine`` imports nothing from ``harness.studies``, ``harness.paper``, ``harness.cli``, ``models``,
   ``fmus`` or matplotlib;
 * ``harness.studies`` imports nothing from ``harness.paper``, ``harness.cli``, ``models``, ``fmus`` or matplotlib;
-* ``harness.paper`` does not import the command line.
+* ``harness.paper`` does not import the command line or the safety studies built on it;
+* ``harness.safety`` does not import the command line (which hands it what it needs).
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("harness", "models", "fmus")
 
 FORBIDDEN = {
-    "harness.engine": ("harness.studies", "harness.paper", "harness.cli", "models", "fmus", "matplotlib"),
-    "harness.studies": ("harness.paper", "harness.cli", "models", "fmus", "matplotlib"),
-    "harness.paper": ("harness.cli",),
+    "harness.engine": ("harness.studies", "harness.paper", "harness.safety", "harness.cli", "models", "fmus",
+                       "matplotlib"),
+    "harness.studies": ("harness.paper", "harness.safety", "harness.cli", "models", "fmus", "matplotlib"),
+    "harness.paper": ("harness.cli", "harness.safety"),
+    "harness.safety": ("harness.cli",),
 }
 
 

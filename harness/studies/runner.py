@@ -249,6 +249,11 @@ def _run_locked(points, ids, task, func, out, *, workers, scheduler, progress, r
         bar.draw()
 
         def on_record(rec):
+            if rec["id"] not in wanted:   # the worker computed another id for the point: not the same task code
+                raise SweepError(f"a worker returned point {rec['point']} under id {rec['id']}, which the parent "
+                                 f"did not ask for: the task's code version differs between the parent and the "
+                                 f"worker (an environment variable that selects code, changed after the parent "
+                                 f"computed it?)")
             store.append(rec)
             results[rec["id"]] = rec
             bar.update(rec["status"] == "ok")
