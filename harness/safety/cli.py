@@ -52,7 +52,6 @@ def _machine() -> str:
 
 
 def cmd_envelope(args) -> int:
-    import harness.paper  # noqa: F401  (builtin FMUs, tasks)
     from harness.safety import envelope as env
     from harness.safety.report import rows_of, table, write_envelope
 
@@ -89,7 +88,6 @@ def cmd_envelope(args) -> int:
 
 
 def cmd_design(args) -> int:
-    import harness.paper  # noqa: F401
     from harness.safety import design as des
 
     sets = args.parse_sets(args.set)

@@ -31,8 +31,7 @@ from typing import Sequence
 from models.params import simulation_params
 
 from harness.studies import task as _tasks
-from harness.safety.envelope import (N_SCAN, REL_TOL, STEP, V_RANGE, EnvelopeError, check_sets, envelope_task,
-                                     obstacle)
+from harness.safety.envelope import STEP, V_RANGE, EnvelopeError, check_sets, envelope_task, obstacle
 
 VARIABLES = ("k_b", "H", "L0", "C1", "C2", "s_sensor")
 OPTIONAL = ("m_t",)
