@@ -334,3 +334,25 @@ def test_cosim_sweep_into_a_relative_folder(tmp_path, monkeypatch):
                      scenario_name="fig5")
     assert recs[0]["status"] == "ok", recs[0].get("error")
     assert recs[0]["metrics"]["mode"] == 1
+
+
+def test_a_worker_record_under_another_id_stops_the_sweep(tmp_path, monkeypatch):
+    """The parent keys results by the point ids it computed; a worker whose task code version differs (here an
+    environment variable that selects code, changed after the parent computed it) must not lose the point
+    silently (it was a KeyError after the whole sweep had run)."""
+    from harness.studies.errors import SweepError
+    from harness.studies.task import Task, code_version
+
+    mod = tmp_path / "envtask_v.py"
+    mod.write_text("import os\n\ndef f(point):\n    return {'y': 1.0}\n\n"
+                   "f.code_version = lambda: os.environ.get('ENVTASK_VERSION', 'a')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setenv("ENVTASK_VERSION", "a")
+    code_version.cache_clear()
+    task = Task("envtask_v:f")
+    code_version(task.spec)                      # the parent's version: 'a'
+    monkeypatch.setenv("ENVTASK_VERSION", "b")   # the workers': 'b'
+    with pytest.raises(SweepError, match="code version differs between the parent and the worker"):
+        run_sweep([{"a": 1.0}], task, tmp_path / "out", workers=1, progress=False)
+    code_version.cache_clear()
