@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from models.body_regions import (CONTACTS, REGION_NAMES, BodyRegion, annex_speed, obstacle_parameters,
-                                 parse_obstacle)
+                                 parse_obstacle, reduced_mass)
 from models.params import ParameterError, Params
 from models.scenarios import scenario as make_scenario
 
@@ -277,8 +277,15 @@ def explain(row: dict, ob: Obstacle, p: Params, lowest: dict) -> str:
             if row.get("mode") in (2, 3):
                 why += "; the limit comes from the slider's back end-stop impact, which re-couples the robot"
         else:
-            why = ("the drive (k_r, c_r) keeps pushing through the 2-4 ms impact and the robot is not one rigid "
-                   "mass m_r + m_t")
+            mu = reduced_mass(ob.region.m_H, p.m_r + p.m_t)
+            t_imp = math.pi * math.sqrt(mu / ob.region.k)
+            quarter = 0.5 * math.pi * math.sqrt(p.m_r / p.k_r)
+            why = (f"the impact lasts pi sqrt(mu/k) = {t_imp * 1e3:.3g} ms, "
+                   + ("longer than a quarter period of the robot on its drive "
+                      f"({quarter * 1e3:.3g} ms): the drive (k_r, c_r) pushes through it"
+                      if t_imp > quarter else
+                      f"shorter than a quarter period of the robot on its drive ({quarter * 1e3:.3g} ms): "
+                      "close to the free collision the formula assumes"))
         parts.append(f"{ratio:.2f} x the Annex A.3 speed {va:.3g} m/s: {why}")
     return "; ".join(parts)
 
