@@ -105,3 +105,20 @@ def test_real_envelope_against_the_wall(tmp_path, capsys):
     assert above[0] <= row["v_max"] * 1.01 and above[1] > 300.0 >= row["peak_contact_force"]
     for f in ("envelope.json", "envelope.md", "envelope_bars.png", "envelope_peaks.png", "points.jsonl"):
         assert (tmp_path / "e" / f).is_file()
+
+
+def test_body_regions_rigid_tool_against_annex_and_the_mechanism_clamped(monkeypatch):
+    """Against the hand the rigid tool's impact (pi sqrt(mu/k) = 8.6 ms) is shorter than a quarter period of
+    the robot on its drive (9.5 ms): nearly the free collision of Annex A.3, so the simulated safe speed is the
+    formula's 1.36 m/s within 2 %. Clamped, the drive keeps pressing for DT after detection: the rigid tool's
+    safe speed falls far below the formula's, and the bi-stable mechanism's 30 mm stroke absorbs that travel
+    (several times the rigid tool's safe speed). The native FMUs keep it quick."""
+    monkeypatch.setenv("EECOSIM_FMUS", "native")
+    rigid = env.envelope_task({"end_effector": "rigid", "obstacle": "hand", "limit_N": 280.0},
+                              v_lo=0.8, v_hi=2.0, n_scan=3, rel_tol=0.005)
+    assert rigid["v_max"] == pytest.approx(rigid["v_annex"], rel=0.02)
+    assert rigid["v_annex"] == pytest.approx(1.363, abs=0.001)
+    clamped = {ee: env.envelope_task({"end_effector": ee, "obstacle": "hand:clamped", "limit_N": 140.0},
+                                     v_lo=0.02, v_hi=0.6, n_scan=4, rel_tol=0.02) for ee in ("rigid", "bistable")}
+    assert clamped["rigid"]["v_max"] < 0.5 * clamped["rigid"]["v_annex"]
+    assert clamped["bistable"]["v_max"] > 3 * clamped["rigid"]["v_max"]
