@@ -126,19 +126,25 @@ def _cmd_run(args) -> int:
         tb = res.meta.get("terminated_by") or {}
         print(f"eecosim: terminated by FMU: {tb.get('message')}; results up to t = {res.meta.get('last_time')} s "
               f"kept", file=sys.stderr)
+    from harness.engine.errors import EXIT_CODES
+
+    code = EXIT_CODES.get(res.status, 1)
     try:
         m = res.metrics()
-    except Exception as exc:
+    except Exception as exc:  # e.g. a system whose signals table maps no contact force: no metrics at all
         m = None
+        why = f"{type(exc).__name__}: {exc}"
         if args.json:
-            print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}))
-            return 0
-        print(f"{system.name}: no collision metrics ({exc})")
+            print(json.dumps({"error": why}))
+        else:
+            print(f"{system.name}: no collision metrics ({why})")
+    notes: list[str] = []
     if out and m is not None:
         from harness.paper.plotting import plot_collision
 
         png = plot_collision(res.signals(), m, f"{out}/{system.name}.png",
-                             title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s")
+                             title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s",
+                             notes=notes)
         if not args.json:
             print(f"wrote {out}/timeseries.csv, {out}/metrics.json, {out}/meta.json, {png}")
     if m is not None:
@@ -146,9 +152,16 @@ def _cmd_run(args) -> int:
         _print_metrics(m, args.json, f"{system.name}: co-simulation ({system.algorithm}, step {system.step:g} s, "
                                      + (f"{n_early} early return(s), " if n_early else "")
                                      + f"{res.meta['wall_time_s']:.2f} s wall)")
-    from harness.engine.errors import EXIT_CODES
-
-    return EXIT_CODES.get(res.status, 1)
+    for n in notes:
+        print(f"eecosim: note: {n}", file=sys.stderr)
+    missing = ["all"] if m is None else list(m.get("incomplete") or {})
+    if missing and code == 0:   # a run that did not complete keeps its own code
+        where = "the 'incomplete' entry of the JSON" if args.json and m is not None else "above"
+        print(f"eecosim: the run completed but its metrics are incomplete ({', '.join(missing)} not computed, "
+              f"why and the signals entry to add: {where}); exit code {EXIT_CODES['metrics_incomplete']}",
+              file=sys.stderr)
+        return EXIT_CODES["metrics_incomplete"]
+    return code
 
 
 def cmd_info(args) -> int:

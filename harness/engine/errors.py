@@ -150,10 +150,13 @@ class Interrupted(CosimError):
     """The run was interrupted (SIGINT): the current step finished, FMUs were torn down, results flushed."""
 
 
-#: run outcomes and the exit code of ``eecosim run`` for each
+#: run outcomes and the exit code of ``eecosim run`` for each; the one scheme of every ``eecosim`` command (the
+#: README's table). ``metrics_incomplete`` is not a run outcome: a run that completed (code 0) whose caller's
+#: metrics (RunHooks) could not all be computed, e.g. a system file that does not map a signal they need.
+#: ``timeout`` and ``crash`` are outcomes of sweep points (their records), not exit codes of a command.
 EXIT_CODES = {"complete": 0, "complete_with_warnings": 0, "recovered": 0, "failed": 1, "model_error": 1,
               "non_finite": 1, "config_error": 2, "load_error": 2, "terminated_by_fmu": 3, "fatal": 4,
-              "oom": 5, "timeout": 6, "crash": 7, "interrupted": 130}
+              "oom": 5, "timeout": 6, "crash": 7, "metrics_incomplete": 8, "interrupted": 130}
 
 
 def outcome_of(exc: BaseException | None) -> str:

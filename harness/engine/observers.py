@@ -36,13 +36,17 @@ class Recorder(Observer):
     ``flush_seconds`` of wall time and at the end, so a run that fails (or is killed) keeps what it computed. Column names are "comp.var"; the first column is ``time``.
     A row holding NaN or inf is not recorded: NonFiniteValue names the column (the last finite row is kept).
     A write that fails (disk full) raises OutputError naming the file; the rows written before stay intact.
+    ``derived``: (column, recorded column, a, b) of columns computed from a recorded one as ``a * value + b``
+    (a system's ``signals`` table in SI units), written after the recorded columns and in :meth:`to_pandas`.
     """
 
     _readers = None     # [(slave, accessor)] per component, set at simulation_initialized
 
     def __init__(self, variables: list[str], interval: float | None = None, path: str | Path | None = None,
-                 flush_rows: int = 2000, flush_seconds: float = 1.0):
+                 flush_rows: int = 2000, flush_seconds: float = 1.0, *,
+                 derived: list[tuple[str, str, float, float]] = ()):
         self.variables = list(variables)
+        self.derived = list(derived)
         self.interval = interval
         self.path = Path(path) if path else None
         self.flush_rows, self.flush_seconds = flush_rows, flush_seconds
@@ -61,6 +65,8 @@ class Recorder(Observer):
             self.groups.setdefault(comp, []).append(var)
         self.order = [(c, vs) for c, vs in self.groups.items()]
         self.columns = ["time"] + [f"{c}.{v}" for c, vs in self.order for v in vs]
+        self._derived = [(name, self.columns.index(src), a, b) for name, src, a, b in self.derived
+                         if name not in self.columns]
         # each component's accessor resolved once (what ex.get looks up per call); ex.get where there are no slaves
         slaves = getattr(ex, "slaves", None)
         self._readers = None
@@ -76,7 +82,7 @@ class Recorder(Observer):
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, "w", newline="")
             self._writer = csv.writer(self._file)
-            self._writer.writerow(self.columns)
+            self._writer.writerow(self.columns + [d[0] for d in self._derived])
         self._record(ex, tick)
 
     def _record(self, ex, tick):
@@ -117,7 +123,7 @@ class Recorder(Observer):
         if self._writer is not None and self._pending:
             try:
                 for row in self.rows[-self._pending:]:
-                    self._writer.writerow([repr(x) for x in row])
+                    self._writer.writerow([repr(x) for x in self._with_derived(row)])
                 self._file.flush()
                 self._last_flush = time.monotonic()
             except OSError as exc:
@@ -138,10 +144,19 @@ class Recorder(Observer):
                     pass
                 self._file = None
 
+    def _with_derived(self, row: list) -> list:
+        if not self._derived:
+            return row
+        return row + [row[i] if (a, b) == (1.0, 0.0) else a * row[i] + b for _, i, a, b in self._derived]
+
     def to_pandas(self):
         import pandas as pd
 
-        return pd.DataFrame(self.rows, columns=self.columns)
+        df = pd.DataFrame(self.rows, columns=self.columns)
+        for name, i, a, b in getattr(self, "_derived", ()):
+            col = df[self.columns[i]]
+            df[name] = col if (a, b) == (1.0, 0.0) else a * col + b
+        return df
 
 
 class NonFiniteWatchdog(Observer):

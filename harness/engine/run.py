@@ -1,7 +1,8 @@
 """Running a system file end to end: load FMUs, execute, record, and return a :class:`CosimResult`.
 
 ``run_system`` writes, when given ``out_dir``, ``timeseries.csv`` incrementally during the run (so a failing run
-keeps what it computed; Parquet beside it when pyarrow is installed), ``meta.json`` at the start (a trial write:
+keeps what it computed; Parquet beside it when pyarrow is installed; after the recorded "comp.var" columns, one
+"comp.NAME" column per entry of a component's ``signals`` table, converted to SI units: what the metrics read), ``meta.json`` at the start (a trial write:
 an unwritable folder fails before any FMU is loaded) and again at the end, and ``metrics.json`` (the metrics of the
 caller's :class:`RunHooks`) when the run completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
 terminated_by_fmu, or the failure category of harness.engine.errors.outcome_of), the error with its FMU, instance,
@@ -187,7 +188,8 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
         aliases = _signal_aliases(system, slaves)
         variables = variables + [f"{c}.{v}" for c, _, v, _ in aliases if f"{c}.{v}" not in variables]
         interval = record_interval if record_interval is not None else system.record_interval
-        recorder = Recorder(variables, interval, out / "timeseries.csv" if out else None)
+        recorder = Recorder(variables, interval, out / "timeseries.csv" if out else None,
+                            derived=[(f"{c}.{name}", f"{c}.{var}", a, b) for c, name, var, (a, b) in aliases])
         params = {n: _start_values(s, next((c.parameters for c in system.components if c.name == n), {}))
                   if isinstance(s, FmuSlave) else {} for n, s in slaves.items()}
         meta = {"kind": "cosimulation", "system": system.name, "system_file": system.source,
@@ -250,10 +252,7 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
                 except OSError:
                     if error is None:
                         raise
-        frame = recorder.to_pandas()
-        for comp, name, var, (a, b) in aliases:
-            if f"{comp}.{name}" not in frame.columns:
-                frame[f"{comp}.{name}"] = a * frame[f"{comp}.{var}"] + b
+        frame = recorder.to_pandas()   # with the signals columns, in SI units, as in timeseries.csv
         result = CosimResult(system, frame, meta, hooks)
         if out:
             _write_parquet(result.frame, out / "timeseries.parquet")

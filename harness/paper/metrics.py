@@ -14,6 +14,12 @@ Output keys (SI units; times relative to the contact onset except ``t_contact``)
 peak_contact_force, peak_robot_force, t_contact, t_detect, t_react, n_onsets, mode, t_backstop, v_t_min,
 a_t_min_g, a_t_max_g, stroke_exceeded, delta_max (deepest penetration at the recorded points [m]).
 
+A metric the series lacks a signal for (a foreign robot whose system file does not map it in a component's
+``signals`` table) is None, and ``incomplete`` (present only then) maps its key to a hint naming the ``signals``
+entry to add: ``mode`` needs ``v_c`` (or ``t_standstill``) when the slider reached the back end-stop after the
+reaction, ``v_t_min`` needs ``v_t`` (rigid: ``v_r``), ``peak_robot_force`` needs ``F_robot``. Without ``t`` or
+``F_contact`` nothing can be computed: :class:`MetricsError`, with the same kind of hint.
+
 Bounces (``n_onsets``) are the rising edges of the contact force: after a slow re-contact the hysteresis term
 of eq 3 can cancel the elastic one while the tool is still inside the obstacle's deformation, so the tool leaves
 the surface (F_contact = 0) before the penetration delta is back to zero -- the force profile of Fig. 5b counts
@@ -45,12 +51,18 @@ class MetricsError(ValueError):
     """The time series lacks a signal the metrics need, or holds a non-finite value."""
 
 
+def signal_hint(name: str) -> str:
+    """How a system file provides the signal ``name`` a metric needs."""
+    return f'add {name} = "<variable>" to the signals table of the component that has it'
+
+
 def _col(ts, name: str, required: bool = True):
     if name in ts:
         a = np.asarray(ts[name], dtype=float)
         return a
     if required:
-        raise MetricsError(f"time series has no column {name!r} (columns: {', '.join(map(str, ts))})")
+        raise MetricsError(f"time series has no column {name!r} (columns: {', '.join(map(str, ts))}); "
+                           f"{signal_hint(name)}")
     return None
 
 
@@ -83,10 +95,13 @@ def _event_time(t, ts, time_col: str, flag_col: str) -> float | None:
 
 def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     """Metrics of a collision run (see module docstring). ``C2`` [m]: back end-stop distance (bi-stable only)."""
+    incomplete: dict[str, str] = {}
     t = _col(ts, "t")
     F_c = _col(ts, "F_contact")
-    F_r = _col(ts, "F_robot")
+    F_r = _col(ts, "F_robot", required=False)
     for name, a in (("t", t), ("F_contact", F_c), ("F_robot", F_r)):
+        if a is None:
+            continue
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
             raise MetricsError(f"column {name!r} is not finite at t = {float(t[bad[0]]):.9g} s (row {int(bad[0])})")
@@ -123,18 +138,33 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
             mode = 1
         else:
             t_still = _event_time(t, ts, "t_standstill", "__none__")
-            if t_still is None:
-                t_still = _standstill_time(t, _col(ts, "v_c"), t_react)
-            mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
+            v_c = _col(ts, "v_c", required=False)
+            if t_still is None and t_react is not None and v_c is None:
+                mode = None   # braked before the back end-stop or after: only the standstill time tells
+                incomplete["mode"] = ("needs the commanded velocity v_c (or the standstill time t_standstill) to "
+                                      "tell mode 2 from 3: " + signal_hint("v_c") + " (or t_standstill)")
+            else:
+                if t_still is None:
+                    t_still = _standstill_time(t, v_c, t_react)
+                mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
     v_t = _col(ts, "v_t", required=False)
     if v_t is None:  # rigid end-effector: the tool is the flange
-        v_t = _col(ts, "v_r")
+        v_t = _col(ts, "v_r", required=False)
     a_t = _col(ts, "a_t", required=False)
     if a_t is None:
         a_t = np.array([math.nan])
     peak_c = max(float(np.max(F_c)), _extreme(ts, "F_contact_max", np.max))
-    peak_r = max(float(np.max(np.abs(F_r))), abs(_extreme(ts, "F_robot_max", np.max)),
-                 abs(_extreme(ts, "F_robot_min", np.min)))
+    if F_r is None and _col(ts, "F_robot_max", required=False) is None:
+        peak_r = None
+        incomplete["peak_robot_force"] = "needs the force on the robot F_robot: " + signal_hint("F_robot")
+    else:
+        peak_r = max(0.0 if F_r is None else float(np.max(np.abs(F_r))), abs(_extreme(ts, "F_robot_max", np.max)),
+                     abs(_extreme(ts, "F_robot_min", np.min)))
+    v_t_min = min(math.inf if v_t is None else float(np.min(v_t)), _extreme(ts, "v_t_min", np.min))
+    if v_t is None and not math.isfinite(v_t_min):
+        v_t_min = None
+        incomplete["v_t_min"] = ("needs the tool velocity v_t (rigid end-effector: the flange velocity v_r): "
+                                 + signal_hint("v_t") + " (or v_r)")
     def finite(v):
         return v if math.isfinite(v) else None
 
@@ -150,7 +180,7 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
         "n_onsets": n_onsets,
         "mode": mode,
         "t_backstop": rel(t_backstop),
-        "v_t_min": min(float(np.min(v_t)), _extreme(ts, "v_t_min", np.min)),
+        "v_t_min": v_t_min,
         "a_t_min_g": finite(min(float(np.min(a_t)), _extreme(ts, "a_t_min", np.min)) / G),
         "a_t_max_g": finite(max(float(np.max(a_t)), _extreme(ts, "a_t_max", np.max)) / G),
         "stroke_exceeded": stroke,
@@ -159,6 +189,8 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     }
     if not touched:
         out["note"] = NO_CONTACT
+    if incomplete:
+        out["incomplete"] = incomplete
     return out
 
 
@@ -196,6 +228,7 @@ def format_table(metrics: dict) -> str:
         rows.append((k, txt, u))
     w = max(len(r[0]) for r in rows)
     table = "\n".join(f"{k:<{w}}  {v:>12} {u}".rstrip() for k, v, u in rows)
+    table += "".join(f"\nnot computed: {k}: {why}" for k, why in (metrics.get("incomplete") or {}).items())
     return table + (f"\nnote: {metrics['note']}" if metrics.get("note") else "")
 
 

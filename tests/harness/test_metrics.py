@@ -62,8 +62,8 @@ def test_flags_used_without_event_time_columns():
 
 def test_missing_column_and_nan_are_named():
     df = series(lambda t: 0.01 + 0 * t)
-    with pytest.raises(MetricsError, match="no column 'F_robot'"):
-        compute_metrics(df.drop(columns=["F_robot"]), C2=C2)
+    with pytest.raises(MetricsError, match="no column 'F_contact'.*add F_contact = \"<variable>\" to the signals"):
+        compute_metrics(df.drop(columns=["F_contact"]), C2=C2)
     df.loc[100, "F_contact"] = np.nan
     with pytest.raises(MetricsError, match="'F_contact' is not finite at t = 0.91"):
         compute_metrics(df, C2=C2)
@@ -84,3 +84,24 @@ def test_a_run_that_ends_before_the_collision_claims_no_mode_and_no_penetration(
     assert m["note"] == NO_CONTACT and format_table(m).endswith(f"note: {NO_CONTACT}")
     full = run_system(apply_overrides(find_system("fig5"), stop_time=1.0)).metrics()
     assert full["mode"] == 1 and full["delta_max"] > 0 and "note" not in full    # with the collision, as before
+
+
+def test_a_metric_without_its_signal_is_none_with_the_signals_entry_to_add():
+    """Issue 16: a series without v_c (and without t_standstill) cannot tell mode 2 from 3; without F_robot there is
+    no peak robot force, without v_t (and v_r) no v_t_min. The rest is computed."""
+    mode2 = series(lambda t: 0.015 - 0.2 * (t - 1.0))
+    m = compute_metrics(mode2.drop(columns=["v_c"]), C2=C2)
+    assert m["mode"] is None and m["t_backstop"] == pytest.approx(0.15, abs=1e-4)
+    assert list(m["incomplete"]) == ["mode"]
+    assert 'add v_c = "<variable>" to the signals table' in m["incomplete"]["mode"]
+    assert "not computed: mode: needs the commanded velocity v_c" in format_table(m)
+    m = compute_metrics(mode2.drop(columns=["F_robot", "v_t"]), C2=C2)
+    assert m["mode"] == 2 and m["peak_robot_force"] is None and m["v_t_min"] is None
+    assert set(m["incomplete"]) == {"peak_robot_force", "v_t_min"}
+    assert 'add F_robot = "<variable>"' in m["incomplete"]["peak_robot_force"]
+    assert m["peak_contact_force"] == pytest.approx(100, rel=1e-3)
+    # mode 1 needs no v_c, and a rigid run (no x) takes v_r for the tool velocity: complete
+    m = compute_metrics(series(lambda t: 0.01 + 0 * t).drop(columns=["v_c"]), C2=C2)
+    assert m["mode"] == 1 and "incomplete" not in m
+    rigid = series(lambda t: 0 * t).drop(columns=["x", "v_t"]).assign(v_r=lambda d: -d.t)
+    assert "incomplete" not in compute_metrics(rigid)
