@@ -16,7 +16,19 @@ SSP 1.0                                          System
 ``ssv:ParameterSet`` or a referenced ``.ssv``    Boolean -> bool, String -> str); system-level bindings name
                                                  parameters ``"component.variable"`` (or use ``@prefix``)
 ``ssd:DefaultExperiment/@startTime, @stopTime``  ``System.start_time``, ``System.stop_time`` [s]
+``ssc:Real/@unit`` of a connector, ``ssd:Units``  the FMU variable's declared unit (written; on reading, the
+                                                 harness converts from the FMUs' own declared units)
+``ssc:LinearTransformation`` (+                  a connection's whole transform: unit conversion, negation, gain,
+``@suppressUnitConversion``)                     offset (``factor``/``offset``; suppressUnitConversion where the
+                                                 units differ or ``convert_units = false``)
+``ssc:BooleanMappingTransformation``             ``negate`` of a Boolean connection (true -> false, false -> true)
 ===============================================  ===============================================================
+
+A connection's standard transformation element says for other tools what the harness does; our reader takes the
+exact options (``gain``, ``offset``, ``negate``, ``convert_units``) from the connection's eecosim annotation when
+there is one, and from the standard elements otherwise (a third-party file). SSP 1.0 cannot carry scenario events
+(``System.events``): :func:`save_ssp` leaves them out with an :class:`SspExportWarning` naming them
+(:func:`export_notes` lists the same notes).
 
 SSP 1.0 has no standard place for the co-simulation master's settings, so they travel in ``ssc:Annotation``
 elements of type :data:`ANNOTATION_TYPE` (``"org.eecosim.cosim"``) holding one element in the
@@ -24,7 +36,8 @@ elements of type :data:`ANNOTATION_TYPE` (``"org.eecosim.cosim"``) holding one e
 
     <ssd:System name="fig5">                                    (in ssd:System/ssd:Annotations)
       <ssc:Annotation type="org.eecosim.cosim">
-        <ec:System step="0.001" algorithm="gauss-seidel" extrapolation="0" coupling="sampled">  (early_return="false": off)
+        <ec:System step="0.001" algorithm="gauss-seidel" extrapolation="0" coupling="sampled">  (early_return="false": off;
+                                                                        strict, bounds, max_retries when not default)
           <ec:Order><ec:Element name="ee"/><ec:Element name="robot"/></ec:Order>
           <ec:Adaptive tolerance="1e-06" min_step="1e-06"><ec:Watch signal="ee.sensor"/></ec:Adaptive>
           <ec:Record interval="0.0001"><ec:Variables><ec:Variable name="robot.x_r"/></ec:Variables></ec:Record>
@@ -44,8 +57,8 @@ private folder (mode 0700) under the system temporary directory, one sub-folder 
 the process exits (or into ``extract_dir``, kept).
 
 Not supported (refused with a message naming the file and the entry): nested systems, signal dictionaries,
-connections to the system's own connectors, parameter mappings (``.ssm``), non-identity connection
-transformations, non-FMU components, Enumeration/Binary parameter values. Units on ``ssv:Real`` values are not
+connections to the system's own connectors, parameter mappings (``.ssm``), connection transformations
+other than linear and Boolean negation/identity, non-FMU components, Enumeration/Binary parameter values. Units on ``ssv:Real`` values are not
 converted: values are passed to the FMU as written.
 """
 
@@ -53,8 +66,9 @@ from harness.engine.formats.ssp.common import (ANNOTATION_TYPE, CONNECTOR_KINDS,
                                                PARAMETER_SET, SSC_NS, SSD_ENTRY, SSD_NS, SSV_MIME, SSV_NS,
                                                check_ssp_archive, extract_ssp)
 from harness.engine.formats.ssp.read import load_ssp
-from harness.engine.formats.ssp.write import save_ssp, system_to_ssd, validate_ssd
+from harness.engine.formats.ssp.write import SspExportWarning, export_notes, save_ssp, system_to_ssd, validate_ssd
 
 __all__ = ["ANNOTATION_TYPE", "CONNECTOR_KINDS", "EECOSIM_NS", "FMU_MIME", "NSMAP", "PARAMETER_SET", "SSC_NS",
-           "SSD_ENTRY", "SSD_NS", "SSV_MIME", "SSV_NS", "check_ssp_archive", "extract_ssp", "load_ssp", "save_ssp",
+           "SSD_ENTRY", "SSD_NS", "SSV_MIME", "SSV_NS", "SspExportWarning", "check_ssp_archive", "export_notes",
+           "extract_ssp", "load_ssp", "save_ssp",
            "system_to_ssd", "validate_ssd"]

@@ -246,6 +246,9 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
                 raise ConnectionSpecError(f"{w}: {label}: component {e!r} declares no connector {k!r} "
                                           f"(connectors: {', '.join(kinds[e])})")
         linear: dict[str, Any] = {}
+        if "suppressUnitConversion" in c.attrib and common._parse_bool(
+                c.get("suppressUnitConversion"), f"{w}: {label}: suppressUnitConversion"):
+            linear["convert_units"] = False
         for t in common._children(c):
             if common._ns(t) != common.SSC_NS:
                 continue
@@ -257,8 +260,19 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
                 if offset != 0.0:
                     linear["offset"] = offset
                 continue
+            if common._local(t) == "BooleanMappingTransformation":
+                entries = {common._parse_bool(e.get("source"), f"{w}: {label}: MapEntry source"):
+                           common._parse_bool(e.get("target"), f"{w}: {label}: MapEntry target")
+                           for e in t.findall("ssc:MapEntry", common.NSMAP)}
+                if entries == {True: False, False: True}:
+                    linear["negate"] = True
+                    continue
+                if entries == {True: True, False: False}:
+                    continue
             raise SystemFileError(
-                f"{w}: {label}: connection transformations (ssc:{common._local(t)}) are not supported")
+                f"{w}: {label}: connection transformations (ssc:{common._local(t)}) are not supported"
+                + (" (Boolean mappings: only negation and identity)"
+                   if common._local(t) == "BooleanMappingTransformation" else ""))
         ks, ke = kinds[se].get(sc), kinds[ee].get(ec)
         sinks, sources = ("input", "parameter"), ("output", "calculatedParameter")
         if (ks in sinks and ke in sinks) or (ks in sources and ke in sources):
@@ -269,8 +283,8 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
         ann = common._read_annotation(c, "Connection", {"extrapolation", "coupling", "derivative", "average", "gain",
                                                  "offset", "negate", "convert_units"}, f"{w}: {label}")
         opts: dict[str, Any] = {}
-        if ann is not None and ({"gain", "offset", "negate"} & set(ann.attrib)):
-            linear = {}   # ours: the annotation says exactly what the LinearTransformation summarises
+        if ann is not None:
+            linear = {}   # ours: the annotation says exactly what the standard transformation summarises
         opts.update(linear)
         if ann is not None:
             for key in ("gain", "offset"):
@@ -295,8 +309,8 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             start_time = common._parse_float(de.get("startTime"), f"{w}: DefaultExperiment startTime")
         if "stopTime" in de.attrib:
             file_stop = common._parse_float(de.get("stopTime"), f"{w}: DefaultExperiment stopTime")
-    ann = common._read_annotation(sys_el, "System", {"step", "algorithm", "extrapolation", "coupling", "early_return"},
-                           f"{w}: system {name!r}")
+    ann = common._read_annotation(sys_el, "System", {"step", "algorithm", "extrapolation", "coupling", "early_return",
+                                                     "strict", "bounds", "max_retries"}, f"{w}: system {name!r}")
     settings: dict[str, Any] = {}
     file_step = None
     if ann is not None:
@@ -313,6 +327,12 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
             if v not in ("true", "false"):
                 raise SystemFileError(f"{aw}: early_return must be 'true' or 'false', got {v!r}")
             settings["early_return"] = v == "true"
+        if "strict" in ann.attrib:
+            settings["strict"] = common._parse_bool(ann.get("strict"), f"{aw}: strict")
+        if "bounds" in ann.attrib:
+            settings["bounds"] = ann.get("bounds")
+        if "max_retries" in ann.attrib:
+            settings["max_retries"] = common._parse_int(ann.get("max_retries"), f"{aw}: max_retries")
         for child in common._children(ann):
             tag = child.tag
             if tag == common._q(common.EECOSIM_NS, "Order"):

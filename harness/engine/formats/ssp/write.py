@@ -6,6 +6,7 @@ import math
 import os
 import re
 import tempfile
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -15,18 +16,68 @@ from lxml import etree
 
 from harness.engine.errors import ConnectionSpecError, SystemFileError
 from harness.engine.system import Connection, System
+from harness.engine.units import DIMS, Unit, UnitError, conversion, definitions_from_model_description, unit_of
 import harness.engine.formats.ssp.common as common
 
 
-def _model_variables(fmu: Path) -> dict[str, tuple[str, str]] | None:
-    """{variable name: (type, causality)} from the FMU's modelDescription.xml; None if it cannot be read."""
+class SspExportWarning(UserWarning):
+    """Something of the system that SSP 1.0 cannot carry (scenario events): :func:`save_ssp` leaves it out and
+    says so with this warning; :func:`export_notes` lists the same notes."""
+
+
+def export_notes(system: System) -> list[str]:
+    """What :func:`save_ssp` cannot write of ``system``, one note each (empty: the file carries all of it)."""
+    notes = []
+    if system.events:
+        times = ", ".join(f"{e.time:g} s" for e in system.events[:5]) + (", ..." if len(system.events) > 5 else "")
+        notes.append(f"system {system.name!r}: {len(system.events)} scenario event(s) (at {times}) are not in the "
+                     f"SSP file: SSP 1.0 has no scenario events; run them from the system file, or set them with "
+                     f"the host's own scenario feature")
+    return notes
+
+
+def _model_variables(fmu: Path) -> tuple[dict[str, tuple[str, str, str | None]], dict[str, Unit]] | None:
+    """({variable name: (type, causality, unit)}, the FMU's unit definitions) from its modelDescription.xml; None
+    if it cannot be read."""
     try:
         from fmpy import read_model_description
 
         md = read_model_description(str(fmu), validate=False)
     except Exception:  # noqa: BLE001 - any unreadable FMU: export without types, the harness reports it on load
         return None
-    return {v.name: (v.type, v.causality) for v in md.modelVariables}
+    def unit(v):
+        return v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
+
+    return ({v.name: (v.type, v.causality, unit(v)) for v in md.modelVariables},
+            definitions_from_model_description(md))
+
+
+def _unit(md, var: str) -> Unit | None:
+    """The declared unit of ``var`` (None: undeclared, unreadable, or no modelDescription)."""
+    if md is None or var not in md[0] or common._TYPE_TO_SSC.get(md[0][var][0]) != "Real":
+        return None
+    try:
+        return unit_of(md[0][var][2], md[1])
+    except UnitError:
+        return None
+
+
+def connection_transform(cn: Connection, src_md, dst_md) -> tuple[float, float, bool]:
+    """(factor, offset, unit converted) the harness applies on ``cn`` (``value_dst = factor * value_src +
+    offset``: unit conversion from the declared units, then sign, gain and offset, as
+    :func:`harness.engine.connections.transform`), from the two FMUs' model descriptions (``_model_variables``)."""
+    sign = -1.0 if cn.negate else 1.0
+    gain = 1.0 if cn.gain is None else float(cn.gain)
+    offset = 0.0 if cn.offset is None else float(cn.offset)
+    f, o = 1.0, 0.0
+    if cn.convert_units is not False:
+        su, du = _unit(src_md, cn.src_var), _unit(dst_md, cn.dst_var)
+        if su is not None and du is not None:
+            try:
+                f, o = conversion(su, du)
+            except UnitError:
+                pass   # the harness refuses such a connection at preflight; export it as written
+    return sign * gain * f, sign * gain * o + offset, (f, o) != (1.0, 0.0)
 
 
 def _uri_for(fmu: Path, ssd_dir: Path, relative_ok: bool) -> str:
@@ -56,10 +107,11 @@ def _kind_of(var: str, usage: str, md: dict | None, what: str) -> tuple[str, str
     """(connector kind, ssc type) of ``var`` used as ``usage`` ('input', 'output' or 'parameter')."""
     if md is None:
         return usage, None
+    md = md[0]
     if var not in md:
         err = SystemFileError if usage == "parameter" else ConnectionSpecError
         raise err(f"{what}: the FMU has no variable {var!r}")
-    vtype, causality = md[var]
+    vtype, causality, _ = md[var]
     kind = causality if causality in common.CONNECTOR_KINDS else usage
     if usage == "input" and kind not in ("input", "inout"):
         raise ConnectionSpecError(f"{what}: variable {var!r} has causality {causality!r}, it cannot receive a "
@@ -110,8 +162,8 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
     types; a missing or unreadable FMU gives connectors without a type, with kinds from their use).
     """
     w = system._where()
-    by_file: dict[str, dict | None] = {}
-    mds: dict[str, dict | None] = {}
+    by_file: dict[str, tuple | None] = {}
+    mds: dict[str, tuple | None] = {}
     for c in system.components:
         f = fmu_files[c.name]
         key = str(f.resolve()) if f.exists() else str(f)
@@ -141,7 +193,7 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
             need(cn.src, cn.average, "output", f"{what} (average)")
         elif (cn.coupling or system.coupling) == "averaged":
             md = mds[cn.src]
-            if md is not None and f"{cn.src_var}_avg" in md:
+            if md is not None and f"{cn.src_var}_avg" in md[0]:
                 need(cn.src, f"{cn.src_var}_avg", "output", f"{what} (average)")
     for c in system.components:
         for pname in c.parameters:
@@ -153,6 +205,14 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
     root.set("generationTool", "eecosim")
     sys_el = common._sub(root, common.SSD_NS, "System", name=system.name)
     elements = common._sub(sys_el, common.SSD_NS, "Elements")
+    units: dict[str, Unit] = {}   # the connectors' units, declared in ssd:Units
+
+    def unit_name(md, var: str) -> str | None:
+        u = _unit(md, var)
+        if u is None or units.setdefault(u.name, u) != u:   # one name, two meanings: leave the second out
+            return None
+        return u.name
+
     for c in system.components:
         md = mds[c.name]
         el = common._sub(elements, common.SSD_NS, "Component", name=c.name,
@@ -164,7 +224,9 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
             for var, (kind, ssc_type) in conn_of[c.name].items():
                 con = common._sub(cs, common.SSD_NS, "Connector", name=var, kind=kind)
                 if ssc_type:
-                    common._sub(con, common.SSC_NS, ssc_type)
+                    t = common._sub(con, common.SSC_NS, ssc_type)
+                    if ssc_type == "Real" and (un := unit_name(md, var)) is not None:
+                        t.set("unit", un)
         if c.parameters:
             pb = common._sub(common._sub(el, common.SSD_NS, "ParameterBindings"), common.SSD_NS, "ParameterBinding")
             # one name for every component's set: hosts that apply parameter sets by name (Ecos:
@@ -173,7 +235,7 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
                       name=common.PARAMETER_SET)
             params = common._sub(ps, common.SSV_NS, "Parameters")
             for pname, value in c.parameters.items():
-                md_type = common._TYPE_TO_SSC.get(md[pname][0]) if md and pname in md else None
+                md_type = common._TYPE_TO_SSC.get(md[0][pname][0]) if md and pname in md[0] else None
                 _parameter_xml(common._sub(params, common.SSV_NS, "Parameter", name=pname), pname, value, md_type,
                                f"{w}component {c.name!r}")
         if c.step is not None or c.signals:
@@ -188,12 +250,30 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
             ce = common._sub(conns, common.SSD_NS, "Connection", startElement=cn.src, startConnector=cn.src_var,
                       endElement=cn.dst, endConnector=cn.dst_var)
             opts = {k: getattr(cn, k) for k in Connection.OPTIONS if getattr(cn, k) is not None}
-            if cn.gain is not None or cn.offset is not None or cn.negate:
-                # for other tools; ours reads the exact options from the annotation
-                factor = (-1.0 if cn.negate else 1.0) * (1.0 if cn.gain is None else cn.gain)
-                common._sub(ce, common.SSC_NS, "LinearTransformation", factor=common._fmt_float(factor),
-                     offset=common._fmt_float(0.0 if cn.offset is None else cn.offset))
-            if opts:
+            # for other tools (ours reads the exact options from the annotation): the whole transform the
+            # harness applies. A unit conversion is written out with the gain (suppressUnitConversion, so a host
+            # that converts the connectors' units and one that does not compute the same value); Boolean
+            # negation as the mapping true -> false, false -> true
+            src_md, dst_md = mds[cn.src], mds[cn.dst]
+            src_type = common._TYPE_TO_SSC.get(src_md[0][cn.src_var][0]) if src_md else None
+            dst_type = common._TYPE_TO_SSC.get(dst_md[0][cn.dst_var][0]) if dst_md else None
+            standard = False
+            if src_type == dst_type == "Boolean":
+                if cn.negate:
+                    bm = common._sub(ce, common.SSC_NS, "BooleanMappingTransformation")
+                    for a, b in (("true", "false"), ("false", "true")):
+                        common._sub(bm, common.SSC_NS, "MapEntry", source=a, target=b)
+                    standard = True
+            elif "Real" in (src_type, dst_type) or src_type is None or dst_type is None:
+                factor, offset, converted = connection_transform(cn, src_md, dst_md)
+                if converted or cn.convert_units is False:
+                    ce.set("suppressUnitConversion", "true")
+                    standard = True
+                if (factor, offset) != (1.0, 0.0) or converted:
+                    common._sub(ce, common.SSC_NS, "LinearTransformation", factor=common._fmt_float(factor),
+                                offset=common._fmt_float(offset))
+                    standard = True
+            if opts or standard:
                 a = common._annotation(ce, "Connection")
                 for k, v in opts.items():
                     if isinstance(v, bool):
@@ -226,6 +306,23 @@ def system_to_ssd(system: System, sources: dict[str, str], fmu_files: dict[str, 
             vs = common._sub(rec, common.EECOSIM_NS, "Variables")
             for v in system.record_variables:
                 common._sub(vs, common.EECOSIM_NS, "Variable", name=v)
+    if system.strict:
+        a.set("strict", "true")
+    if system.bounds != "warn":
+        a.set("bounds", system.bounds)
+    if system.max_retries:
+        a.set("max_retries", str(int(system.max_retries)))
+    if units:
+        us = common._sub(root, common.SSD_NS, "Units")
+        for u in units.values():
+            bu = common._sub(common._sub(us, common.SSC_NS, "Unit", name=u.name), common.SSC_NS, "BaseUnit")
+            for d, e in zip(DIMS, u.dims):
+                if e:
+                    bu.set(d, str(e))
+            if u.factor != 1.0:
+                bu.set("factor", common._fmt_float(u.factor))
+            if u.offset != 0.0:
+                bu.set("offset", common._fmt_float(u.offset))
     common._sub(root, common.SSD_NS, "DefaultExperiment", startTime=common._fmt_float(system.start_time),
          stopTime=common._fmt_float(system.stop_time))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
@@ -267,6 +364,13 @@ def save_ssp(system: System, path: str | Path, embed_fmus: bool = True, *, valid
     the FMU's modelDescription.xml. Step sizes, algorithm and coupling options go into the ``org.eecosim.cosim``
     annotations (see the module documentation). With ``validate`` the SSD is checked against the SSP 1.0 schemas
     (:func:`validate_ssd`) before anything is written. The file is replaced atomically.
+
+    Connection transforms: Real connectors declare their FMU variable's unit (``ssc:Real/@unit``, defined in
+    ``ssd:Units``); a connection's gain, offset and negation, and the unit conversion the harness makes between
+    the declared units, are written as the ``ssc:LinearTransformation`` of the whole transform (with
+    ``suppressUnitConversion="true"`` where the units differ or ``convert_units = false``), Boolean negation as an
+    ``ssc:BooleanMappingTransformation``. What SSP 1.0 cannot carry (scenario events) is left out with an
+    :class:`SspExportWarning` for each note of :func:`export_notes`.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -291,6 +395,8 @@ def save_ssp(system: System, path: str | Path, embed_fmus: bool = True, *, valid
         for c in system.components:
             sources[c.name] = _uri_for(fmu_files[c.name], path.parent, relative_ok=suffix == ".ssd")
     xml = system_to_ssd(system, sources, fmu_files)
+    for note in export_notes(system):
+        warnings.warn(f"{path}: {note}", SspExportWarning, stacklevel=2)
     if validate:
         validate_ssd(xml, f"{path} ({common.SSD_ENTRY})" if suffix == ".ssp" else str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
