@@ -8,9 +8,10 @@
     eecosim build-fmus [--out-dir DIR] [--force]
 
 Errors print one line on stderr (``--debug`` shows the traceback) and exit with the code of their outcome
-(harness.engine.errors.EXIT_CODES): 0 complete (also with warnings, or recovered), 1 failed (model error, non-finite
-value), 2 bad input (configuration, unloadable FMU), 3 terminated by an FMU, 4 Fatal from an FMU, 130
-interrupted (Ctrl-C).
+(harness.engine.errors.EXIT_CODES, the README's table): 0 complete (also with warnings, or recovered), 1 failed
+(model error, non-finite value; sweeps: a failed point), 2 bad input (configuration, unloadable FMU, usage), 3
+terminated by an FMU, 4 Fatal from an FMU, 5 out of memory, 8 metrics incomplete (``eecosim run``: the run
+completed but a metric could not be computed, named with the ``signals`` entry to add), 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -374,8 +375,10 @@ def main(argv: list[str] | None = None) -> int:
             args = parser.parse_args(argv)
         return args.func(args)
     except KeyboardInterrupt:
+        from harness.engine.errors import EXIT_CODES
+
         print("eecosim: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_CODES["interrupted"]
     except Exception as exc:  # one clear line unless --debug; the exit code says which kind of failure
         if debug:
             raise

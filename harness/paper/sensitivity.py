@@ -63,7 +63,7 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.engine.errors import CosimError, FmuCallError, NonFiniteValue
+from harness.engine.errors import ConfigError, CosimError, FmuCallError, NonFiniteValue
 from harness.engine.observers import Observer
 from harness.engine.time import TICKS_PER_SECOND, divisors
 STUDY_OUT = "runs/sensitivity"   # exploratory studies; results/sensitivity/ holds the reviewed ones
@@ -76,8 +76,9 @@ from harness.paper.sensitivity_settings import (CHOICES, DEFAULT_BUDGET, DEFAULT
                                                 RMS_WINDOW, TRACKING_BOUND, X_BOUND)
 
 
-class SensitivityError(CosimError):
-    """Bad input to a study (steps, settings, scenario); the message names the argument at fault."""
+class SensitivityError(ConfigError):
+    """Bad input to a study (steps, settings, scenario); the message names the argument at fault. A configuration
+    error: ``eecosim sensitivity`` exits 2 on it, like every other command on bad input."""
 
 
 class CouplingUnstable(CosimError):
