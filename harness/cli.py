@@ -132,9 +132,10 @@ def _cmd_run(args) -> int:
     code = EXIT_CODES.get(res.status, 1)
     try:
         m = res.metrics()
-    except Exception as exc:  # e.g. a system whose signals table maps no contact force: no metrics at all
+    except Exception as exc:  # e.g. a system without a contact force: not a collision, no metrics at all
         m = None
         why = f"{type(exc).__name__}: {exc}"
+        collision = "F_contact" in res.signals().columns   # one that has a contact force should have metrics
         if args.json:
             print(json.dumps({"error": why}))
         else:
@@ -155,7 +156,7 @@ def _cmd_run(args) -> int:
                                      + f"{res.meta['wall_time_s']:.2f} s wall)")
     for n in notes:
         print(f"eecosim: note: {n}", file=sys.stderr)
-    missing = ["all"] if m is None else list(m.get("incomplete") or {})
+    missing = (["all"] if collision else []) if m is None else list(m.get("incomplete") or {})
     if missing and code == 0:   # a run that did not complete keeps its own code
         where = "the 'incomplete' entry of the JSON" if args.json and m is not None else "above"
         print(f"eecosim: the run completed but its metrics are incomplete ({', '.join(missing)} not computed, "
