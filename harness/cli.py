@@ -3,6 +3,7 @@
     eecosim reference NAME [--json] [--set NAME=VALUE ...] [--out DIR] [--reading worst_case|sampled]
     eecosim run SYSTEM [--step H] [--algorithm jacobi|gauss-seidel] [--stop T] [--out DIR] [--set C.V=X] [--json]
     eecosim info FMU
+    eecosim export-ssp SYSTEM OUT.ssp [--step H] [--stop T] [--set C.V=X]
     eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--early-return off,on] [--tol 0.01]
                         [--out DIR]
     eecosim build-fmus [--out-dir DIR] [--force]
@@ -194,6 +195,26 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_export_ssp(args) -> int:
+    """``eecosim export-ssp``: the system (scenario name or system file, with the overrides) as an SSP 1.0 archive
+    (``.ssp``, FMUs embedded) or bare ``.ssd``; what SSP cannot carry (scenario events) is printed as a note."""
+    import warnings
+
+    from harness.engine.formats.ssp import SspExportWarning, export_notes, save_ssp
+    from harness.engine.run import apply_overrides
+    from harness.paper.scenarios import find_system
+
+    system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
+                             sets=_parse_sets(args.set, dotted=True))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SspExportWarning)   # printed below, once, as the command's notes
+        path = save_ssp(system, args.out)
+    for note in export_notes(system):
+        print(f"eecosim: note: {note}", file=sys.stderr)
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     """eecosim sweep: evaluate a grid in parallel, store each point as it finishes, resume; exit 1 if any failed."""
     from harness.studies.store import format_results
@@ -307,6 +328,13 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="list an FMU's variables")
     i.add_argument("fmu", help=".fmu file")
     i.set_defaults(func=cmd_info)
+    e = sub.add_parser("export-ssp", help="write a system as an SSP 1.0 archive (.ssp, FMUs embedded) or .ssd")
+    e.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}) or system file")
+    e.add_argument("out", metavar="OUT.ssp", help="the file to write (.ssp or .ssd)")
+    e.add_argument("--step", type=float, help="base communication step [s] (overrides the system file)")
+    e.add_argument("--stop", type=float, help="stop time [s]")
+    e.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
+    e.set_defaults(func=cmd_export_ssp)
     w = sub.add_parser("sweep", help="evaluate a parameter grid in parallel (process pool or Dask), resumable")
     w.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}; parameters by paper symbol) or "
                    "system file (parameters as component.variable)")
