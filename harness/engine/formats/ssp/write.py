@@ -395,8 +395,6 @@ def save_ssp(system: System, path: str | Path, embed_fmus: bool = True, *, valid
         for c in system.components:
             sources[c.name] = _uri_for(fmu_files[c.name], path.parent, relative_ok=suffix == ".ssd")
     xml = system_to_ssd(system, sources, fmu_files)
-    for note in export_notes(system):
-        warnings.warn(f"{path}: {note}", SspExportWarning, stacklevel=2)
     if validate:
         validate_ssd(xml, f"{path} ({common.SSD_ENTRY})" if suffix == ".ssp" else str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -416,4 +414,6 @@ def save_ssp(system: System, path: str | Path, embed_fmus: bool = True, *, valid
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    for note in export_notes(system):   # written: now say what the file leaves out
+        warnings.warn(f"{path}: {note}", SspExportWarning, stacklevel=2)
     return path
