@@ -3,14 +3,16 @@
     eecosim reference NAME [--json] [--set NAME=VALUE ...] [--out DIR] [--reading worst_case|sampled]
     eecosim run SYSTEM [--step H] [--algorithm jacobi|gauss-seidel] [--stop T] [--out DIR] [--set C.V=X] [--json]
     eecosim info FMU
+    eecosim export-ssp SYSTEM OUT.ssp [--step H] [--stop T] [--set C.V=X]
     eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--early-return off,on] [--tol 0.01]
                         [--out DIR]
     eecosim build-fmus [--out-dir DIR] [--force]
 
 Errors print one line on stderr (``--debug`` shows the traceback) and exit with the code of their outcome
-(harness.engine.errors.EXIT_CODES): 0 complete (also with warnings, or recovered), 1 failed (model error, non-finite
-value), 2 bad input (configuration, unloadable FMU), 3 terminated by an FMU, 4 Fatal from an FMU, 130
-interrupted (Ctrl-C).
+(harness.engine.errors.EXIT_CODES, the README's table): 0 complete (also with warnings, or recovered), 1 failed
+(model error, non-finite value; sweeps: a failed point), 2 bad input (configuration, unloadable FMU, usage), 3
+terminated by an FMU, 4 Fatal from an FMU, 5 out of memory, 8 metrics incomplete (``eecosim run``: the run
+completed but a metric could not be computed, named with the ``signals`` entry to add), 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -126,19 +128,26 @@ def _cmd_run(args) -> int:
         tb = res.meta.get("terminated_by") or {}
         print(f"eecosim: terminated by FMU: {tb.get('message')}; results up to t = {res.meta.get('last_time')} s "
               f"kept", file=sys.stderr)
+    from harness.engine.errors import EXIT_CODES
+
+    code = EXIT_CODES.get(res.status, 1)
     try:
         m = res.metrics()
-    except Exception as exc:
+    except Exception as exc:  # e.g. a system without a contact force: not a collision, no metrics at all
         m = None
+        why = f"{type(exc).__name__}: {exc}"
+        collision = "F_contact" in res.signals().columns   # one that has a contact force should have metrics
         if args.json:
-            print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}))
-            return 0
-        print(f"{system.name}: no collision metrics ({exc})")
+            print(json.dumps({"error": why}))
+        else:
+            print(f"{system.name}: no collision metrics ({why})")
+    notes: list[str] = []
     if out and m is not None:
         from harness.paper.plotting import plot_collision
 
         png = plot_collision(res.signals(), m, f"{out}/{system.name}.png",
-                             title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s")
+                             title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s",
+                             notes=notes)
         if not args.json:
             print(f"wrote {out}/timeseries.csv, {out}/metrics.json, {out}/meta.json, {png}")
     if m is not None:
@@ -146,9 +155,16 @@ def _cmd_run(args) -> int:
         _print_metrics(m, args.json, f"{system.name}: co-simulation ({system.algorithm}, step {system.step:g} s, "
                                      + (f"{n_early} early return(s), " if n_early else "")
                                      + f"{res.meta['wall_time_s']:.2f} s wall)")
-    from harness.engine.errors import EXIT_CODES
-
-    return EXIT_CODES.get(res.status, 1)
+    for n in notes:
+        print(f"eecosim: note: {n}", file=sys.stderr)
+    missing = (["all"] if collision else []) if m is None else list(m.get("incomplete") or {})
+    if missing and code == 0:   # a run that did not complete keeps its own code
+        where = "the 'incomplete' entry of the JSON" if args.json and m is not None else "above"
+        print(f"eecosim: the run completed but its metrics are incomplete ({', '.join(missing)} not computed, "
+              f"why and the signals entry to add: {where}); exit code {EXIT_CODES['metrics_incomplete']}",
+              file=sys.stderr)
+        return EXIT_CODES["metrics_incomplete"]
+    return code
 
 
 def cmd_info(args) -> int:
@@ -176,6 +192,26 @@ def cmd_info(args) -> int:
             print("  " + "  ".join(str(r[i]).ljust(w[i]) for i in range(5)) + "  " + r[5])
     finally:
         s.free()
+    return 0
+
+
+def cmd_export_ssp(args) -> int:
+    """``eecosim export-ssp``: the system (scenario name or system file, with the overrides) as an SSP 1.0 archive
+    (``.ssp``, FMUs embedded) or bare ``.ssd``; what SSP cannot carry (scenario events) is printed as a note."""
+    import warnings
+
+    from harness.engine.formats.ssp import SspExportWarning, export_notes, save_ssp
+    from harness.engine.run import apply_overrides
+    from harness.paper.scenarios import find_system
+
+    system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
+                             sets=_parse_sets(args.set, dotted=True))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SspExportWarning)   # printed below, once, as the command's notes
+        path = save_ssp(system, args.out)
+    for note in export_notes(system):
+        print(f"eecosim: note: {note}", file=sys.stderr)
+    print(f"wrote {path}")
     return 0
 
 
@@ -292,6 +328,13 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="list an FMU's variables")
     i.add_argument("fmu", help=".fmu file")
     i.set_defaults(func=cmd_info)
+    e = sub.add_parser("export-ssp", help="write a system as an SSP 1.0 archive (.ssp, FMUs embedded) or .ssd")
+    e.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}) or system file")
+    e.add_argument("out", metavar="OUT.ssp", help="the file to write (.ssp or .ssd)")
+    e.add_argument("--step", type=float, help="base communication step [s] (overrides the system file)")
+    e.add_argument("--stop", type=float, help="stop time [s]")
+    e.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
+    e.set_defaults(func=cmd_export_ssp)
     w = sub.add_parser("sweep", help="evaluate a parameter grid in parallel (process pool or Dask), resumable")
     w.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}; parameters by paper symbol) or "
                    "system file (parameters as component.variable)")
@@ -365,8 +408,10 @@ def main(argv: list[str] | None = None) -> int:
         args.argv = [a for a in argv if a != "--debug"]
         return args.func(args)
     except KeyboardInterrupt:
+        from harness.engine.errors import EXIT_CODES
+
         print("eecosim: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_CODES["interrupted"]
     except Exception as exc:  # one clear line unless --debug; the exit code says which kind of failure
         if debug:
             raise
