@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import re
 import sys
 import time
 
@@ -26,6 +28,31 @@ from harness.engine.errors import ConfigError
 
 class UsageError(ConfigError):
     """Bad command-line input; the message names the argument."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse takes ``-1e-3`` (or ``-1e-3:1e-2:3``) after an option for another option and says "expected one
+    argument"; here any word starting with a minus and a digit is a value (no option of ours looks like that), so
+    the option's own check can say what is wrong with it. Subparsers are of this class too."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
+
+def _number(what: str, unit: str = "", low: float = 0.0, strict: bool = True, cast=float):
+    """An argparse ``type``: a finite number above ``low`` (or at least ``low`` with ``strict=False``); the error
+    names what the option is, e.g. "the step must be > 0 s, got -0.001"."""
+    def parse(text: str):
+        try:
+            v = cast(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
+        if not math.isfinite(v) or (v <= low if strict else v < low):
+            raise argparse.ArgumentTypeError(f"{what} must be {'>' if strict else '>='} {low:g}"
+                                             f"{unit}, got {text}")
+        return v
+    return parse
 
 
 def _parse_sets(items: list[str], dotted: bool = False) -> dict[str, float]:
@@ -259,7 +286,7 @@ def cmd_build_fmus(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from models.scenarios import SCENARIO_NAMES
 
-    ap = argparse.ArgumentParser(prog="eecosim", description="FMI co-simulation of a robot with a bi-stable "
+    ap = _Parser(prog="eecosim", description="FMI co-simulation of a robot with a bi-stable "
                                  "collision-mitigating end-effector")
     ap.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -273,9 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_reference)
     r = sub.add_parser("run", help="co-simulate a system (scenario name or .toml/.ssp/.ssd file) and print metrics")
     r.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}) or system file")
-    r.add_argument("--step", type=float, help="base communication step [s] (overrides the system file)")
+    r.add_argument("--step", type=_number("the step", " s"), help="base communication step [s] (overrides the system file)")
     r.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), help="master algorithm")
-    r.add_argument("--stop", type=float, help="stop time [s]")
+    r.add_argument("--stop", type=_number("the stop time", " s"), help="stop time [s]")
     r.add_argument("--out", metavar="DIR", help="write time series, metrics, metadata and a figure here")
     r.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
     r.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
@@ -300,15 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--points", metavar="FILE.csv", help="the points as a CSV table instead of --grid: a header of "
                    "parameter names, one row per point (finite numbers, SI units)")
     w.add_argument("--reference", action="store_true", help="use the monolithic reference solver, not co-simulation")
-    w.add_argument("--step", type=float, help="co-simulation communication step [s] (default: the system's)")
+    w.add_argument("--step", type=_number("the step", " s"), help="co-simulation communication step [s] (default: the system's)")
     w.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
     w.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
     w.add_argument("--out", metavar="DIR", help="results folder (default sweeps/SYSTEM-TASK-HASH); resumed if it "
                    "exists")
     w.add_argument("--retry-failed", action="store_true", help="rerun points stored as failed")
-    w.add_argument("--timeout", type=float, metavar="S", help="wall-clock limit per point [s]: its worker is "
+    w.add_argument("--timeout", type=_number("--timeout", " s"), metavar="S", help="wall-clock limit per point [s]: its worker is "
                    "killed and the point recorded as timeout (local workers)")
-    w.add_argument("--memory-limit", type=float, metavar="MB", help="address-space limit of each local worker "
+    w.add_argument("--memory-limit", type=_number("--memory-limit", " MB"), metavar="MB", help="address-space limit of each local worker "
                    "[MB] (RLIMIT_AS); a point over it is recorded as oom")
     w.add_argument("--retries", type=int, metavar="N", help="extra attempts for a point whose worker crashed, "
                    "timed out or ran out of memory (default 1; model errors are never retried)")
@@ -331,8 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--early-return", help="off,on: FMI 3.0 early return at the contact onsets and the sensor trip; "
                    "runs the native FMI 3.0 FMUs (built when missing) with [system] early_return off or on (default: "
                    "not a dimension: the builtin FMUs, no early return)")
-    q.add_argument("--tol", type=float, default=0.01, help="relative tolerance on the peak forces (default 0.01)")
-    q.add_argument("--budget", type=float, default=900.0, metavar="S",
+    q.add_argument("--tol", type=_number("--tol"), default=0.01, help="relative tolerance on the peak forces (default 0.01)")
+    q.add_argument("--budget", type=_number("--budget", " s"), default=900.0, metavar="S",
                    help="wall-time budget per run [s]; a run over it is aborted and reported unstable (default 900)")
     q.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
     q.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")

@@ -63,7 +63,7 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.engine.errors import CosimError, FmuCallError, NonFiniteValue
+from harness.engine.errors import ConfigError, CosimError, FmuCallError, NonFiniteValue
 from harness.engine.observers import Observer
 from harness.engine.time import TICKS_PER_SECOND, divisors
 STUDY_OUT = "runs/sensitivity"   # exploratory studies; results/sensitivity/ holds the reviewed ones
@@ -76,8 +76,9 @@ from harness.paper.sensitivity_settings import (CHOICES, DEFAULT_BUDGET, DEFAULT
                                                 RMS_WINDOW, TRACKING_BOUND, X_BOUND)
 
 
-class SensitivityError(CosimError):
-    """Bad input to a study (steps, settings, scenario); the message names the argument at fault."""
+class SensitivityError(ConfigError):
+    """Bad input to a study (steps, settings, scenario); the message names the argument at fault. A configuration
+    error: ``eecosim sensitivity`` exits 2 on it, like every other command on bad input."""
 
 
 class CouplingUnstable(CosimError):
@@ -555,6 +556,16 @@ class Study:
     reference: dict
 
 
+def _stop_time(scenario_name: str) -> float:
+    if scenario_name == OSCILLATOR:
+        from harness.paper.oscillator import STOP_TIME
+
+        return STOP_TIME
+    from models.scenarios import scenario
+
+    return round(scenario(scenario_name).stop_time, 6)
+
+
 def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, choices: dict | None = None,
               tol: float = 0.01, out_dir: str | Path | None = None, workers: int | None = None, scheduler=None,
               budget_s: float = DEFAULT_BUDGET, progress: bool = True, plot_file: bool = True) -> Study:
@@ -565,8 +576,8 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     from harness.studies.runner import run_sweep
 
     if scenario_name != OSCILLATOR and scenario_name not in ("fig5", "fig6", "fig12", "prototype", "fig4"):
-        raise SensitivityError(f"scenario {scenario_name!r}: expected {OSCILLATOR} or one of "
-                               f"{', '.join(SCENARIO_NAMES)}")
+        raise SensitivityError(f"scenario {scenario_name!r}: expected fig5, fig6, fig12, prototype or {OSCILLATOR} "
+                               f"(the scenarios are {', '.join(SCENARIO_NAMES)})")
     if scenario_name == "fig4":
         raise SensitivityError("fig4 (rigid end-effector) has no slider: the flange dimension and the mode do not "
                                "apply; use fig5, fig6, fig12, prototype or oscillator")
@@ -578,6 +589,7 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
     choices = {d: tuple((choices or {}).get(d) or DEFAULTS[kind][d]) for d in DIMENSIONS}
     if choices["early_return"] and kind == OSCILLATOR:
         raise SensitivityError("the oscillator's components never return early: no --early-return")
+    snap_steps(steps, round(_stop_time(scenario_name) * TICKS_PER_SECOND))  # bad steps: refused before any run
     out = Path(out_dir or f"{STUDY_OUT}/{scenario_name}")
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
