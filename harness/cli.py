@@ -226,6 +226,7 @@ def cmd_sweep(args) -> int:
     wall = time.perf_counter()
     recs = run_sweep(points, task, out, workers=args.workers, scheduler=args.scheduler,
                      progress=not args.no_progress, retry_failed=args.retry_failed, meta=meta,
+                     label=f"sweep {args.system}: {'reference' if args.reference else 'co-simulation'}",
                      timeout_s=args.timeout, memory_limit_mb=args.memory_limit,
                      **({} if args.retries is None else {"retries": args.retries}))
     wall = time.perf_counter() - wall

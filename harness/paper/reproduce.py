@@ -99,6 +99,12 @@ def _map_task_points(grid: str, source: str = "reference") -> list[dict]:
     return [{"V_c": v, par: w} for w in values for v in (V_C_COSIM if source == "cosim" else V_C)]
 
 
+def grid_label(grid: str, source: str) -> str:
+    """What a map's sweep counts, for its progress line: e.g. 'fig7, fig11 (V_c x m_t): co-simulation'."""
+    figs = ", ".join(n for n, spec in MAPS.items() if spec[0] == grid)
+    return f"{figs} (V_c x {GRIDS[grid][1]}): {'reference' if source == 'reference' else 'co-simulation'}"
+
+
 def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, scheduler: str | None,
              cosim: bool = True) -> pd.DataFrame:
     """Both sources over a grid on the sweep engine (resumable under ``out_root/_sweeps/``); a table."""
@@ -113,7 +119,7 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
         points = _map_task_points(grid, source)
         t0 = time.perf_counter()
         records = run_sweep(points, task=task, scenario_name=base, out_dir=out_root / "_sweeps" / f"{grid}-{source}",
-                            workers=workers, scheduler=scheduler)
+                            workers=workers, scheduler=scheduler, label=grid_label(grid, source))
         ctx.wall[f"grid {grid} {source}"] = time.perf_counter() - t0
         bad = [r for r in records if r["status"] != "ok"]
         if bad:  # never a silent hole in a map: said here, in summary.md, and the maps leave the points out

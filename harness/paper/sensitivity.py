@@ -605,7 +605,10 @@ def run_study(scenario_name: str, steps: Sequence[float] | str | None = None, ch
         opts["native"] = True   # the early-return dimension runs the native FMI 3.0 FMUs (built by prepare)
     task = Task("harness.paper.sensitivity:sensitivity_task", opts)
     records = run_sweep(points, task, out / "sweep", workers=workers, scheduler=scheduler, progress=progress,
-                        meta={"study": "sensitivity", "scenario": scenario_name, "tol": tol})
+                        meta={"study": "sensitivity", "scenario": scenario_name, "tol": tol},
+                        label=f"sensitivity {scenario_name}: co-simulation runs ({len(settings)} settings x "
+                              f"{len(snapped)} steps) vs the " + ("exact solution" if kind == OSCILLATOR
+                                                                   else "reference"))
     wall = time.perf_counter() - wall0
     rows, summaries = analyse(records, kind, tol)
     write_csv(rows, out / "sensitivity.csv", kind)

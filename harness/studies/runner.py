@@ -94,7 +94,8 @@ def _local_backend(jobs, workers: int, on_record, *, timeout_s=None, memory_limi
 def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | None = None,
               scheduler=None, progress: bool = True, retry_failed: bool = False,
               meta: dict | None = None, scenario_name: str | None = None, *, timeout_s: float | None = None,
-              memory_limit_mb: float | None = None, retries: int = DEFAULT_RETRIES) -> list[dict]:
+              memory_limit_mb: float | None = None, retries: int = DEFAULT_RETRIES,
+              label: str | None = None) -> list[dict]:
     """Evaluate ``task`` at every point and return one record per point, in the order of ``points``.
 
     ``points``: dicts of parameter overrides (SI units), or a CSV file (:func:`points_from_csv`). ``task``: a
@@ -102,7 +103,8 @@ def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | 
     the module docstring). ``out_dir``: where ``sweep.json`` and ``points.jsonl`` are kept; points already stored
     there as "ok" are not rerun (nor "failed" ones unless ``retry_failed``). ``workers``: local processes
     (default ``os.cpu_count()``), ignored when ``scheduler`` (Dask address or Client) is given. ``progress``:
-    progress bar on stderr when it is a terminal. ``meta``: extra entries for ``sweep.json`` (e.g. the grid). A
+    progress on stderr (a bar on a terminal, else a line every few seconds, :class:`ProgressBar`) headed by
+    ``label``, what the points are (default: the task's function and its scenario or system option). ``meta``: extra entries for ``sweep.json`` (e.g. the grid). A
     failing point does not stop the sweep: its record has status "failed", a ``category`` and the error.
     ``scenario_name``: shorthand for the task's scenario option (the task function's ``scenario_option``,
     default ``scenario``; the paper's "cosim" names ``system``), e.g. ``run_sweep(points, "reference", out, scenario_name="fig12")``.
@@ -143,6 +145,7 @@ def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | 
     lock = _lock(out)
     try:
         return _run_locked(points, ids, task, func, out, workers=workers, scheduler=scheduler, progress=progress,
+                           label=label or default_label(task),
                            retry_failed=retry_failed, meta=meta,
                            isolation={"timeout_s": timeout_s, "memory_limit_mb": memory_limit_mb, "retries": retries})
     finally:
@@ -202,7 +205,15 @@ def _lock(out: Path):
     return f
 
 
-def _run_locked(points, ids, task, func, out, *, workers, scheduler, progress, retry_failed, meta, isolation):
+def default_label(task: Task) -> str:
+    """What a sweep's points are, for its progress line: the task function's name and its scenario/system."""
+    name = task.spec.rpartition(":")[2]
+    what = next((str(task.options[k]) for k in ("scenario", "system") if task.options.get(k) is not None), "")
+    return f"{name} {Path(what).name}".strip()
+
+
+def _run_locked(points, ids, task, func, out, *, workers, scheduler, progress, retry_failed, meta, isolation,
+                label=""):
     """The body of :func:`run_sweep`, run while holding the folder's lock."""
     sweep_path = out / SWEEP_FILE
     if sweep_path.exists():
@@ -236,7 +247,7 @@ def _run_locked(points, ids, task, func, out, *, workers, scheduler, progress, r
     results: dict[str, dict] = {i: keep[i] for i in ids if i in keep}
     jobs = [(task, p, n) for n, (p, i) in enumerate(zip(points, ids)) if i not in results]
 
-    bar = ProgressBar(len(points), done=len(results), enabled=progress)
+    bar = ProgressBar(len(points), done=len(results), enabled=progress, label=label)
     bar.failed = sum(1 for r in results.values() if r["status"] != "ok")
     if jobs:
         prep = getattr(func, "prepare", None)

@@ -264,22 +264,73 @@ class _Tty(io.StringIO):
         return True
 
 
-def test_progress_bar_on_a_terminal_only():
+def test_progress_bar_on_a_terminal_says_what_it_counts():
     s = _Tty()
-    bar = ProgressBar(9, done=2, stream=s)
+    bar = ProgressBar(9, done=2, stream=s, label="fig7, fig11 (V_c x m_t): reference")
     bar.update(True)
     bar.update(False)
     bar.close()
     last = s.getvalue().split("\r")[-1]
+    assert last.startswith("fig7, fig11 (V_c x m_t): reference: [")
     assert "4/9 points, 1 failed" in last and "elapsed, ETA" in last and s.getvalue().endswith("\n")
-    quiet = io.StringIO()
-    bar = ProgressBar(9, stream=quiet)
-    bar.update(True)
-    bar.close()
-    assert quiet.getvalue() == ""
     s = _Tty()
     ProgressBar(9, stream=s, enabled=False).update(True)
     assert s.getvalue() == ""
+    quiet = io.StringIO()
+    bar = ProgressBar(9, stream=quiet, enabled=False)
+    bar.draw()
+    bar.update(True)
+    bar.close()
+    assert quiet.getvalue() == ""
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_progress_without_a_terminal_is_a_line_every_few_seconds():
+    s, clock = io.StringIO(), _Clock()
+    bar = ProgressBar(10, stream=s, label="sweep fig5: co-simulation", interval=5.0, clock=clock)
+    bar.draw()                      # the start: nothing yet (an error before the first point stays one line)
+    for dt in (1.0, 1.0, 1.0, 1.0):  # four points within 5 s: no line
+        clock.t += dt
+        bar.update(True)
+    clock.t += 1.5                  # 5.5 s: a line
+    bar.update(False)
+    for dt in (1.0, 1.0):           # within 5 s of it: none
+        clock.t += dt
+        bar.update(True)
+    clock.t += 3.5                  # 6.5 s after it: a line
+    bar.update(True)
+    clock.t += 0.5
+    bar.update(True)
+    bar.close()                     # the end: the final count
+    lines = s.getvalue().splitlines()
+    assert "\r" not in s.getvalue() and "\x1b" not in s.getvalue()
+    assert len(lines) == 3, lines
+    assert all(ln.startswith("sweep fig5: co-simulation: [") for ln in lines)
+    assert "5/10 points, 1 failed, 0:06 elapsed" in lines[0]
+    assert "8/10 points, 1 failed, 0:11 elapsed" in lines[1]
+    assert "9/10 points, 1 failed, 0:12 elapsed" in lines[2]
+    for done in (3, 0):             # resumed with nothing to run, or stopped before any point: no line
+        s2 = io.StringIO()
+        bar = ProgressBar(3, done=done, stream=s2, clock=_Clock())
+        bar.draw()
+        bar.close()
+        assert s2.getvalue() == ""
+
+
+def test_sweep_progress_lines_name_the_sweep(tmp_path, capsys):
+    run_sweep([{"x": 1.0}, {"x": 2.0}], square_task, tmp_path, workers=1)
+    err = capsys.readouterr().err.splitlines()
+    assert err and all(ln.startswith("square_task: [") for ln in err), err
+    assert "2/2 points, 0 failed" in err[-1]
+    run_sweep([{"x": 1.0}, {"x": 3.0}], square_task, tmp_path / "b", workers=1, label="squares (test)")
+    assert capsys.readouterr().err.splitlines()[-1].startswith("squares (test): [")
 
 
 def test_cli_sweep_prints_a_table_and_reports_failures(tmp_path):
@@ -287,7 +338,8 @@ def test_cli_sweep_prints_a_table_and_reports_failures(tmp_path):
     assert r.returncode == 1, r.stderr  # a failed point: exit status 1, everything else stored
     assert "m_t  peak_contact_force  peak_robot_force  mode  status" in r.stdout
     assert "failed point m_t=-1: ParameterError: parameter m_t must be > 0 [kg], got -1.0" in r.stdout
-    assert r.stderr == ""  # no progress bar when stderr is not a terminal
+    # not a terminal: progress as plain lines, each saying what it counts
+    assert r.stderr and all(ln.startswith("sweep fig5: reference: [") for ln in r.stderr.splitlines()), r.stderr
     assert len(read_records(tmp_path)) == 2
 
 
