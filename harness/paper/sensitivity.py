@@ -70,8 +70,9 @@ STUDY_OUT = "runs/sensitivity"   # exploratory studies; results/sensitivity/ hol
 
 # the definitions and the outputs live in their own modules; their names are this module's too
 from harness.paper.sensitivity_report import plot, recommend, write_csv, write_markdown  # noqa: F401
-from harness.paper.sensitivity_settings import (CHOICES, DEFAULT_BUDGET, DEFAULT_STEPS, DEFAULTS, DIMENSIONS,  # noqa: F401
-                                                FORCE_BOUND_FACTOR, ORDER_CEILING, ORDER_FLOOR,
+from harness.paper.sensitivity_settings import (BROKEN_FACTOR, CHOICES, DEFAULT_BUDGET, DEFAULT_STEPS,  # noqa: F401
+                                                DEFAULTS, DIMENSIONS, FORCE_BOUND_FACTOR, ORDER_CEILING,
+                                                ORDER_COARSE, ORDER_FLOOR, ORDER_SPREAD,
                                                 OSC_ENERGY_FACTOR, OSCILLATOR, RECOMMENDED, REFERENCE_SAMPLE,
                                                 RMS_WINDOW, TRACKING_BOUND, X_BOUND)
 
@@ -461,10 +462,10 @@ def _scenario_errors(res, info: dict) -> dict:
 
 
 # ------------------------------------------------------------------------------------------------ analysis
-def observed_order(steps: Sequence[float], errors: Sequence[float | None], floor: float = ORDER_FLOOR,
-                   ceiling: float = ORDER_CEILING, min_points: int = 3) -> float | None:
-    """Least-squares slope of log|error| against log step over the asymptotic range (floor < |error| < ceiling),
-    the longest run of consecutive grid steps from the finest end in it; None with fewer than ``min_points``."""
+def fit_range(steps: Sequence[float], errors: Sequence[float | None], floor: float = ORDER_FLOOR,
+              ceiling: float = ORDER_CEILING) -> list[tuple[float, float]]:
+    """The (step, |error|) pairs an order is fitted on: the longest run of consecutive grid steps (finest first)
+    with floor < |error| < ceiling."""
     pairs = sorted((h, abs(e)) for h, e in zip(steps, errors) if e is not None and math.isfinite(e))
     best: list = []
     run: list = []
@@ -475,11 +476,54 @@ def observed_order(steps: Sequence[float], errors: Sequence[float | None], floor
                 best = list(run)
         else:
             run = []
+    return best
+
+
+def observed_order(steps: Sequence[float], errors: Sequence[float | None], floor: float = ORDER_FLOOR,
+                   ceiling: float = ORDER_CEILING, min_points: int = 3) -> float | None:
+    """Least-squares slope of log|error| against log step over the asymptotic range (floor < |error| < ceiling),
+    the longest run of consecutive grid steps from the finest end in it; None with fewer than ``min_points``."""
+    best = fit_range(steps, errors, floor, ceiling)
     if len(best) < min_points:
         return None
     x = np.log([h for h, _ in best])
     y = np.log([e for _, e in best])
     return float(np.polyfit(x, y, 1)[0])
+
+
+def order_warning(steps: Sequence[float], errors: Sequence[float | None], floor: float = ORDER_FLOOR,
+                  ceiling: float = ORDER_CEILING, min_points: int = 3, coarse: float = ORDER_COARSE,
+                  spread: float = ORDER_SPREAD) -> str | None:
+    """Why the :func:`observed_order` of these errors is not from an asymptotic range, or None: every error it
+    is fitted on is above ``coarse`` (the steps are too coarse), or the local order between consecutive steps,
+    log(e2/e1) / log(h2/h1), strays more than ``spread`` from the fitted one (the error ratios are inconsistent:
+    no single power law)."""
+    best = fit_range(steps, errors, floor, ceiling)
+    if len(best) < min_points:
+        return None
+    p = observed_order(steps, errors, floor, ceiling, min_points)
+    if min(e for _, e in best) > coarse:
+        return (f"every error in the fit is above {coarse:g} (smallest {min(e for _, e in best):.3g}): the steps are "
+                f"too coarse to be asymptotic")
+    local = [math.log(e2 / e1) / math.log(h2 / h1) for (h1, e1), (h2, e2) in zip(best, best[1:])]
+    worst = max(local, key=lambda q: abs(q - p))
+    if abs(worst - p) > spread:
+        return (f"local orders {min(local):.2f} to {max(local):.2f} around the fitted {p:.2f}: the error ratios are "
+                f"inconsistent (not one power law)")
+    return None
+
+
+def broken_reason(row: dict, tol: float, factor: float = BROKEN_FACTOR) -> str | None:
+    """Why a run that completed (no instability detected) is nevertheless broken, or None: the contact
+    disappeared (no contact force at all where the reference has one: -100 %), or a peak force is off by more than
+    ``factor`` x ``tol`` (orders of magnitude beyond the tolerance)."""
+    ec = row.get("err_peak_contact")
+    if row.get("peak_contact") is not None and (row["peak_contact"] <= 0 or (ec is not None and ec <= -1 + 1e-12)):
+        return "the contact disappeared (peak contact force 0 where the reference has one)"
+    bad = [f"{what} off by {100 * row[k]:+.4g} % (> {factor:g} x tol {tol:g})"
+           for k, what in (("err_peak_contact", "peak contact force"), ("err_peak_robot", "peak robot force"))
+           if row.get(k) is not None and abs(row[k]) > factor * tol]
+    return "; ".join(bad) or None
 
 
 def analyse(records: list[dict], kind: str, tol: float) -> tuple[list[dict], list[dict]]:
@@ -497,6 +541,10 @@ def analyse(records: list[dict], kind: str, tol: float) -> tuple[list[dict], lis
         for k, v in m.items():
             if k not in ("status", "reason", "step"):
                 row[k] = v
+        if kind != OSCILLATOR and row["status"] == "ok":   # classified here, so a resumed study applies it too
+            why = broken_reason(row, tol)
+            if why:
+                row["status"], row["reason"] = "broken", why
         rows.append(row)
     summaries = []
     for label in dict.fromkeys(r["setting"] for r in rows):
@@ -513,15 +561,18 @@ def analyse(records: list[dict], kind: str, tol: float) -> tuple[list[dict], lis
         s = {d: rs[0][d] for d in DIMENSIONS if d in rs[0]}
         s["setting"] = label
         s["unstable"] = [r["step"] for r in rs if r["status"] == "unstable"]
+        s["broken"] = [r["step"] for r in rs if r["status"] == "broken"]
         s["failed"] = [r["step"] for r in rs if r["status"] == "failed"]
         s["finest"] = finest["step"] if finest else None
         if kind == OSCILLATOR:
             s["order"] = observed_order([r["step"] for r in ok], [r.get("err_displacement") for r in ok])
+            s["order_warning"] = order_warning([r["step"] for r in ok], [r.get("err_displacement") for r in ok])
             s["order_rms"] = observed_order([r["step"] for r in ok], [r.get("rms_F") for r in ok])
             s["order_energy"] = observed_order([r["step"] for r in ok], [r.get("energy_drift") for r in ok])
             good = lambda r: r["status"] == "ok" and abs(r.get("err_displacement") or math.inf) <= tol  # noqa: E731
         else:
             s["order"] = observed_order([r["step"] for r in ok], [r.get("rms_F_robot") for r in ok])
+            s["order_warning"] = order_warning([r["step"] for r in ok], [r.get("rms_F_robot") for r in ok])
             s["order_peak_robot"] = observed_order([r["step"] for r in ok], [r.get("err_peak_robot") for r in ok])
             s["order_vs_finest"] = observed_order([r["step"] for r in ok[1:]],
                                                   [r.get("fin_err_peak_robot") for r in ok[1:]])

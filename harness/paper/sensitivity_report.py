@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from harness.paper.sensitivity_settings import (DIMENSIONS, ORDER_CEILING, ORDER_FLOOR, OSCILLATOR, RECOMMENDED,
-                                                RMS_WINDOW)
+from harness.paper.sensitivity_settings import (BROKEN_FACTOR, DIMENSIONS, ORDER_CEILING, ORDER_COARSE, ORDER_FLOOR,
+                                                ORDER_SPREAD, OSCILLATOR, RECOMMENDED, RMS_WINDOW)
 
 
 def recommend(summaries: list[dict]) -> dict | None:
@@ -64,14 +64,15 @@ def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path:
         lines += ["Split undamped two-mass oscillator (harness.paper.oscillator), compared with its exact solution. "
                   "Errors: largest displacement error over the run relative to the initial amplitude (`disp`), "
                   "RMS error of the coupling force relative to its peak (`rms F`), energy drift (E(T) - E(0)) / E(0). "
-                  f"Largest step within tol: displacement error <= {tol:g} at it and every finer step.", ""]
+                  f"Largest step within tol: displacement error <= {tol:g} at it and every finer step.", "",
+                  _criteria(tol, kind), ""]
         lines += ["| setting | largest step within tol [s] | disp @ 1 ms | rms F @ 1 ms | energy drift @ 1 ms | "
                   "order (disp) | order (rms F) | order (energy) | unstable steps [s] |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for s in summaries:
             a = s["at_1ms"]
             lines.append(f"| {s['setting']} | {_h(s['largest_within_tol'])} | {_pct(a.get('err_displacement'))} | "
-                         f"{_pct(a.get('rms_F'))} | {_pct(a.get('energy_drift'))} | {_f(s['order'])} | "
+                         f"{_pct(a.get('rms_F'))} | {_pct(a.get('energy_drift'))} | {_order(s)} | "
                          f"{_f(s.get('order_rms'))} | {_f(s.get('order_energy'))} | "
                          f"{', '.join(_h(x) for x in s['unstable']) or '-'} |")
     else:
@@ -83,17 +84,20 @@ def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path:
                   f"contact, relative to the reference's peak robot force. Largest step within tol: peak contact and "
                   f"peak robot force within {tol:g} (relative), right working mode and stable, at it and at every "
                   f"finer step. Order: log-log slope of `rms F_robot` over the asymptotic range "
-                  f"({ORDER_FLOOR:g} < error < {ORDER_CEILING:g}).", ""]
+                  f"({ORDER_FLOOR:g} < error < {ORDER_CEILING:g}).", "", _criteria(tol, kind), ""]
         lines += ["| setting | largest step within tol [s] | peak contact @ 1 ms | peak robot @ 1 ms | t_r @ 1 ms | "
-                  "v_t min @ 1 ms | mode @ 1 ms | rms F_robot @ 1 ms | order | unstable steps [s] | wall @ 1 ms |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "v_t min @ 1 ms | mode @ 1 ms | rms F_robot @ 1 ms | order | unstable steps [s] | "
+                  "broken steps [s] | wall @ 1 ms |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for s in summaries:
             a = s["at_1ms"]
-            mode = "-" if a["status"] != "ok" else f"{a.get('mode')} ({'right' if a.get('mode_ok') else 'WRONG'})"
+            mode = ("-" if a["status"] not in ("ok", "broken") else
+                    f"{a.get('mode')} ({'right' if a.get('mode_ok') else 'WRONG'})")
             lines.append(f"| {s['setting']} | {_h(s['largest_within_tol'])} | {_pct(a.get('err_peak_contact'))} | "
                          f"{_pct(a.get('err_peak_robot'))} | {_pct(a.get('err_t_react'))} | "
-                         f"{_pct(a.get('err_v_t_min'))} | {mode} | {_pct(a.get('rms_F_robot'))} | {_f(s['order'])} | "
+                         f"{_pct(a.get('err_v_t_min'))} | {mode} | {_pct(a.get('rms_F_robot'))} | {_order(s)} | "
                          f"{', '.join(_h(x) for x in s['unstable']) or '-'} | "
+                         f"{', '.join(_h(x) for x in s.get('broken') or []) or '-'} | "
                          f"{_wall(a.get('wall_s'))} |")
     lines.append("")
     at1 = summaries[0]["at_1ms"]["step"] if summaries else None
@@ -105,11 +109,22 @@ def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path:
                      f"({info['stop_time']:g} s): " + ", ".join(f"{s['requested']:.6g} -> {s['step']:.9g} s"
                                                                   for s in notes) + ".")
     unstable = [s for s in summaries if s["unstable"]]
+    broken = [s for s in summaries if s.get("broken")]
     failed = [s for s in summaries if s["failed"]]
+    warned = [s for s in summaries if s.get("order_warning")]
     if unstable:
         lines.append("")
         lines.append("Unstable (detected and aborted): " + "; ".join(
             f"{s['setting']} at {', '.join(_h(x) for x in s['unstable'])} s" for s in unstable) + ".")
+    if broken:
+        lines.append("")
+        lines.append("Broken (completed, but the contact disappeared or a peak is off by more than "
+                     f"{BROKEN_FACTOR:g} x tol; the CSV's reason column says which): " + "; ".join(
+                         f"{s['setting']} at {', '.join(_h(x) for x in s['broken'])} s" for s in broken) + ".")
+    if warned:
+        lines.append("")
+        lines.append("Orders marked (?) are not from an asymptotic range: " + "; ".join(
+            f"{s['setting']}: {s['order_warning']}" for s in warned) + ".")
     if failed:
         lines.append("")
         lines.append("Failed (an error that is not a coupling instability; see the CSV's reason column): " + "; ".join(
@@ -136,6 +151,25 @@ def write_markdown(summaries: list[dict], snapped: list[dict], info: dict, path:
     text = "\n".join(lines) + "\n"
     Path(path).write_text(text)
     return text
+
+
+def _criteria(tol: float, kind: str) -> str:
+    """The classification of the runs and the order's caveat, as the report states them."""
+    text = ("Runs: *unstable* when an instability was detected and the run aborted (non-finite value, a bound "
+            "exceeded, an FMU refusing a step, the wall-time budget); ")
+    if kind != OSCILLATOR:
+        text += (f"*broken* when it completed but the contact disappeared (no contact force: -100 %) or a peak force "
+                 f"is off by more than {BROKEN_FACTOR:g} x tol = {100 * BROKEN_FACTOR * tol:g} % (orders of magnitude "
+                 f"beyond the tolerance); ")
+    text += ("*ok* otherwise; only ok runs enter the orders, the errors against the finest run and the largest step "
+             "within tol. An order is marked (?) when it is not from an asymptotic range: every error it is fitted "
+             f"on is above {ORDER_COARSE:g}, or a local order between consecutive steps strays more than "
+             f"{ORDER_SPREAD:g} from the fitted one (inconsistent error ratios).")
+    return text
+
+
+def _order(s: dict) -> str:
+    return _f(s["order"]) + (" (?)" if s.get("order_warning") and s["order"] is not None else "")
 
 
 def _wall(v) -> str:
@@ -184,6 +218,11 @@ def plot(rows: list[dict], summaries: list[dict], path: Path, kind: str, tol: fl
             label = s["setting"] + ("" if order is None else f" (p={order:.2f})")
             if pts:
                 ax.loglog(*zip(*pts), label=label, **style)
+            broken = [(r["step"], max(abs(r[key]), floor)) for r in rs if r["status"] == "broken"
+                      and r.get(key) is not None and math.isfinite(r[key])]
+            if broken:
+                ax.loglog(*zip(*broken), linestyle="none", marker="D", markerfacecolor="none",
+                          color=style["color"], markersize=6)
             bad = [r["step"] for r in rs if r["status"] == "unstable"]
             if bad:
                 ax.loglog(bad, [top * 2] * len(bad), linestyle="none", marker="x", color=style["color"],
@@ -195,7 +234,7 @@ def plot(rows: list[dict], summaries: list[dict], path: Path, kind: str, tol: fl
         ax.set_xlabel("macro step [s]")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.3)
-    axes[0].set_title("x above the curves: unstable (aborted)", fontsize=9, loc="left")
+    axes[0].set_title("x above the curves: unstable (aborted); open diamonds: broken", fontsize=9, loc="left")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
     fig.suptitle(title)

@@ -26,5 +26,8 @@ TRACKING_BOUND = 0.1            # m: the flange 10 cm from the commanded motion 
 OSC_ENERGY_FACTOR = 10.0       # the undamped oscillator holding 10 x its initial energy has blown up
 DEFAULT_BUDGET = 900.0          # s of wall time per run
 ORDER_FLOOR, ORDER_CEILING = 1e-6, 0.3
+BROKEN_FACTOR = 100.0           # a peak off by more than 100 x tol (two orders of magnitude) is a broken run
+ORDER_COARSE = 0.05             # an order fitted only on errors above 5 % is not from the asymptotic range
+ORDER_SPREAD = 0.5              # local orders (consecutive steps) more than 0.5 from the fit: ratios inconsistent
 REFERENCE_SAMPLE = 1e-5         # s, sampling of the stored reference (linear interpolation error ~1e-5 relative)
 

@@ -142,8 +142,9 @@ def test_bounds_watchdog_names_variable_and_bound():
 def test_fig5_short_study(tmp_path):
     """Two settings at 10 ms and 5 ms through the FMUs: the README's recommended coupling against the plain one.
     Asserted: the plain coupling (Jacobi, sampled force, flange held) gets the peak force on the robot wrong by
-    more than 10x at both steps (README: +2356 % at 1 ms); Gauss-Seidel with the averaged force and the flange
-    moving stays stable and gets the right working mode; the CSV and table hold every point."""
+    more than 10x at both steps (README: +2356 % at 1 ms), which flags it broken (it completes: no instability is
+    detected); Gauss-Seidel with the averaged force and the flange moving stays stable and gets the right working
+    mode; the CSV and table hold every point."""
     st = run_study("fig5", steps="1e-2,5e-3",
                    choices={"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0,), "coupling": ("averaged",
                             "sampled"), "adaptive": ("off",), "flange": ("moving", "held")},
@@ -152,9 +153,13 @@ def test_fig5_short_study(tmp_path):
     assert len(rows) == 8 * 2
     for h in (0.01, 0.005):
         plain = rows[("Jacobi, ext0, sampled, fixed, flange held", h)]
-        assert plain["status"] == "ok" and plain["err_peak_robot"] > 10.0, plain
+        assert plain["status"] == "broken" and plain["err_peak_robot"] > 10.0, plain
+        assert plain["reason"].startswith("the contact disappeared") or "peak robot force off by" in plain["reason"]
         good = rows[("GS, ext0, averaged, fixed, flange moving", h)]
-        assert good["status"] == "ok" and good["mode_ok"], good
+        assert good["mode_ok"] and abs(good["err_peak_contact"]) < 0.01, good
+    # at 10 ms even the recommended coupling is +821 % on the robot's peak (the forward end-stop's coupling), 5 ms not
+    assert rows[("GS, ext0, averaged, fixed, flange moving", 0.01)]["status"] == "broken"
+    assert rows[("GS, ext0, averaged, fixed, flange moving", 0.005)]["status"] == "ok"
     ref = json.loads((tmp_path / "reference" / "metrics.json").read_text())
     assert ref["metrics"]["mode"] == 1 and ref["metrics"]["peak_robot_force"] == pytest.approx(2.944, rel=1e-3)
     assert len((tmp_path / "sensitivity.csv").read_text().splitlines()) == 1 + 16
@@ -178,7 +183,7 @@ def test_early_return_dimension_is_opt_in():
 def test_fig5_short_study_with_and_without_early_return(tmp_path):
     """The early-return dimension runs the native FMI 3.0 FMUs: on, the end-effector returns early at the three
     contact onsets and the sensor trip, the robot at its braking start and standstill; off, never. At 10 ms both
-    are in the right mode."""
+    are in the right mode (and broken: the peak robot force is orders of magnitude beyond the tolerance)."""
     from fmus.native.build import BuildError, c_compiler
 
     try:
@@ -190,7 +195,9 @@ def test_fig5_short_study_with_and_without_early_return(tmp_path):
                             "adaptive": ("off",), "flange": ("moving",), "early_return": ("off", "on")},
                    out_dir=tmp_path, workers=1, progress=False, plot_file=False)
     rows = {r["early_return"]: r for r in st.rows}
-    assert rows["off"]["status"] == rows["on"]["status"] == "ok"
+    # both complete; at 10 ms the peak robot force is +821 % off either way, so both are flagged broken
+    assert rows["off"]["status"] == rows["on"]["status"] == "broken"
+    assert "peak robot force off by" in rows["on"]["reason"]
     assert rows["off"]["early_returns"] == 0 and rows["on"]["early_returns"] == 6
     assert rows["on"]["mode_ok"] and rows["off"]["mode_ok"]
     assert abs(rows["on"]["err_peak_contact"]) <= abs(rows["off"]["err_peak_contact"]) < 0.005
