@@ -1,5 +1,10 @@
 """Shared fixtures: reference runs of the paper's scenarios are computed once per test session.
 
+The suite leaves nothing in the temporary folder: the session runs with its own (``TMPDIR`` and
+``tempfile.tempdir``, inherited by subprocesses; pytest's ``tmp_path`` stays in the real one), each test's new
+entries there are noted, and the session fails naming every entry still there at its end with the test that made
+it (:class:`TempGuard`). Other processes sharing /tmp cannot trip it.
+
 The suite runs ``builtin:Robot`` & co. as the pythonfmu FMUs (the design card's FMUs, whose FMI behaviour many
 tests pin down); tests/native/ and tests/fmus/test_builtin_kinds.py run the native ones by name or with
 ``EECOSIM_FMUS=native``. Subprocesses inherit the setting.
@@ -7,10 +12,95 @@ tests pin down); tests/native/ and tests/fmus/test_builtin_kinds.py run the nati
 
 import functools
 import os
+import shutil
+import sys
+import tempfile
 
 import pytest
 
 os.environ.setdefault("EECOSIM_FMUS", "pythonfmu")
+
+
+# process-lifetime folders removed at interpreter exit (atexit), after the session ends: (module, attribute)
+AT_EXIT = [("harness.engine.formats.ssp.common", "_PRIVATE_ROOT")]
+
+
+class TempGuard:
+    """A private temporary folder for the session; which test left what in it."""
+
+    def __init__(self):
+        self.real = tempfile.gettempdir()
+        self.saved = {k: os.environ.get(k) for k in ("TMPDIR", "TEMP", "TMP")}
+        self.root = tempfile.mkdtemp(prefix="eecosim-tests-")
+        self.made: dict[str, str] = {}   # entry -> node id of the test that made it
+
+    def install(self):
+        for k in self.saved:
+            os.environ[k] = self.root
+        tempfile.tempdir = self.root
+
+    def entries(self) -> set[str]:
+        try:
+            return set(os.listdir(self.root))
+        except OSError:
+            return set()
+
+    def restore(self) -> list[str]:
+        """Back to the real temporary folder; the entries left, as 'name (made by test)' lines; the folder removed.
+        The folders this process removes at its exit (:data:`AT_EXIT`) do not count."""
+        for k, v in self.saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        tempfile.tempdir = None
+        at_exit = set()
+        for module, name in AT_EXIT:
+            folder = getattr(sys.modules.get(module), name, None)
+            if folder is not None:
+                at_exit.add(os.path.basename(str(folder)))
+        left = sorted(self.entries() - at_exit)
+        shutil.rmtree(self.root, ignore_errors=True)
+        return [f"{n} (made by {self.made.get(n, 'a session fixture or the collection')})" for n in left]
+
+
+_GUARD: TempGuard | None = None
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_configure(config):
+    global _GUARD
+    factory = getattr(config, "_tmp_path_factory", None)
+    if factory is not None:
+        factory.getbasetemp()    # pytest's tmp_path folders stay where pytest keeps them (and keeps the last 3)
+    _GUARD = TempGuard()
+    _GUARD.install()
+
+
+@pytest.fixture(autouse=True)
+def _temp_entries():
+    before = _GUARD.entries() if _GUARD else set()
+    yield
+    if _GUARD:
+        for n in _GUARD.entries() - before:
+            _GUARD.made.setdefault(n, os.environ.get("PYTEST_CURRENT_TEST", "?").rsplit(" (", 1)[0])
+
+
+def pytest_sessionfinish(session, exitstatus):
+    global _GUARD
+    if _GUARD is None:
+        return
+    left, _GUARD = _GUARD.restore(), None
+    if left:
+        tr = session.config.pluginmanager.get_plugin("terminalreporter")
+        msg = "the tests left in the temporary folder: " + "; ".join(left)
+        if tr is not None:
+            tr.ensure_newline()
+            tr.write_line(msg, red=True)
+        else:
+            print(msg)
+        if session.exitstatus == 0:
+            session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 @functools.lru_cache(maxsize=None)

@@ -27,6 +27,7 @@ import shutil
 import stat
 import subprocess
 import sysconfig
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
@@ -158,12 +159,34 @@ def run_ecospy(ssp: str | Path, step: float, stop: float, workdir: str | Path,
 
     n = _steps(step, stop)
     out = Path(workdir) / "ecospy.csv"
-    with EcosSimulation(step_size=step, ssp_path=str(ssp)) as sim:
-        sim.add_csv_writer(str(out))
-        sim.init(parameter_set=PARAMETER_SET)
-        sim.step(n)
-        sim.terminate()
+    with _ecos_temp(Path(workdir)):
+        with EcosSimulation(step_size=step, ssp_path=str(ssp)) as sim:
+            sim.add_csv_writer(str(out))
+            sim.init(parameter_set=PARAMETER_SET)
+            sim.step(n)
+            sim.terminate()
     return _read_ecos_csv(out, outputs)
+
+
+ECOS_TEMP = "ecos-tmp"   # the folder in a run's workdir where Ecos unpacks the .ssp and its FMUs
+
+
+@contextmanager
+def _ecos_temp(workdir: Path):
+    """``TMPDIR`` = ``workdir/ecos-tmp`` while Ecos runs in this process: Ecos unpacks the .ssp and every FMU into
+    ``ecos_ssp_*`` / ``ecos_<model>_*`` folders of the system temporary folder and leaves them there; here they
+    stay in the run's own folder."""
+    tmp = workdir / ECOS_TEMP
+    tmp.mkdir(parents=True, exist_ok=True)
+    old = os.environ.get("TMPDIR")
+    os.environ["TMPDIR"] = str(tmp.resolve())
+    try:
+        yield tmp
+    finally:
+        if old is None:
+            os.environ.pop("TMPDIR", None)
+        else:
+            os.environ["TMPDIR"] = old
 
 
 def run_ecos_cli(ssp: str | Path, step: float, stop: float, workdir: str | Path, outputs: set[str] | None = None,
@@ -178,6 +201,8 @@ def run_ecos_cli(ssp: str | Path, step: float, stop: float, workdir: str | Path,
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
+    (workdir / ECOS_TEMP).mkdir(exist_ok=True)
+    env["TMPDIR"] = str((workdir / ECOS_TEMP).resolve())   # its unpacked .ssp and FMUs stay in workdir (_ecos_temp)
     if preload_libpython:
         env["LD_PRELOAD"] = libpython_path()
     else:

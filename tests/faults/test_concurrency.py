@@ -30,8 +30,9 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTH
 
 
 def eecosim(*args, **popen) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "harness.cli", *map(str, args)], cwd=ROOT, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+    return subprocess.Popen([sys.executable, "-m", "harness.cli", *map(str, args)], cwd=ROOT,
+                            env=popen.pop("env", ENV), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            **popen)
 
 
 def system_file(counter: Path, tmp_path: Path, name: str, stop: float, step: float = 1e-3) -> Path:
@@ -88,7 +89,9 @@ def test_second_run_into_a_busy_folder_is_refused_and_writes_nothing(fault_fmu, 
 def test_the_lock_goes_with_a_sigkilled_holder(fault_fmu, tmp_path):
     counter = fault_fmu("counter")
     out = tmp_path / "out"
-    a = eecosim("run", system_file(counter, tmp_path, "long", 1e4), "--out", out)
+    systmp = tmp_path / "systmp"    # the killed run cannot remove its FMU's extraction folder: keep it here
+    systmp.mkdir()
+    a = eecosim("run", system_file(counter, tmp_path, "long", 1e4), "--out", out, env={**ENV, "TMPDIR": str(systmp)})
     wait_for(out / "meta.json", a)
     a.kill()
     a.communicate(timeout=60)

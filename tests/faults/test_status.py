@@ -8,6 +8,7 @@ import csv
 import errno
 import json
 import math
+import os
 import shutil
 import signal
 import subprocess
@@ -309,7 +310,10 @@ def test_40_coarse_steps_run_and_report_flips_and_penetration(step):
 
 def test_32_a_run_killed_hard_keeps_the_rows_of_its_last_second(fault_fmu, tmp_path):
     """SIGKILL (a sweep's timeout, the OOM killer): the recorder flushes at least every second of wall time."""
-    proc, out = long_run(fault_fmu("counter"), tmp_path, 1e-3, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    systmp = tmp_path / "systmp"    # the killed run cannot remove its FMU's extraction folder: keep it here
+    systmp.mkdir()
+    proc, out = long_run(fault_fmu("counter"), tmp_path, 1e-3, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         env={**os.environ, "TMPDIR": str(systmp)})
     deadline = time.time() + 60
     while time.time() < deadline and not (out / "timeseries.csv").exists():
         time.sleep(0.05)

@@ -146,9 +146,12 @@ def test_dask_worker_death_is_a_failed_record_of_that_point_only(tmp_path):
     import distributed
 
     pts = [{"x": 1.0}, {"x": 2.0}, {"x": 3.0, "code": -11}, {"x": 4.0}, {"x": 5.0}]
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+    # the worker restarted after the crash takes the temporary folder from the config, not from local_directory
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "temporary-directory": str(tmp_path / "dask-scratch")}):
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None) as cluster:
+                                      dashboard_address=None,
+                                      local_directory=str(tmp_path / "dask-scratch")) as cluster:
             recs = run_sweep(pts, f"{TASKS}:exit_task", tmp_path, scheduler=cluster.scheduler_address,
                              progress=False)
     bad = recs[2]
@@ -181,7 +184,7 @@ def test_fatal_restarts_its_dask_worker(fmus, tmp_path):
 
     pts = [{"fmu": "crash", "crash_at": 0.5, "how": 2}] + ok_points(1.0, 2.0)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:
         recs = run_sweep(pts, fmu_task(fmus), tmp_path, scheduler=cluster.scheduler_address, progress=False)
     assert recs[0]["category"] == "fatal"
     check_ok(recs[1:], [1.0, 2.0])

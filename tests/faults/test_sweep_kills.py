@@ -109,7 +109,7 @@ def test_dask_survives_several_sigkilled_workers(tmp_path):
     flags.mkdir()
     killer = Killer(flags, {(3.0, 1), (6.0, 1), (9.0, 1)})
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:
         killer.start()
         try:
             recs = run_sweep(POINTS, task(flags), tmp_path / "out", scheduler=cluster.scheduler_address,
@@ -140,7 +140,7 @@ def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
     flags.mkdir()
     out = tmp_path / "out"
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                       dashboard_address=None)
+                                       dashboard_address=None, local_directory=str(tmp_path / "dask-scratch"))
 
     def stop_after_three():
         deadline = time.monotonic() + 120
@@ -165,7 +165,7 @@ def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
     first = read_records(out)
     assert 3 <= len(first) < len(POINTS) and all(r["status"] == "ok" for r in first)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as second:
+                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as second:
         resumed = run_sweep(POINTS, task(flags), out, scheduler=second.scheduler_address, progress=False)
     done_first = {r["point"]["x"] for r in first}
     assert not [p for p in flags.iterdir() if float(p.name.rsplit(".", 1)[0]) in done_first
