@@ -57,6 +57,7 @@ class Context:
     maps: dict = field(default_factory=dict)
     wall: dict = field(default_factory=dict)
     failed: dict = field(default_factory=dict)   # "grid source" -> (failed points, points, first error)
+    resumed: dict = field(default_factory=dict)  # wall-time key -> (points stored before, points) of a resumed sweep
     cosim: bool = True                           # the co-simulation was asked for
 
 
@@ -111,16 +112,22 @@ def run_grid(grid: str, ctx: Context, out_root: Path, workers: int | None, sched
     if grid in ctx.maps:
         return ctx.maps[grid]
     from harness.studies.runner import run_sweep
+    from harness.studies.store import read_records
 
     base, par, _ = GRIDS[grid]
     rows = []
     sources = [("reference", "reference")] + ([("cosim", "cosim")] if cosim else [])
     for source, task in sources:
         points = _map_task_points(grid, source)
+        folder = out_root / "_sweeps" / f"{grid}-{source}"
+        stored = {r["id"] for r in read_records(folder) if r["status"] == "ok"}
         t0 = time.perf_counter()
-        records = run_sweep(points, task=task, scenario_name=base, out_dir=out_root / "_sweeps" / f"{grid}-{source}",
+        records = run_sweep(points, task=task, scenario_name=base, out_dir=folder,
                             workers=workers, scheduler=scheduler, label=grid_label(grid, source))
         ctx.wall[f"grid {grid} {source}"] = time.perf_counter() - t0
+        reused = sum(r.get("id") in stored for r in records)
+        if reused:
+            ctx.resumed[f"grid {grid} {source}"] = (reused, len(records))
         bad = [r for r in records if r["status"] != "ok"]
         if bad:  # never a silent hole in a map: said here, in summary.md, and the maps leave the points out
             ctx.failed[f"{grid} {source}"] = (len(bad), len(records), str(bad[0].get("error"))[:300])

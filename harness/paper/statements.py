@@ -27,8 +27,9 @@ class Statement:
     value: Callable     # (ctx, source) -> value (float, bool, str) or None when the runs are missing
     check: Callable     # value -> bool ("agrees")
     fmt: str = "{:.4g}"
-    note: str = ""      # why it differs, when it does
+    note: str = ""      # why it differs, when it does ("{out}": the output folder)
     needs: tuple = ()   # figure names whose runs it needs
+    criterion: str = "" # what ``check`` accepts, in words (CRITERIA): the table's "agrees when" column
 
 
 def _m(ctx, source, name, key):
@@ -298,7 +299,7 @@ STATEMENTS = [
               "increases", _mode3_grows, lambda v: v.startswith("True"), "{}",
               "Along V_c the force grows over the mode-3 points of every m_t line. Across m_t it grows from 0.5 kg "
               "up, but the 0.25 kg tool gives slightly more than the 0.5 kg one at 0.25 m/s (41.3 N against 40.5 N "
-              "in results/fig11/map.csv): with the stated laws the trend holds from 0.5 kg on.", ("fig11",)),
+              "in {out}/fig11/map.csv): with the stated laws the trend holds from 0.5 kg on.", ("fig11",)),
     Statement("S25", "§4.2, Fig. 12", "V_c = 0.20 m/s: the back-stop collision occurs when the robot is stationary "
               "(mode 2)", "mode 2", lambda c, s: _m(c, s, "fig12", "mode"), lambda v: v == 2, "mode {}",
               needs=("fig12",)),
@@ -340,6 +341,33 @@ STATEMENTS = [
 ]
 
 
+# what each check accepts ("agrees when"), beside STATEMENTS so that a changed check changes its words too; a
+# tolerance on a number is stated as it is applied (absolute or relative to the paper's number)
+CRITERIA = {
+    "S1": "within 1 ms of 4 ms", "S2": "within 1 ms of 20 ms", "S3": "> 100 N (4 x the threshold)",
+    "S4": "within 6 ms (5 %) of 120 ms", "S5": "|v_r - V_c| < 5 % of V_c", "S6": ">= 3 onsets",
+    "S7": "within 5 points of 85 % (80-90 %)", "S8": "min x > 0", "S9": "within 0.5 % of max F_b", "S10": "mode 3",
+    "S11": "exactly 1 onset", "S12": "min F_robot < 0", "S13": ">= 2 back-stop impacts", "S14": "ratio < 0.25",
+    "S15": "< 100 ms", "S16": "< 30 mm", "S17": "smallest R^2 over the m_t lines > 0.98",
+    "S18": "grows with m_t at every V_c", "S19": "grows with k_c at every V_c",
+    "S20": "largest change over V_c between 0 and +10 %", "S21": "largest spread over DT < 2 %",
+    "S22": "(0.25 m/s, 50 ms) or (0.3 m/s, 50 ms) listed", "S23": "modes non-decreasing with V_c, all of 1, 2, 3",
+    "S24": "grows along V_c on every m_t line and across m_t where all are in mode 3", "S25": "mode 2",
+    "S26": "< 0", "S27": "< 0", "S28": "only mode 1 at small V_c and DT, no mode 1 at large",
+    "S29": "within 10 % of 3.9 N", "S30": "within 10 % of -6.9 g", "S31": "within 10 % of 65.5 g",
+    "S32": "within 0.023 s (10 %) of 0.23 s", "S33": "mode 3", "S34": "ratio < 0.05",
+}
+for _st in STATEMENTS:
+    _st.criterion = CRITERIA[_st.id]
+
+RULE = ("A statement **agrees** when our co-simulation and our reference both meet its criterion (column *agrees "
+        "when*: a tolerance on the paper's number, stated as it is applied, or the comparison or trend the sentence "
+        "claims); it **differs** when the reference does not (the paper's laws, solved accurately, give another "
+        "value: the notes below say why); **co-simulation differs from the reference** when only the co-simulation "
+        "misses it. So -2.9 % (S4, 116.5 ms against 120 ms, within 5 %) agrees and -17 % (S30, -5.71 g against "
+        "-6.9 g, outside 10 %) differs.")
+
+
 def _cell(st, v):
     if v is None:
         return "not run"
@@ -364,7 +392,7 @@ def evaluate(ctx) -> list[dict]:
             verdict = "differs"
         else:
             verdict = "co-simulation differs from the reference"
-        rows.append({"id": st.id, "where": st.where, "text": st.text, "paper": st.paper,
+        rows.append({"id": st.id, "where": st.where, "text": st.text, "paper": st.paper, "criterion": st.criterion,
                      "cosim": _cell(st, vals["cosim"]), "reference": _cell(st, vals["reference"]),
                      "verdict": verdict,
                      "note": ("its co-simulation runs failed (see the failed points above the table)"
@@ -372,13 +400,27 @@ def evaluate(ctx) -> list[dict]:
     return rows
 
 
+def _where(folder) -> str:
+    """The output folder as the summary names it: relative to the working directory when inside it."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    try:
+        return folder.resolve().relative_to(Path.cwd().resolve()).as_posix() or "."
+    except ValueError:
+        return folder.as_posix()
+
+
 def write_summary(ctx, path, names) -> None:
     """Write ``summary.md`` (and ``statements.json`` beside it). Rows of statements whose runs were not part of
     this call keep the values of the last run that evaluated them, so ``eecosim reproduce fig5`` refreshes the
-    Fig. 5 rows without blanking the others."""
+    Fig. 5 rows without blanking the others. The text names the folder it is written in (``--out``), states the
+    rule for the verdicts (:data:`RULE`, each statement's criterion in the *agrees when* column) and marks the
+    wall times of sweeps that resumed stored points (``ctx.resumed``)."""
     import json
     from pathlib import Path
 
+    out = _where(Path(path).parent)
     rows = evaluate(ctx)
     store = Path(path).with_name("statements.json")
     if store.exists():
@@ -387,6 +429,8 @@ def write_summary(ctx, path, names) -> None:
         except (ValueError, KeyError, TypeError):
             old = {}
         rows = [old[r["id"]] if r["verdict"] == "not run" and r["id"] in old else r for r in rows]
+    for r in rows:   # rows kept from a run before the criteria were written down
+        r.setdefault("criterion", CRITERIA.get(r["id"], ""))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     store.write_text(json.dumps(rows, indent=1) + "\n")
     n_ok = sum(r["verdict"] == "agrees" for r in rows)
@@ -396,7 +440,8 @@ def write_summary(ctx, path, names) -> None:
     lines = ["# Reproduction of the paper: summary", "",
              "Every quantitative statement of sections 3-5, next to our co-simulation (FMUs, recommended settings: "
              "Gauss-Seidel, end-effector first, step-averaged force, 1 ms) and our monolithic reference. "
-             "Written by `eecosim reproduce`; figures in `results/<figure>/`.", "",
+             f"Written by `eecosim reproduce{'' if out == 'results' else f' --out {out}'}`; figures in "
+             f"`{out}/<figure>/`.", "", RULE, "",
              f"**{n_ok} agree, {n_diff} differ (laws and paper), {n_cos} co-simulation differs from the reference, "
              + (f"{n_missing} co-simulation missing, " if n_missing else "")
              + f"{len(rows) - n_ok - n_diff - n_cos - n_missing} not run.**", ""]
@@ -405,20 +450,32 @@ def write_summary(ctx, path, names) -> None:
         lines += ["**Failed points** (left out of the maps): " + "; ".join(
             f"grid {k}: {n} of {m} ({err})" for k, (n, m, err) in failed.items()), ""]
     lines += [
-             "| # | where | the paper says | paper | co-simulation | reference | verdict |",
-             "|---|---|---|---|---|---|---|"]
+             "| # | where | the paper says | paper | agrees when | co-simulation | reference | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['id']} | {r['where']} | {r['text']} | {r['paper']} | {r['cosim']} | {r['reference']} "
-                     f"| {r['verdict']} |")
+        lines.append(f"| {r['id']} | {r['where']} | {r['text']} | {r['paper']} | {r['criterion']} | {r['cosim']} "
+                     f"| {r['reference']} | {r['verdict']} |")
     notes = [r for r in rows if r["note"]]
     if notes:
         lines += ["", "## Where they differ, why", ""]
         for r in notes:
-            lines.append(f"- **{r['id']}** ({r['verdict']}): {r['note']}")
-    wall = {**_wall_times(Path(path)), **{k: f"{v:.1f}" for k, v in ctx.wall.items()}}
+            lines.append(f"- **{r['id']}** ({r['verdict']}): {r['note'].replace('{out}', out)}")
+    resumed = getattr(ctx, "resumed", {}) or {}
+    wall = _wall_times(Path(path))
+    for k, v in ctx.wall.items():
+        note = ""
+        if k in resumed:
+            n, m = resumed[k]
+            note = f"resumed: {n} of {m} points were stored by an earlier run and not rerun"
+        elif k == "total" and resumed:
+            note = "resumed run: stored points were not rerun"
+        wall[k] = (f"{v:.1f}", note)
     if wall:
-        lines += ["", f"## {WALL_TITLE}", "", "| run | s |", "|---|---|"]
-        lines += [f"| {k} | {v} |" for k, v in wall.items()]
+        lines += ["", f"## {WALL_TITLE}", ""]
+        if any(n for _, n in wall.values()):
+            lines += ["Rows marked *resumed* time only the points that run computed, not the whole sweep.", ""]
+        lines += ["| run | s | note |", "|---|---|---|"]
+        lines += [f"| {k} | {v} | {n} |" for k, (v, n) in wall.items()]
     lines.append("")
     Path(path).write_text("\n".join(lines))
 
@@ -426,9 +483,9 @@ def write_summary(ctx, path, names) -> None:
 WALL_TITLE = "Wall time (2 cores; each row from the last run that made it, total: of that run)"
 
 
-def _wall_times(path) -> dict[str, str]:
-    """The wall-time rows of an earlier summary.md at ``path`` (run -> seconds as written), so a run of some
-    figures refreshes its rows and keeps the others."""
+def _wall_times(path) -> dict[str, tuple[str, str]]:
+    """The wall-time rows of an earlier summary.md at ``path`` (run -> (seconds as written, note)), so a run of
+    some figures refreshes its rows and keeps the others."""
     try:
         text = path.read_text()
     except OSError:
@@ -438,7 +495,7 @@ def _wall_times(path) -> dict[str, str]:
         if line.startswith("## "):
             inside = line.startswith("## Wall time")
         elif inside and line.startswith("| ") and not line.startswith("| run |"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if len(cells) == 2:
-                out[cells[0]] = cells[1]
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) in (2, 3):
+                out[cells[0]] = (cells[1], cells[2] if len(cells) == 3 else "")
     return out

@@ -53,7 +53,7 @@ def test_reproducing_one_figure_keeps_the_wall_times_of_the_others(tmp_path):
                                          "| fig6 reference | 0.9 |\n| fig5 reference | 99.0 |\n| total | 72.2 |\n")
     reproduce(["fig5"], out_root=tmp_path)
     text = (tmp_path / "summary.md").read_text()
-    rows = dict(line.strip("|").replace(" ", "").split("|") for line in text.split("## Wall time", 1)[1].splitlines()
+    rows = dict(line.strip("|").replace(" ", "").split("|")[:2] for line in text.split("## Wall time", 1)[1].splitlines()
                 if line.startswith("| ") and not line.startswith("| run"))
     assert rows["fig6reference"] == "0.9"                       # another figure's row, kept
     assert float(rows["fig5reference"]) < 99.0 and "fig5co-simulation" in rows   # this run's, refreshed
