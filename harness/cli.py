@@ -70,6 +70,13 @@ def _parse_sets(items: list[str], dotted: bool = False) -> dict[str, float]:
     return out
 
 
+def _titled(title: str, sets: dict[str, float]) -> str:
+    """A figure's title, with the ``--set`` overrides it was made with: a figure of changed parameters says so."""
+    if not sets:
+        return title
+    return f"{title}\nwith --set " + ", ".join(f"{k}={v:g}" for k, v in sets.items())
+
+
 def cmd_reference(args) -> int:
     """``eecosim reference``: with ``--out`` the command holds the folder's lock, like ``eecosim run``."""
     if args.out:
@@ -86,7 +93,8 @@ def _cmd_reference(args) -> int:
 
     from harness.paper.metrics import compute_metrics, format_table
 
-    sc = scenario(args.scenario, **_parse_sets(args.set))
+    sets = _parse_sets(args.set)
+    sc = scenario(args.scenario, **sets)
     wall = time.perf_counter()
     res = run_scenario(sc, reading=args.reading)
     df = res.to_pandas()
@@ -102,7 +110,7 @@ def _cmd_reference(args) -> int:
                 "events": res.events, "wall_time_s": wall}
         paths = write_run(args.out, df, m, meta)
         png = plot_collision(df, m, f"{args.out}/{sc.name}.png",
-                             title=f"{sc.name}: {sc.description} - monolithic reference")
+                             title=_titled(f"{sc.name}: {sc.description} - monolithic reference", sets))
         if not args.json:
             print(f"wrote {paths['timeseries']}, {paths['metrics']}, {paths['meta']}, {png}")
     if args.json:
@@ -165,7 +173,8 @@ def _cmd_run(args) -> int:
         from harness.paper.plotting import plot_collision
 
         png = plot_collision(res.signals(), m, f"{out}/{system.name}.png",
-                             title=f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s")
+                             title=_titled(f"{system.name}: co-simulation, {system.algorithm}, step {system.step:g} s",
+                                           _parse_sets(args.set, dotted=True)))
         if not args.json:
             print(f"wrote {out}/timeseries.csv, {out}/metrics.json, {out}/meta.json, {png}")
     if m is not None:
@@ -328,13 +337,15 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--points", metavar="FILE.csv", help="the points as a CSV table instead of --grid: a header of "
                    "parameter names, one row per point (finite numbers, SI units)")
     w.add_argument("--reference", action="store_true", help="use the monolithic reference solver, not co-simulation")
-    w.add_argument("--step", type=_number("the step", " s"), help="co-simulation communication step [s] (default: the system's)")
+    w.add_argument("--step", type=_number("the step", " s"),
+                   help="co-simulation communication step [s] (default: the system's)")
     w.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")
     w.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
     w.add_argument("--out", metavar="DIR", help="results folder (default sweeps/SYSTEM-TASK-HASH); resumed if it "
                    "exists")
     w.add_argument("--retry-failed", action="store_true", help="rerun points stored as failed")
-    w.add_argument("--timeout", type=_number("--timeout", " s"), metavar="S", help="wall-clock limit per point [s]: its worker is "
+    w.add_argument("--timeout", type=_number("--timeout", " s"), metavar="S",
+                   help="wall-clock limit per point [s]: its worker is "
                    "killed and the point recorded as timeout (local workers)")
     w.add_argument("--memory-limit", type=_number("--memory-limit", " MB"), metavar="MB", help="address-space limit of each local worker "
                    "[MB] (RLIMIT_AS); a point over it is recorded as oom")

@@ -20,7 +20,8 @@ class ProgressBar:
 
     On a terminal the line is redrawn in place at every point; on any other stream (``isatty()`` false) a line is
     written once ``interval`` seconds of ``clock`` time have passed since the start or the last line (checked as
-    points finish) and at :meth:`close` with the final count (nothing when no point ran). ``enabled=False`` writes nothing."""
+    points finish) and at :meth:`close` with the final count (nothing when no point ran). ``enabled=False``
+    writes nothing."""
 
     def __init__(self, total: int, done: int = 0, stream=None, enabled: bool = True, width: int = 28,
                  label: str = "", interval: float = LINE_INTERVAL, clock=time.monotonic):
