@@ -40,17 +40,16 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\.?\d")
 
 
-def _number(what: str, unit: str = "", low: float = 0.0, strict: bool = True, cast=float):
-    """An argparse ``type``: a finite number above ``low`` (or at least ``low`` with ``strict=False``); the error
-    names what the option is, e.g. "the step must be > 0 s, got -0.001"."""
-    def parse(text: str):
+def _number(what: str, unit: str = ""):
+    """An argparse ``type``: a finite number > 0; the error names what the option is, e.g. "the step must be > 0 s,
+    got -1e-3"."""
+    def parse(text: str) -> float:
         try:
-            v = cast(text)
+            v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
-        if not math.isfinite(v) or (v <= low if strict else v < low):
-            raise argparse.ArgumentTypeError(f"{what} must be {'>' if strict else '>='} {low:g}"
-                                             f"{unit}, got {text}")
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{what} must be > 0{unit}, got {text}")
         return v
     return parse
 
@@ -297,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
     from models.scenarios import SCENARIO_NAMES
 
     ap = _Parser(prog="eecosim", description="FMI co-simulation of a robot with a bi-stable "
-                                 "collision-mitigating end-effector")
+                 "collision-mitigating end-effector")
     ap.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("reference", help="run a scenario with the monolithic reference solver and print metrics")
@@ -310,7 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_reference)
     r = sub.add_parser("run", help="co-simulate a system (scenario name or .toml/.ssp/.ssd file) and print metrics")
     r.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}) or system file")
-    r.add_argument("--step", type=_number("the step", " s"), help="base communication step [s] (overrides the system file)")
+    r.add_argument("--step", type=_number("the step", " s"),
+                   help="base communication step [s] (overrides the system file)")
     r.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), help="master algorithm")
     r.add_argument("--stop", type=_number("the stop time", " s"), help="stop time [s]")
     r.add_argument("--out", metavar="DIR", help="write time series, metrics, metadata and a figure here")
@@ -345,10 +345,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "exists")
     w.add_argument("--retry-failed", action="store_true", help="rerun points stored as failed")
     w.add_argument("--timeout", type=_number("--timeout", " s"), metavar="S",
-                   help="wall-clock limit per point [s]: its worker is "
-                   "killed and the point recorded as timeout (local workers)")
-    w.add_argument("--memory-limit", type=_number("--memory-limit", " MB"), metavar="MB", help="address-space limit of each local worker "
-                   "[MB] (RLIMIT_AS); a point over it is recorded as oom")
+                   help="wall-clock limit per point [s]: its worker is killed and the point recorded as timeout "
+                   "(local workers)")
+    w.add_argument("--memory-limit", type=_number("--memory-limit", " MB"), metavar="MB",
+                   help="address-space limit of each local worker [MB] (RLIMIT_AS); a point over it is recorded as oom")
     w.add_argument("--retries", type=int, metavar="N", help="extra attempts for a point whose worker crashed, "
                    "timed out or ran out of memory (default 1; model errors are never retried)")
     w.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -370,7 +370,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--early-return", help="off,on: FMI 3.0 early return at the contact onsets and the sensor trip; "
                    "runs the native FMI 3.0 FMUs (built when missing) with [system] early_return off or on (default: "
                    "not a dimension: the builtin FMUs, no early return)")
-    q.add_argument("--tol", type=_number("--tol"), default=0.01, help="relative tolerance on the peak forces (default 0.01)")
+    q.add_argument("--tol", type=_number("--tol"), default=0.01,
+                   help="relative tolerance on the peak forces (default 0.01)")
     q.add_argument("--budget", type=_number("--budget", " s"), default=900.0, metavar="S",
                    help="wall-time budget per run [s]; a run over it is aborted and reported unstable (default 900)")
     q.add_argument("--workers", type=int, help="local worker processes (default: the number of CPUs)")

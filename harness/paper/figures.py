@@ -78,7 +78,8 @@ def _robot_axis(ax, ref, cos, tc, window):
 
 
 def _difference(ax, ref, cos, panels, tc, window):
-    """Co-simulation minus reference (interpolated onto the co-simulation's points) of the panels' forces."""
+    """Co-simulation minus reference (interpolated onto the co-simulation's points) of the panels' forces: the
+    values at the communication points, not the per-step extremes the contact-force panel draws."""
     sel = _window(cos, tc, *window)
     t = _col(cos, "t", sel)
     tr = np.asarray(ref["t"], dtype=float)
