@@ -30,13 +30,18 @@ class TempGuard:
 
     def __init__(self):
         self.real = tempfile.gettempdir()
-        self.saved = {k: os.environ.get(k) for k in ("TMPDIR", "TEMP", "TMP")}
+        self.saved = {k: os.environ.get(k) for k in ("TMPDIR", "TEMP", "TMP", "DASK_TEMPORARY_DIRECTORY")}
         self.root = tempfile.mkdtemp(prefix="eecosim-tests-")
+        # Dask keeps a dask-scratch-space folder in its temporary directory for good (a worker restarted after a
+        # crash or a Fatal makes it again wherever a test's LocalCluster pointed the first): the session's own,
+        # outside the checked folder, removed with it
+        self.dask = tempfile.mkdtemp(prefix="eecosim-tests-dask-")
         self.made: dict[str, str] = {}   # entry -> node id of the test that made it
 
     def install(self):
         for k in self.saved:
             os.environ[k] = self.root
+        os.environ["DASK_TEMPORARY_DIRECTORY"] = self.dask
         tempfile.tempdir = self.root
 
     def entries(self) -> set[str]:
@@ -61,6 +66,7 @@ class TempGuard:
                 at_exit.add(os.path.basename(str(folder)))
         left = sorted(self.entries() - at_exit)
         shutil.rmtree(self.root, ignore_errors=True)
+        shutil.rmtree(self.dask, ignore_errors=True)
         return [f"{n} (made by {self.made.get(n, 'a session fixture or the collection')})" for n in left]
 
 
