@@ -37,10 +37,28 @@ def _parse_sets(items: list[str], dotted: bool = False) -> dict[str, float]:
         if not sep or not name or (dotted and "." not in name):
             raise UsageError(f"--set expects {form}, got {item!r}")
         try:
-            out[name.strip()] = float(value)
+            out[name.strip()] = _set_value(value) if dotted else float(value)
         except ValueError:
             raise UsageError(f"--set {name}: value {value!r} is not a number") from None
     return out
+
+
+def _set_value(text: str):
+    """A ``--set C.V=VALUE`` value for an FMU variable of any type: a whole number as an int (64-bit integers
+    exactly), a number as a float, true/false as a Boolean, anything else as text (String; hex digits for a Binary);
+    the preflight checks it against the variable's type."""
+    t = text.strip()
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        pass
+    if t.lower() in ("true", "false"):
+        return t.lower() == "true"
+    return t[1:-1] if len(t) >= 2 and t[0] == t[-1] and t[0] in "'\"" else text
 
 
 def cmd_reference(args) -> int:
@@ -165,8 +183,11 @@ def cmd_info(args) -> int:
         de = md.defaultExperiment
         if de is not None:
             print(f"  default experiment: start {de.startTime}, stop {de.stopTime}, step {de.stepSize}")
-        rows = [(v.name, v.causality, v.kind, v.unit or "", "" if v.start is None else str(v.start), v.description)
-                for v in s.variables.values()]
+        rows = [(v.name, v.causality, v.type_name, v.unit or "", "" if v.start is None else str(v.start),
+                 v.description) for v in s.variables.values()]
+        causality = {m.name: m.causality for m in md.modelVariables}
+        rows += [(n, causality.get(n, ""), f"{typ}{list(shape)}", "", "", "array (FMI 3.0 Dimension): not supported")
+                 for n, (typ, shape) in getattr(s, "arrays", {}).items()]
         order = {"parameter": 0, "input": 1, "output": 2}
         rows.sort(key=lambda r: (order.get(r[1], 3), r[0].lower()))
         w = [max(len(r[i]) for r in rows + [("name", "causality", "type", "unit", "start", "")]) for i in range(5)]

@@ -42,15 +42,17 @@ def transform(conn: Connection, src_slave: Slave, src_var, dst_slave: Slave, dst
     convert, or when a transform is applied to a non-Real variable."""
     kinds = (src_var.kind, dst_var.kind)
     negate = bool(conn.negate)
-    if "real" not in kinds or kinds[0] != kinds[1] and not (set(kinds) <= {"real", "int"}):
+    plain = conn.gain is None and conn.offset is None and not negate
+    if not set(kinds) <= {"real", "int"} or (kinds == ("int", "int") and plain):
         if conn.gain is not None or conn.offset is not None:
-            raise ConnectionSpecError(f"connection {conn}: gain/offset apply to Real variables, but "
-                                      f"{conn.src}.{src_var.name} is {src_var.kind} and {conn.dst}.{dst_var.name} is "
-                                      f"{dst_var.kind}")
+            raise ConnectionSpecError(f"connection {conn}: gain/offset apply to Real (Float) and Integer variables, "
+                                      f"but {conn.src}.{src_var.name} is {src_var.type_name} and "
+                                      f"{conn.dst}.{dst_var.name} is {dst_var.type_name}")
         if negate and kinds != ("bool", "bool"):
-            raise ConnectionSpecError(f"connection {conn}: negate applies to Real or Boolean variables, not "
-                                      f"{src_var.kind} -> {dst_var.kind}")
-        return 1.0, 0.0, 1.0, negate
+            raise ConnectionSpecError(f"connection {conn}: negate applies to numbers or Boolean variables, not "
+                                      f"{src_var.type_name} -> {dst_var.type_name}")
+        # integer to integer passes the value as it is (a * y + b with int 1 and 0: 64-bit values stay exact)
+        return 1, 0, 1, negate
     factor, uoff = 1.0, 0.0
     su = du = None
     if conn.convert_units is not False:

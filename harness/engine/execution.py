@@ -89,7 +89,9 @@ class Execution:
             raise ConfigError(f"component {comp!r} ({s.source}): variable {var!r} ({what}) can only be set in "
                               f"Instantiated/Initialization mode; during a run only inputs and tunable parameters "
                               f"can be set (t = {self.time:.9g} s)")
-        s.set(s.accessor([var]), [float(value)])
+        # numbers as floats, except integers (64-bit ones stay exact); String and Binary values as they are
+        s.set(s.accessor([var]), [value if v.kind in ("string", "binary") or (v.kind == "int" and isinstance(
+            value, int)) else float(value)])
 
     def warnings(self) -> list[tuple[str, float | None, str]]:
         """(source, t [s], message) of the warnings kept (slaves' and the master's), by time."""

@@ -34,11 +34,15 @@ class Recorder(Observer):
 
     Rows are kept in memory and, with ``path``, appended to a CSV file every ``flush_rows`` rows, at least every
     ``flush_seconds`` of wall time and at the end, so a run that fails (or is killed) keeps what it computed. Column names are "comp.var"; the first column is ``time``.
+    String outputs are recorded as text, Binary outputs as hex digits (CSV: as they are, unquoted where the csv
+    module allows); neither is checked for finiteness.
     A row holding NaN or inf is not recorded: NonFiniteValue names the column (the last finite row is kept).
     A write that fails (disk full) raises OutputError naming the file; the rows written before stay intact.
     """
 
     _readers = None     # [(slave, accessor)] per component, set at simulation_initialized
+    _binary: list = []  # row positions of Binary columns (recorded as hex), set there too
+    _numeric = None     # row positions of the numbers where some columns are text (None: all are numbers)
 
     def __init__(self, variables: list[str], interval: float | None = None, path: str | Path | None = None,
                  flush_rows: int = 2000, flush_seconds: float = 1.0):
@@ -66,6 +70,11 @@ class Recorder(Observer):
         self._readers = None
         if isinstance(slaves, dict) and all(c in slaves for c, _ in self.order):
             self._readers = [(slaves[c], slaves[c].accessor(list(vs))) for c, vs in self.order]
+        # columns holding text (String) and bytes (Binary, recorded as hex): not numbers, never NaN-checked
+        kinds = [None] + [_kind(slaves, c, v) for c, vs in self.order for v in vs]
+        self._binary = [i for i, k in enumerate(kinds) if k == "binary"]
+        self._numeric = ([i for i, k in enumerate(kinds) if k not in ("string", "binary")]
+                         if any(k in ("string", "binary") for k in kinds) else None)
         self.t0 = tick
         self.every = None
         if self.interval is not None:
@@ -88,10 +97,13 @@ class Recorder(Observer):
         else:
             for comp, vs in self.order:
                 row.extend(ex.get(comp, vs))
-        x = sum(row)
+        for i in self._binary:
+            row[i] = row[i].hex()
+        numeric = self._numeric
+        x = sum(row) if numeric is None else sum(row[i] for i in numeric)
         if x - x != 0.0:
             for col, v in zip(self.columns, row):
-                if not math.isfinite(v):
+                if not isinstance(v, str) and not math.isfinite(v):
                     comp = col.partition(".")[0]
                     raise NonFiniteValue(f"{col} = {v!r} at t = {row[0]:.9g} s (component {comp!r}, "
                                          f"{getattr(ex.slaves.get(comp), 'source', '?')}); recording stopped at the "
@@ -117,7 +129,7 @@ class Recorder(Observer):
         if self._writer is not None and self._pending:
             try:
                 for row in self.rows[-self._pending:]:
-                    self._writer.writerow([repr(x) for x in row])
+                    self._writer.writerow([x if isinstance(x, str) else repr(x) for x in row])
                 self._file.flush()
                 self._last_flush = time.monotonic()
             except OSError as exc:
@@ -142,6 +154,14 @@ class Recorder(Observer):
         import pandas as pd
 
         return pd.DataFrame(self.rows, columns=self.columns)
+
+
+def _kind(slaves, comp: str, var: str) -> str | None:
+    """The kind of ``comp.var`` ('real', 'string', ...), None where it cannot be told."""
+    try:
+        return slaves[comp].variables[var].kind
+    except (KeyError, TypeError, AttributeError):
+        return None
 
 
 class NonFiniteWatchdog(Observer):

@@ -11,10 +11,13 @@ unknown, the closest names the FMU does have -- difflib)
 * **Unknown names** in a connection (either end, the averaged output, the derivative), a parameter, a record
   entry, a ``signals`` entry, an adaptive watch entry or an event: ``... has no variable 'forse'; did you mean
   'force'?``
-* **Kinds**: a Boolean connected to a Real or Integer (either way) or a String connected at all; a parameter or
-  event value of the wrong kind: a string or Boolean for a Real, a non-whole number or a value beyond 32 bits
-  for an Integer, anything but true/false (or 0/1) for a Boolean, a non-string for a String; NaN/inf for a
-  number; a value outside the ``min``/``max`` the FMU declares. Real <-> Integer connections are allowed: an
+* **Kinds**: a Boolean connected to a number (either way) or a String or Binary connected at all; a parameter or
+  event value of the wrong kind: a string or Boolean for a number, a non-whole number or a value beyond its type's
+  range for an integer (FMI 2.0 Integer: 32 bits; FMI 3.0: Int8 ... UInt64 each its own), beyond the largest
+  Float32 for a Float32, anything but true/false (or 0/1) for a Boolean, a non-string for a String, anything but hex
+  digits for a Binary; NaN/inf for a number; a value outside the ``min``/``max`` the FMU declares. A use of an
+  array variable (FMI 3.0 Dimension: not supported), naming the FMU and the variable. Real <-> Integer
+  connections are allowed (with units, gain and offset between numbers): an
   Integer source is passed exactly; a Real into an Integer input is rounded to the nearest integer when it is set
   (``FmuSlave.set``: Python's ``round``, halves to even), and a warning says so.
 * **Causality/variability** (FMI 2.0 state machine, Reference-FMUs-style messages): only parameters and inputs
@@ -56,10 +59,10 @@ from typing import Any
 from harness.engine.algorithm import FixedStepAlgorithm
 from harness.engine.connections import transform
 from harness.engine.errors import ConfigError, ConnectionSpecError, SystemFileError
+from harness.engine.slaves.base import KIND_NAMES
 from harness.engine.system import Connection, System, raise_problems, suggest, value_problem
 
-KIND_NAMES = {"real": "Real", "int": "Integer", "bool": "Boolean", "string": "String"}
-INT32 = (-2 ** 31, 2 ** 31 - 1)
+INT32 = (-2 ** 31, 2 ** 31 - 1)    # the range of an integer variable that declares no type (mocks)
 MAX_LOOPS = 10          # known algebraic loops listed one per line; the rest are counted
 MAX_CYCLES = 500        # cycle enumeration stops here (the graphs of real systems are far smaller)
 
@@ -116,18 +119,27 @@ def _bounds(slave, var) -> tuple[float | None, float | None]:
         if v is None and dt is not None:
             v = getattr(dt, key, None)
         try:
-            out.append(None if v is None else float(v))
+            out.append(None if v is None else int(v) if str(v).strip().lstrip("+-").isdigit() else float(v))
         except (TypeError, ValueError):
             out.append(None)
     return out[0], out[1]
 
 
 def value_problem_for(slave, var, value: Any) -> str | None:
-    """Why ``value`` cannot be given to ``var`` (by kind, finiteness and the FMU's declared min/max), or None."""
-    kind = KIND_NAMES.get(var.kind, var.kind)
+    """Why ``value`` cannot be given to ``var`` (by kind, finiteness, the range of its FMI type and the FMU's
+    declared min/max), or None."""
+    kind = var.type_name if hasattr(var, "type_name") else KIND_NAMES.get(var.kind, var.kind)
     tail = f", but {var.name!r} is {kind}"
     if var.kind == "string":
         return None if isinstance(value, str) else f"{value!r} is not a string{tail} (give it in quotes)"
+    if var.kind == "binary":
+        if isinstance(value, (bytes, bytearray)):
+            return None
+        try:
+            bytes.fromhex(value)
+            return None
+        except (TypeError, ValueError):
+            return f"{value!r} is not hexadecimal bytes{tail} (give it as a string of hex digits, e.g. \"0a1b\")"
     if isinstance(value, str):
         return f"{value!r} is a string{tail}" + ("" if var.kind == "bool" else " (give a number)")
     if isinstance(value, bool):
@@ -138,11 +150,17 @@ def value_problem_for(slave, var, value: Any) -> str | None:
         return f"{value!r} is not a finite number"
     if var.kind == "bool":
         return None if value in (0, 1) else f"{value!r} is not a Boolean (true/false){tail}"
+    rng = getattr(var, "range", None)
     if var.kind == "int":
-        if float(value) != int(value):
+        if not isinstance(value, int) and float(value) != int(value):
             return f"{value!r} is not a whole number{tail}"
-        if not INT32[0] <= int(value) <= INT32[1]:
-            return f"{value!r} does not fit the 32 bits of an Integer"
+        lo, hi = rng or INT32
+        if not lo <= int(value) <= hi:
+            if (lo, hi) == INT32 and kind in ("Integer", "Enumeration"):
+                return f"{value!r} does not fit the 32 bits of an Integer"
+            return f"{value!r} is outside the range of {kind} [{lo}, {hi}] (variable {var.name!r})"
+    elif rng is not None and not rng[0] <= value <= rng[1]:
+        return f"{value!r} is outside the range of {kind} [{rng[0]:g}, {rng[1]:g}] (variable {var.name!r})"
     lo, hi = _bounds(slave, var)
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         return (f"{value!r} is outside [{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
@@ -168,6 +186,13 @@ class _Checker:
         var = slave.variables.get(name)
         if var is not None:
             return var
+        arrays = getattr(slave, "arrays", None) or {}
+        if name in arrays:
+            typ, shape = arrays[name]
+            self.bad(cls, f"{where}component {comp!r} ({slave.source}): variable {name!r} is an array ({typ}"
+                          f"{list(shape)}, FMI 3.0 Dimension); arrays are not supported (only scalar variables can "
+                          f"be set, connected or recorded)")
+            return None
         preferred = [n for n, v in slave.variables.items() if v.causality in roles] if roles else []
         hint = suggest(name, preferred) or suggest(name, slave.variables)
         listed = ", ".join(preferred[:12]) + (", ..." if len(preferred) > 12 else "")
@@ -199,11 +224,15 @@ class _Checker:
                     why = value_problem_for(slave, var, value)
                 if why:
                     self.bad(SystemFileError, where + why)
+            arrays = [n for n, (_, _) in (getattr(slave, "arrays", None) or {}).items()]
+            if arrays and self.system.record_variables is None:
+                self.warnings.append(f"component {c.name} ({slave.source}): array variable(s) {', '.join(arrays)} "
+                                     f"(FMI 3.0 Dimension) are not recorded: arrays are not supported")
             for contract, name in c.signals.items():
                 where = f"component {c.name}: signals entry {contract} = {name!r}: "
                 var = self.lookup(c.name, name, where, roles=("output",))
                 if var is not None and var.kind not in ("real", "int", "bool"):
-                    self.bad(SystemFileError, f"{where}{name!r} is {KIND_NAMES[var.kind]}; signals must be numbers")
+                    self.bad(SystemFileError, f"{where}{name!r} is {var.type_name}; signals must be numbers")
 
     def connections(self):
         sysm = self.system
@@ -247,21 +276,23 @@ class _Checker:
                     slope_slave = self.slaves[comp]
                     if slope_var is not None and slope_var.kind != "real":
                         self.bad(ConnectionSpecError, f"{where}derivative {c.derivative} is "
-                                                      f"{KIND_NAMES[slope_var.kind]}; a slope must be Real")
+                                                      f"{slope_var.type_name}; a slope must be a float")
                         slope_var = None
             if sv is None or dv is None:
                 continue
             kinds = (sv.kind, dv.kind)
-            names = (f"{c.src}.{src_var} is {KIND_NAMES[sv.kind]}", f"{c.dst}.{c.dst_var} is {KIND_NAMES[dv.kind]}")
-            if "string" in kinds:
-                self.bad(ConnectionSpecError, f"{where}type mismatch: {names[0]} and {names[1]}; String variables "
+            names = (f"{c.src}.{src_var} is {sv.type_name}", f"{c.dst}.{c.dst_var} is {dv.type_name}")
+            text = [k for k in kinds if k in ("string", "binary")]
+            if text:
+                what = " and ".join(sorted({KIND_NAMES[k] for k in text}))
+                self.bad(ConnectionSpecError, f"{where}type mismatch: {names[0]} and {names[1]}; {what} variables "
                                               f"cannot be connected")
                 continue
             if kinds[0] != kinds[1] and "bool" in kinds:
                 self.bad(ConnectionSpecError, f"{where}type mismatch: {names[0]} but {names[1]}; a Boolean connects "
                                               f"only to a Boolean")
                 continue
-            if kinds == ("real", "int"):
+            if kinds == ("real", "int") or (kinds == ("int", "int") and (c.gain is not None or c.offset is not None)):
                 self.warnings.append(f"{where}{names[0]} and {names[1]}: the value is rounded to the nearest "
                                      f"integer when it is set (halves to even)")
             try:
@@ -278,9 +309,9 @@ class _Checker:
             if comp not in self.slaves or var == "*":
                 continue
             v = self.lookup(comp, var, f"{what} {ref}: ", roles=("output",))
-            if v is not None and v.kind == "string":
-                self.bad(SystemFileError, f"{what} {ref}: {var!r} is String; only numbers and Booleans can be "
-                                          f"{'recorded' if what == 'record entry' else 'watched'}")
+            if v is not None and v.kind in ("string", "binary") and what != "record entry":
+                self.bad(SystemFileError, f"{what} {ref}: {var!r} is {v.type_name}; only numbers and Booleans can "
+                                          f"be watched")
 
     def events(self):
         for i, ev in enumerate(self.system.events):
@@ -293,8 +324,6 @@ class _Checker:
                 if var is None:
                     continue
                 why = set_problem(var, "event")
-                if why is None and var.kind == "string":
-                    why = f"variable {name!r} is String; events set numbers and Booleans"
                 if why is None and not value_problem(value):  # NaN etc.: System.problems() reported it
                     why = value_problem_for(self.slaves[comp], var, value)
                 if why:

@@ -42,8 +42,8 @@ def value_problem(value: Any) -> str | None:
     checks the kind). NaN, inf, strings that spell a number ("0.5", "nan") and tables/arrays/dates do not."""
     if isinstance(value, bool):
         return None
-    if isinstance(value, int):             # TOML reads integers of any length; FMI's are 32 (3.0: 64) bits
-        return None if -2 ** 63 <= value < 2 ** 63 else f"{str(value)[:12]}... ({len(str(value))} digits) is too large"
+    if isinstance(value, int):             # TOML reads integers of any length; FMI 3.0 has Int64 and UInt64
+        return None if -2 ** 63 <= value < 2 ** 64 else f"{str(value)[:12]}... ({len(str(value))} digits) is too large"
     if isinstance(value, float):
         return None if math.isfinite(value) else f"{value!r} is not a finite number"
     if isinstance(value, str):

@@ -149,6 +149,18 @@ def _illegal_alias(a, b) -> str:
     return ""
 
 
+def _unsigned_bounds(root, md) -> None:
+    """The min/max of FMI 3.0 UInt variables, which fmpy 0.3 does not read (it reads them only for types named
+    Float*/Int*/Enumeration), from the XML."""
+    elements = {el.get("name"): el for el in _variable_elements(root, True)}
+    for v in md.modelVariables:
+        if str(v.type).startswith("UInt"):
+            el = elements.get(v.name)
+            if el is not None:
+                v.min = el.get("min") if v.min is None else v.min
+                v.max = el.get("max") if v.max is None else v.max
+
+
 def _fmpy_read(xml: bytes):
     """fmpy's ModelDescription of exactly these (checked) bytes."""
     buf = io.BytesIO()
@@ -213,6 +225,8 @@ def _describe(path: Path, xml: bytes, infos):
     except Exception as exc:
         if not problems:
             raise FmuValidationError(f"{where} is invalid", [f"{type(exc).__name__}: {exc}"]) from None
+    if md is not None and fmi3:
+        _unsigned_bounds(root, md)
     warnings = _semantic_problems(md) if md is not None else []
     if problems:
         raise FmuValidationError(f"{where} is invalid ({len(problems)} problem{'s' * (len(problems) > 1)})",

@@ -4,7 +4,9 @@ Contract (libcosim's slave, in Python). Calls come in this order::
 
     initialize(start_time, stop_time, parameters)     once
     accessor(names) -> Accessor                      any time after initialize; resolve names once, reuse
-    get(acc) / set(acc, values)                      values are floats (Booleans 0.0/1.0, Integers whole)
+    get(acc) / set(acc, values)                      values are floats (Booleans 0.0/1.0, Integers whole; 64-bit
+                                                     integers beyond 2**53 as Python ints, exactly), str for
+                                                     Strings, bytes for Binaries
     set_input_derivatives(acc, slopes)               only where ``can_interpolate_inputs``
     do_step(t, h) -> bool                            True: step complete (or ended early, see ``early``);
                                                      False: discarded (FMI Discard)
@@ -31,13 +33,20 @@ from typing import Any, Callable
 
 from harness.engine.errors import ConnectionSpecError, FmuStepError, StateError
 
+#: the name of each kind in messages, where a variable has no declared FMI type
+KIND_NAMES = {"real": "Real", "int": "Integer", "bool": "Boolean", "string": "String", "binary": "Binary"}
+#: kinds that are numbers (connected, unit-converted, checked for NaN): the others are text and bytes
+NUMERIC_KINDS = ("real", "int", "bool")
 LOG_LINES = 50          # log ring buffer per instance
 MAX_WARNINGS_KEPT = 20  # warnings kept per instance (the first ones and the last); all are counted
 
 
 @dataclass(frozen=True)
 class Variable:
-    """One variable of a slave: name, value reference, kind ('real' | 'int' | 'bool' | 'string'), causality."""
+    """One variable of a slave: name, value reference, kind ('real' | 'int' | 'bool' | 'string' | 'binary'),
+    causality; ``type`` is the FMI type as declared (FMI 3.0: 'Float32', 'UInt64', 'Enumeration', ...; FMI 2.0:
+    'Real', 'Integer', 'Enumeration', ...; None: the kind says all) and ``range`` the [lo, hi] its type can hold
+    (integers; Float32: its largest finite value), None where the kind's is meant (Integer: 32 bits)."""
 
     name: str
     vr: int
@@ -49,6 +58,13 @@ class Variable:
     description: str = ""
     min: float | None = None          # declared bounds (Real/Integer), None where not declared
     max: float | None = None
+    type: str | None = None
+    range: tuple | None = None
+
+    @property
+    def type_name(self) -> str:
+        """The FMI type name for messages and listings ('UInt32'; 'Real' ... where no type was declared)."""
+        return self.type or KIND_NAMES.get(self.kind, self.kind)
 
 
 class Accessor:

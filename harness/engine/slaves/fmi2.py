@@ -24,8 +24,13 @@ class Fmi2Adapter:
     major = 2
     #: modelDescription type -> the slave's value kind
     kinds = {"Real": "real", "Integer": "int", "Enumeration": "int", "Boolean": "bool", "String": "string"}
-    ctypes = {"real": ctypes.c_double, "int": ctypes.c_int32, "bool": ctypes.c_int}
-    type_names = {"real": "Real", "int": "Integer", "bool": "Boolean"}
+    #: modelDescription type -> (ctypes type of a value, the type in the FMI function names): an Enumeration is an
+    #: Integer (fmi2GetInteger)
+    storage = {"Real": (ctypes.c_double, "Real"), "Integer": (ctypes.c_int32, "Integer"),
+               "Enumeration": (ctypes.c_int32, "Integer"), "Boolean": (ctypes.c_int, "Boolean"),
+               "String": (ctypes.c_char_p, "String")}
+    #: [lo, hi] of the integer types (the range a value must be in to be set)
+    ranges = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Enumeration": (-2 ** 31, 2 ** 31 - 1)}
     #: all-Real accessors are read and written with one call on the whole ctypes array (the hot path)
     batched_reals = True
     state_functions = ("getFMUstate", "setFMUstate", "freeFMUstate")
@@ -40,9 +45,9 @@ class Fmi2Adapter:
         return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)
 
-    def function(self, op: str, kind: str) -> str:
-        """The FMI function that does ``op`` ("Get"/"Set") on values of ``kind``."""
-        return f"fmi2{op}{self.type_names[kind]}"
+    def function(self, op: str, type_: str) -> str:
+        """The FMI function that does ``op`` ("Get"/"Set") on values of the modelDescription type ``type_``."""
+        return f"fmi2{op}{self.storage[type_][1]}"
 
     @staticmethod
     def count_args(n: int) -> tuple:

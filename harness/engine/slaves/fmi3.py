@@ -7,13 +7,30 @@ import ctypes
 from fmpy.fmi3 import FMU3Slave
 
 
+_INTS = {"Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8, "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16,
+         "Int32": ctypes.c_int32, "UInt32": ctypes.c_uint32, "Int64": ctypes.c_int64, "UInt64": ctypes.c_uint64}
+FLOAT32_MAX = 3.4028234663852886e38
+
+
+def _int_range(name: str) -> tuple[int, int]:
+    bits = int("".join(ch for ch in name if ch.isdigit()))
+    return (0, 2 ** bits - 1) if name.startswith("U") else (-2 ** (bits - 1), 2 ** (bits - 1) - 1)
+
+
 class Fmi3Adapter:
     major = 3
-    kinds = {"Float64": "real", "Float32": "real", "Int32": "int", "Int64": "int", "Int16": "int", "Int8": "int",
-             "UInt32": "int", "UInt64": "int", "UInt16": "int", "UInt8": "int", "Enumeration": "int",
-             "Boolean": "bool", "String": "string"}
-    ctypes = {"real": ctypes.c_double, "int": ctypes.c_int32, "bool": ctypes.c_bool}
-    type_names = {"real": "Float64", "int": "Int32", "bool": "Boolean"}
+    #: modelDescription type -> the slave's value kind
+    kinds = {"Float64": "real", "Float32": "real", **{t: "int" for t in _INTS}, "Enumeration": "int",
+             "Boolean": "bool", "String": "string", "Binary": "binary"}
+    #: modelDescription type -> (ctypes type of a value, the type in the FMI function names): every type its own
+    #: functions (fmi3GetFloat32, fmi3GetUInt64, ...); an Enumeration is read and written as Int64
+    storage = {"Float64": (ctypes.c_double, "Float64"), "Float32": (ctypes.c_float, "Float32"),
+               **{t: (c, t) for t, c in _INTS.items()}, "Enumeration": (ctypes.c_int64, "Int64"),
+               "Boolean": (ctypes.c_bool, "Boolean"), "String": (ctypes.c_char_p, "String"),
+               "Binary": (ctypes.POINTER(ctypes.c_uint8), "Binary")}
+    #: [lo, hi] of the integer types, and the largest finite Float32
+    ranges = {**{t: _int_range(t) for t in _INTS}, "Enumeration": _int_range("Int64"),
+              "Float32": (-FLOAT32_MAX, FLOAT32_MAX)}
     batched_reals = False
     state_functions = ("getFMUState", "setFMUState", "freeFMUState")
 
@@ -27,8 +44,9 @@ class Fmi3Adapter:
         return FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)
 
-    def function(self, op: str, kind: str) -> str:
-        return f"fmi3{op}{self.type_names[kind]}"
+    def function(self, op: str, type_: str) -> str:
+        """The FMI function that does ``op`` ("Get"/"Set") on values of the modelDescription type ``type_``."""
+        return f"fmi3{op}{self.storage[type_][1]}"
 
     @staticmethod
     def count_args(n: int) -> tuple:

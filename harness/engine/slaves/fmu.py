@@ -13,6 +13,7 @@ import ctypes
 import enum
 import hashlib
 import logging
+import math
 import os
 import shutil
 import weakref
@@ -79,15 +80,36 @@ def file_sha256(path: str | Path) -> str | None:
     return _SHA256[key]
 
 
-def _bound(v, which: str) -> float | None:
-    """The declared min or max of a model variable (own or from its declared type), as a float."""
+def _bound(v, which: str) -> float | int | None:
+    """The declared min or max of a model variable (own or from its declared type): an int where it is written as
+    one (64-bit bounds stay exact), else a float."""
     x = getattr(v, which, None)
     if x is None and getattr(v, "declaredType", None) is not None:
         x = getattr(v.declaredType, which, None)
+    if x is None:
+        return None
     try:
-        return None if x is None else float(x)
+        return int(x) if isinstance(x, int) or str(x).strip().lstrip("+-").isdigit() else float(x)
     except (TypeError, ValueError):
         return None
+
+
+EXACT = 2 ** 53     # integers up to this magnitude are exact as floats
+
+
+def _reader(kind: str, type_range) -> str:
+    """How a value of ``kind`` read from its ctypes array becomes the slave's value: 'real' (as is), 'float'
+    (float(), exact for integers within 2**53), 'int' (a Python int: 64-bit integers), 'string', 'binary'."""
+    if kind == "int":
+        return "int" if type_range is not None and (type_range[0] < -EXACT or type_range[1] > EXACT) else "float"
+    return {"bool": "float"}.get(kind, kind)
+
+
+def _binary(v) -> bytes:
+    """A Binary value as bytes: bytes as they are, a str as hex digits ('0a0b'; what system files and --set give)."""
+    if isinstance(v, (bytes, bytearray)):
+        return bytes(v)
+    return bytes.fromhex(str(v))
 
 
 class FmuSlave(Slave):
@@ -120,15 +142,21 @@ class FmuSlave(Slave):
         cs = self._interface(md, path)
         kinds = self.api.kinds
         self.variables = {}
+        #: variables that are arrays (FMI 3.0 <Dimension>): name -> (type, shape); not supported, kept out of
+        #: ``variables`` (the preflight refuses any use of them, naming FMU and variable)
+        self.arrays: dict[str, tuple[str, tuple]] = {}
         for v in md.modelVariables:
             kind = kinds.get(v.type)
             if kind is None:
                 continue
-            self.variables[v.name] = Variable(v.name, v.valueReference, kind, v.causality, v.variability,
-                                              getattr(v, "unit", None) or (v.declaredType.unit if getattr(
-                                                  v, "declaredType", None) is not None and hasattr(
-                                                  v.declaredType, "unit") else None),
-                                              v.start, v.description or "", _bound(v, "min"), _bound(v, "max"))
+            if getattr(v, "dimensions", None):
+                self.arrays[v.name] = (v.type, tuple(getattr(v, "shape", ()) or ()))
+                continue
+            dt = getattr(v, "declaredType", None)
+            unit = getattr(v, "unit", None) or (dt.unit if dt is not None and hasattr(dt, "unit") else None)
+            self.variables[v.name] = Variable(v.name, v.valueReference, kind, v.causality, v.variability, unit,
+                                              v.start, v.description or "", _bound(v, "min"), _bound(v, "max"),
+                                              v.type, self.api.ranges.get(v.type))
         try:
             self.unit_definitions = definitions_from_model_description(md)
         except (UnitError, TypeError, ValueError) as exc:
@@ -277,7 +305,6 @@ class FmuSlave(Slave):
         self._logger_line(status, message)
 
     def initialize(self, start_time, stop_time, parameters):
-        f = self.fmu
         if self._fatal or self._key in _FATAL_FMUS:
             self._blocked("Instantiate", start_time)
         self.api.instantiate(self)
@@ -293,7 +320,7 @@ class FmuSlave(Slave):
         try:
             for name, value in parameters.items():
                 self._set_one(name, value, start_time)
-            self._call("ExitInitializationMode", f.exitInitializationMode, time=start_time)
+            self._call("ExitInitializationMode", self.fmu.exitInitializationMode, time=start_time)
         except (FmuFatalError, FmuWarningError):
             raise
         except FmuCallError as exc:
@@ -310,39 +337,50 @@ class FmuSlave(Slave):
 
     def _set_one(self, name, value, t):
         var = self.variable(name)
-        if var.kind == "string":
-            fn = self.fmu.setString
-            self._call("SetString", fn, [var.vr], [str(value)], variable=name, time=t)
-            return
-        acc = self.accessor([name])
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise ConnectionSpecError(f"component {self.name!r}: value {value!r} for {name!r} is not a number") \
-                from None
-        self.set(acc, [v], time=t)
+        if var.kind not in ("string", "binary"):
+            if isinstance(value, str):
+                raise ConnectionSpecError(f"component {self.name!r}: value {value!r} for {name!r} is not a number")
+            if not isinstance(value, int) or var.kind != "int":
+                try:
+                    value = float(value)
+                except (TypeError, ValueError):
+                    raise ConnectionSpecError(f"component {self.name!r}: value {value!r} for {name!r} is not a "
+                                              f"number") from None
+        self.set(self.accessor([name]), [value], time=t)
+
+    def variable(self, name: str) -> Variable:
+        if name in self.arrays and name not in self.variables:
+            typ, shape = self.arrays[name]
+            raise ConnectionSpecError(f"component {self.name!r} ({self.source}): variable {name!r} is an array "
+                                      f"({typ}{list(shape)}, FMI 3.0 Dimension); arrays are not supported")
+        return super().variable(name)
 
     def accessor(self, names):
         groups: dict[str, list] = {}
         for i, n in enumerate(names):
             var = self.variable(n)
-            if var.kind == "string":
-                raise ConnectionSpecError(f"component {self.name!r}: string variable {n!r} cannot be connected")
-            groups.setdefault(var.kind, []).append((i, var.vr))
-        out = []
-        for kind, items in groups.items():
-            vrs = [vr for _, vr in items]
-            ctype = self.api.ctypes[kind]
+            groups.setdefault(var.type, []).append((i, var))
+        out, api = [], self.api
+        get_fns, set_fns = [], []
+        for typ, items in groups.items():
+            kind, rng = items[0][1].kind, items[0][1].range
+            vrs = [v.vr for _, v in items]
+            ctype = api.storage[typ][0]
             vr_arr = (ctypes.c_uint32 * len(vrs))(*vrs)
             val_arr = (ctype * len(vrs))()
-            out.append((kind, vr_arr, val_arr, [i for i, _ in items]))
+            pos = [i for i, _ in items]
+            out.append((kind, vr_arr, val_arr, pos))
+            count = api.count_args(len(pos))
+            sizes = (ctypes.c_size_t * len(vrs))() if kind == "binary" else None
+            get_fns.append((_reader(kind, rng), vr_arr, val_arr, pos, api.function("Get", typ), count, sizes))
+            # what a value is checked against before it is set (the type's range; ctypes would wrap it silently)
+            check = rng if kind in ("int", "real") else None
+            set_fns.append((kind, vr_arr, val_arr, pos, api.function("Set", typ), count, (sizes, check, typ)))
         acc = Accessor(list(names), out)
-        api = self.api
-        acc.get_fns = [(k, v, a, p, api.function("Get", k), api.count_args(len(p))) for k, v, a, p in out]
-        acc.set_fns = [(k, v, a, p, api.function("Set", k), api.count_args(len(p))) for k, v, a, p in out]
+        acc.get_fns, acc.set_fns = get_fns, set_fns
         if api.batched_reals and len(out) == 1 and out[0][0] == "real" and out[0][3] == list(range(len(names))):
             # all Reals in order: one call, the ctypes array copied as a whole (the common, hot case)
-            acc.simple = (out[0][1], out[0][2], len(names), api.function("Get", "real"), api.function("Set", "real"))
+            acc.simple = (out[0][1], out[0][2], len(names), get_fns[0][4], set_fns[0][4])
         return acc
 
     # get/set are the hot path (every connection and every recorded value, every step): they call the FMI function
@@ -364,20 +402,30 @@ class FmuSlave(Slave):
                 self._raise_strict(fname, None, self._t if time is None else time, None)
             return val_arr[:]
         out = [0.0] * acc.n
-        for kind, vr_arr, val_arr, pos, fname, count in acc.get_fns:
+        for how, vr_arr, val_arr, pos, fname, count, sizes in acc.get_fns:
             if blocked:
                 self._blocked(fname, self._t if time is None else time)
-            st = fns[fname](c, vr_arr, len(pos), val_arr, *count)
+            if sizes is None:
+                st = fns[fname](c, vr_arr, len(pos), val_arr, *count)
+            else:
+                st = fns[fname](c, vr_arr, len(pos), sizes, val_arr, *count)
             if st:
                 self._status(st, fname, time=self._t if time is None else time)
             elif self._strict_hit is not None:
                 self._raise_strict(fname, None, self._t if time is None else time, None)
-            if kind == "real":
+            if how == "real" or how == "int":
                 for j, i in enumerate(pos):
                     out[i] = val_arr[j]
-            else:
+            elif how == "float":
                 for j, i in enumerate(pos):
                     out[i] = float(val_arr[j])
+            elif how == "string":
+                for j, i in enumerate(pos):
+                    b = val_arr[j]
+                    out[i] = "" if b is None else b.decode("utf-8", "replace")
+            else:   # binary: the FMU's bytes, copied (its buffer is valid only until the next call)
+                for j, i in enumerate(pos):
+                    out[i] = ctypes.string_at(val_arr[j], sizes[j]) if val_arr[j] else b""
         return out
 
     def set(self, acc, values, time: float | None = None):
@@ -398,25 +446,47 @@ class FmuSlave(Slave):
                 self._raise_strict(fname, acc.names[0] if n == 1 else None, self._t if time is None else time, None)
             return
         boolean = self.api.boolean
-        for kind, vr_arr, val_arr, pos, fname, count in acc.set_fns:
+        keep = []   # Binary values' buffers, alive until the FMU has copied them
+        for kind, vr_arr, val_arr, pos, fname, count, (sizes, check, typ) in acc.set_fns:
             for j, i in enumerate(pos):
                 v = values[i]
                 if kind == "real":
+                    if check is not None and not check[0] <= v <= check[1] and v == v and abs(v) != math.inf:
+                        self._out_of_range(acc.names[i], v, typ, check, fname, time)
                     val_arr[j] = v
                 elif kind == "int":
-                    val_arr[j] = int(round(v))
-                else:
+                    iv = v if isinstance(v, int) else int(round(v))
+                    if not check[0] <= iv <= check[1]:
+                        self._out_of_range(acc.names[i], v, typ, check, fname, time)
+                    val_arr[j] = iv
+                elif kind == "bool":
                     val_arr[j] = boolean(v)
+                elif kind == "string":
+                    val_arr[j] = str(v).encode("utf-8")
+                else:
+                    data = _binary(v)
+                    buf = (ctypes.c_uint8 * max(1, len(data))).from_buffer_copy(data or b"\0")
+                    val_arr[j] = ctypes.cast(buf, ctypes.POINTER(ctypes.c_uint8))
+                    sizes[j] = len(data)
+                    keep.append(buf)
             n = len(pos)
             if blocked:
                 self._blocked(fname, self._t if time is None else time)
-            st = fns[fname](c, vr_arr, n, val_arr, *count)
+            if sizes is None:
+                st = fns[fname](c, vr_arr, n, val_arr, *count)
+            else:
+                st = fns[fname](c, vr_arr, n, sizes, val_arr, *count)
             if st:
                 self._status(st, fname, variable=acc.names[pos[0]] if n == 1 else None,
                              time=self._t if time is None else time)
             elif self._strict_hit is not None:
                 self._raise_strict(fname, acc.names[pos[0]] if n == 1 else None, self._t if time is None else time,
                                    None)
+
+    def _out_of_range(self, name, value, typ, rng, function, time):
+        raise ConnectionSpecError(f"component {self.name!r} ({self.source}): value {value!r} for {name!r} is outside "
+                                  f"the range of its type {typ} [{rng[0]:.9g}, {rng[1]:.9g}]; {function} was not "
+                                  f"called (t = {self._t if time is None else time})")
 
     def set_input_derivatives(self, acc, slopes):
         vrs = [self.variable(n).vr for n in acc.names]

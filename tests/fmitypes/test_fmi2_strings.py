@@ -1,0 +1,54 @@
+"""FMI 2.0 String variables (and an Enumeration, read and written as Integer) on the C fixture Strings2: set as
+parameters (system file and --set) and by events, recorded as text."""
+
+from __future__ import annotations
+
+import shutil
+
+import pandas as pd
+
+from harness.cli import main
+from harness.engine.errors import ConnectionSpecError
+from harness.engine.formats.toml import load_toml
+from harness.engine.run import run_system
+
+import pytest
+
+SYSTEM = """
+[system]
+name = "strings"
+step = 0.1
+stop_time = 0.3
+
+[components.s]
+fmu = "Strings2.fmu"
+parameters = { label = "top" }
+
+[[events]]
+time = 0.1
+set = { "s.u_s" = "go" }
+"""
+
+
+def _path(tmp_path, fixture_fmus, text=SYSTEM):
+    shutil.copy(fixture_fmus["Strings2"], tmp_path / "Strings2.fmu")
+    (tmp_path / "strings.toml").write_text(text)
+    return tmp_path / "strings.toml"
+
+
+def test_fmi2_strings_are_set_and_recorded(fixture_fmus, tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", str(_path(tmp_path, fixture_fmus)), "--out", str(out), "--set", "s.mode=2"]) == 0
+    df = pd.read_csv(out / "timeseries.csv", dtype={"s.y_s": str})
+    assert list(df["s.y_s"]) == ["top:", "top:", "top:go", "top:go"]
+    assert list(df["s.n"]) == [4, 4, 6, 6]
+    assert list(df["s.m"]) == [2] * 4                  # the Enumeration, through fmi2GetInteger
+
+
+def test_fmi2_string_connections_are_refused(fixture_fmus, tmp_path):
+    """String to String is refused too: the master moves numbers and Booleans only."""
+    text = 'connections = ["s.y_s -> t.u_s"]\n' + SYSTEM + '\n[components.t]\nfmu = "Strings2.fmu"\n'
+    with pytest.raises(ConnectionSpecError) as e:
+        run_system(load_toml(_path(tmp_path, fixture_fmus, text)))
+    assert "connection s.y_s -> t.u_s: type mismatch: s.y_s is String and t.u_s is String; String variables cannot " \
+           "be connected" in str(e.value)
