@@ -149,6 +149,16 @@ def _illegal_alias(a, b) -> str:
     return ""
 
 
+def scheduled_only(path, md) -> UnsupportedFmu | None:
+    """The refusal of an FMU that offers only FMI 3.0 Scheduled Execution (no co-simulation, no Model Exchange),
+    or None."""
+    if md.coSimulation is None and md.modelExchange is None and getattr(md, "scheduledExecution", None) is not None:
+        return UnsupportedFmu(f"{path}: offers only Scheduled Execution (FMI 3.0 ScheduledExecution, no CoSimulation "
+                              f"or ModelExchange element), which eecosim cannot run: it runs co-simulation FMUs "
+                              f"(FMI 2.0 and 3.0) and FMI 2.0 Model Exchange FMUs")
+    return None
+
+
 def _unsigned_bounds(root, md) -> None:
     """The min/max of FMI 3.0 UInt variables, which fmpy 0.3 does not read (it reads them only for types named
     Float*/Int*/Enumeration), from the XML."""

@@ -75,8 +75,12 @@ def preflight_fmu(path: str | Path, *, crc: bool = True) -> FmuInfo:
         xml = archive._read_member(zf, zf.getinfo(archive.MODEL_DESCRIPTION), path, FmuLoadError)
         md = description._describe(path, xml, infos)
         fmi3 = str(md.fmiVersion).startswith("3.")
-        interfaces = [n for n, i in (("CoSimulation", md.coSimulation), ("ModelExchange", md.modelExchange))
+        interfaces = [n for n, i in (("CoSimulation", md.coSimulation), ("ModelExchange", md.modelExchange),
+                                     ("ScheduledExecution", getattr(md, "scheduledExecution", None)))
                       if i is not None]
+        refused = description.scheduled_only(path, md)
+        if refused is not None:
+            raise refused
         if md.coSimulation is not None:
             kind, iface = "CoSimulation", md.coSimulation
         elif md.modelExchange is not None and not fmi3:
@@ -148,7 +152,8 @@ def check_fmu(path: str | Path) -> None:
     md = description.read_description(path)
     kind = md.coSimulation or md.modelExchange
     if kind is None:
-        raise UnsupportedFmu(f"{path}: neither co-simulation nor Model Exchange")
+        raise description.scheduled_only(path, md) or UnsupportedFmu(f"{path}: neither co-simulation nor Model "
+                                                                     f"Exchange")
     plat, ext = binaries._platform(str(md.fmiVersion).startswith("3"))
     want = f"binaries/{plat}/{kind.modelIdentifier}{ext}"
     have = (path / want).is_file() if names is None else want in names

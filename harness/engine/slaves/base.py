@@ -17,6 +17,11 @@ Early return (FMI 3.0): a slave with ``might_return_early`` may end a step befor
 ``early_return_allowed`` before ``initialize``; ``do_step`` then returns True with ``early`` = the time reached
 [s] (None after a whole step), and the next step must start there.
 
+Event mode (FMI 3.0 co-simulation FMUs that declare hasEventMode): the FMU slave instantiates with
+eventModeUsed and handles the FMU's events inside ``initialize`` (Event Mode after initialization) and
+``do_step`` (an eventHandlingNeeded step): fmi3EnterEventMode, fmi3UpdateDiscreteStates until done,
+fmi3EnterStepMode; the master sees ordinary steps (a terminateSimulation there: a discarded, terminated step).
+
 Failures raise :class:`harness.engine.errors.FmuCallError` subclasses naming FMU file, instance, FMI function,
 variable, time and step, with the FMU's last log lines. After Fatal nothing more is called on that FMU.
 FMUs are slaves through :class:`harness.engine.slaves.fmu.FmuSlave` (co-simulation, FMI 2.0 and 3.0 by version

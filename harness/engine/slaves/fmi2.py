@@ -41,6 +41,12 @@ class Fmi2Adapter:
     def might_return_early(self, cs) -> bool:
         return False    # FMI 2.0 has no early return from doStep
 
+    def has_event_mode(self, cs) -> bool:
+        return False    # FMI 2.0 co-simulation has no event mode
+
+    def exit_initialization(self, slave, t: float) -> None:
+        slave._call("fmi2ExitInitializationMode", slave.fmu.exitInitializationMode, time=t)
+
     def open(self, md, cs, unzipdir: str, name: str):
         return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)

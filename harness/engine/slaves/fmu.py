@@ -166,6 +166,9 @@ class FmuSlave(Slave):
         self.can_interpolate_inputs = self.api.can_interpolate_inputs(cs)
         self.might_return_early = self.api.might_return_early(cs)
         self.early_return_allowed = False   # the master sets it before initialize
+        self.event_mode_used = self.api.has_event_mode(cs)   # FMI 3.0 hasEventMode: events handled by the master
+        self.n_events = 0                   # events handled in Event Mode
+        self.terminate_requested = False    # terminateSimulation from fmi3UpdateDiscreteStates
         if Path(path).is_dir():
             self.unzipdir = str(path)
         else:
@@ -191,6 +194,9 @@ class FmuSlave(Slave):
 
     def _interface(self, md, path):
         """The modelDescription's interface this slave runs (co-simulation); UnsupportedFmu otherwise."""
+        refused = description.scheduled_only(path, md)
+        if refused is not None:
+            raise refused
         if md.coSimulation is None:
             raise UnsupportedFmu(f"{path}: not a co-simulation FMU (it offers only Model Exchange); load it with "
                                  f"harness.engine.slaves.me.MeSlave (harness.engine.slaves.make_slave does this)")
@@ -320,7 +326,7 @@ class FmuSlave(Slave):
         try:
             for name, value in parameters.items():
                 self._set_one(name, value, start_time)
-            self._call("ExitInitializationMode", self.fmu.exitInitializationMode, time=start_time)
+            self.api.exit_initialization(self, start_time)
         except (FmuFatalError, FmuWarningError):
             raise
         except FmuCallError as exc:
