@@ -68,14 +68,16 @@ static int settable(Instance *c, int s, fmi3ValueReference vr, const char *fn) {
     return 1;
 }
 
-#define GETSET(T, CT, FIELD, K)                                                                                    \
+/* fmi3Get<T>/fmi3Set<T> over the value references of type K (and K2, held in FIELD2: Int64 and Enumeration share
+ * the Int64 functions) */
+#define GETSET(T, CT, FIELD, K, FIELD2, K2)                                                                        \
 fmi3Status fmi3Get##T(fmi3Instance inst, const fmi3ValueReference vr[], size_t n, CT v[], size_t nv) {            \
     Instance *c = (Instance *)inst;                                                                               \
     if (nv != n) return bad(c, "fmi3Get" #T ": nValues != nValueReferences (%u)", (unsigned)n);                 \
     for (size_t k = 0; k < n; k++) {                                                                              \
-        int s = slot(vr[k], K, K);                                                                                \
+        int s = slot(vr[k], K, K2);                                                                               \
         if (s < 0) return bad(c, "fmi3Get" #T ": value reference %u is not a " #T " variable", vr[k]);         \
-        v[k] = c->m.FIELD[s];                                                                                     \
+        v[k] = vr[k] % 100 == K ? c->m.FIELD[s] : c->m.FIELD2[s];                                                \
     }                                                                                                             \
     return fmi3OK;                                                                                                \
 }                                                                                                                 \
@@ -83,49 +85,24 @@ fmi3Status fmi3Set##T(fmi3Instance inst, const fmi3ValueReference vr[], size_t n
     Instance *c = (Instance *)inst;                                                                               \
     if (nv != n) return bad(c, "fmi3Set" #T ": nValues != nValueReferences (%u)", (unsigned)n);                 \
     for (size_t k = 0; k < n; k++) {                                                                              \
-        int s = slot(vr[k], K, K);                                                                                \
+        int s = slot(vr[k], K, K2);                                                                               \
         if (s < 0) return bad(c, "fmi3Set" #T ": value reference %u is not a " #T " variable", vr[k]);         \
         if (!settable(c, s, vr[k], "fmi3Set" #T)) return fmi3Error;                                              \
-        c->m.FIELD[s] = v[k];                                                                                     \
+        if (vr[k] % 100 == K) c->m.FIELD[s] = v[k]; else c->m.FIELD2[s] = v[k];                                   \
     }                                                                                                             \
     return fmi3OK;                                                                                                \
 }
 
-GETSET(Float32, fmi3Float32, f32, K_F32)
-GETSET(Int8, fmi3Int8, i8, K_I8)
-GETSET(UInt8, fmi3UInt8, u8, K_U8)
-GETSET(Int16, fmi3Int16, i16, K_I16)
-GETSET(UInt16, fmi3UInt16, u16, K_U16)
-GETSET(Int32, fmi3Int32, i32, K_I32)
-GETSET(UInt32, fmi3UInt32, u32, K_U32)
-GETSET(UInt64, fmi3UInt64, u64, K_U64)
-GETSET(Boolean, fmi3Boolean, b, K_BOOL)
-
-/* Int64 and Enumeration share the Int64 functions */
-fmi3Status fmi3GetInt64(fmi3Instance inst, const fmi3ValueReference vr[], size_t n, fmi3Int64 v[], size_t nv) {
-    Instance *c = (Instance *)inst;
-    if (nv != n) return bad(c, "fmi3GetInt64: nValues != nValueReferences (%u)", (unsigned)n);
-    for (size_t k = 0; k < n; k++) {
-        int s = slot(vr[k], K_I64, K_ENUM);
-        if (s < 0) return bad(c, "fmi3GetInt64: value reference %u is not an Int64 or Enumeration variable", vr[k]);
-        v[k] = vr[k] % 100 == K_I64 ? c->m.i64[s] : c->m.e[s];
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetInt64(fmi3Instance inst, const fmi3ValueReference vr[], size_t n, const fmi3Int64 v[], size_t nv) {
-    Instance *c = (Instance *)inst;
-    if (nv != n) return bad(c, "fmi3SetInt64: nValues != nValueReferences (%u)", (unsigned)n);
-    for (size_t k = 0; k < n; k++) {
-        int s = slot(vr[k], K_I64, K_ENUM);
-        if (s < 0) return bad(c, "fmi3SetInt64: value reference %u is not an Int64 or Enumeration variable", vr[k]);
-        if (!settable(c, s, vr[k], "fmi3SetInt64")) return fmi3Error;
-        if (vr[k] % 100 == K_ENUM && (v[k] < 1 || v[k] > 3))
-            return bad(c, "fmi3SetInt64: %u is an Enumeration with items 1..3", vr[k]);
-        if (vr[k] % 100 == K_I64) c->m.i64[s] = v[k]; else c->m.e[s] = v[k];
-    }
-    return fmi3OK;
-}
+GETSET(Float32, fmi3Float32, f32, K_F32, f32, K_F32)
+GETSET(Int8, fmi3Int8, i8, K_I8, i8, K_I8)
+GETSET(UInt8, fmi3UInt8, u8, K_U8, u8, K_U8)
+GETSET(Int16, fmi3Int16, i16, K_I16, i16, K_I16)
+GETSET(UInt16, fmi3UInt16, u16, K_U16, u16, K_U16)
+GETSET(Int32, fmi3Int32, i32, K_I32, i32, K_I32)
+GETSET(UInt32, fmi3UInt32, u32, K_U32, u32, K_U32)
+GETSET(Int64, fmi3Int64, i64, K_I64, e, K_ENUM)
+GETSET(UInt64, fmi3UInt64, u64, K_U64, u64, K_U64)
+GETSET(Boolean, fmi3Boolean, b, K_BOOL, b, K_BOOL)
 
 /* Float64: the scalars and the array y_array (3 values) */
 fmi3Status fmi3GetFloat64(fmi3Instance inst, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[], size_t nv) {
@@ -249,4 +226,4 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 #define HAVE_fmi3SetString
 #define HAVE_fmi3GetBinary
 #define HAVE_fmi3SetBinary
-#include "fmi3_rest.h"
+#include "fmi3_unsupported.h"

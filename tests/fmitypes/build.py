@@ -24,7 +24,8 @@ FMUS = {
     "Strings2": ("strings2.c", 2),
     "Scheduled3": (None, 3),
 }
-HEADERS = {3: ("fmi3_base.h", "fmi3_rest.h"), 2: ()}
+VENDOR = HERE.parent / "vendor"     # fmi3_unsupported.h: the FMI 3.0 functions a fixture does not provide
+HEADERS = {3: (HERE / "fmi3_base.h", VENDOR / "fmi3_unsupported.h"), 2: ()}
 
 
 def build(name: str, out_dir: str | Path) -> Path:
@@ -40,15 +41,15 @@ def build(name: str, out_dir: str | Path) -> Path:
         work.mkdir(parents=True)
         so = work / f"{name}.so"
         cmd = [os.environ.get("CC", "gcc"), "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror",
-               "-Wno-unused-function", "-Wno-unused-parameter", f"-I{fmi_headers()}", f"-I{HERE}", "-o", str(so),
+               "-Wno-unused-function", "-Wno-unused-parameter", f"-I{fmi_headers()}", f"-I{HERE}", f"-I{VENDOR}", "-o", str(so),
                str(HERE / source), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode:
             shutil.rmtree(work, ignore_errors=True)
             raise BuildError(f"compiling {source} failed ({' '.join(cmd)}):\n{proc.stderr}")
         z.write(so, f"binaries/{platform_dir(fmi)}/{name}.so")
-        for f in (source, *HEADERS[fmi]):
-            z.write(HERE / f, f"sources/{f}")
+        for f in (HERE / source, *HEADERS[fmi]):
+            z.write(f, f"sources/{f.name}")
         shutil.rmtree(work, ignore_errors=True)
     return fmu
 

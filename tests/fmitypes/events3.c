@@ -161,4 +161,4 @@ fmi3Status fmi3DoStep(fmi3Instance inst, fmi3Float64 t, fmi3Float64 h, fmi3Boole
 #define HAVE_fmi3EnterEventMode
 #define HAVE_fmi3UpdateDiscreteStates
 #define HAVE_fmi3EnterStepMode
-#include "fmi3_rest.h"
+#include "fmi3_unsupported.h"
