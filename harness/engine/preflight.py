@@ -161,11 +161,29 @@ def value_problem_for(slave, var, value: Any) -> str | None:
             return f"{value!r} is outside the range of {kind} [{lo}, {hi}] (variable {var.name!r})"
     elif rng is not None and not rng[0] <= value <= rng[1]:
         return f"{value!r} is outside the range of {kind} [{rng[0]:g}, {rng[1]:g}] (variable {var.name!r})"
+    items = _enumeration_items(slave, var)
+    if items and int(value) not in items:
+        listed = ", ".join(f"{v} {n}" for v, n in sorted(items.items()))
+        return f"{value!r} is not an item of the Enumeration {var.name!r} ({listed})"
     lo, hi = _bounds(slave, var)
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         return (f"{value!r} is outside [{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
                 f" declared by the FMU for {var.name!r}")
     return None
+
+
+def _enumeration_items(slave, var) -> dict[int, str]:
+    """{value: name} of the items of an Enumeration variable's declared type ({} for anything else)."""
+    if getattr(var, "type", None) != "Enumeration":
+        return {}
+    mv = _md_variable(slave, var.name)
+    out = {}
+    for item in getattr(getattr(mv, "declaredType", None), "items", None) or []:
+        try:
+            out[int(item.value)] = item.name
+        except (TypeError, ValueError):
+            return {}
+    return out
 
 
 class _Checker:

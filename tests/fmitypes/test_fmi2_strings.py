@@ -6,13 +6,12 @@ from __future__ import annotations
 import shutil
 
 import pandas as pd
+import pytest
 
 from harness.cli import main
-from harness.engine.errors import ConnectionSpecError
+from harness.engine.errors import ConfigError, ConnectionSpecError
 from harness.engine.formats.toml import load_toml
 from harness.engine.run import run_system
-
-import pytest
 
 SYSTEM = """
 [system]
@@ -43,6 +42,12 @@ def test_fmi2_strings_are_set_and_recorded(fixture_fmus, tmp_path):
     assert list(df["s.y_s"]) == ["top:", "top:", "top:go", "top:go"]
     assert list(df["s.n"]) == [4, 4, 6, 6]
     assert list(df["s.m"]) == [2] * 4                  # the Enumeration, through fmi2GetInteger
+
+
+def test_fmi2_enumeration_values_are_its_items(fixture_fmus, tmp_path):
+    with pytest.raises(ConfigError, match=r"parameter mode = 3: 3 is not an item of the Enumeration 'mode' "
+                                          r"\(1 on, 2 off\)"):
+        run_system(load_toml(_path(tmp_path, fixture_fmus, SYSTEM.replace('label = "top"', 'mode = 3'))))
 
 
 def test_fmi2_string_connections_are_refused(fixture_fmus, tmp_path):

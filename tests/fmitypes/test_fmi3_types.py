@@ -101,6 +101,7 @@ def test_parameters_of_every_type_from_the_system_file_and_set(fixture_fmus, tmp
     ("p_UInt16", 1.5, r"1.5 is not a whole number, but 'p_UInt16' is UInt16"),
     ("p_Binary", "xyz", r"'xyz' is not hexadecimal bytes, but 'p_Binary' is Binary"),
     ("p_String", 3, r"3 is not a string, but 'p_String' is String"),
+    ("p_Enumeration", 4, r"4 is not an item of the Enumeration 'p_Enumeration' \(1 slow, 2 medium, 3 fast\)"),
 ])
 def test_a_value_outside_its_type_is_refused_at_preflight_naming_the_variable(fixture_fmus, tmp_path, param, value,
                                                                                message):
