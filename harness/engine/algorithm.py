@@ -58,7 +58,7 @@ from typing import Sequence
 
 from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
                                    TerminatedByFmu, ValueOutOfBounds)
-from harness.engine.connections import Link, transform
+from harness.engine.connections import Link, is_text, transform
 from harness.engine.slaves import Slave
 from harness.engine.system import Connection
 from harness.engine.time import TICKS_PER_SECOND, seconds
@@ -253,8 +253,8 @@ class FixedStepAlgorithm:
                 raise ConnectionSpecError(f"connection {c}: {c.dst}.{c.dst_var} has causality {dv.causality}, "
                                           f"expected an input")
             order = c.extrapolation if c.extrapolation is not None else self.default_extrapolation
-            if coupling == "averaged":
-                order = 0  # the average over the last step is the estimate for the next one
+            if coupling == "averaged" or is_text(sv):
+                order = 0  # the average over the last step is the estimate for the next one; text is held
             slope_src = slope_pos = slope_v = None
             if order == 1 and c.derivative:
                 comp, _, var = c.derivative.partition(".")
@@ -268,7 +268,8 @@ class FixedStepAlgorithm:
             in_names[di].append(c.dst_var)
             self.links[di].append(Link(c, src=si, src_pos=out_pos(si, src_var), dst=di,
                                         dst_pos=len(in_names[di]) - 1, order=order, slope_src=slope_src,
-                                        slope_pos=slope_pos, a=a, b=b, slope_a=slope_a, logical_not=lnot))
+                                        slope_pos=slope_pos, a=a, b=b, slope_a=slope_a, logical_not=lnot,
+                                        text=is_text(sv)))
         self.watch_refs = []
         for w in self.watch:
             comp, dot, var = w.partition(".")
@@ -290,6 +291,11 @@ class FixedStepAlgorithm:
                 raise SystemFileError("adaptive stepping needs every component at the base step (no multi-rate)")
         self.out_names, self.in_names = out_names, in_names
         self.out_acc = [s.accessor(out_names[i]) for i, s in enumerate(self.slaves)]
+        # per slave, the positions of the numbers among the outputs read when some are text (None: all numbers)
+        self.num_pos = []
+        for i, s in enumerate(self.slaves):
+            text = [is_text(s.variables[v]) for v in out_names[i]]
+            self.num_pos.append([p for p, t in enumerate(text) if not t] if any(text) else None)
         # positions of the step-averaged outputs (averaged links), combined over a step finished in place
         self.avg_pos = [sorted({l.src_pos for links in self.links for l in links
                                 if l.src == i and (l.conn.coupling or self.default_coupling) == "averaged"})
@@ -334,6 +340,8 @@ class FixedStepAlgorithm:
             if link.order == 0:
                 if link.logical_not:
                     vals[link.dst_pos] = 0.0 if y > 0.5 else 1.0
+                elif link.text:
+                    vals[link.dst_pos] = y
                 else:
                     vals[link.dst_pos] = link.a * y + link.b
                 continue
@@ -429,10 +437,11 @@ class FixedStepAlgorithm:
 
     def _checked(self, i: int, vals: list[float], tick: int) -> list[float]:
         """``vals`` read from slave ``i`` at ``tick``, after the NaN/inf and declared-bounds checks."""
-        x = sum(vals) if vals else 0.0
+        num = self.num_pos[i]
+        x = (sum(vals) if num is None else sum(vals[p] for p in num)) if vals else 0.0
         if x - x != 0.0:  # some value is NaN or infinite (or the sum overflowed: check one by one)
             for var, v in zip(self.out_names[i], vals):
-                if not math.isfinite(v):
+                if not isinstance(v, (str, bytes)) and not math.isfinite(v):
                     s = self.slaves[i]
                     raise NonFiniteValue(f"{s.name}.{var} = {v!r} at t = {seconds(tick):.9g} s (component {s.name!r}, "
                                          f"FMU {s.source}); the value was not passed on", component=s.name,

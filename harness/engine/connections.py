@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from harness.engine.errors import ConnectionSpecError
 from harness.engine.slaves import Slave
+from harness.engine.slaves.base import KIND_NAMES
 from harness.engine.system import Connection
 from harness.engine.units import UnitError, conversion, per_second, unit_of
 
@@ -17,14 +18,20 @@ class Link:
     """A resolved connection: where its value comes from and goes to."""
 
     __slots__ = ("conn", "src", "src_pos", "dst", "dst_pos", "order", "slope_src", "slope_pos", "a", "b",
-                 "slope_a", "logical_not")
+                 "slope_a", "logical_not", "text")
 
     def __init__(self, conn, *, src, src_pos, dst, dst_pos, order, slope_src, slope_pos, a=1.0, b=0.0, slope_a=1.0,
-                 logical_not=False):
+                 logical_not=False, text=False):
         self.conn, self.src, self.src_pos, self.dst, self.dst_pos = conn, src, src_pos, dst, dst_pos
         self.order, self.slope_src, self.slope_pos = order, slope_src, slope_pos
-        # the receiver gets a * value + b (slopes: slope_a * slope); Booleans with logical_not get 1 - value
-        self.a, self.b, self.slope_a, self.logical_not = a, b, slope_a, logical_not
+        # the receiver gets a * value + b (slopes: slope_a * slope); Booleans with logical_not get 1 - value;
+        # String and Binary values (text) are passed as they are, never extrapolated
+        self.a, self.b, self.slope_a, self.logical_not, self.text = a, b, slope_a, logical_not, text
+
+
+def is_text(var) -> bool:
+    """Whether a variable holds text or bytes (String, Binary): passed as it is, not a number."""
+    return var.kind in ("string", "binary")
 
 
 def _unit(slave: Slave, var, conn, end: str):
@@ -43,6 +50,16 @@ def transform(conn: Connection, src_slave: Slave, src_var, dst_slave: Slave, dst
     kinds = (src_var.kind, dst_var.kind)
     negate = bool(conn.negate)
     plain = conn.gain is None and conn.offset is None and not negate
+    if is_text(src_var) or is_text(dst_var):
+        if kinds[0] != kinds[1]:
+            raise ConnectionSpecError(f"connection {conn}: type mismatch: {conn.src}.{src_var.name} is "
+                                      f"{src_var.type_name} and {conn.dst}.{dst_var.name} is {dst_var.type_name}; a "
+                                      f"{KIND_NAMES[kinds[0] if is_text(src_var) else kinds[1]]} connects only to a "
+                                      f"{KIND_NAMES[kinds[0] if is_text(src_var) else kinds[1]]}")
+        if not plain:
+            raise ConnectionSpecError(f"connection {conn}: gain/offset/negate apply to numbers, but "
+                                      f"{conn.src}.{src_var.name} is {src_var.type_name}")
+        return 1, 0, 1, False
     if not set(kinds) <= {"real", "int"} or (kinds == ("int", "int") and plain):
         if conn.gain is not None or conn.offset is not None:
             raise ConnectionSpecError(f"connection {conn}: gain/offset apply to Real (Float) and Integer variables, "

@@ -183,7 +183,7 @@ class NonFiniteWatchdog(Observer):
     def step_complete(self, ex, tick):
         for comp, var in self.refs:
             x = ex.value(comp, var)
-            if x is not None and not math.isfinite(x):
+            if x is not None and not isinstance(x, (str, bytes)) and not math.isfinite(x):
                 raise NonFiniteValue(f"{comp}.{var} = {x!r} at t = {seconds(tick):.9g} s "
                                      f"(component {comp!r}, {ex.slaves[comp].source})")
 

@@ -11,7 +11,8 @@ unknown, the closest names the FMU does have -- difflib)
 * **Unknown names** in a connection (either end, the averaged output, the derivative), a parameter, a record
   entry, a ``signals`` entry, an adaptive watch entry or an event: ``... has no variable 'forse'; did you mean
   'force'?``
-* **Kinds**: a Boolean connected to a number (either way) or a String or Binary connected at all; a parameter or
+* **Kinds**: a Boolean connected to a number (either way), a String or Binary connected to anything but its own
+  type (String to String and Binary to Binary pass values as they are, without transforms); a parameter or
   event value of the wrong kind: a string or Boolean for a number, a non-whole number or a value beyond its type's
   range for an integer (FMI 2.0 Integer: 32 bits; FMI 3.0: Int8 ... UInt64 each its own), beyond the largest
   Float32 for a Float32, anything but true/false (or 0/1) for a Boolean, a non-string for a String, anything but hex
@@ -301,10 +302,11 @@ class _Checker:
             kinds = (sv.kind, dv.kind)
             names = (f"{c.src}.{src_var} is {sv.type_name}", f"{c.dst}.{c.dst_var} is {dv.type_name}")
             text = [k for k in kinds if k in ("string", "binary")]
-            if text:
+            if text and kinds[0] != kinds[1]:
                 what = " and ".join(sorted({KIND_NAMES[k] for k in text}))
                 self.bad(ConnectionSpecError, f"{where}type mismatch: {names[0]} and {names[1]}; {what} variables "
-                                              f"cannot be connected")
+                                              f"connect only to variables of their own type (no number is made of "
+                                              f"text or bytes)")
                 continue
             if kinds[0] != kinds[1] and "bool" in kinds:
                 self.bad(ConnectionSpecError, f"{where}type mismatch: {names[0]} but {names[1]}; a Boolean connects "

@@ -64,12 +64,12 @@ def test_connection_kind_mismatches_name_both_ends_and_kinds(kinds):
     ]
 
 
-def test_string_variables_cannot_be_connected(kinds):
+def test_string_variables_cannot_be_connected_to_numbers(kinds):
     fmu, make = kinds
     sysm = system(fmu, connections=["a.label -> b.u"])
     probs = problems_of(sysm, make("a", "b"), ConnectionSpecError)
     assert probs == ["connection a.label -> b.u: type mismatch: a.label is String and b.u is Real; String "
-                     "variables cannot be connected"]
+                     "variables connect only to variables of their own type (no number is made of text or bytes)"]
 
 
 def test_real_integer_connections_are_allowed_and_rounded(kinds):

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from harness.cli import main
-from harness.engine.errors import ConfigError, ConnectionSpecError
+from harness.engine.errors import ConfigError
 from harness.engine.formats.toml import load_toml
 from harness.engine.run import run_system
 
@@ -50,10 +50,7 @@ def test_fmi2_enumeration_values_are_its_items(fixture_fmus, tmp_path):
         run_system(load_toml(_path(tmp_path, fixture_fmus, SYSTEM.replace('label = "top"', 'mode = 3'))))
 
 
-def test_fmi2_string_connections_are_refused(fixture_fmus, tmp_path):
-    """String to String is refused too: the master moves numbers and Booleans only."""
+def test_fmi2_strings_connect_to_strings(fixture_fmus, tmp_path):
     text = 'connections = ["s.y_s -> t.u_s"]\n' + SYSTEM + '\n[components.t]\nfmu = "Strings2.fmu"\n'
-    with pytest.raises(ConnectionSpecError) as e:
-        run_system(load_toml(_path(tmp_path, fixture_fmus, text)))
-    assert "connection s.y_s -> t.u_s: type mismatch: s.y_s is String and t.u_s is String; String variables cannot " \
-           "be connected" in str(e.value)
+    df = run_system(load_toml(_path(tmp_path, fixture_fmus, text))).to_pandas()
+    assert list(df["t.y_s"]) == ["hi:", "hi:top:", "hi:top:", "hi:top:go"]   # one step behind s.y_s (Jacobi)

@@ -135,12 +135,32 @@ fmu = "AllTypes3.fmu"
     assert last["b.y_UInt16"] == (60000 + 600) % 65536
 
     for src, dst, what in [("y_String", "u_Float64", "String"), ("y_Binary", "u_Int8", "Binary"),
-                           ("y_UInt8", "u_String", "String"), ("y_String", "u_String", "String")]:
+                           ("y_UInt8", "u_String", "String"), ("y_String", "u_Binary", "Binary and String")]:
         bad = body.replace('"a.y_Float32 -> b.u_Float64",', f'"a.{src} -> b.{dst}",')
         with pytest.raises(ConnectionSpecError, match=rf"connection a.{src} -> b.{dst}: type mismatch: a.{src} is "
-                                                      rf"\w+ and b.{dst} is \w+; {what} variables cannot be "
-                                                      rf"connected"):
+                                                      rf"\w+ and b.{dst} is \w+; {what} variables connect only to "
+                                                      rf"variables of their own type"):
             run_system(load_toml(_system(tmp_path, fixture_fmus, bad, "bad")))
+    with pytest.raises(ConnectionSpecError, match=r"connection a.y_String -> b.u_String: gain/offset/negate apply "
+                                                  r"to numbers, but a.y_String is String"):
+        run_system(load_toml(_system(tmp_path, fixture_fmus, body.replace(
+            '"a.y_Float32 -> b.u_Float64",', '{ from = "a.y_String", to = "b.u_String", gain = 2.0 },'), "bad")))
+
+
+def test_strings_and_binaries_connect_to_their_own_type_as_they_are(fixture_fmus, tmp_path):
+    """String -> String and Binary -> Binary pass values unchanged (held over the step, even with
+    extrapolation = 1), next to numeric links; b's outputs are its parameter followed by its input."""
+    body = """connections = ["a.y_String -> b.u_String", "a.y_Binary -> b.u_Binary", "a.y_Float64 -> b.u_Float64"]
+""" + HEADER.replace('stop_time = 0.3', 'stop_time = 0.3\nextrapolation = 1') + """parameters = { p_String = "x" }
+
+[components.b]
+fmu = "AllTypes3.fmu"
+parameters = { p_String = "b:", p_Binary = "bb" }
+"""
+    df = run_system(load_toml(_system(tmp_path, fixture_fmus, body))).to_pandas()
+    assert list(df["b.y_String"]) == ["b:", "b:x", "b:x", "b:x"]
+    assert list(df["b.y_Binary"]) == ["bb", "bb0a0b", "bb0a0b", "bb0a0b"]
+    assert df["b.y_Float64"].iloc[-1] == 2.5 + 2.5
 
 
 def test_string_and_binary_outputs_are_recorded_by_default(fixture_fmus, tmp_path):

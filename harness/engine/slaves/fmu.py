@@ -495,9 +495,11 @@ class FmuSlave(Slave):
                                   f"called (t = {self._t if time is None else time})")
 
     def set_input_derivatives(self, acc, slopes):
-        vrs = [self.variable(n).vr for n in acc.names]
-        self._call("fmi2SetRealInputDerivatives", self.fmu.setRealInputDerivatives, vrs, [1] * len(vrs),
-                   list(slopes), time=self._t)
+        pairs = [(self.variable(n).vr, s) for n, s in zip(acc.names, slopes) if self.variable(n).kind == "real"]
+        if not pairs:
+            return
+        self._call("fmi2SetRealInputDerivatives", self.fmu.setRealInputDerivatives, [vr for vr, _ in pairs],
+                   [1] * len(pairs), [s for _, s in pairs], time=self._t)
 
     def do_step(self, t, h):
         """Step [t, t + h]: True when complete (``self.early`` = the time reached when the FMU returned early,
