@@ -177,7 +177,8 @@ def cmd_info(args) -> int:
         md = s.md
         kind = "co-simulation" if md.coSimulation is not None else "Model Exchange (integrated by the harness)"
         print(f"{args.fmu}: {md.modelName} (FMI {md.fmiVersion} {kind}, "
-              f"canGetAndSetFMUstate={s.can_save_state}, canInterpolateInputs={s.can_interpolate_inputs})")
+              f"canGetAndSetFMUstate={s.can_save_state}, canInterpolateInputs={s.can_interpolate_inputs}"
+              f"{', hasEventMode=True' if getattr(s, 'event_mode_used', False) else ''})")
         if md.description:
             print(f"  {md.description}")
         de = md.defaultExperiment

@@ -6,8 +6,9 @@ an unwritable folder fails before any FMU is loaded) and again at the end, and `
 caller's :class:`RunHooks`) when the run completes. ``meta.json`` holds the outcome (``status``: complete, complete_with_warnings, recovered,
 terminated_by_fmu, or the failure category of harness.engine.errors.outcome_of), the error with its FMU, instance,
 function, variable, time, step and the FMU's last log lines, the warning count with the first and last warnings,
-the retry count, early returns (``early_return``: enabled, the components asked, notes, ``count``, where), and where
-an FMU ended the run, which one and when.
+the retry count, early returns (``early_return``: enabled, the components asked, notes, ``count``, where), the
+events handled in FMI 3.0 event mode (``event_mode``: per component that uses it, the count), and where an FMU ended
+the run, which one and when.
 
 A run that an FMU ends (terminated_by_fmu) returns its result (``result.status``); every other failure raises
 after the files are written.
@@ -237,6 +238,8 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
                          "wall_time_s": time.perf_counter() - wall0, "steps": ex.steps_done,
                          "rollbacks": ex.algorithm.rollbacks, "retries": ex.algorithm.retries,
                          "early_return": {"enabled": system.early_return, **ex.algorithm.early_return_info()},
+                         "event_mode": {n: s.n_events for n, s in slaves.items() if getattr(s, "event_mode_used",
+                                                                                              False)},
                          "rows": len(recorder.rows), "last_time": recorder.rows[-1][0] if recorder.rows else None,
                          "warnings": {"count": ex.warning_count(),
                                       "first": _warning_info(warns[0]) if warns else None,

@@ -8,6 +8,7 @@ import shutil
 
 import pytest
 
+from harness.cli import main
 from harness.engine.errors import UnsupportedFmu
 from harness.engine.formats.toml import load_toml
 from harness.engine.loader.preflight import check_fmu, preflight_fmu
@@ -43,6 +44,12 @@ def test_events_are_handled_in_event_mode(fixture_fmus, tmp_path):
     assert list(df["e.count"]) == [0, 0, 0, 1, 1, 2, 2, 2, 3, 3, 4]
     assert df["e.internal"].iloc[-1] == 0          # none left to the FMU
     assert df["e.updates"].iloc[-1] == 1 + 2 * 4
+    assert res.meta["event_mode"] == {"e": 4}
+
+
+def test_info_says_the_fmu_has_event_mode(fixture_fmus, capsys):
+    assert main(["info", str(fixture_fmus["Events3"])]) == 0
+    assert "hasEventMode=True" in capsys.readouterr().out.splitlines()[0]
 
 
 def test_terminate_simulation_from_event_mode_ends_the_run(fixture_fmus, tmp_path):
