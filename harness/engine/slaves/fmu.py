@@ -491,7 +491,7 @@ class FmuSlave(Slave):
 
     def _out_of_range(self, name, value, typ, rng, function, time):
         raise ConnectionSpecError(f"component {self.name!r} ({self.source}): value {value!r} for {name!r} is outside "
-                                  f"the range of its type {typ} [{rng[0]:.9g}, {rng[1]:.9g}]; {function} was not "
+                                  f"the range of its type {typ} [{rng[0]!r}, {rng[1]!r}]; {function} was not "
                                   f"called (t = {self._t if time is None else time})")
 
     def set_input_derivatives(self, acc, slopes):
