@@ -243,10 +243,10 @@ class _Checker:
                     why = value_problem_for(slave, var, value)
                 if why:
                     self.bad(SystemFileError, where + why)
-            arrays = [n for n, (_, _) in (getattr(slave, "arrays", None) or {}).items()]
+            arrays = list(getattr(slave, "arrays", None) or {})
             if arrays and self.system.record_variables is None:
-                self.warnings.append(f"component {c.name} ({slave.source}): array variable(s) {', '.join(arrays)} "
-                                     f"(FMI 3.0 Dimension) are not recorded: arrays are not supported")
+                self.warnings.append(f"{ARRAYS_NOT_RECORDED}: component {c.name} ({slave.source}): "
+                                     f"{', '.join(arrays)} (FMI 3.0 Dimension)")
             for contract, name in c.signals.items():
                 where = f"component {c.name}: signals entry {contract} = {name!r}: "
                 var = self.lookup(c.name, name, where, roles=("output",))
@@ -295,7 +295,7 @@ class _Checker:
                     slope_slave = self.slaves[comp]
                     if slope_var is not None and slope_var.kind != "real":
                         self.bad(ConnectionSpecError, f"{where}derivative {c.derivative} is "
-                                                      f"{slope_var.type_name}; a slope must be a float")
+                                                      f"{slope_var.type_name}; a slope must be Real (Float64, Float32)")
                         slope_var = None
             if sv is None or dv is None:
                 continue
@@ -519,6 +519,10 @@ def algebraic_loops(system: System, slaves: dict) -> list[str]:
 
 #: how the one line about undeclared output dependencies begins (run metadata keeps it as a note, not a warning)
 UNKNOWN_DEPENDENCIES = "output dependencies unknown"
+#: how the line about array variables a default record leaves out begins (a note, too)
+ARRAYS_NOT_RECORDED = "array variables not recorded (arrays are not supported)"
+#: the beginnings of the preflight lines that are notes (information), not warnings
+NOTES = (UNKNOWN_DEPENDENCIES, ARRAYS_NOT_RECORDED)
 
 
 def check_system(system: System, slaves: dict) -> list[str]:

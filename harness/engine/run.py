@@ -28,7 +28,7 @@ from harness.engine.errors import ConnectionSpecError
 from harness.engine.execution import Execution
 from harness.engine.manipulators import ScenarioPlayer
 from harness.engine.observers import Progress, Recorder
-from harness.engine.preflight import UNKNOWN_DEPENDENCIES, check_system
+from harness.engine.preflight import NOTES, check_system
 from harness.engine.results import package_versions, results_lock, write_json
 from harness.engine.slaves import FmuSlave, file_sha256, make_slave
 from harness.engine.system import System
@@ -219,8 +219,9 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
             manipulators = [*manipulators, ScenarioPlayer.of(system)]
         ex = Execution(system, slaves, observers=obs, manipulators=manipulators,
                        parameters={c.name: c.parameters for c in system.components})
-        # an unknown-dependency note (every pythonfmu FMU in a cycle) is information, not a warning
-        notes = [w for w in checks if w.startswith(UNKNOWN_DEPENDENCIES)]
+        # an unknown-dependency note (every pythonfmu FMU in a cycle) and the arrays a default record leaves out are
+        # information, not warnings
+        notes = [w for w in checks if w.startswith(NOTES)]
         ex.extra_warnings += [("preflight", None, w) for w in checks if w not in notes]
         meta["notes"] = notes
         built = {}  # the execution frees them from here on

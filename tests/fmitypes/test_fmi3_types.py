@@ -5,6 +5,7 @@ types. Arrays (FMI 3.0 Dimension) are refused at preflight."""
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import pandas as pd
@@ -173,6 +174,11 @@ def test_string_and_binary_outputs_are_recorded_by_default(fixture_fmus, tmp_pat
     assert list(df["a.y_String"]) == ["a b,c"] * 4
     assert list(df["a.y_Binary"]) == ["00ff"] * 4
     assert "a.y_array" not in df.columns
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "complete"          # the array left out is a note, not a warning
+    assert [n for n in meta["notes"] if "y_array" in n] == [
+        f"array variables not recorded (arrays are not supported): component a ({tmp_path / 'AllTypes3.fmu'}): "
+        f"y_array (FMI 3.0 Dimension)"]
 
 
 def test_events_set_every_type(fixture_fmus, tmp_path):
