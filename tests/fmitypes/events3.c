@@ -6,8 +6,11 @@
  *   fmi3EnterStepMode. Any other order is an Error naming what was expected.
  *   instantiated without it: the FMU handles its events itself (counted in `internal`).
  *
+ * With the parameter early (3) and earlyReturnAllowed, a step holding an event ends early at it (earlyReturn,
+ * lastSuccessfulTime = the event's time, eventHandlingNeeded).
+ *
  * Variables (Events3.xml): parameters period [s] (1), stop_after (2: terminateSimulation once `count` reaches it;
- * 0: never); outputs x = time (10), count = events handled in Event Mode (11), internal = events the FMU handled
+ * 0: never), early (3); outputs x = time (10), count = events handled in Event Mode (11), internal = events the FMU handled
  * itself (12), updates = fmi3UpdateDiscreteStates calls (13). */
 #include <math.h>
 
@@ -15,6 +18,7 @@
 
 typedef struct {
     double period, next_event;
+    int early;          /* parameter: return early at an event inside a step (when earlyReturnAllowed) */
     int stop_after, count, internal, updates;
     int pending;        /* an event signalled with eventHandlingNeeded, not yet handled */
     int again;          /* fmi3UpdateDiscreteStates asked for another iteration */
@@ -74,14 +78,24 @@ fmi3Status fmi3SetInt32(fmi3Instance inst, const fmi3ValueReference vr[], size_t
     return fmi3OK;
 }
 
-fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv) {
-    (void)v; (void)nv;
-    return n ? bad((Instance *)c, "fmi3GetBoolean: no Boolean variable %u", vr[0]) : fmi3OK;
+fmi3Status fmi3GetBoolean(fmi3Instance inst, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv) {
+    Instance *c = (Instance *)inst;
+    (void)nv;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] != 3) return bad(c, "fmi3GetBoolean: no Boolean variable %u", vr[k]);
+        v[k] = c->m.early;
+    }
+    return fmi3OK;
 }
 
-fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[], size_t nv) {
-    (void)v; (void)nv;
-    return n ? bad((Instance *)c, "fmi3SetBoolean: no Boolean variable %u", vr[0]) : fmi3OK;
+fmi3Status fmi3SetBoolean(fmi3Instance inst, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[], size_t nv) {
+    Instance *c = (Instance *)inst;
+    (void)nv;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] != 3 || c->phase != PH_INIT) return bad(c, "fmi3SetBoolean: %u cannot be set now", vr[k]);
+        c->m.early = v[k];
+    }
+    return fmi3OK;
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance inst) {
@@ -147,8 +161,16 @@ fmi3Status fmi3DoStep(fmi3Instance inst, fmi3Float64 t, fmi3Float64 h, fmi3Boole
             "(eventHandlingNeeded: fmi3EnterEventMode expected)", t);
         return fmi3Error;
     }
-    double end = t + h;
-    while (c->m.next_event <= end + 1e-9 * fmax(1.0, fabs(end))) {
+    double end = t + h, eps = 1e-9 * fmax(1.0, fabs(end));
+    if (c->m.early && c->early_return_allowed && c->event_mode_used && c->m.next_event < end - eps) {
+        /* end the step at the event: the importer handles it there and goes on from that time */
+        c->m.pending = 1;
+        c->time = c->m.next_event;
+        c->m.next_event += c->m.period;
+        *event = fmi3True; *early = fmi3True; *last = c->time;
+        return fmi3OK;
+    }
+    while (c->m.next_event <= end + eps) {
         if (c->event_mode_used) c->m.pending = 1; else c->m.internal++;
         c->m.next_event += c->m.period;
     }

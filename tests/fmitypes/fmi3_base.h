@@ -15,7 +15,7 @@ typedef struct {
     char name[256];
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
-    int event_mode_used;
+    int event_mode_used, early_return_allowed;
     Phase phase;
     double time;
     Model m;
@@ -55,7 +55,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3Boolean earlyReturnAllowed, const fmi3ValueReference req[], size_t nreq,
                                          fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
                                          fmi3IntermediateUpdateCallback upd) {
-    (void)resources; (void)visible; (void)loggingOn; (void)earlyReturnAllowed; (void)req; (void)nreq; (void)upd;
+    (void)resources; (void)visible; (void)loggingOn; (void)req; (void)nreq; (void)upd;
     if (!token || strcmp(token, TOKEN) != 0) {
         if (log) log(env, fmi3Error, "logStatusError", "fmi3InstantiateCoSimulation: wrong instantiationToken");
         return NULL;
@@ -65,6 +65,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     snprintf(c->name, sizeof c->name, "%s", name ? name : "");
     c->env = env; c->log = log;
     c->event_mode_used = eventModeUsed;
+    c->early_return_allowed = earlyReturnAllowed;
     c->phase = PH_INSTANTIATED;
     model_reset(&c->m);
     return c;

@@ -23,13 +23,13 @@ stop_time = 1.0
 
 [components.e]
 fmu = "Events3.fmu"
-parameters = { period = 0.25, stop_after = %d }
+parameters = { period = 0.25, stop_after = %d, early = %s }
 """
 
 
-def _run(tmp_path, fixture_fmus, stop_after=0):
+def _run(tmp_path, fixture_fmus, stop_after=0, early=False):
     shutil.copy(fixture_fmus["Events3"], tmp_path / "Events3.fmu")
-    (tmp_path / "events.toml").write_text(SYSTEM % stop_after)
+    (tmp_path / "events.toml").write_text(SYSTEM % (stop_after, "true" if early else "false"))
     return run_system(load_toml(tmp_path / "events.toml"))
 
 
@@ -50,6 +50,17 @@ def test_events_are_handled_in_event_mode(fixture_fmus, tmp_path):
 def test_info_says_the_fmu_has_event_mode(fixture_fmus, capsys):
     assert main(["info", str(fixture_fmus["Events3"])]) == 0
     assert "hasEventMode=True" in capsys.readouterr().out.splitlines()[0]
+
+
+def test_an_event_at_an_early_return_is_handled_there(fixture_fmus, tmp_path):
+    """With early return (the FMU ends a step at the events inside it, 0.25 and 0.75 s), the event is handled at
+    that time and the run goes on from there; a row is recorded at each."""
+    res = _run(tmp_path, fixture_fmus, early=True)
+    df = res.to_pandas()
+    assert [round(t, 9) for t in df["time"]] == [0.0, 0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.9, 1.0]
+    assert list(df["e.count"]) == [0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 4]
+    assert list(df["e.x"]) == pytest.approx(list(df["time"]))
+    assert res.meta["early_return"]["count"] == 2 and res.meta["event_mode"] == {"e": 4}
 
 
 def test_terminate_simulation_from_event_mode_ends_the_run(fixture_fmus, tmp_path):
