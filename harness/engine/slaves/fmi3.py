@@ -123,5 +123,5 @@ class Fmi3Adapter:
             if ev.value and slave.event_mode_used and self._handle_event(slave, reached):
                 slave.terminate_requested = True
                 return False, True, reached
-            return True, False, (reached if reached < t + h else t + h)
+            return True, False, reached
         return False, bool(term.value), last.value if (early.value or not ok) else t + h
