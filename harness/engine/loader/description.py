@@ -149,6 +149,28 @@ def _illegal_alias(a, b) -> str:
     return ""
 
 
+def scheduled_only(path, md) -> UnsupportedFmu | None:
+    """The refusal of an FMU that offers only FMI 3.0 Scheduled Execution (no co-simulation, no Model Exchange),
+    or None."""
+    if md.coSimulation is None and md.modelExchange is None and getattr(md, "scheduledExecution", None) is not None:
+        return UnsupportedFmu(f"{path}: offers only Scheduled Execution (FMI 3.0 ScheduledExecution, no CoSimulation "
+                              f"or ModelExchange element), which eecosim cannot run: it runs co-simulation FMUs "
+                              f"(FMI 2.0 and 3.0) and FMI 2.0 Model Exchange FMUs")
+    return None
+
+
+def _unsigned_bounds(root, md) -> None:
+    """The min/max of FMI 3.0 UInt variables, which fmpy 0.3 does not read (it reads them only for types named
+    Float*/Int*/Enumeration), from the XML."""
+    elements = {el.get("name"): el for el in _variable_elements(root, True)}
+    for v in md.modelVariables:
+        if str(v.type).startswith("UInt"):
+            el = elements.get(v.name)
+            if el is not None:
+                v.min = el.get("min") if v.min is None else v.min
+                v.max = el.get("max") if v.max is None else v.max
+
+
 def _fmpy_read(xml: bytes):
     """fmpy's ModelDescription of exactly these (checked) bytes."""
     buf = io.BytesIO()
@@ -213,6 +235,8 @@ def _describe(path: Path, xml: bytes, infos):
     except Exception as exc:
         if not problems:
             raise FmuValidationError(f"{where} is invalid", [f"{type(exc).__name__}: {exc}"]) from None
+    if md is not None and fmi3:
+        _unsigned_bounds(root, md)
     warnings = _semantic_problems(md) if md is not None else []
     if problems:
         raise FmuValidationError(f"{where} is invalid ({len(problems)} problem{'s' * (len(problems) > 1)})",
