@@ -13,6 +13,7 @@ the module names of earlier versions (stored sweep folders name ``harness.sweep:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 from pathlib import Path
@@ -171,15 +172,21 @@ def plan_sweep(system: str, grid_items: Sequence[str] | None, reference: bool = 
     return task, points, meta, Path(out)
 
 
+@functools.lru_cache(maxsize=None)
 def _models_version() -> str:
     return files_digest((ROOT / "models").glob("*.py"))[:16]
 
 
 def _cosim_version() -> str:
     """The FMUs' sources (models included; the native FMUs' C sources where ``builtin:`` names them) and the
-    whole harness: a changed FMU, model or master gives new ids."""
+    whole harness: a changed FMU, model or master gives new ids. Cached per FMU kind (``$EECOSIM_FMUS``)."""
+    return _cosim_version_of(builtin.preferred_kind())
+
+
+@functools.lru_cache(maxsize=None)
+def _cosim_version_of(kind: str) -> str:
     code = files_digest([*(ROOT / "models").glob("*.py"), *(ROOT / "harness").rglob("*.py")])
-    fmus = source_hash() + (native_build.source_hash() if builtin.preferred_kind() == "native" else "")
+    fmus = source_hash() + (native_build.source_hash() if kind == "native" else "")
     return hashlib.sha256((fmus + code).encode()).hexdigest()[:16]
 
 

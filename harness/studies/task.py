@@ -151,11 +151,15 @@ def files_digest(files) -> str:
     return h.hexdigest()
 
 
-@functools.lru_cache(maxsize=None)
 def code_version(spec: str) -> str:
     """16 hex digits naming the code a task's results depend on, part of every point id (FAULTS.md §7.1): the
     task function's ``code_version()`` where it has one, else a digest of its module's file ("" where the
-    module cannot be found)."""
+    module cannot be found).
+
+    A task's own hook is asked every time: what it names may depend on the environment (the paper's
+    co-simulation task names the FMU kind ``$EECOSIM_FMUS`` selects), and a parent that kept an answer from
+    before a change would compute other ids than its workers. Hooks cache what is costly themselves; the module
+    digest is cached here (``code_version.cache_clear()`` forgets it)."""
     try:
         fn = _import(spec)
     except (ImportError, AttributeError, ValueError):
@@ -163,11 +167,19 @@ def code_version(spec: str) -> str:
     own = getattr(fn, "code_version", None)
     if callable(own):
         return str(own())[:16]
+    return _module_digest(spec.partition(":")[0])
+
+
+@functools.lru_cache(maxsize=None)
+def _module_digest(module: str) -> str:
     try:
-        origin = importlib.util.find_spec(spec.partition(":")[0]).origin
+        origin = importlib.util.find_spec(module).origin
         return files_digest([origin])[:16] if origin and Path(origin).is_file() else ""
     except (ImportError, AttributeError, ValueError):
         return ""
+
+
+code_version.cache_clear = _module_digest.cache_clear
 
 
 def point_id(task: Task, point: dict) -> str:

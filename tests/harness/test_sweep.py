@@ -389,22 +389,27 @@ def test_cosim_sweep_into_a_relative_folder(tmp_path, monkeypatch):
 
 
 def test_a_worker_record_under_another_id_stops_the_sweep(tmp_path, monkeypatch):
-    """The parent keys results by the point ids it computed; a worker whose task code version differs (here an
-    environment variable that selects code, changed after the parent computed it) must not lose the point
-    silently (it was a KeyError after the whole sweep had run)."""
+    """The parent keys results by the point ids it computed; a worker whose task code version differs must not
+    lose the point silently (it was a KeyError after the whole sweep had run). And a hook whose answer depends on
+    the environment is asked again after the environment changed (it was cached: parent and workers disagreed)."""
     from harness.studies.errors import SweepError
     from harness.studies.task import Task, code_version
 
     mod = tmp_path / "envtask_v.py"
     mod.write_text("import os\n\ndef f(point):\n    return {'y': 1.0}\n\n"
-                   "f.code_version = lambda: os.environ.get('ENVTASK_VERSION', 'a')\n")
+                   "f.code_version = lambda: os.environ.get('ENVTASK_VERSION', 'a')\n\n"
+                   "def g(point):\n    return {'y': 2.0}\n\n"
+                   "g.code_version = lambda: 'parent' if os.getpid() == int(os.environ['ENVTASK_PARENT']) "
+                   "else 'worker'\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setenv("ENVTASK_PARENT", str(os.getpid()))
     monkeypatch.setenv("ENVTASK_VERSION", "a")
-    code_version.cache_clear()
     task = Task("envtask_v:f")
-    code_version(task.spec)                      # the parent's version: 'a'
-    monkeypatch.setenv("ENVTASK_VERSION", "b")   # the workers': 'b'
+    assert code_version(task.spec) == "a"
+    monkeypatch.setenv("ENVTASK_VERSION", "b")
+    assert code_version(task.spec) == "b"
+    (rec,) = run_sweep([{"a": 1.0}], task, tmp_path / "out", workers=1, progress=False)
+    assert rec["status"] == "ok" and rec["metrics"] == {"y": 1.0}
     with pytest.raises(SweepError, match="code version differs between the parent and the worker"):
-        run_sweep([{"a": 1.0}], task, tmp_path / "out", workers=1, progress=False)
-    code_version.cache_clear()
+        run_sweep([{"a": 1.0}], Task("envtask_v:g"), tmp_path / "out2", workers=1, progress=False)

@@ -58,10 +58,7 @@ def test_cli_refuses_a_bad_problem(capsys, tmp_path):
 def test_search_is_stored_and_resumes(tmp_path, monkeypatch):
     """A one-variable search against the wall: every evaluation lands in points.jsonl; run again, nothing is
     re-evaluated and the same best design comes out. The native FMUs keep it quick."""
-    from harness.studies.task import code_version
-
     monkeypatch.setenv("EECOSIM_FMUS", "native")
-    code_version.cache_clear()   # the code version names the FMU kind: parent and workers must agree
     problem = des.Problem(obstacles=["wall"], limit_N=300.0, free=("C2",), bounds={"C2": (0.01, 0.03)})
     out = tmp_path / "evals"
     first = des.optimise(problem, out, seed=3, popsize=5, maxiter=0, workers=2, progress=False)
@@ -75,4 +72,3 @@ def test_search_is_stored_and_resumes(tmp_path, monkeypatch):
     # the paper's C2 = 15 mm seeds the population: the best is at least as fast as the paper's design
     paper = [json.loads(x)["metrics"] for x in lines if json.loads(x)["point"]["C2"] == 0.015]
     assert paper and best["v_max"] >= paper[0]["v_max"]
-    code_version.cache_clear()
