@@ -92,6 +92,10 @@ def plot_bars(rows: list[dict], path: Path) -> Path:
                    label=f"{ee} (simulated)")
         ax.bar(x + (len(ees) / 2) * width, [value(ees[0], g, "v_annex") for g in regions], width,
                label="Annex A.3 formula (m_R = m_r + m_t)", color="0.6", hatch="//")
+        if contact == "transient":
+            for j, g in enumerate(regions):
+                if not REGIONS[g].transient_permitted:
+                    ax.text(x[j], 0.02, "not\npermitted", ha="center", va="bottom", fontsize=7, color="0.3")
         ax.set_ylabel(f"{contact}: v_max [m/s]")
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
@@ -113,7 +117,15 @@ def plot_peaks(rows: list[dict], path: Path) -> Path:
     ncol = min(6, len(names))
     nrow = math.ceil(len(names) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(2.6 * ncol, 2.2 * nrow), squeeze=False)
+    legend = None
     for ax, name in zip(axes.flat, names):
+        if not any(r.get("samples") for r in rows if r["obstacle"] == name):
+            ax.text(0.5, 0.5, "transient contact\nnot permitted", ha="center", va="center", fontsize=7,
+                    transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
+        elif legend is None:
+            legend = ax
         for r in (r for r in rows if r["obstacle"] == name and r.get("samples")):
             v = [s[0] for s in r["samples"]]
             f = [s[1] for s in r["samples"]]
@@ -125,7 +137,8 @@ def plot_peaks(rows: list[dict], path: Path) -> Path:
         ax.tick_params(labelsize=6)
     for ax in list(axes.flat)[len(names):]:
         ax.set_visible(False)
-    axes[0][0].legend(fontsize=6)
+    if legend is not None:
+        legend.legend(fontsize=6)
     fig.supxlabel("V_c [m/s]", fontsize=8)
     fig.supylabel("peak contact force [N] (limit dashed)", fontsize=8)
     fig.tight_layout()
