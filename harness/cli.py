@@ -7,6 +7,9 @@
     eecosim sensitivity SCENARIO [--steps START:STOP:COUNT] [--algorithm ..] [--early-return off,on] [--tol 0.01]
                         [--out DIR]
     eecosim build-fmus [--out-dir DIR] [--force]
+    eecosim envelope [--end-effector bistable|rigid|both] [--obstacle NAME[:clamped]]... [--set NAME=VALUE] [--json]
+    eecosim design [--obstacle NAME[:clamped]]... [--free m_t] [--bound NAME=LO:HI] [--set NAME=VALUE] [--json]
+    (harness/safety/cli.py has their options)
 
 Errors print one line on stderr (``--debug`` shows the traceback) and exit with the code of their outcome
 (harness.engine.errors.EXIT_CODES, the README's table): 0 complete (also with warnings, or recovered), 1 failed
