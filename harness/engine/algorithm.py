@@ -14,6 +14,8 @@ Coupling options, per connection (defaults from the system):
   also gets the slope. (A value at the middle of the step would have the right step average, but it moves with
   the step size: under adaptive splitting, or into an end-effector that moves the flange with v_r itself, that
   offset jumps; the sensitivity study measured -34 % peak contact force from it.)
+* ``coupling`` 'interface': 'averaged', plus the two FMUs' interface-model variables (``ifm_*``) wired by name
+  when both declare them (:mod:`harness.engine.interface`; ``interface`` records what was used or why not).
 * ``coupling`` 'averaged': the receiver is fed the source's step-averaged output (``<var>_avg``, or the
   connection's ``average``) instead of its end-of-step sample: the impulse of a force over the source's step,
   divided by the step. With Gauss-Seidel and the source first, momentum passed per step is then exact.
@@ -58,6 +60,7 @@ from typing import Sequence
 
 from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
                                    TerminatedByFmu, ValueOutOfBounds)
+from harness.engine import interface
 from harness.engine.connections import Link, transform
 from harness.engine.slaves import Slave
 from harness.engine.system import Connection
@@ -98,7 +101,8 @@ class FixedStepAlgorithm:
             raise SystemFileError(f"algorithm must be 'jacobi' or 'gauss-seidel', got {algorithm!r}")
         self.names = list(slaves)
         self.slaves = [slaves[n] for n in self.names]
-        self.connections = list(connections)
+        # coupling = "interface": the ifm_* variables wired by name, or the fallback (harness.engine.interface)
+        self.connections, self.interface = interface.plan(slaves, connections, algorithm=algorithm, order=order)
         self.algorithm = algorithm
         self.default_extrapolation, self.default_coupling = extrapolation, coupling
         self.base_ticks = base_ticks

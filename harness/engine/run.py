@@ -221,7 +221,7 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
         # an unknown-dependency note (every pythonfmu FMU in a cycle) is information, not a warning
         notes = [w for w in checks if w.startswith(UNKNOWN_DEPENDENCIES)]
         ex.extra_warnings += [("preflight", None, w) for w in checks if w not in notes]
-        meta["notes"] = notes
+        meta["notes"] = notes + [r["note"] for r in ex.algorithm.interface if r["note"]]
         built = {}  # the execution frees them from here on
         error = None
         try:
@@ -237,6 +237,7 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
                          "wall_time_s": time.perf_counter() - wall0, "steps": ex.steps_done,
                          "rollbacks": ex.algorithm.rollbacks, "retries": ex.algorithm.retries,
                          "early_return": {"enabled": system.early_return, **ex.algorithm.early_return_info()},
+                         "interface": ex.algorithm.interface,
                          "rows": len(recorder.rows), "last_time": recorder.rows[-1][0] if recorder.rows else None,
                          "warnings": {"count": ex.warning_count(),
                                       "first": _warning_info(warns[0]) if warns else None,

@@ -23,6 +23,7 @@ from harness.engine.time import TICKS_PER_SECOND, divisors_hint, seconds, to_tic
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 COUPLINGS = ("sampled", "averaged")
+CONNECTION_COUPLINGS = COUPLINGS + ("interface",)   # per connection only: harness.engine.interface
 
 
 def suggest(name: str, candidates, what: str = "") -> str:
@@ -216,8 +217,9 @@ class System:
         for c in self.connections:
             no_comp(c.src, f"connection {c}: ")
             no_comp(c.dst, f"connection {c}: ")
-            if c.coupling is not None and c.coupling not in COUPLINGS:
-                bad(SystemFileError, f"connection {c}: coupling must be one of {COUPLINGS}, got {c.coupling!r}")
+            if c.coupling is not None and c.coupling not in CONNECTION_COUPLINGS:
+                bad(SystemFileError, f"connection {c}: coupling must be one of {CONNECTION_COUPLINGS}, got "
+                                     f"{c.coupling!r}")
             if c.extrapolation is not None and (isinstance(c.extrapolation, bool) or c.extrapolation not in (0, 1)):
                 bad(SystemFileError, f"connection {c}: extrapolation must be 0 or 1, got {c.extrapolation!r}")
             for key in ("gain", "offset"):

@@ -34,6 +34,7 @@ writes one back. Layout::
     connections = [
         "robot.x_r -> ee.x_r",
         { from = "ee.F_robot", to = "robot.F_robot", coupling = "averaged" },
+        # per connection also "interface": averaged plus the FMUs' ifm_* interface model (harness.engine.interface)
         { from = "robot.x_r", to = "ee.x_r", extrapolation = 1, derivative = "robot.v_r" },
         { from = "ee.F_robot", to = "vendor.load_kN", negate = true },   # transforms, see below
     ]

@@ -1,0 +1,80 @@
+"""Interface-model coupling (``coupling = "interface"`` on a connection): the receiver's linear response is
+carried across the interface by variables the two FMUs declare, wired by name.
+
+A connection ``S.F -> R.F`` with ``coupling = "interface"`` (S: the source of a force, e.g. an end-effector; R:
+the body it acts on, e.g. a robot) asks the master to use the two FMUs' **interface model** when both declare
+one. The convention is by name, nothing else: every output of R whose name starts with :data:`PREFIX`
+(``ifm_``) that S has as an input of the same name is connected R -> S, and every ``ifm_`` output of S that R has
+as an input is connected S -> R (sampled, zero-order hold; inputs the system file already connects are left
+alone). The force connection itself becomes ``averaged`` (S's ``F_avg``, or its ``average``; sampled when S has
+none), which is also what R gets when the interface model is not used.
+
+What the variables mean is the FMUs' business; the master only moves them. The FMUs of this project
+(``fmus/interface_model.py``): R exports its plant seen at the flange (mass, stiffness, damping) and its command
+over the step, S integrates the flange with it inside the step and returns the flange's forced response, which R
+adds to its own propagation with zero force. That exchange needs R to take S's values of the same step:
+Gauss-Seidel with S before R.
+
+The interface model is used when R declares at least one ``ifm_`` output S takes and S at least one R takes,
+the algorithm is Gauss-Seidel and S steps before R; otherwise the connection falls back to ``averaged`` and a
+note says why (``meta.json`` ``interface``). :func:`plan` returns the connections the algorithm runs and that
+record.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Sequence
+
+from harness.engine.system import Connection
+
+PREFIX = "ifm_"
+INTERFACE = "interface"
+
+
+def _ports(slave, causality: str) -> set[str]:
+    return {n for n, v in slave.variables.items() if n.startswith(PREFIX) and v.causality == causality}
+
+
+def plan(slaves: dict, connections: Sequence[Connection], *, algorithm: str,
+         order: list[str] | None) -> tuple[list[Connection], list[dict]]:
+    """(connections to run, one record per interface connection: ``connection``, ``used``, ``variables``
+    (the "comp.var -> comp.var" added), ``note`` (why not used, or None))."""
+    if not any(c.coupling == INTERFACE for c in connections):   # a per-connection option only
+        return list(connections), []
+    out: list[Connection] = []
+    records: list[dict] = []
+    connected = {(c.dst, c.dst_var) for c in connections}
+    for c in connections:
+        if c.coupling != INTERFACE:
+            out.append(c)
+            continue
+        src, dst = slaves.get(c.src), slaves.get(c.dst)
+        avg_var = c.average or c.src_var + "_avg"
+        fallback = replace(c, coupling="averaged" if src is not None and avg_var in src.variables else "sampled")
+        out.append(fallback)
+        if src is None or dst is None:
+            continue   # the algorithm reports the unknown component
+        to_src = sorted(v for v in _ports(dst, "output") & _ports(src, "input") if (c.src, v) not in connected)
+        to_dst = sorted(v for v in _ports(src, "output") & _ports(dst, "input") if (c.dst, v) not in connected)
+        note = None
+        if not to_src or not to_dst:
+            missing = [f"{comp} ({slaves[comp].source}) declares no {PREFIX}* output that {other} takes as an input"
+                       for comp, other, vs in ((c.dst, c.src, to_src), (c.src, c.dst, to_dst)) if not vs]
+            note = "; ".join(missing)
+        elif algorithm != "gauss-seidel":
+            note = f"the interface model needs algorithm = 'gauss-seidel' ({c.src} before {c.dst}), not {algorithm!r}"
+        elif order is not None and c.src in order and c.dst in order and order.index(c.src) > order.index(c.dst):
+            note = f"the interface model needs {c.src} before {c.dst} in the Gauss-Seidel order {order}"
+        record = {"connection": str(c), "used": note is None, "variables": [], "note": None}
+        if note is None:
+            for v in to_src:
+                out.append(Connection(c.dst, v, c.src, v, extrapolation=0, coupling="sampled"))
+                record["variables"].append(f"{c.dst}.{v} -> {c.src}.{v}")
+            for v in to_dst:
+                out.append(Connection(c.src, v, c.dst, v, extrapolation=0, coupling="sampled"))
+                record["variables"].append(f"{c.src}.{v} -> {c.dst}.{v}")
+        else:
+            record["note"] = (f"connection {c}: coupling = 'interface' falls back to {fallback.coupling!r}: {note}")
+        records.append(record)
+    return out, records
