@@ -40,9 +40,13 @@ FMUS = {
     "BistableEndEffector": "bistable_end_effector",
     "RigidEndEffector": "rigid_end_effector",
     "Robot": "robot",
+    # the interface-model FMUs (issue 18; fmus/interface_fmus.py): pythonfmu only, no native mirror yet
+    "RobotIfm": "interface_fmus",
+    "BistableEndEffectorIfm": "interface_fmus",
 }
 # sources bundled into every FMU (models/reference.py needs scipy and is not bundled)
-FMU_SOURCES = ("_base.py", "stepping.py", "bistable_end_effector.py", "rigid_end_effector.py", "robot.py")
+FMU_SOURCES = ("_base.py", "stepping.py", "bistable_end_effector.py", "rigid_end_effector.py", "robot.py",
+               "interface_model.py", "interface_fmus.py")
 MODEL_SOURCES = ("params.py", "mechanism.py", "contact.py", "end_effector.py", "robot.py", "controller.py",
                  "integrate.py", "scenarios.py")
 BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}

@@ -9,6 +9,8 @@ The harness resolves ``builtin:NAME`` in system files through :func:`builtin_fmu
   ``EECOSIM_FMUS=pythonfmu`` (or ``native``) in the environment chooses the kind.
 * ``<Name>_pythonfmu``: the pythonfmu FMU (the design card's FMU), always.
 * ``<Name>_native_fmi2``, ``<Name>_native_fmi3``: the native FMI 2.0 / FMI 3.0 co-simulation FMUs.
+* ``RobotIfm``, ``BistableEndEffectorIfm``: the interface-model FMUs (:mod:`fmus.interface_fmus`), pythonfmu only
+  (also as ``<Name>_pythonfmu``).
 
 :func:`build_all_kinds` builds the pythonfmu FMUs into ``fmus/build/`` and the native ones into
 ``fmus/build/native/``, each with its own manifest and build lock. Without a C compiler it says so and leaves the
@@ -28,6 +30,8 @@ from fmus.native import build as native_build
 MODELS = tuple(native_build.MODELS)
 KIND_VARIABLE = "EECOSIM_FMUS"
 KINDS = ("native", "pythonfmu")
+# FMUs of one kind only: the interface-model FMUs (fmus/interface_fmus.py), builtin:<Name> is the pythonfmu one
+PYTHONFMU_ONLY = tuple(n for n in pythonfmu_build.FMUS if n not in MODELS)
 
 
 def native_available() -> str | None:
@@ -56,6 +60,8 @@ def builtin_fmus() -> dict[str, Path]:
     out.update(native)
     for name in MODELS:
         out[name] = native[native_build.identifier(name, 2)] if kind == "native" else py[name]
+    for name in PYTHONFMU_ONLY:
+        out[name] = py[name]
     return out
 
 

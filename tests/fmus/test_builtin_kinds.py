@@ -18,7 +18,8 @@ from fmus.native import build as native_build
 from harness.engine import builtins
 from harness.engine.run import apply_overrides
 from harness.paper.collision import run_system
-from harness.paper.scenarios import find_system
+from harness.engine.formats.toml import dump_toml
+from harness.paper.scenarios import scenario_system
 
 MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
 
@@ -56,7 +57,7 @@ def test_without_a_c_compiler_the_pythonfmu_fmus_stand_in(monkeypatch, capsys, t
 
 def _columns(kind: str, name: str, stop: float, monkeypatch):
     monkeypatch.setenv("EECOSIM_FMUS", kind)
-    return run_system(apply_overrides(find_system(name), stop_time=stop))
+    return run_system(apply_overrides(scenario_system(name), stop_time=stop))   # the builtin FMUs, averaged
 
 
 @pytest.mark.parametrize("name, stop", [("fig5", 1.2), ("fig6", 1.3)])
@@ -74,11 +75,13 @@ def test_the_master_gives_the_same_numbers_with_either_kind(name, stop, monkeypa
     assert py.metrics()["n_onsets"] >= 1     # the stretch holds the collision
 
 
-def test_eecosim_run_prints_the_same_metrics_with_either_kind():
+def test_eecosim_run_prints_the_same_metrics_with_either_kind(tmp_path):
     out = {}
+    plain = tmp_path / "fig5_averaged.toml"     # the builtin FMUs (fig5.toml names the pythonfmu-only Ifm FMUs)
+    plain.write_text(dump_toml(scenario_system("fig5")))
     for kind in ("pythonfmu", "native"):
         env = {**__import__("os").environ, "EECOSIM_FMUS": kind}
-        r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--json"], capture_output=True,
+        r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(plain), "--json"], capture_output=True,
                            text=True, env=env, timeout=300)
         assert r.returncode == 0, r.stderr
         out[kind] = json.loads(r.stdout)
@@ -92,7 +95,7 @@ def test_eecosim_build_fmus_takes_its_options(tmp_path):
     assert r.returncode == 0 and "--out-dir" in r.stdout and "--force" in r.stdout
     r = subprocess.run(cli + ["--out-dir", str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert {p.name for p in tmp_path.glob("*.fmu")} == {f"{m}.fmu" for m in MODELS}
+    assert {p.name for p in tmp_path.glob("*.fmu")} == {f"{m}.fmu" for m in MODELS + builtin.PYTHONFMU_ONLY}
     assert {p.name for p in (tmp_path / "native").glob("*.fmu")} == {f"{m}_native_fmi{v}.fmu" for m in MODELS
                                                                        for v in (2, 3)}
     r = subprocess.run(cli + ["--out-dir", str(tmp_path), "--bogus"], capture_output=True, text=True, timeout=60)
@@ -103,7 +106,7 @@ def test_the_dependency_note_blames_pythonfmu_only_for_its_own_fmus(monkeypatch)
     notes = {}
     for kind in ("pythonfmu", "native"):
         monkeypatch.setenv("EECOSIM_FMUS", kind)
-        notes[kind] = " ".join(run_system(apply_overrides(find_system("fig5"), stop_time=0.01)).meta["notes"])
+        notes[kind] = " ".join(run_system(apply_overrides(scenario_system("fig5"), stop_time=0.01)).meta["notes"])
         assert "declare no ModelStructure dependencies" in notes[kind]
     assert "(pythonfmu writes none)" in notes["pythonfmu"]
     assert "pythonfmu" not in notes["native"]

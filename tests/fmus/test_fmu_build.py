@@ -37,6 +37,14 @@ CONTRACT = {
         "output": {"x_r", "v_r", "a_r", "x_c", "v_c", "braking", "t_detect", "t_react", "t_standstill"},
     },
 }
+# the interface-model FMUs (fmus/interface_fmus.py): the parents' variables plus the ifm_* ones
+_IFM_ROBOT = {"ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c", "ifm_t_next", "ifm_a_next"}
+_IFM_EE = {"ifm_dx", "ifm_dv", "ifm_valid"}
+CONTRACT["RobotIfm"] = {**CONTRACT["Robot"], "input": CONTRACT["Robot"]["input"] | _IFM_EE,
+                        "output": CONTRACT["Robot"]["output"] | _IFM_ROBOT}
+CONTRACT["BistableEndEffectorIfm"] = {**CONTRACT["BistableEndEffector"],
+                                      "input": CONTRACT["BistableEndEffector"]["input"] | _IFM_ROBOT,
+                                      "output": CONTRACT["BistableEndEffector"]["output"] | _IFM_EE}
 
 
 @pytest.mark.parametrize("name", sorted(FMUS))

@@ -1,0 +1,84 @@
+"""FMU classes RobotIfm and BistableEndEffectorIfm: Robot and BistableEndEffector with the interface-model
+variables of :mod:`fmus.interface_model` (issue 18), the ``ifm_*`` inputs and outputs.
+
+They are separate FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``, pythonfmu only) so that the
+classes the native FMUs' contract is generated from (``fmus/native/build.py`` reads Robot and
+BistableEndEffector) stay as they are; the C mirror is follow-up work. Everything else (parameters, the other
+variables, their numbers with the ``ifm_*`` inputs left unconnected) is the parent's.
+
+RobotIfm: outputs ``ifm_m``, ``ifm_k``, ``ifm_c``, ``ifm_x_c``, ``ifm_v_c``, ``ifm_a_c``, ``ifm_t_next``,
+``ifm_a_next`` (its interface model at every communication point); inputs ``ifm_dx``, ``ifm_dv``,
+``ifm_valid``: with ``ifm_valid`` = 1 it ends a step with F = 0 plus the forced response (ifm_dx, ifm_dv), else
+it holds ``F_robot`` as Robot does. BistableEndEffectorIfm: the reverse; with ``ifm_m`` = 0 (unconnected) it moves
+the flange with v_r, a_r as BistableEndEffector does and outputs ``ifm_valid`` = 0.
+"""
+
+from __future__ import annotations
+
+from fmus.bistable_end_effector import BistableEndEffector
+from fmus.interface_model import (EE_OUTPUTS, ROBOT_OUTPUTS, InterfaceBistableStepper, InterfaceRobotStepper)
+from fmus.robot import Robot
+from models.controller import READINGS, MotionLaw
+
+_MODEL_INPUTS = tuple(n for n, _, _ in ROBOT_OUTPUTS)
+_RESPONSE = tuple(n for n, _, _ in EE_OUTPUTS)
+_STARTS = {"ifm_t_next": -1.0}
+
+
+class RobotIfm(Robot):
+    """Robot exporting its interface model (FMI 2.0 co-simulation)."""
+
+    description = Robot.description + " Exports its interface model (ifm_* outputs) and ends a step with the " \
+                                      "end-effector's forced response when ifm_valid = 1."
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, u, what in ROBOT_OUTPUTS:
+            self.output(name, _STARTS.get(name, 0.0), u, what)
+        for name, u, what in EE_OUTPUTS:
+            self.input(name, 0.0, u, what + "; from the end-effector")
+        self._write(0.0)
+
+    def _make(self, m_r, k_r, c_r, a_c, V_c, d_c, DT) -> InterfaceRobotStepper:
+        law = MotionLaw(a_c, V_c, d_c)
+        return InterfaceRobotStepper(m_r + self.m_t, k_r, c_r, law, DT, READINGS[self.reading], self.T_scan,
+                                     self.scan_phase, self.h_max)
+
+    def _step(self, t: float, h: float) -> None:
+        if getattr(self, "ifm_valid", 0.0) > 0.5:
+            self._model.advance_response(t, h, self.ifm_dx, self.ifm_dv, self.F_robot, bool(self.sensor),
+                                         self.t_sensor)
+            self._write(t + h)
+        else:
+            super()._step(t, h)
+
+    def _write(self, t: float) -> None:
+        super()._write(t)
+        for name, v in zip(_MODEL_INPUTS, self._model.interface(t)):
+            setattr(self, name, v)
+
+
+class BistableEndEffectorIfm(BistableEndEffector):
+    """Bi-stable end-effector integrating the flange with the robot's interface model (FMI 2.0 co-simulation)."""
+
+    description = BistableEndEffector.description + " With the robot's interface model (ifm_* inputs) it " \
+                                                    "integrates the flange inside the step and outputs the " \
+                                                    "flange's forced response (ifm_dx, ifm_dv)."
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, u, what in ROBOT_OUTPUTS:
+            self.input(name, _STARTS.get(name, 0.0), u, what + "; from the robot (ifm_m = 0: not used)")
+        for name, u, what in EE_OUTPUTS:
+            self.output(name, 0.0, u, what)
+
+    def _build(self, p) -> None:
+        self._model = InterfaceBistableStepper(p, self.h_max)
+
+    def _step(self, t: float, h: float) -> None:
+        model = tuple(getattr(self, n) for n in _MODEL_INPUTS)
+        self._model.advance(t, h, self.x_r, self.v_r, self.a_r, model if model[0] > 0.0 else None)
+        self._write(t + h)
+        self.F_robot_avg = self._model.F_robot_avg
+        m = self._model
+        self.ifm_dx, self.ifm_dv, self.ifm_valid = m.dx, m.dv, m.valid
