@@ -44,7 +44,6 @@ from __future__ import annotations
 import math
 
 from fmus.stepping import BistableStepper, RobotStepper
-from models.end_effector import bistable_forces
 from models.integrate import locate
 
 # robot -> end-effector
@@ -64,6 +63,20 @@ EE_OUTPUTS = (("ifm_dx", "m", "flange displacement at the step end caused by F_r
               ("ifm_valid", "1", "1 when the flange was integrated with the interface model over the last step, "
                                  "0 (fallback: flange moved with v_r, a_r) otherwise"))
 W_FLANGE = 0.2   # omega_r h on the flange's own dynamics inside a substep
+
+
+def _substep_end(t: float, b: float, hb: float) -> float:
+    """End of the next substep from ``t`` towards the step end ``b`` when substeps may be ``hb`` long: what is
+    left of the step split into equal substeps."""
+    left = b - t
+    count = math.ceil(left / hb - 1e-9)
+    return t + left / count if count > 1 else b
+
+
+def _widen(ext: list, Fc: float, F: float, V: float, a: float) -> None:
+    """Widen the step extremes ``ext`` (F_contact max, F_robot max and min, v_t min, a_t min and max)."""
+    ext[0], ext[1], ext[2] = max(ext[0], Fc), max(ext[1], F), min(ext[2], F)
+    ext[3], ext[4], ext[5] = min(ext[3], V), min(ext[4], a), max(ext[5], a)
 
 
 class InterfaceBistableStepper(BistableStepper):
@@ -87,27 +100,36 @@ class InterfaceBistableStepper(BistableStepper):
         tau = t - t0
         return xc + tau * (vc + 0.5 * ac * tau), vc + ac * tau
 
-    def _deriv(self, t, y):
-        """d/dt of y = (x_t, v_t, x_f, v_f, x_F, v_F, J) and (F_robot, F_contact, a_f) at ``t``."""
-        X, V, xf, vf, xF, vF, _ = y
-        f = bistable_forces(self.p, xf, vf, X, V, self.chi_c, self.chi_be)
+    def _deriv(self, t, X, V, xf, vf, xF, vF):
+        """(a_t, a_f, a_F, F_robot, F_contact) at ``t``: the tool's acceleration (the parent's right-hand side,
+        :func:`fmus.stepping.bistable_rhs`, with the flange at (xf, vf)), the flange's from the model and the
+        forced response's."""
+        a_t, F, Fc = self._bind(t, xf, vf, 0.0, self.chi_c, self.chi_be)(t, X, V)
         m, k, c = self._mkc
         xc, vc = self._command(t)
-        F = f.F_robot
-        af = (c * (vc - vf) + k * (xc - xf) - F) / m
-        aF = (-c * vF - k * xF - F) / m
-        return (V, f.a_t, vf, af, vF, aF, F), F, f.F_contact, af
+        return a_t, (c * (vc - vf) + k * (xc - xf) - F) / m, (-c * vF - k * xF - F) / m, F, Fc
 
     def _rk4(self, t, y, d1, hs):
+        """One RK4 step of y = (x_t, v_t, x_f, v_f, x_F, v_F, J) from ``t`` over ``hs`` with the derivative
+        ``d1`` = _deriv(t, ...) at its start."""
+        X, V, xf, vf, xF, vF, J = y
+        a1, af1, aF1, F1, _ = d1
+        deriv = self._deriv
         hh = 0.5 * hs
-        y2 = tuple(a + hh * b for a, b in zip(y, d1))
-        d2 = self._deriv(t + hh, y2)[0]
-        y3 = tuple(a + hh * b for a, b in zip(y, d2))
-        d3 = self._deriv(t + hh, y3)[0]
-        y4 = tuple(a + hs * b for a, b in zip(y, d3))
-        d4 = self._deriv(t + hs, y4)[0]
+        tm = t + hh
+        X2, V2, xf2, vf2, xF2, vF2 = X + hh * V, V + hh * a1, xf + hh * vf, vf + hh * af1, xF + hh * vF, vF + hh * aF1
+        a2, af2, aF2, F2, _ = deriv(tm, X2, V2, xf2, vf2, xF2, vF2)
+        X3, V3, xf3, vf3, xF3, vF3 = X + hh * V2, V + hh * a2, xf + hh * vf2, vf + hh * af2, xF + hh * vF2, \
+            vF + hh * aF2
+        a3, af3, aF3, F3, _ = deriv(tm, X3, V3, xf3, vf3, xF3, vF3)
+        X4, V4, xf4, vf4, xF4, vF4 = X + hs * V3, V + hs * a3, xf + hs * vf3, vf + hs * af3, xF + hs * vF3, \
+            vF + hs * aF3
+        a4, af4, aF4, F4, _ = deriv(t + hs, X4, V4, xf4, vf4, xF4, vF4)
         h6 = hs / 6.0
-        return tuple(a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y, d1, d2, d3, d4))
+        return (X + h6 * (V + 2.0 * (V2 + V3) + V4), V + h6 * (a1 + 2.0 * (a2 + a3) + a4),
+                xf + h6 * (vf + 2.0 * (vf2 + vf3) + vf4), vf + h6 * (af1 + 2.0 * (af2 + af3) + af4),
+                xF + h6 * (vF + 2.0 * (vF2 + vF3) + vF4), vF + h6 * (aF1 + 2.0 * (aF2 + aF3) + aF4),
+                J + h6 * (F1 + 2.0 * (F2 + F3) + F4))
 
     def _g_y(self, y) -> list:
         p = self.p
@@ -133,24 +155,26 @@ class InterfaceBistableStepper(BistableStepper):
         w_r = math.sqrt(k / m)
         h_flange = W_FLANGE / w_r if w_r > 0.0 else math.inf
         y = (self.x_t, self.v_t, x_r, v_r, 0.0, 0.0, 0.0)
-        d1, F1, Fc1, af = self._deriv(t, y)
-        self._anchor(t, x_r, v_r, af)
+        deriv = self._deriv
+        d1 = deriv(t, *y[:6])
+        self._anchor(t, x_r, v_r, d1[1])
         g = self._g_y(y)
         if self._crossed(g):
             self._fire(t, y[0], y[1], g)
-            d1, F1, Fc1, af = self._deriv(t, y)
-        ext = [Fc1, F1, F1, y[1], d1[1], d1[1]]
+            d1 = deriv(t, *y[:6])
+        a1, F1, Fc1 = d1[0], d1[3], d1[4]
+        ext = [Fc1, F1, F1, y[1], a1, a1]     # extremes over the step (see BistableStepper.ext), from its start
         pushing, n_onsets = Fc1 > 0.0, self.n_onsets
         b = t + h
         t_cut = self._cmd[4]
         n_sub = n_rhs = 0
         while t < b:
-            hb = min(self._bound(t, y[0], y[1], d1[1]), h_flange)
+            hb = self._bound(t, y[0], y[1], a1)
+            if h_flange < hb:
+                hb = h_flange
             if t < t_cut < t + hb:
                 hb = t_cut - t           # substeps end on the command's breakpoint
-            rest = b - t
-            n = math.ceil(rest / hb - 1e-9)
-            t_end = b if n <= 1 else t + rest / n
+            t_end = _substep_end(t, b, hb)
             hs = t_end - t
             if hs <= 0.0:
                 t = t_end
@@ -170,16 +194,15 @@ class InterfaceBistableStepper(BistableStepper):
                 tau, yn = locate(trial, sides, self._g_y(y), gn, yn, hs, 1e-12)
                 t = t_end if tau == hs else t + tau
                 y = yn
-                _, _, _, af = self._deriv(t, y)
-                self._anchor(t, y[2], y[3], af)
+                self._anchor(t, y[2], y[3], deriv(t, *y[:6])[1])
                 self._fire(t, y[0], y[1], self._g_y(y))
             else:
                 t, y = t_end, yn
-            d1, F1, Fc1, af = self._deriv(t, y)
-            self._anchor(t, y[2], y[3], af)
+            d1 = deriv(t, *y[:6])
+            self._anchor(t, y[2], y[3], d1[1])
             n_rhs += 1
-            ext = [max(ext[0], Fc1), max(ext[1], F1), min(ext[2], F1), min(ext[3], y[1]), min(ext[4], d1[1]),
-                   max(ext[5], d1[1])]
+            a1, F1, Fc1 = d1[0], d1[3], d1[4]
+            _widen(ext, Fc1, F1, y[1], a1)
             if Fc1 > 0.0 and not pushing:
                 n_onsets += 1
             pushing = Fc1 > 0.0
