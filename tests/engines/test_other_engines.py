@@ -27,7 +27,7 @@ from harness.paper.engines import (EngineError, ecos_binaries, libpython_path, m
                                    run_libcosim, system_outputs)
 from harness.engine.run import apply_overrides
 from harness.paper.collision import run_system
-from harness.paper.scenarios import find_system
+from harness.paper.scenarios import scenario_system
 from harness.engine.formats.ssp import save_ssp
 
 STEP = 1e-3
@@ -37,7 +37,7 @@ PEAKS = ("peak_contact_force", "peak_robot_force")
 
 def plain(name: str):
     """Our system with the plain coupling the other engines use: Jacobi, sampled force."""
-    s = apply_overrides(find_system(name), stop_time=STOP[name], step=STEP, algorithm="jacobi")
+    s = apply_overrides(scenario_system(name), stop_time=STOP[name], step=STEP, algorithm="jacobi")
     for c in s.connections:
         c.coupling = None
     s.coupling, s.order = "sampled", None
@@ -56,7 +56,7 @@ def ssp(tmp_path_factory):
 
 
 def C2(name):
-    return find_system(name).component("ee").parameters.get("C2")
+    return scenario_system(name).component("ee").parameters.get("C2")
 
 
 def check(m, ref, rel=1e-4):
@@ -94,7 +94,7 @@ def test_holding_values_over_the_step_costs_accuracy_against_our_recommended_cou
     recommended coupling (Gauss-Seidel, averaged force) is within 0.1 % and the plain one within 0.5 %, with the
     plain one visibly worse (the numbers are in the README)."""
     *_, ref = reference("fig5")
-    good = run_system(apply_overrides(find_system("fig5"), stop_time=STOP["fig5"])).metrics()
+    good = run_system(apply_overrides(scenario_system("fig5"), stop_time=STOP["fig5"])).metrics()
     bad = ours("fig5")
     err_good = abs(good["peak_contact_force"] - ref["peak_contact_force"]) / ref["peak_contact_force"]
     err_bad = abs(bad["peak_contact_force"] - ref["peak_contact_force"]) / ref["peak_contact_force"]
@@ -262,7 +262,7 @@ def test_the_c_hosts_fmpy_twin_matches_our_master_on_fig5():
 
     fmus = builtin_fmus()
     cols, rows = cosim.run(fmus["BistableEndEffector_native_fmi2"], fmus["Robot_native_fmi2"], "fig5")
-    res = run_system(native(find_system("fig5"), 2))
+    res = run_system(native(scenario_system("fig5"), 2))
     df = res.to_pandas()
     assert len(df) == len(rows) and set(cols) <= set(df.columns)
     for i, col in enumerate(cols):

@@ -11,7 +11,7 @@ import pytest
 
 from harness.engine.run import apply_overrides
 from harness.paper.collision import run_system
-from harness.paper.scenarios import find_system, scenario_system
+from harness.paper.scenarios import file_coupling, find_system, scenario_system
 from harness.engine.formats.ssp import load_ssp, save_ssp
 from harness.engine.formats.toml import load_toml
 
@@ -37,7 +37,7 @@ def test_scenario_files_match_the_models():
     for name in ("fig4", "fig5", "fig6", "fig12", "prototype"):
         on_disk = load_toml(find_system(name).source)
         on_disk.source = None
-        assert on_disk == scenario_system(name), f"regenerate with harness.paper.scenarios.write_scenario_files(): {name}"
+        assert on_disk == scenario_system(name, coupling=file_coupling(name)), f"regenerate with harness.paper.scenarios.write_scenario_files(): {name}"
 
 
 def test_exported_ssp_reimported_gives_identical_results(tmp_path):

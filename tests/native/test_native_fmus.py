@@ -552,13 +552,18 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
 
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_system_file_swaps_by_fmu_path_and_our_master_agrees(native, pyfmus, pyruns, tmp_path, fmi):
-    """harness/systems/fig5.toml with only the FMU paths changed runs on our master (harness.engine.run.run_system) with
+    """fig5's system file (averaged coupling) with only the FMU paths changed runs on our master (harness.engine.run.run_system) with
     the native FMUs: every recorded column bit-identical to the same file with the pythonfmu FMUs, and to this
     module's fmpy loop (and so to the C host)."""
     from harness.paper.collision import run_system
     from harness.engine.formats import load_system
 
-    text = (cosim.SYSTEMS / "fig5.toml").read_text()
+    from harness.engine.formats.toml import dump_toml
+    from harness.paper.scenarios import scenario_system
+
+    # fig5's system with the builtin FMUs and the averaged coupling (harness/systems/fig5.toml names the
+    # pythonfmu-only interface-model FMUs since issue 18)
+    text = dump_toml(scenario_system("fig5"))
     if fmi == 3:   # the grid run: our master takes FMI 3.0 early returns by default (rows at the event times too)
         text = text.replace("[system]\n", "[system]\nearly_return = false\n", 1)
         assert "early_return = false" in text

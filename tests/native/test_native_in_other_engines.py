@@ -17,9 +17,9 @@ PEAKS = ("peak_contact_force", "peak_robot_force")
 
 def _plain(name: str, fmus: dict | None = None):
     from harness.engine.run import apply_overrides
-    from harness.paper.scenarios import find_system
+    from harness.paper.scenarios import scenario_system
 
-    s = apply_overrides(find_system(name), stop_time=STOP[name], step=STEP, algorithm="jacobi")
+    s = apply_overrides(scenario_system(name), stop_time=STOP[name], step=STEP, algorithm="jacobi")
     for c in s.connections:
         c.coupling = None
     s.coupling, s.order = "sampled", None
@@ -49,9 +49,9 @@ def native_ssp(native, tmp_path_factory):
 
 
 def _C2(name):
-    from harness.paper.scenarios import find_system
+    from harness.paper.scenarios import scenario_system
 
-    return find_system(name).component("ee").parameters.get("C2")
+    return scenario_system(name).component("ee").parameters.get("C2")
 
 
 def _check(m, ref, rel):

@@ -1,0 +1,74 @@
+"""Issue 18: the scenario files' interface-model coupling against the monolithic reference at a 12 ms macro
+step (the robot controller's cycle), as a user gets it, and no loss at 1 ms.
+
+Targets: peak contact force and peak robot force within 1 % and the right working mode at 12 ms (the coupling
+recommended before was +1561 % on fig5's peak robot force there); within 0.12 % at 1 ms. What physics gives:
+the robot is linear, so the end-effector integrating the flange with its interface model inside the step
+reproduces the coupled dynamics to the end-effector's own integration error (``benchmarks/interface_coupling.py``:
+within 0.04 % from 1 to 16 ms)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from harness.engine.run import apply_overrides
+from harness.paper.collision import run_system
+from harness.paper.scenarios import find_system, scenario_system
+from models.scenarios import scenario
+
+
+def _run(name: str, step: float):
+    stop = round(math.ceil(round(scenario(name).stop_time, 6) / step - 1e-9) * step, 9)
+    return run_system(apply_overrides(find_system(name), step=step, stop_time=stop))
+
+
+def _errors(m: dict, ref: dict) -> tuple[float, float]:
+    return (abs(m["peak_contact_force"] / ref["peak_contact_force"] - 1),
+            abs(m["peak_robot_force"] / ref["peak_robot_force"] - 1))
+
+
+@pytest.mark.parametrize("name", ["fig5", "fig6", "fig12"])
+def test_within_one_percent_at_a_12_ms_step(name, reference):
+    *_, ref = reference(name)
+    res = _run(name, 0.012)
+    assert res.meta["interface"][0]["used"] and len(res.meta["interface"][0]["variables"]) == 11
+    m = res.metrics()
+    dc, dr = _errors(m, ref)
+    assert dc < 0.01 and dr < 0.01, (dc, dr)
+    assert dc < 1e-3 and dr < 1e-3, (dc, dr)        # measured: within 0.03 %
+    assert m["mode"] == ref["mode"]
+    assert m["t_react"] == pytest.approx(ref["t_react"], abs=1e-5)
+
+
+def test_no_loss_at_1_ms(reference):
+    *_, ref = reference("fig6")          # the worst of the three at 1 ms before (-0.119 % peak robot force)
+    dc, dr = _errors(_run("fig6", 0.001).metrics(), ref)
+    assert dc < 0.0012 and dr < 0.0012, (dc, dr)
+
+
+def test_eecosim_run_at_12_ms_as_a_user_gets_it(reference):
+    *_, ref = reference("fig5")
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--step", "0.012", "--stop", "1.452",
+                        "--json"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    dc, dr = _errors(m, ref)
+    assert dc < 0.01 and dr < 0.01 and m["mode"] == ref["mode"] == 1, (dc, dr)
+
+
+def test_with_a_robot_that_declares_no_interface_model_it_falls_back_and_says_so(reference):
+    """The plain Robot FMU in fig5's file: averaged coupling (fig5 at 5 ms: +47 % peak robot force, as before),
+    and a note in meta.json."""
+    system = apply_overrides(find_system("fig5"), step=0.005, stop_time=1.45)
+    system.component("robot").fmu = scenario_system("fig5").component("robot").fmu
+    res = run_system(system)
+    rec = res.meta["interface"][0]
+    assert not rec["used"] and "robot (" in rec["note"] and "declares no ifm_* output" in rec["note"]
+    assert rec["note"] in res.meta["notes"]
+    *_, ref = reference("fig5")
+    assert res.metrics()["peak_robot_force"] / ref["peak_robot_force"] - 1 == pytest.approx(0.469, abs=0.01)
