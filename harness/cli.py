@@ -323,7 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "1e-5:1e-2:13; oscillator 1e-4:1e-1:13)")
     q.add_argument("--algorithm", help="jacobi,gauss-seidel (default both; Gauss-Seidel steps the end-effector first)")
     q.add_argument("--extrapolation", help="0,1 (default both)")
-    q.add_argument("--coupling", help="sampled,averaged: force on the robot (default both)")
+    q.add_argument("--coupling", help="sampled,averaged,interface: force on the robot (default sampled,averaged; "
+                                      "interface: the interface-model FMUs, harness.engine.interface)")
     q.add_argument("--adaptive", help="off,on: roll back steps where ee.F_contact or ee.sensor switches (default both;"
                    " oscillator: off)")
     q.add_argument("--flange", help="moving,held: v_r/a_r to the end-effector or not (default moving; held is the "

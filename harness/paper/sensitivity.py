@@ -10,7 +10,8 @@ monolithic reference (and with the finest co-simulation of the same setting).
   first), ``extrapolation`` (0, 1: the system-level input extrapolation of every continuous connection; x_r gets
   the slope v_r, v_r the slope a_r, the rest a slope from the last two outputs; the sensor signals are never
   extrapolated), ``coupling`` (sampled: the robot gets the end-effector's end-of-step F_robot; averaged: its
-  step-averaged F_robot_avg), ``adaptive`` (off, on: steps in which ee.F_contact or ee.sensor switches are rolled
+  step-averaged F_robot_avg; opt-in interface: the interface-model FMUs with ``coupling = "interface"``,
+  :mod:`harness.engine.interface`, which falls back to averaged under Jacobi), ``adaptive`` (off, on: steps in which ee.F_contact or ee.sensor switches are rolled
   back and halved to 1 us) and ``flange`` (moving: robot.v_r and robot.a_r feed the end-effector, which moves the
   flange inside the step; held: they are not connected, so the end-effector holds the flange where the last
   communication point left it -- the plain zero-order-hold baseline) and, opt-in, ``early_return`` (off, on: the
@@ -149,6 +150,8 @@ def parse_choices(dim: str, text: str | None, kind: str) -> tuple:
             raise SensitivityError(f"--{dim}: {item!r} is not one of {', '.join(map(str, CHOICES[dim]))}")
         if item not in vals:
             vals.append(item)
+    if kind == OSCILLATOR and dim == "coupling" and "interface" in vals:
+        raise SensitivityError(f"--coupling {text}: the oscillator's mock slaves declare no interface model")
     if kind == OSCILLATOR and dim == "early_return":
         raise SensitivityError(f"--early-return {text}: the oscillator's components are mock slaves that never "
                                f"return early")
@@ -166,7 +169,7 @@ def settings_product(choices: dict[str, Sequence]) -> list[dict]:
 
 def setting_label(s: dict, kind: str = "scenario") -> str:
     parts = ["GS" if s["algorithm"] == "gauss-seidel" else "Jacobi", f"ext{s['extrapolation']}",
-             "averaged" if s["coupling"] == "averaged" else "sampled"]
+             s["coupling"] if s["coupling"] in ("averaged", "interface") else "sampled"]
     if kind != OSCILLATOR:
         parts += ["adaptive" if s["adaptive"] == "on" else "fixed", f"flange {s['flange']}"]
     if s.get("early_return") is not None:
@@ -189,7 +192,11 @@ def study_system(scenario_name: str, step: float, setting: dict):
         return oscillator_system(step, setting["algorithm"], int(setting["extrapolation"]), setting["coupling"])
     from harness.paper.scenarios import scenario_system
 
-    sysm = scenario_system(scenario_name, step=step)
+    interface = setting["coupling"] == "interface"
+    if interface and setting.get("early_return") is not None:
+        raise ValueError("coupling 'interface' has no native FMI 3.0 FMUs (the interface-model FMUs are pythonfmu "
+                         "only): leave the early-return dimension out")
+    sysm = scenario_system(scenario_name, step=step, coupling="interface" if interface else "averaged")
     ext = int(setting["extrapolation"])
     derivative = {"x_r": "robot.v_r", "v_r": "robot.a_r"}
     conns = []
