@@ -161,7 +161,8 @@ def plot(rows: list[dict], summaries: list[dict], path: Path, kind: str, tol: fl
     legend_h = 0.2 * math.ceil(n / ncol) + 0.4  # inches
     fig, axes = plt.subplots(1, len(panels), figsize=(13, 4.8 + legend_h), sharex=True)
     colors = {("jacobi", "sampled"): "tab:red", ("jacobi", "averaged"): "tab:orange",
-              ("gauss-seidel", "sampled"): "tab:blue", ("gauss-seidel", "averaged"): "tab:green"}
+              ("gauss-seidel", "sampled"): "tab:blue", ("gauss-seidel", "averaged"): "tab:green",
+              ("jacobi", "interface"): "tab:brown", ("gauss-seidel", "interface"): "tab:purple"}
     floor = 1e-7
     for ax, (key, ylabel) in zip(axes, panels):
         top = 1.0
