@@ -1,0 +1,133 @@
+"""Issue 18: accuracy of the couplings at macro steps of 1 to 16 ms against the monolithic reference.
+
+For fig5, fig6, fig12 at 1, 3, 5, 8, 12, 16 ms (stop time moved on to the first multiple of the step at or after
+the scenario's, as ``eecosim run NAME --step H --stop T`` needs): peak contact force and peak robot force error
+against ``eecosim reference NAME`` and the working mode, per coupling:
+
+* ``interface``: the scenario's system file as a user gets it (``eecosim run NAME --step H``): the
+  interface-model FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``, pythonfmu) with
+  ``coupling = "interface"`` (:mod:`harness.engine.interface`);
+* ``averaged``: the coupling recommended before (Gauss-Seidel, end-effector first, averaged force, flange moved
+  with v_r and a_r), builtin FMUs (native where a C compiler is found): ``scenario_system(NAME, step=H)``;
+* ``iterative``: iterative coupling with rollback, as a stepper-level prototype (``fmus/stepping.py`` steppers in
+  a Python loop, not the engine): each step is redone ``--sweeps`` times from the saved states, the end-effector
+  moving the flange with the quadratic through the robot's last end position (a_r = 2 (x_r(t+h) - x_r - v_r h) /
+  h^2), the robot fed the end-effector's averaged force. It uses only what the plain FMUs already exchange plus
+  state save/restore; it converges to the polynomial flange's fixed point, not to the coupled solution.
+
+Plus the wall time per simulated second at 12 ms. ``python benchmarks/interface_coupling.py [--out FILE.md]``
+(about 2 minutes on 2 cores); writes ``results/interface_coupling.md`` with ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import time
+
+from harness.engine.run import apply_overrides
+from harness.paper.collision import run_system
+from harness.paper.metrics import compute_metrics
+from harness.paper.scenarios import find_system, scenario_system
+from models.reference import run_scenario
+from models.scenarios import scenario
+
+STEPS = (1e-3, 3e-3, 5e-3, 8e-3, 12e-3, 16e-3)
+NAMES = ("fig5", "fig6", "fig12")
+
+
+def stop_for(name: str, step: float) -> float:
+    return round(math.ceil(round(scenario(name).stop_time, 6) / step - 1e-9) * step, 9)
+
+
+def run_fmus(name: str, step: float, coupling: str) -> tuple[dict, float]:
+    stop = stop_for(name, step)
+    base = find_system(name) if coupling == "interface" else scenario_system(name, step=step)
+    system = apply_overrides(base, step=step, stop_time=stop)
+    res = run_system(system)
+    return res.metrics(), res.meta["wall_time_s"] / stop
+
+
+def run_iterative(name: str, step: float, sweeps: int) -> tuple[dict, float]:
+    """The stepper-level iterative coupling (see the module docstring): peaks and mode."""
+    from fmus.stepping import BISTABLE_H_MAX, BistableStepper, RobotStepper
+    from models.controller import READINGS, MotionLaw
+
+    sc = scenario(name)
+    p = sc.params
+    stop = stop_for(name, step)
+    robot = RobotStepper(p.m_r, p.k_r, p.c_r, MotionLaw(p.a_c, p.V_c, p.d_c), p.DT, READINGS[0], p.DT, 0.0, 1e-4)
+    ee = BistableStepper(p, BISTABLE_H_MAX)
+    ee.start(0.0, 0.0, 0.0, 0.0)
+    Fc = Fr = 0.0
+    w0 = time.perf_counter()
+    for i in range(round(stop / step)):
+        t = i * step
+        a_r = robot.acceleration(t)
+        es, rs = ee.state(), robot.state()
+        for _ in range(sweeps):
+            ee.set_state(es)
+            robot.set_state(rs)
+            x0, v0 = robot.x_r, robot.v_r
+            ee.advance(t, step, x0, v0, a_r)
+            robot.advance(t, step, ee.F_robot_avg, ee.sensor, ee.t_sensor)
+            a_r = 2.0 * (robot.x_r - x0 - v0 * step) / (step * step)
+        Fc = max(Fc, ee.ext[0])
+        Fr = max(Fr, ee.ext[1], -ee.ext[2])
+    wall = time.perf_counter() - w0
+    t_stop = robot.law.t_stop
+    mode = 1 if ee.t_backstop < 0 else (2 if ee.t_backstop >= t_stop else 3)
+    return {"peak_contact_force": Fc, "peak_robot_force": Fr, "mode": mode}, wall / stop
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", default=list(NAMES))
+    ap.add_argument("--couplings", default="interface,averaged,iterative")
+    ap.add_argument("--sweeps", type=int, default=5, help="sweeps per step of the iterative coupling")
+    ap.add_argument("--out", default=None, help="also write the tables to this markdown file")
+    a = ap.parse_args(argv)
+    couplings = a.couplings.split(",")
+    load0 = os.getloadavg()
+    lines = [f"Written by `python benchmarks/interface_coupling.py` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}). "
+             f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
+             f"{platform.python_version()}; load average at start {load0[0]:.2f}.", ""]
+    walls: dict[tuple[str, str], float] = {}
+    for name in a.names:
+        sc = scenario(name)
+        ref = compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
+        lines += [f"### `{name}` (reference: peak contact {ref['peak_contact_force']:.4g} N, peak robot "
+                  f"{ref['peak_robot_force']:.4g} N, mode {ref['mode']})", "",
+                  "| coupling | step | peak contact force | peak robot force | mode (cosim = ref) | wall / simulated s |",
+                  "|---|---|---|---|---|---|"]
+        for coupling in couplings:
+            for step in STEPS:
+                if coupling == "iterative":
+                    m, w = run_iterative(name, step, a.sweeps)
+                else:
+                    m, w = run_fmus(name, step, coupling)
+                if abs(step - 12e-3) < 1e-12:
+                    walls[(name, coupling)] = w
+                dc = 100 * (m["peak_contact_force"] / ref["peak_contact_force"] - 1)
+                dr = 100 * (m["peak_robot_force"] / ref["peak_robot_force"] - 1)
+                ok = "" if m["mode"] == ref["mode"] else " **wrong**"
+                label = f"{coupling} ({a.sweeps} sweeps, stepper-level)" if coupling == "iterative" else coupling
+                lines.append(f"| {label} | {step * 1e3:g} ms | {dc:+.3f} % | {dr:+.3f} % | {m['mode']} = "
+                             f"{ref['mode']}{ok} | {w:.3f} s |")
+                print(lines[-1], flush=True)
+        lines.append("")
+    load1 = os.getloadavg()
+    lines.append(f"_load average at start {load0[0]:.2f}, at end {load1[0]:.2f}; wall times include FMU loading "
+                 f"(interface: pythonfmu FMUs; averaged: the builtin FMUs, native where a C compiler is found)_")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write("# Interface-model coupling (issue 18): accuracy from 1 to 16 ms\n\n" + text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
