@@ -102,7 +102,9 @@ class FixedStepAlgorithm:
         self.names = list(slaves)
         self.slaves = [slaves[n] for n in self.names]
         # coupling = "interface": the ifm_* variables wired by name, or the fallback (harness.engine.interface)
-        self.connections, self.interface = interface.plan(slaves, connections, algorithm=algorithm, order=order)
+        self.connections, self.interface = interface.plan(
+            slaves, connections, algorithm=algorithm, order=order,
+            steps={n: int((step_ticks or {}).get(n, base_ticks)) for n in slaves})
         self.algorithm = algorithm
         self.default_extrapolation, self.default_coupling = extrapolation, coupling
         self.base_ticks = base_ticks

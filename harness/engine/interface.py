@@ -16,7 +16,8 @@ adds to its own propagation with zero force. That exchange needs R to take S's v
 Gauss-Seidel with S before R.
 
 The interface model is used when R declares at least one ``ifm_`` output S takes and S at least one R takes,
-the algorithm is Gauss-Seidel and S steps before R; otherwise the connection falls back to ``averaged`` and a
+the algorithm is Gauss-Seidel, S steps before R and both step at the same rate (S integrates R's flange over
+exactly R's step); otherwise the connection falls back to ``averaged`` and a
 note says why (``meta.json`` ``interface``). :func:`plan` returns the connections the algorithm runs and that
 record.
 """
@@ -36,8 +37,8 @@ def _ports(slave, causality: str) -> set[str]:
     return {n for n, v in slave.variables.items() if n.startswith(PREFIX) and v.causality == causality}
 
 
-def plan(slaves: dict, connections: Sequence[Connection], *, algorithm: str,
-         order: list[str] | None) -> tuple[list[Connection], list[dict]]:
+def plan(slaves: dict, connections: Sequence[Connection], *, algorithm: str, order: list[str] | None,
+         steps: dict[str, int] | None = None) -> tuple[list[Connection], list[dict]]:
     """(connections to run, one record per interface connection: ``connection``, ``used``, ``variables``
     (the "comp.var -> comp.var" added), ``note`` (why not used, or None))."""
     if not any(c.coupling == INTERFACE for c in connections):   # a per-connection option only
@@ -66,6 +67,9 @@ def plan(slaves: dict, connections: Sequence[Connection], *, algorithm: str,
             note = f"the interface model needs algorithm = 'gauss-seidel' ({c.src} before {c.dst}), not {algorithm!r}"
         elif order is not None and c.src in order and c.dst in order and order.index(c.src) > order.index(c.dst):
             note = f"the interface model needs {c.src} before {c.dst} in the Gauss-Seidel order {order}"
+        elif steps and steps.get(c.src) != steps.get(c.dst):
+            note = (f"the interface model needs {c.src} and {c.dst} at the same step (multi-rate: "
+                    f"{steps.get(c.src)} and {steps.get(c.dst)} ns)")
         record = {"connection": str(c), "used": note is None, "variables": [], "note": None}
         if note is None:
             for v in to_src:

@@ -53,13 +53,15 @@ def test_the_master_moves_them_in_the_same_step():
     assert alg.interface[0]["used"]
 
 
-def test_missing_declarations_jacobi_or_the_wrong_order_fall_back_to_averaged_with_a_note():
+def test_missing_declarations_jacobi_the_wrong_order_or_multi_rate_fall_back_to_averaged_with_a_note():
     cases = [(_slaves(robot_ifm=False), "gauss-seidel", ["ee", "robot"], "robot (<mock robot>) declares no ifm_*"),
              (_slaves(ee_ifm=False), "gauss-seidel", ["ee", "robot"], "declares no ifm_* output that"),
              (_slaves(), "jacobi", None, "needs algorithm = 'gauss-seidel'"),
              (_slaves(), "gauss-seidel", ["robot", "ee"], "needs ee before robot")]
+    cases.append((_slaves(), "gauss-seidel", ["ee", "robot"], "at the same step (multi-rate: 1000000 and 12000000"))
     for slaves, algorithm, order, why in cases:
-        conns, rec = plan(slaves, CONNS, algorithm=algorithm, order=order)
+        steps = {"ee": 1000000, "robot": 12000000 if "multi-rate" in why else 1000000}
+        conns, rec = plan(slaves, CONNS, algorithm=algorithm, order=order, steps=steps)
         assert [c.coupling for c in conns if c.dst_var == "F"] == ["averaged"]
         assert len(conns) == 2 and not rec[0]["used"] and rec[0]["variables"] == []
         assert rec[0]["note"].startswith("connection ee.F -> robot.F: coupling = 'interface' falls back to "
