@@ -1,0 +1,55 @@
+"""The interface-model FMUs (fmus/interface_fmus.py) through FMI: the end-effector with the robot's model over
+a contact onset rolls back bit for bit, and the robot ends its step with the forced response it is given."""
+
+from __future__ import annotations
+
+import pytest
+
+H = 2e-3
+V = 0.05
+X_O = 0.0025
+MODEL = {"ifm_m": 8.4, "ifm_k": 2.3e5, "ifm_c": 71.0, "ifm_a_c": 0.0, "ifm_t_next": -1.0, "ifm_a_next": 0.0}
+OUT = ("F_robot", "F_robot_avg", "F_contact", "x_t", "v_t", "x", "delta", "ifm_dx", "ifm_dv", "ifm_valid")
+
+
+def _run(s, k0, n):
+    rows = []
+    for k in range(k0, k0 + n):
+        t = k * H
+        for name, v in {**MODEL, "ifm_x_c": V * t, "ifm_v_c": V, "x_r": V * t, "v_r": V}.items():
+            s.set(name, v)
+        s.fmu.doStep(t, H)
+        rows.append(tuple(s.get(*OUT)))
+    return rows
+
+
+def test_the_end_effector_with_the_model_rolls_back_bit_for_bit_across_the_contact(slave):
+    s = slave("BistableEndEffectorIfm", start_values={"x_o": X_O})
+    k0 = 24                                        # t = 0.048 s: just before the contact onset (0.05 s)
+    _run(s, 0, k0)
+    state = s.fmu.getFMUstate()
+    first = _run(s, k0, 10)
+    s.fmu.setFMUstate(state)
+    assert _run(s, k0, 10) == first
+    s.fmu.freeFMUstate(state)
+    i = OUT.index("delta")
+    assert first[0][i] < 0 < max(r[i] for r in first)             # the window holds the contact onset
+    assert all(r[OUT.index("ifm_valid")] == 1.0 for r in first)
+    assert any(r[OUT.index("ifm_dx")] < 0.0 for r in first)   # the contact pushes the flange back
+
+
+def test_the_robot_adds_the_forced_response_only_when_it_is_valid(slave):
+    a, b = slave("RobotIfm"), slave("RobotIfm")
+    for s, valid in ((a, 1.0), (b, 0.0)):
+        s.set("ifm_dx", 1e-4)
+        s.set("ifm_dv", 2e-3)
+        s.set("ifm_valid", valid)
+        s.fmu.doStep(0.0, H)
+    plain = slave("Robot")
+    plain.fmu.doStep(0.0, H)
+    x_b, v_b = b.get("x_r", "v_r")
+    assert (x_b, v_b) == tuple(plain.get("x_r", "v_r"))         # not valid: the Robot's step, bit for bit
+    x_a, v_a = a.get("x_r", "v_r")
+    assert x_a - x_b == pytest.approx(1e-4, abs=1e-15) and v_a - v_b == pytest.approx(2e-3, abs=1e-15)
+    assert a.get("ifm_m", "ifm_k", "ifm_c") == [8.4, 2.3e5, 71.0]
+    assert a.get("ifm_a_c", "ifm_t_next", "ifm_a_next") == [1.0, 0.05, 0.0]   # accelerating until V_c / a_c
