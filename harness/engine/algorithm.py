@@ -60,7 +60,7 @@ from typing import Sequence
 
 from harness.engine.errors import (ConnectionSpecError, FmuStepError, NonFiniteValue, StateError, SystemFileError,
                                    TerminatedByFmu, ValueOutOfBounds)
-from harness.engine import interface
+from harness.engine import identify, interface
 from harness.engine.connections import Link, transform
 from harness.engine.slaves import Slave
 from harness.engine.system import Connection
@@ -312,9 +312,35 @@ class FixedStepAlgorithm:
                     b.append((pos, lo, hi, var))
             self.out_bounds.append(b if bounds_active(self.bounds_policy) else [])
         self.in_acc = [s.accessor(in_names[i]) for i, s in enumerate(self.slaves)]
+        self._setup_identifiers()
         self.interp = [s.can_interpolate_inputs and any(l.order == 1 for l in self.links[i])
                        for i, s in enumerate(self.slaves)]
         self._ready = True
+
+    def _setup_identifiers(self) -> None:
+        """The receivers whose interface model the master identifies by probing (harness.engine.identify):
+        source index -> Identifier; a record that cannot be run here falls back with a note."""
+        self.identifiers: dict[int, identify.Identifier] = {}
+        for rec in self.interface:
+            spec = rec.get("identified")
+            if not spec:
+                continue
+            si, ri = self._index(spec["source"]), self._index(spec["receiver"])
+            moved = [l for l in self.links[ri] if l.src == si and self.in_names[ri][l.dst_pos] == spec["force"]]
+            moved += [l for l in self.links[si] if l.src == ri and self.out_names[ri][l.src_pos] in
+                      (spec["position"], spec["velocity"])]
+            why = None
+            if self.any_early:
+                why = "identification does not run with FMI 3.0 early return (set early_return = false)"
+            elif any(l.a != 1.0 or l.b != 0.0 for l in moved):
+                why = ("identification needs the force, position and velocity passed unchanged (no unit conversion, "
+                       "gain or offset on those connections)")
+            if why is None:
+                self.identifiers[si] = identify.Identifier(self.slaves[ri], self.slaves[si], spec["force"],
+                                                           spec["position"], spec["velocity"], record=rec)
+            else:
+                rec["used"], rec["identified"] = False, None
+                rec["note"] = f"connection {rec['connection']}: coupling = 'interface' falls back to 'averaged': {why}"
 
     def initialize(self, start_ticks: int) -> None:
         """Read the initial outputs (after every slave's initialisation) and pass them to the inputs."""
@@ -569,6 +595,9 @@ class FixedStepAlgorithm:
                     self._read(i, end)
             else:
                 for i in self.order:
+                    if self.identifiers and i in self.identifiers:
+                        ts = self.seconds(t)
+                        self.identifiers[i].before_step(ts, self.seconds(t + h) - ts)
                     self._set_inputs(i, t, h)
                     self._step(i, t, h)
                     self._read(i, t + h)

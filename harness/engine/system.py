@@ -103,12 +103,29 @@ class Connection:
     offset: float | None = None     # added last, in the receiver's unit; None = 0
     negate: bool | None = None      # flip the sign (Boolean: logical not); None = False
     convert_units: bool | None = None  # convert between the declared units; None = True
+    identify: str | None = None     # coupling "interface": "comp.position, comp.velocity" of a receiver that
+    #                                 exports no interface model, identified by rollback probing (engine.identify)
 
     TRANSFORMS = ("gain", "offset", "negate", "convert_units")
-    OPTIONS = ("extrapolation", "coupling", "derivative", "average") + TRANSFORMS
+    OPTIONS = ("extrapolation", "coupling", "derivative", "average") + TRANSFORMS + ("identify",)
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+def identify_vars(c: Connection) -> tuple[str, str] | None:
+    """(position, velocity) output names of the receiver from a connection's ``identify`` option, or None when
+    it is malformed (see :mod:`harness.engine.identify`)."""
+    parts = [p.strip() for p in str(c.identify).split(",")]
+    if c.coupling != "interface" or len(parts) != 2:
+        return None
+    names = []
+    for part in parts:
+        comp, dot, var = part.partition(".")
+        if not dot or comp != c.dst or not var:
+            return None
+        names.append(var)
+    return names[0], names[1]
 
 
 @dataclass
@@ -239,6 +256,10 @@ class System:
                                              f"got {c.derivative!r}")
                 else:
                     no_comp(comp, f"connection {c}: derivative {c.derivative}: ")
+            if c.identify is not None and identify_vars(c) is None:
+                bad(ConnectionSpecError, f"connection {c}: identify must read '{c.dst}.position, {c.dst}.velocity' "
+                                         f"(outputs of the receiver) on a connection with coupling = 'interface', "
+                                         f"got {c.identify!r}")
         dst = [(c.dst, c.dst_var) for c in self.connections]
         twice = {f"{a}.{b}" for a, b in dst if dst.count((a, b)) > 1}
         if twice:

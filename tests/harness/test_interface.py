@@ -32,7 +32,7 @@ CONNS = [Connection("robot", "x", "ee", "x"), Connection("ee", "F", "robot", "F"
 
 def test_declared_on_both_sides_the_ifm_variables_are_wired_and_the_force_is_averaged():
     conns, rec = plan(_slaves(), CONNS, algorithm="gauss-seidel", order=["ee", "robot"])
-    assert rec == [{"connection": "ee.F -> robot.F", "used": True, "note": None,
+    assert rec == [{"connection": "ee.F -> robot.F", "used": True, "note": None, "identified": None,
                     "variables": ["robot.ifm_m -> ee.ifm_m", "ee.ifm_dx -> robot.ifm_dx"]}]
     force = [c for c in conns if c.dst_var == "F"]
     assert [c.coupling for c in force] == ["averaged"]

@@ -72,3 +72,25 @@ def test_with_a_robot_that_declares_no_interface_model_it_falls_back_and_says_so
     assert rec["note"] in res.meta["notes"]
     *_, ref = reference("fig5")
     assert res.metrics()["peak_robot_force"] / ref["peak_robot_force"] - 1 == pytest.approx(0.469, abs=0.01)
+
+
+@pytest.mark.parametrize("name", ["fig5", "fig6", "fig12"])
+def test_a_robot_without_an_interface_model_gets_it_identified_within_one_percent_at_12_ms(name, reference):
+    """The plain builtin Robot (exports no model, can get/set its state) with identify = "robot.x_r, robot.v_r":
+    the master identifies its plant exactly and the command each step by rollback probing (measured at 12 ms:
+    fig5 +0.22 %, fig6 -0.15 %, fig12 +0.16 % at worst)."""
+    *_, ref = reference(name)
+    system = apply_overrides(find_system(name), step=0.012,
+                             stop_time=round(math.ceil(round(scenario(name).stop_time, 6) / 0.012 - 1e-9) * 0.012, 9))
+    system.component("robot").fmu = scenario_system(name).component("robot").fmu
+    for c in system.connections:
+        if c.coupling == "interface":
+            c.identify = "robot.x_r, robot.v_r"
+    res = run_system(system)
+    rec = res.meta["interface"][0]
+    assert rec["used"] and rec["identified"] and rec["variables"] == []
+    assert (rec["plant"]["m"], rec["plant"]["k"], rec["plant"]["c"]) == pytest.approx((8.4, 2.3e5, 71.0), rel=1e-9)
+    m = res.metrics()
+    dc, dr = _errors(m, ref)
+    assert dc < 0.01 and dr < 0.01 and m["mode"] == ref["mode"], (dc, dr)
+    assert dc < 0.003 and dr < 0.003, (dc, dr)

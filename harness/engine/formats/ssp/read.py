@@ -267,7 +267,7 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
         if ks in sinks or ke in sources:        # SSP start/end do not imply a direction: data flows out -> in
             se, sc, ee, ec = ee, ec, se, sc
         ann = common._read_annotation(c, "Connection", {"extrapolation", "coupling", "derivative", "average", "gain",
-                                                 "offset", "negate", "convert_units"}, f"{w}: {label}")
+                                                 "offset", "negate", "convert_units", "identify"}, f"{w}: {label}")
         opts: dict[str, Any] = {}
         if ann is not None and ({"gain", "offset", "negate"} & set(ann.attrib)):
             linear = {}   # ours: the annotation says exactly what the LinearTransformation summarises
@@ -281,7 +281,7 @@ def _system_from_ssd(root: etree._Element, ctx: _Ctx, step: float | None, stop_t
                     opts[key] = common._parse_bool(ann.get(key), f"{w}: {label}: {key}")
             if "extrapolation" in ann.attrib:
                 opts["extrapolation"] = common._parse_int(ann.get("extrapolation"), f"{w}: {label}: extrapolation")
-            for key in ("coupling", "derivative", "average"):
+            for key in ("coupling", "derivative", "average", "identify"):
                 if key in ann.attrib:
                     opts[key] = ann.get(key)
         conns.append(Connection(se, sc, ee, ec, **opts))

@@ -1,0 +1,105 @@
+"""harness.engine.identify: the master identifies a receiver's interface model by rollback probing (mock
+slaves: a mass-spring-damper robot following a ramp command, integrated finely; no FMUs)."""
+
+from __future__ import annotations
+
+import pytest
+
+from harness.engine.algorithm import FixedStepAlgorithm
+from harness.engine.identify import IDENTIFIED, fit_command, fit_plant, response_matrices
+from harness.engine.slaves.base import MockSlave
+from harness.engine.system import Connection, System, Component
+from harness.engine.time import TICKS_PER_SECOND
+
+M, K, C, V = 8.4, 2.3e5, 71.0, 0.05
+H = 0.012
+
+
+def _robot(can_save_state=True):
+    def step(t, h, u, s):
+        n = 400
+        dt = h / n
+        x, v = s["x"], s["v"]
+        F = u["F"]
+
+        def acc(tt, x, v):
+            return (C * (V - v) + K * (V * tt - x) - F) / M
+        for j in range(n):            # RK4
+            tt = t + j * dt
+            a1 = acc(tt, x, v)
+            a2 = acc(tt + dt / 2, x + dt / 2 * v, v + dt / 2 * a1)
+            a3 = acc(tt + dt / 2, x + dt / 2 * (v + dt / 2 * a1), v + dt / 2 * a2)
+            a4 = acc(tt + dt, x + dt * (v + dt / 2 * a2), v + dt * a3)
+            x, v = x + dt * (v + dt / 6 * (a1 + a2 + a3)), v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        s["x"], s["v"] = x, v
+        return {"x_r": x, "v_r": v}
+
+    return MockSlave("robot", {"F": 0.0}, {"x_r": 0.0, "v_r": 0.0}, step, {"x": 0.0, "v": 0.0},
+                     can_save_state=can_save_state)
+
+
+def _ee():
+    def step(t, h, u, s):
+        s.setdefault("seen", []).append({n: u[n] for n in IDENTIFIED})
+        return {"F": 3.0, "F_avg": 3.0}
+
+    return MockSlave("ee", {"x_r": 0.0, "v_r": 0.0, **{n: 0.0 for n in IDENTIFIED}}, {"F": 0.0, "F_avg": 0.0}, step)
+
+
+CONNS = [Connection("robot", "x_r", "ee", "x_r"), Connection("robot", "v_r", "ee", "v_r"),
+         Connection("ee", "F", "robot", "F", coupling="interface", identify="robot.x_r, robot.v_r")]
+
+
+def _run(robot, n=3):
+    slaves = {"ee": _ee(), "robot": robot}
+    h = round(H * TICKS_PER_SECOND)
+    alg = FixedStepAlgorithm(slaves, CONNS, algorithm="gauss-seidel", order=["ee", "robot"], base_ticks=h)
+    alg.setup()
+    alg.initialize(0)
+    for k in range(n):
+        alg.do_step(k * h, h)
+    return alg, slaves
+
+
+def test_the_closed_forms_invert_the_model():
+    taus = (H / 2, H)
+    responses = [100.0 * response_matrices(M, K, C, tau)[1] for tau in taus]
+    assert fit_plant(taus, responses) == pytest.approx((M, K, C), rel=1e-9)
+    mats = [response_matrices(M, K, C, tau)[0] for tau in taus]
+    z0 = [0.001, 0.02, 0.0012, 0.05, -2.0]            # x, v, x_c, v_c, a_c
+    ends = [(E @ z0)[:2] for E in mats]
+    assert fit_command(mats, z0[:2], ends) == pytest.approx(z0[2:], rel=1e-9)
+
+
+def test_the_master_identifies_plant_and_command_and_leaves_the_robot_unchanged():
+    alg, slaves = _run(_robot())
+    rec = alg.interface[0]
+    assert rec["used"] and rec["identified"]["position"] == "x_r" and rec["probe_steps"] == 2 * 3 + 2
+    assert (rec["plant"]["m"], rec["plant"]["k"], rec["plant"]["c"]) == pytest.approx((M, K, C), rel=1e-6)
+    last = slaves["ee"].state["seen"][-1]
+    assert last["ifm_m"] == pytest.approx(M, rel=1e-6) and last["ifm_t_next"] == -1.0
+    assert last["ifm_x_c"] == pytest.approx(V * 2 * H, rel=1e-6) and last["ifm_v_c"] == pytest.approx(V, rel=1e-6)
+    assert abs(last["ifm_a_c"]) < 1e-6
+    # the probes were rolled back: the robot ran the real steps only, with the averaged force
+    free = _robot()
+    st = {"x": 0.0, "v": 0.0}
+    for k in range(3):
+        free._step(k * H, H, {"F": 3.0}, st)   # Gauss-Seidel: the end-effector's averaged force of the same step
+    assert slaves["robot"].state["x"] == pytest.approx(st["x"], rel=1e-12)
+
+
+def test_without_state_save_restore_it_falls_back_with_a_note():
+    alg, slaves = _run(_robot(can_save_state=False), n=1)
+    rec = alg.interface[0]
+    assert not rec["used"] and "needs it to get/set its state" in rec["note"]
+    assert slaves["ee"].state["seen"][-1]["ifm_m"] == 0.0
+
+
+def test_the_option_is_checked():
+    s = System(name="x", components=[Component("ee", "a.fmu"), Component("robot", "b.fmu")], step=1e-3,
+               stop_time=1e-3, connections=[Connection("ee", "F", "robot", "F", coupling="averaged",
+                                                       identify="robot.x_r, robot.v_r"),
+                                            Connection("ee", "G", "robot", "G", coupling="interface",
+                                                       identify="robot.x_r")])
+    problems = " ".join(p for _, p in s.problems())
+    assert problems.count("identify must read 'robot.position, robot.velocity'") == 2
