@@ -14,13 +14,11 @@ against ``eecosim reference NAME`` and the working mode, per coupling:
   moving the flange with the quadratic through the robot's last end position (a_r = 2 (x_r(t+h) - x_r - v_r h) /
   h^2), the robot fed the end-effector's averaged force. It uses only what the plain FMUs already exchange plus
   state save/restore; it converges to the polynomial flange's fixed point, not to the coupled solution;
-* ``identified``: the interface model identified by the master by rollback probing, for a robot that exports no
-  model (stepper-level prototype, not the engine): from the robot's saved state the master steps it with a held
-  force of 0 and of 100 N over h/2 and h and restores it (4 probe steps per macro step); the differences give
-  m, k, c (least squares on the closed-form step response, once at the start), the zero-force ends the command
-  (position, velocity and a constant acceleration over the step, least squares); the end-effector integrates the
-  flange with that model (:class:`fmus.interface_model.InterfaceBistableStepper`) and the robot, unchanged, gets
-  the averaged force (no forced response handed back).
+* ``identified``: the scenario file with the plain ``builtin:Robot`` (native where a C compiler is found), which
+  exports no interface model, and ``identify = "robot.x_r, robot.v_r"`` on the force connection: the master
+  identifies the robot's interface model by rollback probing (:mod:`harness.engine.identify`: two probe steps per
+  macro step, m, k, c once at the start), the end-effector integrates the flange with it and the robot, unchanged,
+  gets the averaged force (no forced response handed back).
 
 Plus the wall time per simulated second at 12 ms. ``python benchmarks/interface_coupling.py [--out FILE.md]``
 (about 2 minutes on 2 cores); writes ``results/interface_coupling.md`` with ``--out``.
@@ -51,7 +49,12 @@ def stop_for(name: str, step: float) -> float:
 
 def run_fmus(name: str, step: float, coupling: str) -> tuple[dict, float]:
     stop = stop_for(name, step)
-    base = find_system(name) if coupling == "interface" else scenario_system(name, step=step)
+    base = scenario_system(name, step=step) if coupling == "averaged" else find_system(name)
+    if coupling == "identified":
+        base.component("robot").fmu = scenario_system(name).component("robot").fmu
+        for c in base.connections:
+            if c.coupling == "interface":
+                c.identify = "robot.x_r, robot.v_r"
     system = apply_overrides(base, step=step, stop_time=stop)
     res = run_system(system)
     return res.metrics(), res.meta["wall_time_s"] / stop
@@ -89,69 +92,6 @@ def run_iterative(name: str, step: float, sweeps: int) -> tuple[dict, float]:
     return {"peak_contact_force": Fc, "peak_robot_force": Fr, "mode": mode}, wall / stop
 
 
-def _response_matrices(m: float, k: float, c: float, tau: float):
-    """exp(A tau) of z = (x, v, x_c, v_c, a_c) with m x'' = c (v_c - v) + k (x_c - x), a_c constant; and the
-    response (x, v) from rest to a held force of 1 N over ``tau``."""
-    from scipy.linalg import expm
-    import numpy as np
-
-    A = np.array([[0, 1, 0, 0, 0], [-k / m, -c / m, k / m, c / m, 0], [0, 0, 0, 1, 0], [0, 0, 0, 0, 1],
-                  [0, 0, 0, 0, 0.0]])
-    B = np.array([[0, 1, 0], [-k / m, -c / m, -1.0 / m], [0, 0, 0.0]])
-    return expm(A * tau), (expm(B * tau) @ np.array([0, 0, 1.0]))[:2]
-
-
-def run_identified(name: str, step: float) -> tuple[dict, float]:
-    """The stepper-level identified interface model (see the module docstring): peaks and mode."""
-    import numpy as np
-    from scipy.optimize import least_squares
-
-    from fmus.interface_model import InterfaceBistableStepper
-    from fmus.stepping import BISTABLE_H_MAX, RobotStepper
-    from models.controller import READINGS, MotionLaw
-
-    sc = scenario(name)
-    p = sc.params
-    stop = stop_for(name, step)
-    robot = RobotStepper(p.m_r, p.k_r, p.c_r, MotionLaw(p.a_c, p.V_c, p.d_c), p.DT, READINGS[0], p.DT, 0.0, 1e-4)
-    ee = InterfaceBistableStepper(p, BISTABLE_H_MAX)
-    ee.start(0.0, 0.0, 0.0, 0.0)
-    taus, F_probe = (0.5 * step, step), 100.0
-    w0 = time.perf_counter()
-
-    def probe(t, tau, F):
-        s = robot.state()
-        robot.advance(t, tau, F, False, -1.0)
-        out = np.array([robot.x_r, robot.v_r])
-        robot.set_state(s)
-        return out
-
-    d = np.concatenate([probe(0.0, tau, F_probe) - probe(0.0, tau, 0.0) for tau in taus])
-    scale = np.array([1e-6, 1e-4, 1e-6, 1e-4])
-
-    def residual(q):
-        m, k, c = np.exp(q)
-        return (np.concatenate([F_probe * _response_matrices(m, k, c, tau)[1] for tau in taus]) - d) / scale
-
-    m, k, c = np.exp(least_squares(residual, np.log([5.0, 1e5, 50.0]), xtol=1e-14, ftol=1e-14, gtol=1e-14).x)
-    mats = [_response_matrices(m, k, c, tau)[0] for tau in taus]
-    Fc = Fr = 0.0
-    for i in range(round(stop / step)):
-        t = i * step
-        x0 = np.array([robot.x_r, robot.v_r])
-        M = np.vstack([E[:2, 2:] for E in mats])
-        b = np.concatenate([probe(t, tau, 0.0) - E[:2, :2] @ x0 for tau, E in zip(taus, mats)])
-        xc, vc, ac = np.linalg.lstsq(M, b, rcond=None)[0]
-        ee.advance(t, step, robot.x_r, robot.v_r, robot.acceleration(t), (m, k, c, xc, vc, ac, -1.0, 0.0))
-        robot.advance(t, step, ee.F_robot_avg, ee.sensor, ee.t_sensor)
-        Fc = max(Fc, ee.ext[0])
-        Fr = max(Fr, ee.ext[1], -ee.ext[2])
-    wall = time.perf_counter() - w0
-    t_stop = robot.law.t_stop
-    mode = 1 if ee.t_backstop < 0 else (2 if ee.t_backstop >= t_stop else 3)
-    return {"peak_contact_force": Fc, "peak_robot_force": Fr, "mode": mode}, wall / stop
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", default=list(NAMES))
@@ -176,8 +116,6 @@ def main(argv=None) -> int:
             for step in STEPS:
                 if coupling == "iterative":
                     m, w = run_iterative(name, step, a.sweeps)
-                elif coupling == "identified":
-                    m, w = run_identified(name, step)
                 else:
                     m, w = run_fmus(name, step, coupling)
                 if abs(step - 12e-3) < 1e-12:
@@ -186,14 +124,15 @@ def main(argv=None) -> int:
                 dr = 100 * (m["peak_robot_force"] / ref["peak_robot_force"] - 1)
                 ok = "" if m["mode"] == ref["mode"] else " **wrong**"
                 label = {"iterative": f"iterative ({a.sweeps} sweeps, stepper-level)",
-                         "identified": "identified (rollback probing, stepper-level)"}.get(coupling, coupling)
+                         "identified": "identified (builtin:Robot, rollback probing)"}.get(coupling, coupling)
                 lines.append(f"| {label} | {step * 1e3:g} ms | {dc:+.3f} % | {dr:+.3f} % | {m['mode']} = "
                              f"{ref['mode']}{ok} | {w:.3f} s |")
                 print(lines[-1], flush=True)
         lines.append("")
     load1 = os.getloadavg()
     lines.append(f"_load average at start {load0[0]:.2f}, at end {load1[0]:.2f}; wall times include FMU loading "
-                 f"(interface: pythonfmu FMUs; averaged: the builtin FMUs, native where a C compiler is found)_")
+                 f"(interface: pythonfmu FMUs; averaged: the builtin FMUs, native where a C compiler is found; identified: the "
+                 f"builtin robot and the pythonfmu interface end-effector)_")
     text = "\n".join(lines) + "\n"
     print(text)
     if a.out:
