@@ -131,8 +131,8 @@ def add_parsers(sub, *, parse_sets, usage_error) -> None:
     for p in (e, d):
         p.add_argument("--obstacle", action="append", metavar="NAME[:clamped]",
                        help="body region (skull, face, neck, back, chest, abdomen, pelvis, upper_arm, lower_arm, "
-                       "hand, thigh, lower_leg), ':clamped' for quasi-static contact, or 'wall' (the paper's "
-                       "obstacle; needs --limit); repeatable (envelope default: every region, both contacts; "
+                       "hand, thigh, lower_leg), ':clamped' for quasi-static contact, k_o=N/m,m_o=kg[:clamped] "
+                       "(explicit; needs --limit), or 'wall' (the paper's obstacle; needs --limit); repeatable (envelope default: every region, both contacts; "
                        "design default: chest)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE", help="paper symbol of the end-effector or "
                        "controller (SI units), e.g. DT=0.008")

@@ -48,7 +48,7 @@ REL_TOL = 0.005         # default relative width of a refined boundary
 STEP = 1e-3             # s, macro step of the co-simulation (the recommended one)
 ENGINES = ("cosim", "reference")
 #: paper symbols the envelope sets itself (the scan) or through the obstacle
-RESERVED = ("V_c", "x_o", "obstacle", "k_o", "m_o", "c_o")
+RESERVED = ("V_c", "x_o", "obstacle", "k_o", "m_o")
 
 
 class EnvelopeError(ParameterError):
@@ -72,7 +72,8 @@ class Obstacle:
 
 
 def obstacle(spec: str, limit_N: float | None = None, area_cm2: float | None = None) -> Obstacle:
-    """The :class:`Obstacle` of ``NAME[:clamped|:transient]`` or ``wall``.
+    """The :class:`Obstacle` of ``NAME[:clamped|:transient]``, ``k_o=N/m,m_o=kg[:clamped]`` (explicit, needs
+    ``limit_N``) or ``wall``.
 
     ``limit_N`` [N] replaces the force limit of Annex A (it is required for the wall, which has none);
     ``area_cm2`` [cm^2], the contact area, adds the pressure limit (p_s, 2 p_s transient) times the area, the
@@ -81,6 +82,8 @@ def obstacle(spec: str, limit_N: float | None = None, area_cm2: float | None = N
     for name, v in (("limit", limit_N), ("area", area_cm2)):
         if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise EnvelopeError(f"obstacle {spec}: {name} must be a finite number > 0, got {v!r}")
+    if "=" in spec:
+        return _custom(spec, limit_N, area_cm2)
     if spec.strip() == "wall":
         if limit_N is None:
             raise EnvelopeError("obstacle wall (the paper's fixed obstacle, Hertz contact) has no ISO/TS 15066 "
@@ -97,6 +100,38 @@ def obstacle(spec: str, limit_N: float | None = None, area_cm2: float | None = N
     if area_cm2 is not None:
         limit = min(limit, r.pressure_limit(contact) * area_cm2)
     return Obstacle(canonical, r, contact, limit)
+
+
+def _custom(spec: str, limit_N: float | None, area_cm2: float | None) -> Obstacle:
+    """``k_o=VALUE,m_o=VALUE[:clamped]``: a body region of explicit stiffness [N/m] and effective mass [kg]."""
+    body, _, contact = spec.partition(":")
+    contact = contact.strip() or "transient"
+    if contact not in CONTACTS:
+        raise EnvelopeError(f"obstacle {spec!r}: contact must be {' or '.join(CONTACTS)}, got {contact!r}")
+    values = {}
+    for item in body.split(","):
+        name, _, text = item.partition("=")
+        name = name.strip()
+        if name not in ("k_o", "m_o"):
+            raise EnvelopeError(f"obstacle {spec!r}: expected k_o=N/m,m_o=kg[:clamped], got {name!r}")
+        try:
+            v = float(text)
+        except ValueError:
+            raise EnvelopeError(f"obstacle {spec!r}: {name} must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise EnvelopeError(f"obstacle {spec!r}: {name} must be a finite number > 0 "
+                                f"[{'N/m' if name == 'k_o' else 'kg'}], got {v!r}")
+        values[name] = v
+    missing = [n for n in ("k_o", "m_o") if n not in values]
+    if missing:
+        raise EnvelopeError(f"obstacle {spec!r}: give {' and '.join(missing)} (k_o=N/m,m_o=kg[:clamped])")
+    if limit_N is None:
+        raise EnvelopeError(f"obstacle {spec!r} is not a region of Annex A: give its force limit with --limit N")
+    if area_cm2 is not None:
+        raise EnvelopeError(f"obstacle {spec!r}: --area needs a region of Annex A (its pressure limit)")
+    name = f"k_o={values['k_o']:g},m_o={values['m_o']:g}" + ("" if contact == "transient" else f":{contact}")
+    r = BodyRegion(name, name, math.nan, values["k_o"], values["m_o"], True, math.nan)
+    return Obstacle(name, r, contact, float(limit_N))
 
 
 def default_obstacles() -> list[str]:
@@ -191,7 +226,7 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
         return {**out, "v_max": 0.0, "capped": False, "mode": None, "peak_contact_force": None,
                 "peak_robot_force": None, "safe_intervals": [], "samples": [], "runs": 0,
                 "note": "transient contact with this region is not permitted (ISO/TS 15066 Table A.2)"}
-    base = {**point, **ob.parameters}
+    base = {**ob.parameters, **point}     # a --set c_o damps the body region
     cache: dict[float, dict] = {}
 
     def run(v: float) -> dict:

@@ -122,3 +122,34 @@ def test_body_regions_rigid_tool_against_annex_and_the_mechanism_clamped(monkeyp
                                      v_lo=0.02, v_hi=0.6, n_scan=4, rel_tol=0.02) for ee in ("rigid", "bistable")}
     assert clamped["rigid"]["v_max"] < 0.5 * clamped["rigid"]["v_annex"]
     assert clamped["bistable"]["v_max"] > 3 * clamped["rigid"]["v_max"]
+
+
+def test_explicit_body_region_and_damping(monkeypatch):
+    """``k_o=...,m_o=...[:clamped]`` is a body region of explicit stiffness and mass (with --limit); ``--set c_o``
+    damps it: the collisions get exactly those parameters, and the annex speed is the formula's for them."""
+    seen = []
+
+    def collision(params, end_effector="bistable", engine="cosim", step=1e-3):
+        seen.append(dict(params))
+        return {"peak_contact_force": 1000.0 * params["V_c"], "peak_robot_force": 1.0, "mode": 1, "t_contact": 1.0}
+
+    monkeypatch.setattr(env, "collision", collision)
+    ob = env.obstacle("k_o=30000,m_o=5:clamped", limit_N=150.0)
+    assert (ob.spec, ob.contact, ob.limit_N) == ("k_o=30000,m_o=5:clamped", "clamped", 150.0)
+    r = env.envelope_task({"end_effector": "rigid", "obstacle": ob.spec, "limit_N": 150.0, "c_o": 40.0},
+                          n_scan=4)
+    assert {(s["obstacle"], s["k_o"], s["m_o"], s["c_o"]) for s in seen} == {(2.0, 30000.0, 5.0, 40.0)}
+    assert r["v_max"] == pytest.approx(0.15, rel=0.005)
+    assert r["v_annex"] == pytest.approx(150.0 / (9.15 * 30000.0) ** 0.5)
+
+
+@pytest.mark.parametrize("spec, kw, message", [
+    ("k_o=-5,m_o=2", {"limit_N": 100.0}, "k_o must be a finite number > 0 \\[N/m\\], got -5.0"),
+    ("k_o=5e4,m_o=nan", {"limit_N": 100.0}, "m_o must be a finite number > 0 \\[kg\\], got nan"),
+    ("k_o=5e4", {"limit_N": 100.0}, "give m_o"),
+    ("k_o=5e4,m_o=2", {}, "not a region of Annex A: give its force limit with --limit"),
+    ("k_o=5e4,m_o=2:pinned", {"limit_N": 100.0}, "contact must be transient or clamped"),
+])
+def test_bad_explicit_body_regions(spec, kw, message):
+    with pytest.raises(env.EnvelopeError, match=message):
+        env.obstacle(spec, **kw)
