@@ -173,7 +173,7 @@ def _cmd_run(args) -> int:
     system = apply_overrides(find_system(args.system), step=args.step, stop_time=args.stop,
                              algorithm=args.algorithm, sets=_parse_sets(args.set, dotted=True))
     out = args.out
-    res = run_system(system, out_dir=out, progress=not args.json and sys.stderr.isatty(),
+    res = run_system(system, out_dir=out, progress=not args.json,
                      strict=True if args.strict else None)
     w = res.meta.get("warnings") or {}
     if w.get("count"):

@@ -204,10 +204,12 @@ class NonFiniteWatchdog(Observer):
 
 
 class Progress(Observer):
-    """Prints the simulated time and the wall time to ``stream`` about every ``every_s`` seconds of wall time."""
+    """Prints the simulated time and the wall time to ``stream`` about every ``every_s`` seconds of wall time, one
+    plain line each (a terminal or not), after ``label`` (what runs: the system's name)."""
 
-    def __init__(self, stop_tick: int, stream=sys.stderr, every_s: float = 2.0):
+    def __init__(self, stop_tick: int, stream=sys.stderr, every_s: float = 2.0, label: str = ""):
         self.stop, self.stream, self.every = stop_tick, stream, every_s
+        self.label = f"{label}: " if label else "  "
 
     def simulation_initialized(self, ex, tick):
         self.t0 = self.last = time.perf_counter()
@@ -218,5 +220,5 @@ class Progress(Observer):
         if now - self.last >= self.every:
             self.last = now
             frac = (tick - self.start) / max(1, self.stop - self.start)
-            print(f"  t = {seconds(tick):.4f} s ({100 * frac:.0f}%), wall {now - self.t0:.1f} s",
-                  file=self.stream)
+            print(f"{self.label}t = {seconds(tick):.4f} s ({100 * frac:.0f}%), wall {now - self.t0:.1f} s",
+                  file=self.stream, flush=True)

@@ -216,7 +216,7 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
             write_json(out / "meta.json", meta)
         obs = [recorder, *observers]  # NaN/inf: the algorithm checks every value it moves, the recorder its rows
         if progress:
-            obs.append(Progress(system.stop_ticks()))
+            obs.append(Progress(system.stop_ticks(), label=f"{system.name}: co-simulation"))
         if system.events:
             manipulators = [*manipulators, ScenarioPlayer.of(system)]
         ex = Execution(system, slaves, observers=obs, manipulators=manipulators,

@@ -57,3 +57,21 @@ def test_a_negative_value_for_a_free_option_still_parses():
     assert args.set == ["x_o=-1e-3"]
     args = build_parser().parse_args(["run", "fig5", "--set", "ee.x=-2e-3", "--step", "1e-3"])
     assert args.step == 1e-3 and args.set == ["ee.x=-2e-3"]
+
+
+def test_run_progress_says_what_it_counts_on_any_stream():
+    """``eecosim run``'s progress: plain lines (also without a terminal) naming the system and what runs."""
+    import io
+
+    from harness.engine.observers import Progress
+    from harness.engine.time import to_ticks
+
+    out = io.StringIO()   # not a terminal
+    p = Progress(to_ticks(1.0, "stop"), stream=out, every_s=0.0, label="fig5: co-simulation")
+    p.simulation_initialized(None, 0)
+    p.step_complete(None, to_ticks(0.25, "t"))
+    p.step_complete(None, to_ticks(0.5, "t"))
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2
+    assert lines[0].startswith("fig5: co-simulation: t = 0.2500 s (25%), wall ")
+    assert lines[1].startswith("fig5: co-simulation: t = 0.5000 s (50%)")
