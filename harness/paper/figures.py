@@ -27,7 +27,7 @@ from harness.paper.metrics import G  # noqa: E402
 
 REF_STYLE = dict(ls="--", lw=1.0, alpha=0.95, zorder=3)   # drawn over the co-simulation
 COS_STYLE = dict(ls="-", lw=2.2, alpha=0.55, zorder=2)
-SMALL_FORCE = 0.25   # a robot force whose peak is below this fraction of the contact force's gets its own axis
+from harness.paper.plotting import SMALL_FORCE  # noqa: E402,F401  (one threshold for every figure)
 DIFF_SIGNALS = {"contact": (("F_contact", "contact force", "C3"),),
                 "forces": (("F_contact", "contact force", "C3"), ("F_robot", "force on the robot", "C0")),
                 "robot": (("F_robot", "force on the robot", "C0"),)}

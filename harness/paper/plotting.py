@@ -12,6 +12,8 @@ import numpy as np  # noqa: E402
 
 from harness.paper.metrics import G  # noqa: E402
 
+SMALL_FORCE = 0.25   # a robot force whose peak is below this fraction of the contact force's gets its own axis
+
 
 #: the signals a collision figure draws: name -> what it is (for the note when one is missing)
 FIGURE_SIGNALS = {"v_c": "commanded velocity", "v_r": "robot (flange) velocity", "v_t": "end-effector velocity",
@@ -69,15 +71,24 @@ def plot_collision(df, metrics: dict, path: str | Path, title: str = "", window:
         ax.legend(loc="lower left", fontsize=8)
     ax = axes[1]
     line(ax, "F_contact", "C3", lw=1, label="contact force")
+    robot_ax = ax
+    if bistable and "F_robot" in df and "F_contact" in df:
+        peak_r = float(np.nanmax(np.abs(np.asarray(df["F_robot"], dtype=float)[sel]), initial=0.0))
+        peak_c = float(np.nanmax(np.asarray(df["F_contact"], dtype=float)[sel], initial=0.0))
+        if peak_c > 0 and peak_r < SMALL_FORCE * peak_c:   # mode 1: ~3 N under ~40 N, on its own axis
+            robot_ax = ax.twinx()
+            robot_ax.set_ylabel("force on the robot [N]", color="C0")
+            robot_ax.tick_params(axis="y", colors="C0")
     if bistable:
-        line(ax, "F_robot", "C0", lw=1, label="force on the robot")
-    ax.set_ylabel("force [N]")
+        line(robot_ax, "F_robot", "C0", lw=1, label="force on the robot")
+    ax.set_ylabel("contact force [N]" if robot_ax is not ax else "force [N]")
     peaks = [f"peak contact {metrics['peak_contact_force']:.3g} N" if metrics.get("peak_contact_force") is not None
              else "", f"peak on robot {metrics['peak_robot_force']:.3g} N"
              if metrics.get("peak_robot_force") is not None else ""]
     ax.set_title("(b) forces" + (" - " + ", ".join(p for p in peaks if p) if any(peaks) else ""))
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize=8)
+    handles = [h for a in {ax, robot_ax} for h in a.get_legend_handles_labels()[0]]
+    if handles:
+        ax.legend(handles=handles, loc="upper right", fontsize=8)
     ax = axes[2]
     if bistable:
         line(ax, "x", "C5", lw=1, scale=1e3, label="slider x")

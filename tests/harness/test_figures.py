@@ -169,3 +169,22 @@ def test_a_cosimulation_figure_made_with_overrides_says_so(saved, tmp_path, caps
 
     main(["run", "fig5", "--stop", "1.0", "--set", "ee.m_t=0.5", "--out", str(tmp_path / "c")])
     assert saved and "with --set ee.m_t=0.5" in _suptitle(saved[-1])
+
+
+def test_a_single_run_figure_gives_a_mode_1_robot_force_its_own_axis(saved, tmp_path):
+    """``eecosim run``/``reference`` figures (plot_collision): 3 N on the robot under a 40 N contact force get a
+    right-hand axis; a robot force of the contact force's size shares the left one."""
+    from harness.paper.plotting import plot_collision
+
+    m = {"t_contact": 0.3, "peak_contact_force": 40.0, "peak_robot_force": 3.0, "mode": 1}
+    plot_collision(_frame(), m, tmp_path / "a.png")
+    forces = saved[-1].axes[1]
+    twins = [a for a in saved[-1].axes if a is not forces and a.bbox.bounds == forces.bbox.bounds]
+    assert len(twins) == 1 and twins[0].get_ylabel() == "force on the robot [N]"
+    assert [ln.get_label() for ln in twins[0].lines] == ["force on the robot"]
+    big = _frame()
+    big["F_robot"] = 30.0 * big["F_robot"] / 3.0
+    plot_collision(big, m, tmp_path / "b.png")
+    forces = saved[-1].axes[1]
+    assert sorted(ln.get_label() for ln in forces.lines if not ln.get_label().startswith("_")) == \
+        ["contact force", "force on the robot"]
