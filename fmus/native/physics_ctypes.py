@@ -88,8 +88,27 @@ class RobotFmu(C.Structure):
         [("warning", C.c_char * NOTE_SIZE)]
 
 
+IFM_MODEL_SIZE = 8
+
+
+class InterfaceBistableStepper(C.Structure):
+    """The fields InterfaceBistableStepper adds to BistableStepper (eecosim_interface.h)."""
+    _fields_ = [("dx", D), ("dv", D), ("valid", D), ("mkc", D * 3), ("cmd", D * 6)]
+
+
+class BistableIfmFmu(C.Structure):
+    _fields_ = [("core", BistableFmu), ("ifm", InterfaceBistableStepper), ("ifm_dx", D), ("ifm_dv", D),
+                ("ifm_valid", D)]
+
+
+class RobotIfmFmu(C.Structure):
+    _fields_ = [("core", RobotFmu)] + [(n, D) for n in ("ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c",
+                                                         "ifm_t_next", "ifm_a_next")]
+
+
 STRUCTS = (Params, BistableForces, Command, MotionLaw, BistableRhs, BistableStepper, RigidStepper, RobotStepper,
            BistableFmu, RigidFmu, RobotFmu)
+INTERFACE_STRUCTS = (InterfaceBistableStepper, BistableIfmFmu, RobotIfmFmu)
 
 P = C.POINTER
 MSG = (C.c_char_p, C.c_size_t)
@@ -173,6 +192,29 @@ _SIGNATURES = {
     "RobotFmu_do_step": (I, [P(RobotFmu), D, D, D, I, D, *MSG]),
     "RobotFmu_write": (None, [P(RobotFmu), D]),
     "eecosim_sizeof": (C.c_size_t, [C.c_char_p]),
+    "BistableStepper_crossed": (I, [P(BistableStepper), P(D)]),
+    "BistableStepper_fire": (I, [P(BistableStepper), D, D, D, P(D)]),
+    # eecosim_interface.h (fmus/interface_model.py)
+    "substep_end": (D, [D, D, D]),
+    "widen": (None, [P(D), D, D, D, D]),
+    "InterfaceBistableStepper_init": (I, [P(BistableStepper), P(InterfaceBistableStepper), P(Params), D, *MSG]),
+    "InterfaceBistableStepper_command": (None, [P(InterfaceBistableStepper), D, P(D), P(D)]),
+    "InterfaceBistableStepper_deriv": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, D, D, D, D, D, D,
+                                              P(D)]),
+    "InterfaceBistableStepper_rk4": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D), D,
+                                            P(D)]),
+    "InterfaceBistableStepper_g_y": (None, [P(BistableStepper), P(D), P(D)]),
+    "InterfaceBistableStepper_anchor": (None, [P(BistableStepper), D, D, D, D]),
+    "InterfaceBistableStepper_advance": (I, [P(BistableStepper), P(InterfaceBistableStepper), D, D, D, D, D, P(D),
+                                             *MSG]),
+    "InterfaceRobotStepper_interface": (None, [P(RobotStepper), D, P(D)]),
+    "InterfaceRobotStepper_advance_response": (I, [P(RobotStepper), D, D, D, D, D, I, D, *MSG]),
+    "BistableIfmFmu_initialize": (I, [P(BistableIfmFmu), P(Params), D, D, D, D, D, *MSG]),
+    "BistableIfmFmu_do_step": (I, [P(BistableIfmFmu), D, D, D, D, D, P(D), *MSG]),
+    "RobotIfmFmu_initialize": (I, [P(RobotIfmFmu), P(Params), D, I, D, D, D, D, *MSG]),
+    "RobotIfmFmu_do_step": (I, [P(RobotIfmFmu), D, D, D, I, D, D, D, D, *MSG]),
+    "RobotIfmFmu_write": (None, [P(RobotIfmFmu), D]),
+    "eecosim_interface_sizeof": (C.c_size_t, [C.c_char_p]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
             "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),
@@ -195,6 +237,11 @@ def load(path: Path | str | None = None) -> C.CDLL:
             fn.restype, fn.argtypes = res, args
     for s in STRUCTS:
         n = lib.eecosim_sizeof(s.__name__.encode())
+        if n != C.sizeof(s):
+            raise RuntimeError(f"struct {s.__name__}: the library has {n} bytes, the ctypes mirror "
+                               f"{C.sizeof(s)}: update fmus/native/physics_ctypes.py")
+    for s in INTERFACE_STRUCTS:
+        n = lib.eecosim_interface_sizeof(s.__name__.encode())
         if n != C.sizeof(s):
             raise RuntimeError(f"struct {s.__name__}: the library has {n} bytes, the ctypes mirror "
                                f"{C.sizeof(s)}: update fmus/native/physics_ctypes.py")

@@ -972,3 +972,304 @@ def test_build_without_a_compiler_says_so(tmp_path, monkeypatch):
     with pytest.raises(CompilerNotFound, match="no C compiler found"):
         build_physics_library(tmp_path)
     assert not list(tmp_path.iterdir())
+
+
+# ---------------------------------------------------------------------------------------------- interface model
+# fmus/interface_model.py against eecosim_interface.c (issue 18's interface-model coupling)
+from fmus import interface_model as IM  # noqa: E402
+
+IFM_IN = tuple(n for n, _, _ in IM.ROBOT_OUTPUTS)
+IFM_OUT = tuple(n for n, _, _ in IM.EE_OUTPUTS)
+
+
+def _c_ifm_bistable(lib, p, h_max):
+    s, q = pc.BistableStepper(), pc.InterfaceBistableStepper()
+    buf, n = pc.msg_buffer()
+    assert lib.InterfaceBistableStepper_init(C.byref(s), C.byref(q), C.byref(pc.params_from(p)), h_max, buf, n) \
+        == 0, buf.value
+    return s, q
+
+
+def _c_state_ifm(s, q):
+    return _c_state_bistable(s) + [q.dx, q.dv, q.valid]
+
+
+def _dvec(values):
+    return (C.c_double * len(values))(*values)
+
+
+class _IfmPair(_Pair):
+    """One co-simulation with the interface coupling (Gauss-Seidel, end-effector first, the ifm_* variables
+    wired by name as harness/engine/interface.py does) twice: the pythonfmu classes RobotIfm /
+    BistableEndEffectorIfm in-process and the C FMU cores BistableIfmFmu / RobotIfmFmu."""
+
+    def __init__(self, lib, name, **overrides):
+        from fmus._base import OBSTACLE_PARAMETERS
+        from fmus.bistable_end_effector import PARAMETERS as BP
+        from fmus.interface_fmus import BistableEndEffectorIfm, RobotIfm
+        from fmus.robot import PARAMETERS as ROBOT_P
+
+        BP = BP + OBSTACLE_PARAMETERS
+        self.lib = lib
+        self.sc = sc = scenario(name, **overrides)
+        assert sc.configuration == "bistable"
+        p = sc.params
+        self.rigid = False
+        self.py_ee, self.py_robot = BistableEndEffectorIfm(instance_name="ee"), RobotIfm(instance_name="robot")
+        self.c_ee_p = self._c_params("fig5", {k: getattr(p, k) for k in BP})
+        self.c_robot_p = self._c_params("fig5", {k: getattr(p, k) for k in ROBOT_P})
+        for k in BP:
+            setattr(self.py_ee, k, int(p.obstacle) if k == "obstacle" else float(getattr(p, k)))
+        for k in ROBOT_P:
+            setattr(self.py_robot, k, float(getattr(p, k)))
+        for s in (self.py_ee, self.py_robot):
+            s.setup_experiment(0.0, None, None)
+            s.enter_initialization_mode()
+        self.py_robot.exit_initialization_mode()
+        for k in ("x_r", "v_r", "a_r") + IFM_IN:
+            setattr(self.py_ee, k, getattr(self.py_robot, k))
+        self.py_ee.exit_initialization_mode()
+        assert self.py_ee._error is None and self.py_robot._error is None
+        self.c_ee, self.c_robot = pc.BistableIfmFmu(), pc.RobotIfmFmu()
+        self.buf, self.n = buf, n = pc.msg_buffer()
+        r = self.py_robot
+        assert lib.RobotIfmFmu_initialize(C.byref(self.c_robot), C.byref(self.c_robot_p), 0.0, 0, r.T_scan, 0.0,
+                                          r.h_max, 0.0, buf, n) == 0, buf.value
+        cr = self.c_robot.core
+        assert lib.BistableIfmFmu_initialize(C.byref(self.c_ee), C.byref(self.c_ee_p), self.py_ee.h_max, 0.0,
+                                             cr.x_r, cr.v_r, cr.a_r, buf, n) == 0, buf.value
+        self.check(0.0)
+
+    def step(self, t, h):
+        lib, buf, n = self.lib, self.buf, self.n
+        py_ee, py_r, c_ee, c_r = self.py_ee, self.py_robot, self.c_ee, self.c_robot
+        for k in ("x_r", "v_r", "a_r") + IFM_IN:
+            setattr(py_ee, k, getattr(py_r, k))
+        assert py_ee.do_step(t, h)
+        model = _dvec([getattr(c_r, k) for k in IFM_IN])
+        assert lib.BistableIfmFmu_do_step(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model,
+                                          buf, n) == 0, buf.value
+        py_r.F_robot, py_r.sensor, py_r.t_sensor = py_ee.F_robot_avg, py_ee.sensor, py_ee.t_sensor
+        for k in IFM_OUT:
+            setattr(py_r, k, getattr(py_ee, k))
+        assert py_r.do_step(t, h)
+        e = c_ee.core
+        assert lib.RobotIfmFmu_do_step(C.byref(c_r), t, h, e.F_robot_avg, e.sensor, e.t_sensor, c_ee.ifm_dx,
+                                       c_ee.ifm_dv, c_ee.ifm_valid, buf, n) == 0, buf.value
+        self.check(t + h)
+
+    def check(self, t):
+        e, r = self.c_ee, self.c_robot
+        for obj, names, py in ((e.core, pc.BISTABLE_OUTPUTS, self.py_ee), (e, IFM_OUT, self.py_ee),
+                               (r.core, pc.ROBOT_OUTPUTS, self.py_robot), (r, IFM_IN, self.py_robot)):
+            for name in names:
+                assert same(getattr(obj, name), getattr(py, name)), \
+                    f"t = {t!r}: {name}: C {getattr(obj, name)!r} != Python {getattr(py, name)!r}"
+        _assert_list_same(_c_state_ifm(e.core.model, e.ifm), self.py_ee._model.state(),
+                          f"t = {t!r}: ee hidden state")
+        _assert_list_same(_c_state_robot(r.core.model), self.py_robot._model.state(),
+                          f"t = {t!r}: robot hidden state")
+
+
+@pytest.mark.parametrize("h", [1e-3, 12e-3])
+@pytest.mark.parametrize("name,region", [("fig5", None), ("fig6", None), ("fig12", None), ("prototype", None),
+                                         ("fig5", "chest2"), ("fig6", "hand2")])
+def test_interface_cosimulation_bit_identical(lib, name, region, h):
+    """The interface coupling over the whole scenario at 1 ms and 12 ms: every output of both FMUs (the ifm_*
+    included) and the complete hidden state identical at every step (the wall and clamped body regions)."""
+    pair = _IfmPair(lib, name, **(BODY_REGIONS[region] if region else {}))
+    for k in range(int(round(pair.sc.stop_time / h))):
+        pair.step(k * h, h)
+    e = pair.c_ee
+    assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1 and e.core.sensor and pair.c_robot.core.braking
+    assert e.core.model.n_events >= 2
+
+
+@EXAMPLES
+@given(fl(0.0, 1.0), fl(0.0, 0.02), st.one_of(fl(1e-7, 0.05), st.sampled_from([1e-3, 1e-4, math.inf, 3e-3])))
+def test_substep_end(lib, t, left, hb):
+    b = t + left
+    assert_same(lib.substep_end(t, b, hb), IM._substep_end(t, b, hb))
+
+
+@EXAMPLES
+@given(st.lists(fl(-1e3, 1e3), min_size=6, max_size=6), st.lists(st.one_of(fl(-1e3, 1e3), st.just(0.0),
+                                                                          st.just(-0.0)), min_size=4, max_size=4))
+def test_widen(lib, ext, new):
+    c = _dvec(ext)
+    lib.widen(c, *new)
+    IM._widen(ext, *new)
+    _assert_list_same(list(c), ext, "ext")
+
+
+def _ifm_params(p):
+    return p.replace(obstacle=2) if p.obstacle == 1 else p
+
+
+_model_s = st.tuples(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.just(0.0), fl(0.0, 1e3)), fl(-0.1, 0.3), vel,
+                     fl(-5.0, 5.0), st.one_of(st.just(-1.0), fl(0.0, 0.02)), fl(-5.0, 5.0))
+
+
+def _bind_model(py, c, q, t, h, model):
+    """What advance sets up before its loop (_mkc, _cmd), on both."""
+    m, k, cc, xc, vc, ac, tn, an = model
+    py._mkc = (m, k, cc)
+    py._cmd = (t, xc, vc, ac, tn if t < tn < t + h else -1.0, an)
+    q.mkc[:] = [m, k, cc]
+    q.cmd[:] = list(py._cmd)
+
+
+@EXAMPLES
+@given(varied_params(), fl(0.0, 1.0), fl(1e-4, 0.02), _model_s, fl(0.0, 0.03), fl(-0.05, 0.05), vel,
+       st.lists(fl(-0.05, 0.05), min_size=4, max_size=4), chi_s, chi_s)
+def test_interface_command_deriv_rk4_g(lib, p, t, h, model, dt, dx, V, fl4, chi_c, chi_be):
+    """_command, _deriv, _rk4, _g_y and _anchor on random states (the command's breakpoint inside the step or
+    not, the tool in contact or not)."""
+    p = _ifm_params(p)
+    py = IM.InterfaceBistableStepper(p, 1e-3)
+    c, q = _c_ifm_bistable(lib, p, 1e-3)
+    model = model[:6] + (t + model[6] if model[6] >= 0.0 else -1.0, model[7])
+    _bind_model(py, c, q, t, h, model)
+    py.chi_c = c.chi_c = chi_c
+    py.chi_be = c.chi_be = chi_be
+    xf, vf, xF, vF = fl4[0], fl4[1] * 10.0, fl4[2] * 1e-3, fl4[3]
+    X = xf + dx
+    tt = t + dt
+    xc, vc = C.c_double(), C.c_double()
+    lib.InterfaceBistableStepper_command(C.byref(q), tt, C.byref(xc), C.byref(vc))
+    _assert_list_same([xc.value, vc.value], list(py._command(tt)), "command")
+    d = (C.c_double * 5)()
+    lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, d)
+    d_py = py._deriv(tt, X, V, xf, vf, xF, vF)
+    _assert_list_same(list(d), list(d_py), "deriv")
+    y = (X, V, xf, vf, xF, vF, 0.25)
+    out = (C.c_double * 7)()
+    lib.InterfaceBistableStepper_rk4(C.byref(c), C.byref(q), tt, _dvec(y), d, h, out)
+    _assert_list_same(list(out), list(py._rk4(tt, y, d_py, h)), "rk4")
+    g = (C.c_double * 4)()
+    lib.InterfaceBistableStepper_g_y(C.byref(c), _dvec(y), g)
+    _assert_list_same(list(g), py._g_y(y), "g_y")
+    lib.InterfaceBistableStepper_anchor(C.byref(c), tt, xf, vf, d[1])
+    py._anchor(tt, xf, vf, d_py[1])
+    _assert_list_same([c.xr0, c.vr, c.ar, c.t0], [py._xr0, py._vr, py._ar, py._t0], "anchor")
+
+
+_ifm_steps = st.lists(st.tuples(st.sampled_from([1e-3, 12e-3, 5e-3, 2e-4]), fl(-0.5, 0.5), fl(-200.0, 200.0),
+                                st.one_of(st.just(0.0), fl(-5e-3, 5e-3)), st.booleans(), _model_s),
+                      min_size=3, max_size=15)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(varied_params(), st.sampled_from([1e-3, 1e-4]), fl(-2e-3, 3e-3), _ifm_steps)
+def test_interface_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
+    """advance with and without the interface model (random models, breakpoints inside a step, flange jumps:
+    switches crossed at a step start), the obstacle a few mm ahead: the same state, bit for bit, every step."""
+    p = _ifm_params(p).replace(x_o=gap)
+    py = IM.InterfaceBistableStepper(p, h_max)
+    c, q = _c_ifm_bistable(lib, p, h_max)
+    buf, n = pc.msg_buffer()
+    v0 = steps[0][1]
+    py.start(0.0, 0.0, v0, 0.0)
+    lib.BistableStepper_start(C.byref(c), 0.0, 0.0, v0, 0.0)
+    t, x_r = 0.0, 0.0
+    for h, v_r, a_r, jump, use, model in steps:
+        x_r += jump
+        model = model[:6] + (t + model[6] if model[6] >= 0.0 else -1.0, model[7])
+        py.advance(t, h, x_r, v_r, a_r, model if use else None)
+        assert lib.InterfaceBistableStepper_advance(C.byref(c), C.byref(q), t, h, x_r, v_r, a_r,
+                                                    _dvec(model) if use else None, buf, n) == 0, buf.value
+        t_end = t + h
+        _assert_list_same(_c_state_ifm(c, q), py.state(), f"t = {t_end!r}")
+        f_c, f_py = lib.BistableStepper_outputs(C.byref(c), t_end), py.outputs(t_end)
+        for name in end_effector.BistableForces._fields:
+            assert_same(getattr(f_c, name), getattr(f_py, name), name)
+        x_r = py._flange(t_end)
+        t = t_end
+    event("interface: " + ", ".join(k for k, v in (("contact", py.t_contact >= 0), ("back stop", py.t_backstop >= 0),
+                                                   ("sensor", py.sensor)) if v))
+
+
+@settings(max_examples=150, deadline=None)
+@given(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.sampled_from([0.0, 71.0]), fl(0.0, 2e5)), fl(0.1, 3.0),
+       fl(0.01, 0.5), fl(0.1, 5.0), fl(0.0, 0.08), st.sampled_from([0, 1]),
+       st.lists(st.tuples(st.sampled_from([1e-3, 12e-3, 0.02]), fl(-50.0, 50.0), st.booleans(), fl(-0.01, 0.2),
+                          fl(-1e-4, 1e-4), fl(-1e-2, 1e-2), st.booleans()), min_size=3, max_size=30))
+def test_interface_robot_stepper_random_drive(lib, m, k_r, c_r, a_c, V_c, d_c, DT, reading, steps):
+    """interface(t) and advance_response against the Python, braking inside steps (the breakpoints the model
+    exports), any damping."""
+    law = controller.MotionLaw(a_c, V_c, d_c)
+    py = IM.InterfaceRobotStepper(m, k_r, c_r, law, DT, controller.READINGS[reading], 0.016, 0.0, 1e-4)
+    c, claw = pc.RobotStepper(), pc.MotionLaw()
+    buf, n = pc.msg_buffer()
+    lib.MotionLaw_init(C.byref(claw), a_c, V_c, d_c)
+    assert lib.RobotStepper_init(C.byref(c), m, k_r, c_r, C.byref(claw), DT, reading, 0.016, 0.0, 1e-4,
+                                 buf, n) == 0
+    out = (C.c_double * 8)()
+    t = 0.0
+    for h, F, sensor, t_sensor, dx, dv, response in steps:
+        try:
+            if response:
+                py.advance_response(t, h, dx, dv, F, sensor, t_sensor)
+            else:
+                py.advance(t, h, F, sensor, t_sensor)
+        except OverflowError:      # cosh / sinh overflow of a very over-damped plant (see the robot drive)
+            return
+        if response:
+            rc = lib.InterfaceRobotStepper_advance_response(C.byref(c), t, h, dx, dv, F, sensor, t_sensor, buf, n)
+        else:
+            rc = lib.RobotStepper_advance(C.byref(c), t, h, F, sensor, t_sensor, buf, n)
+        assert rc == 0, buf.value
+        t += h
+        _assert_list_same(_c_state_robot(c), py.state(), f"t = {t!r}")
+        for tt in (t, t + 0.5 * h):
+            lib.InterfaceRobotStepper_interface(C.byref(c), tt, out)
+            _assert_list_same(list(out), list(py.interface(tt)), f"interface({tt!r})")
+
+
+def test_interface_end_effector_refuses_a_transient_body_region(lib):
+    """obstacle = 1: the Python's ParameterError message, from the stepper and from the FMU core (after the
+    parameter checks); the clamped region (2) and the wall are accepted."""
+    p = scenario("fig5", obstacle=1, k_o=25e3, m_o=40.0).params
+    with pytest.raises(mparams.ParameterError) as exc:
+        IM.InterfaceBistableStepper(p, 1e-3)
+    s, q = pc.BistableStepper(), pc.InterfaceBistableStepper()
+    buf, n = pc.msg_buffer()
+    assert lib.InterfaceBistableStepper_init(C.byref(s), C.byref(q), C.byref(pc.params_from(p)), 1e-3, buf, n) == 1
+    assert buf.value.decode() == str(exc.value)
+    f = pc.BistableIfmFmu()
+    assert lib.BistableIfmFmu_initialize(C.byref(f), C.byref(pc.params_from(p)), 1e-3, 0.0, 0.0, 0.0, 0.0, buf,
+                                         n) == 1
+    assert buf.value.decode() == str(exc.value)
+    for ok in (p.replace(obstacle=2), scenario("fig5").params):
+        assert lib.BistableIfmFmu_initialize(C.byref(f), C.byref(pc.params_from(ok)), 1e-3, 0.0, 0.0, 0.0, 0.0,
+                                             buf, n) == 0, buf.value
+
+
+def test_interface_state_round_trip_is_exact(lib):
+    """memcpy of BistableIfmFmu / RobotIfmFmu is a complete state across a contact onset at 12 ms."""
+    h = 12e-3
+    pair = _IfmPair(lib, "fig5")
+    k0 = int(pair.sc.t_hit / h) - 2
+    for k in range(k0):
+        pair.step(k * h, h)
+    c_ee, c_r, buf, n = pair.c_ee, pair.c_robot, pair.buf, pair.n
+    s_ee, s_r = _snapshot(c_ee), _snapshot(c_r)
+
+    def run():
+        trace = []
+        for k in range(k0, k0 + 10):
+            t = k * h
+            model = _dvec([getattr(c_r, v) for v in IFM_IN])
+            assert lib.BistableIfmFmu_do_step(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r,
+                                              model, buf, n) == 0
+            e = c_ee.core
+            assert lib.RobotIfmFmu_do_step(C.byref(c_r), t, h, e.F_robot_avg, e.sensor, e.t_sensor, c_ee.ifm_dx,
+                                           c_ee.ifm_dv, c_ee.ifm_valid, buf, n) == 0
+            trace.append(_snapshot(c_ee) + _snapshot(c_r))
+        return trace
+
+    first = run()
+    assert c_ee.core.n_onsets >= 1 and c_ee.ifm_valid == 1.0
+    _restore(c_ee, s_ee)
+    _restore(c_r, s_r)
+    assert run() == first

@@ -36,7 +36,7 @@ int check_h_max(double h_max, char *msg, size_t msg_size)
     return EECOSIM_OK;
 }
 
-static int check_step(const char *who, double t, double h, const double *in, int n_in, char *msg, size_t msg_size)
+int check_step(const char *who, double t, double h, const double *in, int n_in, char *msg, size_t msg_size)
 {
     char r1[40], r2[40];
     int i;
@@ -256,6 +256,13 @@ static int bistable_fire(BistableStepper *s, double t, double X, double V, const
     for (j = 0; j < 4; j++)   /* a discrete update may move a switching surface: re-read the sides */
         if (s->active[j]) s->sides[j] = g[j] > 0.0 ? 1 : -1;
     return rose;
+}
+
+int BistableStepper_crossed(const BistableStepper *s, const double g[4]) { return bistable_crossed(s, g); }
+
+int BistableStepper_fire(BistableStepper *s, double t, double X, double V, const double g[4])
+{
+    return bistable_fire(s, t, X, V, g);
 }
 
 double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t, double S,

@@ -111,6 +111,13 @@ double BistableStepper_flange_v(const BistableStepper *s, double t);   /* _flang
 void BistableStepper_g(const BistableStepper *s, double t, double X, double S, double g[4]);  /* _g */
 double BistableStepper_bound(const BistableStepper *s, double t, double X, double V, double a_t, double S,
                              double W);                                                         /* _bound */
+/* _crossed: whether an active switch is crossed at the switch values g */
+int BistableStepper_crossed(const BistableStepper *s, const double g[4]);
+/* _fire at (t, x_t = X, v_t = V) with the switch values g; returns the bit mask (1 << switch) of the rising edges */
+int BistableStepper_fire(BistableStepper *s, double t, double X, double V, const double g[4]);
+/* the argument check of the steppers' advance: h finite > 0, t and t + h finite, in[0..n_in) finite; the message
+ * names `who` */
+int check_step(const char *who, double t, double h, const double *in, int n_in, char *msg, size_t msg_size);
 
 /* ------------------------------------------------------------------ RigidStepper */
 typedef struct RigidStepper {

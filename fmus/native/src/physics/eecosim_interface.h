@@ -1,0 +1,102 @@
+/* eecosim_interface.h -- C99 port of fmus/interface_model.py (the interface-model coupling, issue 18:
+ * InterfaceBistableStepper, InterfaceRobotStepper, _substep_end, _widen) and of the per-step logic of the FMU
+ * classes RobotIfm / BistableEndEffectorIfm of fmus/interface_fmus.py: bit-identical to the Python.
+ *
+ * InterfaceBistableStepper subclasses BistableStepper: here its own fields are InterfaceBistableStepper and its
+ * methods take the parent's struct and those fields, (s, q) = the Python self; the parent's helpers are the
+ * BistableStepper_* of eecosim_stepping.h (_bound, _fire, _crossed, locate, bistable_rhs_bind). It refuses
+ * p.obstacle = 1 (a transient body region) as the Python does (ParameterError message).
+ * InterfaceRobotStepper adds no state to RobotStepper: its methods take a RobotStepper.
+ *
+ * State: plain data (no pointers), so memcpy of BistableIfmFmu / RobotIfmFmu is an exact FMU state save/restore.
+ */
+#ifndef EECOSIM_INTERFACE_H
+#define EECOSIM_INTERFACE_H
+
+#include "eecosim_stepping.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define W_FLANGE 0.2   /* omega_r h on the flange's own dynamics inside a substep */
+#define IFM_MODEL_SIZE 8  /* (m, k, c, x_c, v_c, a_c, t_next, a_next): the ifm_* outputs of the robot */
+
+/* _substep_end(t, b, hb) */
+double substep_end(double t, double b, double hb);
+/* _widen(ext, Fc, F, V, a) */
+void widen(double ext[6], double Fc, double F, double V, double a);
+
+/* ------------------------------------------------------------------ InterfaceBistableStepper */
+typedef struct InterfaceBistableStepper {
+    double dx, dv, valid;         /* forced response at the step end, 1 when the model was used */
+    double mkc[3];                /* _mkc: m, k, c of the last model step */
+    double cmd[6];                /* _cmd: t0, x_c, v_c, a_c, t_next (-1: none in the step), a_next */
+} InterfaceBistableStepper;
+
+/* __init__: EECOSIM_ERROR for p.obstacle = 1 (the Python's ParameterError message), else BistableStepper_init
+ * and dx = dv = valid = 0 */
+int InterfaceBistableStepper_init(BistableStepper *s, InterfaceBistableStepper *q, const Params *p, double h_max,
+                                  char *msg, size_t msg_size);
+/* _command(t) -> (x_c, v_c) */
+void InterfaceBistableStepper_command(const InterfaceBistableStepper *q, double t, double *x_c, double *v_c);
+/* _deriv(t, X, V, xf, vf, xF, vF) -> d[5] = (a_t, a_f, a_F, F_robot, F_contact) */
+void InterfaceBistableStepper_deriv(const BistableStepper *s, const InterfaceBistableStepper *q, double t, double X,
+                                    double V, double xf, double vf, double xF, double vF, double d[5]);
+/* _rk4(t, y, d1, hs) -> out[7]; y = (x_t, v_t, x_f, v_f, x_F, v_F, J) */
+void InterfaceBistableStepper_rk4(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
+                                  const double y[7], const double d1[5], double hs, double out[7]);
+/* _g_y(y) -> g[4] */
+void InterfaceBistableStepper_g_y(const BistableStepper *s, const double y[7], double g[4]);
+/* _anchor(t, xf, vf, af) */
+void InterfaceBistableStepper_anchor(BistableStepper *s, double t, double xf, double vf, double af);
+/* advance(t, h, x_r, v_r, a_r, model): model[IFM_MODEL_SIZE] or NULL (the parent's advance, valid = 0).
+ * EECOSIM_ERROR (the parent's argument check; state unchanged) for a step or input that is not finite. */
+int InterfaceBistableStepper_advance(BistableStepper *s, InterfaceBistableStepper *q, double t, double h,
+                                     double x_r, double v_r, double a_r, const double *model, char *msg,
+                                     size_t msg_size);
+
+/* ------------------------------------------------------------------ InterfaceRobotStepper */
+/* interface(t) -> out[IFM_MODEL_SIZE] = (m, k, c, x_c, v_c, a_c, t_next, a_next) */
+void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE]);
+/* advance_response(t, h, dx, dv, F_avg, sensor, t_sensor) */
+int InterfaceRobotStepper_advance_response(RobotStepper *s, double t, double h, double dx, double dv, double F_avg,
+                                           int sensor, double t_sensor, char *msg, size_t msg_size);
+
+/* ------------------------------------------------------------------ FMU cores */
+/* BistableEndEffectorIfm: BistableEndEffector (BistableFmu, core.model the parent stepper) with the ifm_* inputs
+ * (model[IFM_MODEL_SIZE]; ifm_m = model[0] not > 0: not used) and outputs. */
+typedef struct BistableIfmFmu {
+    BistableFmu core;
+    InterfaceBistableStepper ifm;
+    double ifm_dx, ifm_dv, ifm_valid;     /* outputs */
+} BistableIfmFmu;
+
+/* BistableFmu_initialize with the interface stepper (obstacle = 1 refused after the parameter and h_max
+ * checks, as the Python's _build) */
+int BistableIfmFmu_initialize(BistableIfmFmu *f, const Params *p, double h_max, double start_time, double x_r,
+                              double v_r, double a_r, char *msg, size_t msg_size);
+int BistableIfmFmu_do_step(BistableIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                           const double model[IFM_MODEL_SIZE], char *msg, size_t msg_size);
+
+/* RobotIfm: Robot (RobotFmu) exporting its interface model; with ifm_valid > 0.5 a step ends with F = 0 plus the
+ * forced response (ifm_dx, ifm_dv) and F_robot is kept as the step's force. */
+typedef struct RobotIfmFmu {
+    RobotFmu core;
+    double ifm_m, ifm_k, ifm_c, ifm_x_c, ifm_v_c, ifm_a_c, ifm_t_next, ifm_a_next;   /* outputs */
+} RobotIfmFmu;
+
+int RobotIfmFmu_initialize(RobotIfmFmu *f, const Params *p, double m_t, int reading, double T_scan,
+                           double scan_phase, double h_max, double start_time, char *msg, size_t msg_size);
+/* core.warning: the note of a late sensor (also on the response path, where the Python keeps it unlogged) */
+int RobotIfmFmu_do_step(RobotIfmFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
+                        double ifm_dx, double ifm_dv, double ifm_valid, char *msg, size_t msg_size);
+void RobotIfmFmu_write(RobotIfmFmu *f, double t);
+
+/* sizeof of the structs above, for bindings (ctypes); 0 for another name */
+size_t eecosim_interface_sizeof(const char *type_name);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
