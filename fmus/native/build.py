@@ -1,7 +1,8 @@
-"""Build the native FMUs: the three models as FMI 2.0 and FMI 3.0 co-simulation FMUs in C99 (libm only).
+"""Build the native FMUs: the models as FMI 2.0 and FMI 3.0 co-simulation FMUs in C99 (libm only).
 
-Six FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
-RigidEndEffector, Robot; the model identifier (and the binary's name) is the file's stem.
+Ten FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
+RigidEndEffector, Robot and the interface-model FMUs RobotIfm, BistableEndEffectorIfm (fmus/interface_fmus.py;
+the same glue compiled with ``EE_INTERFACE_MODEL``); the model identifier (and the binary's name) is the file's stem.
 
 The variable contract is not written twice: :func:`describe` instantiates the pythonfmu class of the model
 (``fmus/<module>.py``) and walks its variables (name, value reference, type, causality, variability, initial,
@@ -53,22 +54,28 @@ MODELS = {
     "BistableEndEffector": ("fmus.bistable_end_effector", "BistableEndEffector", "bistable_end_effector.c"),
     "RigidEndEffector": ("fmus.rigid_end_effector", "RigidEndEffector", "rigid_end_effector.c"),
     "Robot": ("fmus.robot", "Robot", "robot.c"),
+    # the interface-model FMUs (fmus/interface_fmus.py, issue 18): the same glue with EE_INTERFACE_MODEL
+    "RobotIfm": ("fmus.interface_fmus", "RobotIfm", "robot.c"),
+    "BistableEndEffectorIfm": ("fmus.interface_fmus", "BistableEndEffectorIfm", "bistable_end_effector.c"),
 }
+# models whose glue is compiled with EE_INTERFACE_MODEL 1 (variables.h): the interface model's variables
+INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm"}
 # FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip, the robot at
-# its motion law's breakpoints (end of acceleration, t_react, standstill)
+# its motion law's breakpoints (end of acceleration, t_react, standstill); the interface-model FMUs do not (the
+# end-effector integrates the flange over exactly the robot's step)
 EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot"}
 FMI_VERSIONS = (2, 3)
 
 CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")
 API = {2: ("fmi/fmi2.c",), 3: ("fmi/fmi3.c", "fmi/fmi3_unsupported.h")}
 PHYSICS = ("physics/eecosim_physics.h", "physics/eecosim_physics.c", "physics/eecosim_stepping.h",
-           "physics/eecosim_stepping.c")
+           "physics/eecosim_stepping.c", "physics/eecosim_interface.h", "physics/eecosim_interface.c")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 # the Python files the contract is read from (a change there changes the description)
 DESCRIPTION_SOURCES = ("fmus/_base.py", "fmus/bistable_end_effector.py", "fmus/rigid_end_effector.py",
-                       "fmus/robot.py", "fmus/stepping.py", "models/params.py", "models/scenarios.py",
-                       "models/controller.py")
+                       "fmus/robot.py", "fmus/stepping.py", "fmus/interface_fmus.py", "fmus/interface_model.py",
+                       "models/params.py", "models/scenarios.py", "models/controller.py")
 
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-fvisibility=hidden")
 TARGETS = {   # target -> (FMI 2.0 platform folder, FMI 3.0 platform tuple, compiler, extension, extra flags)
@@ -139,7 +146,8 @@ def variables_header(desc: dict, token: str, early_return: bool) -> str:
              "#ifndef EECOSIM_VARIABLES_H", "#define EECOSIM_VARIABLES_H", "", "#include <stddef.h>",
              "#include <stdint.h>", '#include "model.h"', "",
              f'#define EE_MODEL_NAME "{desc["name"]}"', f'#define EE_TOKEN "{token}"',
-             f"#define EE_MIGHT_RETURN_EARLY {1 if early_return else 0}", "", "typedef struct {"]
+             f"#define EE_MIGHT_RETURN_EARLY {1 if early_return else 0}",
+             f"#define EE_INTERFACE_MODEL {1 if desc['name'] in INTERFACE_MODELS else 0}", "", "typedef struct {"]
     for v in desc["variables"]:
         unit = f" [{v['unit']}]" if v["unit"] else ""
         lines.append(f"    {_C_TYPE[v['type']]} {v['name']};  /* vr {v['valueReference']}, {v['causality']}{unit} */")
@@ -453,7 +461,7 @@ def build_fmu(desc: dict, glue: str | Path, fmi: int, out_dir: Path, identifier:
     return fmu, built
 
 
-# ------------------------------------------------------------------------------------------ all six
+# ------------------------------------------------------------------------------------------ all of them
 def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -498,7 +506,7 @@ def _up_to_date(out: Path, manifest: dict | None, src: str) -> bool:
 
 def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
                       targets=("linux64", "win64")) -> dict:
-    """Build the six native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
+    """Build the ten native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
     manifest (``fmus``: identifier -> file, sha256, source_hash, fmi, model, platforms, variables; ``notes``:
     targets skipped and why)."""
     targets = tuple(targets)
@@ -558,7 +566,7 @@ def early_return_available() -> bool:
 
 
 def ensure_native_fmus(out_dir: str | Path | None = None, targets=("linux64", "win64")) -> dict[str, Path]:
-    """Paths of the six .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
+    """Paths of the ten .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     manifest = build_native_fmus(out, targets=targets)
     return {ident: out / e["file"] for ident, e in manifest["fmus"].items()}

@@ -1,4 +1,4 @@
-"""Fixtures of the native FMU tests: the six native FMUs and the three pythonfmu FMUs, built once per session
+"""Fixtures of the native FMU tests: the native FMUs and the pythonfmu FMUs, built once per session
 into a temporary folder; the pythonfmu runs of the scenarios cached per session."""
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def _check_imports() -> None:
 
 @pytest.fixture(scope="session")
 def native_build(tmp_path_factory):
-    """(out_dir, manifest) of the six native FMUs (Linux, and Windows when mingw-w64 is installed)."""
+    """(out_dir, manifest) of the native FMUs (Linux, and Windows when mingw-w64 is installed)."""
     _check_imports()
     from fmus.native.build import BuildError, build_native_fmus, c_compiler
 
@@ -62,6 +62,19 @@ def pyruns(pyfmus):
     def run(name: str):
         ee = "RigidEndEffector" if name.partition("+")[0] == "fig4" else "BistableEndEffector"
         return cosim.run(pyfmus[ee], pyfmus["Robot"], name)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def pyruns_ifm(pyfmus):
+    """(scenario, step) -> (columns, rows) of the interface-model run (RobotIfm, BistableEndEffectorIfm) of the
+    pythonfmu FMUs (cached)."""
+    from tests.native import cosim
+
+    @functools.lru_cache(maxsize=None)
+    def run(name: str, step: float):
+        return cosim.run(pyfmus["BistableEndEffectorIfm"], pyfmus["RobotIfm"], name, interface=True, step=step)
 
     return run
 

@@ -4,6 +4,11 @@ Coupling as harness/systems/<scenario>.toml and as the harness' master does it: 
 the robot's x_r, v_r, a_r at the step start; the robot then steps with the end-effector's F_robot_avg, sensor and
 t_sensor at the step end; communication point k is (k * step_ticks) / 1e9 (integer nanosecond ticks).
 Parameters are read from the scenario's toml file (with end-effector overrides, :func:`scenario`). Works with FMI 2.0 (pythonfmu or native) and FMI 3.0 FMUs.
+
+``interface=True``: the interface-model coupling (RobotIfm / BistableEndEffectorIfm, ``coupling = "interface"``
+as harness/engine/interface.py wires it): the end-effector also gets the robot's ``ifm_*`` outputs at the step
+start, the robot the end-effector's ``ifm_dx``, ``ifm_dv``, ``ifm_valid`` at the step end. ``step`` overrides the
+system file's communication step [s].
 """
 
 from __future__ import annotations
@@ -145,10 +150,11 @@ class System:
     """Robot and end-effector of scenario ``name`` coupled Gauss-Seidel (end-effector first)."""
 
     def __init__(self, ee_path, robot_path, name: str, early_return: bool = False, unzip_ee: str | None = None,
-                 unzip_robot: str | None = None, suffix: str = ""):
+                 unzip_robot: str | None = None, suffix: str = "", interface: bool = False,
+                 step: float | None = None):
         sc = scenario(name)
         self.sysd = sc["system"]
-        self.h_ticks = round(self.sysd["step"] * TICKS)
+        self.h_ticks = round((self.sysd["step"] if step is None else step) * TICKS)
         self.h = self.h_ticks / TICKS
         self.stop = self.sysd["stop_time"]
         self.n_steps = round(self.stop * TICKS) // self.h_ticks
@@ -157,6 +163,12 @@ class System:
         self.ee.init(sc["components"]["ee"]["parameters"], stop=self.stop)
         self.robot.init(sc["components"]["robot"]["parameters"], stop=self.stop)
         self.columns = ["time"] + [f"ee.{n}" for n in self.ee.outputs] + [f"robot.{n}" for n in self.robot.outputs]
+        # interface model: robot -> ee and ee -> robot, the ifm_* variables by name
+        self.to_ee = [n for n in self.robot.outputs if n.startswith("ifm_") and n in self.ee.vars] if interface \
+            else []
+        self.to_robot = [n for n in self.ee.outputs if n.startswith("ifm_") and n in self.robot.vars] if interface \
+            else []
+        assert not interface or (self.to_ee and self.to_robot), "no interface model on these FMUs"
 
     def t(self, k: int) -> float:
         """Communication point k as the harness computes it (integer nanosecond ticks / 1e9)."""
@@ -169,10 +181,11 @@ class System:
         """One macro step from t over h; returns the time reached (< t + h after an early return of the
         end-effector, to which the robot is then stepped too)."""
         x_r, v_r, a_r = self.robot.get(["x_r", "v_r", "a_r"])
-        self.ee.set({"x_r": x_r, "v_r": v_r, "a_r": a_r})
+        self.ee.set({"x_r": x_r, "v_r": v_r, "a_r": a_r, **dict(zip(self.to_ee, self.robot.get(self.to_ee)))})
         reached = self.ee.step(t, h)
         F, sensor, t_sensor = self.ee.get(["F_robot_avg", "sensor", "t_sensor"])
-        self.robot.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor})
+        self.robot.set({"F_robot": F, "sensor": bool(sensor), "t_sensor": t_sensor,
+                        **dict(zip(self.to_robot, self.ee.get(self.to_robot)))})
         self.robot.step(t, reached - t if self.ee.early else h)
         return reached
 

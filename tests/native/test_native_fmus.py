@@ -22,6 +22,10 @@ from tests.native import cosim
 
 MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
 IDENTS = [f"{m}_native_fmi{v}" for m in MODELS for v in (2, 3)]
+# the interface-model FMUs (fmus/interface_fmus.py, issue 18)
+IFM_MODELS = ("BistableEndEffectorIfm", "RobotIfm")
+IFM_IDENTS = [f"{m}_native_fmi{v}" for m in IFM_MODELS for v in (2, 3)]
+IFM_SCENARIOS = ("fig5", "fig6", "fig12", "prototype")
 SCENARIOS = ("fig4", "fig5", "fig6", "fig12", "prototype")
 # body-region obstacles (ISO/TS 15066 Annex A) on the fig5 / fig4 systems: transient (1) and clamped (2), chest
 # (the defaults k_o = 25e3 N/m, m_o = 40 kg) and hand
@@ -49,8 +53,8 @@ def _assert_identical(cols_a, rows_a, cols_b, rows_b, what: str) -> None:
 
 
 # ---------------------------------------------------------------------------------------------------- build
-def test_six_fmus_validate(native):
-    assert sorted(native) == sorted(IDENTS)
+def test_native_fmus_validate(native):
+    assert sorted(native) == sorted(IDENTS + IFM_IDENTS)
     for ident, path in native.items():
         assert path.name == f"{ident}.fmu"
         assert validate_fmu(str(path)) == [], ident
@@ -156,7 +160,7 @@ def _expected_status(state: str, call: str, fmi: int) -> int | None:
     return None
 
 
-@pytest.mark.parametrize("ident", IDENTS)
+@pytest.mark.parametrize("ident", IDENTS + IFM_IDENTS)
 def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
     """All common FMI calls (and the unsupported ones) in each life-cycle state, each on a fresh instance, in a
     subprocess: it never crashes, every call returns an FMI status, and the statuses follow the state machine."""
@@ -222,7 +226,7 @@ def test_build_description_is_schema_valid(native):
 
 
 # ---------------------------------------------------------------------------------------------------- contract
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", MODELS + IFM_MODELS)
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_contract_equals_pythonfmu(native, pyfmus, model, fmi):
     from fmus.native.build import describe
@@ -564,6 +568,78 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
         assert x_s[-1] > x_s[0] and prow[:, pcols.index("ee.v_obstacle")].max() > 0
     else:
         assert (x_s == x_s[0]).all()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+@pytest.mark.parametrize("step", (0.001, 0.012))
+@pytest.mark.parametrize("name", IFM_SCENARIOS)
+def test_interface_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns_ifm, name, step, fmi):
+    """The interface-model coupling (RobotIfm, BistableEndEffectorIfm; ifm_* wired by name, end-effector first)
+    over the whole scenario at 1 ms and 12 ms: every output of the native FMUs identical to the pythonfmu ones."""
+    ee, rb = f"BistableEndEffectorIfm_native_fmi{fmi}", f"RobotIfm_native_fmi{fmi}"
+    cols, rows = cosim.run(native[ee], native[rb], name, unzip_ee=unzipped(ee), unzip_robot=unzipped(rb),
+                           interface=True, step=step)
+    pcols, prow = pyruns_ifm(name, step)
+    assert prow[-1, pcols.index("ee.t_contact")] > 0 and prow[-1, pcols.index("ee.t_sensor")] > 0
+    assert prow[-1, pcols.index("robot.braking")] == 1.0
+    assert (prow[1:, pcols.index("ee.ifm_valid")] == 1.0).all()       # the model was used at every step
+    assert "ee.ifm_dx" in pcols and "robot.ifm_t_next" in pcols
+    _assert_identical(pcols, prow, cols, rows, f"{name} at {step} s, FMI {fmi}.0 native vs pythonfmu")
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_interface_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns_ifm, fmi):
+    """get/set and serialize/deserialize of both interface-model FMUs across the contact onset at 12 ms: the
+    continuation is the same bits, and those of the pythonfmu run."""
+    ee_id, robot_id = f"BistableEndEffectorIfm_native_fmi{fmi}", f"RobotIfm_native_fmi{fmi}"
+    h = 0.012
+    cols, ref = pyruns_ifm("fig5", h)
+    kc = int(np.argmax(ref[:, cols.index("ee.t_contact")] >= 0.0))
+    k0, n = kc - 3, 10
+    kw = dict(unzip_ee=unzipped(ee_id), unzip_robot=unzipped(robot_id), interface=True, step=h)
+    sysa = cosim.System(native[ee_id], native[robot_id], "fig5", **kw)
+    sysb = cosim.System(native[ee_id], native[robot_id], "fig5", suffix="b", **kw)
+    try:
+        for k in range(k0):
+            sysa.step(sysa.t(k), sysa.h)
+        state = sysa.get_state()
+        ser = (sysa.ee.s.serializeFMUState(state[0]), sysa.robot.s.serializeFMUState(state[1]))
+
+        def cont(s):
+            rows = []
+            for k in range(k0, k0 + n):
+                s.step(s.t(k), s.h)
+                rows.append(s.row(s.t(k + 1)))
+            return np.array(rows)
+
+        first = cont(sysa)
+        assert first[:, sysa.columns.index("ee.t_contact")].max() >= 0.0
+        sysa.set_state(state)
+        again = cont(sysa)
+        sysb.set_state((sysb.ee.s.deserializeFMUState(ser[0]), sysb.robot.s.deserializeFMUState(ser[1])))
+        other = cont(sysb)
+        _assert_identical(sysa.columns, first, sysa.columns, again, "get/set state")
+        _assert_identical(sysa.columns, first, sysb.columns, other, "serialize/deserialize state")
+        _assert_identical(sysa.columns, first, cols, ref[k0 + 1:k0 + n + 1], "continuation vs pythonfmu run")
+        for s, st in zip((sysa.ee.s, sysa.robot.s), state):
+            s.freeFMUState(st)
+    finally:
+        sysa.free()
+        sysb.free()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_interface_end_effector_refuses_a_transient_body_region(native, unzipped, fmi):
+    """obstacle = 1 is an error at exitInitializationMode naming the parameter, as the pythonfmu FMU's."""
+    ident = f"BistableEndEffectorIfm_native_fmi{fmi}"
+    messages = []
+    f = cosim.Fmu(native[ident], "ee", unzip=unzipped(ident), messages=messages)
+    try:
+        with pytest.raises(Exception):
+            f.init({"obstacle": 1})
+        assert any("obstacle = 1" in m and "not supported" in m for _, m in messages), messages
+    finally:
+        f.free_after_error()
 
 
 @pytest.mark.parametrize("fmi", (2, 3))

@@ -1,22 +1,34 @@
 /* bistable_end_effector.c -- glue of the BistableEndEffector native FMU (fmus/bistable_end_effector.py): the
  * variable table (variables.h, generated from the pythonfmu class) and calls into the stepper's FMU core
- * (BistableFmu of eecosim_stepping.h). Parameters over the fig5 scenario's Params, as the pythonfmu class does. */
+ * (BistableFmu of eecosim_stepping.h). Parameters over the fig5 scenario's Params, as the pythonfmu class does.
+ *
+ * With EE_INTERFACE_MODEL (variables.h of BistableEndEffectorIfm, fmus/interface_fmus.py) the glue of
+ * BistableEndEffectorIfm: the core is BistableIfmFmu of eecosim_interface.h (the robot's ifm_* in, the forced
+ * response ifm_dx, ifm_dv, ifm_valid out; obstacle = 1 refused at exitInitializationMode). */
 #include <string.h>
 
 #include "model.h"
 #include "variables.h"
-#include "eecosim_stepping.h"
+#include "eecosim_interface.h"
+
+#if EE_INTERFACE_MODEL
+typedef BistableIfmFmu Core;
+#define BISTABLE(m) (&(m)->f.core)
+#else
+typedef BistableFmu Core;
+#define BISTABLE(m) (&(m)->f)
+#endif
 
 typedef struct {
     ee_vars v;          /* first: the FMI variables */
-    BistableFmu f;      /* the model with its hidden state (plain data) */
+    Core f;             /* the model with its hidden state (plain data) */
 } Model;
 
 #define EE_MODEL_STRUCT Model
 static const ee_variable VARIABLES[] = {EE_VARIABLE_TABLE};
 
 static void outputs(Model *m) {
-    const BistableFmu *f = &m->f;
+    const BistableFmu *f = BISTABLE(m);
     m->v.F_robot = f->F_robot;
     m->v.F_robot_avg = f->F_robot_avg;
     m->v.F_contact = f->F_contact;
@@ -38,6 +50,11 @@ static void outputs(Model *m) {
     m->v.t_backstop = f->t_backstop;
     m->v.x_obstacle = f->x_obstacle;
     m->v.v_obstacle = f->v_obstacle;
+#if EE_INTERFACE_MODEL
+    m->v.ifm_dx = m->f.ifm_dx;
+    m->v.ifm_dv = m->f.ifm_dv;
+    m->v.ifm_valid = m->f.ifm_valid;
+#endif
 }
 
 static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
@@ -55,8 +72,13 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     p.k_fe = m->v.k_fe; p.c_fe = m->v.c_fe; p.mu = m->v.mu; p.v0 = m->v.v0; p.x_o = m->v.x_o;
     p.s_sensor = m->v.s_sensor;
     p.obstacle = (double)m->v.obstacle; p.k_o = m->v.k_o; p.c_o = m->v.c_o; p.m_o = m->v.m_o;
+#if EE_INTERFACE_MODEL
+    if (BistableIfmFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
+        != EECOSIM_OK) {
+#else
     if (BistableFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
         != EECOSIM_OK) {
+#endif
         ee_log(inst, EE_ERROR, "%s", msg);
         return EE_ERROR;
     }
@@ -68,7 +90,15 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     Model *m = (Model *)mp;
     char msg[512];
     int rc;
-#if EE_MIGHT_RETURN_EARLY
+#if EE_INTERFACE_MODEL
+    {   /* the robot's interface model at the step start (ifm_m not > 0: not connected, the parent's step) */
+        const double model[IFM_MODEL_SIZE] = {m->v.ifm_m, m->v.ifm_k, m->v.ifm_c, m->v.ifm_x_c, m->v.ifm_v_c,
+                                              m->v.ifm_a_c, m->v.ifm_t_next, m->v.ifm_a_next};
+        (void)early;
+        rc = BistableIfmFmu_do_step(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, model, msg, sizeof msg);
+        *t_reached = t + h;
+    }
+#elif EE_MIGHT_RETURN_EARLY
     rc = BistableFmu_do_step_until(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, early, t_reached, msg, sizeof msg);
 #else
     (void)early;

@@ -1,23 +1,34 @@
 /* robot.c -- glue of the Robot native FMU (fmus/robot.py): the variable table (variables.h, generated from the
  * pythonfmu class) and calls into the stepper's FMU core (RobotFmu of eecosim_stepping.h). Parameters over the
  * fig5 scenario's Params, as the pythonfmu class does. A late sensor (the reaction instant had passed) is logged
- * as a warning and the step returns Warning. */
+ * as a warning and the step returns Warning.
+ *
+ * With EE_INTERFACE_MODEL (variables.h of RobotIfm, fmus/interface_fmus.py) the glue of RobotIfm: the core is
+ * RobotIfmFmu of eecosim_interface.h (the ifm_* outputs, the forced response ifm_dx, ifm_dv, ifm_valid in). */
 #include <string.h>
 
 #include "model.h"
 #include "variables.h"
-#include "eecosim_stepping.h"
+#include "eecosim_interface.h"
+
+#if EE_INTERFACE_MODEL
+typedef RobotIfmFmu Core;
+#define ROBOT(m) (&(m)->f.core)
+#else
+typedef RobotFmu Core;
+#define ROBOT(m) (&(m)->f)
+#endif
 
 typedef struct {
     ee_vars v;          /* first: the FMI variables */
-    RobotFmu f;         /* the model with its hidden state (plain data) */
+    Core f;             /* the model with its hidden state (plain data) */
 } Model;
 
 #define EE_MODEL_STRUCT Model
 static const ee_variable VARIABLES[] = {EE_VARIABLE_TABLE};
 
 static void outputs(Model *m) {
-    const RobotFmu *f = &m->f;
+    const RobotFmu *f = ROBOT(m);
     m->v.x_r = f->x_r;
     m->v.v_r = f->v_r;
     m->v.x_c = f->x_c;
@@ -27,6 +38,16 @@ static void outputs(Model *m) {
     m->v.t_react = f->t_react;
     m->v.t_standstill = f->t_standstill;
     m->v.a_r = f->a_r;
+#if EE_INTERFACE_MODEL
+    m->v.ifm_m = m->f.ifm_m;
+    m->v.ifm_k = m->f.ifm_k;
+    m->v.ifm_c = m->f.ifm_c;
+    m->v.ifm_x_c = m->f.ifm_x_c;
+    m->v.ifm_v_c = m->f.ifm_v_c;
+    m->v.ifm_a_c = m->f.ifm_a_c;
+    m->v.ifm_t_next = m->f.ifm_t_next;
+    m->v.ifm_a_next = m->f.ifm_a_next;
+#endif
 }
 
 static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
@@ -40,8 +61,13 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     }
     p.m_r = m->v.m_r; p.k_r = m->v.k_r; p.c_r = m->v.c_r; p.a_c = m->v.a_c; p.d_c = m->v.d_c;
     p.V_c = m->v.V_c; p.DT = m->v.DT;
+#if EE_INTERFACE_MODEL
+    if (RobotIfmFmu_initialize(&m->f, &p, m->v.m_t, (int)m->v.reading, m->v.T_scan, m->v.scan_phase, m->v.h_max,
+                               t0, msg, sizeof msg) != EECOSIM_OK) {
+#else
     if (RobotFmu_initialize(&m->f, &p, m->v.m_t, (int)m->v.reading, m->v.T_scan, m->v.scan_phase, m->v.h_max, t0,
                             msg, sizeof msg) != EECOSIM_OK) {
+#endif
         ee_log(inst, EE_ERROR, "%s", msg);
         return EE_ERROR;
     }
@@ -53,7 +79,13 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     Model *m = (Model *)mp;
     char msg[512];
     int rc;
-#if EE_MIGHT_RETURN_EARLY
+#if EE_INTERFACE_MODEL
+    /* RobotIfm._step: with ifm_valid > 0.5 the plant with F = 0 plus the forced response (no early return) */
+    (void)early;
+    rc = RobotIfmFmu_do_step(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, m->v.ifm_dx, m->v.ifm_dv,
+                             m->v.ifm_valid, msg, sizeof msg);
+    *t_reached = t + h;
+#elif EE_MIGHT_RETURN_EARLY
     /* FMI 3.0 early return: at the motion law's breakpoints (end of acceleration, t_react, standstill) */
     rc = RobotFmu_do_step_until(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, early, t_reached, msg,
                                 sizeof msg);
@@ -67,8 +99,8 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
         return EE_ERROR;
     }
     outputs(m);
-    if (m->f.warning[0]) {
-        ee_log(inst, EE_WARNING, "%s", m->f.warning);
+    if (ROBOT(m)->warning[0]) {
+        ee_log(inst, EE_WARNING, "%s", ROBOT(m)->warning);
         return EE_WARNING;
     }
     return EE_OK;
