@@ -40,7 +40,7 @@ FMUS = {
     "BistableEndEffector": "bistable_end_effector",
     "RigidEndEffector": "rigid_end_effector",
     "Robot": "robot",
-    # the interface-model FMUs (issue 18; fmus/interface_fmus.py): pythonfmu only, no native mirror yet
+    # the interface-model FMUs (issue 18; fmus/interface_fmus.py; native mirror: fmus/native/, EE_INTERFACE_MODEL)
     "RobotIfm": "interface_fmus",
     "BistableEndEffectorIfm": "interface_fmus",
 }

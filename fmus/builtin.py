@@ -3,14 +3,13 @@
 The harness resolves ``builtin:NAME`` in system files through :func:`builtin_fmus` (registered as the
 ``eecosim`` resolver of :mod:`harness.engine.builtins`). Names:
 
-* ``Robot``, ``BistableEndEffector``, ``RigidEndEffector``: the FMU a study runs. The native FMI 2.0 FMU
-  (``fmus/native/``) where the native FMUs can be built, i.e. where there is a C compiler; else the pythonfmu FMU
-  (``fmus/build.py``). Both compute the same numbers bit for bit (tests/native), so only the speed differs.
+* ``Robot``, ``BistableEndEffector``, ``RigidEndEffector`` and the interface-model FMUs ``RobotIfm``,
+  ``BistableEndEffectorIfm`` (:mod:`fmus.interface_fmus`, issue 18; the scenario system files name them): the FMU a
+  study runs. The native FMI 2.0 FMU (``fmus/native/``) where the native FMUs can be built, i.e. where there is a
+  C compiler; else the pythonfmu FMU (``fmus/build.py``). Both compute the same numbers bit for bit (tests/native), so only the speed differs.
   ``EECOSIM_FMUS=pythonfmu`` (or ``native``) in the environment chooses the kind.
 * ``<Name>_pythonfmu``: the pythonfmu FMU (the design card's FMU), always.
 * ``<Name>_native_fmi2``, ``<Name>_native_fmi3``: the native FMI 2.0 / FMI 3.0 co-simulation FMUs.
-* ``RobotIfm``, ``BistableEndEffectorIfm``: the interface-model FMUs (:mod:`fmus.interface_fmus`), pythonfmu only
-  (also as ``<Name>_pythonfmu``).
 
 :func:`build_all_kinds` builds the pythonfmu FMUs into ``fmus/build/`` and the native ones into
 ``fmus/build/native/``, each with its own manifest and build lock. Without a C compiler it says so and leaves the
@@ -30,7 +29,8 @@ from fmus.native import build as native_build
 MODELS = tuple(native_build.MODELS)
 KIND_VARIABLE = "EECOSIM_FMUS"
 KINDS = ("native", "pythonfmu")
-# FMUs of one kind only: the interface-model FMUs (fmus/interface_fmus.py), builtin:<Name> is the pythonfmu one
+# FMUs of the pythonfmu kind only (builtin:<Name> is the pythonfmu one): none since the interface-model FMUs have
+# their native mirror
 PYTHONFMU_ONLY = tuple(n for n in pythonfmu_build.FMUS if n not in MODELS)
 
 
@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"builtin:Robot, builtin:BistableEndEffector, builtin:RigidEndEffector: the {kind} FMUs")
+    print(f"builtin:{', builtin:'.join(MODELS)}: the {kind} FMUs")
     return 0
 
 

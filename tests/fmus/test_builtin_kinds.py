@@ -21,7 +21,7 @@ from harness.paper.collision import run_system
 from harness.engine.formats.toml import dump_toml
 from harness.paper.scenarios import scenario_system
 
-MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
+MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RobotIfm")
 
 
 def test_every_kind_has_a_name(monkeypatch):
@@ -77,7 +77,7 @@ def test_the_master_gives_the_same_numbers_with_either_kind(name, stop, monkeypa
 
 def test_eecosim_run_prints_the_same_metrics_with_either_kind(tmp_path):
     out = {}
-    plain = tmp_path / "fig5_averaged.toml"     # the builtin FMUs (fig5.toml names the pythonfmu-only Ifm FMUs)
+    plain = tmp_path / "fig5_averaged.toml"     # the builtin FMUs with the averaged coupling (fig5.toml: interface)
     plain.write_text(dump_toml(scenario_system("fig5")))
     for kind in ("pythonfmu", "native"):
         env = {**__import__("os").environ, "EECOSIM_FMUS": kind}
@@ -87,6 +87,43 @@ def test_eecosim_run_prints_the_same_metrics_with_either_kind(tmp_path):
         out[kind] = json.loads(r.stdout)
     assert out["native"] == out["pythonfmu"]
     assert out["native"]["mode"] == 1 and out["native"]["n_onsets"] == 3   # Fig. 5: working mode 1, three onsets
+
+
+def test_eecosim_run_fig5_with_the_interface_coupling_is_the_same_with_either_kind():
+    """fig5.toml (builtin:RobotIfm, builtin:BistableEndEffectorIfm, coupling = "interface") at the 12 ms step:
+    the native interface-model FMUs print the pythonfmu ones' metrics, and run as the native FMI 2.0 FMUs."""
+    out = {}
+    for kind in ("pythonfmu", "native"):
+        env = {**__import__("os").environ, "EECOSIM_FMUS": kind}
+        r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--step", "0.012", "--stop", "1.452",
+                            "--json"],
+                           capture_output=True, text=True, env=env, timeout=300)
+        assert r.returncode == 0, r.stderr
+        out[kind] = json.loads(r.stdout)
+    assert out["native"] == out["pythonfmu"]
+    assert out["native"]["mode"] == 1
+
+
+def test_the_interface_system_runs_the_native_ifm_fmus_with_the_same_numbers(monkeypatch):
+    """builtin:RobotIfm / builtin:BistableEndEffectorIfm resolve to the native FMI 2.0 FMUs with EECOSIM_FMUS=native
+    (and where a C compiler is, by default); the master's run with them is the pythonfmu run, bit for bit."""
+    runs = {}
+    for kind in ("pythonfmu", "native"):
+        monkeypatch.setenv("EECOSIM_FMUS", kind)
+        runs[kind] = run_system(apply_overrides(scenario_system("fig5", step=0.012, coupling="interface"),
+                                                stop_time=1.2))
+    assert runs["pythonfmu"].meta["fmus"]["ee"]["path"].endswith("BistableEndEffectorIfm.fmu")
+    assert runs["native"].meta["fmus"]["ee"]["path"].endswith("BistableEndEffectorIfm_native_fmi2.fmu")
+    assert runs["native"].meta["fmus"]["robot"]["path"].endswith("RobotIfm_native_fmi2.fmu")
+    assert runs["native"].meta["interface"][0]["used"]
+    a, b = runs["pythonfmu"].to_pandas(), runs["native"].to_pandas()
+    assert list(a.columns) == list(b.columns) and len(a) == len(b) > 90
+    for col in a.columns:
+        assert a[col].to_numpy().tobytes() == b[col].to_numpy().tobytes(), col
+    assert runs["native"].metrics()["n_onsets"] >= 1
+    monkeypatch.delenv("EECOSIM_FMUS")
+    if builtin.native_available() is None:
+        assert builtin.builtin_fmus()["RobotIfm"].name == "RobotIfm_native_fmi2.fmu"
 
 
 def test_eecosim_build_fmus_takes_its_options(tmp_path):
