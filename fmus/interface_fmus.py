@@ -1,9 +1,10 @@
 """FMU classes RobotIfm and BistableEndEffectorIfm: Robot and BistableEndEffector with the interface-model
 variables of :mod:`fmus.interface_model` (issue 18), the ``ifm_*`` inputs and outputs.
 
-They are separate FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``, pythonfmu only) so that the
-classes the native FMUs' contract is generated from (``fmus/native/build.py`` reads Robot and
-BistableEndEffector) stay as they are; the C mirror is follow-up work. Everything else (parameters, the other
+They are separate FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``) so that Robot and
+BistableEndEffector stay as they are. Their native mirror (``fmus/native/``: ``RobotIfm_native_fmi2/3``,
+``BistableEndEffectorIfm_native_fmi2/3``) takes its contract from these classes and its numbers from the C port of
+:mod:`fmus.interface_model` (``fmus/native/src/physics/eecosim_interface.c``), bit for bit. Everything else (parameters, the other
 variables, their numbers with the ``ifm_*`` inputs left unconnected) is the parent's.
 
 RobotIfm: outputs ``ifm_m``, ``ifm_k``, ``ifm_c``, ``ifm_x_c``, ``ifm_v_c``, ``ifm_a_c``, ``ifm_t_next``,

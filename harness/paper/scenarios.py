@@ -9,9 +9,9 @@ Recommended settings (README, "Co-simulation"): Gauss-Seidel with the end-effect
 end-effector's step-averaged force (impulse-consistent), the end-effector moving the flange inside the step
 with v_r, macro step 1 ms. The bi-stable scenarios' files (:data:`FILE_COUPLING`) name the interface-model
 coupling (issue 18, ``coupling = "interface"``, :mod:`harness.engine.interface`) with the FMUs that declare it
-(``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``, pythonfmu only): within 0.04 % of the reference up to a
-16 ms macro step. ``scenario_system`` builds the averaged coupling with the builtin FMUs unless asked
-(``coupling="interface"``): the sweeps and studies keep the native FMUs.
+(``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``; native where a C compiler is found, as the other
+builtins): within 0.04 % of the reference up to a 16 ms macro step. ``scenario_system`` builds the averaged
+coupling with the builtin FMUs unless asked (``coupling="interface"``).
 """
 
 from __future__ import annotations

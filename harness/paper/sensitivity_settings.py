@@ -8,7 +8,8 @@ DIMENSIONS = ("algorithm", "extrapolation", "coupling", "adaptive", "flange", "e
 CHOICES = {"algorithm": ("jacobi", "gauss-seidel"), "extrapolation": (0, 1), "coupling": ("sampled", "averaged", "interface"),
            "adaptive": ("off", "on"), "flange": ("moving", "held"), "early_return": ("off", "on")}
 # coupling "interface" (issue 18) is opt-in (--coupling sampled,averaged,interface): the interface-model FMUs
-# (pythonfmu only) with coupling = "interface" on the force; the rest of the setting as for the others.
+# (builtin:RobotIfm, builtin:BistableEndEffectorIfm) with coupling = "interface" on the force; the rest of the
+# setting as for the others.
 # default grid per scenario kind; flange "held" is opt-in (--flange moving,held): it doubles the study.
 # early_return is opt-in too (--early-return off,on): () = not a dimension of the study, whose points then run the
 # builtin FMUs (FMI 2.0, no early return) and carry no early_return key (their ids stay those of earlier studies)
