@@ -5,8 +5,10 @@ the scenario's, as ``eecosim run NAME --step H --stop T`` needs): peak contact f
 against ``eecosim reference NAME`` and the working mode, per coupling:
 
 * ``interface``: the scenario's system file as a user gets it (``eecosim run NAME --step H``): the
-  interface-model FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``, pythonfmu) with
-  ``coupling = "interface"`` (:mod:`harness.engine.interface`);
+  interface-model FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``) with ``coupling = "interface"``
+  (:mod:`harness.engine.interface`), the native FMI 2.0 FMUs (``EECOSIM_FMUS=native``);
+* ``interface-pythonfmu``: the same with the pythonfmu FMUs (``EECOSIM_FMUS=pythonfmu``; the same numbers, bit for
+  bit, tests/native);
 * ``averaged``: the coupling recommended before (Gauss-Seidel, end-effector first, averaged force, flange moved
   with v_r and a_r), builtin FMUs (native where a C compiler is found): ``scenario_system(NAME, step=H)``;
 * ``iterative``: iterative coupling with rollback, as a stepper-level prototype (``fmus/stepping.py`` steppers in
@@ -20,8 +22,10 @@ against ``eecosim reference NAME`` and the working mode, per coupling:
   macro step, m, k, c once at the start), the end-effector integrates the flange with it and the robot, unchanged,
   gets the averaged force (no forced response handed back).
 
-Plus the wall time per simulated second at 12 ms. ``python benchmarks/interface_coupling.py [--out FILE.md]``
-(about 2 minutes on 2 cores); writes ``results/interface_coupling.md`` with ``--out``.
+Plus the speed: wall time per simulated second at 1 ms and 12 ms of the interface coupling with the native and
+the pythonfmu FMUs and of the native averaged coupling (the best of ``--repeat`` runs, FMU loading included).
+``python benchmarks/interface_coupling.py [--out FILE.md]`` (about 4 minutes on 2 cores); writes
+``results/interface_coupling.md`` with ``--out``.
 """
 
 from __future__ import annotations
@@ -47,7 +51,11 @@ def stop_for(name: str, step: float) -> float:
     return round(math.ceil(round(scenario(name).stop_time, 6) / step - 1e-9) * step, 9)
 
 
+KIND = {"interface": "native", "interface-pythonfmu": "pythonfmu", "averaged": "native", "identified": "native"}
+
+
 def run_fmus(name: str, step: float, coupling: str) -> tuple[dict, float]:
+    os.environ["EECOSIM_FMUS"] = KIND[coupling]     # which kind builtin:NAME resolves to (fmus/builtin.py)
     stop = stop_for(name, step)
     base = scenario_system(name, step=step) if coupling == "averaged" else find_system(name)
     if coupling == "identified":
@@ -92,10 +100,29 @@ def run_iterative(name: str, step: float, sweeps: int) -> tuple[dict, float]:
     return {"peak_contact_force": Fc, "peak_robot_force": Fr, "mode": mode}, wall / stop
 
 
+SPEED = ("interface", "interface-pythonfmu", "averaged")
+
+
+def speed_table(names, repeat: int) -> list[str]:
+    """Wall time per simulated second at 1 ms and 12 ms, best of ``repeat`` runs (the accuracy tables run once)."""
+    lines = ["### Speed: wall time per simulated second (best of %d runs, FMU loading included)" % repeat, "",
+             "| scenario | step | interface, native FMUs | interface, pythonfmu FMUs | averaged, native FMUs | "
+             "pythonfmu / native (interface) |", "|---|---|---|---|---|---|"]
+    for name in names:
+        for step in (1e-3, 12e-3):
+            w = {c: min(run_fmus(name, step, c)[1] for _ in range(repeat)) for c in SPEED}
+            lines.append(f"| {name} | {step * 1e3:g} ms | {w['interface']:.4f} s | {w['interface-pythonfmu']:.4f} s | "
+                         f"{w['averaged']:.4f} s | {w['interface-pythonfmu'] / w['interface']:.1f}x |")
+            print(lines[-1], flush=True)
+    return lines + [""]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", default=list(NAMES))
-    ap.add_argument("--couplings", default="interface,averaged,iterative,identified")
+    ap.add_argument("--couplings", default="interface,interface-pythonfmu,averaged,iterative,identified")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per speed measurement (the best is kept)")
+    ap.add_argument("--no-speed", action="store_true", help="leave out the speed table")
     ap.add_argument("--sweeps", type=int, default=5, help="sweeps per step of the iterative coupling")
     ap.add_argument("--out", default=None, help="also write the tables to this markdown file")
     a = ap.parse_args(argv)
@@ -104,7 +131,8 @@ def main(argv=None) -> int:
     lines = [f"Written by `python benchmarks/interface_coupling.py` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}). "
              f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
              f"{platform.python_version()}; load average at start {load0[0]:.2f}.", ""]
-    walls: dict[tuple[str, str], float] = {}
+    if not a.no_speed:
+        lines += speed_table(a.names, a.repeat)
     for name in a.names:
         sc = scenario(name)
         ref = compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
@@ -118,21 +146,21 @@ def main(argv=None) -> int:
                     m, w = run_iterative(name, step, a.sweeps)
                 else:
                     m, w = run_fmus(name, step, coupling)
-                if abs(step - 12e-3) < 1e-12:
-                    walls[(name, coupling)] = w
                 dc = 100 * (m["peak_contact_force"] / ref["peak_contact_force"] - 1)
                 dr = 100 * (m["peak_robot_force"] / ref["peak_robot_force"] - 1)
                 ok = "" if m["mode"] == ref["mode"] else " **wrong**"
                 label = {"iterative": f"iterative ({a.sweeps} sweeps, stepper-level)",
-                         "identified": "identified (builtin:Robot, rollback probing)"}.get(coupling, coupling)
+                         "identified": "identified (builtin:Robot, rollback probing)",
+                         "interface": "interface (native FMUs)",
+                         "interface-pythonfmu": "interface (pythonfmu FMUs)"}.get(coupling, coupling)
                 lines.append(f"| {label} | {step * 1e3:g} ms | {dc:+.3f} % | {dr:+.3f} % | {m['mode']} = "
                              f"{ref['mode']}{ok} | {w:.3f} s |")
                 print(lines[-1], flush=True)
         lines.append("")
     load1 = os.getloadavg()
     lines.append(f"_load average at start {load0[0]:.2f}, at end {load1[0]:.2f}; wall times include FMU loading "
-                 f"(interface: pythonfmu FMUs; averaged: the builtin FMUs, native where a C compiler is found; identified: the "
-                 f"builtin robot and the pythonfmu interface end-effector)_")
+                 f"(interface: the native or the pythonfmu interface-model FMUs; averaged: the native FMUs; "
+                 f"identified: the native robot and the native interface end-effector)_")
     text = "\n".join(lines) + "\n"
     print(text)
     if a.out:
