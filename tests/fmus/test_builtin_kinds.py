@@ -150,12 +150,16 @@ def test_the_dependency_note_blames_pythonfmu_only_for_its_own_fmus(monkeypatch)
 
 
 @pytest.mark.parametrize("kind", ["pythonfmu", "native"])
-def test_a_parameter_the_fmu_refuses_is_bad_input_exit_2(kind):
+@pytest.mark.parametrize("setting, message", [
+    ("ee.k_b=-1", "parameter k_b must be > 0 [N/m], got -1.0"),
+    # fig5.toml's interface-model end-effector does not model a transient body region yet
+    ("ee.obstacle=1", "parameter obstacle = 1 (a transient body region, whose mass moves) is not supported")])
+def test_a_parameter_the_fmu_refuses_is_bad_input_exit_2(kind, setting, message):
     """--set ee.k_b=-1: the FMU refuses it (native: at fmi2ExitInitializationMode; pythonfmu: logged there,
     reported by its first step); either way a configuration error, exit code 2, naming the parameter."""
     env = {**__import__("os").environ, "EECOSIM_FMUS": kind}
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--set", "ee.k_b=-1", "--stop", "0.1"],
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", "fig5", "--set", setting, "--stop", "0.1"],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 2, r.stderr
     assert "ParameterRejected: the FMU refused its parameters" in r.stderr
-    assert "parameter k_b must be > 0 [N/m], got -1.0" in r.stderr
+    assert message in r.stderr
