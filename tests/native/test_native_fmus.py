@@ -425,26 +425,22 @@ def _contact_index(pyruns, name="fig5") -> int:
     return int(k)
 
 
-@pytest.mark.parametrize("fmi", (2, 3))
-def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, fmi):
-    ee_id, robot_id = f"BistableEndEffector_native_fmi{fmi}", f"Robot_native_fmi{fmi}"
-    kc = _contact_index(pyruns)
-    k0, n = kc - 5, 20
-    sysa = cosim.System(native[ee_id], native[robot_id], "fig5", unzip_ee=unzipped(ee_id),
-                        unzip_robot=unzipped(robot_id))
-    sysb = cosim.System(native[ee_id], native[robot_id], "fig5", unzip_ee=unzipped(ee_id),
-                        unzip_robot=unzipped(robot_id), suffix="b")
+def _assert_state_continuation(native, unzipped, ee_id, robot_id, ref_cols, ref, k0, n, **kw):
+    """Run fig5 to step k0, save the state (and serialize it), run n steps; restore and run again, deserialize into
+    other instances and run: the same bits three times, and those of the reference run ``ref``."""
+    kw.update(unzip_ee=unzipped(ee_id), unzip_robot=unzipped(robot_id))
+    sysa = cosim.System(native[ee_id], native[robot_id], "fig5", **kw)
+    sysb = cosim.System(native[ee_id], native[robot_id], "fig5", suffix="b", **kw)
     try:
-        h = sysa.h
         for k in range(k0):
-            sysa.step(sysa.t(k), h)
+            sysa.step(sysa.t(k), sysa.h)
         state = sysa.get_state()
         ser = (sysa.ee.s.serializeFMUState(state[0]), sysa.robot.s.serializeFMUState(state[1]))
 
         def cont(s):
             rows = []
             for k in range(k0, k0 + n):
-                s.step(s.t(k), h)
+                s.step(s.t(k), s.h)
                 rows.append(s.row(s.t(k + 1)))
             return np.array(rows)
 
@@ -455,15 +451,22 @@ def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, 
         # deserialized into other instances
         sysb.set_state((sysb.ee.s.deserializeFMUState(ser[0]), sysb.robot.s.deserializeFMUState(ser[1])))
         other = cont(sysb)
-        cols, ref = pyruns("fig5")
         _assert_identical(sysa.columns, first, sysa.columns, again, "get/set state")
         _assert_identical(sysa.columns, first, sysb.columns, other, "serialize/deserialize state")
-        _assert_identical(sysa.columns, first, cols, ref[k0 + 1:k0 + n + 1], "continuation vs pythonfmu run")
+        _assert_identical(sysa.columns, first, ref_cols, ref[k0 + 1:k0 + n + 1], "continuation vs pythonfmu run")
         for s, st in zip((sysa.ee.s, sysa.robot.s), state):
             s.freeFMUState(st)
     finally:
         sysa.free()
         sysb.free()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns, fmi):
+    kc = _contact_index(pyruns)
+    cols, ref = pyruns("fig5")
+    _assert_state_continuation(native, unzipped, f"BistableEndEffector_native_fmi{fmi}", f"Robot_native_fmi{fmi}",
+                               cols, ref, kc - 5, 20)
 
 
 @pytest.mark.parametrize("fmi", (2, 3))
@@ -591,41 +594,11 @@ def test_interface_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns
 def test_interface_fmu_state_bit_identical_across_contact_onset(native, unzipped, pyruns_ifm, fmi):
     """get/set and serialize/deserialize of both interface-model FMUs across the contact onset at 12 ms: the
     continuation is the same bits, and those of the pythonfmu run."""
-    ee_id, robot_id = f"BistableEndEffectorIfm_native_fmi{fmi}", f"RobotIfm_native_fmi{fmi}"
     h = 0.012
     cols, ref = pyruns_ifm("fig5", h)
     kc = int(np.argmax(ref[:, cols.index("ee.t_contact")] >= 0.0))
-    k0, n = kc - 3, 10
-    kw = dict(unzip_ee=unzipped(ee_id), unzip_robot=unzipped(robot_id), interface=True, step=h)
-    sysa = cosim.System(native[ee_id], native[robot_id], "fig5", **kw)
-    sysb = cosim.System(native[ee_id], native[robot_id], "fig5", suffix="b", **kw)
-    try:
-        for k in range(k0):
-            sysa.step(sysa.t(k), sysa.h)
-        state = sysa.get_state()
-        ser = (sysa.ee.s.serializeFMUState(state[0]), sysa.robot.s.serializeFMUState(state[1]))
-
-        def cont(s):
-            rows = []
-            for k in range(k0, k0 + n):
-                s.step(s.t(k), s.h)
-                rows.append(s.row(s.t(k + 1)))
-            return np.array(rows)
-
-        first = cont(sysa)
-        assert first[:, sysa.columns.index("ee.t_contact")].max() >= 0.0
-        sysa.set_state(state)
-        again = cont(sysa)
-        sysb.set_state((sysb.ee.s.deserializeFMUState(ser[0]), sysb.robot.s.deserializeFMUState(ser[1])))
-        other = cont(sysb)
-        _assert_identical(sysa.columns, first, sysa.columns, again, "get/set state")
-        _assert_identical(sysa.columns, first, sysb.columns, other, "serialize/deserialize state")
-        _assert_identical(sysa.columns, first, cols, ref[k0 + 1:k0 + n + 1], "continuation vs pythonfmu run")
-        for s, st in zip((sysa.ee.s, sysa.robot.s), state):
-            s.freeFMUState(st)
-    finally:
-        sysa.free()
-        sysb.free()
+    _assert_state_continuation(native, unzipped, f"BistableEndEffectorIfm_native_fmi{fmi}",
+                               f"RobotIfm_native_fmi{fmi}", cols, ref, kc - 3, 10, interface=True, step=h)
 
 
 @pytest.mark.parametrize("fmi", (2, 3))
@@ -987,9 +960,9 @@ def test_robot_late_sensor_is_a_warning_and_start_time_checked(native, unzipped,
 # ---------------------------------------------------------------------------------------------------- sanitizers
 def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each of
-    the six FMUs (tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong states, garbage and truncated FMU
-    states, absurd steps, Event Mode) gets the statuses the standard asks for with no memory error, undefined
-    behaviour or leak; many FMI 2.0 instances in threads (host/threads.c: 8 threads x 2 instances, FMU state saved
+    the ten FMUs (the interface-model ones included; tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong
+    states, garbage and truncated FMU states, absurd steps, Event Mode) gets the statuses the standard asks for
+    with no memory error, undefined behaviour or leak; many FMI 2.0 instances in threads (host/threads.c: 8 threads x 2 instances, FMU state saved
     and restored) agree bit for bit with no report; and the C host runs fig5 on the sanitized binaries
     bit-identical to the fmpy loop."""
     from fmus.native.build import c_compiler, fmi_headers
@@ -1013,7 +986,7 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
 
     # the shared sources (FMI layer, physics) compiled once per FMI version, each model's glue with its variables.h
     objects, links = {}, []
-    for model, fmi in [(m, v) for m in MODELS for v in (2, 3)]:
+    for model, fmi in [(m, v) for m in MODELS + IFM_MODELS for v in (2, 3)]:
         ident = f"{model}_native_fmi{fmi}"
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:

@@ -875,6 +875,13 @@ def _c_bistable(lib, p, h_max):
     return s
 
 
+def _assert_outputs_same(lib, c, py, t):
+    """BistableStepper.outputs(t) of the C and the Python stepper, field by field."""
+    f_c, f_py = lib.BistableStepper_outputs(C.byref(c), t), py.outputs(t)
+    for name in end_effector.BistableForces._fields:
+        assert_same(getattr(f_c, name), getattr(f_py, name), name)
+
+
 _h_s = st.sampled_from([1e-3, 5e-4, 2e-3, 1e-4])
 _wild = st.lists(st.tuples(_h_s, fl(-0.5, 0.5), fl(-200.0, 200.0), st.one_of(st.just(0.0), fl(-5e-3, 5e-3))),
                  min_size=5, max_size=25)
@@ -903,9 +910,7 @@ def test_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
         assert lib.BistableStepper_advance(C.byref(c), t, h, x_r, v_r, a_r, buf, n) == 0
         t_end = t + h
         _assert_list_same(_c_state_bistable(c), py.state(), f"t = {t_end!r}")
-        f_c, f_py = lib.BistableStepper_outputs(C.byref(c), t_end), py.outputs(t_end)
-        for name in end_effector.BistableForces._fields:
-            assert_same(getattr(f_c, name), getattr(f_py, name), name)
+        _assert_outputs_same(lib, c, py, t_end)
         x_r = py._flange(t_end)
         t = t_end
     event("bistable: " + ", ".join(k for k, v in (("contact", py.t_contact >= 0), ("back stop", py.t_backstop >= 0),
@@ -1180,9 +1185,7 @@ def test_interface_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
                                                     _dvec(model) if use else None, buf, n) == 0, buf.value
         t_end = t + h
         _assert_list_same(_c_state_ifm(c, q), py.state(), f"t = {t_end!r}")
-        f_c, f_py = lib.BistableStepper_outputs(C.byref(c), t_end), py.outputs(t_end)
-        for name in end_effector.BistableForces._fields:
-            assert_same(getattr(f_c, name), getattr(f_py, name), name)
+        _assert_outputs_same(lib, c, py, t_end)
         x_r = py._flange(t_end)
         t = t_end
     event("interface: " + ", ".join(k for k, v in (("contact", py.t_contact >= 0), ("back stop", py.t_backstop >= 0),
