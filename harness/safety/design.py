@@ -198,7 +198,16 @@ def optimise(problem: Problem, out_dir: str | Path, *, seed: int = 1, popsize: i
     history: list[dict] = []
     t0 = time.perf_counter()
 
+    failures: list[BaseException] = []
+
     def mapper(func, population):
+        try:
+            return evaluate(population)
+        except BaseException as exc:   # scipy re-raises TypeError/ValueError as a RuntimeError about the mapper
+            failures.append(exc)
+            raise
+
+    def evaluate(population):
         points = [problem.parameters(x) for x in population]
         unique = list({_key(p): p for p in points}.values())
         recs = run_sweep(unique, task, out_dir, workers=workers, scheduler=scheduler, progress=progress,
@@ -217,9 +226,14 @@ def optimise(problem: Problem, out_dir: str | Path, *, seed: int = 1, popsize: i
     bounds = [problem.bounds[v] for v in problem.free]
     paper = paper_design(problem)
     x0 = [min(max(paper[v], lo), hi) for v, (lo, hi) in zip(problem.free, bounds)]   # the paper's design seeds it
-    res = differential_evolution(_zero, bounds, seed=seed, popsize=popsize, maxiter=maxiter, tol=0.0,
-                                 mutation=(0.5, 1.0), recombination=0.7, init="latinhypercube", polish=False,
-                                 updating="deferred", workers=mapper, x0=x0)
+    try:
+        res = differential_evolution(_zero, bounds, seed=seed, popsize=popsize, maxiter=maxiter, tol=0.0,
+                                     mutation=(0.5, 1.0), recombination=0.7, init="latinhypercube", polish=False,
+                                     updating="deferred", workers=mapper, x0=x0)
+    except RuntimeError:
+        if failures:       # the evaluations' own error (a sweep's), not scipy's wrapper of it
+            raise failures[0] from None
+        raise
     feasible = [(k, r) for k, r in seen.items() if r["status"] == "ok" and r["metrics"]["feasible"]]
     best = max(feasible, key=lambda kr: kr[1]["metrics"]["v_max"], default=None)
     return {"best": None if best is None else {"parameters": best[1]["point"], "evaluation": best[1]["metrics"]},

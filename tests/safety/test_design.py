@@ -72,3 +72,17 @@ def test_search_is_stored_and_resumes(tmp_path, monkeypatch):
     # the paper's C2 = 15 mm seeds the population: the best is at least as fast as the paper's design
     paper = [json.loads(x)["metrics"] for x in lines if json.loads(x)["point"]["C2"] == 0.015]
     assert paper and best["v_max"] >= paper[0]["v_max"]
+
+
+def test_an_evaluation_error_reaches_the_user_as_itself(tmp_path, monkeypatch):
+    """A sweep error inside a generation (here: the folder is locked by another run) is raised as itself, not as
+    scipy's "The map-like callable must be of the form f(func, iterable)" RuntimeError that hid it."""
+    from harness.studies.errors import SweepError
+
+    def locked(*a, **k):
+        raise SweepError("another sweep holds the folder")
+
+    monkeypatch.setattr("harness.studies.runner.run_sweep", locked)
+    problem = des.Problem(obstacles=["wall"], limit_N=300.0, free=("C2",), bounds={"C2": (0.01, 0.03)})
+    with pytest.raises(SweepError, match="another sweep holds the folder"):
+        des.optimise(problem, tmp_path / "e", popsize=5, maxiter=0, workers=1, progress=False)
