@@ -467,8 +467,9 @@ def write_summary(ctx, path, names) -> None:
         if k in resumed:
             n, m = resumed[k]
             note = f"resumed: {n} of {m} points were stored by an earlier run and not rerun"
-        elif k == "total" and resumed:
-            note = "resumed run: stored points were not rerun"
+        elif k == "total":   # of the last run only: say which figures it covered
+            note = f"the run of {', '.join(names) or 'all'}" + ("; resumed: stored points were not rerun"
+                                                                if resumed else "")
         wall[k] = (f"{v:.1f}", note)
     if wall:
         lines += ["", f"## {WALL_TITLE}", ""]

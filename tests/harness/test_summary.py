@@ -64,14 +64,14 @@ def test_wall_times_of_a_resumed_sweep_are_marked(tmp_path):
     assert "Rows marked *resumed* time only the points that run computed" in wall
     assert "| grid vm reference | 3.2 | resumed: 40 of 44 points were stored by an earlier run and not rerun |" in wall
     assert "| grid vm cosim | 40.0 |  |" in wall
-    assert "| total | 45.0 | resumed run: stored points were not rerun |" in wall
+    assert "| total | 45.0 | the run of fig7; resumed: stored points were not rerun |" in wall
     assert "| fig6 reference | 0.9 |  |" in wall                     # an old two-column row, kept
     ctx2 = _ctx()
     ctx2.wall = {"fig5 reference": 0.4, "total": 1.0}
     write_summary(ctx2, path, ["fig5"])                                # a later fresh run of another figure
     wall = path.read_text().split("## Wall time", 1)[1]
     assert "| grid vm reference | 3.2 | resumed: 40 of 44" in wall      # the kept row keeps its mark
-    assert "| total | 1.0 |  |" in wall                                 # this run's total: not resumed
+    assert "| total | 1.0 | the run of fig5 |" in wall                 # this run's total, of fig5 alone
 
 
 def test_a_map_sweep_that_resumes_stored_points_is_recorded_as_resumed(tmp_path, monkeypatch):
