@@ -495,7 +495,7 @@ class FmuSlave(Slave):
                                   f"called (t = {self._t if time is None else time})")
 
     def set_input_derivatives(self, acc, slopes):
-        pairs = [(self.variable(n).vr, s) for n, s in zip(acc.names, slopes) if self.variable(n).kind == "real"]
+        pairs = [(v.vr, s) for v, s in zip(map(self.variable, acc.names), slopes) if v.kind == "real"]
         if not pairs:
             return
         self._call("fmi2SetRealInputDerivatives", self.fmu.setRealInputDerivatives, [vr for vr, _ in pairs],
