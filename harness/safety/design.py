@@ -234,9 +234,13 @@ def optimise(problem: Problem, out_dir: str | Path, *, seed: int = 1, popsize: i
         if failures:       # the evaluations' own error (a sweep's), not scipy's wrapper of it
             raise failures[0] from None
         raise
+    # the paper's design, evaluated in the first population (unless the bounds clipped it)
+    paper_point = {**problem.sets, **paper}
+    paper_rec = seen.get(_key(paper_point)) if problem.parameters(x0) == paper_point else None
     feasible = [(k, r) for k, r in seen.items() if r["status"] == "ok" and r["metrics"]["feasible"]]
     best = max(feasible, key=lambda kr: kr[1]["metrics"]["v_max"], default=None)
     return {"best": None if best is None else {"parameters": best[1]["point"], "evaluation": best[1]["metrics"]},
+            "paper": paper_rec["metrics"] if paper_rec and paper_rec["status"] == "ok" else None,
             "history": history, "evaluations": len(seen), "failed": sum(r["status"] != "ok" for r in seen.values()),
             "wall_s": time.perf_counter() - t0, "seed": seed, "popsize": popsize, "maxiter": maxiter,
             "de_message": str(res.message), "x_de": [float(v) for v in np.atleast_1d(res.x)]}

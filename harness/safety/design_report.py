@@ -33,9 +33,11 @@ def finish(problem: Problem, result: dict, out: Path, *, command: str, machine: 
     t0 = time.perf_counter()
     paper = paper_design(problem)
     paper_params = {**problem.sets, **paper}
-    paper_eval = design_task(paper_params, obstacles=[o.spec for o in problem.targets], limit_N=problem.limit_N,
-                             area_cm2=problem.area_cm2, stroke_max=problem.stroke_max,
-                             accel_max_g=problem.accel_max_g, engine=problem.engine)
+    paper_eval = result.get("paper")    # evaluated by the search when the paper's design lies within the bounds
+    if paper_eval is None:
+        paper_eval = design_task(paper_params, obstacles=[o.spec for o in problem.targets], limit_N=problem.limit_N,
+                                 area_cm2=problem.area_cm2, stroke_max=problem.stroke_max,
+                                 accel_max_g=problem.accel_max_g, engine=problem.engine)
     best = result["best"]
     report = {"command": command, "machine": machine, "feasible": best is not None,
               "obstacles": [o.spec for o in problem.targets], "limits_N": [o.limit_N for o in problem.targets],
