@@ -53,12 +53,13 @@ def finish(problem: Problem, result: dict, out: Path, *, command: str, machine: 
     designs = {"paper design": paper_params}
     if best is not None:
         designs["best design"] = dict(best["parameters"])
+    unique = list({repr(sorted(par.items())): par for par in designs.values()}.values())  # the best may be the paper's
     points = [{"end_effector": "bistable", "obstacle": o.spec, "limit_N": o.limit_N, **par}
-              for par in designs.values() for o in problem.targets]
+              for par in unique for o in problem.targets]
     recs = run_envelope(points, out / "envelopes", workers=workers, scheduler=scheduler, progress=progress)
     rows = rows_of(recs)
     n = len(problem.targets)
-    per = {name: rows[i * n:(i + 1) * n] for i, name in enumerate(designs)}
+    per = {name: rows[unique.index(par) * n:(unique.index(par) + 1) * n] for name, par in designs.items()}
     for name, rs in per.items():
         v = min((r.get("v_max") if r.get("v_max") is not None else math.nan) for r in rs)
         key = "paper" if name == "paper design" else "best"

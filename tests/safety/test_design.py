@@ -86,3 +86,23 @@ def test_an_evaluation_error_reaches_the_user_as_itself(tmp_path, monkeypatch):
     problem = des.Problem(obstacles=["wall"], limit_N=300.0, free=("C2",), bounds={"C2": (0.01, 0.03)})
     with pytest.raises(SweepError, match="another sweep holds the folder"):
         des.optimise(problem, tmp_path / "e", popsize=5, maxiter=0, workers=1, progress=False)
+
+
+def test_the_report_of_a_search_whose_best_is_the_paper_design(tmp_path, monkeypatch):
+    """When no candidate beats the paper's design (it seeds the search), the report computes its envelope once
+    for both (it was a 'point appears more than once' SweepError after the whole search) and names it the best."""
+    from harness.safety.design_report import finish
+
+    monkeypatch.setenv("EECOSIM_FMUS", "native")
+    problem = des.Problem(obstacles=["wall"], limit_N=300.0, free=("C2",), bounds={"C2": (0.01, 0.03)})
+    paper = {"C2": 0.015}
+    evaluation = {"feasible": True, "v_max": 0.2777, "violation": 0.0, "objective": -0.2777}
+    result = {"best": {"parameters": paper, "evaluation": evaluation}, "paper": evaluation, "history": [],
+              "evaluations": 1, "failed": 0, "wall_s": 0.0, "seed": 1, "popsize": 5, "maxiter": 0,
+              "de_message": "test"}
+    report = finish(problem, result, tmp_path / "d", command="test", machine="test", workers=1, progress=False)
+    assert report["feasible"] and report["parameters"] == paper
+    assert report["v_max"] == report["paper"]["v_max"] > 0.27
+    assert len((tmp_path / "d" / "envelopes" / "points.jsonl").read_text().splitlines()) == 1
+    (check,) = report["reference_check"]
+    assert check["within_limit"] and abs(check["difference"]) < 0.01
