@@ -394,8 +394,9 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("export-ssp", help="write a system as an SSP 1.0 archive (.ssp, FMUs embedded) or .ssd")
     e.add_argument("system", help=f"scenario name ({', '.join(SCENARIO_NAMES)}) or system file")
     e.add_argument("out", metavar="OUT.ssp", help="the file to write (.ssp or .ssd)")
-    e.add_argument("--step", type=float, help="base communication step [s] (overrides the system file)")
-    e.add_argument("--stop", type=float, help="stop time [s]")
+    e.add_argument("--step", type=_number("the step", " s"), help="base communication step [s] (overrides the system "
+                   "file)")
+    e.add_argument("--stop", type=_number("the stop time", " s"), help="stop time [s]")
     e.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="override a parameter of a component")
     e.set_defaults(func=cmd_export_ssp)
     w = sub.add_parser("sweep", help="evaluate a parameter grid in parallel (process pool or Dask), resumable")
