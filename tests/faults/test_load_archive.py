@@ -269,6 +269,16 @@ def test_item07_duplicate_names_are_refused(counter, tmp_path, systmp, first, se
     assert repr(second) in str(err)
 
 
+@pytest.mark.parametrize("file_entry, inside", [
+    ("extra", "extra/linux64/x.so"),                 # a folder renamed onto a file (hypothesis found it in
+    ("resources/data", "resources/DATA/table.csv"),  # test_fuzz_archive with 'binaries'), and in another case
+])
+def test_item07_a_file_that_other_entries_lie_inside_is_refused(counter, tmp_path, systmp, file_entry, inside):
+    bad = with_extra(counter, tmp_path / "clash.fmu", (file_entry, b"a file"), (inside, b"in it"))
+    err = assert_refused_everywhere(bad, "is a file, but entry", systmp, tmp_path)
+    assert repr(file_entry) in str(err) and repr(inside) in str(err)
+
+
 # ------------------------------------------------------------------------------------- extraction, clean-up
 def test_extraction_is_private_and_removed_by_free(counter, systmp):
     s = FmuSlave(counter, "inst")

@@ -96,6 +96,8 @@ def check_zip(path: str | Path, *, what: str = "FMU", error: type[Exception] = F
     if len(infos) > max_entries:
         raise error(f"{path}: {len(infos)} entries, more than the {max_entries} allowed; refused before extraction")
     seen: dict[str, str] = {}
+    files: dict[str, str] = {}      # key -> name of every file entry
+    folders: dict[str, str] = {}    # key of every folder some entry lies in -> the first such entry
     total = compressed = 0
     for info in infos:
         name = info.filename
@@ -125,12 +127,21 @@ def check_zip(path: str | Path, *, what: str = "FMU", error: type[Exception] = F
             also = "" if other == name else f" (same as entry {other!r})"
             raise error(f"{where} is a duplicate entry name{also}; refused (ambiguous content)")
         seen[key] = name
+        if not info.is_dir():
+            files[key] = name
+        segs = key.split("/")
+        for i in range(1, len(segs)):
+            folders.setdefault("/".join(segs[:i]), name)
         total += info.file_size
         compressed += info.compress_size
         if info.file_size > RATIO_MIN_BYTES and info.file_size > max_ratio * max(info.compress_size, 1):
             raise error(f"{where} expands {info.file_size / max(info.compress_size, 1):.0f}:1 "
                         f"({_sizes(info.compress_size)} -> {_sizes(info.file_size)}), more than the "
                         f"{max_ratio:g}:1 allowed (zip bomb?); refused before extraction")
+    for key, name in files.items():
+        if key in folders:
+            raise error(f"{path}: entry {name!r} is a file, but entry {folders[key]!r} lies inside it as in a "
+                        f"folder; refused (the archive cannot be extracted)")
     if total > max_bytes:
         raise error(f"{path}: {len(infos)} entries unpack to {_sizes(total)} (from {_sizes(compressed)} "
                     f"compressed), more than the {_sizes(max_bytes)} allowed (zip bomb?); refused before "
