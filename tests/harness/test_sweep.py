@@ -124,7 +124,7 @@ def test_3x3_map_identical_on_process_pool_and_dask(tmp_path):
     import distributed
 
     pts = grid_points(MAP)
-    task = Task("reference", {"scenario": "fig5"})
+    task = Task("cosim", {"system": "fig5"})   # the co-simulation: 20x cheaper than the reference
     pool = run_sweep(pts, task, tmp_path / "pool", workers=2, progress=False, meta={"grid": MAP})
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:

@@ -37,12 +37,19 @@ def test_failed_map_points_are_reported_not_hidden(tmp_path, monkeypatch, capsys
                     for p in points]
         return real(points, task, out_dir, **kw)
 
+    import eecosim.paper.reproduce as rep
+    import eecosim.paper.statements as st
+
     monkeypatch.setattr(sweep, "run_sweep", failing_cosim)
-    assert main(["reproduce", "fig7", "--out", str(tmp_path), "--workers", "2"]) == 1
-    err = capsys.readouterr().err   # 4 m_t x 41 V_c points
-    assert "164 of 164 points of grid vm (cosim) failed; first: FmuLoadError: injected" in err
+    # a smaller map than the paper's (2 m_t x 3 V_c reference points): what is checked is the reporting
+    monkeypatch.setitem(rep.GRIDS, "vm", ("fig5", "m_t", [0.25, 1.0]))
+    for mod in (rep, st):
+        monkeypatch.setattr(mod, "V_C", [0.05, 0.15, 0.3])
+    assert main(["reproduce", "fig7", "--out", str(tmp_path), "--workers", "1"]) == 1
+    err = capsys.readouterr().err   # 2 m_t x 41 V_c co-simulation points
+    assert "82 of 82 points of grid vm (cosim) failed; first: FmuLoadError: injected" in err
     summary = (tmp_path / "summary.md").read_text()
-    assert "**Failed points** (left out of the maps): grid vm cosim: 164 of 164 (FmuLoadError: injected)" in summary
+    assert "**Failed points** (left out of the maps): grid vm cosim: 82 of 82 (FmuLoadError: injected)" in summary
     rows = {line.split(" | ")[0].strip("| "): line for line in summary.splitlines() if line.startswith("| S")}
     assert rows["S17"].rstrip(" |").endswith("co-simulation missing")
 

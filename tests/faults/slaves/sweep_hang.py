@@ -1,4 +1,10 @@
-"""Fixture: loops forever inside do_step once the step starts at or after ``hang_at`` [s]; y = t until then."""
+"""Fixture: loops forever inside do_step once the step starts at or after ``hang_at`` [s]; y = t until then.
+
+The loop waits (a blocked FMU: a deadlock, a socket that never answers) rather than spins: the sweep's timeout
+kills either alike (tests/faults/test_isolation.py covers a spinning one), and a spinning fixture would cost the
+suite the whole timeout in CPU time."""
+import time
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 
@@ -18,8 +24,7 @@ class SweepHang(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if current_time >= self.hang_at - 1e-12:
-            n = 0
             while True:  # never returns
-                n += 1
+                time.sleep(0.05)
         self.y = current_time + step_size
         return True
