@@ -38,6 +38,9 @@ _BASE_UNITS = {
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s^2": {"m": 1, "s": -2}, "s": {"s": 1}, "kg": {"kg": 1},
     "N": {"kg": 1, "m": 1, "s": -2}, "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "1": {},
     "N/m^1.5": None, "N.s/m^2.5": None,
+    # the RobotArm FMU's joint quantities (revolute joints: rad is 1)
+    "kg.m2": {"kg": 1, "m": 2}, "N.m": {"kg": 1, "m": 2, "s": -2}, "N.m.s": {"kg": 1, "m": 2, "s": -1},
+    "1/m": {"m": -1},
 }
 
 # FMI 2.0 XSD order of the elements under fmiModelDescription

@@ -44,12 +44,14 @@ FMUS = {
     # the interface-model FMUs (fmus/interface_fmus.py; native mirror: fmus/native/, EE_INTERFACE_MODEL)
     "RobotIfm": "interface_fmus",
     "BistableEndEffectorIfm": "interface_fmus",
+    # a robot arm's n joints at the contact pose (native mirror: fmus/native/, robot_arm.c)
+    "RobotArm": "robot_arm",
 }
 # sources bundled into every FMU (models/reference.py needs scipy and is not bundled)
 FMU_SOURCES = ("_base.py", "stepping.py", "bistable_end_effector.py", "rigid_end_effector.py", "robot.py",
-               "interface_model.py", "interface_fmus.py")
+               "interface_model.py", "interface_fmus.py", "arm_stepping.py", "robot_arm.py")
 MODEL_SOURCES = ("params.py", "mechanism.py", "contact.py", "end_effector.py", "robot.py", "controller.py",
-                 "integrate.py", "scenarios.py")
+                 "integrate.py", "scenarios.py", "arm_joints.py")
 BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
 

@@ -44,6 +44,14 @@ class Robot(GuardedSlave):
         super().__init__(**kwargs)
         p = _DEFAULT.params
         self.paper_parameters(PLANT, p)
+        self._controller_and_io(p)
+        self.paper_parameters(TRANSMISSION, p)
+        self._model = self._make(p)
+        self._write(0.0)
+
+    def _controller_and_io(self, p) -> None:
+        """The variables after the plant's parameters: m_t, the controller's reading, T_scan, scan_phase, h_max,
+        the inputs F_robot, sensor, t_sensor and the outputs x_r ... a_r (the RobotArm FMU declares them too)."""
         self.parameter("m_t", 0.0, "kg", "tool mass carried rigidly by the flange (m_t with the rigid "
                                          "end-effector, 0 with the bi-stable one, whose tool is in its own FMU)")
         self.parameter("reading", 0, None, "controller reading of the sensor: 0 = worst case (react DT after the "
@@ -70,9 +78,6 @@ class Robot(GuardedSlave):
         self.output("t_standstill", -1.0, "s", "time at which the commanded motion came to rest after braking "
                                                "(-1 before)", discrete=True)
         self.output("a_r", 0.0, "m/s^2", "robot flange acceleration (with the force of the last step)")
-        self.paper_parameters(TRANSMISSION, p)
-        self._model = self._make(p)
-        self._write(0.0)
 
     def _make(self, p, cls=RobotStepper) -> RobotStepper:
         """The stepper of parameters ``p``: the one-mass robot, or with p.k_g > 0 the two-mass one (its flange
@@ -88,6 +93,12 @@ class Robot(GuardedSlave):
             self._fail(str(exc))
         if not self.m_t >= 0:
             self._fail(f"Variable m_t: expected a tool mass >= 0 kg but was {self.m_t!r}")
+        self._check_controller(start_time)
+        self._model = self._make(p)
+        self._write(start_time)
+
+    def _check_controller(self, start_time: float) -> None:
+        """The controller's parameters and the start time (refused with the message naming the variable)."""
         if self.reading not in (0, 1):
             self._fail(f"Variable reading: expected 0 (worst case) or 1 (sampled) but was {self.reading!r}")
         if not (self.T_scan > 0 and math.isfinite(self.T_scan)):
@@ -96,8 +107,6 @@ class Robot(GuardedSlave):
             self._fail(f"Variable h_max: expected a substep bound > 0 s but was {self.h_max!r}")
         if start_time != 0.0:
             self._fail(f"startTime: expected 0 (the motion law starts at t = 0) but was {start_time!r}")
-        self._model = self._make(p)
-        self._write(start_time)
 
     def _step(self, t: float, h: float) -> None:
         m = self._model

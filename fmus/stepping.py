@@ -922,13 +922,17 @@ class RobotStepper:
             self.t_detect, self.t_react = t_detect, t_react
             self.law.brake(t_react)
 
+    def _cuts(self, t: float, t1: float) -> list:
+        """The ends of the pieces of [t, t1] [s]: the motion law's breakpoints inside, sorted, then t1."""
+        cuts = sorted(b for b in self.law.switch_times() if t < b < t1)
+        cuts.append(t1)
+        return cuts
+
     def advance(self, t: float, h: float, F_robot: float, sensor: bool, t_sensor: float) -> None:
         self._react(t, h, sensor, t_sensor)
         self.F = F_robot
-        t1 = t + h
         law = self.law
-        cuts = sorted(b for b in law.switch_times() if t < b < t1)
-        cuts.append(t1)
+        cuts = self._cuts(t, t + h)
         if self.two:
             self._propagate_two_mass(t, cuts, F_robot)
             return

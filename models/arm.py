@@ -31,6 +31,8 @@ pinocchio's ``LOCAL_WORLD_ALIGNED``). With J_u = u^T J (1 x n) the TCP's speed a
       axes) is seen directly: k_u = u^T K_x u, c_u = u^T D_x u.
 (A5)  the reduced robot of Table 3: m_r = m_u ((A1) or (A2)), k_r = k_u, c_r = c_u; with no gains given, Table 3's
       k_r and c_r are kept (and said so).
+(A6)  the approach mapped to the joints (for the n-joint robot, :mod:`eecosim.models.arm_joints`): the controller
+      tracks x_c(t) along u at fixed orientation, q_d = q0 + s x_c with s = J6^+ (u, 0) (:func:`approach_motion`).
 
 :func:`effective_mass`, :func:`locked_effective_mass`, :func:`along` and :func:`reflected_inertia` are the formulas
 on arrays (numpy only); :func:`load_arm`, :func:`configuration` and :func:`reduce` read a URDF with pinocchio
@@ -320,6 +322,11 @@ class Reduction:
     M: np.ndarray = field(repr=False)
     J_u: np.ndarray = field(repr=False)
     notes: list[str] = field(default_factory=list)
+    #: (A6) the joint motion per metre of TCP travel along u at fixed orientation [rad/m]
+    s: np.ndarray | None = field(default=None, repr=False)
+    #: the joint impedance gains (None: Table 3's k_r, c_r or a Cartesian impedance were used)
+    K: np.ndarray | None = field(default=None, repr=False)
+    D: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def m_r(self) -> float:
@@ -328,6 +335,18 @@ class Reduction:
     def params(self) -> dict[str, float]:
         """The reduced robot of Table 3: m_r, k_r, c_r."""
         return {"m_r": self.m_r, "k_r": self.k_u, "c_r": self.c_u}
+
+    def joint_model(self) -> dict:
+        """The n joints at the contact pose for the RobotArm FMU (:mod:`eecosim.models.arm_joints`): n, M (n x n,
+        armature included), the joint gains K, D, J_u and s, as lists. Refused without joint gains (the n-joint
+        robot needs every joint's stiffness and damping)."""
+        if self.K is None or self.D is None:
+            raise ArmError(f"robot {self.robot}: the n-joint robot needs joint impedance gains: give --stiffness and "
+                           "--damping per joint (or --preset-gains for the panda); a Cartesian impedance or "
+                           "Table 3's k_r, c_r define only the one-mass reduction")
+        return {"n": len(self.J_u), "M": [[float(x) for x in row] for row in self.M],
+                "K": [float(x) for x in self.K], "D": [float(x) for x in self.D],
+                "J_u": [float(x) for x in self.J_u], "s": [float(x) for x in self.s]}
 
     def as_dict(self) -> dict:
         return {"robot": self.robot, "urdf": self.urdf, "tcp": self.tcp, "pose": self.pose,
@@ -380,7 +399,8 @@ def reduce(arm: Arm, pose: Sequence[float], direction: Sequence[float], tcp: str
     pin.framesForwardKinematics(model, data, q)
     # (eigenpy hands a one-column matrix over as a vector: shapes restored)
     Jfull = np.asarray(pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))
-    Jfull = Jfull.reshape(6, model.nv)[:3]
+    J6full = Jfull.reshape(6, model.nv)
+    Jfull = J6full[:3]
     pin.crba(model, data, q, pin.Convention.WORLD)
     Mfull = np.asarray(data.M).reshape(model.nv, model.nv)
     Mfull = np.triu(Mfull) + np.triu(Mfull, 1).T         # crba fills the upper triangle
@@ -417,6 +437,7 @@ def reduce(arm: Arm, pose: Sequence[float], direction: Sequence[float], tcp: str
     else:
         source = "Cartesian impedance given" if cartesian else "joint impedance gains given"
     table3 = simulation_params()
+    K = D = None
     if cartesian:
         k_u = _cartesian(stiffness, u, "--stiffness", "N/m", table3.k_r)
         c_u = _cartesian(damping, u, "--damping", "N s/m", table3.c_r)
@@ -433,7 +454,18 @@ def reduce(arm: Arm, pose: Sequence[float], direction: Sequence[float], tcp: str
                      f"{'c_r' if damping is None else 'k_r'}")
     return Reduction(arm.name, str(arm.urdf), tcp_name, [float(x) for x in pose], [float(x) for x in u], inertia,
                      m_free, m_locked, float(Y.mass), float(k_u), float(c_u),
-                     [] if arm_a is None else [float(x) for x in arm_a], source, M, u @ J, notes)
+                     [] if arm_a is None else [float(x) for x in arm_a], source, M, u @ J, notes,
+                     approach_motion(J6full[:, idx], u), K, D)
+
+
+def approach_motion(J6: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(A6) s [rad/m]: the joint motion that moves the TCP 1 m along u at fixed orientation, the minimum-norm
+    solution J6^+ (u, 0) of the 6 x n frame Jacobian (world-aligned axes) -- what a controller tracking a straight
+    Cartesian approach asks of the joints (q_d = q0 + s x_c). Where the orientation cannot be kept (fewer than six
+    joints, or a wrist singularity) the least-squares solution is scaled so that J_u s = 1 (the TCP follows x_c
+    along u)."""
+    s = np.linalg.pinv(J6) @ np.concatenate([u, np.zeros(3)])
+    return s / float((u @ J6[:3]) @ s)
 
 
 def _cartesian(values, u: np.ndarray, what: str, unit: str, default: float) -> float:

@@ -1,7 +1,7 @@
 """Build the native FMUs: the models as FMI 2.0 and FMI 3.0 co-simulation FMUs in C99 (libm only).
 
-Ten FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
-RigidEndEffector, Robot and the interface-model FMUs RobotIfm, BistableEndEffectorIfm (fmus/interface_fmus.py;
+Twelve FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
+RigidEndEffector, Robot, the interface-model FMUs RobotIfm, BistableEndEffectorIfm and the robot arm RobotArm (fmus/interface_fmus.py;
 the same glue compiled with ``EE_INTERFACE_MODEL``); the model identifier (and the binary's name) is the file's stem.
 
 The variable contract is not written twice: :func:`describe` instantiates the pythonfmu class of the model
@@ -59,6 +59,8 @@ MODELS = {
     # the interface-model FMUs (fmus/interface_fmus.py): the same glue with EE_INTERFACE_MODEL
     "RobotIfm": ("eecosim.fmus.interface_fmus", "RobotIfm", "robot.c"),
     "BistableEndEffectorIfm": ("eecosim.fmus.interface_fmus", "BistableEndEffectorIfm", "bistable_end_effector.c"),
+    # the robot arm's n joints at the contact pose (fmus/robot_arm.py, models/arm_joints.py)
+    "RobotArm": ("eecosim.fmus.robot_arm", "RobotArm", "robot_arm.c"),
 }
 # models whose glue is compiled with EE_INTERFACE_MODEL 1 (variables.h): the interface model's variables
 INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm"}
@@ -71,13 +73,15 @@ FMI_VERSIONS = (2, 3)
 CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")
 API = {2: ("fmi/fmi2.c",), 3: ("fmi/fmi3.c", "fmi/fmi3_unsupported.h")}
 PHYSICS = ("physics/eecosim_physics.h", "physics/eecosim_physics.c", "physics/eecosim_stepping.h",
-           "physics/eecosim_stepping.c", "physics/eecosim_interface.h", "physics/eecosim_interface.c")
+           "physics/eecosim_stepping.c", "physics/eecosim_interface.h", "physics/eecosim_interface.c",
+           "physics/eecosim_arm.h", "physics/eecosim_arm.c")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 # the Python files the contract is read from (a change there changes the description)
 DESCRIPTION_SOURCES = ("fmus/_base.py", "fmus/bistable_end_effector.py", "fmus/rigid_end_effector.py",
                        "fmus/robot.py", "fmus/stepping.py", "fmus/interface_fmus.py", "fmus/interface_model.py",
-                       "models/params.py", "models/scenarios.py", "models/controller.py")
+                       "models/params.py", "models/scenarios.py", "models/controller.py", "fmus/robot_arm.py",
+                       "fmus/arm_stepping.py", "models/arm_joints.py")
 
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-fvisibility=hidden")
 TARGETS = {   # target -> (FMI 2.0 platform folder, FMI 3.0 platform tuple, compiler, extension, extra flags)

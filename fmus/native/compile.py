@@ -17,8 +17,8 @@ import sys
 from pathlib import Path
 
 SRC_DIR = Path(__file__).resolve().parent / "src" / "physics"
-SOURCES = ("eecosim_physics.c", "eecosim_stepping.c", "eecosim_interface.c")
-HEADERS = ("eecosim_physics.h", "eecosim_stepping.h", "eecosim_interface.h")
+SOURCES = ("eecosim_physics.c", "eecosim_stepping.c", "eecosim_interface.c", "eecosim_arm.c")
+HEADERS = ("eecosim_physics.h", "eecosim_stepping.h", "eecosim_interface.h", "eecosim_arm.h")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
           "-Werror")
 LIBS = ("-lm",)

@@ -113,6 +113,30 @@ class RobotIfmFmu(C.Structure):
         [("ifm_lin", D * IFM_N_STATE_SIZE)]
 
 
+ARM_N_MAX = 7
+ARM_NS_MAX = 2 * ARM_N_MAX
+
+
+class ArmStepper(C.Structure):
+    """eecosim_arm.h: the n joints of models/arm_joints.py around RobotStepper's controller."""
+    _fields_ = [("r", RobotStepper), ("n", I), ("K", D * ARM_N_MAX), ("D", D * ARM_N_MAX), ("Ju", D * ARM_N_MAX),
+                ("s", D * ARM_N_MAX), ("M", D * (ARM_N_MAX * ARM_N_MAX)), ("Minv", D * (ARM_N_MAX * ARM_N_MAX)),
+                ("Ms", D * ARM_N_MAX), ("m_u", D), ("k_u", D), ("c_u", D), ("W", D),
+                ("A", D * (ARM_NS_MAX * ARM_NS_MAX)), ("dq", D * ARM_N_MAX), ("dqd", D * ARM_N_MAX),
+                ("P_h", D * PHI_CACHE), ("P", (D * (ARM_NS_MAX * ARM_NS_MAX)) * PHI_CACHE), ("P_n", I),
+                ("P_next", I)]
+
+
+ARM_OUTPUTS = ROBOT_OUTPUTS + ("m_u", "k_u", "c_u")
+
+
+class RobotArmFmu(C.Structure):
+    _fields_ = [("model", ArmStepper)] + [(n, I if n in _INTS else D) for n in ARM_OUTPUTS] + \
+        [("warning", C.c_char * NOTE_SIZE)]
+
+
+ARM_STRUCTS = (ArmStepper, RobotArmFmu)
+
 STRUCTS = (Params, BistableForces, Command, MotionLaw, BistableRhs, BistableStepper, RigidStepper, RobotStepper,
            BistableFmu, RigidFmu, RobotFmu)
 INTERFACE_STRUCTS = (InterfaceBistableStepper, BistableIfmFmu, RobotIfmFmu)
@@ -237,6 +261,28 @@ _SIGNATURES = {
     "RobotIfmFmu_do_step": (I, [P(RobotIfmFmu), D, D, D, I, D, D, D, D, *MSG]),
     "RobotIfmFmu_write": (None, [P(RobotIfmFmu), D]),
     "eecosim_interface_sizeof": (C.c_size_t, [C.c_char_p]),
+    # eecosim_arm.h (models/arm_joints.py, fmus/arm_stepping.py, fmus/robot_arm.py)
+    "arm_cholesky": (I, [I, P(D), P(D)]),
+    "arm_solve": (None, [I, P(D), P(D), P(D)]),
+    "arm_inverse": (None, [I, P(D), P(D)]),
+    "arm_tool_inertia": (None, [I, P(D), P(D), D, P(D)]),
+    "arm_effective_mass": (D, [I, P(D), P(D)]),
+    "arm_along": (D, [I, P(D), P(D)]),
+    "arm_frequency_scale": (D, [I, P(D), P(D)]),
+    "arm_state_matrix": (None, [I, P(D), P(D), P(D), D, P(D)]),
+    "arm_equilibrium": (None, [I, P(D), P(D), P(D), D, D, P(D)]),
+    "arm_propagate": (None, [I, P(D), P(D), P(D), D, D, D, D, D, P(D), P(D)]),
+    "arm_dot": (D, [I, P(D), P(D)]),
+    "arm_acceleration": (D, [I, P(D), P(D), P(D), P(D), P(D), P(D), P(D), D, D, D]),
+    "arm_check": (I, [I, P(D), P(D), P(D), P(D), P(D), D, *MSG]),
+    "ArmStepper_init": (I, [P(ArmStepper), I, P(D), P(D), P(D), P(D), P(D), D, P(MotionLaw), D, I, D, D, D, *MSG]),
+    "ArmStepper_advance": (I, [P(ArmStepper), D, D, D, I, D, *MSG]),
+    "ArmStepper_acceleration": (D, [P(ArmStepper), D, P(Command)]),
+    "RobotArmFmu_initialize": (I, [P(RobotArmFmu), P(Params), I, P(D), P(D), P(D), P(D), P(D), D, I, D, D, D, D,
+                                   *MSG]),
+    "RobotArmFmu_do_step": (I, [P(RobotArmFmu), D, D, D, I, D, *MSG]),
+    "RobotArmFmu_write": (None, [P(RobotArmFmu), D]),
+    "eecosim_arm_sizeof": (C.c_size_t, [C.c_char_p]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
             "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),
@@ -267,7 +313,18 @@ def load(path: Path | str | None = None) -> C.CDLL:
         if n != C.sizeof(s):
             raise RuntimeError(f"struct {s.__name__}: the library has {n} bytes, the ctypes mirror "
                                f"{C.sizeof(s)}: update fmus/native/physics_ctypes.py")
+    for s in ARM_STRUCTS:
+        n = lib.eecosim_arm_sizeof(s.__name__.encode())
+        if n != C.sizeof(s):
+            raise RuntimeError(f"struct {s.__name__}: the library has {n} bytes, the ctypes mirror "
+                               f"{C.sizeof(s)}: update fmus/native/physics_ctypes.py")
     return lib
+
+
+def doubles(values) -> C.Array:
+    """A C array of doubles with ``values``."""
+    values = [float(x) for x in values]
+    return (D * max(1, len(values)))(*values)
 
 
 def params_from(p) -> Params:

@@ -4,11 +4,12 @@
     eecosim robot NAME|URDF [--tcp FRAME] --pose q1,...,qn --direction x,y,z [--inertia free|locked]
                   [--stiffness K[,..]] [--damping D[,..]] [--cartesian] [--preset-gains]
                   [--armature A[,..] | --gear-ratio N[,..] --rotor-inertia I[,..]]
-                  [--end-effector bistable|rigid] [--write-system FILE.toml] [--json]
+                  [--end-effector bistable|rigid] [--write-system FILE.toml [--n-joint]] [--json]
 
 prints the effective mass m_u along the direction (free joints and locked joints), the controller seen along it
 and the reduced robot (m_r, k_r, c_r) (:func:`eecosim.models.arm.reduce`), and writes the paper's collision system
-(fig5, the bi-stable end-effector; fig4 with ``--end-effector rigid``) with that robot. ``envelope --robot ...``
+(fig5, the bi-stable end-effector; fig4 with ``--end-effector rigid``) with that robot, or with ``--n-joint``
+the arm's n joints at the pose (the RobotArm FMU, :mod:`eecosim.models.arm_joints`). ``envelope --robot ...``
 and ``design --robot ...`` take the same options and study the reduced robot instead of Table 3's.
 """
 
@@ -121,30 +122,61 @@ def describe(d: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def system_text(d: dict, end_effector: str = "bistable") -> str:
-    """The paper's collision system (fig5 bi-stable, fig4 rigid) with the reduced robot, as a TOML system file."""
+def arm_parameters(joints: dict) -> dict:
+    """The RobotArm FMU's parameters (fmus/robot_arm.py: n, M_i_j, K_i, D_i, J_u_i, s_i, 0-based, the unused
+    entries 0) of :meth:`eecosim.models.arm.Reduction.joint_model`."""
+    from eecosim.models.arm_joints import ARM_N_MAX
+
+    n = joints["n"]
+    if n > ARM_N_MAX:
+        raise ValueError(f"the RobotArm FMU takes at most {ARM_N_MAX} joints, the arm has {n}")
+    par: dict = {"n": n}
+    for i in range(ARM_N_MAX):
+        for j in range(ARM_N_MAX):
+            par[f"M_{i}_{j}"] = joints["M"][i][j] if i < n and j < n else 0.0
+    for sym in ("K", "D", "J_u", "s"):
+        for i in range(ARM_N_MAX):
+            par[f"{sym}_{i}"] = joints[sym][i] if i < n else 0.0
+    return par
+
+
+def system_text(d: dict, end_effector: str = "bistable", joints: dict | None = None) -> str:
+    """The paper's collision system (fig5 bi-stable, fig4 rigid) with the reduced robot, as a TOML system file;
+    with ``joints`` (:meth:`eecosim.models.arm.Reduction.joint_model`) the robot is the n-joint RobotArm FMU
+    (the obstacle placed as for the reduced robot, the force coupling averaged: RobotArm exports no interface
+    model)."""
     from eecosim.engine.formats.toml import dump_toml
     from eecosim.paper.systems import file_coupling, scenario_system
 
     name = {"bistable": "fig5", "rigid": "fig4"}[end_effector]
     par = {k: d[k] for k in ROBOT_SYMBOLS}
-    sysm = scenario_system(name, coupling=file_coupling(name), **par)
+    sysm = scenario_system(name, coupling="averaged" if joints else file_coupling(name), **par)
     sysm.name = f"{name}-{d['robot']}"
     pose = ",".join(f"{x:g}" for x in d["pose"])
     u = ",".join(f"{x:.6g}" for x in d["direction"])
     head = (f"# The collision of scenario {name} with the robot {d['robot']} reduced at frame {d['tcp']}, pose {pose},\n"
             f"# direction {u} ({d['inertia']} joints): m_r = {d['m_r']:.6g} kg, k_r = {d['k_r']:.6g} N/m, "
             f"c_r = {d['c_r']:.6g} N s/m.\n# Written by eecosim robot (eecosim.models.arm); {d['gains']}.\n")
+    if joints:
+        robot = next(c for c in sysm.components if c.name == "robot")
+        keep = {k: v for k, v in robot.parameters.items() if k not in ROBOT_SYMBOLS}
+        robot.fmu = "builtin:RobotArm"
+        robot.parameters = {**keep, **arm_parameters(joints)}
+        head += (f"# The robot is the n-joint arm at that pose (builtin:RobotArm, {joints['n']} joints linearised, "
+                 "eecosim.models.arm_joints); the reduction above placed the obstacle.\n")
     return head + dump_toml(sysm)
 
 
 def cmd_robot(args) -> int:
+    if args.n_joint and not args.write_system:
+        raise args.usage_error("--n-joint goes with --write-system FILE.toml (the system's robot)")
     red = reduction(args)
     d = red.as_dict()
     if args.write_system:
         path = Path(args.write_system)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(system_text(d, args.end_effector))
+        joints = red.joint_model() if args.n_joint else None
+        path.write_text(system_text(d, args.end_effector, joints))
         d["system"] = str(path)
     if args.json:
         print(json.dumps(d, indent=1))
@@ -162,5 +194,8 @@ def add_parser(sub, *, usage_error) -> None:
     r.add_argument("--end-effector", choices=("bistable", "rigid"), default="bistable",
                    help="end-effector of the system file (fig5 bi-stable, fig4 rigid)")
     r.add_argument("--write-system", metavar="FILE.toml", help="write the collision system with the reduced robot")
+    r.add_argument("--n-joint", action="store_true", help="--write-system with the arm's n joints at the pose "
+                   "(builtin:RobotArm; needs joint --stiffness and --damping, or --preset-gains) instead of the "
+                   "reduced one-mass robot")
     r.add_argument("--json", action="store_true", help="print the numbers as JSON")
     r.set_defaults(func=cmd_robot, usage_error=usage_error)

@@ -1038,18 +1038,9 @@ int RobotStepper_advance(RobotStepper *s, double t, double h, double F_robot, in
     return RobotStepper_advance_until(s, t, h, F_robot, sensor, t_sensor, 0, NULL, msg, msg_size);
 }
 
-int RobotStepper_advance_until(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
-                               int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+/* _react(t, h, sensor, t_sensor): the controller's reaction to the sensor (at most once) */
+int RobotStepper_react(RobotStepper *s, double t, double h, int sensor, double t_sensor, char *msg, size_t msg_size)
 {
-    double in[2], t1, cuts[5], st[4], x, v, a;
-    Command c0;
-    int nc = 0, ns, i, k;
-    MotionLaw *law;
-    if (s == NULL) { put_msg(msg, msg_size, "RobotStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
-    in[0] = F_robot; in[1] = t_sensor;
-    if (check_step("RobotStepper_advance", t, h, in, 2, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
-    s->note[0] = '\0';
-    law = &s->law;
     if (sensor && s->t_detect < 0.0) {
         /* the trip time may lie inside this step (Gauss-Seidel with the end-effector first) or before it */
         double t_trip = (0.0 <= t_sensor && t_sensor <= t + h) ? t_sensor : t;
@@ -1068,11 +1059,17 @@ int RobotStepper_advance_until(RobotStepper *s, double t, double h, double F_rob
         }
         s->t_detect = t_detect;
         s->t_react = t_react;
-        MotionLaw_brake(law, t_react);
+        MotionLaw_brake(&s->law, t_react);
     }
-    s->F = F_robot;
-    t1 = t + h;
-    ns = MotionLaw_switch_times(law, st);
+    return EECOSIM_OK;
+}
+
+/* _cuts(t, t1): the motion law's breakpoints in (t, t1), sorted, then t1; returns their count */
+int RobotStepper_cuts(const RobotStepper *s, double t, double t1, double cuts[5])
+{
+    double st[4];
+    int nc = 0, ns, i, k;
+    ns = MotionLaw_switch_times(&s->law, st);
     for (i = 0; i < ns; i++) {          /* sorted(b for b in switch_times if t < b < t1) */
         double bb = st[i];
         if (t < bb && bb < t1) {
@@ -1082,6 +1079,24 @@ int RobotStepper_advance_until(RobotStepper *s, double t, double h, double F_rob
         }
     }
     cuts[nc++] = t1;
+    return nc;
+}
+
+int RobotStepper_advance_until(RobotStepper *s, double t, double h, double F_robot, int sensor, double t_sensor,
+                               int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
+    double in[2], cuts[5], x, v, a;
+    Command c0;
+    int nc, i;
+    MotionLaw *law;
+    if (s == NULL) { put_msg(msg, msg_size, "RobotStepper_advance: NULL pointer"); return EECOSIM_ERROR; }
+    in[0] = F_robot; in[1] = t_sensor;
+    if (check_step("RobotStepper_advance", t, h, in, 2, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    s->note[0] = '\0';
+    law = &s->law;
+    if (RobotStepper_react(s, t, h, sensor, t_sensor, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    s->F = F_robot;
+    nc = RobotStepper_cuts(s, t, t + h, cuts);
     if (stop_at_events && nc > 1) nc = 1;   /* (early return, C only) end at the first breakpoint inside */
     if (s->two) {
         robot_propagate_two_mass(s, t, cuts, nc, F_robot);
@@ -1139,7 +1154,7 @@ double RobotStepper_motor_acceleration(const RobotStepper *s, double t, const Co
 }
 
 /* ------------------------------------------------------------------ FMU cores */
-static int fmu_h_max_check(double h_max, char *msg, size_t msg_size)
+int fmu_h_max_check(double h_max, char *msg, size_t msg_size)
 {
     char r[40];
     if (!(h_max > 0)) {
@@ -1283,18 +1298,11 @@ void RobotFmu_write(RobotFmu *f, double t)
     f->t_standstill = t_stop <= t ? t_stop : -1.0;
 }
 
-int RobotFmu_initialize(RobotFmu *f, const Params *p, double m_t, int reading, double T_scan, double scan_phase,
-                        double h_max, double start_time, char *msg, size_t msg_size)
+/* Robot._check_controller: reading, T_scan, h_max, the start time (and, C only, a finite scan_phase) */
+int fmu_check_controller(int reading, double T_scan, double scan_phase, double h_max, double start_time, char *msg,
+                         size_t msg_size)
 {
-    RobotStepper m;
-    MotionLaw law;
     char r[40];
-    if (f == NULL || p == NULL) { put_msg(msg, msg_size, "RobotFmu_initialize: NULL pointer"); return EECOSIM_ERROR; }
-    if (params_validate(p, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
-    if (!(m_t >= 0)) {
-        put_msg(msg, msg_size, "Variable m_t: expected a tool mass >= 0 kg but was %s", eecosim_repr(m_t, r, sizeof r));
-        return EECOSIM_ERROR;
-    }
     if (reading != 0 && reading != 1) {
         put_msg(msg, msg_size, "Variable reading: expected 0 (worst case) or 1 (sampled) but was %d", reading);
         return EECOSIM_ERROR;
@@ -1315,6 +1323,23 @@ int RobotFmu_initialize(RobotFmu *f, const Params *p, double m_t, int reading, d
                 eecosim_repr(scan_phase, r, sizeof r));
         return EECOSIM_ERROR;
     }
+    return EECOSIM_OK;
+}
+
+int RobotFmu_initialize(RobotFmu *f, const Params *p, double m_t, int reading, double T_scan, double scan_phase,
+                        double h_max, double start_time, char *msg, size_t msg_size)
+{
+    RobotStepper m;
+    MotionLaw law;
+    char r[40];
+    if (f == NULL || p == NULL) { put_msg(msg, msg_size, "RobotFmu_initialize: NULL pointer"); return EECOSIM_ERROR; }
+    if (params_validate(p, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (!(m_t >= 0)) {
+        put_msg(msg, msg_size, "Variable m_t: expected a tool mass >= 0 kg but was %s", eecosim_repr(m_t, r, sizeof r));
+        return EECOSIM_ERROR;
+    }
+    if (fmu_check_controller(reading, T_scan, scan_phase, h_max, start_time, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
     MotionLaw_init(&law, p->a_c, p->V_c, p->d_c);
     if (RobotStepper_init(&m, p->m_r + m_t, p->k_r, p->c_r, &law, p->DT, reading, T_scan, scan_phase, h_max,
                           msg, msg_size) != EECOSIM_OK)

@@ -200,7 +200,7 @@ typedef struct RobotStepper {
 /* expm(A, h) of fmus/stepping.py for an n x n matrix (row-major, n <= EXPM_N_MAX): the same operations in the
  * same order (scaling and squaring, EXPM_ORDER Taylor terms) */
 #define EXPM_ORDER 14
-#define EXPM_N_MAX 8
+#define EXPM_N_MAX 14   /* the RobotArm's 2 x 7 joint states */
 void expm(int n, const double *A, double h, double *out);
 /* matmul(A, B) of fmus/stepping.py (n x n, row-major; out may not alias A or B) */
 void matmul(int n, const double *A, const double *B, double *out);
@@ -225,6 +225,17 @@ double RobotStepper_motor_acceleration(const RobotStepper *s, double t, const Co
 /* acceleration(t, c): c may be NULL (then law.command(t)) */
 double RobotStepper_acceleration(const RobotStepper *s, double t, const Command *c);
 void RobotStepper_phi(RobotStepper *s, double h, double phi[4]);   /* _phi */
+/* _react: the controller's reaction to the sensor input (t_detect, t_react, braking; at most once); the late-
+ * reaction note in s->note */
+int RobotStepper_react(RobotStepper *s, double t, double h, int sensor, double t_sensor, char *msg, size_t msg_size);
+/* _cuts(t, t1): the ends of the pieces of [t, t1] (the motion law's breakpoints inside, sorted, then t1) */
+int RobotStepper_cuts(const RobotStepper *s, double t, double t1, double cuts[5]);
+/* the FMUs' h_max check ("Variable h_max: expected a substep bound > 0 s but was ...") */
+int fmu_h_max_check(double h_max, char *msg, size_t msg_size);
+/* Robot._check_controller: reading 0/1, T_scan > 0 finite, h_max > 0, start time 0 (and, C only, a finite
+ * scan_phase), with the FMU's messages */
+int fmu_check_controller(int reading, double T_scan, double scan_phase, double h_max, double start_time, char *msg,
+                         size_t msg_size);
 
 /* ------------------------------------------------------------------ FMU cores */
 /* BistableEndEffector. Inputs x_r, v_r, a_r; parameters: the 17 of PARAMETERS (N .. s_sensor) and the obstacle
