@@ -519,7 +519,7 @@ def _up_to_date(out: Path, manifest: dict | None, src: str) -> bool:
 
 def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
                       targets=("linux64", "win64")) -> dict:
-    """Build the ten native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
+    """Build the twelve native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
     manifest (``fmus``: identifier -> file, sha256, source_hash, fmi, model, platforms, variables; ``notes``:
     targets skipped and why)."""
     targets = tuple(targets)
@@ -579,7 +579,7 @@ def early_return_available() -> bool:
 
 
 def ensure_native_fmus(out_dir: str | Path | None = None, targets=("linux64", "win64")) -> dict[str, Path]:
-    """Paths of the ten .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
+    """Paths of the twelve .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     manifest = build_native_fmus(out, targets=targets)
     return {ident: out / e["file"] for ident, e in manifest["fmus"].items()}

@@ -47,6 +47,12 @@ _IFM_ROBOT |= {"ifm_n"} | {f"ifm_A_{i}_{j}" for i in range(6) for j in range(6)}
 _IFM_EE |= {f"ifm_dz_{i}" for i in range(6)}
 CONTRACT["RobotIfm"] = {**CONTRACT["Robot"], "input": CONTRACT["Robot"]["input"] | _IFM_EE,
                         "output": CONTRACT["Robot"]["output"] | _IFM_ROBOT}
+# the robot arm (fmus/robot_arm.py): Robot's contract, the arm's joints instead of m_r, k_r, c_r (and no two-mass)
+_N = 7
+CONTRACT["RobotArm"] = {
+    "parameter": (CONTRACT["Robot"]["parameter"] - {"m_r", "k_r", "c_r", "m_m", "k_g", "c_g"}) | {"n"} |
+    {f"M_{i}_{j}" for i in range(_N) for j in range(_N)} | {f"{s}_{i}" for s in ("K", "D", "J_u", "s") for i in range(_N)},
+    "input": CONTRACT["Robot"]["input"], "output": CONTRACT["Robot"]["output"] | {"m_u", "k_u", "c_u"}}
 CONTRACT["BistableEndEffectorIfm"] = {**CONTRACT["BistableEndEffector"],
                                       "input": CONTRACT["BistableEndEffector"]["input"] | _IFM_ROBOT,
                                       "output": CONTRACT["BistableEndEffector"]["output"] | _IFM_EE}

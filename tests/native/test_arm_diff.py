@@ -17,10 +17,20 @@ from hypothesis import strategies as st
 from eecosim.fmus import stepping as S
 from eecosim.fmus.native import physics_ctypes as pc
 from eecosim.models import arm_joints as aj
-from tests.native.test_physics_diff import bits, lib  # noqa: F401 (lib: the library fixture)
+from tests.native.test_physics_diff import bits
 
 N = aj.ARM_N_MAX
 EXAMPLES = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@pytest.fixture(scope="module")
+def lib():
+    """The physics library (tests/native/test_physics_diff.py's, skipped without a C compiler)."""
+    from eecosim.fmus.native.compile import CompilerNotFound
+    try:
+        return pc.load()
+    except CompilerNotFound as exc:   # pragma: no cover - CI has cc
+        pytest.skip(str(exc))
 
 
 def assert_bits(c, py, what):

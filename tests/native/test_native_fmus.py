@@ -160,7 +160,7 @@ def _expected_status(state: str, call: str, fmi: int) -> int | None:
     return None
 
 
-@pytest.mark.parametrize("ident", IDENTS + IFM_IDENTS)
+@pytest.mark.parametrize("ident", IDENTS + IFM_IDENTS + ["RobotArm_native_fmi2", "RobotArm_native_fmi3"])
 def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
     """All common FMI calls (and the unsupported ones) in each life-cycle state, each on a fresh instance, in a
     subprocess: it never crashes, every call returns an FMI status, and the statuses follow the state machine."""

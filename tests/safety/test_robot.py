@@ -40,7 +40,28 @@ def test_robot_prints_the_reduction_and_writes_its_system(ur5, tmp_path, capsys)
     assert robot.parameters["DT"] == 0.016                                     # the paper's controller otherwise
 
 
+def test_robot_writes_the_n_joint_system(ur5, tmp_path):
+    """--n-joint: builtin:RobotArm with the arm's joints; the FMU's stepper sees m_u, k_u, c_u of the reduction."""
+    from eecosim.engine.formats.toml import load_toml
+    from eecosim.fmus.arm_stepping import ArmStepper
+    from eecosim.models.controller import MotionLaw
+
+    out = tmp_path / "ur5.toml"
+    assert main(["robot", *UR5, "--stiffness", "2e3", "--damping", "20", "--write-system", str(out),
+                 "--n-joint"]) == 0
+    robot = next(c for c in load_toml(out).components if c.name == "robot")
+    par = robot.parameters
+    assert robot.fmu == "builtin:RobotArm" and par["n"] == 6 and "m_r" not in par and par["DT"] == 0.016
+    M = [par[f"M_{i}_{j}"] for i in range(7) for j in range(7)]
+    a = ArmStepper(par["n"], M, *([par[f"{s}_{i}"] for i in range(7)] for s in ("K", "D", "J_u", "s")), 0.0,
+                   MotionLaw(1.0, 0.05, 2.0), 0.016, "worst_case", 0.016, 0.0, 1e-4)
+    assert a.m_u == pytest.approx(ur5.m_u_free, rel=1e-12)
+    assert a.k_u == pytest.approx(2e3 / float(ur5.J_u @ ur5.J_u), rel=1e-12)
+
+
 @pytest.mark.parametrize("argv, message", [
+    (["robot", *UR5, "--write-system", "x.toml", "--n-joint"], "the n-joint robot needs joint impedance gains"),
+    (["robot", *UR5, "--stiffness", "2e3", "--damping", "20", "--n-joint"], "--n-joint goes with --write-system"),
     (["robot", "ur5", "--pose", "0,0,0,0,0,0", "--direction", "1,0,0", "--tcp", "tool"],
      "no frame 'tool' in ur5_robot.urdf; closest: tool0"),
     (["robot", "ur5", "--direction", "1,0,0"], "needs --pose"),
