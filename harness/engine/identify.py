@@ -50,13 +50,37 @@ sub-steps (least squares of 2 * STEP_SAMPLES values for n - 2 + 3 unknowns): the
 integrates from is the one that explains R's own motion over the step, so an error (a step with a breakpoint of the
 command, which the constant a_c cannot follow) does not outlive its step, as a state propagated by the master would
 (the servo's mode decays over 1 / (zeta omega) = 0.24 s with Table 3's robot). The largest of these per-step
-residuals (relative to the step's motion) is recorded (``fit`` ``step_residual_max``).
+residuals (relative to the step's motion) is recorded (``fit`` ``step_residual_max``). A one-mass model goes the
+same way, as the 2-state model (no hidden state), when the source takes the n-state inputs.
+
+**What the receiver misses.** R gets the force averaged over the step (held), while the end-effector integrates
+the flange with the force as it varies inside the step: R's state at the step end lacks the forced response to
+F(t) - F_avg, which R's own interface model (RobotIfm) adds from the end-effector's ``ifm_dz_*`` and a vendor
+robot cannot. The master carries it instead: with the n-state model (A, b) and D = 0 at the start,
+
+    D(t + h) = exp(A h) D(t) + dz - G(h) F_avg,    G(h) = the state's response from rest to a held force of 1,
+
+dz the end-effector's forced response over the step (its ``ifm_dz_*`` outputs), F_avg the force R got over it (the
+source's force output as the connection passes it on), and the end-effector integrates from R's state plus D: the
+robot as it would be had it felt the force inside each step. D is the model's own propagation, not an estimate of
+R's state (that is R's, measured and fitted every step): it needs no correction and stays bounded when the model
+is asymptotically stable, which a chain of positive masses, springs and dampers hung on the servo is (checked:
+every eigenvalue of A with a negative real part; else D is not carried, a fallback). Without it the end-effector
+met R's flange displaced by the response it missed at every step: the two-mass robot's fig6 +3.2 % at 3 ms,
+-0.27 % at 1 ms, the one-mass fig5 +0.22 % on the contact force at 12 ms (docs/vendor-robots.md). ``fit``
+``carried`` says whether it is (``carried_note``: why not), ``carried_max`` its largest values. :meth:`Identifier.
+carried` / :meth:`Identifier.restore_carried` keep it across a rollback.
+
+The fits run with one BLAS thread (:mod:`eecosim.engine.blas`): their matrices are too small to gain from more,
+and contended threads made them 10-20 times slower.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from eecosim.engine.blas import one_thread
 
 F_PROBE = 100.0     # N (in the force source's unit), the identification's probe force
 MAX_EARLY = 1000    # a probe step ended early (FMI 3.0) is continued at most this often
@@ -285,6 +309,30 @@ def command_matrices(A, B, tau: float):
     return expm(Aa * tau)
 
 
+def not_decaying(A) -> str | None:
+    """Why the missed response D would not stay bounded under z' = A z (an eigenvalue of A without a negative real
+    part: exp(A h) has one on or outside the unit circle), or None."""
+    import numpy as np
+
+    growth = float(np.linalg.eigvals(np.asarray(A, dtype=float)).real.max())
+    if growth < 0.0:
+        return None
+    return f"the identified model is not asymptotically stable (an eigenvalue with real part {growth:.3g} 1/s)"
+
+
+def missed_propagators(A, b, h: float):
+    """(exp(A h), the state's response from rest to a held force of 1 over ``h``) of z' = A z + b F: what the
+    missed response D is carried with (:meth:`Identifier.after_step`)."""
+    import numpy as np
+    from scipy.linalg import expm
+
+    n = len(A)
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n] = A, b
+    E = expm(M * h)
+    return E[:n, :n], E[:n, n].copy()
+
+
 def fit_hidden_and_command(matrices, taus, state, ends):
     """(hidden states z_2.., (x_c, v_c, a_c), relative residual) at the step start from the zero-force flange
     ends (x, v) at each of ``taus`` (``matrices``: :func:`command_matrices` at each), the observed flange state
@@ -346,6 +394,14 @@ class Identifier:
         self.fallbacks: list = []           # eecosim.engine.fallbacks.Fallback: a fit outside FIT_TOL
         self._mats: dict[float, list] = {}
         self.probes = 0
+        # the forced response the receiver misses (module docstring, "What the receiver misses"): D at the start
+        # of the next step, the start of the step under way, the propagators by step length
+        self.missed = None
+        self._t_step: float | None = None
+        self._props: dict[int, tuple] = {}
+        self._dz_acc = None
+        import scipy.linalg  # noqa: F401  (loaded now, so that one_thread finds their BLAS libraries)
+        import scipy.optimize  # noqa: F401
 
     def state(self) -> tuple[float, float]:
         """The receiver's position and velocity now, as the source gets them."""
@@ -451,12 +507,21 @@ class Identifier:
                 f"the {fit['states']}-state model as fitted", poor + f" at t = {t!r} s"))
 
     def before_step(self, t: float, h: float) -> tuple:
-        """Probe the robot at ``t`` [s] for a step of ``h`` [s] and set the source's model inputs; returns them."""
+        """Probe the robot at ``t`` [s] for a step of ``h`` [s] and set the source's model inputs; returns them.
+        (One BLAS thread meanwhile: :mod:`eecosim.engine.blas`.)"""
+        with one_thread():
+            return self._before_step(t, h)
+
+    def _before_step(self, t: float, h: float) -> tuple:
         taus = (0.5 * h, h)
         free = None
+        self._t_step = t
         if self.plant is None:
             free = self._probe(t, taus, 0.0)
             self._identify_plant(t, h, free)
+            if self.chain is None and self.n_max >= 2:   # one mass, as the 2-state model: the missed response
+                self.chain = chain_model([self.plant[0]], [self.plant[1]], [self.plant[2]])  # is carried (D)
+            self._setup_missed()
         if self.chain is not None:
             return self._before_step_n(t, h)
         free = free or self._probe(t, taus, 0.0)
@@ -473,6 +538,79 @@ class Identifier:
         self.source.set(self.in_acc, list(values))     # (ifm_n stays at its start, 0: the one-mass model)
         self.record["probe_steps"] = self.probes
         return values
+
+    def _setup_missed(self) -> None:
+        """Carry the missed response (D) when the source takes the n-state model and reports its forced response
+        (ifm_dz_0 .. ifm_dz_{n-1} outputs); ``fit`` ``carried`` says whether it is."""
+        import numpy as np
+
+        fit = self.record["fit"]
+        fit["carried"] = False
+        if self.chain is None:
+            fit["carried_note"] = f"{self.source.name} does not take the n-state model (no D carried)"
+            return
+        n = len(self.chain[0])
+        names = [f"ifm_dz_{i}" for i in range(n)]
+        lacking = [v for v in names if getattr(self.source.variables.get(v), "causality", None) != "output"]
+        if lacking:
+            fit["carried_note"] = f"{self.source.name} has no output {', '.join(lacking)} (no D carried)"
+            return
+        unstable = not_decaying(self.chain[0])
+        if unstable:
+            fit["carried_note"] = unstable + " (no D carried)"
+            from eecosim.engine.fallbacks import Fallback
+
+            self.fallbacks.append(Fallback(
+                self.where, "the forced response the robot misses inside each step carried by the master",
+                "the robot's state as it is", fit["carried_note"]))
+            return
+        self._dz_acc = self.source.accessor(names)
+        self.missed = np.zeros(n)
+        fit["carried"], fit["carried_max"] = True, [0.0] * n
+
+    def _propagators(self, h: float) -> tuple:
+        """(exp(A h), the response to a held force of 1 over h) of the n-state model, cached by ``h`` in ns."""
+        key = round(h * 1e9)
+        P = self._props.get(key)
+        if P is None:
+            P = missed_propagators(self.chain[0], self.chain[2], h)
+            if len(self._props) < 64:
+                self._props[key] = P
+        return P
+
+    def after_step(self, t_end: float, force: float) -> None:
+        """The source has stepped from the start given to :meth:`before_step` to ``t_end`` [s] and the receiver
+        gets ``force`` (the source's force as it is passed on, in the source's unit) over the same time: carry
+        the missed response D over the step with the source's forced response (its ifm_dz_* outputs)."""
+        if self.missed is None or self._t_step is None:
+            return
+        with one_thread():
+            self._carry(t_end, force)
+
+    def _carry(self, t_end: float, force: float) -> None:
+        import numpy as np
+
+        h = t_end - self._t_step
+        self._t_step = None
+        if not h > 0.0:
+            return
+        Phi, G = self._propagators(h)
+        dz = np.array(self.source.get(self._dz_acc), dtype=float)
+        D = Phi @ self.missed + dz - G * force
+        if not np.all(np.isfinite(D)):
+            raise RuntimeError(f"the missed response of {self.robot.name!r} is not finite at t = {t_end!r} s: "
+                               f"{list(D)} (forced response {list(dz)}, force {force!r})")
+        self.missed = D
+        top = self.record["fit"]["carried_max"]
+        self.record["fit"]["carried_max"] = [max(a, abs(float(d))) for a, d in zip(top, D)]
+
+    def carried(self):
+        """What :meth:`restore_carried` takes back after a rollback."""
+        return None if self.missed is None else (self.missed.copy(), self._t_step)
+
+    def restore_carried(self, saved) -> None:
+        if saved is not None:
+            self.missed, self._t_step = saved[0].copy(), saved[1]
 
     def _before_step_n(self, t: float, h: float) -> tuple:
         """:meth:`before_step` with the n-state model: hidden states and command fitted to the zero-force
@@ -492,6 +630,8 @@ class Identifier:
         fit = self.record["fit"]
         fit["step_residual_max"] = max(fit.get("step_residual_max", 0.0), res)
         z = [*x0, *hidden]
+        if self.missed is not None:     # the robot as it would be had it felt the force over each step
+            z = [float(v + d) for v, d in zip(z, self.missed)]
         values = (0.0, 0.0, 0.0, xc, vc, ac, -1.0, ac)
         N = self.n_max
         linear = ([float(n)] + [float(A[i][j]) if i < n and j < n else 0.0 for i in range(N) for j in range(N)] +

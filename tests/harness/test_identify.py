@@ -208,3 +208,44 @@ def test_a_fit_outside_its_tolerance_is_a_fallback_warned_and_refused_under_stri
     with pytest.raises(FallbackRefused, match="one-mass model's residual"):
         alg.do_step(0, h)
     assert "seen" not in slaves["ee"].state      # refused before the source stepped
+
+
+def test_the_fits_run_with_one_blas_thread_and_the_count_is_given_back(monkeypatch):
+    """Several BLAS threads on 2 shared cores made the fits' small matrix exponentials 10-20x slower: every
+    OpenBLAS loaded (numpy's and scipy's) is at one thread while the identifier works, at its own count after."""
+    import eecosim.engine.identify as identify
+    from eecosim.engine import blas
+
+    import scipy.linalg  # noqa: F401  (both OpenBLAS copies loaded)
+    libs = blas.libraries()
+    if not libs:
+        pytest.skip("no OpenBLAS in this process (numpy/scipy built on another BLAS)")
+    keep = blas.thread_counts()
+    seen = []
+    fit = identify.fit_plant
+    monkeypatch.setattr(identify, "fit_plant", lambda *a, **k: (seen.append(blas.thread_counts()), fit(*a, **k))[1])
+    try:
+        for _, set_threads in libs:
+            set_threads(2)
+        alg, _ = _run(_robot(), n=1)
+        assert seen == [[1] * len(libs)] and blas.thread_counts() == [2] * len(libs)
+    finally:
+        for (_, set_threads), n in zip(libs, keep):
+            set_threads(n)
+    assert alg.identifiers[0].plant == pytest.approx((M, K, C), rel=1e-6)
+
+
+def test_the_missed_response_is_carried_only_with_a_decaying_model():
+    """D (the response the robot misses inside each step) is the model's own propagation: a chain of positive
+    masses, springs and dampers decays, the same chain with a negative damper does not."""
+    from eecosim.engine.identify import chain_model, missed_propagators, not_decaying
+    import numpy as np
+
+    A, _, b = chain_model([1.0, 7.4], [2e6, 2.3e5], [140.0, 71.0])
+    assert not_decaying(A) is None
+    Phi, G = missed_propagators(A, b, 0.003)
+    assert max(abs(np.linalg.eigvals(Phi))) < 1.0
+    # a held force over 3 ms: the flange pushed back, the exact response of the 2 masses from rest
+    assert G[0] < 0.0 and np.allclose(Phi @ G + G, missed_propagators(A, b, 0.006)[1], rtol=1e-12, atol=0.0)
+    A, _, _ = chain_model([1.0, 7.4], [2e6, 2.3e5], [-140.0, 71.0])
+    assert "not asymptotically stable" in not_decaying(A)

@@ -83,8 +83,9 @@ def test_with_a_robot_that_declares_no_interface_model_it_falls_back_and_says_so
 @pytest.mark.parametrize("name", ["fig5", "fig6", "fig12"])
 def test_a_robot_without_an_interface_model_gets_it_identified_within_one_percent_at_12_ms(name, reference):
     """The plain builtin Robot (exports no model, can get/set its state) with identify = "robot.x_r, robot.v_r":
-    the master identifies its plant exactly and the command each step by rollback probing (measured at 12 ms:
-    fig5 +0.22 %, fig6 -0.15 %, fig12 +0.16 % at worst)."""
+    the master identifies its plant exactly and the command each step by rollback probing, and carries the
+    response to the force inside each step that the robot, fed the step's average, misses (measured at 12 ms:
+    fig5 -0.012 %, fig6 -0.027 %, fig12 -0.004 % at worst; +0.22 %, -0.15 %, +0.16 % without it)."""
     *_, ref = reference(name)
     system = apply_overrides(find_system(name), step=0.012,
                              stop_time=round(math.ceil(round(scenario(name).stop_time, 6) / 0.012 - 1e-9) * 0.012, 9))
@@ -99,4 +100,5 @@ def test_a_robot_without_an_interface_model_gets_it_identified_within_one_percen
     m = res.metrics()
     dc, dr = _errors(m, ref)
     assert dc < 0.01 and dr < 0.01 and m["mode"] == ref["mode"], (dc, dr)
-    assert dc < 0.003 and dr < 0.003, (dc, dr)
+    assert dc < 0.001 and dr < 0.001, (dc, dr)
+    assert rec["fit"]["carried"]

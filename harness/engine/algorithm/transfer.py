@@ -154,6 +154,7 @@ class ValueTransfer:
         """The receivers whose interface model the master identifies by probing (eecosim.engine.identify):
         source index -> Identifier, with the connections' transforms between the two (:class:`identify.Maps`)."""
         self.identifiers: dict[int, identify.Identifier] = {}
+        self._ident_force: dict[int, int] = {}   # source index -> position of its force output among those read
         for rec in self.interface:
             spec = rec.get("identified")
             if not spec:
@@ -164,6 +165,7 @@ class ValueTransfer:
                                  position=self._identify_map(si, ri, spec["position"], "ifm_x_c"),
                                  velocity=self._identify_map(si, ri, spec["velocity"], "ifm_v_c"))
             rec["maps"] = maps.as_dict()
+            self._ident_force[si] = force.src_pos
             self.identifiers[si] = identify.Identifier(self.slaves[ri], self.slaves[si], spec["force"],
                                                        spec["position"], spec["velocity"], record=rec, maps=maps,
                                                        where=f"connection {rec['connection']}")
@@ -299,6 +301,8 @@ class ValueTransfer:
                 vals[pos] = v
         self.out[i] = self._checked(i, vals, t_end)
         self.out_t[i] = t_end
+        if self.identifiers and i in self.identifiers:   # the force the receiver gets over the step just taken
+            self.identifiers[i].after_step(self.seconds(t_end), self.out[i][self._ident_force[i]])
 
     def _checked(self, i: int, vals: list[float], tick: int) -> list[float]:
         """``vals`` read from slave ``i`` at ``tick``, after the NaN/inf and declared-bounds checks."""
@@ -329,12 +333,15 @@ class ValueTransfer:
             self.warnings.append((seconds(tick), msg))
 
     def _values(self) -> tuple:
-        """A copy of the values the master moves (``out``, ``out_t``, ``prev``, ``prev_t``), for
-        :meth:`_restore_values` after a rollback."""
-        return list(self.out), list(self.out_t), list(self.prev), list(self.prev_t)
+        """A copy of the values the master moves (``out``, ``out_t``, ``prev``, ``prev_t``) and what the
+        identifiers carry from step to step, for :meth:`_restore_values` after a rollback."""
+        return (list(self.out), list(self.out_t), list(self.prev), list(self.prev_t),
+                {i: ident.carried() for i, ident in self.identifiers.items()})
 
     def _restore_values(self, values: tuple) -> None:
-        self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in values)
+        self.out, self.out_t, self.prev, self.prev_t = (list(x) for x in values[:4])
+        for i, saved in values[4].items():
+            self.identifiers[i].restore_carried(saved)
 
     # ------------------------------------------------------------------ observable
     def value(self, comp: str, var: str) -> float | None:
