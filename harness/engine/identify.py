@@ -94,6 +94,7 @@ STEP_SAMPLES = 4    # sub-steps of every step the n-state model's hidden states 
 # one-mass model of the two-mass vendor robot leaves 0.5.
 FIT_TOL = 1e-3
 MAX_MASSES = 2      # chains tried: one mass, then two (the n-state model has ifm_n = 2 * masses)
+CARRY_MISSED = True  # carry the response the receiver misses inside each step (D; False: benchmarks' "before")
 
 
 def response_matrices(m: float, k: float, c: float, tau: float):
@@ -226,8 +227,8 @@ def fit_chain(dt: float, data, force: float, one_mass: tuple[float, float, float
     """(params, residual) of the two-mass chain (:func:`chain_model`: masses (m_f, m_m), springs (k_g, k_r),
     dampers (c_g, c_r)) fitted to ``data`` (the flange's (x, v) at dt, 2 dt, ... from rest under the held
     ``force``): least squares in the logarithms of the parameters, from starts about the one-mass fit ``one_mass``
-    (m, k, c: the total mass, the servo) over flange fractions, transmission frequencies and damping ratios; the
-    first start within FIT_TOL / 100 ends the search, else the best."""
+    (m, k, c: the total mass, the servo) over flange fractions, transmission frequencies and damping ratios, the
+    servo also at the window's rate; the first start within FIT_TOL / 100 ends the search, else the best."""
     import numpy as np
     from scipy.optimize import least_squares
 
@@ -235,21 +236,26 @@ def fit_chain(dt: float, data, force: float, one_mass: tuple[float, float, float
 
     m, k, c = one_mass
     nyquist = math.pi / dt
+    T = dt * count
+    # the servo from the one-mass fit, else at the sampled window's rate (m / T^2, m / T): the one-mass fit of a
+    # two-mass robot can leave the servo at nothing (k = 1e-4 N/m at 6 and 10 ms), out of e^20 of the true one
+    servos = [(k, c), (m / T ** 2, m / T)]
     best = None
     for zeta in (0.05, 0.3):
         for frac in (0.1, 0.3):
             for w in (0.1 * nyquist, 0.3 * nyquist, 0.7 * nyquist, 0.03 * nyquist):
-                mf, mm = frac * m, (1.0 - frac) * m
-                kg = w * w / (1.0 / mf + 1.0 / mm)
-                cg = 2.0 * zeta * math.sqrt(kg / (1.0 / mf + 1.0 / mm))
-                q0 = np.log([mf, mm, kg, k, cg, c])
-                r = least_squares(residual, q0, bounds=(q0 - 20.0, q0 + 20.0), xtol=1e-15, ftol=1e-15,
-                                  gtol=1e-15, max_nfev=300)     # (each parameter within e^20 of its start)
-                e = float(np.abs(r.fun).max())
-                if best is None or e < best[1]:
-                    best = (tuple(float(v) for v in np.exp(r.x)), e)
-                if e <= FIT_TOL * 1e-2:
-                    return best
+                for kr, cr in servos:
+                    mf, mm = frac * m, (1.0 - frac) * m
+                    kg = w * w / (1.0 / mf + 1.0 / mm)
+                    cg = 2.0 * zeta * math.sqrt(kg / (1.0 / mf + 1.0 / mm))
+                    q0 = np.log([mf, mm, kg, kr, cg, cr])
+                    r = least_squares(residual, q0, bounds=(q0 - 20.0, q0 + 20.0), xtol=1e-15, ftol=1e-15,
+                                      gtol=1e-15, max_nfev=300)     # (each parameter within e^20 of its start)
+                    e = float(np.abs(r.fun).max())
+                    if best is None or e < best[1]:
+                        best = (tuple(float(v) for v in np.exp(r.x)), e)
+                    if e <= FIT_TOL * 1e-2:
+                        return best
     return best
 
 
@@ -546,6 +552,9 @@ class Identifier:
 
         fit = self.record["fit"]
         fit["carried"] = False
+        if not CARRY_MISSED:
+            fit["carried_note"] = "identify.CARRY_MISSED is off (no D carried)"
+            return
         if self.chain is None:
             fit["carried_note"] = f"{self.source.name} does not take the n-state model (no D carried)"
             return

@@ -249,3 +249,19 @@ def test_the_missed_response_is_carried_only_with_a_decaying_model():
     assert G[0] < 0.0 and np.allclose(Phi @ G + G, missed_propagators(A, b, 0.006)[1], rtol=1e-12, atol=0.0)
     A, _, _ = chain_model([1.0, 7.4], [2e6, 2.3e5], [-140.0, 71.0])
     assert "not asymptotically stable" in not_decaying(A)
+
+
+def test_the_two_mass_fit_reaches_the_servo_when_the_one_mass_fit_leaves_it_at_nothing():
+    """At a 6 ms step the one-mass fit of the two-mass vendor robot comes out with k = 1e-4 N/m (7.17 kg, 103
+    N.s/m): the chain's servo started there stayed within e^20 of it, 4.8e4 N/m at most, and the fit ended at a
+    residual of 1.2e-3, outside the tolerance (a warned fallback). Started also at the window's rate, it finds the
+    robot: 1 kg on 2e6 N/m and 140 N.s/m to 7.4 kg on the servo's 2.3e5 N/m and 71 N.s/m."""
+    from eecosim.engine.blas import one_thread
+    from eecosim.engine.identify import F_PROBE, FIT_TOL, chain_forced, fit_chain
+
+    truth = (1.0, 7.4, 2e6, 2.3e5, 140.0, 71.0)
+    dt = 0.006 / PLANT_SAMPLES
+    data = F_PROBE * chain_forced(truth, dt, PLANT_SAMPLES)
+    with one_thread():
+        params, e = fit_chain(dt, data, F_PROBE, (7.167376, 9.75e-05, 102.66))
+    assert e < FIT_TOL * 1e-2 and params == pytest.approx(truth, rel=1e-6)
