@@ -55,8 +55,11 @@ class TempGuard:
         # crash or a Fatal makes it again wherever a test's LocalCluster pointed the first): the session's own,
         # outside the checked folder, removed with it
         self.dask = tempfile.mkdtemp(prefix="eecosim-tests-dask-")
-        # the set-up cache of unpacked FMUs (eecosim.engine.loader.cache): the session's own, not the user's
+        # eecosim's caches (unpacked FMUs, compiled objects, package versions): this test run's own, not the user's;
+        # one for all xdist workers (the caches are made for processes sharing them), in pytest's base folder of
+        # the run, which pytest removes with its old runs
         self.cache = tempfile.mkdtemp(prefix="eecosim-tests-cache-")
+        self.shared_cache = None
         self.made: dict[str, str] = {}   # entry -> node id of the test that made it
 
     def install(self):
@@ -89,7 +92,8 @@ class TempGuard:
         left = sorted(self.entries() - at_exit)
         shutil.rmtree(self.root, ignore_errors=True)
         shutil.rmtree(self.dask, ignore_errors=True)
-        shutil.rmtree(self.cache, ignore_errors=True)
+        if self.shared_cache is None:   # a shared one may still be in use by another worker
+            shutil.rmtree(self.cache, ignore_errors=True)
         return [f"{n} (made by {self.made.get(n, 'a session fixture or the collection')})" for n in left]
 
 
@@ -103,6 +107,11 @@ def pytest_configure(config):
     if factory is not None:
         factory.getbasetemp()    # pytest's tmp_path folders stay where pytest keeps them (and keeps the last 3)
     _GUARD = TempGuard()
+    if factory is not None and os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = factory.getbasetemp().parent / "shared-cache"   # pytest-N/popen-gwK -> pytest-N (run_shared_dir)
+        shared.mkdir(exist_ok=True)
+        os.rmdir(_GUARD.cache)
+        _GUARD.shared_cache = _GUARD.cache = str(shared)
     _GUARD.install()
 
 

@@ -361,11 +361,69 @@ def _run_compiler(cmd: list[str], what: str) -> str:
     return p.stderr.strip()
 
 
+def object_store() -> Path | None:
+    """The folder of compiled objects kept across builds and processes (``objects`` under eecosim's cache folder,
+    :mod:`eecosim.engine.cachedir`); None when the caches are off (``EECOSIM_CACHE_DIR=off``)."""
+    from eecosim.engine.cachedir import cache_dir
+
+    return cache_dir("objects")
+
+
+def _object_key(cc: str, flags: list[str], src_dir: Path, c_file: str) -> str | None:
+    """The content key of one compilation, as ccache's preprocessor mode: SHA-256 of the compiler's identity
+    (``--version`` and ``-dumpmachine``), the flags, and the preprocessed translation unit without line markers
+    (``-E -P``: every header it includes, system headers too, and no path of the temporary build folder). None if
+    the preprocessor fails (the compilation then runs and reports the error)."""
+    p = subprocess.run(cc.split() + flags + ["-E", "-P", f"-I{src_dir}", str(src_dir / c_file)],
+                       capture_output=True)
+    if p.returncode:
+        return None
+    h = hashlib.sha256()
+    for part in (_compiler_version(cc), _compiler_machine(cc), "\0".join(flags)):
+        h.update(part.encode() + b"\0")
+    h.update(p.stdout)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_machine(cc: str) -> str:
+    try:
+        return subprocess.run(cc.split() + ["-dumpmachine"], capture_output=True, text=True, timeout=30).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+
+
 def compile_object(cc: str, target: str, src_dir: Path, c_file: str, out: Path) -> str:
-    """Compile ``src_dir/c_file`` into the object ``out``; returns the compiler's warnings ('' when none)."""
-    cmd = cc.split() + list(CFLAGS) + list(TARGETS[target][4]) + ["-c", f"-I{src_dir}", "-o", str(out),
-                                                                  str(src_dir / c_file)]
-    return _run_compiler(cmd, f"compiling {c_file} for {target}")
+    """Compile ``src_dir/c_file`` into the object ``out``; returns the compiler's warnings ('' when none).
+
+    The object comes from :func:`object_store` when the same compiler compiled the same preprocessed source with
+    the same flags before (a build after a change recompiles only what the change reaches); it is stored there
+    after a compilation (written to a temporary name and renamed, so processes building at once never see half
+    an object)."""
+    flags = list(CFLAGS) + list(TARGETS[target][4])
+    cmd = cc.split() + flags + ["-c", f"-I{src_dir}", "-o", str(out), str(src_dir / c_file)]
+    store = object_store()
+    key = _object_key(cc, flags, src_dir, c_file) if store is not None else None
+    if key is not None:
+        obj, log = store / f"{key}.o", store / f"{key}.warnings"
+        try:
+            warnings = log.read_text()
+            shutil.copyfile(obj, out)
+            return warnings
+        except OSError:
+            pass
+    warnings = _run_compiler(cmd, f"compiling {c_file} for {target}")
+    if key is not None:
+        try:
+            store.mkdir(parents=True, exist_ok=True)
+            tmp = f".{key}.{uuid.uuid4().hex}"
+            shutil.copyfile(out, store / f"{tmp}.o")
+            os.replace(store / f"{tmp}.o", obj)
+            (store / f"{tmp}.w").write_text(warnings)
+            os.replace(store / f"{tmp}.w", log)   # last: an entry counts once its warnings are there
+        except OSError:
+            pass   # a read-only or full cache folder: the build goes on without it
+    return warnings
 
 
 def link_binary(cc: str, target: str, objects: list[Path], out: Path) -> str:

@@ -26,6 +26,7 @@ IDENTS = [f"{m}_native_fmi{v}" for m in MODELS for v in (2, 3)]
 IFM_MODELS = ("BistableEndEffectorIfm", "RobotIfm")
 IFM_IDENTS = [f"{m}_native_fmi{v}" for m in IFM_MODELS for v in (2, 3)]
 IFM_SCENARIOS = ("fig5", "fig6", "fig12", "prototype")
+ARM_IDENTS = ["RobotArm_native_fmi2", "RobotArm_native_fmi3"]   # the n-joint robot arm (fmus/robot_arm.py)
 SCENARIOS = ("fig4", "fig5", "fig6", "fig12", "prototype")
 # body-region obstacles (ISO/TS 15066 Annex A) on the fig5 / fig4 systems: transient (1) and clamped (2), chest
 # (the defaults k_o = 25e3 N/m, m_o = 40 kg) and hand
@@ -54,7 +55,7 @@ def _assert_identical(cols_a, rows_a, cols_b, rows_b, what: str) -> None:
 
 # ---------------------------------------------------------------------------------------------------- build
 def test_native_fmus_validate(native):
-    assert sorted(native) == sorted(IDENTS + IFM_IDENTS)
+    assert sorted(native) == sorted(IDENTS + IFM_IDENTS + ARM_IDENTS)
     for ident, path in native.items():
         assert path.name == f"{ident}.fmu"
         assert validate_fmu(str(path)) == [], ident
@@ -160,7 +161,7 @@ def _expected_status(state: str, call: str, fmi: int) -> int | None:
     return None
 
 
-@pytest.mark.parametrize("ident", IDENTS + IFM_IDENTS + ["RobotArm_native_fmi2", "RobotArm_native_fmi3"])
+@pytest.mark.parametrize("ident", IDENTS + IFM_IDENTS + ARM_IDENTS)
 def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
     """All common FMI calls (and the unsupported ones) in each life-cycle state, each on a fresh instance, in a
     subprocess: it never crashes, every call returns an FMI status, and the statuses follow the state machine."""
