@@ -24,7 +24,6 @@ from eecosim.fmus import builtin
 from eecosim.fmus.build import source_hash
 from eecosim.fmus.native import build as native_build
 from eecosim.models.params import ParameterError, Params
-from eecosim.models.reference import run_scenario
 from eecosim.models.scenarios import SCENARIO_NAMES
 from eecosim.models.scenarios import scenario as make_scenario
 
@@ -52,6 +51,8 @@ def reference_task(point: dict, scenario: str = "fig5", reading: str = "worst_ca
     (``sample_interval``, ``fine_interval`` [s] of :func:`eecosim.models.reference.simulate`): the metrics move by < 1e-4
     (peaks are resolved by the solver's own steps and the fine sampling in contact) for a third less time.
     """
+    from eecosim.models.reference import run_scenario   # scipy.integrate: imported by the workers that need it
+
     sc = make_scenario(scenario, **point)
     res = run_scenario(sc, reading=reading, sample_interval=sample_interval, fine_interval=fine_interval)
     return compute_metrics(res.to_pandas(), C2=sc.params.C2)
