@@ -106,6 +106,11 @@ def pytest_configure(config):
     factory = getattr(config, "_tmp_path_factory", None)
     if factory is not None:
         factory.getbasetemp()    # pytest's tmp_path folders stay where pytest keeps them (and keeps the last 3)
+    # multiprocessing's own folder of the process (the forkserver's socket; removed at exit, after the session's
+    # temporary folder): made now, in the real temporary folder
+    import multiprocessing.util
+
+    multiprocessing.util.get_temp_dir()
     _GUARD = TempGuard()
     if factory is not None and os.environ.get("PYTEST_XDIST_WORKER"):
         shared = factory.getbasetemp().parent / "shared-cache"   # pytest-N/popen-gwK -> pytest-N (run_shared_dir)

@@ -1,9 +1,14 @@
-"""The sweep's local worker pool: one point at a time per spawned worker, each failure confined to its point.
+"""The sweep's local worker pool: one point at a time per worker process, each failure confined to its point.
 
-Design (docs/faults.md §7): the parent schedules and is the only writer of the index; workers are ``spawn``-ed
-processes (never ``fork``: a pythonfmu FMU has started an interpreter thread; never threads: one GIL and a
-deadlock history) that live for many points, so a point costs no Python start-up. The parent keeps, per worker,
-the point it is evaluating and the time it was sent, and watches the worker's pipe and process sentinel:
+Design (docs/faults.md §7): the parent schedules and is the only writer of the index; workers are separate
+processes (never forked from the parent: a pythonfmu FMU has started an interpreter thread there; never threads:
+one GIL and a deadlock history) that live for many points, so a point costs no Python start-up. Where the platform
+has it (Linux, macOS) they are forked by multiprocessing's ``forkserver``: a clean process of its own, started once
+per parent process, that has imported the engine (:data:`PRELOAD`) and never loads an FMU, so a worker starts in
+milliseconds instead of a fresh interpreter's second of imports (a sweep's first pool, a pool per generation of a
+design search, a worker replacing one that crashed). A worker takes the parent's environment variables as they are
+when it starts (the forkserver's are those of its own start); elsewhere workers are ``spawn``-ed. The parent keeps,
+per worker, the point it is evaluating and the time it was sent, and watches the worker's pipe and process sentinel:
 
 * a result arrives: stored; a worker whose point ended ``fatal`` or ``oom`` exits after reporting (docs/faults.md §1:
   nothing more may be called on an FMU that returned Fatal, in that process) and a new one takes its place;
@@ -26,8 +31,9 @@ Infrastructure failures (``crash(...)``, ``timeout``, ``oom``) are retried ``ret
 fresh worker; deterministic ones (model errors, Fatal, bad input) never. Every record carries ``attempts``.
 
 Orphans: a worker waits for work by reading its pipe and exits on EOF (the parent died), and on Linux it also
-asks the kernel for SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)``), which reaches a worker stuck in
-native code. Each point runs with ``tempfile.tempdir`` set to ``work_dir/<point id>`` (FMU extraction folders
+asks the kernel for SIGKILL when the process that started it dies (``prctl(PR_SET_PDEATHSIG)``), which reaches a
+worker stuck in native code: the parent itself, or the forkserver, which ends when the parent does
+(:func:`_leave_forkserver`). Each point runs with ``tempfile.tempdir`` set to ``work_dir/<point id>`` (FMU extraction folders
 land there): removed after a successful point, kept after a failed one (``record["work_dir"]``).
 """
 
@@ -59,6 +65,17 @@ START_TIMEOUT_S = 120.0
 MAX_START_FAILURES = 3
 
 _PROGRESS = None  # in a worker: the shared double the parent reads (simulated time reached, NaN: none)
+#: what the forkserver imports before it forks workers (the engine and its numerical packages; never an FMU), and
+#: the task's module too when it is one of eecosim's (a user's own task module is imported by each worker, so an
+#: edited one is seen by the next sweep)
+PRELOAD = ("eecosim.studies.pool", "eecosim.engine.run")
+
+
+def start_method() -> str:
+    """How the pool starts its workers: ``forkserver`` where multiprocessing has it, else ``spawn``."""
+    import multiprocessing
+
+    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
 
 
 # --------------------------------------------------------------------------------------------------- in a worker
@@ -97,13 +114,49 @@ def progress_observers() -> list:
     return [] if _PROGRESS is None else [ProgressReporter()]
 
 
+def _parent_alive(parent_pid: int) -> bool:
+    if os.getppid() == parent_pid:
+        return True
+    try:   # forked by the forkserver, whose parent is ours
+        os.kill(parent_pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        pass
+    return os.getppid() != 1
+
+
+def _leave_forkserver() -> None:
+    """In a worker the forkserver forked: close the write end of the forkserver's 'alive' pipe that CPython hands
+    each of its children (it keeps the server running while any child lives). Without it a worker stuck in native
+    code would keep the forkserver alive after the parent's death, and the forkserver's death is what signals it
+    (PR_SET_PDEATHSIG); with it the forkserver ends with the parent, and so does every worker."""
+    from multiprocessing import forkserver
+
+    server = forkserver._forkserver
+    fd = getattr(server, "_forkserver_alive_fd", None)
+    if fd is not None:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+        server._forkserver_alive_fd = server._forkserver_address = None   # a pool inside a task starts its own
+
+
 def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None, warm: str | None,
-                 work_root: str | None) -> None:
+                 work_root: str | None, environ: dict | None = None) -> None:
     """A worker: evaluate one point per message until told to stop or the parent goes away."""
     global _PROGRESS
     die_with_parent()
-    if os.getppid() != parent_pid:  # the parent died before the death signal was armed
+    if not _parent_alive(parent_pid):  # the parent died before the death signal was armed
         os._exit(0)
+    if environ is not None:   # forked by the forkserver: the parent's environment as it is now
+        import tempfile
+
+        _leave_forkserver()
+        os.environ.clear()
+        os.environ.update(environ)
+        tempfile.tempdir = None
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops the workers
     _PROGRESS = progress
     limit = int(memory_limit_mb * 2 ** 20) if memory_limit_mb else None
@@ -174,7 +227,8 @@ class _Worker:
         self.progress = ctx.RawValue("d", math.nan)
         self.conn, child = ctx.Pipe(duplex=True)
         self.proc = ctx.Process(target=_worker_main, name="eecosim-sweep-worker",
-                                args=(child, self.progress, parent_pid, memory_limit_mb, warm, work_root),
+                                args=(child, self.progress, parent_pid, memory_limit_mb, warm, work_root,
+                                      dict(os.environ) if ctx.get_start_method() == "forkserver" else None),
                                 daemon=False)  # a task may start processes of its own
         self.t_spawn = time.monotonic()
         self.proc.start()
@@ -202,7 +256,7 @@ class _Worker:
 
 
 class WorkerPool:
-    """Runs jobs ``(task, point, index)`` on ``workers`` spawned processes; see the module docstring.
+    """Runs jobs ``(task, point, index)`` on ``workers`` worker processes; see the module docstring.
 
     ``timeout_s``: wall-clock limit per point [s] (None: none). ``memory_limit_mb``: RLIMIT_AS of each worker
     [MB] (None: none). ``retries``: how often a point that ended in crash/timeout/oom is tried again.
@@ -218,7 +272,13 @@ class WorkerPool:
         self.timeout_s, self.memory_limit_mb, self.retries = timeout_s, memory_limit_mb, max(0, int(retries))
         self.work_dir = None if work_dir is None else str(work_dir)
         self.warm = warm
-        self.ctx = multiprocessing.get_context("spawn")
+        self.ctx = multiprocessing.get_context(start_method())
+        if self.ctx.get_start_method() == "forkserver":   # no effect once this process's forkserver runs
+            try:
+                mod = Task(warm).spec.partition(":")[0] if warm else ""
+            except Exception:   # noqa: BLE001 - a bad task is reported by its points
+                mod = ""
+            self.ctx.set_forkserver_preload(list(PRELOAD) + ([mod] if mod.startswith("eecosim.") else []))
         self.stats = {"started": 0, "replaced": 0, "killed_timeout": 0, "died": 0, "retired": 0,
                       "start_s": [], "retried": 0}
 

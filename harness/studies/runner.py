@@ -10,7 +10,7 @@ the paper's tasks of :mod:`eecosim.paper.tasks`) are registered aliases. An opti
 function, a callable taking ``**options``, is run once in the parent before any point is dispatched (``cosim_task``
 builds the FMUs there, so workers never build concurrently).
 
-Backends: a local pool of ``workers`` spawned processes (default ``os.cpu_count()``; :mod:`eecosim.studies.pool`), or a
+Backends: a local pool of ``workers`` worker processes (default ``os.cpu_count()``; :mod:`eecosim.studies.pool`), or a
 Dask distributed cluster when ``scheduler`` is given (address ``tcp://host:port`` or a ``distributed.Client``).
 The parent process is the only writer of the results, so every backend produces the same files; the metrics do
 not depend on the backend (the tasks are deterministic).
@@ -82,7 +82,7 @@ WORK_DIR = "work"
 
 def _local_backend(jobs, workers: int, on_record, *, timeout_s=None, memory_limit_mb=None,
                    retries: int = DEFAULT_RETRIES, work_dir=None) -> dict:
-    """Run ``jobs`` [(task, point, index)] on :class:`eecosim.studies.pool.WorkerPool` (spawned workers, one point at a
+    """Run ``jobs`` [(task, point, index)] on :class:`eecosim.studies.pool.WorkerPool` (worker processes, one point at a
     time each); call ``on_record(rec)`` in the parent as each point is settled. Returns the pool's stats."""
     warm = jobs[0][0].spec if jobs else None
     pool = WorkerPool(min(workers, len(jobs)) or 1, timeout_s=timeout_s, memory_limit_mb=memory_limit_mb,

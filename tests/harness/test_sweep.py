@@ -32,6 +32,11 @@ def square_task(point, scale=1.0, fail_flag=None):
     return {"y": scale * x * x, "pid_parity": None}
 
 
+def environment_task(point):
+    """The worker's view of the parent: environment variables and the working folder."""
+    return {"mark": os.environ.get("EECOSIM_TEST_MARK"), "cwd": os.getcwd(), "tmp": os.environ.get("TMPDIR")}
+
+
 def cli(*args, **kw):
     return subprocess.run([sys.executable, "-m", "eecosim.cli", *args], capture_output=True, text=True,
                           timeout=300, **kw)
@@ -176,6 +181,27 @@ def test_failing_point_is_recorded_and_the_others_complete(tmp_path):
     assert all(r["metrics"]["peak_contact_force"] > 0 for r in (recs[0], recs[2]))
     df = load_results(tmp_path)
     assert df["status"].tolist() == ["ok", "failed", "ok"] and math.isnan(df["peak_contact_force"][1])
+
+
+def test_workers_see_the_parents_environment_and_folder_of_each_sweep(tmp_path, monkeypatch):
+    """The forkserver that forks the workers starts once per process; every pool's workers still take the
+    environment variables and the working folder the parent has when that pool starts."""
+    from eecosim.studies.pool import start_method
+
+    task = Task(f"{__name__}:environment_task")
+    seen = []
+    for mark in ("first", "second"):
+        where = tmp_path / mark
+        (where / "tmp").mkdir(parents=True)
+        monkeypatch.setenv("EECOSIM_TEST_MARK", mark)
+        monkeypatch.setenv("TMPDIR", str(where / "tmp"))
+        monkeypatch.chdir(where)
+        recs = run_sweep([{"x": 1.0}, {"x": 2.0}], task, where / "s", workers=2, progress=False)
+        seen.append({tuple(sorted(r["metrics"].items())) for r in recs})
+    for mark, got in zip(("first", "second"), seen):
+        where = str(tmp_path / mark)
+        assert got == {(("cwd", where), ("mark", mark), ("tmp", where + "/tmp"))}
+    assert start_method() == ("forkserver" if sys.platform.startswith("linux") else start_method())
 
 
 def test_failed_points_are_retried_only_when_asked(tmp_path):
