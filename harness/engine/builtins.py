@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import threading
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 from typing import Callable, Mapping
@@ -37,6 +38,29 @@ class Registry:
         self._resolvers: dict[str, Resolver] = {}
         self._entry_points_read = False
         self._lock = threading.Lock()
+        self._local = threading.local()    # .memo: the answers of :meth:`once`'s block (this thread's)
+
+    @contextmanager
+    def once(self):
+        """Within the block each resolver is asked once in this thread and its answer reused: the components of
+        one run resolved together (a resolver that checks its build -- eecosim's: a stat of its sources -- does it
+        once per run, not once per component)."""
+        if getattr(self._local, "memo", None) is not None:
+            yield
+            return
+        self._local.memo = {}
+        try:
+            yield
+        finally:
+            self._local.memo = None
+
+    def _ask(self, resolver: Resolver):
+        memo = getattr(self._local, "memo", None)
+        if memo is None:
+            return resolver()
+        if id(resolver) not in memo:
+            memo[id(resolver)] = (resolver, resolver())   # the resolver kept: its id stays its own
+        return memo[id(resolver)][1]
 
     def register(self, name: str, resolver: "Resolver | str") -> None:
         """Add (or replace) the resolver ``name``: a callable or its ``"module:function"`` name."""
@@ -79,7 +103,7 @@ class Registry:
         metadata) only when none of them has ``key``."""
         known: list[str] = []
         for resolver in self._in_order():
-            fmus = resolver()
+            fmus = self._ask(resolver)
             if key in fmus:
                 return Path(fmus[key])
             known += list(fmus)
@@ -115,3 +139,4 @@ REGISTRY = Registry()
 register = REGISTRY.register
 unregister = REGISTRY.unregister
 resolve = REGISTRY.resolve
+once = REGISTRY.once

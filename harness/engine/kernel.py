@@ -24,6 +24,7 @@ from __future__ import annotations
 import ctypes
 import os
 import time
+from array import array
 
 from eecosim.engine.algorithm.grid import _Discarded
 from eecosim.engine.errors import Interrupted
@@ -271,7 +272,7 @@ class Kernel:
                 raise RuntimeError(f"the compiled kernel refused its arguments (code {r.code})")
             self._sync(t0, h, k, done)
             if self.recorder is not None and r.n_rows:
-                self.recorder.add_rows(self._rows(r.n_rows))
+                self.recorder.add_block(self._rows(r.n_rows), r.n_rows)
             k += done
             ex.steps_done += done
             if done:
@@ -284,9 +285,11 @@ class Kernel:
                 raise Interrupted(f"interrupted (SIGINT) after the step to t = {seconds(t0 + k * h):.9g} s; results "
                                   f"up to there were kept")
 
-    def _rows(self, n: int) -> list[list[float]]:
-        flat, c = self.rows[:n * self.n_cols], self.n_cols
-        return [flat[j:j + c] for j in range(0, n * c, c)]
+    def _rows(self, n: int) -> array:
+        """The first ``n`` rows of the buffer, copied as they are (a flat array of doubles, row after row)."""
+        out = array("d")
+        out.frombytes(memoryview(self.rows).cast("B")[:n * self.n_cols * 8])
+        return out
 
     def _sync(self, t0: int, h: int, k: int, done: int) -> None:
         """The algorithm's values and the slaves' times as the Python loop leaves them after step k + done - 1."""

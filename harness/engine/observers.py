@@ -11,6 +11,7 @@ import csv
 import math
 import sys
 import time
+from array import array
 from pathlib import Path
 
 from eecosim.engine.errors import NonFiniteValue, OutputError, StepSizeError
@@ -62,7 +63,7 @@ class Recorder(Observer):
         self.path = Path(path) if path else None
         self.flush_rows, self.flush_seconds = flush_rows, flush_seconds
         self._last_flush = time.monotonic()
-        self.rows: list[list[float]] = []
+        self.rows = Rows()
         self._pending = 0
         self._file = None
         self._writer = None
@@ -147,6 +148,15 @@ class Recorder(Observer):
                                              or time.monotonic() - self._last_flush >= self.flush_seconds):
                 self.flush()
 
+    def add_block(self, flat: array, n: int) -> None:
+        """``n`` rows made elsewhere (the compiled loop; finite, numbers only, in this recorder's columns) as one
+        flat array of doubles, row after row, kept as they are (:class:`Rows`); with a file, as :meth:`add_rows`."""
+        if self._writer is not None:
+            c = len(self.columns)
+            self.add_rows([flat[j:j + c].tolist() for j in range(0, n * c, c)])
+            return
+        self.rows.add_block(flat, n, len(self.columns))
+
     def step_complete(self, ex, tick):
         if self.every is None or (tick - self.t0) % self.every == 0 or (
                 getattr(ex, "is_early_point", None) is not None and ex.is_early_point(tick)):
@@ -195,6 +205,106 @@ class Recorder(Observer):
         return self.table().to_pandas()
 
 
+class Rows:
+    """A recorder's rows in order, a sequence of rows (lists): the rows the Python loop records, each a list, and
+    the blocks of rows the compiled loop hands over, each kept as the flat array of doubles it wrote (row after
+    row), made into lists only where a row is asked for. :meth:`column` and :meth:`matrix` read the blocks as they
+    are, without a Python float per value (the same doubles, bit for bit)."""
+
+    def __init__(self, rows=()):
+        self._parts: list = []     # lists of rows, and (flat array('d'), n rows, n columns) blocks
+        self._n = 0
+        self.extend(rows)
+
+    def append(self, row) -> None:
+        if not self._parts or not isinstance(self._parts[-1], list):
+            self._parts.append([])
+        self._parts[-1].append(row)
+        self._n += 1
+
+    def extend(self, rows) -> None:
+        for row in rows:
+            self.append(row)
+
+    def add_block(self, flat: array, n: int, n_cols: int) -> None:
+        if len(flat) != n * n_cols:
+            raise ValueError(f"a block of {n} rows x {n_cols} columns needs {n * n_cols} values, got {len(flat)}")
+        if n:
+            self._parts.append((flat, n, n_cols))
+            self._n += n
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __bool__(self) -> bool:
+        return self._n > 0
+
+    def _row(self, part, j: int) -> list:
+        if isinstance(part, list):
+            return part[j]
+        flat, _, c = part
+        return flat[j * c:(j + 1) * c].tolist()
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self._n))]
+        if i < 0:
+            i += self._n
+        if not 0 <= i < self._n:
+            raise IndexError("row index out of range")
+        for part in self._parts:
+            n = len(part) if isinstance(part, list) else part[1]
+            if i < n:
+                return self._row(part, i)
+            i -= n
+        raise IndexError("row index out of range")  # pragma: no cover
+
+    def __iter__(self):
+        for part in self._parts:
+            if isinstance(part, list):
+                yield from part
+            else:
+                flat, n, c = part
+                for j in range(n):
+                    yield flat[j * c:(j + 1) * c].tolist()
+
+    def __eq__(self, other) -> bool:
+        try:
+            return len(self) == len(other) and all(a == b for a, b in zip(self, other))
+        except TypeError:
+            return NotImplemented
+
+    def blocks(self) -> bool:
+        """Whether some rows are kept as blocks of doubles."""
+        return any(not isinstance(p, list) for p in self._parts)
+
+    def column(self, i: int):
+        """Column ``i`` as a NumPy array (what ``np.array([r[i] for r in rows])`` gives)."""
+        import numpy as np
+
+        if not self.blocks():
+            return np.array([r[i] for r in self])
+        pieces = [np.array([r[i] for r in p]) if isinstance(p, list) else
+                  np.frombuffer(p[0], dtype=np.float64).reshape(p[1], p[2])[:, i] for p in self._parts]
+        if any(x.dtype != np.float64 for x in pieces):     # a list part of other types: as without blocks
+            return np.array([r[i] for r in self])
+        return np.concatenate(pieces) if pieces else np.array([])
+
+    def matrix(self):
+        """All rows as one 2-D float64 NumPy array, or None where a row holds anything but floats."""
+        import numpy as np
+
+        pieces = []
+        for p in self._parts:
+            if isinstance(p, list):
+                if not all(type(v) is float for r in p for v in r):
+                    return None
+                pieces.append(np.array(p, dtype=np.float64).reshape(len(p), -1))
+            else:
+                pieces.append(np.frombuffer(p[0], dtype=np.float64).reshape(p[1], p[2]))
+        return np.concatenate(pieces) if pieces else None
+
+
 class Table:
     """Recorded rows by column name without pandas: a read-only mapping of column name to a NumPy array (made on
     first use; the values a DataFrame column of the same rows holds, bit for bit), with the ``derived`` columns
@@ -226,7 +336,7 @@ class Table:
 
         if name in self._where:
             i = self._where[name]
-            col = np.array([r[i] for r in self.rows])
+            col = self.rows.column(i) if isinstance(self.rows, Rows) else np.array([r[i] for r in self.rows])
         elif name in self._derived:
             i, a, b = self._derived[name]
             col = self[self.recorded[i]]
@@ -246,7 +356,11 @@ class Table:
     def to_pandas(self):
         import pandas as pd
 
-        df = pd.DataFrame(self.rows, columns=self.recorded)
+        m = self.rows.matrix() if isinstance(self.rows, Rows) and self.rows.blocks() else None
+        if m is not None and m.shape[1] == len(self.recorded):   # the compiled loop's blocks: the same frame
+            df = pd.DataFrame(m, columns=self.recorded)
+        else:
+            df = pd.DataFrame(list(self.rows), columns=self.recorded)
         for name, i, a, b in self.derived:
             col = df[self.recorded[i]]
             df[name] = col if (a, b) == (1.0, 0.0) else a * col + b

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
+from eecosim.engine import builtins
 from eecosim.engine.errors import ConfigError, CosimError, OutputError, outcome_of
 from eecosim.engine.errors import ConnectionSpecError
 from eecosim.engine.execution import Execution
@@ -213,8 +214,10 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
     built = {}
     try:
         if slaves is None:
+            with builtins.once():      # builtin: names resolved once for all the components
+                paths = {c.name: system.fmu_path(c) for c in system.components}
             for c in system.components:
-                built[c.name] = make_slave(system.fmu_path(c), c.name, c.isolation, cache=True)
+                built[c.name] = make_slave(paths[c.name], c.name, c.isolation, cache=True)
             slaves = built
         checks = check_system(system, slaves)  # every configuration problem at once, before any FMU runs
         variables = record if record is not None else system.record_variables
@@ -243,7 +246,9 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
                 "fmus": {c.name: {"path": getattr(slaves[c.name], "source", None),
                                   "sha256": file_sha256(str(getattr(slaves[c.name], "source", ""))),
                                   "bundle_hash": getattr(getattr(slaves[c.name], "md", None), "bundle_hash", None),
-                                  "pythonfmu": getattr(getattr(slaves[c.name], "md", None), "pythonfmu", None)}
+                                  "pythonfmu": getattr(getattr(slaves[c.name], "md", None), "pythonfmu", None),
+                                  # instantiated in a binary an earlier instance of this process loaded
+                                  "reused": getattr(slaves[c.name], "reused", False)}
                          for c in system.components},
                 "step": system.step, "component_steps": {c.name: c.step or system.step for c in system.components},
                 "start_time": system.start_time, "stop_time": system.stop_time, "algorithm": system.algorithm,

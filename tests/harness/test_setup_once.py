@@ -42,10 +42,26 @@ def test_runs_share_one_unpacked_folder_and_give_the_same_bits(cache_root, monke
     second = run_system(system)
     assert calls == []                          # nothing extracted again
     assert first.frame.equals(second.frame)
+    # the second run's instances were made in the binaries the first run loaded (fmi2FreeInstance, not unloaded)
+    assert all(f["reused"] for f in second.meta["fmus"].values())
     monkeypatch.undo()
     monkeypatch.setenv("EECOSIM_CACHE_DIR", "off")
     off = run_system(system)
-    assert off.frame.equals(first.frame)        # the same bits with private extraction
+    assert not any(f["reused"] for f in off.meta["fmus"].values())
+    assert off.frame.equals(first.frame)        # the same bits with private extraction, freshly loaded binaries
+
+
+def test_a_pythonfmu_binary_is_not_kept_for_the_next_instance(cache_root):
+    from eecosim.engine import builtins
+
+    path = builtins.resolve("Robot_pythonfmu")
+    a = FmuSlave(path, "a", cache=True)
+    a.free()
+    b = FmuSlave(path, "b", cache=True)         # its embedded interpreter's state must not carry over: loaded anew
+    try:
+        assert not a.reused and not b.reused
+    finally:
+        b.free()
 
 
 def test_a_second_live_instance_gets_a_private_folder(cache_root):

@@ -47,6 +47,10 @@ class Fmi2Adapter:
     def exit_initialization(self, slave, t: float) -> None:
         slave._call("fmi2ExitInitializationMode", slave.fmu.exitInitializationMode, time=t)
 
+    def free_instance(self, slave) -> None:
+        """fmi2FreeInstance of the slave's instance, the binary left loaded (fmpy's freeInstance also unloads it)."""
+        slave._call("FreeInstance", slave.fmu.fmi2FreeInstance, slave.fmu.component)
+
     def open(self, md, cs, unzipdir: str, name: str):
         return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)

@@ -48,6 +48,10 @@ class Fmi3Adapter:
         """CoSimulation hasEventMode: the master instantiates with eventModeUsed and handles the FMU's events."""
         return bool(getattr(cs, "hasEventMode", False))
 
+    def free_instance(self, slave) -> None:
+        """fmi3FreeInstance of the slave's instance, the binary left loaded (fmpy's freeInstance also unloads it)."""
+        slave._call("FreeInstance", slave.fmu.fmi3FreeInstance, slave.fmu.component)
+
     def open(self, md, cs, unzipdir: str, name: str):
         return FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)

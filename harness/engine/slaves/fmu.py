@@ -60,6 +60,43 @@ _LIVE: "weakref.WeakValueDictionary[str, FmuSlave]" = weakref.WeakValueDictionar
 
 _loaded = 0     # FMU binaries opened in this process
 
+#: loaded FMU binaries whose instance was freed, kept for the next instance of the same file in this process:
+#: (sha256, FMI major, model identifier) -> [(fmpy FMU object, the cache's folder lent to it)]
+_IDLE: dict[tuple, list] = {}
+_IDLE_MAX = 2           # per FMU file: enough for the components of a sweep's runs, one after the other
+_reused = 0             # instances made in a binary loaded for an earlier one (this process)
+
+
+def reused_count() -> int:
+    """How many instances of this process were made in a binary kept loaded from an earlier instance."""
+    return _reused
+
+
+def reusable(md, cs, shared_dir: bool) -> bool:
+    """Whether an instance of this FMU may be made, after an earlier one was freed, in the binary that one loaded
+    (the binary's fmpy function table and the cache's unpacked folder kept; a new fmi2Instantiate /
+    fmi3InstantiateCoSimulation, so the new instance starts from the FMU's own initial state): only from the
+    shared set-up cache's folder (eecosim.engine.loader.cache), not for an FMU that declares
+    canBeInstantiatedOnlyOncePerProcess (state of its own outside its instances) and not for a pythonfmu FMU (its
+    binary embeds an interpreter whose module state would carry over)."""
+    return (shared_dir and getattr(md, "pythonfmu", None) is None
+            and not getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False))
+
+
+def _take_idle(key: tuple):
+    with fmu_cache._LOCK:
+        idle = _IDLE.get(key)
+        return idle.pop() if idle else None
+
+
+def _keep_idle(key: tuple, fmu, folder: str) -> bool:
+    with fmu_cache._LOCK:
+        idle = _IDLE.setdefault(key, [])
+        if len(idle) >= _IDLE_MAX:
+            return False
+        idle.append((fmu, folder))
+        return True
+
 
 def fmus_loaded() -> bool:
     """Whether this process has opened an FMU's binary (see eecosim.cli.entry)."""
@@ -179,6 +216,23 @@ class FmuSlave(Slave):
         self.event_mode_used = self.api.has_event_mode(cs)   # FMI 3.0 hasEventMode: events handled by the master
         self.n_events = 0                   # events handled in Event Mode
         self.terminate_requested = False    # terminateSimulation from fmi3UpdateDiscreteStates
+        self._reuse_key = None   # set where this instance's binary may serve a later instance (reusable)
+        idle = None
+        if cache and extract_dir is None and not Path(path).is_dir() and self.sha256 and fmu_cache.root():
+            key = (self.sha256, major, cs.modelIdentifier)
+            if reusable(md, cs, True):
+                self._reuse_key = key
+                idle = _take_idle(key)
+        if idle is not None:     # the binary an earlier instance of this file loaded, its folder still lent to it
+            global _reused
+            _reused += 1
+            self.fmu, self.unzipdir = idle
+            self._cached_dir = self.unzipdir
+            self.fmu.instanceName = name
+            self._fns = self.fmu._functions
+            self.reused = True
+            return
+        self.reused = False
         if Path(path).is_dir():
             self.unzipdir = str(path)
         elif cache and extract_dir is None:
@@ -187,6 +241,7 @@ class FmuSlave(Slave):
                 self._cached_dir = self.unzipdir
             else:
                 self._owned_dir = self.unzipdir
+                self._reuse_key = None
         else:
             self.unzipdir = archive.extract_fmu(path, extract_dir)
             self._owned_dir = self.unzipdir
@@ -584,6 +639,14 @@ class FmuSlave(Slave):
         try:
             if self._fatal or self._key in _FATAL_FMUS:
                 self._instantiated = False
+            elif self._reuse_key is not None and not self._errored and self._cached_dir:
+                if self._instantiated:   # the instance freed, the binary kept for the next instance of this file
+                    self._instantiated = False
+                    self.api.free_instance(self)
+                if _keep_idle(self._reuse_key, self.fmu, self._cached_dir):
+                    self._cached_dir = None     # still lent: to the binary kept loaded
+                else:
+                    self.fmu.freeLibrary()
             elif self._instantiated:
                 self._instantiated = False
                 self._call("FreeInstance", self.fmu.freeInstance)
