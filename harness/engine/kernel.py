@@ -6,7 +6,8 @@ Covered: FMI 2.0 co-simulation FMUs (:class:`eecosim.engine.slaves.FmuSlave`) wh
 the master moves and records (Integer outputs too), Gauss-Seidel or Jacobi at one step size, zero-order-hold links with their gain,
 offset and negation (sampled, ``averaged`` and ``interface`` couplings are such links), the finiteness checks of
 the values moved and recorded, the recorder at every point or every ``interval``, observers that need not be told
-every point (progress lines: told at the end of each chunk). The kernel calls the FMUs' fmi2 functions through the
+every point (progress lines: told at the end of each chunk), scenario events and any manipulator that says when
+it acts (``next_tick``: called in Python before the step it acts at, where a chunk ends). The kernel calls the FMUs' fmi2 functions through the
 pointers of the binaries fmpy loaded and records into a preallocated array; Python keeps the orchestration: it
 runs the kernel in chunks of at most :data:`CHUNK` steps (Ctrl-C and a run's files are served between them),
 hands the rows to the recorder and turns where the kernel stopped (an FMI status, a non-finite value) into the
@@ -14,7 +15,8 @@ error or warning the Python loop raises or records, through the same code.
 
 Everything else runs in the Python loop of :mod:`eecosim.engine.algorithm` -- FMI 3.0, extrapolation,
 multi-rate, adaptive stepping, retries, early return, identification, input derivatives, declared bounds,
-Integer/String/Binary values, events and manipulators, strict mode, observers that want every point,
+Integer/String/Binary values, manipulators that do not say when they act (scenario events do: the kernel runs
+the steps between them, ``next_tick``), strict mode, observers that want every point,
 ``EECOSIM_KERNEL=off`` -- and :func:`plan` says why (``meta.json`` ``loop``). Both loops give the same bits
 (tests/harness/test_kernel.py).
 """
@@ -128,8 +130,9 @@ def plan(ex) -> tuple["Kernel | None", list[str]]:
     w = _why_not_algorithm(alg)
     if w:
         why.append(w)
-    if ex.manipulators:
-        why.append("manipulators or scenario events act between steps")
+    blind = [m for m in ex.manipulators if not callable(getattr(m, "next_tick", None))]
+    if blind:
+        why.append(f"manipulator {type(blind[0]).__name__} acts between steps without saying when (next_tick)")
     recorders = [o for o in ex.observers if isinstance(o, Recorder)]
     others = [o for o in ex.observers if not isinstance(o, Recorder) and getattr(o, "every_point", True)]
     if others:
@@ -259,11 +262,28 @@ class Kernel:
                 m = min(m, max(1, int(rec.flush_seconds / per_step)))
         return m
 
+    def _manipulate(self, t0: int, h: int, k: int, m: int) -> int:
+        """Before step ``k``: the manipulators' ``step_commencing`` (as the Python loop calls it before that step);
+        returns ``m`` cut to end before the next step one of them acts before (their ``next_tick``)."""
+        ex = self.ex
+        if not ex.manipulators:
+            return m
+        t = t0 + k * h
+        ex.tick = t
+        for man in ex.manipulators:
+            man.step_commencing(ex, t)
+        for man in ex.manipulators:
+            nt = man.next_tick()
+            if nt is not None:
+                # the first step n whose start t0 + n h is at or after nt, and after k (the events up to t played)
+                m = min(m, max(1, -((t0 - nt) // h) - k))
+        return m
+
     def _chunks(self, t0, h, n_steps, k, point_observers):
         ex, r = self.ex, self.run_
         per_step = 0.0
         while k < n_steps:
-            m = self._chunk_steps(n_steps - k, per_step)
+            m = self._manipulate(t0, h, k, self._chunk_steps(n_steps - k, per_step))
             w0 = time.perf_counter()
             done = self.lib.ek_run_steps(ctypes.byref(r), k, m)
             if done > 0:

@@ -1,6 +1,9 @@
 """Manipulators: change the simulation at given times (scenario events). Called before each step.
 
 Protocol: ``step_commencing(ex, tick)``; they change inputs or parameters through ``ex.set(comp, var, value)``.
+A manipulator that knows when it acts also has ``next_tick()``: the earliest tick of a step it will act before
+(None: never again), where a call of ``step_commencing`` before any earlier step does nothing; the compiled loop
+(eecosim.engine.kernel) then runs the steps in between and calls ``step_commencing`` at its chunks' starts only.
 """
 
 from __future__ import annotations
@@ -56,6 +59,10 @@ class ScenarioPlayer(Manipulator):
             if why:
                 out.append(where + why)
         return out
+
+    def next_tick(self) -> int | None:
+        """The tick of the first event not yet played (it fires before the first step from that tick or later)."""
+        return self.events[0][0] if self.events else None
 
     def step_commencing(self, ex, tick):
         if not self._checked:

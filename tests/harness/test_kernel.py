@@ -4,11 +4,13 @@ kernel does not cover runs in Python with the reason in meta.json."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import pytest
 
 from eecosim.engine.native import build as kernel_build
+from eecosim.models.scenarios import scenario
 from eecosim.paper.collision import run_collision
 from eecosim.paper.systems import find_system
 
@@ -73,3 +75,21 @@ def test_the_kernel_is_built_as_the_native_fmus():
     from eecosim.fmus.native.build import CFLAGS
 
     assert kernel_build.CFLAGS == CFLAGS and "-ffp-contract=off" in CFLAGS and "-ffast-math" not in CFLAGS
+
+
+def test_scenario_events_are_played_between_the_kernels_chunks(monkeypatch):
+    """The design's hold check: the robot told to brake by events (its sensor connection removed), at a time off
+    the step grid; the compiled loop stops before the step the events fire at and goes on after them."""
+    from eecosim.engine.system import Event
+
+    base = _system("fig5", "interface", "gauss-seidel")
+    base = replace(base, connections=[c for c in base.connections if c.dst_var not in ("sensor", "t_sensor")])
+    system = replace(base, events=[Event(0.0904, {"robot.sensor": True}), Event(0.0904, {"robot.t_sensor": 0.0904})])
+    k, p = _both(monkeypatch, system)
+    assert k.meta["loop"] == {"kind": "kernel", "fallbacks": []} and p.meta["loop"]["kind"] == "python"
+    assert k.frame.equals(p.frame) and k.metrics() == p.metrics()
+    monkeypatch.setenv("EECOSIM_KERNEL", "on")
+    free = run_collision(base)                  # no brake: the robot's path departs DT after t_sensor (the paper's
+    DT = scenario("fig5").params.DT             # reaction time), at the first communication point after that
+    moved = (free.frame["robot.x_r"] != k.frame["robot.x_r"]).to_numpy().nonzero()[0]
+    assert k.frame["time"][moved[0]] == pytest.approx(math.ceil((0.0904 + DT) / 1e-3) * 1e-3, abs=1e-9)
