@@ -19,9 +19,15 @@ native FMUs out (``builtin:Robot`` then is the pythonfmu FMU).
 from __future__ import annotations
 
 import argparse
+import hashlib
+import importlib.util
+import json
 import os
+import shutil
 import sys
 from pathlib import Path
+
+from eecosim.engine.cachedir import cache_dir
 
 from eecosim.fmus import build as pythonfmu_build
 from eecosim.fmus.native import build as native_build
@@ -71,15 +77,78 @@ def _fingerprint(paths: dict[str, Path]) -> tuple:
     return (os.environ.get(KIND_VARIABLE, ""), os.environ.get("CC", ""), tuple(_stat(Path(f)) for f in files))
 
 
+def _compilers() -> list:
+    """The compilers the native build would use, as files (resolved path, size, mtime): an upgrade in place is a
+    new file."""
+    out = []
+    for target in native_build.TARGETS:
+        try:
+            cc = native_build._compiler_for(target)
+        except native_build.BuildError:
+            cc = None
+        exe = shutil.which(cc.split()[0]) if cc else None
+        out.append((target, cc) + (_stat(Path(os.path.realpath(exe))) if exe else (None,)))
+    return out
+
+
+def _stamp_fingerprint(paths: dict[str, Path]) -> list:
+    """:func:`_fingerprint` and what a process may change: the compilers, the interpreter, pythonfmu's files."""
+    spec = importlib.util.find_spec("pythonfmu")
+    pfmu = _stat(Path(spec.origin)) if spec is not None and spec.origin else None
+    return json.loads(json.dumps([_fingerprint(paths), _compilers(), sys.executable, sys.version, pfmu]))
+
+
+def _stamp_path() -> Path | None:
+    folder = cache_dir("builtin")
+    if folder is None:
+        return None
+    key = hashlib.sha256(f"{pythonfmu_build.DEFAULT_OUT}\0{sys.executable}".encode()).hexdigest()[:16]
+    return folder / f"{key}.json"
+
+
+def _stamped() -> dict[str, Path] | None:
+    """The answer another process saved (:func:`_stamp`), if nothing it was checked against changed since."""
+    path = _stamp_path()
+    try:
+        saved = json.loads(path.read_text()) if path is not None else None
+        out = {name: Path(p) for name, p in saved["fmus"].items()}
+        fp = saved["fingerprint"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+    return out if fp == _stamp_fingerprint(out) else None
+
+
+def _stamp(out: dict[str, Path]) -> None:
+    """Save the answer for the next process: written whole and renamed into place (a reader sees the old file or
+    the new one), in the cache folder ``builtin`` (eecosim.engine.cachedir); an unwritable cache saves nothing."""
+    path = _stamp_path()
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"fmus": {k: str(v) for k, v in out.items()},
+                                   "fingerprint": _stamp_fingerprint(out)}))
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
 def builtin_fmus() -> dict[str, Path]:
     """Every builtin FMU by name (see the module docstring), building what is missing or stale. Once per process
-    while nothing the build checks changed (:func:`_fingerprint`)."""
+    while nothing the build checks changed (:func:`_fingerprint`), and once for all processes: the answer is
+    saved in the cache folder with what it was checked against (:func:`_stamp_fingerprint`: the files' modification
+    times and sizes, the compilers, the interpreter), and a process that finds it unchanged uses it without
+    hashing the sources and the FMU files again."""
     global _LAST
     if _LAST is not None and _LAST[0] == _fingerprint(_LAST[1]):
         return dict(_LAST[1])
-    out = _builtin_fmus()
+    out = _stamped()
+    if out is None:
+        out = _builtin_fmus()
+        _stamp(out)
     _LAST = (_fingerprint(out), dict(out))
-    return out
+    return dict(out)
 
 
 def _builtin_fmus() -> dict[str, Path]:

@@ -86,9 +86,6 @@ TARGETS = {   # target -> (FMI 2.0 platform folder, FMI 3.0 platform tuple, comp
               ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1")),
 }
 
-# SI base-unit exponents, as fmus/_base.py writes them (units with fractional exponents get no BaseUnit)
-from eecosim.fmus._base import _BASE_UNITS  # noqa: E402
-
 LOG_CATEGORIES = (("logStatusWarning", "Log messages with status Warning."),
                   ("logStatusDiscard", "Log messages with status Discard."),
                   ("logStatusError", "Log messages with status Error."),
@@ -210,6 +207,10 @@ def model_description(desc: dict, fmi: int, identifier: str, token: str, sources
                    "hasEventMode": "true", "providesEvaluateDiscreteStates": "false",
                    "canHandleVariableCommunicationStepSize": "true"})
         SubElement(root, "CoSimulation", cs)
+    # SI base-unit exponents, as fmus/_base.py writes them (units with fractional exponents get no BaseUnit);
+    # imported here: fmus/_base.py imports pythonfmu, which resolving a builtin name does not need
+    from eecosim.fmus._base import _BASE_UNITS
+
     ud = SubElement(root, "UnitDefinitions")
     for u in units:
         ue = SubElement(ud, "Unit", name=u)

@@ -130,6 +130,37 @@ def test_builtin_resolution_is_redone_when_a_source_changes(tmp_path, monkeypatc
     assert len(calls) == 2
 
 
+def test_builtin_resolution_is_saved_for_the_next_process(tmp_path, monkeypatch):
+    from eecosim.fmus import builtin
+    from eecosim.fmus.native import build as native_build
+
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", str(tmp_path / "cache"))
+    src = tmp_path / "physics.c"
+    src.write_text("/* v1 */")
+    monkeypatch.setattr(native_build, "source_files_checked", lambda: [src])
+    calls = []
+    answer = {"X": tmp_path / "x.fmu"}
+    monkeypatch.setattr(builtin, "_builtin_fmus", lambda: calls.append(1) or dict(answer))
+
+    def new_process():
+        monkeypatch.setattr(builtin, "_LAST", None)
+        return builtin.builtin_fmus()
+
+    assert new_process() == answer and len(calls) == 1
+    assert list((tmp_path / "cache" / "builtin").glob("*.json"))
+    assert new_process() == answer and len(calls) == 1      # the saved answer: no check of the build
+    st = os.stat(src)
+    os.utime(src, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert new_process() == answer and len(calls) == 2      # a source changed: checked again
+    assert new_process() == answer and len(calls) == 2
+    monkeypatch.setattr(builtin, "_compilers", lambda: [("linux64", "another-cc", 1, 2)])
+    assert new_process() == answer and len(calls) == 3      # another compiler
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", "off")
+    new_process()
+    new_process()
+    assert len(calls) == 5                                  # the cache off: every process checks
+
+
 def test_a_registered_builtin_name_resolves_without_reading_the_entry_points(tmp_path, monkeypatch):
     from eecosim.engine import builtins
 
