@@ -18,11 +18,19 @@ from __future__ import annotations
 import importlib
 import threading
 from contextlib import contextmanager
-from importlib import metadata
 from pathlib import Path
 from typing import Callable, Mapping
 
 from eecosim.engine.errors import SystemFileError
+
+def __getattr__(name: str):
+    # importlib.metadata (~20 ms to import) only when the entry points are read: a registered name needs none
+    if name == "metadata":
+        from importlib import metadata
+
+        return metadata
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 PREFIX = "builtin:"
 ENTRY_POINT_GROUP = "eecosim.builtin_fmus"
@@ -80,6 +88,8 @@ class Registry:
             if self._entry_points_read:
                 return
             self._entry_points_read = True
+            from importlib import metadata
+
             for ep in metadata.entry_points(group=self.group):
                 self._resolvers.setdefault(ep.name, _Lazy(ep.name, ep.value))
 

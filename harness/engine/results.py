@@ -23,10 +23,17 @@ import platform
 import sys
 import threading
 from contextlib import contextmanager
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from eecosim.engine.errors import OutputError
+
+
+def __getattr__(name: str):
+    if name == "importlib_metadata":      # imported where the versions are read (see package_versions)
+        from importlib import metadata
+
+        return metadata
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 LOCK_FILE = ".lock"
 
@@ -231,6 +238,8 @@ def package_versions() -> dict[str, str | None]:
         found, fp, out = _VERSIONS
         if isinstance(found, list) and fp == _fingerprint(found):
             return dict(out)
+    from importlib import metadata as importlib_metadata   # only when the versions are read again (~20 ms)
+
     out, found = {}, []
     for name in PACKAGES:
         try:

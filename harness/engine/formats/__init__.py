@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from eecosim.engine.errors import SystemFileError
-from eecosim.engine.formats.ssp import load_ssp
 from eecosim.engine.formats.toml import load_toml
 from eecosim.engine.system import System
 
@@ -14,6 +13,8 @@ def load_system(path: str | Path) -> System:
     """Read a system from a .toml file or an SSP archive (.ssp) / system structure description (.ssd)."""
     suffix = Path(path).suffix.lower()
     if suffix in (".ssp", ".ssd"):
+        from eecosim.engine.formats.ssp import load_ssp   # imported when needed: it loads FMU archives (fmpy)
+
         return load_ssp(path)
     if suffix == ".toml":
         return load_toml(path)
