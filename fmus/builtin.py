@@ -58,9 +58,12 @@ def preferred_kind() -> str:
 
 
 _LAST: tuple | None = None   # (fingerprint, names -> paths) of the last builtin_fmus() of this process
+#: the sources the build checks and their folders, listed once (a file added to or removed from a folder changes
+#: the folder's modification time, which the fingerprint holds: then they are listed again)
+_SOURCES: tuple | None = None
 
 
-def _stat(path: Path) -> tuple:
+def _stat(path) -> tuple:
     try:
         st = os.stat(path)
     except OSError:
@@ -68,13 +71,24 @@ def _stat(path: Path) -> tuple:
     return (str(path), st.st_mtime_ns, st.st_size)
 
 
+def _sources() -> tuple[list[str], list[str]]:
+    global _SOURCES
+    if _SOURCES is None:
+        files = [str(p) for _, p in pythonfmu_build._sources()] + [str(p) for p in native_build.source_files_checked()]
+        _SOURCES = (sorted({os.path.dirname(f) for f in files}), files)
+    return _SOURCES
+
+
 def _fingerprint(paths: dict[str, Path]) -> tuple:
-    """What the build checks (its sources, the built files, the manifests, the kind asked for), by modification
-    time and size: unchanged, the last answer stands without re-hashing the sources and the FMU files."""
-    files = [p for _, p in pythonfmu_build._sources()] + native_build.source_files_checked()
-    files += list(paths.values())
-    files += [pythonfmu_build.DEFAULT_OUT / pythonfmu_build.MANIFEST, native_build.DEFAULT_OUT / native_build.MANIFEST]
-    return (os.environ.get(KIND_VARIABLE, ""), os.environ.get("CC", ""), tuple(_stat(Path(f)) for f in files))
+    """What the build checks (its sources and their folders, the built files, the manifests, the kind asked for),
+    by modification time and size: unchanged, the last answer stands without re-hashing the sources and the FMU
+    files."""
+    dirs, files = _sources()
+    files = files + [str(p) for p in paths.values()]
+    files += [str(pythonfmu_build.DEFAULT_OUT / pythonfmu_build.MANIFEST),
+              str(native_build.DEFAULT_OUT / native_build.MANIFEST)]
+    return (os.environ.get(KIND_VARIABLE, ""), os.environ.get("CC", ""), tuple(_stat(d) for d in dirs),
+            tuple(_stat(f) for f in files))
 
 
 def _compilers() -> list:
@@ -140,9 +154,13 @@ def builtin_fmus() -> dict[str, Path]:
     saved in the cache folder with what it was checked against (:func:`_stamp_fingerprint`: the files' modification
     times and sizes, the compilers, the interpreter), and a process that finds it unchanged uses it without
     hashing the sources and the FMU files again."""
-    global _LAST
-    if _LAST is not None and _LAST[0] == _fingerprint(_LAST[1]):
-        return dict(_LAST[1])
+    global _LAST, _SOURCES
+    if _LAST is not None:
+        fp = _fingerprint(_LAST[1])
+        if fp == _LAST[0]:
+            return dict(_LAST[1])
+        if fp[2] != _LAST[0][2]:
+            _SOURCES = None     # a source folder changed: its files are listed again
     out = _stamped()
     if out is None:
         out = _builtin_fmus()

@@ -422,8 +422,39 @@ def _gs_order(system: System, slaves: dict) -> list[str]:
         return [c.name for c in system.components]
 
 
+_LOOPS: dict = {}      # algebraic_loops' answers by what they depend on (_loops_key), this process
+_LOOPS_MAX = 64
+
+
+def _loops_key(system: System, slaves: dict):
+    """What :func:`algebraic_loops` depends on: the connections and couplings, the algorithm and its order, the
+    step, the components and each one's FMU file by content (its declared dependencies); None where a slave is not
+    known by content (then the loops are searched again)."""
+    fmus = []
+    for name, s in slaves.items():
+        sha = getattr(s, "sha256", None)
+        if not sha or getattr(s, "dependencies", None) is not None:
+            return None
+        fmus.append((name, type(s).__qualname__, sha))
+    return (tuple(fmus), repr(system.connections), tuple(c.name for c in system.components), system.coupling,
+            system.algorithm, tuple(system.order or ()), system.base_ticks())
+
+
 def algebraic_loops(system: System, slaves: dict) -> list[str]:
-    """Warnings for the cycles of connections that run through direct feedthrough (see the module docstring)."""
+    """Warnings for the cycles of connections that run through direct feedthrough (see the module docstring);
+    searched once per system structure and FMU files in a process (a sweep's runs differ in parameters only)."""
+    key = _loops_key(system, slaves)
+    if key is not None and key in _LOOPS:
+        return list(_LOOPS[key])
+    out = _algebraic_loops(system, slaves)
+    if key is not None:
+        if len(_LOOPS) >= _LOOPS_MAX:
+            _LOOPS.clear()
+        _LOOPS[key] = list(out)
+    return out
+
+
+def _algebraic_loops(system: System, slaves: dict) -> list[str]:
     # nodes "comp.var"; edges (a, b, kind): kind "conn" (a Connection), "feed" (declared), "unknown" (undeclared)
     edges: dict[str, list[tuple[str, str, Connection | None]]] = {}
     conn_src, conn_dst = {}, {}

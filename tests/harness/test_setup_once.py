@@ -121,6 +121,7 @@ def test_builtin_resolution_is_redone_when_a_source_changes(tmp_path, monkeypatc
     calls = []
     monkeypatch.setattr(builtin, "_builtin_fmus", lambda: calls.append(1) or {"X": tmp_path / "x.fmu"})
     monkeypatch.setattr(builtin, "_LAST", None)
+    monkeypatch.setattr(builtin, "_SOURCES", None)
     builtin.builtin_fmus()
     builtin.builtin_fmus()
     assert len(calls) == 1
@@ -135,15 +136,18 @@ def test_builtin_resolution_is_saved_for_the_next_process(tmp_path, monkeypatch)
     from eecosim.fmus.native import build as native_build
 
     monkeypatch.setenv("EECOSIM_CACHE_DIR", str(tmp_path / "cache"))
-    src = tmp_path / "physics.c"
+    (tmp_path / "src").mkdir()
+    src = tmp_path / "src" / "physics.c"
     src.write_text("/* v1 */")
-    monkeypatch.setattr(native_build, "source_files_checked", lambda: [src])
+    monkeypatch.setattr(native_build, "source_files_checked",
+                        lambda: sorted((tmp_path / "src").glob("*.c")))
     calls = []
     answer = {"X": tmp_path / "x.fmu"}
     monkeypatch.setattr(builtin, "_builtin_fmus", lambda: calls.append(1) or dict(answer))
 
     def new_process():
         monkeypatch.setattr(builtin, "_LAST", None)
+        monkeypatch.setattr(builtin, "_SOURCES", None)
         return builtin.builtin_fmus()
 
     assert new_process() == answer and len(calls) == 1
@@ -153,12 +157,19 @@ def test_builtin_resolution_is_saved_for_the_next_process(tmp_path, monkeypatch)
     os.utime(src, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
     assert new_process() == answer and len(calls) == 2      # a source changed: checked again
     assert new_process() == answer and len(calls) == 2
+    monkeypatch.setattr(builtin, "_LAST", None)
+    builtin.builtin_fmus()
+    (tmp_path / "src" / "contact.c").write_text("/* new */")
+    st = os.stat(tmp_path / "src")
+    os.utime(tmp_path / "src", ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))   # coarse clocks
+    builtin.builtin_fmus()                                  # a source added (in this process): checked again
+    assert len(calls) == 3 and str(tmp_path / "src" / "contact.c") in builtin._SOURCES[1]
     monkeypatch.setattr(builtin, "_compilers", lambda: [("linux64", "another-cc", 1, 2)])
-    assert new_process() == answer and len(calls) == 3      # another compiler
+    assert new_process() == answer and len(calls) == 4      # another compiler
     monkeypatch.setenv("EECOSIM_CACHE_DIR", "off")
     new_process()
     new_process()
-    assert len(calls) == 5                                  # the cache off: every process checks
+    assert len(calls) == 6                                  # the cache off: every process checks
 
 
 def test_a_registered_builtin_name_resolves_without_reading_the_entry_points(tmp_path, monkeypatch):
