@@ -196,11 +196,20 @@ def _stat(path: str) -> tuple:
     return (path, st.st_mtime_ns, st.st_size)
 
 
+def _installs_into(p: str, found: list[str]) -> bool:
+    """Whether the ``sys.path`` folder ``p`` is one packages are installed into: a site-packages or dist-packages
+    folder, or one a distribution of ``found`` is in. Other folders on ``sys.path`` (the working directory, a
+    script's folder, a source tree) change all the time and are not watched."""
+    base = os.path.basename(os.path.normpath(p))
+    return base in ("site-packages", "dist-packages") or any(os.path.dirname(f) == p for f in found)
+
+
 def _fingerprint(found: list[str]) -> list:
-    """What the versions were read from: the interpreter, ``sys.path`` and the stat of its folders and of the
-    distributions' metadata folders ``found``, the kernel (``platform.platform()`` names it)."""
+    """What the versions were read from: the interpreter, ``sys.path`` and the stat of the folders of it packages
+    are installed into (:func:`_installs_into`) and of the distributions' metadata folders ``found``, the kernel
+    (``platform.platform()`` names it)."""
     return [sys.executable, list(_stat(sys.executable)), list(sys.path), list(os.uname()),
-            [list(_stat(p)) for p in [*sys.path, *found] if p]]
+            [list(_stat(p)) for p in [*(q for q in sys.path if q and _installs_into(q, found)), *found]]]
 
 
 def _saved_path() -> Path | None:

@@ -206,3 +206,17 @@ def test_package_versions_are_saved_for_the_next_process(tmp_path, monkeypatch):
     monkeypatch.setattr(results, "_VERSIONS", None)
     results.package_versions()
     assert reads == list(results.PACKAGES)
+
+
+def test_package_versions_are_kept_when_a_working_folder_on_sys_path_changes(tmp_path, monkeypatch):
+    work = tmp_path / "work"                  # a script's or the working folder: files come and go there
+    work.mkdir()
+    monkeypatch.syspath_prepend(str(work))
+    first = results.package_versions()
+    reads = []
+    real = results.importlib_metadata.distribution
+    monkeypatch.setattr(results.importlib_metadata, "distribution", lambda n: reads.append(n) or real(n))
+    (work / "timeseries.csv").write_text("time\n")
+    st = os.stat(work)
+    os.utime(work, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert results.package_versions() == first and reads == []
