@@ -153,6 +153,42 @@ def _binary(v) -> bytes:
     return bytes.fromhex(str(v))
 
 
+#: what a model description gives every instance (variables, arrays, unit definitions), by the description object
+#: (parsed once per file version by eecosim.engine.loader.cache; kept alive here so its id stays its own)
+_FROM_MD: dict[int, tuple] = {}
+_FROM_MD_MAX = 64
+
+
+def _variables_of(md, api, path) -> tuple[dict, dict, object]:
+    """(variables by name, array variables by name, unit definitions) of the model description ``md``: the
+    Variables are frozen, so instances of one FMU share them (each slave gets its own dicts)."""
+    got = _FROM_MD.get(id(md))
+    if got is not None and got[0] is md and got[1] is type(api):
+        return got[2]
+    kinds = api.kinds
+    variables, arrays = {}, {}
+    for v in md.modelVariables:
+        kind = kinds.get(v.type)
+        if kind is None:
+            continue
+        if getattr(v, "dimensions", None):
+            arrays[v.name] = (v.type, tuple(getattr(v, "shape", ()) or ()))
+            continue
+        dt = getattr(v, "declaredType", None)
+        unit = getattr(v, "unit", None) or (dt.unit if dt is not None and hasattr(dt, "unit") else None)
+        variables[v.name] = Variable(v.name, v.valueReference, kind, v.causality, v.variability, unit, v.start,
+                                     v.description or "", _bound(v, "min"), _bound(v, "max"), v.type,
+                                     api.ranges.get(v.type))
+    try:
+        units = definitions_from_model_description(md)
+    except (UnitError, TypeError, ValueError) as exc:
+        raise FmuLoadError(f"{path}: cannot read its UnitDefinitions: {exc}") from None
+    if len(_FROM_MD) >= _FROM_MD_MAX:
+        _FROM_MD.clear()
+    _FROM_MD[id(md)] = (md, type(api), (variables, arrays, units))
+    return variables, arrays, units
+
+
 class FmuSlave(Slave):
     """An FMI 2.0 or 3.0 co-simulation FMU loaded with fmpy, one instance.
 
@@ -187,27 +223,12 @@ class FmuSlave(Slave):
                                  f"(FMI 2.0 and 3.0 co-simulation FMUs are)")
         self.api = ADAPTERS[major]()
         cs = self._interface(md, path)
-        kinds = self.api.kinds
-        self.variables = {}
+        variables, arrays, units = _variables_of(md, self.api, path)
+        self.variables = dict(variables)
         #: variables that are arrays (FMI 3.0 <Dimension>): name -> (type, shape); not supported, kept out of
         #: ``variables`` (the preflight refuses any use of them, naming FMU and variable)
-        self.arrays: dict[str, tuple[str, tuple]] = {}
-        for v in md.modelVariables:
-            kind = kinds.get(v.type)
-            if kind is None:
-                continue
-            if getattr(v, "dimensions", None):
-                self.arrays[v.name] = (v.type, tuple(getattr(v, "shape", ()) or ()))
-                continue
-            dt = getattr(v, "declaredType", None)
-            unit = getattr(v, "unit", None) or (dt.unit if dt is not None and hasattr(dt, "unit") else None)
-            self.variables[v.name] = Variable(v.name, v.valueReference, kind, v.causality, v.variability, unit,
-                                              v.start, v.description or "", _bound(v, "min"), _bound(v, "max"),
-                                              v.type, self.api.ranges.get(v.type))
-        try:
-            self.unit_definitions = definitions_from_model_description(md)
-        except (UnitError, TypeError, ValueError) as exc:
-            raise FmuLoadError(f"{path}: cannot read its UnitDefinitions: {exc}") from None
+        self.arrays: dict[str, tuple[str, tuple]] = dict(arrays)
+        self.unit_definitions = dict(units) if isinstance(units, dict) else units
         self.can_save_state = bool(getattr(cs, "canGetAndSetFMUstate", False) or
                                    getattr(cs, "canGetAndSetFMUState", False))
         self.can_interpolate_inputs = self.api.can_interpolate_inputs(cs)
