@@ -19,9 +19,15 @@ native FMUs out (``builtin:Robot`` then is the pythonfmu FMU).
 from __future__ import annotations
 
 import argparse
+import hashlib
+import importlib.util
+import json
 import os
+import shutil
 import sys
 from pathlib import Path
+
+from eecosim.engine.cachedir import cache_dir
 
 from eecosim.fmus import build as pythonfmu_build
 from eecosim.fmus.native import build as native_build
@@ -52,9 +58,12 @@ def preferred_kind() -> str:
 
 
 _LAST: tuple | None = None   # (fingerprint, names -> paths) of the last builtin_fmus() of this process
+#: the sources the build checks and their folders, listed once (a file added to or removed from a folder changes
+#: the folder's modification time, which the fingerprint holds: then they are listed again)
+_SOURCES: tuple | None = None
 
 
-def _stat(path: Path) -> tuple:
+def _stat(path) -> tuple:
     try:
         st = os.stat(path)
     except OSError:
@@ -62,24 +71,102 @@ def _stat(path: Path) -> tuple:
     return (str(path), st.st_mtime_ns, st.st_size)
 
 
+def _sources() -> tuple[list[str], list[str]]:
+    global _SOURCES
+    if _SOURCES is None:
+        files = [str(p) for _, p in pythonfmu_build._sources()] + [str(p) for p in native_build.source_files_checked()]
+        _SOURCES = (sorted({os.path.dirname(f) for f in files}), files)
+    return _SOURCES
+
+
 def _fingerprint(paths: dict[str, Path]) -> tuple:
-    """What the build checks (its sources, the built files, the manifests, the kind asked for), by modification
-    time and size: unchanged, the last answer stands without re-hashing the sources and the FMU files."""
-    files = [p for _, p in pythonfmu_build._sources()] + native_build.source_files_checked()
-    files += list(paths.values())
-    files += [pythonfmu_build.DEFAULT_OUT / pythonfmu_build.MANIFEST, native_build.DEFAULT_OUT / native_build.MANIFEST]
-    return (os.environ.get(KIND_VARIABLE, ""), os.environ.get("CC", ""), tuple(_stat(Path(f)) for f in files))
+    """What the build checks (its sources and their folders, the built files, the manifests, the kind asked for),
+    by modification time and size: unchanged, the last answer stands without re-hashing the sources and the FMU
+    files."""
+    dirs, files = _sources()
+    files = files + [str(p) for p in paths.values()]
+    files += [str(pythonfmu_build.DEFAULT_OUT / pythonfmu_build.MANIFEST),
+              str(native_build.DEFAULT_OUT / native_build.MANIFEST)]
+    return (os.environ.get(KIND_VARIABLE, ""), os.environ.get("CC", ""), tuple(_stat(d) for d in dirs),
+            tuple(_stat(f) for f in files))
+
+
+def _compilers() -> list:
+    """The compilers the native build would use, as files (resolved path, size, mtime): an upgrade in place is a
+    new file."""
+    out = []
+    for target in native_build.TARGETS:
+        try:
+            cc = native_build._compiler_for(target)
+        except native_build.BuildError:
+            cc = None
+        exe = shutil.which(cc.split()[0]) if cc else None
+        out.append((target, cc) + (_stat(Path(os.path.realpath(exe))) if exe else (None,)))
+    return out
+
+
+def _stamp_fingerprint(paths: dict[str, Path]) -> list:
+    """:func:`_fingerprint` and what a process may change: the compilers, the interpreter, pythonfmu's files."""
+    spec = importlib.util.find_spec("pythonfmu")
+    pfmu = _stat(Path(spec.origin)) if spec is not None and spec.origin else None
+    return json.loads(json.dumps([_fingerprint(paths), _compilers(), sys.executable, sys.version, pfmu]))
+
+
+def _stamp_path() -> Path | None:
+    folder = cache_dir("builtin")
+    if folder is None:
+        return None
+    key = hashlib.sha256(f"{pythonfmu_build.DEFAULT_OUT}\0{sys.executable}".encode()).hexdigest()[:16]
+    return folder / f"{key}.json"
+
+
+def _stamped() -> dict[str, Path] | None:
+    """The answer another process saved (:func:`_stamp`), if nothing it was checked against changed since."""
+    path = _stamp_path()
+    try:
+        saved = json.loads(path.read_text()) if path is not None else None
+        out = {name: Path(p) for name, p in saved["fmus"].items()}
+        fp = saved["fingerprint"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+    return out if fp == _stamp_fingerprint(out) else None
+
+
+def _stamp(out: dict[str, Path]) -> None:
+    """Save the answer for the next process: written whole and renamed into place (a reader sees the old file or
+    the new one), in the cache folder ``builtin`` (eecosim.engine.cachedir); an unwritable cache saves nothing."""
+    path = _stamp_path()
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"fmus": {k: str(v) for k, v in out.items()},
+                                   "fingerprint": _stamp_fingerprint(out)}))
+        os.replace(tmp, path)
+    except OSError:
+        pass
 
 
 def builtin_fmus() -> dict[str, Path]:
     """Every builtin FMU by name (see the module docstring), building what is missing or stale. Once per process
-    while nothing the build checks changed (:func:`_fingerprint`)."""
-    global _LAST
-    if _LAST is not None and _LAST[0] == _fingerprint(_LAST[1]):
-        return dict(_LAST[1])
-    out = _builtin_fmus()
+    while nothing the build checks changed (:func:`_fingerprint`), and once for all processes: the answer is
+    saved in the cache folder with what it was checked against (:func:`_stamp_fingerprint`: the files' modification
+    times and sizes, the compilers, the interpreter), and a process that finds it unchanged uses it without
+    hashing the sources and the FMU files again."""
+    global _LAST, _SOURCES
+    if _LAST is not None:
+        fp = _fingerprint(_LAST[1])
+        if fp == _LAST[0]:
+            return dict(_LAST[1])
+        if fp[2] != _LAST[0][2]:
+            _SOURCES = None     # a source folder changed: its files are listed again
+    out = _stamped()
+    if out is None:
+        out = _builtin_fmus()
+        _stamp(out)
     _LAST = (_fingerprint(out), dict(out))
-    return out
+    return dict(out)
 
 
 def _builtin_fmus() -> dict[str, Path]:

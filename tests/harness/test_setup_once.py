@@ -42,10 +42,26 @@ def test_runs_share_one_unpacked_folder_and_give_the_same_bits(cache_root, monke
     second = run_system(system)
     assert calls == []                          # nothing extracted again
     assert first.frame.equals(second.frame)
+    # the second run's instances were made in the binaries the first run loaded (fmi2FreeInstance, not unloaded)
+    assert all(f["reused"] for f in second.meta["fmus"].values())
     monkeypatch.undo()
     monkeypatch.setenv("EECOSIM_CACHE_DIR", "off")
     off = run_system(system)
-    assert off.frame.equals(first.frame)        # the same bits with private extraction
+    assert not any(f["reused"] for f in off.meta["fmus"].values())
+    assert off.frame.equals(first.frame)        # the same bits with private extraction, freshly loaded binaries
+
+
+def test_a_pythonfmu_binary_is_not_kept_for_the_next_instance(cache_root):
+    from eecosim.engine import builtins
+
+    path = builtins.resolve("Robot_pythonfmu")
+    a = FmuSlave(path, "a", cache=True)
+    a.free()
+    b = FmuSlave(path, "b", cache=True)         # its embedded interpreter's state must not carry over: loaded anew
+    try:
+        assert not a.reused and not b.reused
+    finally:
+        b.free()
 
 
 def test_a_second_live_instance_gets_a_private_folder(cache_root):
@@ -105,6 +121,7 @@ def test_builtin_resolution_is_redone_when_a_source_changes(tmp_path, monkeypatc
     calls = []
     monkeypatch.setattr(builtin, "_builtin_fmus", lambda: calls.append(1) or {"X": tmp_path / "x.fmu"})
     monkeypatch.setattr(builtin, "_LAST", None)
+    monkeypatch.setattr(builtin, "_SOURCES", None)
     builtin.builtin_fmus()
     builtin.builtin_fmus()
     assert len(calls) == 1
@@ -112,6 +129,47 @@ def test_builtin_resolution_is_redone_when_a_source_changes(tmp_path, monkeypatc
     os.utime(src, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
     builtin.builtin_fmus()
     assert len(calls) == 2
+
+
+def test_builtin_resolution_is_saved_for_the_next_process(tmp_path, monkeypatch):
+    from eecosim.fmus import builtin
+    from eecosim.fmus.native import build as native_build
+
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / "src").mkdir()
+    src = tmp_path / "src" / "physics.c"
+    src.write_text("/* v1 */")
+    monkeypatch.setattr(native_build, "source_files_checked",
+                        lambda: sorted((tmp_path / "src").glob("*.c")))
+    calls = []
+    answer = {"X": tmp_path / "x.fmu"}
+    monkeypatch.setattr(builtin, "_builtin_fmus", lambda: calls.append(1) or dict(answer))
+
+    def new_process():
+        monkeypatch.setattr(builtin, "_LAST", None)
+        monkeypatch.setattr(builtin, "_SOURCES", None)
+        return builtin.builtin_fmus()
+
+    assert new_process() == answer and len(calls) == 1
+    assert list((tmp_path / "cache" / "builtin").glob("*.json"))
+    assert new_process() == answer and len(calls) == 1      # the saved answer: no check of the build
+    st = os.stat(src)
+    os.utime(src, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert new_process() == answer and len(calls) == 2      # a source changed: checked again
+    assert new_process() == answer and len(calls) == 2
+    monkeypatch.setattr(builtin, "_LAST", None)
+    builtin.builtin_fmus()
+    (tmp_path / "src" / "contact.c").write_text("/* new */")
+    st = os.stat(tmp_path / "src")
+    os.utime(tmp_path / "src", ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))   # coarse clocks
+    builtin.builtin_fmus()                                  # a source added (in this process): checked again
+    assert len(calls) == 3 and str(tmp_path / "src" / "contact.c") in builtin._SOURCES[1]
+    monkeypatch.setattr(builtin, "_compilers", lambda: [("linux64", "another-cc", 1, 2)])
+    assert new_process() == answer and len(calls) == 4      # another compiler
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", "off")
+    new_process()
+    new_process()
+    assert len(calls) == 6                                  # the cache off: every process checks
 
 
 def test_a_registered_builtin_name_resolves_without_reading_the_entry_points(tmp_path, monkeypatch):
@@ -148,3 +206,17 @@ def test_package_versions_are_saved_for_the_next_process(tmp_path, monkeypatch):
     monkeypatch.setattr(results, "_VERSIONS", None)
     results.package_versions()
     assert reads == list(results.PACKAGES)
+
+
+def test_package_versions_are_kept_when_a_working_folder_on_sys_path_changes(tmp_path, monkeypatch):
+    work = tmp_path / "work"                  # a script's or the working folder: files come and go there
+    work.mkdir()
+    monkeypatch.syspath_prepend(str(work))
+    first = results.package_versions()
+    reads = []
+    real = results.importlib_metadata.distribution
+    monkeypatch.setattr(results.importlib_metadata, "distribution", lambda n: reads.append(n) or real(n))
+    (work / "timeseries.csv").write_text("time\n")
+    st = os.stat(work)
+    os.utime(work, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert results.package_versions() == first and reads == []

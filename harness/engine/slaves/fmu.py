@@ -60,6 +60,43 @@ _LIVE: "weakref.WeakValueDictionary[str, FmuSlave]" = weakref.WeakValueDictionar
 
 _loaded = 0     # FMU binaries opened in this process
 
+#: loaded FMU binaries whose instance was freed, kept for the next instance of the same file in this process:
+#: (sha256, FMI major, model identifier) -> [(fmpy FMU object, the cache's folder lent to it)]
+_IDLE: dict[tuple, list] = {}
+_IDLE_MAX = 2           # per FMU file: enough for the components of a sweep's runs, one after the other
+_reused = 0             # instances made in a binary loaded for an earlier one (this process)
+
+
+def reused_count() -> int:
+    """How many instances of this process were made in a binary kept loaded from an earlier instance."""
+    return _reused
+
+
+def reusable(md, cs, shared_dir: bool) -> bool:
+    """Whether an instance of this FMU may be made, after an earlier one was freed, in the binary that one loaded
+    (the binary's fmpy function table and the cache's unpacked folder kept; a new fmi2Instantiate /
+    fmi3InstantiateCoSimulation, so the new instance starts from the FMU's own initial state): only from the
+    shared set-up cache's folder (eecosim.engine.loader.cache), not for an FMU that declares
+    canBeInstantiatedOnlyOncePerProcess (state of its own outside its instances) and not for a pythonfmu FMU (its
+    binary embeds an interpreter whose module state would carry over)."""
+    return (shared_dir and getattr(md, "pythonfmu", None) is None
+            and not getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False))
+
+
+def _take_idle(key: tuple):
+    with fmu_cache._LOCK:
+        idle = _IDLE.get(key)
+        return idle.pop() if idle else None
+
+
+def _keep_idle(key: tuple, fmu, folder: str) -> bool:
+    with fmu_cache._LOCK:
+        idle = _IDLE.setdefault(key, [])
+        if len(idle) >= _IDLE_MAX:
+            return False
+        idle.append((fmu, folder))
+        return True
+
 
 def fmus_loaded() -> bool:
     """Whether this process has opened an FMU's binary (see eecosim.cli.entry)."""
@@ -116,6 +153,42 @@ def _binary(v) -> bytes:
     return bytes.fromhex(str(v))
 
 
+#: what a model description gives every instance (variables, arrays, unit definitions), by the description object
+#: (parsed once per file version by eecosim.engine.loader.cache; kept alive here so its id stays its own)
+_FROM_MD: dict[int, tuple] = {}
+_FROM_MD_MAX = 64
+
+
+def _variables_of(md, api, path) -> tuple[dict, dict, object]:
+    """(variables by name, array variables by name, unit definitions) of the model description ``md``: the
+    Variables are frozen, so instances of one FMU share them (each slave gets its own dicts)."""
+    got = _FROM_MD.get(id(md))
+    if got is not None and got[0] is md and got[1] is type(api):
+        return got[2]
+    kinds = api.kinds
+    variables, arrays = {}, {}
+    for v in md.modelVariables:
+        kind = kinds.get(v.type)
+        if kind is None:
+            continue
+        if getattr(v, "dimensions", None):
+            arrays[v.name] = (v.type, tuple(getattr(v, "shape", ()) or ()))
+            continue
+        dt = getattr(v, "declaredType", None)
+        unit = getattr(v, "unit", None) or (dt.unit if dt is not None and hasattr(dt, "unit") else None)
+        variables[v.name] = Variable(v.name, v.valueReference, kind, v.causality, v.variability, unit, v.start,
+                                     v.description or "", _bound(v, "min"), _bound(v, "max"), v.type,
+                                     api.ranges.get(v.type))
+    try:
+        units = definitions_from_model_description(md)
+    except (UnitError, TypeError, ValueError) as exc:
+        raise FmuLoadError(f"{path}: cannot read its UnitDefinitions: {exc}") from None
+    if len(_FROM_MD) >= _FROM_MD_MAX:
+        _FROM_MD.clear()
+    _FROM_MD[id(md)] = (md, type(api), (variables, arrays, units))
+    return variables, arrays, units
+
+
 class FmuSlave(Slave):
     """An FMI 2.0 or 3.0 co-simulation FMU loaded with fmpy, one instance.
 
@@ -150,27 +223,12 @@ class FmuSlave(Slave):
                                  f"(FMI 2.0 and 3.0 co-simulation FMUs are)")
         self.api = ADAPTERS[major]()
         cs = self._interface(md, path)
-        kinds = self.api.kinds
-        self.variables = {}
+        variables, arrays, units = _variables_of(md, self.api, path)
+        self.variables = dict(variables)
         #: variables that are arrays (FMI 3.0 <Dimension>): name -> (type, shape); not supported, kept out of
         #: ``variables`` (the preflight refuses any use of them, naming FMU and variable)
-        self.arrays: dict[str, tuple[str, tuple]] = {}
-        for v in md.modelVariables:
-            kind = kinds.get(v.type)
-            if kind is None:
-                continue
-            if getattr(v, "dimensions", None):
-                self.arrays[v.name] = (v.type, tuple(getattr(v, "shape", ()) or ()))
-                continue
-            dt = getattr(v, "declaredType", None)
-            unit = getattr(v, "unit", None) or (dt.unit if dt is not None and hasattr(dt, "unit") else None)
-            self.variables[v.name] = Variable(v.name, v.valueReference, kind, v.causality, v.variability, unit,
-                                              v.start, v.description or "", _bound(v, "min"), _bound(v, "max"),
-                                              v.type, self.api.ranges.get(v.type))
-        try:
-            self.unit_definitions = definitions_from_model_description(md)
-        except (UnitError, TypeError, ValueError) as exc:
-            raise FmuLoadError(f"{path}: cannot read its UnitDefinitions: {exc}") from None
+        self.arrays: dict[str, tuple[str, tuple]] = dict(arrays)
+        self.unit_definitions = dict(units) if isinstance(units, dict) else units
         self.can_save_state = bool(getattr(cs, "canGetAndSetFMUstate", False) or
                                    getattr(cs, "canGetAndSetFMUState", False))
         self.can_interpolate_inputs = self.api.can_interpolate_inputs(cs)
@@ -179,6 +237,23 @@ class FmuSlave(Slave):
         self.event_mode_used = self.api.has_event_mode(cs)   # FMI 3.0 hasEventMode: events handled by the master
         self.n_events = 0                   # events handled in Event Mode
         self.terminate_requested = False    # terminateSimulation from fmi3UpdateDiscreteStates
+        self._reuse_key = None   # set where this instance's binary may serve a later instance (reusable)
+        idle = None
+        if cache and extract_dir is None and not Path(path).is_dir() and self.sha256 and fmu_cache.root():
+            key = (self.sha256, major, cs.modelIdentifier)
+            if reusable(md, cs, True):
+                self._reuse_key = key
+                idle = _take_idle(key)
+        if idle is not None:     # the binary an earlier instance of this file loaded, its folder still lent to it
+            global _reused
+            _reused += 1
+            self.fmu, self.unzipdir = idle
+            self._cached_dir = self.unzipdir
+            self.fmu.instanceName = name
+            self._fns = self.fmu._functions
+            self.reused = True
+            return
+        self.reused = False
         if Path(path).is_dir():
             self.unzipdir = str(path)
         elif cache and extract_dir is None:
@@ -187,6 +262,7 @@ class FmuSlave(Slave):
                 self._cached_dir = self.unzipdir
             else:
                 self._owned_dir = self.unzipdir
+                self._reuse_key = None
         else:
             self.unzipdir = archive.extract_fmu(path, extract_dir)
             self._owned_dir = self.unzipdir
@@ -584,6 +660,14 @@ class FmuSlave(Slave):
         try:
             if self._fatal or self._key in _FATAL_FMUS:
                 self._instantiated = False
+            elif self._reuse_key is not None and not self._errored and self._cached_dir:
+                if self._instantiated:   # the instance freed, the binary kept for the next instance of this file
+                    self._instantiated = False
+                    self.api.free_instance(self)
+                if _keep_idle(self._reuse_key, self.fmu, self._cached_dir):
+                    self._cached_dir = None     # still lent: to the binary kept loaded
+                else:
+                    self.fmu.freeLibrary()
             elif self._instantiated:
                 self._instantiated = False
                 self._call("FreeInstance", self.fmu.freeInstance)
