@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 
 from eecosim.fmus.stepping import H_MIN, BistableStepper, RobotStepper
+from eecosim.models.contact import body_region_acceleration
 from eecosim.models.integrate import locate
 from eecosim.models.params import ParameterError
 
@@ -64,6 +65,13 @@ EE_OUTPUTS = (("ifm_dx", "m", "flange displacement at the step end caused by F_r
               ("ifm_valid", "1", "1 when the flange was integrated with the interface model over the last step, "
                                  "0 (fallback: flange moved with v_r, a_r) otherwise"))
 W_FLANGE = 0.2   # omega_r h on the flange's own dynamics inside a substep
+W_STOP_IMPACT = 0.05   # omega_fe h while the slider strikes its forward end-stop (the penetration moving)
+REST_REL = 0.02        # ... resting on it: the penetration changes by less than this part of itself per h_stop
+# substep floor [s] of a free slider near a switching surface (the parent's H_NEAR is 1e-4 s): the RK4 trial that
+# locates an onset takes its last stage on the crossed side, so a law that jumps at its onset (the forward
+# end-stop's damper, c_fe times the approach speed: 10 N when the tool rebounds from a transient body region onto
+# it) puts about jump x substep / 6 into the velocity; at 5e-6 s that is 0.003 % of fig5's hand peak, not 0.3 %
+H_NEAR_EVENT = 5e-6
 DBL_MIN = 2.0 ** -1022   # the smallest normal double (C's DBL_MIN): a value that divides is refused below it
 
 
@@ -236,12 +244,9 @@ class InterfaceBistableStepper(BistableStepper):
     InputError = InterfaceInputError     # what advance raises for an interface model the checks refuse
 
     def __init__(self, p, h_max: float):
-        if p.obstacle == 1:
-            raise ParameterError("parameter obstacle = 1 (a transient body region, whose mass moves) is not "
-                                 "supported by the interface-model end-effector (BistableEndEffectorIfm) yet: use "
-                                 "the wall (0) or a clamped body region (2), or BistableEndEffector with the "
-                                 "averaged coupling")
         super().__init__(p, h_max)
+        self.h_near = min(h_max, H_NEAR_EVENT)
+        self.h_impact = max(H_MIN, min(h_max, W_STOP_IMPACT / math.sqrt(p.k_fe / p.m_t)))
         self.dx = self.dv = 0.0
         self.valid = 0.0
         self.dz = [0.0] * IFM_N_MAX      # forced response of the n-state model at the step end
@@ -257,11 +262,11 @@ class InterfaceBistableStepper(BistableStepper):
         tau = t - t0
         return xc + tau * (vc + 0.5 * ac * tau), vc + ac * tau
 
-    def _deriv(self, t, X, V, xf, vf, xF, vF):
+    def _deriv(self, t, X, V, xf, vf, xF, vF, S, W):
         """(a_t, a_f, a_F, F_robot, F_contact) at ``t``: the tool's acceleration (the parent's right-hand side,
-        :func:`eecosim.fmus.stepping.bistable_rhs`, with the flange at (xf, vf)), the flange's from the model and the
-        forced response's."""
-        a_t, F, Fc = self._bind(t, xf, vf, 0.0, self.chi_c, self.chi_be)(t, X, V, self.x_s, self.v_s)
+        :func:`eecosim.fmus.stepping.bistable_rhs`, with the flange at (xf, vf) and the obstacle surface at S moving
+        at W), the flange's from the model and the forced response's."""
+        a_t, F, Fc = self._bind(t, xf, vf, 0.0, self.chi_c, self.chi_be)(t, X, V, S, W)
         m, k, c = self._mkc
         xc, vc = self._command(t)
         return a_t, (c * (vc - vf) + k * (xc - xf) - F) / m, (-c * vF - k * xF - F) / m, F, Fc
@@ -272,28 +277,47 @@ class InterfaceBistableStepper(BistableStepper):
         X, V, xf, vf, xF, vF, J = y
         a1, af1, aF1, F1, _ = d1
         deriv = self._deriv
+        S, W = self.x_s, self.v_s
         hh = 0.5 * hs
         tm = t + hh
         X2, V2, xf2, vf2, xF2, vF2 = X + hh * V, V + hh * a1, xf + hh * vf, vf + hh * af1, xF + hh * vF, vF + hh * aF1
-        a2, af2, aF2, F2, _ = deriv(tm, X2, V2, xf2, vf2, xF2, vF2)
+        a2, af2, aF2, F2, _ = deriv(tm, X2, V2, xf2, vf2, xF2, vF2, S, W)
         X3, V3, xf3, vf3, xF3, vF3 = X + hh * V2, V + hh * a2, xf + hh * vf2, vf + hh * af2, xF + hh * vF2, \
             vF + hh * aF2
-        a3, af3, aF3, F3, _ = deriv(tm, X3, V3, xf3, vf3, xF3, vF3)
+        a3, af3, aF3, F3, _ = deriv(tm, X3, V3, xf3, vf3, xF3, vF3, S, W)
         X4, V4, xf4, vf4, xF4, vF4 = X + hs * V3, V + hs * a3, xf + hs * vf3, vf + hs * af3, xF + hs * vF3, \
             vF + hs * aF3
-        a4, af4, aF4, F4, _ = deriv(t + hs, X4, V4, xf4, vf4, xF4, vF4)
+        a4, af4, aF4, F4, _ = deriv(t + hs, X4, V4, xf4, vf4, xF4, vF4, S, W)
         h6 = hs / 6.0
         return (X + h6 * (V + 2.0 * (V2 + V3) + V4), V + h6 * (a1 + 2.0 * (a2 + a3) + a4),
                 xf + h6 * (vf + 2.0 * (vf2 + vf3) + vf4), vf + h6 * (af1 + 2.0 * (af2 + af3) + af4),
                 xF + h6 * (vF + 2.0 * (vF2 + vF3) + vF4), vF + h6 * (aF1 + 2.0 * (aF2 + aF3) + aF4),
                 J + h6 * (F1 + 2.0 * (F2 + F3) + F4))
 
+    def _deriv_b(self, t, y):
+        """The one-mass model's derivative against a transient body region, y = (x_t, v_t, x_f, v_f, x_F, v_F, x_s,
+        v_s, J): (a_t, a_f, a_F, F, F_contact, dy), the body's mass m_o a_s = F_contact
+        (:func:`eecosim.models.contact.body_region_acceleration`) and dy the whole derivative."""
+        X, V, xf, vf, xF, vF, S, W = y[:8]
+        a_t, a_f, a_F, F, Fc = self._deriv(t, X, V, xf, vf, xF, vF, S, W)
+        return a_t, a_f, a_F, F, Fc, [V, a_t, vf, a_f, vF, a_F, W, body_region_acceleration(Fc, self.p.m_o), F]
+
+    def _rk4_b(self, t, y, d1, hs):
+        """One RK4 step of the one-mass y against a transient body region (see :meth:`_deriv_b`) from ``t`` over
+        ``hs``, d1 = _deriv_b(t, y)."""
+        return self._rk4_list(self._deriv_b, t, y, d1, hs)
+
     def _deriv_n(self, t, y):
-        """The n-state model's derivative of y = (x_t, v_t, z_0..z_{n-1}, dz_0..dz_{n-1}, J): (a_t, a_f, None, F,
-        F_contact, dy) with a_f = dz_1/dt (the flange's acceleration) and dy the whole derivative."""
+        """The n-state model's derivative of y = (x_t, v_t, z_0..z_{n-1}, dz_0..dz_{n-1}, J), against a transient
+        body region y = (..., dz_{n-1}, x_s, v_s, J): (a_t, a_f, None, F, F_contact, dy) with a_f = dz_1/dt (the
+        flange's acceleration) and dy the whole derivative."""
         n, A, B, bF = self._lin
         X, V = y[0], y[1]
-        a_t, F, Fc = self._bind(t, y[2], y[3], 0.0, self.chi_c, self.chi_be)(t, X, V, self.x_s, self.v_s)
+        if self.body:
+            S, W = y[2 + 2 * n], y[3 + 2 * n]
+        else:
+            S, W = self.x_s, self.v_s
+        a_t, F, Fc = self._bind(t, y[2], y[3], 0.0, self.chi_c, self.chi_be)(t, X, V, S, W)
         xc, vc = self._command(t)
         dy = [V, a_t]
         for i in range(n):
@@ -308,12 +332,20 @@ class InterfaceBistableStepper(BistableStepper):
             for j in range(1, n):
                 acc += Ai[j] * y[2 + n + j]
             dy.append(acc + bF[i] * F)
+        if self.body:
+            dy.append(W)
+            dy.append(body_region_acceleration(Fc, self.p.m_o))
         dy.append(F)
         return a_t, dy[3], None, F, Fc, dy
 
     def _rk4_n(self, t, y, d1, hs):
         """One RK4 step of the n-state y (see :meth:`_deriv_n`) from ``t`` over ``hs``, d1 = _deriv_n(t, y)."""
-        deriv = self._deriv_n
+        return self._rk4_list(self._deriv_n, t, y, d1, hs)
+
+    @staticmethod
+    def _rk4_list(deriv, t, y, d1, hs):
+        """One RK4 step of the list ``y`` from ``t`` over ``hs`` with ``deriv(t, y)[5]`` its derivative, d1 =
+        deriv(t, y)."""
         hh = 0.5 * hs
         tm = t + hh
         k1 = d1[5]
@@ -329,7 +361,14 @@ class InterfaceBistableStepper(BistableStepper):
     def _g_y(self, y) -> list:
         p = self.p
         d = y[0] - y[2]
-        return [y[0] - self.x_s, d, -p.C2 - (d + p.C1), (p.C1 - p.s_sensor) - (d + p.C1)]
+        return [y[0] - (y[-3] if self.body else self.x_s), d, -p.C2 - (d + p.C1), (p.C1 - p.s_sensor) - (d + p.C1)]
+
+    def _striking(self, y) -> bool:
+        """Whether the slider, on its forward end-stop, strikes it: the stop's penetration x - C1 = x_t - x_f
+        changes by at least :data:`REST_REL` of itself over ``h_stop`` (a rebound from the obstacle onto the stop,
+        whose force peak the step extremes sample at the substep ends: at omega_fe h = 0.05, not K_STOP)."""
+        d = y[0] - y[2]
+        return abs(y[1] - y[3]) * self.h_stop >= REST_REL * d
 
     def _anchor(self, t: float, xf: float, vf: float, af: float) -> None:
         """Point the parent's flange polynomial at the model's flange state at ``t`` (for the substep bound, the
@@ -358,10 +397,15 @@ class InterfaceBistableStepper(BistableStepper):
         self._cmd = (t, xc, vc, ac, tn if t < tn < t + h else -1.0, an)
         w_r = math.sqrt(k / m)
         h_flange = W_FLANGE / w_r if w_r > 0.0 else math.inf
-        y = (self.x_t, self.v_t, x_r, v_r, 0.0, 0.0, 0.0)
-        deriv = self._deriv
-        d1 = deriv(t, *y[:6])
-        self._integrate(t, h, y, d1, h_flange, lambda t_, y_: deriv(t_, *y_[:6]), self._rk4)
+        if self.body:     # the body region's surface x_s, v_s: two more states
+            y = [self.x_t, self.v_t, x_r, v_r, 0.0, 0.0, self.x_s, self.v_s, 0.0]
+            self._integrate(t, h, y, self._deriv_b(t, y), h_flange, self._deriv_b, self._rk4_b)
+        else:
+            y = (self.x_t, self.v_t, x_r, v_r, 0.0, 0.0, 0.0)
+            deriv = self._deriv
+            S, W = self.x_s, self.v_s
+            d1 = deriv(t, *y[:6], S, W)
+            self._integrate(t, h, y, d1, h_flange, lambda t_, y_: deriv(t_, *y_[:6], S, W), self._rk4)
         self.dx, self.dv = self._y[4], self._y[5]
 
     def _advance_n(self, t: float, h: float, model, linear) -> None:
@@ -373,15 +417,17 @@ class InterfaceBistableStepper(BistableStepper):
         self._lin = (n, A, B, bF)
         self._cmd = (t, xc, vc, ac, tn if t < tn < t + h else -1.0, an)
         h_flange = W_FLANGE / w if w > 0.0 else math.inf
-        y = [self.x_t, self.v_t] + list(z) + [0.0] * n + [0.0]
+        y = [self.x_t, self.v_t] + list(z) + [0.0] * n + ([self.x_s, self.v_s] if self.body else []) + [0.0]
         d1 = self._deriv_n(t, y)
         self._integrate(t, h, y, d1, h_flange, self._deriv_n, self._rk4_n)
         self.dz = self._y[2 + n:2 + 2 * n] + [0.0] * (IFM_N_MAX - n)
         self.dx, self.dv = self.dz[0], self.dz[1]
 
     def _integrate(self, t, h, y, d1, h_flange, deriv, rk4) -> None:
-        """The step's loop, shared by the one-mass and the n-state model: y = (x_t, v_t, x_f, v_f, ..., J) with
-        d1 = deriv(t, y) = (a_t, a_f, _, F, F_contact, ...), RK4 by ``rk4(t, y, d1, hs)``."""
+        """The step's loop, shared by the one-mass and the n-state model: y = (x_t, v_t, x_f, v_f, ..., J), against
+        a transient body region y = (x_t, v_t, x_f, v_f, ..., x_s, v_s, J), with d1 = deriv(t, y) = (a_t, a_f, _, F,
+        F_contact, ...), RK4 by ``rk4(t, y, d1, hs)``."""
+        body = self.body
         self._anchor(t, y[2], y[3], d1[1])
         g = self._g_y(y)
         if self._crossed(g):
@@ -394,9 +440,14 @@ class InterfaceBistableStepper(BistableStepper):
         t_cut = self._cmd[4]
         n_sub = n_rhs = 0
         while t < b:
-            hb = self._bound(t, y[0], y[1], a1, self.x_s, self.v_s)
+            if body:
+                hb = self._bound(t, y[0], y[1], a1, y[-3], y[-2])
+            else:
+                hb = self._bound(t, y[0], y[1], a1, self.x_s, self.v_s)
             if h_flange < hb:
                 hb = h_flange
+            if self.sides[1] > 0 and self.h_impact < hb and self._striking(y):
+                hb = self.h_impact
             if t < t_cut < t + hb and t_cut - t > 1e-12:
                 hb = t_cut - t           # substeps end on the command's breakpoint (one within 1e-12 s is passed)
             t_end = _substep_end(t, b, hb)
@@ -432,6 +483,8 @@ class InterfaceBistableStepper(BistableStepper):
                 n_onsets += 1
             pushing = Fc1 > 0.0
         self.x_t, self.v_t = y[0], y[1]
+        if body:
+            self.x_s, self.v_s = y[-3], y[-2]
         self._y, self.valid = y, 1.0
         self.F_robot_avg = y[-1] / h
         self.ext = ext

@@ -99,7 +99,7 @@ class InterfaceBistableStepper(C.Structure):
     """The fields InterfaceBistableStepper adds to BistableStepper (eecosim_interface.h)."""
     _fields_ = [("dx", D), ("dv", D), ("valid", D), ("mkc", D * 3), ("cmd", D * 6), ("n", I),
                 ("A", D * (IFM_N_MAX * IFM_N_MAX)), ("B", D * (2 * IFM_N_MAX)), ("bF", D * IFM_N_MAX),
-                ("dz", D * IFM_N_MAX)]
+                ("dz", D * IFM_N_MAX), ("h_impact", D)]
 
 
 class BistableIfmFmu(C.Structure):
@@ -215,10 +215,15 @@ _SIGNATURES = {
     "InterfaceBistableStepper_init": (I, [P(BistableStepper), P(InterfaceBistableStepper), P(Params), D, *MSG]),
     "InterfaceBistableStepper_command": (None, [P(InterfaceBistableStepper), D, P(D), P(D)]),
     "InterfaceBistableStepper_deriv": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, D, D, D, D, D, D,
+                                              D, D, P(D)]),
+    "InterfaceBistableStepper_deriv_b": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D),
+                                                P(D)]),
+    "InterfaceBistableStepper_rk4_b": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D), D,
                                               P(D)]),
+    "InterfaceBistableStepper_striking": (I, [P(BistableStepper), P(D)]),
     "InterfaceBistableStepper_rk4": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D), D,
                                             P(D)]),
-    "InterfaceBistableStepper_g_y": (None, [P(BistableStepper), P(D), P(D)]),
+    "InterfaceBistableStepper_g_y": (None, [P(BistableStepper), P(D), I, P(D)]),
     "InterfaceBistableStepper_anchor": (None, [P(BistableStepper), D, D, D, D]),
     "InterfaceBistableStepper_advance": (I, [P(BistableStepper), P(InterfaceBistableStepper), D, D, D, D, D, P(D),
                                              *MSG]),

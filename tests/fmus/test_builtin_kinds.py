@@ -152,8 +152,8 @@ def test_the_dependency_note_blames_pythonfmu_only_for_its_own_fmus(monkeypatch)
 @pytest.mark.parametrize("kind", ["pythonfmu", "native"])
 @pytest.mark.parametrize("setting, message", [
     ("ee.k_b=-1", "parameter k_b must be > 0 [N/m], got -1.0"),
-    # fig5.toml's interface-model end-effector does not model a transient body region yet
-    ("ee.obstacle=1", "parameter obstacle = 1 (a transient body region, whose mass moves) is not supported")])
+    # a transient body region with no mass
+    ("ee.m_o=0", "parameter m_o must be > 0 [kg], got 0.0")])
 def test_a_parameter_the_fmu_refuses_is_bad_input_exit_2(kind, setting, message):
     """--set ee.k_b=-1: the FMU refuses it (native: at fmi2ExitInitializationMode; pythonfmu: logged there,
     reported by its first step); either way a configuration error, exit code 2, naming the parameter."""

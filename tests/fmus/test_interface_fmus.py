@@ -55,10 +55,12 @@ def test_the_robot_adds_the_forced_response_only_when_it_is_valid(slave):
     assert a.get("ifm_a_c", "ifm_t_next", "ifm_a_next") == [1.0, 0.05, 0.0]   # accelerating until V_c / a_c
 
 
-def test_body_regions_with_the_interface_coupling():
-    """A clamped body region (the surface stays at x_o) runs through the interface-model FMUs at 12 ms within
-    1 % of the reference on both peaks; a transient one (the body's mass moves, which these FMUs do not model
-    yet) is refused at initialization naming the parameter, exit 2."""
+@pytest.mark.parametrize("region", [{"obstacle": 2, "k_o": 25e3, "m_o": 40.0}, {"obstacle": 1, "k_o": 75e3, "m_o": 0.6}],
+                         ids=["chest-clamped", "hand-transient"])
+def test_body_regions_with_the_interface_coupling(region):
+    """A clamped body region (the surface stays at x_o) and a transient one (the hand's 0.6 kg pushed away, the
+    tool rebounding onto its forward end-stop: the peak robot force) run through the interface-model FMUs at 12 ms
+    within 1 % of the reference on both peaks."""
     import json
     import subprocess
     import sys
@@ -67,18 +69,16 @@ def test_body_regions_with_the_interface_coupling():
     from eecosim.models.reference import run_scenario
     from eecosim.models.scenarios import scenario
 
-    chest = {"obstacle": 2, "k_o": 25e3, "m_o": 40.0}
     cmd = [sys.executable, "-m", "eecosim.cli", "run", "fig5", "--step", "0.012", "--stop", "1.452", "--json"]
-    sets = [a for k, v in chest.items() for a in ("--set", f"ee.{k}={v}")]
+    sets = [a for k, v in region.items() for a in ("--set", f"ee.{k}={v}")]
     out = subprocess.run(cmd + sets, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout)
-    sc = scenario("fig5", **chest)
+    sc = scenario("fig5", **region)
     ref = compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
     for key in ("peak_contact_force", "peak_robot_force"):
         assert got[key] == pytest.approx(ref[key], rel=0.01), key
-    bad = subprocess.run(cmd + ["--set", "ee.obstacle=1"], capture_output=True, text=True, timeout=600)
-    assert bad.returncode == 2 and "obstacle = 1" in bad.stderr and "not supported" in bad.stderr
+    assert got["mode"] == ref["mode"]
 
 
 BAD_INPUTS = [  # (FMU, inputs, the refusal's message)

@@ -602,20 +602,6 @@ def test_interface_fmu_state_bit_identical_across_contact_onset(native, unzipped
 
 
 @pytest.mark.parametrize("fmi", (2, 3))
-def test_interface_end_effector_refuses_a_transient_body_region(native, unzipped, fmi):
-    """obstacle = 1 is an error at exitInitializationMode naming the parameter, as the pythonfmu FMU's."""
-    ident = f"BistableEndEffectorIfm_native_fmi{fmi}"
-    messages = []
-    f = cosim.Fmu(native[ident], "ee", unzip=unzipped(ident), messages=messages)
-    try:
-        with pytest.raises(Exception):
-            f.init({"obstacle": 1})
-        assert any("obstacle = 1" in m and "not supported" in m for _, m in messages), messages
-    finally:
-        f.free_after_error()
-
-
-@pytest.mark.parametrize("fmi", (2, 3))
 @pytest.mark.parametrize("case", range(6))
 def test_interface_inputs_out_of_range_are_refused_as_the_pythonfmu_fmus(native, unzipped, fmi, case):
     """Issue 22: an ifm_* input the interface model cannot take (a subnormal breakpoint, a negative, subnormal or

@@ -1122,16 +1122,21 @@ class _IfmPair(_Pair):
 
 @pytest.mark.parametrize("h", [1e-3, 12e-3])
 @pytest.mark.parametrize("name,region", [("fig5", None), ("fig6", None), ("fig12", None), ("prototype", None),
-                                         ("fig5", "chest2"), ("fig6", "hand2")])
+                                         ("fig5", "chest2"), ("fig6", "hand2"), ("fig5", "hand1"),
+                                         ("fig6", "chest1")])
 def test_interface_cosimulation_bit_identical(lib, name, region, h):
     """The interface coupling over the whole scenario at 1 ms and 12 ms: every output of both FMUs (the ifm_*
-    included) and the complete hidden state identical at every step (the wall and clamped body regions)."""
+    included) and the complete hidden state identical at every step (the wall, clamped body regions and transient
+    ones, whose surface x_s, v_s the end-effector integrates with the flange)."""
     pair = _IfmPair(lib, name, **(BODY_REGIONS[region] if region else {}))
     for k in range(int(round(pair.sc.stop_time / h))):
         pair.step(k * h, h)
     e = pair.c_ee
-    assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1 and e.core.sensor and pair.c_robot.core.braking
+    assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1
+    assert (e.core.sensor and pair.c_robot.core.braking) == (region != "hand1")
     assert e.core.model.n_events >= 2
+    if region and region.endswith("1"):     # the body region was pushed
+        assert e.core.x_obstacle > pair.sc.params.x_o and e.core.model.body == 1
 
 
 @EXAMPLES
@@ -1231,10 +1236,6 @@ def test_widen(lib, ext, new):
     _assert_list_same(list(c), ext, "ext")
 
 
-def _ifm_params(p):
-    return p.replace(obstacle=2) if p.obstacle == 1 else p
-
-
 # the breakpoint (ifm_t_next - t) may be any distance ahead, a subnormal one included (refused by check_model)
 _model_s = st.tuples(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.just(0.0), fl(0.0, 1e3)), fl(-0.1, 0.3), vel,
                      fl(-5.0, 5.0), st.one_of(st.just(-1.0), fl(0.0, 0.02), fl(0.0, 1e-300)), fl(-5.0, 5.0))
@@ -1255,7 +1256,6 @@ def _bind_model(py, c, q, t, h, model):
 def test_interface_command_deriv_rk4_g(lib, p, t, h, model, dt, dx, V, fl4, chi_c, chi_be):
     """_command, _deriv, _rk4, _g_y and _anchor on random states (the command's breakpoint inside the step or
     not, the tool in contact or not)."""
-    p = _ifm_params(p)
     py = IM.InterfaceBistableStepper(p, 1e-3)
     c, q = _c_ifm_bistable(lib, p, 1e-3)
     model = model[:6] + (t + model[6] if model[6] >= 0.0 else -1.0, model[7])
@@ -1269,16 +1269,32 @@ def test_interface_command_deriv_rk4_g(lib, p, t, h, model, dt, dx, V, fl4, chi_
     lib.InterfaceBistableStepper_command(C.byref(q), tt, C.byref(xc), C.byref(vc))
     _assert_list_same([xc.value, vc.value], list(py._command(tt)), "command")
     d = (C.c_double * 5)()
-    lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, d)
-    d_py = py._deriv(tt, X, V, xf, vf, xF, vF)
+    S, W = X - dx * 0.5, fl4[3] * 0.5    # a transient body region's surface (the wall's x_o, 0: the stepper's)
+    lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, S, W, d)
+    d_py = py._deriv(tt, X, V, xf, vf, xF, vF, S, W)
     _assert_list_same(list(d), list(d_py), "deriv")
-    y = (X, V, xf, vf, xF, vF, 0.25)
-    out = (C.c_double * 7)()
-    lib.InterfaceBistableStepper_rk4(C.byref(c), C.byref(q), tt, _dvec(y), d, h, out)
-    _assert_list_same(list(out), list(py._rk4(tt, y, d_py, h)), "rk4")
+    if py.body:
+        y = [X, V, xf, vf, xF, vF, S, W, 0.25]
+        db, dyb = (C.c_double * 5)(), (C.c_double * 9)()
+        lib.InterfaceBistableStepper_deriv_b(C.byref(c), C.byref(q), tt, _dvec(y), db, dyb)
+        db_py = py._deriv_b(tt, y)
+        _assert_list_same(list(db) + list(dyb), list(db_py[:5]) + db_py[5], "deriv_b")
+        out = (C.c_double * 9)()
+        lib.InterfaceBistableStepper_rk4_b(C.byref(c), C.byref(q), tt, _dvec(y), dyb, h, out)
+        _assert_list_same(list(out), py._rk4_b(tt, y, db_py, h), "rk4_b")
+    else:
+        y = (X, V, xf, vf, xF, vF, 0.25)
+        lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, c.x_s, c.v_s, d)
+        d_py = py._deriv(tt, X, V, xf, vf, xF, vF, py.x_s, py.v_s)
+        out = (C.c_double * 7)()
+        lib.InterfaceBistableStepper_rk4(C.byref(c), C.byref(q), tt, _dvec(y), d, h, out)
+        _assert_list_same(list(out), list(py._rk4(tt, y, d_py, h)), "rk4")
     g = (C.c_double * 4)()
-    lib.InterfaceBistableStepper_g_y(C.byref(c), _dvec(y), g)
+    lib.InterfaceBistableStepper_g_y(C.byref(c), _dvec(y), len(y), g)
     _assert_list_same(list(g), py._g_y(y), "g_y")
+    for sides1 in (1, -1):
+        c.sides[1] = py.sides[1] = sides1
+        assert lib.InterfaceBistableStepper_striking(C.byref(c), _dvec(y)) == py._striking(y)
     lib.InterfaceBistableStepper_anchor(C.byref(c), tt, xf, vf, d[1])
     py._anchor(tt, xf, vf, d_py[1])
     _assert_list_same([c.xr0, c.vr, c.ar, c.t0], [py._xr0, py._vr, py._ar, py._t0], "anchor")
@@ -1296,7 +1312,7 @@ def test_interface_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
     switches crossed at a step start), the obstacle a few mm ahead: the same state, bit for bit, every step; a
     model check_model refuses (a subnormal ifm_t_next) is refused by both with the same message, the state
     unchanged."""
-    p = _ifm_params(p).replace(x_o=gap)
+    p = p.replace(x_o=gap)
     py = IM.InterfaceBistableStepper(p, h_max)
     c, q = _c_ifm_bistable(lib, p, h_max)
     buf, n = pc.msg_buffer()
@@ -1442,25 +1458,6 @@ def test_interface_takes_a_tiny_breakpoint_bit_for_bit(lib, t_next):
     assert err is None and rc == 0, msg
     assert py.valid == 1.0 and 3 <= py.n_substeps <= 12
     _assert_list_same(_c_state_ifm(c, q), py.state(), "tiny breakpoint")
-
-
-def test_interface_end_effector_refuses_a_transient_body_region(lib):
-    """obstacle = 1: the Python's ParameterError message, from the stepper and from the FMU core (after the
-    parameter checks); the clamped region (2) and the wall are accepted."""
-    p = scenario("fig5", obstacle=1, k_o=25e3, m_o=40.0).params
-    with pytest.raises(mparams.ParameterError) as exc:
-        IM.InterfaceBistableStepper(p, 1e-3)
-    s, q = pc.BistableStepper(), pc.InterfaceBistableStepper()
-    buf, n = pc.msg_buffer()
-    assert lib.InterfaceBistableStepper_init(C.byref(s), C.byref(q), C.byref(pc.params_from(p)), 1e-3, buf, n) == 1
-    assert buf.value.decode() == str(exc.value)
-    f = pc.BistableIfmFmu()
-    assert lib.BistableIfmFmu_initialize(C.byref(f), C.byref(pc.params_from(p)), 1e-3, 0.0, 0.0, 0.0, 0.0, buf,
-                                         n) == 1
-    assert buf.value.decode() == str(exc.value)
-    for ok in (p.replace(obstacle=2), scenario("fig5").params):
-        assert lib.BistableIfmFmu_initialize(C.byref(f), C.byref(pc.params_from(ok)), 1e-3, 0.0, 0.0, 0.0, 0.0,
-                                             buf, n) == 0, buf.value
 
 
 def test_interface_state_round_trip_is_exact(lib):

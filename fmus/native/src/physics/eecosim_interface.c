@@ -126,15 +126,14 @@ int InterfaceBistableStepper_init(BistableStepper *s, InterfaceBistableStepper *
         if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "InterfaceBistableStepper_init: NULL pointer");
         return EECOSIM_ERROR;
     }
-    if (p->obstacle == 1.0) {
-        if (msg != NULL && msg_size > 0)
-            snprintf(msg, msg_size, "parameter obstacle = 1 (a transient body region, whose mass moves) is not "
-                     "supported by the interface-model end-effector (BistableEndEffectorIfm) yet: use the wall (0) "
-                     "or a clamped body region (2), or BistableEndEffector with the averaged coupling");
-        return EECOSIM_ERROR;
-    }
     if (BistableStepper_init(s, p, h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    s->h_near = h_max < H_NEAR_EVENT ? h_max : H_NEAR_EVENT;     /* min(h_max, H_NEAR_EVENT) */
     memset(q, 0, sizeof *q);
+    {
+        double hi = W_STOP_IMPACT / sqrt(p->k_fe / p->m_t);
+        hi = hi < h_max ? hi : h_max;                            /* max(H_MIN, min(h_max, ...)) */
+        q->h_impact = H_MIN > hi ? H_MIN : hi;
+    }
     q->dx = q->dv = 0.0;
     q->valid = 0.0;
     return EECOSIM_OK;
@@ -156,13 +155,14 @@ void InterfaceBistableStepper_command(const InterfaceBistableStepper *q, double 
 }
 
 void InterfaceBistableStepper_deriv(const BistableStepper *s, const InterfaceBistableStepper *q, double t, double X,
-                                    double V, double xf, double vf, double xF, double vF, double d[5])
+                                    double V, double xf, double vf, double xF, double vF, double S, double W,
+                                    double d[5])
 {
     BistableRhs rhs = s->rhs;
     double a_t, F, Fc, xc, vc;
     double m = q->mkc[0], k = q->mkc[1], c = q->mkc[2];
     bistable_rhs_bind(&rhs, t, xf, vf, 0.0, s->chi_c, s->chi_be);
-    bistable_rhs(&rhs, t, X, V, s->x_s, s->v_s, &a_t, &F, &Fc);
+    bistable_rhs(&rhs, t, X, V, S, W, &a_t, &F, &Fc);
     InterfaceBistableStepper_command(q, t, &xc, &vc);
     d[0] = a_t;
     d[1] = (c * (vc - vf) + k * (xc - xf) - F) / m;
@@ -178,16 +178,16 @@ void InterfaceBistableStepper_rk4(const BistableStepper *s, const InterfaceBista
     double a1 = d1[0], af1 = d1[1], aF1 = d1[2], F1 = d1[3];
     double hh = 0.5 * hs, tm = t + hh, h6;
     double X2, V2, xf2, vf2, xF2, vF2, X3, V3, xf3, vf3, xF3, vF3, X4, V4, xf4, vf4, xF4, vF4;
-    double d2[5], d3[5], d4[5];
+    double d2[5], d3[5], d4[5], S = s->x_s, W = s->v_s;
     X2 = X + hh * V; V2 = V + hh * a1; xf2 = xf + hh * vf; vf2 = vf + hh * af1; xF2 = xF + hh * vF;
     vF2 = vF + hh * aF1;
-    InterfaceBistableStepper_deriv(s, q, tm, X2, V2, xf2, vf2, xF2, vF2, d2);
+    InterfaceBistableStepper_deriv(s, q, tm, X2, V2, xf2, vf2, xF2, vF2, S, W, d2);
     X3 = X + hh * V2; V3 = V + hh * d2[0]; xf3 = xf + hh * vf2; vf3 = vf + hh * d2[1]; xF3 = xF + hh * vF2;
     vF3 = vF + hh * d2[2];
-    InterfaceBistableStepper_deriv(s, q, tm, X3, V3, xf3, vf3, xF3, vF3, d3);
+    InterfaceBistableStepper_deriv(s, q, tm, X3, V3, xf3, vf3, xF3, vF3, S, W, d3);
     X4 = X + hs * V3; V4 = V + hs * d3[0]; xf4 = xf + hs * vf3; vf4 = vf + hs * d3[1]; xF4 = xF + hs * vF3;
     vF4 = vF + hs * d3[2];
-    InterfaceBistableStepper_deriv(s, q, t + hs, X4, V4, xf4, vf4, xF4, vF4, d4);
+    InterfaceBistableStepper_deriv(s, q, t + hs, X4, V4, xf4, vf4, xF4, vF4, S, W, d4);
     h6 = hs / 6.0;
     out[0] = X + h6 * (V + 2.0 * (V2 + V3) + V4);
     out[1] = V + h6 * (a1 + 2.0 * (d2[0] + d3[0]) + d4[0]);
@@ -198,11 +198,52 @@ void InterfaceBistableStepper_rk4(const BistableStepper *s, const InterfaceBista
     out[6] = J + h6 * (F1 + 2.0 * (d2[3] + d3[3]) + d4[3]);
 }
 
-void InterfaceBistableStepper_g_y(const BistableStepper *s, const double y[7], double g[4])
+/* one RK4 step of the list y (ny values) from t over hs with deriv(t, y) its derivative (dy1 at y): _rk4_list */
+typedef void (*ListDeriv)(const BistableStepper *, const InterfaceBistableStepper *, double, const double *,
+                          double *, double *);
+
+static void InterfaceBistableStepper_rk4_list(ListDeriv deriv, const BistableStepper *s, const InterfaceBistableStepper *q, int ny, double t,
+                     const double *y, const double *k1, double hs, double *out)
+{
+    int i;
+    double hh = 0.5 * hs, tm = t + hh, h6, y2[IFM_NY_MAX] = {0.0}, y3[IFM_NY_MAX] = {0.0}, y4[IFM_NY_MAX] = {0.0};
+    double k2[IFM_NY_MAX] = {0.0}, k3[IFM_NY_MAX] = {0.0}, k4[IFM_NY_MAX] = {0.0}, d[5];
+    for (i = 0; i < ny; i++) y2[i] = y[i] + hh * k1[i];
+    deriv(s, q, tm, y2, d, k2);
+    for (i = 0; i < ny; i++) y3[i] = y[i] + hh * k2[i];
+    deriv(s, q, tm, y3, d, k3);
+    for (i = 0; i < ny; i++) y4[i] = y[i] + hs * k3[i];
+    deriv(s, q, t + hs, y4, d, k4);
+    h6 = hs / 6.0;
+    for (i = 0; i < ny; i++) out[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+}
+
+void InterfaceBistableStepper_deriv_b(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
+                                      const double *y, double d[5], double *dy)
+{
+    InterfaceBistableStepper_deriv(s, q, t, y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], d);
+    dy[0] = y[1]; dy[1] = d[0]; dy[2] = y[3]; dy[3] = d[1]; dy[4] = y[5]; dy[5] = d[2]; dy[6] = y[7];
+    dy[7] = body_region_acceleration(d[4], s->p.m_o);
+    dy[8] = d[3];
+}
+
+void InterfaceBistableStepper_rk4_b(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
+                                    const double *y, const double *dy1, double hs, double *out)
+{
+    InterfaceBistableStepper_rk4_list(InterfaceBistableStepper_deriv_b, s, q, 9, t, y, dy1, hs, out);
+}
+
+int InterfaceBistableStepper_striking(const BistableStepper *s, const double *y)
+{
+    double d = y[0] - y[2];
+    return fabs(y[1] - y[3]) * s->h_stop >= REST_REL * d;
+}
+
+void InterfaceBistableStepper_g_y(const BistableStepper *s, const double *y, int ny, double g[4])
 {
     const Params *p = &s->p;
     double d = y[0] - y[2];
-    g[0] = y[0] - s->x_s;
+    g[0] = y[0] - (s->body ? y[ny - 3] : s->x_s);
     g[1] = d;
     g[2] = -p->C2 - (d + p->C1);
     g[3] = (p->C1 - p->s_sensor) - (d + p->C1);
@@ -269,10 +310,15 @@ void InterfaceBistableStepper_deriv_n(const BistableStepper *s, const InterfaceB
                                       const double *y, double d[5], double *dy)
 {
     BistableRhs rhs = s->rhs;
-    int n = q->n, i, j;
-    double a_t, F, Fc, xc, vc;
+    int n = q->n, i, j, o;
+    double a_t, F, Fc, xc, vc, S, W;
+    if (s->body) {
+        S = y[2 + 2 * n]; W = y[3 + 2 * n];
+    } else {
+        S = s->x_s; W = s->v_s;
+    }
     bistable_rhs_bind(&rhs, t, y[2], y[3], 0.0, s->chi_c, s->chi_be);
-    bistable_rhs(&rhs, t, y[0], y[1], s->x_s, s->v_s, &a_t, &F, &Fc);
+    bistable_rhs(&rhs, t, y[0], y[1], S, W, &a_t, &F, &Fc);
     InterfaceBistableStepper_command(q, t, &xc, &vc);
     dy[0] = y[1];
     dy[1] = a_t;
@@ -286,24 +332,19 @@ void InterfaceBistableStepper_deriv_n(const BistableStepper *s, const InterfaceB
         for (j = 1; j < n; j++) acc += q->A[i * n + j] * y[2 + n + j];
         dy[2 + n + i] = acc + q->bF[i] * F;
     }
-    dy[2 + 2 * n] = F;
+    o = 2 + 2 * n;
+    if (s->body) {
+        dy[o++] = W;
+        dy[o++] = body_region_acceleration(Fc, s->p.m_o);
+    }
+    dy[o] = F;
     d[0] = a_t; d[1] = dy[3]; d[2] = 0.0; d[3] = F; d[4] = Fc;
 }
 
 void InterfaceBistableStepper_rk4_n(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
                                     const double *y, const double *k1, double hs, double *out)
 {
-    int ny = 2 + 2 * q->n + 1, i;
-    double hh = 0.5 * hs, tm = t + hh, h6, y2[IFM_NY_MAX] = {0.0}, y3[IFM_NY_MAX] = {0.0}, y4[IFM_NY_MAX] = {0.0};
-    double k2[IFM_NY_MAX] = {0.0}, k3[IFM_NY_MAX] = {0.0}, k4[IFM_NY_MAX] = {0.0}, d[5];
-    for (i = 0; i < ny; i++) y2[i] = y[i] + hh * k1[i];
-    InterfaceBistableStepper_deriv_n(s, q, tm, y2, d, k2);
-    for (i = 0; i < ny; i++) y3[i] = y[i] + hh * k2[i];
-    InterfaceBistableStepper_deriv_n(s, q, tm, y3, d, k3);
-    for (i = 0; i < ny; i++) y4[i] = y[i] + hs * k3[i];
-    InterfaceBistableStepper_deriv_n(s, q, t + hs, y4, d, k4);
-    h6 = hs / 6.0;
-    for (i = 0; i < ny; i++) out[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    InterfaceBistableStepper_rk4_list(InterfaceBistableStepper_deriv_n, s, q, 2 + 2 * q->n + (s->body ? 2 : 0) + 1, t, y, k1, hs, out);
 }
 
 /* the derivative and the RK4 step of either model: the one-mass (q->n = 0; y of 7) or the n-state one */
@@ -312,8 +353,10 @@ static void any_deriv(const BistableStepper *s, const InterfaceBistableStepper *
 {
     if (q->n >= 2)
         InterfaceBistableStepper_deriv_n(s, q, t, y, d, dy);
+    else if (s->body)
+        InterfaceBistableStepper_deriv_b(s, q, t, y, d, dy);
     else
-        InterfaceBistableStepper_deriv(s, q, t, y[0], y[1], y[2], y[3], y[4], y[5], d);
+        InterfaceBistableStepper_deriv(s, q, t, y[0], y[1], y[2], y[3], y[4], y[5], s->x_s, s->v_s, d);
 }
 
 static void any_rk4(const BistableStepper *s, const InterfaceBistableStepper *q, double t, const double *y,
@@ -321,6 +364,8 @@ static void any_rk4(const BistableStepper *s, const InterfaceBistableStepper *q,
 {
     if (q->n >= 2)
         InterfaceBistableStepper_rk4_n(s, q, t, y, dy1, hs, out);
+    else if (s->body)
+        InterfaceBistableStepper_rk4_b(s, q, t, y, dy1, hs, out);
     else
         InterfaceBistableStepper_rk4(s, q, t, y, d1, hs, out);
 }
@@ -330,6 +375,7 @@ typedef struct InterfaceTrial {
     const BistableStepper *s;
     const InterfaceBistableStepper *q;
     double t;
+    int ny;
     const double *y, *d1, *dy1;
 } InterfaceTrial;
 
@@ -337,7 +383,7 @@ static void interface_trial(void *ctx, double tau, double *y, double *g)
 {
     const InterfaceTrial *c = (const InterfaceTrial *)ctx;
     any_rk4(c->s, c->q, c->t, c->y, c->d1, c->dy1, tau, y);
-    InterfaceBistableStepper_g_y(c->s, y, g);
+    InterfaceBistableStepper_g_y(c->s, y, c->ny, g);
 }
 
 /* _integrate(t, h, y, d1, h_flange, deriv, rk4): the step's loop of either model (y of ny values) */
@@ -349,7 +395,7 @@ static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, 
     long long n_sub = 0, n_rhs = 0;
     any_deriv(s, q, t, y, d1, dy1);
     InterfaceBistableStepper_anchor(s, t, y[2], y[3], d1[1]);
-    InterfaceBistableStepper_g_y(s, y, g);
+    InterfaceBistableStepper_g_y(s, y, ny, g);
     if (BistableStepper_crossed(s, g)) {
         BistableStepper_fire(s, t, y[0], y[1], g);
         any_deriv(s, q, t, y, d1, dy1);
@@ -362,8 +408,12 @@ static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, 
     t_cut = q->cmd[4];
     while (t < b) {
         double hb, t_end, hs, yn[IFM_NY_MAX], gn[4];
-        hb = BistableStepper_bound(s, t, y[0], y[1], a1, s->x_s, s->v_s);
+        if (s->body)
+            hb = BistableStepper_bound(s, t, y[0], y[1], a1, y[ny - 3], y[ny - 2]);
+        else
+            hb = BistableStepper_bound(s, t, y[0], y[1], a1, s->x_s, s->v_s);
         if (h_flange < hb) hb = h_flange;
+        if (s->sides[1] > 0 && q->h_impact < hb && InterfaceBistableStepper_striking(s, y)) hb = q->h_impact;
         /* substeps end on the command's breakpoint (one within 1e-12 s is passed: a substep of a subnormal length
          * would never end the step) */
         if (t < t_cut && t_cut < t + hb && t_cut - t > 1e-12) hb = t_cut - t;
@@ -376,14 +426,14 @@ static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, 
         any_rk4(s, q, t, y, d1, dy1, hs, yn);
         n_sub += 1;
         n_rhs += 4;
-        InterfaceBistableStepper_g_y(s, yn, gn);
+        InterfaceBistableStepper_g_y(s, yn, ny, gn);
         if (BistableStepper_crossed(s, gn)) {
             InterfaceTrial tr;
             int sd[4], j;
             double g_lo[4], tau, ye[IFM_NY_MAX], dd[5], ddy[IFM_NY_MAX];
-            tr.s = s; tr.q = q; tr.t = t; tr.y = y; tr.d1 = d1; tr.dy1 = dy1;
+            tr.s = s; tr.q = q; tr.t = t; tr.ny = ny; tr.y = y; tr.d1 = d1; tr.dy1 = dy1;
             for (j = 0; j < 4; j++) sd[j] = s->active[j] ? s->sides[j] : 0;
-            InterfaceBistableStepper_g_y(s, y, g_lo);
+            InterfaceBistableStepper_g_y(s, y, ny, g_lo);
             if (locate(interface_trial, &tr, 4, sd, g_lo, gn, ny, yn, hs, 1e-12, &tau, ye) != EECOSIM_OK) {
                 if (msg != NULL && msg_size > 0)
                     snprintf(msg, msg_size, "InterfaceBistableStepper_advance: internal error in locate");
@@ -393,7 +443,7 @@ static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, 
             for (j = 0; j < ny; j++) y[j] = ye[j];
             any_deriv(s, q, t, y, dd, ddy);
             InterfaceBistableStepper_anchor(s, t, y[2], y[3], dd[1]);
-            InterfaceBistableStepper_g_y(s, y, g);
+            InterfaceBistableStepper_g_y(s, y, ny, g);
             BistableStepper_fire(s, t, y[0], y[1], g);
         } else {
             int j;
@@ -409,6 +459,9 @@ static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, 
         pushing = Fc1 > 0.0;
     }
     s->x_t = y[0]; s->v_t = y[1];
+    if (s->body) {
+        s->x_s = y[ny - 3]; s->v_s = y[ny - 2];
+    }
     q->valid = 1.0;
     s->F_robot_avg = y[ny - 1] / h;
     for (i = 0; i < 6; i++) s->ext[i] = ext[i];
@@ -470,10 +523,14 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
         memcpy(q->bF, bF, sizeof(double) * (size_t)n);
         w = fastest_rate(n, A);
         h_flange = w > 0.0 ? W_FLANGE / w : INFINITY;
+        int ny = 2 + 2 * n;
         y[0] = s->x_t; y[1] = s->v_t;
         for (i = 0; i < n; i++) { y[2 + i] = z[i]; y[2 + n + i] = 0.0; }
-        y[2 + 2 * n] = 0.0;
-        if (interface_integrate(s, q, t, h, y, 2 + 2 * n + 1, h_flange, msg, msg_size) != EECOSIM_OK)
+        if (s->body) {
+            y[ny++] = s->x_s; y[ny++] = s->v_s;
+        }
+        y[ny++] = 0.0;
+        if (interface_integrate(s, q, t, h, y, ny, h_flange, msg, msg_size) != EECOSIM_OK)
             return EECOSIM_ERROR;
         for (i = 0; i < n; i++) q->dz[i] = y[2 + n + i];
         q->dx = q->dz[0]; q->dv = q->dz[1];
@@ -482,8 +539,13 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
         q->mkc[0] = model[0]; q->mkc[1] = model[1]; q->mkc[2] = model[2];
         w_r = sqrt(model[1] / model[0]);
         h_flange = w_r > 0.0 ? W_FLANGE / w_r : INFINITY;
-        y[0] = s->x_t; y[1] = s->v_t; y[2] = x_r; y[3] = v_r; y[4] = 0.0; y[5] = 0.0; y[6] = 0.0;
-        if (interface_integrate(s, q, t, h, y, 7, h_flange, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        int ny = 6;
+        y[0] = s->x_t; y[1] = s->v_t; y[2] = x_r; y[3] = v_r; y[4] = 0.0; y[5] = 0.0;
+        if (s->body) {     /* the body region's surface x_s, v_s: two more states */
+            y[ny++] = s->x_s; y[ny++] = s->v_s;
+        }
+        y[ny++] = 0.0;
+        if (interface_integrate(s, q, t, h, y, ny, h_flange, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
         q->dx = y[4]; q->dv = y[5];
     }
     if (msg != NULL && msg_size > 0) msg[0] = '\0';

@@ -4,8 +4,8 @@
  *
  * InterfaceBistableStepper subclasses BistableStepper: here its own fields are InterfaceBistableStepper and its
  * methods take the parent's struct and those fields, (s, q) = the Python self; the parent's helpers are the
- * BistableStepper_* of eecosim_stepping.h (_bound, _fire, _crossed, locate, bistable_rhs_bind). It refuses
- * p.obstacle = 1 (a transient body region) as the Python does (ParameterError message).
+ * BistableStepper_* of eecosim_stepping.h (_bound, _fire, _crossed, locate, bistable_rhs_bind). A transient body
+ * region (p.obstacle = 1) adds its surface x_s, v_s to the integrated y, before the impulse J (y[ny - 3], y[ny - 2]).
  * InterfaceRobotStepper adds no state to RobotStepper: its methods take a RobotStepper.
  *
  * State: plain data (no pointers), so memcpy of BistableIfmFmu / RobotIfmFmu is an exact FMU state save/restore.
@@ -20,11 +20,14 @@ extern "C" {
 #endif
 
 #define W_FLANGE 0.2   /* omega_r h on the flange's own dynamics inside a substep */
+#define W_STOP_IMPACT 0.05   /* omega_fe h while the slider strikes its forward end-stop */
+#define REST_REL 0.02        /* ... resting on it: the penetration changes by less than this part per h_stop */
+#define H_NEAR_EVENT 5e-6    /* substep floor of a free slider near a switching surface (interface_model.py) */
 #define IFM_MODEL_SIZE 8  /* (m, k, c, x_c, v_c, a_c, t_next, a_next): the ifm_* outputs of the robot */
 /* the n-state contract (interface_model.py N_STATE_OUTPUTS): ifm_n, A (N x N), B (N x 2), b (N), z (N) */
 #define IFM_N_MAX 6
 #define IFM_N_STATE_SIZE (1 + IFM_N_MAX * IFM_N_MAX + 2 * IFM_N_MAX + IFM_N_MAX + IFM_N_MAX)
-#define IFM_NY_MAX (2 + 2 * IFM_N_MAX + 1)   /* y = (x_t, v_t, z, dz, J) */
+#define IFM_NY_MAX (2 + 2 * IFM_N_MAX + 2 + 1)   /* y = (x_t, v_t, z, dz, [x_s, v_s,] J) */
 /* for the model glue (after variables.h): the n-state variables are registered one after the other
  * (fmus/interface_fmus.py), all Float64, so they are contiguous doubles in ee_vars, read and written as arrays; this
  * declaration has a negative array size if not */
@@ -60,22 +63,32 @@ typedef struct InterfaceBistableStepper {
     int n;
     double A[IFM_N_MAX * IFM_N_MAX], B[IFM_N_MAX * 2], bF[IFM_N_MAX];
     double dz[IFM_N_MAX];
+    double h_impact;              /* substep bound while the slider strikes its forward end-stop */
 } InterfaceBistableStepper;
 
-/* __init__: EECOSIM_ERROR for p.obstacle = 1 (the Python's ParameterError message), else BistableStepper_init
- * and dx = dv = valid = 0 */
+/* __init__: BistableStepper_init, h_near = min(h_max, H_NEAR_EVENT), h_impact, dx = dv = valid = 0 */
 int InterfaceBistableStepper_init(BistableStepper *s, InterfaceBistableStepper *q, const Params *p, double h_max,
                                   char *msg, size_t msg_size);
 /* _command(t) -> (x_c, v_c) */
 void InterfaceBistableStepper_command(const InterfaceBistableStepper *q, double t, double *x_c, double *v_c);
-/* _deriv(t, X, V, xf, vf, xF, vF) -> d[5] = (a_t, a_f, a_F, F_robot, F_contact) */
+/* _deriv(t, X, V, xf, vf, xF, vF, S, W) -> d[5] = (a_t, a_f, a_F, F_robot, F_contact) */
 void InterfaceBistableStepper_deriv(const BistableStepper *s, const InterfaceBistableStepper *q, double t, double X,
-                                    double V, double xf, double vf, double xF, double vF, double d[5]);
+                                    double V, double xf, double vf, double xF, double vF, double S, double W,
+                                    double d[5]);
+/* _deriv_b(t, y) -> d[5] and dy[9]: the one-mass model against a transient body region,
+ * y = (x_t, v_t, x_f, v_f, x_F, v_F, x_s, v_s, J) */
+void InterfaceBistableStepper_deriv_b(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
+                                      const double *y, double d[5], double *dy);
+/* _rk4_b(t, y, d1, hs): dy1 the derivative at y (from _deriv_b) -> out[9] */
+void InterfaceBistableStepper_rk4_b(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
+                                    const double *y, const double *dy1, double hs, double *out);
+/* _striking(y): the slider on its forward end-stop strikes it (its penetration moving) */
+int InterfaceBistableStepper_striking(const BistableStepper *s, const double *y);
 /* _rk4(t, y, d1, hs) -> out[7]; y = (x_t, v_t, x_f, v_f, x_F, v_F, J) */
 void InterfaceBistableStepper_rk4(const BistableStepper *s, const InterfaceBistableStepper *q, double t,
                                   const double y[7], const double d1[5], double hs, double out[7]);
-/* _g_y(y) -> g[4] */
-void InterfaceBistableStepper_g_y(const BistableStepper *s, const double y[7], double g[4]);
+/* _g_y(y) -> g[4], y of ny values (a transient body region's surface at y[ny - 3]) */
+void InterfaceBistableStepper_g_y(const BistableStepper *s, const double *y, int ny, double g[4]);
 /* _anchor(t, xf, vf, af) */
 void InterfaceBistableStepper_anchor(BistableStepper *s, double t, double xf, double vf, double af);
 /* advance(t, h, x_r, v_r, a_r, model): model[IFM_MODEL_SIZE] or NULL or model[0] = 0 (the parent's advance,
