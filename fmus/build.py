@@ -44,6 +44,7 @@ FMUS = {
     # the interface-model FMUs (fmus/interface_fmus.py; native mirror: fmus/native/, EE_INTERFACE_MODEL)
     "RobotIfm": "interface_fmus",
     "BistableEndEffectorIfm": "interface_fmus",
+    "RigidEndEffectorIfm": "interface_fmus",
 }
 # sources bundled into every FMU (models/reference.py needs scipy and is not bundled)
 FMU_SOURCES = ("_base.py", "stepping.py", "bistable_end_effector.py", "rigid_end_effector.py", "robot.py",

@@ -1,5 +1,6 @@
-"""FMU classes RobotIfm and BistableEndEffectorIfm: Robot and BistableEndEffector with the interface-model
-variables of :mod:`eecosim.fmus.interface_model`, the ``ifm_*`` inputs and outputs.
+"""FMU classes RobotIfm, BistableEndEffectorIfm and RigidEndEffectorIfm: Robot, BistableEndEffector and
+RigidEndEffector with the interface-model variables of :mod:`eecosim.fmus.interface_model`, the ``ifm_*`` inputs
+and outputs.
 
 They are separate FMUs (``builtin:RobotIfm``, ``builtin:BistableEndEffectorIfm``) so that Robot and
 BistableEndEffector stay as they are. Their native mirror (``fmus/native/``: ``RobotIfm_native_fmi2/3``,
@@ -18,8 +19,9 @@ from __future__ import annotations
 
 from eecosim.fmus.bistable_end_effector import BistableEndEffector
 from eecosim.fmus.interface_model import (EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_OUTPUTS,
-                                          InterfaceBistableStepper, InterfaceRobotStepper, pack_n_state,
-                                          unpack_n_state)
+                                          InterfaceBistableStepper, InterfaceRigidStepper, InterfaceRobotStepper,
+                                          pack_n_state, unpack_n_state)
+from eecosim.fmus.rigid_end_effector import RigidEndEffector
 from eecosim.models.params import ParameterError
 from eecosim.fmus.robot import Robot
 
@@ -76,15 +78,10 @@ class RobotIfm(Robot):
                 setattr(self, name, v)
 
 
-class BistableEndEffectorIfm(BistableEndEffector):
-    """Bi-stable end-effector integrating the flange with the robot's interface model (FMI 2.0 co-simulation)."""
+class _EndEffectorIfm:
+    """The interface-model variables and step of an end-effector FMU (mixed in before the FMU class)."""
 
-    description = BistableEndEffector.description + " With the robot's interface model (ifm_* inputs) it " \
-                                                    "integrates the flange inside the step and outputs the " \
-                                                    "flange's forced response (ifm_dx, ifm_dv)."
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def _declare_ifm(self) -> None:
         for name, u, what in ROBOT_OUTPUTS:
             self.input(name, _STARTS.get(name, 0.0), u, what + "; from the robot (ifm_m = 0: not used)")
         for name, u, what in EE_OUTPUTS:
@@ -93,9 +90,6 @@ class BistableEndEffectorIfm(BistableEndEffector):
             self.input(name, 0.0, u, what + "; from the robot (ifm_n = 0: not used)")
         for name, u, what in N_STATE_RESPONSE:
             self.output(name, 0.0, u, what)
-
-    def _build(self, p) -> None:
-        self._model = InterfaceBistableStepper(p, self.h_max)
 
     def _step(self, t: float, h: float) -> None:
         model = tuple(getattr(self, n) for n in _MODEL_INPUTS)
@@ -116,3 +110,33 @@ class BistableEndEffectorIfm(BistableEndEffector):
         self.ifm_dx, self.ifm_dv, self.ifm_valid = m.dx, m.dv, m.valid
         for name, v in zip(_N_RESPONSE, m.dz):
             setattr(self, name, v)
+
+
+class BistableEndEffectorIfm(_EndEffectorIfm, BistableEndEffector):
+    """Bi-stable end-effector integrating the flange with the robot's interface model (FMI 2.0 co-simulation)."""
+
+    description = BistableEndEffector.description + " With the robot's interface model (ifm_* inputs) it " \
+                                                    "integrates the flange inside the step and outputs the " \
+                                                    "flange's forced response (ifm_dx, ifm_dv)."
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._declare_ifm()
+
+    def _build(self, p) -> None:
+        self._model = InterfaceBistableStepper(p, self.h_max)
+
+
+class RigidEndEffectorIfm(_EndEffectorIfm, RigidEndEffector):
+    """Rigid end-effector integrating the flange with the robot's interface model (FMI 2.0 co-simulation)."""
+
+    description = RigidEndEffector.description + " With the robot's interface model (ifm_* inputs) it " \
+                                                 "integrates the flange against the obstacle inside the step and " \
+                                                 "outputs the flange's forced response (ifm_dx, ifm_dv)."
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._declare_ifm()
+
+    def _build(self, p) -> None:
+        self._model = InterfaceRigidStepper(p, self.h_max)

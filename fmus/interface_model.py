@@ -43,8 +43,9 @@ from __future__ import annotations
 
 import math
 
-from eecosim.fmus.stepping import H_MIN, BistableStepper, RobotStepper
-from eecosim.models.contact import body_region_acceleration
+from eecosim.fmus.stepping import (H_MIN, RIGID_H_REST, T_TOL, BistableStepper, RigidStepper, RobotStepper,
+                                   _arrival, _hertz_bound, _linear_bound)
+from eecosim.models.contact import body_region_acceleration, body_region_force, hertz_force
 from eecosim.models.integrate import locate
 from eecosim.models.params import ParameterError
 
@@ -230,6 +231,14 @@ def _substep_end(t: float, b: float, hb: float) -> float:
     return t + left / count if count > 1 else b
 
 
+def _cut_substep_end(t: float, b: float, hb: float, t_cut: float) -> float:
+    """:func:`_substep_end`, the substep ending on the command's breakpoint ``t_cut`` where it lies inside (one
+    within 1e-12 s is passed: a substep of a subnormal length would never end the step)."""
+    if t < t_cut < t + hb and t_cut - t > 1e-12:
+        hb = t_cut - t
+    return _substep_end(t, b, hb)
+
+
 def _widen(ext: list, Fc: float, F: float, V: float, a: float) -> None:
     """Widen the step extremes ``ext`` (F_contact max, F_robot max and min, v_t min, a_t min and max)."""
     ext[0], ext[1], ext[2] = max(ext[0], Fc), max(ext[1], F), min(ext[2], F)
@@ -245,7 +254,7 @@ class InterfaceBistableStepper(BistableStepper):
 
     def __init__(self, p, h_max: float):
         super().__init__(p, h_max)
-        self.h_near = min(h_max, H_NEAR_EVENT)
+        self.h_near_model = min(h_max, H_NEAR_EVENT)   # the parent's h_near while the model is integrated
         self.h_impact = max(H_MIN, min(h_max, W_STOP_IMPACT / math.sqrt(p.k_fe / p.m_t)))
         self.dx = self.dv = 0.0
         self.valid = 0.0
@@ -426,7 +435,15 @@ class InterfaceBistableStepper(BistableStepper):
     def _integrate(self, t, h, y, d1, h_flange, deriv, rk4) -> None:
         """The step's loop, shared by the one-mass and the n-state model: y = (x_t, v_t, x_f, v_f, ..., J), against
         a transient body region y = (x_t, v_t, x_f, v_f, ..., x_s, v_s, J), with d1 = deriv(t, y) = (a_t, a_f, _, F,
-        F_contact, ...), RK4 by ``rk4(t, y, d1, hs)``."""
+        F_contact, ...), RK4 by ``rk4(t, y, d1, hs)``; the parent's substep floor near a switch is
+        ``h_near_model`` meanwhile."""
+        h_near, self.h_near = self.h_near, self.h_near_model
+        try:
+            self._integrate_loop(t, h, y, d1, h_flange, deriv, rk4)
+        finally:
+            self.h_near = h_near
+
+    def _integrate_loop(self, t, h, y, d1, h_flange, deriv, rk4) -> None:
         body = self.body
         self._anchor(t, y[2], y[3], d1[1])
         g = self._g_y(y)
@@ -448,9 +465,7 @@ class InterfaceBistableStepper(BistableStepper):
                 hb = h_flange
             if self.sides[1] > 0 and self.h_impact < hb and self._striking(y):
                 hb = self.h_impact
-            if t < t_cut < t + hb and t_cut - t > 1e-12:
-                hb = t_cut - t           # substeps end on the command's breakpoint (one within 1e-12 s is passed)
-            t_end = _substep_end(t, b, hb)
+            t_end = _cut_substep_end(t, b, hb, t_cut)
             hs = t_end - t
             if hs <= 0.0:
                 t = t_end
@@ -489,6 +504,231 @@ class InterfaceBistableStepper(BistableStepper):
         self.F_robot_avg = y[-1] / h
         self.ext = ext
         self.n_onsets, self._pushing = n_onsets, pushing
+        self.n_substeps += n_sub
+        self.n_rhs += n_rhs
+
+    def state(self) -> list:
+        return super().state() + list(self.dz) + [self.dx, self.dv, self.valid]
+
+    def set_state(self, s) -> None:
+        super().set_state(s[:-3 - IFM_N_MAX])
+        self.dz = list(s[-3 - IFM_N_MAX:-3])
+        self.dx, self.dv, self.valid = s[-3:]
+
+
+class InterfaceRigidStepper(RigidStepper):
+    """:class:`eecosim.fmus.stepping.RigidStepper` whose flange, inside a step, follows the robot's interface model.
+
+    The tool is bolted to the flange (its mass is the robot's: RobotIfm's ``m_t``), so the contact force acts on the
+    model's flange directly: the end-effector integrates the flange (x_f, v_f from the step start), its forced
+    response (x_F, v_F) and the impulse J (and a transient body region's surface x_s, v_s) with RK4,
+
+        m x_f'' = c (v_c - v_f) + k (x_c - x_f) - F_contact(x_f, v_f),   m x_F'' = -c v_F - k x_F - F_contact,
+
+    F_contact the wall's Hertz law (eqs 3-4, chi captured at the onset from v_f) or the body region's linear one
+    (m_o a_s = F_contact). The n-state contract likewise with z and dz. Switches: the contact (g = x_f - x_s) and
+    the force sensor (g = F_contact - F_threshold, latched), located by :func:`eecosim.models.integrate.locate`.
+    Substeps: in contact the Hertz (or body region) bound on the flange's mass (omega h <= 0.05, at most ``h_max``,
+    in an impact; W_REST and at most RIGID_H_REST resting on it); free, half the time the flange needs to reach
+    the obstacle (at least H_NEAR_EVENT); the robot's own dynamics at most W_FLANGE / omega; substeps end on the
+    command's breakpoint. ``advance`` without a model is the parent's (valid = 0)."""
+
+    InputError = InterfaceInputError
+    _command = InterfaceBistableStepper._command
+
+    def __init__(self, p, h_max: float):
+        super().__init__(p, h_max)
+        self.h_near = min(h_max, H_NEAR_EVENT)
+        self.dx = self.dv = 0.0
+        self.valid = 0.0
+        self.dz = [0.0] * IFM_N_MAX
+
+    def _contact(self, xf: float, vf: float, S: float, W: float) -> float:
+        """Contact force [N] with the flange at ``xf`` [m] moving at ``vf`` [m/s], the obstacle surface at S, W
+        (the parent's :meth:`force_at` on a state instead of the polynomial)."""
+        p = self.p
+        if p.obstacle == 0:
+            return hertz_force(xf - p.x_o, vf, p.k_c, self.chi_c)
+        return body_region_force(xf - S, vf - W, p.k_o, p.c_o)
+
+    def _deriv(self, t: float, y) -> tuple:
+        """(F_contact, dy) at ``t`` of y = (x_f, v_f, x_F, v_F, [x_s, v_s,] J) (one mass) or (z, dz, [x_s, v_s,]
+        J) (the n-state model)."""
+        if self.body:
+            S, W = y[-3], y[-2]
+        else:
+            S, W = self.x_s, self.v_s
+        xf, vf = y[0], y[1]
+        F = self._contact(xf, vf, S, W)
+        xc, vc = self._command(t)
+        if self._lin is None:
+            m, k, c = self._mkc
+            xF, vF = y[2], y[3]
+            dy = [vf, (c * (vc - vf) + k * (xc - xf) - F) / m, vF, (-c * vF - k * xF - F) / m]
+        else:
+            n, A, B, bF = self._lin
+            dy = []
+            for i in range(n):
+                Ai = A[i]
+                acc = Ai[0] * y[0]
+                for j in range(1, n):
+                    acc += Ai[j] * y[j]
+                dy.append(acc + B[i][0] * xc + B[i][1] * vc + bF[i] * F)
+            for i in range(n):
+                Ai = A[i]
+                acc = Ai[0] * y[n]
+                for j in range(1, n):
+                    acc += Ai[j] * y[n + j]
+                dy.append(acc + bF[i] * F)
+        if self.body:
+            dy.append(W)
+            dy.append(body_region_acceleration(F, self.p.m_o))
+        dy.append(F)
+        return F, dy
+
+    def _rk4(self, t: float, y, d1, hs: float) -> list:
+        """One RK4 step of y from ``t`` over ``hs``, d1 = _deriv(t, y)."""
+        deriv = self._deriv
+        hh = 0.5 * hs
+        tm = t + hh
+        k1 = d1[1]
+        k2 = deriv(tm, [a + hh * b for a, b in zip(y, k1)])[1]
+        k3 = deriv(tm, [a + hh * b for a, b in zip(y, k2)])[1]
+        k4 = deriv(t + hs, [a + hs * b for a, b in zip(y, k3)])[1]
+        h6 = hs / 6.0
+        return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+
+    def _g_y(self, y, F: float) -> list:
+        return [y[0] - (y[-3] if self.body else self.x_s), F - self.p.F_threshold]
+
+    def _anchor(self, t: float, y, d) -> None:
+        """Point the parent's flange polynomial at the model's flange state at ``t`` (its _fire's approach velocity
+        and force, the outputs at the step end)."""
+        self._xr0, self._vr, self._ar, self._t0 = y[0], y[1], d[1][1], t
+
+    def _bound_y(self, y, d, m_f: float, h_flange: float) -> float:
+        """Substep bound [s] at y (derivative ``d``) with the flange's mass ``m_f`` [kg] (see the class
+        docstring)."""
+        p = self.p
+        xf, vf = y[0], y[1]
+        if self.body:
+            S, W = y[-3], y[-2]
+        else:
+            S, W = self.x_s, self.v_s
+        h_rest = max(self.h_max, RIGID_H_REST)
+        if self.sides[0] > 0:
+            if p.obstacle == 0:
+                hb = _hertz_bound(xf - p.x_o, p.k_c, self.chi_c, m_f, self.h_max, vf, h_rest)
+            else:
+                m_c = m_f * p.m_o / (m_f + p.m_o) if self.body else m_f
+                hb = _linear_bound(xf - S, p.k_o, p.c_o, m_c, self.h_max, vf - W, h_rest)
+        else:
+            hb = 0.5 * _arrival(S - xf, vf - W, abs(d[1][1]))
+            if hb < self.h_near:
+                hb = self.h_near
+        if h_flange < hb:
+            hb = h_flange
+        return hb if hb > H_MIN else H_MIN
+
+    def advance(self, t: float, h: float, x_r: float, v_r: float, a_r: float = 0.0, model=None,
+                linear=None) -> None:
+        """Integrate over [t, t + h] [s] with the robot's interface model ``model`` (the ifm_* inputs; None or
+        ifm_m = 0: the parent's polynomial flange, valid = 0) or the n-state ``linear`` = (n, A, B, b, z) (n >= 2,
+        the command from ``model``)."""
+        if linear is not None and linear[0] >= 2:
+            n, A, B, bF, z = linear
+            w = fastest_rate(A)
+            check_n_state_model(t, model, w)
+            self._lin, self._mkc = (n, A, B, bF), None
+            h_flange = W_FLANGE / w if w > 0.0 else math.inf
+            y = list(z) + [0.0] * n
+            m_f = 1.0 / abs(bF[1]) if bF[1] != 0.0 else math.inf
+        elif model is None or model[0] == 0.0:
+            self.dz = [0.0] * IFM_N_MAX
+            self.valid, self.dx, self.dv = 0.0, 0.0, 0.0
+            super().advance(t, h, x_r, v_r, a_r)
+            return
+        else:
+            check_model(t, model)
+            n = 0
+            m, k, c = model[0], model[1], model[2]
+            self._lin, self._mkc = None, (m, k, c)
+            w_r = math.sqrt(k / m)
+            h_flange = W_FLANGE / w_r if w_r > 0.0 else math.inf
+            y = [x_r, v_r, 0.0, 0.0]
+            m_f = m
+        xc, vc, ac, tn, an = model[3:8]
+        self._cmd = (t, xc, vc, ac, tn if t < tn < t + h else -1.0, an)
+        if self.body:
+            y += [self.x_s, self.v_s]
+        y.append(0.0)
+        self._integrate(t, h, y, m_f, h_flange)
+        y = self._y
+        if n:
+            self.dz = y[n:2 * n] + [0.0] * (IFM_N_MAX - n)
+        else:
+            self.dz = [y[2], y[3]] + [0.0] * (IFM_N_MAX - 2)
+        self.dx, self.dv = self.dz[0], self.dz[1]
+
+    def _integrate(self, t: float, h: float, y: list, m_f: float, h_flange: float) -> None:
+        """The step's loop over y (see :meth:`_deriv`)."""
+        body = self.body
+        d1 = self._deriv(t, y)
+        self._anchor(t, y, d1)
+        g = self._g_y(y, d1[0])
+        if self._crossed(g):
+            self._fire(t, g, y[-3] if body else self.x_s, y[-2] if body else self.v_s)
+            d1 = self._deriv(t, y)
+        F0 = d1[0]
+        Fmax, pushing, n_onsets = F0, F0 > 0.0, self.n_onsets
+        b = t + h
+        t_cut = self._cmd[4]
+        n_sub = n_rhs = 0
+        while t < b:
+            hb = self._bound_y(y, d1, m_f, h_flange)
+            t_end = _cut_substep_end(t, b, hb, t_cut)
+            hs = t_end - t
+            if hs <= 0.0:
+                t = t_end
+                continue
+            yn = self._rk4(t, y, d1, hs)
+            dn = self._deriv(t_end, yn)
+            n_sub += 1
+            n_rhs += 4
+            gn = self._g_y(yn, dn[0])
+            if self._crossed(gn):
+                t0_, y0_, d0_ = t, y, d1
+
+                def trial(tau):
+                    yy = self._rk4(t0_, y0_, d0_, tau)
+                    return yy, self._g_y(yy, self._deriv(t0_ + tau, yy)[0])
+
+                sides = [s if a else 0 for s, a in zip(self.sides, self.active)]
+                tau, yn = locate(trial, sides, self._g_y(y, d1[0]), gn, yn, hs, T_TOL)
+                t = t_end if tau == hs else t + tau
+                y = yn
+                d1 = self._deriv(t, y)
+                self._anchor(t, y, d1)
+                self._fire(t, self._g_y(y, d1[0]), y[-3] if body else self.x_s, y[-2] if body else self.v_s)
+                d1 = self._deriv(t, y)
+                n_rhs += 2
+            else:
+                t, y, d1 = t_end, yn, dn
+            self._anchor(t, y, d1)
+            F0 = d1[0]
+            if F0 > Fmax:
+                Fmax = F0
+            if F0 > 0.0:
+                if not pushing:
+                    n_onsets += 1
+                pushing = True
+            else:
+                pushing = False
+        if body:
+            self.x_s, self.v_s = y[-3], y[-2]
+        self._y, self.valid = y, 1.0
+        self.F_robot_avg = y[-1] / h
+        self.F_contact_max, self._pushing, self.n_onsets = Fmax, pushing, n_onsets
         self.n_substeps += n_sub
         self.n_rhs += n_rhs
 

@@ -54,7 +54,7 @@ class RigidEndEffector(GuardedSlave):
         self.output("t_contact", -1.0, "s", "time of the first contact onset, located inside the step (-1 before)",
                     discrete=True)
         self.obstacle_outputs()
-        self._model = RigidStepper(p, self.h_max)
+        self._build(p)
         self._model.start(0.0, self.x_r, self.v_r, self.a_r)
         self._write(0.0)
 
@@ -65,10 +65,13 @@ class RigidEndEffector(GuardedSlave):
             self._fail(str(exc))
         if not self.h_max > 0:
             self._fail(f"Variable h_max: expected a substep bound > 0 s but was {self.h_max!r}")
-        self._model = RigidStepper(p, self.h_max)
+        self._build(p)
         self._model.start(start_time, self.x_r, self.v_r, self.a_r)
         self._write(start_time)
         self.F_robot_avg = self.F_robot
+
+    def _build(self, p) -> None:
+        self._model = RigidStepper(p, self.h_max)
 
     def _step(self, t: float, h: float) -> None:
         self._model.advance(t, h, self.x_r, self.v_r, self.a_r)

@@ -99,7 +99,8 @@ class InterfaceBistableStepper(C.Structure):
     """The fields InterfaceBistableStepper adds to BistableStepper (eecosim_interface.h)."""
     _fields_ = [("dx", D), ("dv", D), ("valid", D), ("mkc", D * 3), ("cmd", D * 6), ("n", I),
                 ("A", D * (IFM_N_MAX * IFM_N_MAX)), ("B", D * (2 * IFM_N_MAX)), ("bF", D * IFM_N_MAX),
-                ("dz", D * IFM_N_MAX), ("h_impact", D)]
+                ("dz", D * IFM_N_MAX), ("h_impact", D),
+                ("h_near_model", D)]
 
 
 class BistableIfmFmu(C.Structure):

@@ -47,9 +47,9 @@ _IFM_ROBOT |= {"ifm_n"} | {f"ifm_A_{i}_{j}" for i in range(6) for j in range(6)}
 _IFM_EE |= {f"ifm_dz_{i}" for i in range(6)}
 CONTRACT["RobotIfm"] = {**CONTRACT["Robot"], "input": CONTRACT["Robot"]["input"] | _IFM_EE,
                         "output": CONTRACT["Robot"]["output"] | _IFM_ROBOT}
-CONTRACT["BistableEndEffectorIfm"] = {**CONTRACT["BistableEndEffector"],
-                                      "input": CONTRACT["BistableEndEffector"]["input"] | _IFM_ROBOT,
-                                      "output": CONTRACT["BistableEndEffector"]["output"] | _IFM_EE}
+for _ee in ("BistableEndEffector", "RigidEndEffector"):
+    CONTRACT[_ee + "Ifm"] = {**CONTRACT[_ee], "input": CONTRACT[_ee]["input"] | _IFM_ROBOT,
+                             "output": CONTRACT[_ee]["output"] | _IFM_EE}
 
 
 @pytest.mark.parametrize("name", sorted(FMUS))

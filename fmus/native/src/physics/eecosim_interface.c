@@ -107,6 +107,14 @@ double substep_end(double t, double b, double hb)
     return count > 1 ? t + left / count : b;
 }
 
+double cut_substep_end(double t, double b, double hb, double t_cut)
+{
+    /* substeps end on the command's breakpoint (one within 1e-12 s is passed: a substep of a subnormal length
+     * would never end the step) */
+    if (t < t_cut && t_cut < t + hb && t_cut - t > 1e-12) hb = t_cut - t;
+    return substep_end(t, b, hb);
+}
+
 void widen(double ext[6], double Fc, double F, double V, double a)
 {
     /* max(x, y) / min(x, y) of Python: the first unless the second is strictly larger / smaller */
@@ -127,8 +135,8 @@ int InterfaceBistableStepper_init(BistableStepper *s, InterfaceBistableStepper *
         return EECOSIM_ERROR;
     }
     if (BistableStepper_init(s, p, h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
-    s->h_near = h_max < H_NEAR_EVENT ? h_max : H_NEAR_EVENT;     /* min(h_max, H_NEAR_EVENT) */
     memset(q, 0, sizeof *q);
+    q->h_near_model = h_max < H_NEAR_EVENT ? h_max : H_NEAR_EVENT;     /* min(h_max, H_NEAR_EVENT) */
     {
         double hi = W_STOP_IMPACT / sqrt(p->k_fe / p->m_t);
         hi = hi < h_max ? hi : h_max;                            /* max(H_MIN, min(h_max, ...)) */
@@ -386,9 +394,24 @@ static void interface_trial(void *ctx, double tau, double *y, double *g)
     InterfaceBistableStepper_g_y(c->s, y, c->ny, g);
 }
 
-/* _integrate(t, h, y, d1, h_flange, deriv, rk4): the step's loop of either model (y of ny values) */
+static int interface_integrate_loop(BistableStepper *s, InterfaceBistableStepper *q, double t, double h, double *y,
+                                    int ny, double h_flange, char *msg, size_t msg_size);
+
+/* _integrate(t, h, y, d1, h_flange, deriv, rk4): the step's loop of either model (y of ny values), the parent's
+ * substep floor near a switch h_near_model meanwhile */
 static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, double t, double h, double *y,
                                int ny, double h_flange, char *msg, size_t msg_size)
+{
+    double h_near = s->h_near;
+    int rc;
+    s->h_near = q->h_near_model;
+    rc = interface_integrate_loop(s, q, t, h, y, ny, h_flange, msg, msg_size);
+    s->h_near = h_near;
+    return rc;
+}
+
+static int interface_integrate_loop(BistableStepper *s, InterfaceBistableStepper *q, double t, double h, double *y,
+                                    int ny, double h_flange, char *msg, size_t msg_size)
 {
     double d1[5], dy1[IFM_NY_MAX], g[4], a1, F1, Fc1, ext[6], b, t_cut;
     int pushing, n_onsets, i;
@@ -414,10 +437,7 @@ static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, 
             hb = BistableStepper_bound(s, t, y[0], y[1], a1, s->x_s, s->v_s);
         if (h_flange < hb) hb = h_flange;
         if (s->sides[1] > 0 && q->h_impact < hb && InterfaceBistableStepper_striking(s, y)) hb = q->h_impact;
-        /* substeps end on the command's breakpoint (one within 1e-12 s is passed: a substep of a subnormal length
-         * would never end the step) */
-        if (t < t_cut && t_cut < t + hb && t_cut - t > 1e-12) hb = t_cut - t;
-        t_end = substep_end(t, b, hb);
+        t_end = cut_substep_end(t, b, hb, t_cut);
         hs = t_end - t;
         if (hs <= 0.0) {
             t = t_end;

@@ -51,6 +51,8 @@ int check_model(double t, const double model[IFM_MODEL_SIZE], char *msg, size_t 
 int check_n_state_model(double t, const double model[IFM_MODEL_SIZE], double w, char *msg, size_t msg_size);
 /* _substep_end(t, b, hb) */
 double substep_end(double t, double b, double hb);
+/* _cut_substep_end(t, b, hb, t_cut) */
+double cut_substep_end(double t, double b, double hb, double t_cut);
 /* _widen(ext, Fc, F, V, a) */
 void widen(double ext[6], double Fc, double F, double V, double a);
 
@@ -64,9 +66,10 @@ typedef struct InterfaceBistableStepper {
     double A[IFM_N_MAX * IFM_N_MAX], B[IFM_N_MAX * 2], bF[IFM_N_MAX];
     double dz[IFM_N_MAX];
     double h_impact;              /* substep bound while the slider strikes its forward end-stop */
+    double h_near_model;          /* the parent's h_near while the model is integrated */
 } InterfaceBistableStepper;
 
-/* __init__: BistableStepper_init, h_near = min(h_max, H_NEAR_EVENT), h_impact, dx = dv = valid = 0 */
+/* __init__: BistableStepper_init, h_near_model = min(h_max, H_NEAR_EVENT), h_impact, dx = dv = valid = 0 */
 int InterfaceBistableStepper_init(BistableStepper *s, InterfaceBistableStepper *q, const Params *p, double h_max,
                                   char *msg, size_t msg_size);
 /* _command(t) -> (x_c, v_c) */
