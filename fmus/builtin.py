@@ -4,7 +4,8 @@ The harness resolves ``builtin:NAME`` in system files through :func:`builtin_fmu
 ``eecosim`` resolver of :mod:`eecosim.engine.builtins`). Names:
 
 * ``Robot``, ``BistableEndEffector``, ``RigidEndEffector`` and the interface-model FMUs ``RobotIfm``,
-  ``BistableEndEffectorIfm`` (:mod:`eecosim.fmus.interface_fmus`; the scenario system files name them): the FMU a
+  ``BistableEndEffectorIfm``, ``RigidEndEffectorIfm`` (:mod:`eecosim.fmus.interface_fmus`; the bi-stable scenario
+  system files name them): the FMU a
   study runs. The native FMI 2.0 FMU (``fmus/native/``) where the native FMUs can be built, i.e. where there is a
   C compiler; else the pythonfmu FMU (``fmus/build.py``). Both compute the same numbers bit for bit (tests/native), so only the speed differs.
   ``EECOSIM_FMUS=pythonfmu`` (or ``native``) in the environment chooses the kind.

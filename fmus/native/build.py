@@ -1,7 +1,8 @@
 """Build the native FMUs: the models as FMI 2.0 and FMI 3.0 co-simulation FMUs in C99 (libm only).
 
-Ten FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
-RigidEndEffector, Robot and the interface-model FMUs RobotIfm, BistableEndEffectorIfm (fmus/interface_fmus.py;
+Twelve FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
+RigidEndEffector, Robot and the interface-model FMUs RobotIfm, BistableEndEffectorIfm, RigidEndEffectorIfm
+(fmus/interface_fmus.py;
 the same glue compiled with ``EE_INTERFACE_MODEL``); the model identifier (and the binary's name) is the file's stem.
 
 The variable contract is not written twice: :func:`describe` instantiates the pythonfmu class of the model
@@ -59,9 +60,10 @@ MODELS = {
     # the interface-model FMUs (fmus/interface_fmus.py): the same glue with EE_INTERFACE_MODEL
     "RobotIfm": ("eecosim.fmus.interface_fmus", "RobotIfm", "robot.c"),
     "BistableEndEffectorIfm": ("eecosim.fmus.interface_fmus", "BistableEndEffectorIfm", "bistable_end_effector.c"),
+    "RigidEndEffectorIfm": ("eecosim.fmus.interface_fmus", "RigidEndEffectorIfm", "rigid_end_effector.c"),
 }
 # models whose glue is compiled with EE_INTERFACE_MODEL 1 (variables.h): the interface model's variables
-INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm"}
+INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
 # FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip, the robot at
 # its motion law's breakpoints (end of acceleration, t_react, standstill); the interface-model FMUs do not (the
 # end-effector integrates the flange over exactly the robot's step)
@@ -515,7 +517,7 @@ def _up_to_date(out: Path, manifest: dict | None, src: str) -> bool:
 
 def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
                       targets=("linux64", "win64")) -> dict:
-    """Build the ten native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
+    """Build the twelve native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
     manifest (``fmus``: identifier -> file, sha256, source_hash, fmi, model, platforms, variables; ``notes``:
     targets skipped and why)."""
     targets = tuple(targets)
@@ -575,7 +577,7 @@ def early_return_available() -> bool:
 
 
 def ensure_native_fmus(out_dir: str | Path | None = None, targets=("linux64", "win64")) -> dict[str, Path]:
-    """Paths of the ten .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
+    """Paths of the twelve .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     manifest = build_native_fmus(out, targets=targets)
     return {ident: out / e["file"] for ident, e in manifest["fmus"].items()}

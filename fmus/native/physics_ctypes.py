@@ -114,9 +114,19 @@ class RobotIfmFmu(C.Structure):
         [("ifm_lin", D * IFM_N_STATE_SIZE)]
 
 
+class InterfaceRigidStepper(C.Structure):
+    """The fields InterfaceRigidStepper adds to RigidStepper (eecosim_interface.h)."""
+    _fields_ = [("m", InterfaceBistableStepper), ("h_near", D)]
+
+
+class RigidIfmFmu(C.Structure):
+    _fields_ = [("core", RigidFmu), ("ifm", InterfaceRigidStepper), ("ifm_dx", D), ("ifm_dv", D),
+                ("ifm_valid", D), ("ifm_dz", D * IFM_N_MAX)]
+
+
 STRUCTS = (Params, BistableForces, Command, MotionLaw, BistableRhs, BistableStepper, RigidStepper, RobotStepper,
            BistableFmu, RigidFmu, RobotFmu)
-INTERFACE_STRUCTS = (InterfaceBistableStepper, BistableIfmFmu, RobotIfmFmu)
+INTERFACE_STRUCTS = (InterfaceBistableStepper, BistableIfmFmu, RobotIfmFmu, InterfaceRigidStepper, RigidIfmFmu)
 
 P = C.POINTER
 MSG = (C.c_char_p, C.c_size_t)
@@ -243,6 +253,18 @@ _SIGNATURES = {
     "RobotIfmFmu_do_step": (I, [P(RobotIfmFmu), D, D, D, I, D, D, D, D, *MSG]),
     "RobotIfmFmu_write": (None, [P(RobotIfmFmu), D]),
     "eecosim_interface_sizeof": (C.c_size_t, [C.c_char_p]),
+    "RigidStepper_crossed": (I, [P(RigidStepper), P(D)]),
+    "RigidStepper_fire": (I, [P(RigidStepper), D, P(D), D, D]),
+    "InterfaceRigidStepper_init": (I, [P(RigidStepper), P(InterfaceRigidStepper), P(Params), D, *MSG]),
+    "InterfaceRigidStepper_contact": (D, [P(RigidStepper), D, D, D, D]),
+    "InterfaceRigidStepper_deriv": (D, [P(RigidStepper), P(InterfaceRigidStepper), D, P(D), I, P(D)]),
+    "InterfaceRigidStepper_rk4": (None, [P(RigidStepper), P(InterfaceRigidStepper), D, P(D), I, P(D), D, P(D)]),
+    "InterfaceRigidStepper_g_y": (None, [P(RigidStepper), P(D), I, D, P(D)]),
+    "InterfaceRigidStepper_bound_y": (D, [P(RigidStepper), P(InterfaceRigidStepper), P(D), I, P(D), D, D]),
+    "InterfaceRigidStepper_advance_n": (I, [P(RigidStepper), P(InterfaceRigidStepper), D, D, D, D, D, P(D), P(D),
+                                            *MSG]),
+    "RigidIfmFmu_initialize": (I, [P(RigidIfmFmu), P(Params), D, D, D, D, D, *MSG]),
+    "RigidIfmFmu_do_step_n": (I, [P(RigidIfmFmu), D, D, D, D, D, P(D), P(D), *MSG]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
             "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),

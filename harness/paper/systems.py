@@ -41,19 +41,19 @@ def file_coupling(name: str) -> str:
 def scenario_system(name: str, step: float = RECOMMENDED_STEP, coupling: str = "averaged",
                     **overrides: float) -> System:
     """The co-simulation system of scenario ``name`` (parameters overridden by paper symbol). ``coupling``
-    "interface" (bi-stable scenarios only): the interface-model FMUs and ``coupling = "interface"`` on the force."""
+    "interface": the interface-model FMUs and ``coupling = "interface"`` on the force."""
     sc = scenario(name, **overrides)
     p = sc.params
     rigid = sc.configuration == "rigid"
-    if coupling not in ("averaged", "interface") or (coupling == "interface" and rigid):
-        raise ValueError(f"coupling {coupling!r}: expected 'averaged' or, for a bi-stable scenario, 'interface'")
+    if coupling not in ("averaged", "interface"):
+        raise ValueError(f"coupling {coupling!r}: expected 'averaged' or 'interface'")
     ifm = "Ifm" if coupling == "interface" else ""
     robot_par = {k: getattr(p, k) for k in ROBOT_PARAMETERS}
     ee_par = {k: getattr(p, k) for k in (RIGID_PARAMETERS if rigid else EE_PARAMETERS)}
     ee_par["obstacle"] = int(p.obstacle)      # an Integer parameter of the FMUs
     if rigid:
         robot_par["m_t"] = p.m_t
-        ee = Component("ee", "builtin:RigidEndEffector", ee_par)
+        ee = Component("ee", f"builtin:RigidEndEffector{ifm}", ee_par)
     else:
         ee = Component("ee", f"builtin:BistableEndEffector{ifm}", ee_par)
     robot = Component("robot", f"builtin:Robot{ifm}", robot_par)

@@ -21,7 +21,7 @@ from eecosim.paper.collision import run_collision
 from eecosim.engine.formats.toml import dump_toml
 from eecosim.paper.systems import scenario_system
 
-MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RobotIfm")
+MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RobotIfm", "RigidEndEffectorIfm")
 
 
 def test_every_kind_has_a_name(monkeypatch):

@@ -57,6 +57,42 @@ def test_no_loss_at_1_ms(reference):
     assert dc < 0.0012 and dr < 0.0012, (dc, dr)
 
 
+@pytest.mark.parametrize("step,tol", [(0.012, 0.01), (0.001, 0.0012)])
+def test_the_rigid_end_effector_at_12_ms_and_1_ms(reference, step, tol):
+    """Issue 23 item 5: fig4 (the rigid tool on the stiff Hertz contact) with the interface-model FMUs
+    (builtin:RigidEndEffectorIfm, builtin:RobotIfm): within 1 % of the reference at 12 ms, where the averaged
+    coupling's robot over-runs the contact for a whole step (its end-effector's force goes non-finite), and
+    within 0.12 % at 1 ms (measured: -0.0004 % and -0.0001 % on both peaks)."""
+    *_, ref = reference("fig4")
+    res = run_collision(scenario_system("fig4", step=step, coupling="interface"))
+    assert res.meta["interface"][0]["used"] and len(res.meta["interface"][0]["variables"]) == len(CONTRACT)
+    m = res.metrics()
+    dc, dr = _errors(m, ref)
+    assert dc < tol and dr < tol, (dc, dr)
+    assert m["n_onsets"] == ref["n_onsets"] == 1
+    assert m["t_react"] == pytest.approx(ref["t_react"], abs=1e-5)
+
+
+@pytest.mark.parametrize("name,region", [("fig5", "hand"), ("fig6", "chest")])
+def test_a_transient_body_region_at_12_ms(name, region):
+    """Issue 23 item 5: the paper's end-effector against a transient body region of ISO/TS 15066 (the hand's
+    0.6 kg on 75e3 N/m, the chest's 40 kg on 25e3 N/m, free to move) through the interface coupling at 12 ms:
+    both peaks within 1 % of the reference, the working mode right (measured: within 0.01 % and 0.23 %)."""
+    from eecosim.models.body_regions import obstacle_parameters, region as body_region
+    from eecosim.models.reference import run_scenario
+    from eecosim.paper.metrics import compute_metrics
+
+    over = obstacle_parameters(body_region(region), "transient")
+    sc = scenario(name, **over)
+    ref = compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
+    res = run_collision(scenario_system(name, step=0.012, coupling="interface", **over))
+    assert res.meta["interface"][0]["used"]
+    m = res.metrics()
+    dc, dr = _errors(m, ref)
+    assert dc < 0.01 and dr < 0.01, (dc, dr)
+    assert m["mode"] == ref["mode"]
+
+
 def test_eecosim_run_at_12_ms_as_a_user_gets_it(reference):
     *_, ref = reference("fig5")
     r = subprocess.run([sys.executable, "-m", "eecosim.cli", "run", "fig5", "--step", "0.012", "--stop", "1.452",

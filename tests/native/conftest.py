@@ -66,13 +66,14 @@ def pyruns(pyfmus):
 
 @pytest.fixture(scope="session")
 def pyruns_ifm(pyfmus):
-    """(scenario, step) -> (columns, rows) of the interface-model run (RobotIfm, BistableEndEffectorIfm) of the
-    pythonfmu FMUs (cached)."""
+    """(scenario, step) -> (columns, rows) of the interface-model run (RobotIfm, BistableEndEffectorIfm; fig4:
+    RigidEndEffectorIfm) of the pythonfmu FMUs (cached)."""
     from tests.native import cosim
 
     @functools.lru_cache(maxsize=None)
     def run(name: str, step: float):
-        return cosim.run(pyfmus["BistableEndEffectorIfm"], pyfmus["RobotIfm"], name, interface=True, step=step)
+        ee = "RigidEndEffectorIfm" if name == "fig4" else "BistableEndEffectorIfm"
+        return cosim.run(pyfmus[ee], pyfmus["RobotIfm"], name, interface=True, step=step)
 
     return run
 

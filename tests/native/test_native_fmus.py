@@ -23,9 +23,9 @@ from tests.native import cosim
 MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
 IDENTS = [f"{m}_native_fmi{v}" for m in MODELS for v in (2, 3)]
 # the interface-model FMUs (fmus/interface_fmus.py, issue 18)
-IFM_MODELS = ("BistableEndEffectorIfm", "RobotIfm")
+IFM_MODELS = ("BistableEndEffectorIfm", "RobotIfm", "RigidEndEffectorIfm")
 IFM_IDENTS = [f"{m}_native_fmi{v}" for m in IFM_MODELS for v in (2, 3)]
-IFM_SCENARIOS = ("fig5", "fig6", "fig12", "prototype")
+IFM_SCENARIOS = ("fig5", "fig6", "fig12", "prototype", "fig4")
 SCENARIOS = ("fig4", "fig5", "fig6", "fig12", "prototype")
 # body-region obstacles (ISO/TS 15066 Annex A) on the fig5 / fig4 systems: transient (1) and clamped (2), chest
 # (the defaults k_o = 25e3 N/m, m_o = 40 kg) and hand
@@ -577,9 +577,11 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
 @pytest.mark.parametrize("step", (0.001, 0.012))
 @pytest.mark.parametrize("name", IFM_SCENARIOS)
 def test_interface_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns_ifm, name, step, fmi):
-    """The interface-model coupling (RobotIfm, BistableEndEffectorIfm; ifm_* wired by name, end-effector first)
-    over the whole scenario at 1 ms and 12 ms: every output of the native FMUs identical to the pythonfmu ones."""
-    ee, rb = f"BistableEndEffectorIfm_native_fmi{fmi}", f"RobotIfm_native_fmi{fmi}"
+    """The interface-model coupling (RobotIfm, BistableEndEffectorIfm, fig4 RigidEndEffectorIfm; ifm_* wired by
+    name, end-effector first) over the whole scenario at 1 ms and 12 ms: every output of the native FMUs identical
+    to the pythonfmu ones."""
+    ee = f"{'RigidEndEffectorIfm' if name == 'fig4' else 'BistableEndEffectorIfm'}_native_fmi{fmi}"
+    rb = f"RobotIfm_native_fmi{fmi}"
     cols, rows = cosim.run(native[ee], native[rb], name, unzip_ee=unzipped(ee), unzip_robot=unzipped(rb),
                            interface=True, step=step)
     pcols, prow = pyruns_ifm(name, step)

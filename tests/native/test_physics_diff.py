@@ -1048,27 +1048,30 @@ def _dvec(values):
 class _IfmPair(_Pair):
     """One co-simulation with the interface coupling (Gauss-Seidel, end-effector first, the ifm_* variables
     wired by name as harness/engine/interface.py does) twice: the pythonfmu classes RobotIfm /
-    BistableEndEffectorIfm in-process and the C FMU cores BistableIfmFmu / RobotIfmFmu."""
+    BistableEndEffectorIfm (RigidEndEffectorIfm for the rigid scenario) in-process and the C FMU cores
+    BistableIfmFmu (RigidIfmFmu) / RobotIfmFmu."""
 
     def __init__(self, lib, name, **overrides):
         from eecosim.fmus._base import OBSTACLE_PARAMETERS
         from eecosim.fmus.bistable_end_effector import PARAMETERS as BP
-        from eecosim.fmus.interface_fmus import BistableEndEffectorIfm, RobotIfm
+        from eecosim.fmus.interface_fmus import BistableEndEffectorIfm, RigidEndEffectorIfm, RobotIfm
+        from eecosim.fmus.rigid_end_effector import PARAMETERS as RP
         from eecosim.fmus.robot import PARAMETERS as ROBOT_P
 
-        BP = BP + OBSTACLE_PARAMETERS
         self.lib = lib
         self.sc = sc = scenario(name, **overrides)
-        assert sc.configuration == "bistable"
         p = sc.params
-        self.rigid = False
-        self.py_ee, self.py_robot = BistableEndEffectorIfm(instance_name="ee"), RobotIfm(instance_name="robot")
-        self.c_ee_p = self._c_params("fig5", {k: getattr(p, k) for k in BP})
+        self.rigid = sc.configuration == "rigid"
+        EP = (RP if self.rigid else BP) + OBSTACLE_PARAMETERS
+        self.py_ee = (RigidEndEffectorIfm if self.rigid else BistableEndEffectorIfm)(instance_name="ee")
+        self.py_robot = RobotIfm(instance_name="robot")
+        self.c_ee_p = self._c_params("fig4" if self.rigid else "fig5", {k: getattr(p, k) for k in EP})
         self.c_robot_p = self._c_params("fig5", {k: getattr(p, k) for k in ROBOT_P})
-        for k in BP:
+        for k in EP:
             setattr(self.py_ee, k, int(p.obstacle) if k == "obstacle" else float(getattr(p, k)))
         for k in ROBOT_P:
             setattr(self.py_robot, k, float(getattr(p, k)))
+        self.py_robot.m_t = float(p.m_t) if self.rigid else 0.0
         for s in (self.py_ee, self.py_robot):
             s.setup_experiment(0.0, None, None)
             s.enter_initialization_mode()
@@ -1077,14 +1080,16 @@ class _IfmPair(_Pair):
             setattr(self.py_ee, k, getattr(self.py_robot, k))
         self.py_ee.exit_initialization_mode()
         assert self.py_ee._error is None and self.py_robot._error is None
-        self.c_ee, self.c_robot = pc.BistableIfmFmu(), pc.RobotIfmFmu()
+        self.c_ee = pc.RigidIfmFmu() if self.rigid else pc.BistableIfmFmu()
+        self.c_robot = pc.RobotIfmFmu()
         self.buf, self.n = buf, n = pc.msg_buffer()
         r = self.py_robot
-        assert lib.RobotIfmFmu_initialize(C.byref(self.c_robot), C.byref(self.c_robot_p), 0.0, 0, r.T_scan, 0.0,
+        assert lib.RobotIfmFmu_initialize(C.byref(self.c_robot), C.byref(self.c_robot_p), r.m_t, 0, r.T_scan, 0.0,
                                           r.h_max, 0.0, buf, n) == 0, buf.value
         cr = self.c_robot.core
-        assert lib.BistableIfmFmu_initialize(C.byref(self.c_ee), C.byref(self.c_ee_p), self.py_ee.h_max, 0.0,
-                                             cr.x_r, cr.v_r, cr.a_r, buf, n) == 0, buf.value
+        init = lib.RigidIfmFmu_initialize if self.rigid else lib.BistableIfmFmu_initialize
+        assert init(C.byref(self.c_ee), C.byref(self.c_ee_p), self.py_ee.h_max, 0.0, cr.x_r, cr.v_r, cr.a_r, buf,
+                    n) == 0, buf.value
         self.check(0.0)
 
     def step(self, t, h):
@@ -1094,8 +1099,9 @@ class _IfmPair(_Pair):
             setattr(py_ee, k, getattr(py_r, k))
         assert py_ee.do_step(t, h)
         model = _dvec([getattr(c_r, k) for k in IFM_IN])
-        assert lib.BistableIfmFmu_do_step_n(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model,
-                                            c_r.ifm_lin, buf, n) == 0, buf.value
+        do = lib.RigidIfmFmu_do_step_n if self.rigid else lib.BistableIfmFmu_do_step_n
+        assert do(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model, c_r.ifm_lin, buf, n) == 0, \
+            buf.value
         py_r.F_robot, py_r.sensor, py_r.t_sensor = py_ee.F_robot_avg, py_ee.sensor, py_ee.t_sensor
         for k in IFM_OUT + IFM_N_OUT:
             setattr(py_r, k, getattr(py_ee, k))
@@ -1107,15 +1113,20 @@ class _IfmPair(_Pair):
 
     def check(self, t):
         e, r = self.c_ee, self.c_robot
-        for obj, names, py in ((e.core, pc.BISTABLE_OUTPUTS, self.py_ee), (e, IFM_OUT, self.py_ee),
-                               (r.core, pc.ROBOT_OUTPUTS, self.py_robot), (r, IFM_IN, self.py_robot)):
+        for obj, names, py in ((e.core, pc.RIGID_OUTPUTS if self.rigid else pc.BISTABLE_OUTPUTS, self.py_ee),
+                               (e, IFM_OUT, self.py_ee), (r.core, pc.ROBOT_OUTPUTS, self.py_robot),
+                               (r, IFM_IN, self.py_robot)):
             for name in names:
                 assert same(getattr(obj, name), getattr(py, name)), \
                     f"t = {t!r}: {name}: C {getattr(obj, name)!r} != Python {getattr(py, name)!r}"
         for cvals, names, py in ((r.ifm_lin, IFM_N_IN, self.py_robot), (e.ifm_dz, IFM_N_OUT, self.py_ee)):
             _assert_list_same(list(cvals), [getattr(py, k) for k in names], f"t = {t!r}: n-state variables")
-        _assert_list_same(_c_state_ifm(e.core.model, e.ifm), self.py_ee._model.state(),
-                          f"t = {t!r}: ee hidden state")
+        if self.rigid:
+            q = e.ifm.m
+            c_state = _c_state_rigid(e.core.model) + list(q.dz) + [q.dx, q.dv, q.valid]
+        else:
+            c_state = _c_state_ifm(e.core.model, e.ifm)
+        _assert_list_same(c_state, self.py_ee._model.state(), f"t = {t!r}: ee hidden state")
         _assert_list_same(_c_state_robot(r.core.model), self.py_robot._model.state(),
                           f"t = {t!r}: robot hidden state")
 
@@ -1123,7 +1134,7 @@ class _IfmPair(_Pair):
 @pytest.mark.parametrize("h", [1e-3, 12e-3])
 @pytest.mark.parametrize("name,region", [("fig5", None), ("fig6", None), ("fig12", None), ("prototype", None),
                                          ("fig5", "chest2"), ("fig6", "hand2"), ("fig5", "hand1"),
-                                         ("fig6", "chest1")])
+                                         ("fig6", "chest1"), ("fig4", None), ("fig4", "chest1"), ("fig4", "hand2")])
 def test_interface_cosimulation_bit_identical(lib, name, region, h):
     """The interface coupling over the whole scenario at 1 ms and 12 ms: every output of both FMUs (the ifm_*
     included) and the complete hidden state identical at every step (the wall, clamped body regions and transient
@@ -1134,7 +1145,7 @@ def test_interface_cosimulation_bit_identical(lib, name, region, h):
     e = pair.c_ee
     assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1
     assert (e.core.sensor and pair.c_robot.core.braking) == (region != "hand1")
-    assert e.core.model.n_events >= 2
+    assert e.core.model.n_events >= 2 and (e.core.model.chi_c > 0.0) == (region is None)
     if region and region.endswith("1"):     # the body region was pushed
         assert e.core.x_obstacle > pair.sc.params.x_o and e.core.model.body == 1
 
@@ -1383,7 +1394,7 @@ def test_interface_robot_stepper_random_drive(lib, m, k_r, c_r, a_c, V_c, d_c, D
             _assert_list_same(list(out), list(py.interface(tt)), f"interface({tt!r})")
 
 
-@pytest.mark.parametrize("name,h", [("fig5", 12e-3), ("fig6", 12e-3), ("fig12", 1e-3)])
+@pytest.mark.parametrize("name,h", [("fig5", 12e-3), ("fig6", 12e-3), ("fig12", 1e-3), ("fig4", 12e-3)])
 def test_interface_two_mass_cosimulation_bit_identical(lib, name, h):
     """The n-state contract: the two-mass RobotIfm exporting its exact model (ifm_n = 4, ifm_m = 0), the
     end-effector integrating it and handing back the forced response ifm_dz: every output, the n-state variables
@@ -1394,7 +1405,8 @@ def test_interface_two_mass_cosimulation_bit_identical(lib, name, h):
     for k in range(int(round((pair.sc.t_hit + 0.2) / h))):
         pair.step(k * h, h)
     e = pair.c_ee
-    assert e.ifm_valid == 1.0 and e.ifm.n == 4 and e.core.sensor and pair.c_robot.core.braking
+    n = e.ifm.m.n if pair.rigid else e.ifm.n
+    assert e.ifm_valid == 1.0 and n == 4 and e.core.sensor and pair.c_robot.core.braking
     assert e.ifm_dz[2] != 0.0 and e.ifm_dz[4] == 0.0      # the motor side responds; states beyond n are 0
 
 

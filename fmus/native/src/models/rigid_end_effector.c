@@ -1,22 +1,37 @@
 /* rigid_end_effector.c -- glue of the RigidEndEffector native FMU (fmus/rigid_end_effector.py): the variable
  * table (variables.h, generated from the pythonfmu class) and calls into the stepper's FMU core (RigidFmu of
- * eecosim_stepping.h). Parameters over the fig4 scenario's Params, as the pythonfmu class does. */
+ * eecosim_stepping.h). Parameters over the fig4 scenario's Params, as the pythonfmu class does.
+ *
+ * With EE_INTERFACE_MODEL (variables.h of RigidEndEffectorIfm, fmus/interface_fmus.py) the glue of
+ * RigidEndEffectorIfm: the core is RigidIfmFmu of eecosim_interface.h (the robot's ifm_* in, the forced response
+ * ifm_dx, ifm_dv, ifm_valid, ifm_dz_* out). */
 #include <string.h>
 
 #include "model.h"
 #include "variables.h"
-#include "eecosim_stepping.h"
+#include "eecosim_interface.h"
+
+#if EE_INTERFACE_MODEL
+typedef RigidIfmFmu Core;
+#define RIGID(m) (&(m)->f.core)
+#else
+typedef RigidFmu Core;
+#define RIGID(m) (&(m)->f)
+#endif
 
 typedef struct {
     ee_vars v;          /* first: the FMI variables */
-    RigidFmu f;         /* the model with its hidden state (plain data) */
+    Core f;             /* the model with its hidden state (plain data) */
 } Model;
 
 #define EE_MODEL_STRUCT Model
+#if EE_INTERFACE_MODEL
+EE_N_STATE_CONTIGUOUS;
+#endif
 static const ee_variable VARIABLES[] = {EE_VARIABLE_TABLE};
 
 static void outputs(Model *m) {
-    const RigidFmu *f = &m->f;
+    const RigidFmu *f = RIGID(m);
     m->v.F_robot = f->F_robot;
     m->v.F_robot_avg = f->F_robot_avg;
     m->v.F_contact = f->F_contact;
@@ -29,6 +44,12 @@ static void outputs(Model *m) {
     m->v.t_contact = f->t_contact;
     m->v.x_obstacle = f->x_obstacle;
     m->v.v_obstacle = f->v_obstacle;
+#if EE_INTERFACE_MODEL
+    m->v.ifm_dx = m->f.ifm_dx;
+    m->v.ifm_dv = m->f.ifm_dv;
+    m->v.ifm_valid = m->f.ifm_valid;
+    memcpy(&m->v.ifm_dz_0, m->f.ifm_dz, sizeof m->f.ifm_dz);
+#endif
 }
 
 static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
@@ -42,8 +63,13 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
     }
     p.k_c = m->v.k_c; p.e_c = m->v.e_c; p.x_o = m->v.x_o; p.F_threshold = m->v.F_threshold;
     p.obstacle = (double)m->v.obstacle; p.k_o = m->v.k_o; p.c_o = m->v.c_o; p.m_o = m->v.m_o;
+#if EE_INTERFACE_MODEL
+    if (RigidIfmFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
+        != EECOSIM_OK) {
+#else
     if (RigidFmu_initialize(&m->f, &p, m->v.h_max, t0, m->v.x_r, m->v.v_r, m->v.a_r, msg, sizeof msg)
         != EECOSIM_OK) {
+#endif
         ee_log(inst, EE_ERROR, "%s", msg);
         return EE_ERROR;
     }
@@ -55,7 +81,15 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     Model *m = (Model *)mp;
     char msg[512];
     int rc;
-#if EE_MIGHT_RETURN_EARLY
+#if EE_INTERFACE_MODEL
+    {   /* the robot's interface model at the step start (ifm_m = 0 and ifm_n = 0: not connected, the parent's step) */
+        const double model[IFM_MODEL_SIZE] = {m->v.ifm_m, m->v.ifm_k, m->v.ifm_c, m->v.ifm_x_c, m->v.ifm_v_c,
+                                              m->v.ifm_a_c, m->v.ifm_t_next, m->v.ifm_a_next};
+        (void)early;
+        rc = RigidIfmFmu_do_step_n(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, model, &m->v.ifm_n, msg, sizeof msg);
+        *t_reached = t + h;
+    }
+#elif EE_MIGHT_RETURN_EARLY
     rc = RigidFmu_do_step_until(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, early, t_reached, msg, sizeof msg);
 #else
     (void)early;

@@ -572,6 +572,293 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
     return EECOSIM_OK;
 }
 
+/* ------------------------------------------------------------------ InterfaceRigidStepper */
+int InterfaceRigidStepper_init(RigidStepper *s, InterfaceRigidStepper *q, const Params *p, double h_max, char *msg,
+                               size_t msg_size)
+{
+    if (s == NULL || q == NULL || p == NULL) {
+        if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "InterfaceRigidStepper_init: NULL pointer");
+        return EECOSIM_ERROR;
+    }
+    if (RigidStepper_init(s, p, h_max, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    memset(q, 0, sizeof *q);
+    q->h_near = h_max < H_NEAR_EVENT ? h_max : H_NEAR_EVENT;     /* min(h_max, H_NEAR_EVENT) */
+    return EECOSIM_OK;
+}
+
+double InterfaceRigidStepper_contact(const RigidStepper *s, double xf, double vf, double S, double W)
+{
+    const Params *p = &s->p;
+    if (p->obstacle == 0.0) return hertz_force(xf - p->x_o, vf, p->k_c, s->chi_c);
+    return body_region_force(xf - S, vf - W, p->k_o, p->c_o);
+}
+
+double InterfaceRigidStepper_deriv(const RigidStepper *s, const InterfaceRigidStepper *q, double t, const double *y,
+                                   int ny, double *dy)
+{
+    const InterfaceBistableStepper *m = &q->m;
+    double S, W, xf = y[0], vf = y[1], F, xc, vc;
+    int i, j, o;
+    if (s->body) {
+        S = y[ny - 3]; W = y[ny - 2];
+    } else {
+        S = s->x_s; W = s->v_s;
+    }
+    F = InterfaceRigidStepper_contact(s, xf, vf, S, W);
+    InterfaceBistableStepper_command(m, t, &xc, &vc);
+    if (m->n < 2) {
+        double mm = m->mkc[0], k = m->mkc[1], c = m->mkc[2], xF = y[2], vF = y[3];
+        dy[0] = vf;
+        dy[1] = (c * (vc - vf) + k * (xc - xf) - F) / mm;
+        dy[2] = vF;
+        dy[3] = (-c * vF - k * xF - F) / mm;
+        o = 4;
+    } else {
+        int n = m->n;
+        for (i = 0; i < n; i++) {
+            double acc = m->A[i * n] * y[0];
+            for (j = 1; j < n; j++) acc += m->A[i * n + j] * y[j];
+            dy[i] = acc + m->B[2 * i] * xc + m->B[2 * i + 1] * vc + m->bF[i] * F;
+        }
+        for (i = 0; i < n; i++) {
+            double acc = m->A[i * n] * y[n];
+            for (j = 1; j < n; j++) acc += m->A[i * n + j] * y[n + j];
+            dy[n + i] = acc + m->bF[i] * F;
+        }
+        o = 2 * n;
+    }
+    if (s->body) {
+        dy[o++] = W;
+        dy[o++] = body_region_acceleration(F, s->p.m_o);
+    }
+    dy[o] = F;
+    return F;
+}
+
+void InterfaceRigidStepper_rk4(const RigidStepper *s, const InterfaceRigidStepper *q, double t, const double *y,
+                               int ny, const double *k1, double hs, double *out)
+{
+    int i;
+    double hh = 0.5 * hs, tm = t + hh, h6, yy[IFM_RIGID_NY_MAX] = {0.0};
+    double k2[IFM_RIGID_NY_MAX] = {0.0}, k3[IFM_RIGID_NY_MAX] = {0.0}, k4[IFM_RIGID_NY_MAX] = {0.0};
+    for (i = 0; i < ny; i++) yy[i] = y[i] + hh * k1[i];
+    InterfaceRigidStepper_deriv(s, q, tm, yy, ny, k2);
+    for (i = 0; i < ny; i++) yy[i] = y[i] + hh * k2[i];
+    InterfaceRigidStepper_deriv(s, q, tm, yy, ny, k3);
+    for (i = 0; i < ny; i++) yy[i] = y[i] + hs * k3[i];
+    InterfaceRigidStepper_deriv(s, q, t + hs, yy, ny, k4);
+    h6 = hs / 6.0;
+    for (i = 0; i < ny; i++) out[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+}
+
+void InterfaceRigidStepper_g_y(const RigidStepper *s, const double *y, int ny, double F, double g[2])
+{
+    g[0] = y[0] - (s->body ? y[ny - 3] : s->x_s);
+    g[1] = F - s->p.F_threshold;
+}
+
+void InterfaceRigidStepper_anchor(RigidStepper *s, double t, const double *y, const double *dy)
+{
+    s->xr0 = y[0]; s->vr = y[1]; s->ar = dy[1]; s->t0 = t;
+}
+
+double InterfaceRigidStepper_bound_y(const RigidStepper *s, const InterfaceRigidStepper *q, const double *y, int ny,
+                                     const double *dy, double m_f, double h_flange)
+{
+    const Params *p = &s->p;
+    double xf = y[0], vf = y[1], S, W, h_rest, hb;
+    if (s->body) {
+        S = y[ny - 3]; W = y[ny - 2];
+    } else {
+        S = s->x_s; W = s->v_s;
+    }
+    h_rest = RIGID_H_REST > s->h_max ? RIGID_H_REST : s->h_max;     /* max(h_max, RIGID_H_REST) */
+    if (s->sides[0] > 0) {
+        if (p->obstacle == 0.0) {
+            hb = hertz_bound(xf - p->x_o, p->k_c, s->chi_c, m_f, s->h_max, vf, h_rest, 0.02);
+        } else {
+            double m_c = s->body ? m_f * p->m_o / (m_f + p->m_o) : m_f;
+            hb = linear_bound(xf - S, p->k_o, p->c_o, m_c, s->h_max, vf - W, h_rest, 0.02);
+        }
+    } else {
+        hb = 0.5 * arrival(S - xf, vf - W, fabs(dy[1]));
+        if (hb < q->h_near) hb = q->h_near;
+    }
+    if (h_flange < hb) hb = h_flange;
+    return hb > H_MIN ? hb : H_MIN;
+}
+
+/* the trial of locate: one RK4 step of length tau from the substep start */
+typedef struct RigidIfmTrial {
+    const RigidStepper *s;
+    const InterfaceRigidStepper *q;
+    double t;
+    int ny;
+    const double *y, *dy1;
+} RigidIfmTrial;
+
+static void rigid_ifm_trial(void *ctx, double tau, double *y, double *g)
+{
+    const RigidIfmTrial *c = (const RigidIfmTrial *)ctx;
+    double dy[IFM_RIGID_NY_MAX], F;
+    InterfaceRigidStepper_rk4(c->s, c->q, c->t, c->y, c->ny, c->dy1, tau, y);
+    F = InterfaceRigidStepper_deriv(c->s, c->q, c->t + tau, y, c->ny, dy);
+    InterfaceRigidStepper_g_y(c->s, y, c->ny, F, g);
+}
+
+/* _integrate(t, h, y, m_f, h_flange) */
+static int interface_rigid_integrate(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double *y, int ny,
+                                     double m_f, double h_flange, char *msg, size_t msg_size)
+{
+    int body = s->body, pushing, n_onsets;
+    double dy1[IFM_RIGID_NY_MAX], g[2], F1, F0, Fmax, b, t_cut;
+    long long n_sub = 0, n_rhs = 0;
+    F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
+    InterfaceRigidStepper_anchor(s, t, y, dy1);
+    InterfaceRigidStepper_g_y(s, y, ny, F1, g);
+    if (RigidStepper_crossed(s, g)) {
+        RigidStepper_fire(s, t, g, body ? y[ny - 3] : s->x_s, body ? y[ny - 2] : s->v_s);
+        F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
+    }
+    F0 = F1;
+    Fmax = F0; pushing = F0 > 0.0; n_onsets = s->n_onsets;
+    b = t + h;
+    t_cut = q->m.cmd[4];
+    while (t < b) {
+        double hb, t_end, hs, yn[IFM_RIGID_NY_MAX], dyn[IFM_RIGID_NY_MAX], Fn, gn[2];
+        int j;
+        hb = InterfaceRigidStepper_bound_y(s, q, y, ny, dy1, m_f, h_flange);
+        t_end = cut_substep_end(t, b, hb, t_cut);
+        hs = t_end - t;
+        if (hs <= 0.0) {
+            t = t_end;
+            continue;
+        }
+        InterfaceRigidStepper_rk4(s, q, t, y, ny, dy1, hs, yn);
+        Fn = InterfaceRigidStepper_deriv(s, q, t_end, yn, ny, dyn);
+        n_sub += 1;
+        n_rhs += 4;
+        InterfaceRigidStepper_g_y(s, yn, ny, Fn, gn);
+        if (RigidStepper_crossed(s, gn)) {
+            RigidIfmTrial tr;
+            int sd[2];
+            double g_lo[2], tau, ye[IFM_RIGID_NY_MAX];
+            tr.s = s; tr.q = q; tr.t = t; tr.ny = ny; tr.y = y; tr.dy1 = dy1;
+            for (j = 0; j < 2; j++) sd[j] = s->active[j] ? s->sides[j] : 0;
+            InterfaceRigidStepper_g_y(s, y, ny, F1, g_lo);
+            if (locate(rigid_ifm_trial, &tr, 2, sd, g_lo, gn, ny, yn, hs, T_TOL, &tau, ye) != EECOSIM_OK) {
+                if (msg != NULL && msg_size > 0)
+                    snprintf(msg, msg_size, "InterfaceRigidStepper_advance: internal error in locate");
+                return EECOSIM_ERROR;
+            }
+            t = tau == hs ? t_end : t + tau;
+            for (j = 0; j < ny; j++) y[j] = ye[j];
+            F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
+            InterfaceRigidStepper_anchor(s, t, y, dy1);
+            InterfaceRigidStepper_g_y(s, y, ny, F1, g);
+            RigidStepper_fire(s, t, g, body ? y[ny - 3] : s->x_s, body ? y[ny - 2] : s->v_s);
+            F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
+            n_rhs += 2;
+        } else {
+            t = t_end;
+            for (j = 0; j < ny; j++) { y[j] = yn[j]; dy1[j] = dyn[j]; }
+            F1 = Fn;
+        }
+        InterfaceRigidStepper_anchor(s, t, y, dy1);
+        F0 = F1;
+        if (F0 > Fmax) Fmax = F0;
+        if (F0 > 0.0) {
+            if (!pushing) n_onsets += 1;
+            pushing = 1;
+        } else {
+            pushing = 0;
+        }
+    }
+    if (body) {
+        s->x_s = y[ny - 3]; s->v_s = y[ny - 2];
+    }
+    q->m.valid = 1.0;
+    s->F_robot_avg = y[ny - 1] / h;
+    s->F_contact_max = Fmax; s->pushing = pushing; s->n_onsets = n_onsets;
+    s->n_substeps += n_sub;
+    s->n_rhs += n_rhs;
+    return EECOSIM_OK;
+}
+
+int InterfaceRigidStepper_advance_n(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double x_r,
+                                    double v_r, double a_r, const double *model, const double *lin, char *msg,
+                                    size_t msg_size)
+{
+    InterfaceBistableStepper *m;
+    double in[3 + IFM_MODEL_SIZE + IFM_N_STATE_SIZE], h_flange, m_f, y[IFM_RIGID_NY_MAX];
+    double A[IFM_N_MAX * IFM_N_MAX], B[IFM_N_MAX * 2], bF[IFM_N_MAX], z[IFM_N_MAX];
+    int i, n = 0, n_in, ny;
+    if (s == NULL || q == NULL) {
+        if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "InterfaceRigidStepper_advance: NULL pointer");
+        return EECOSIM_ERROR;
+    }
+    m = &q->m;
+    if (lin != NULL && unpack_n_state(lin, &n, A, B, bF, z, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    if (n >= 2 && model == NULL) {
+        if (msg != NULL && msg_size > 0)
+            snprintf(msg, msg_size, "InterfaceRigidStepper_advance: the n-state model needs the command (model)");
+        return EECOSIM_ERROR;
+    }
+    if (n < 2 && (model == NULL || model[0] == 0.0)) {
+        if (RigidStepper_advance(s, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        m->valid = 0.0; m->dx = 0.0; m->dv = 0.0;
+        for (i = 0; i < IFM_N_MAX; i++) m->dz[i] = 0.0;
+        return EECOSIM_OK;
+    }
+    if (n < 2 && check_model(t, model, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    in[0] = x_r; in[1] = v_r; in[2] = a_r;
+    for (i = 0; i < IFM_MODEL_SIZE; i++) in[3 + i] = model[i];
+    n_in = 3 + IFM_MODEL_SIZE;
+    if (n >= 2)
+        for (i = 0; i < IFM_N_STATE_SIZE; i++) in[n_in++] = lin[i];
+    if (check_step("InterfaceRigidStepper_advance", t, h, in, n_in, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    if (n >= 2) {
+        double w = fastest_rate(n, A);
+        if (check_n_state_model(t, model, w, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        m->n = n;
+        memcpy(m->A, A, sizeof(double) * (size_t)(n * n));
+        memcpy(m->B, B, sizeof(double) * (size_t)(2 * n));
+        memcpy(m->bF, bF, sizeof(double) * (size_t)n);
+        h_flange = w > 0.0 ? W_FLANGE / w : INFINITY;
+        for (i = 0; i < n; i++) { y[i] = z[i]; y[n + i] = 0.0; }
+        ny = 2 * n;
+        m_f = bF[1] != 0.0 ? 1.0 / fabs(bF[1]) : INFINITY;
+    } else {
+        double w_r;
+        m->n = 0;
+        m->mkc[0] = model[0]; m->mkc[1] = model[1]; m->mkc[2] = model[2];
+        w_r = sqrt(model[1] / model[0]);
+        h_flange = w_r > 0.0 ? W_FLANGE / w_r : INFINITY;
+        y[0] = x_r; y[1] = v_r; y[2] = 0.0; y[3] = 0.0;
+        ny = 4;
+        m_f = model[0];
+    }
+    m->cmd[0] = t; m->cmd[1] = model[3]; m->cmd[2] = model[4]; m->cmd[3] = model[5];
+    m->cmd[4] = (t < model[6] && model[6] < t + h) ? model[6] : -1.0;
+    m->cmd[5] = model[7];
+    if (s->body) {
+        y[ny++] = s->x_s; y[ny++] = s->v_s;
+    }
+    y[ny++] = 0.0;
+    if (interface_rigid_integrate(s, q, t, h, y, ny, m_f, h_flange, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    for (i = 0; i < IFM_N_MAX; i++) m->dz[i] = 0.0;
+    if (n >= 2) {
+        for (i = 0; i < n; i++) m->dz[i] = y[n + i];
+    } else {
+        m->dz[0] = y[2]; m->dz[1] = y[3];
+    }
+    m->dx = m->dz[0]; m->dv = m->dz[1];
+    if (msg != NULL && msg_size > 0) msg[0] = '\0';
+    return EECOSIM_OK;
+}
+
 /* ------------------------------------------------------------------ InterfaceRobotStepper */
 void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE])
 {
@@ -714,6 +1001,48 @@ int BistableIfmFmu_do_step_n(BistableIfmFmu *f, double t, double h, double x_r, 
     return EECOSIM_OK;
 }
 
+int RigidIfmFmu_initialize(RigidIfmFmu *f, const Params *p, double h_max, double start_time, double x_r, double v_r,
+                           double a_r, char *msg, size_t msg_size)
+{
+    RigidIfmFmu g;
+    if (f == NULL || p == NULL) {
+        if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "RigidIfmFmu_initialize: NULL pointer");
+        return EECOSIM_ERROR;
+    }
+    /* the parent's checks (parameters, h_max, the inputs), then the subclass's stepper (_build) */
+    if (RigidFmu_initialize(&g.core, p, h_max, start_time, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    if (InterfaceRigidStepper_init(&g.core.model, &g.ifm, p, h_max, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    RigidStepper_start(&g.core.model, start_time, x_r, v_r, a_r);
+    RigidFmu_write(&g.core, start_time);
+    g.core.F_robot_avg = g.core.F_robot;
+    g.ifm_dx = g.ifm_dv = g.ifm_valid = 0.0;
+    memset(g.ifm_dz, 0, sizeof g.ifm_dz);
+    *f = g;
+    return EECOSIM_OK;
+}
+
+int RigidIfmFmu_do_step_n(RigidIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                          const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size)
+{
+    int i;
+    const double *mdl = (model != NULL && model[0] != 0.0) ? model : NULL;
+    if (f == NULL) {
+        if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "RigidIfmFmu_do_step: NULL pointer");
+        return EECOSIM_ERROR;
+    }
+    if (lin != NULL && lin[0] != 0.0) mdl = model;      /* the n-state model (the command from model) */
+    if (InterfaceRigidStepper_advance_n(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r, mdl,
+                                        (lin != NULL && lin[0] != 0.0) ? lin : NULL, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    RigidFmu_write(&f->core, t + h);
+    f->core.F_robot_avg = f->core.model.F_robot_avg;
+    f->ifm_dx = f->ifm.m.dx; f->ifm_dv = f->ifm.m.dv; f->ifm_valid = f->ifm.m.valid;
+    for (i = 0; i < IFM_N_MAX; i++) f->ifm_dz[i] = f->ifm.m.dz[i];
+    return EECOSIM_OK;
+}
+
 void RobotIfmFmu_write(RobotIfmFmu *f, double t)
 {
     double o[IFM_MODEL_SIZE];
@@ -790,7 +1119,8 @@ size_t eecosim_interface_sizeof(const char *type_name)
 {
     static const struct { const char *name; size_t size; } T[] = {
         {"InterfaceBistableStepper", sizeof(InterfaceBistableStepper)}, {"BistableIfmFmu", sizeof(BistableIfmFmu)},
-        {"RobotIfmFmu", sizeof(RobotIfmFmu)},
+        {"RobotIfmFmu", sizeof(RobotIfmFmu)}, {"InterfaceRigidStepper", sizeof(InterfaceRigidStepper)},
+        {"RigidIfmFmu", sizeof(RigidIfmFmu)},
     };
     size_t i;
     if (type_name == NULL) return 0;

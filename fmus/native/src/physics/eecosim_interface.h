@@ -113,6 +113,41 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
                                        double x_r, double v_r, double a_r, const double *model, const double *lin,
                                        char *msg, size_t msg_size);
 
+/* ------------------------------------------------------------------ InterfaceRigidStepper */
+/* The fields InterfaceRigidStepper adds to RigidStepper (its methods take the parent and these, (s, q) = self):
+ * the interface model's (dx, dv, valid, mkc, cmd, n, A, B, bF, dz of an InterfaceBistableStepper; n = 0: the
+ * one-mass model, the Python's _lin None) and h_near. y = (x_f, v_f, x_F, v_F, [x_s, v_s,] J) with one mass,
+ * (z, dz, [x_s, v_s,] J) with the n-state model. */
+#define IFM_RIGID_NY_MAX (2 * IFM_N_MAX + 2 + 1)
+typedef struct InterfaceRigidStepper {
+    InterfaceBistableStepper m;
+    double h_near;
+} InterfaceRigidStepper;
+
+/* __init__: RigidStepper_init, h_near = min(h_max, H_NEAR_EVENT), dx = dv = valid = 0 */
+int InterfaceRigidStepper_init(RigidStepper *s, InterfaceRigidStepper *q, const Params *p, double h_max, char *msg,
+                               size_t msg_size);
+/* _contact(xf, vf, S, W) */
+double InterfaceRigidStepper_contact(const RigidStepper *s, double xf, double vf, double S, double W);
+/* _deriv(t, y) -> F_contact (returned) and dy[ny] */
+double InterfaceRigidStepper_deriv(const RigidStepper *s, const InterfaceRigidStepper *q, double t, const double *y,
+                                   int ny, double *dy);
+/* _rk4(t, y, d1, hs): dy1 the derivative at y -> out[ny] */
+void InterfaceRigidStepper_rk4(const RigidStepper *s, const InterfaceRigidStepper *q, double t, const double *y,
+                               int ny, const double *dy1, double hs, double *out);
+/* _g_y(y, F) -> g[2] */
+void InterfaceRigidStepper_g_y(const RigidStepper *s, const double *y, int ny, double F, double g[2]);
+/* _anchor(t, y, d): the flange polynomial at (y[0], y[1], dy[1]) from t */
+void InterfaceRigidStepper_anchor(RigidStepper *s, double t, const double *y, const double *dy);
+/* _bound_y(y, d, m_f, h_flange) */
+double InterfaceRigidStepper_bound_y(const RigidStepper *s, const InterfaceRigidStepper *q, const double *y, int ny,
+                                     const double *dy, double m_f, double h_flange);
+/* advance(t, h, x_r, v_r, a_r, model, linear): model[IFM_MODEL_SIZE] or NULL / model[0] = 0 (the parent's
+ * advance, valid = 0); lin the IFM_N_STATE_SIZE values of the n-state contract or NULL */
+int InterfaceRigidStepper_advance_n(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double x_r,
+                                    double v_r, double a_r, const double *model, const double *lin, char *msg,
+                                    size_t msg_size);
+
 /* ------------------------------------------------------------------ InterfaceRobotStepper */
 /* interface_n() packed as the IFM_N_STATE_SIZE values (pack_n_state; zeros with ifm_n = 0 for one mass) */
 void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_N_STATE_SIZE]);
@@ -144,6 +179,20 @@ int BistableIfmFmu_do_step(BistableIfmFmu *f, double t, double h, double x_r, do
 /* do_step with the n-state inputs lin[IFM_N_STATE_SIZE] (NULL: BistableIfmFmu_do_step) */
 int BistableIfmFmu_do_step_n(BistableIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
                              const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size);
+
+/* RigidEndEffectorIfm: RigidEndEffector (RigidFmu, core.model the parent stepper) with the ifm_* inputs and
+ * outputs (as BistableIfmFmu) */
+typedef struct RigidIfmFmu {
+    RigidFmu core;
+    InterfaceRigidStepper ifm;
+    double ifm_dx, ifm_dv, ifm_valid;
+    double ifm_dz[IFM_N_MAX];
+} RigidIfmFmu;
+
+int RigidIfmFmu_initialize(RigidIfmFmu *f, const Params *p, double h_max, double start_time, double x_r, double v_r,
+                           double a_r, char *msg, size_t msg_size);
+int RigidIfmFmu_do_step_n(RigidIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                          const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size);
 
 /* RobotIfm: Robot (RobotFmu) exporting its interface model; with ifm_valid = 1 a step ends with F = 0 plus the
  * forced response (ifm_dx, ifm_dv) and F_robot is kept as the step's force; ifm_valid neither 0 nor 1 is refused

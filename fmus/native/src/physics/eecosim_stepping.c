@@ -627,6 +627,13 @@ static int rigid_fire(RigidStepper *s, double t, const double g_in[2], double S,
     return rose;
 }
 
+int RigidStepper_crossed(const RigidStepper *s, const double g[2]) { return rigid_crossed(s, g); }
+
+int RigidStepper_fire(RigidStepper *s, double t, const double g[2], double S, double W)
+{
+    return rigid_fire(s, t, g, S, W);
+}
+
 /* _reachable: the surface at S at t, moving at W */
 static int rigid_reachable(const RigidStepper *s, double t, double b, double S, double W)
 {

@@ -164,6 +164,9 @@ double RigidStepper_force_at(const RigidStepper *s, double t, double S, double W
 void RigidStepper_rk4(const RigidStepper *s, double t, double hs, double S, double W, double J, double F0,
                       double out[3]);
 double RigidStepper_flange(const RigidStepper *s, double t);
+/* _crossed(g), _fire(t, g, S, W) (for the interface-model subclass; _fire returns the rising switches' bits) */
+int RigidStepper_crossed(const RigidStepper *s, const double g[2]);
+int RigidStepper_fire(RigidStepper *s, double t, const double g[2], double S, double W);
 
 /* ------------------------------------------------------------------ RobotStepper */
 #define ROBOT_PHI_CACHE 4
