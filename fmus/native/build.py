@@ -64,10 +64,12 @@ MODELS = {
 }
 # models whose glue is compiled with EE_INTERFACE_MODEL 1 (variables.h): the interface model's variables
 INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
-# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip, the robot at
-# its motion law's breakpoints (end of acceleration, t_react, standstill); the interface-model FMUs do not (the
-# end-effector integrates the flange over exactly the robot's step)
-EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot"}
+# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip (the
+# interface-model ones too: the flange and its forced response integrated to the event, which the robot is then
+# stepped to), the robot at its motion law's breakpoints (end of acceleration, t_react, standstill); RobotIfm does
+# not (its forced response is the end-effector's over exactly its step, and the end-effector already follows the
+# command's breakpoints inside the step)
+EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
 FMI_VERSIONS = (2, 3)
 
 CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")
@@ -572,8 +574,9 @@ def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
 def early_return_available() -> bool:
     """Whether the stepping API offers the 'advance until event' calls the FMI 3.0 early return needs
     (fmus/native/API_REQUESTS.md, request 1)."""
-    h = SRC / "physics" / "eecosim_stepping.h"
-    return h.is_file() and "BistableFmu_do_step_until" in h.read_text() and "RigidFmu_do_step_until" in h.read_text()
+    h, i = SRC / "physics" / "eecosim_stepping.h", SRC / "physics" / "eecosim_interface.h"
+    return (h.is_file() and "BistableFmu_do_step_until" in h.read_text() and "RigidFmu_do_step_until" in h.read_text()
+            and i.is_file() and "BistableIfmFmu_do_step_until" in i.read_text())
 
 
 def ensure_native_fmus(out_dir: str | Path | None = None, targets=("linux64", "win64")) -> dict[str, Path]:

@@ -116,7 +116,7 @@ class RobotIfmFmu(C.Structure):
 
 class InterfaceRigidStepper(C.Structure):
     """The fields InterfaceRigidStepper adds to RigidStepper (eecosim_interface.h)."""
-    _fields_ = [("m", InterfaceBistableStepper), ("h_near", D)]
+    _fields_ = [("m", InterfaceBistableStepper), ("h_near", D), ("resume_contact", I)]
 
 
 class RigidIfmFmu(C.Structure):
@@ -265,6 +265,8 @@ _SIGNATURES = {
                                             *MSG]),
     "RigidIfmFmu_initialize": (I, [P(RigidIfmFmu), P(Params), D, D, D, D, D, *MSG]),
     "RigidIfmFmu_do_step_n": (I, [P(RigidIfmFmu), D, D, D, D, D, P(D), P(D), *MSG]),
+    "RigidIfmFmu_do_step_until": (I, [P(RigidIfmFmu), D, D, D, D, D, P(D), P(D), I, P(D), *MSG]),
+    "BistableIfmFmu_do_step_until": (I, [P(BistableIfmFmu), D, D, D, D, D, P(D), P(D), I, P(D), *MSG]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
             "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),

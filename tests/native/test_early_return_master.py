@@ -28,23 +28,25 @@ def _system(native, fmi: int, step: float, early_return: bool, algorithm: str = 
     return s
 
 
+def _record(s, extra):
+    """Every output of the system's FMUs and the variables ``extra`` (e.g. an FMI 3.0 FMU's ``time``)."""
+    from eecosim.engine.slaves import make_slave
+
+    outs = []
+    for c in s.components:
+        sl = make_slave(s.fmu_path(c), c.name)
+        try:
+            outs += [f"{c.name}.{o}" for o in sl.outputs()]
+        finally:
+            sl.free()
+    return outs + [v for v in extra if v not in outs]
+
+
 def _run(native, fmi, step, early_return, algorithm="gauss-seidel", extra=()):
     from eecosim.paper.collision import run_collision
 
     s = _system(native, fmi, step, early_return, algorithm)
-    record = None
-    if fmi == 3 and extra:
-        from eecosim.engine.slaves import make_slave
-
-        outs = []
-        for c in s.components:
-            sl = make_slave(s.fmu_path(c), c.name)
-            try:
-                outs += [f"{c.name}.{o}" for o in sl.outputs()]
-            finally:
-                sl.free()
-        record = outs + [v for v in extra if v not in outs]
-    return run_collision(s, record=record)
+    return run_collision(s, record=_record(s, extra) if fmi == 3 and extra else None)
 
 
 @functools.lru_cache(maxsize=None)
@@ -180,3 +182,46 @@ def test_isolated_fmi3_fmus_give_the_in_process_run_bit_for_bit(native):
     assert iso.meta["rollbacks"] == here.meta["rollbacks"]
     a, b = here.to_pandas(), iso.to_pandas()
     assert list(a.columns) == list(b.columns) and np.array_equal(a.to_numpy(), b.to_numpy())
+
+
+@pytest.mark.parametrize("name,ee", [("fig5", "BistableEndEffectorIfm"), ("fig4", "RigidEndEffectorIfm")])
+def test_interface_fmus_return_early_and_the_master_uses_it(native, name, ee):
+    """Issue 23 item 5: the FMI 3.0 interface-model end-effectors return early at each contact onset and at the
+    sensor trip (the flange and its forced response integrated to the event); our master, with coupling =
+    "interface" at 12 ms, steps RobotIfm to that time with that response. The located times are rows of the
+    time column, the robot is there too, one early return per event (fig4's rigid tool: no second onset where
+    the next step's flange input starts a hair short of the obstacle), the peaks within 1 % of the reference; off,
+    the run is the FMI 2.0 interface run bit for bit."""
+    from eecosim.paper.collision import run_collision
+    from eecosim.paper.systems import scenario_system
+
+    def run(fmi, early_return):
+        s = scenario_system(name, step=0.012, coupling="interface")
+        for c in s.components:
+            c.fmu = str(native[f"{ee if c.name == 'ee' else 'RobotIfm'}_native_fmi{fmi}"])
+        s.early_return = early_return
+        return run_collision(s, record=_record(s, ["ee.time", "robot.time"]) if fmi == 3 and early_return else None)
+
+    on = run(3, True)
+    assert on.meta["interface"][0]["used"] and on.meta["fallbacks"] == []
+    info, df = on.meta["early_return"], on.frame
+    assert info["enabled"] and info["components"] == ["ee"]
+    t_contact, t_sensor = df["ee.t_contact"].iloc[-1], df["ee.t_sensor"].iloc[-1]
+    points = [p["time"] for p in info["points"]]
+    ref = _reference(name)
+    assert len(points) == ref["n_onsets"] + 1 == int(df["ee.n_onsets"].iloc[-1]) + 1   # every onset, and the trip
+    assert points[0] == t_contact and points[-1] == t_sensor
+    t = df["time"].to_numpy()
+    for te in points:
+        row = df[df["time"] == te].iloc[0]
+        assert row["ee.time"] == te and row["robot.time"] == pytest.approx(te, abs=1e-15)
+        assert row["ee.ifm_valid"] == 1.0
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(on.meta["stop_time"], abs=1e-12)
+    m = on.metrics()
+    for k in ("peak_contact_force", "peak_robot_force"):
+        assert m[k] == pytest.approx(ref[k], rel=0.01), k
+    assert m["mode"] == ref["mode"]
+    off, fmi2 = run(3, False), run(2, True)
+    assert off.meta["early_return"]["count"] == 0 and fmi2.meta["early_return"]["components"] == []
+    cols = [c for c in fmi2.frame.columns if c in off.frame.columns]
+    assert np.array_equal(off.frame[cols].to_numpy(), fmi2.frame[cols].to_numpy())

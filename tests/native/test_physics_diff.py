@@ -1472,6 +1472,45 @@ def test_interface_takes_a_tiny_breakpoint_bit_for_bit(lib, t_next):
     _assert_list_same(_c_state_ifm(c, q), py.state(), "tiny breakpoint")
 
 
+def test_interface_rigid_early_return_holds_the_contact(lib):
+    """RigidIfmFmu_do_step_until (C only, FMI 3.0): a step with the robot's interface model stops at the contact
+    onset (t_reached = t_contact, the forced response over the stopped step); the next step's flange input a hair
+    short of the obstacle while it still approaches (the robot's exact propagation against the end-effector's
+    RK4) is not a separation: no falling edge, no second onset or early return, chi kept. Without early return
+    the same step is do_step_n's, bit for bit."""
+    buf, n = pc.msg_buffer()
+    p = pc.Params()
+    assert lib.eecosim_scenario(b"fig4", C.byref(p), None, None, None, buf, n) == 0
+    x_o, tr = p.x_o, C.c_double()
+
+    def model(x):      # fig4's robot (m_r + m_t), commanded at the flange moving at 0.05 m/s
+        return _dvec([9.15, 2.3e5, 71.0, x, 0.05, 0.0, -1.0, 0.0])
+
+    f, g = pc.RigidIfmFmu(), pc.RigidIfmFmu()
+    for fmu in (f, g):
+        assert lib.RigidIfmFmu_initialize(C.byref(fmu), C.byref(p), 1e-5, 0.0, x_o - 1e-6, 0.05, 0.0, buf, n) == 0
+    assert lib.RigidIfmFmu_do_step_until(C.byref(f), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, model(x_o - 1e-6), None, 1,
+                                         C.byref(tr), buf, n) == 0, buf.value
+    t_e = tr.value
+    assert 0.0 < t_e < 1e-3 and t_e == f.core.t_contact and f.core.n_onsets == 1 and f.ifm.resume_contact == 1
+    assert f.ifm_valid == 1.0 and f.ifm_dx != 0.0 and f.core.F_robot_avg > 0.0
+    chi, events = f.core.model.chi_c, f.core.model.n_events
+    x1 = x_o - 1e-10
+    assert lib.RigidIfmFmu_do_step_until(C.byref(f), t_e, 1e-4, x1, 0.05, 0.0, model(x1), None, 1, C.byref(tr), buf,
+                                         n) == 0, buf.value
+    assert tr.value == t_e + 1e-4 and f.core.n_onsets == 1 and f.core.model.n_events == events
+    assert f.core.model.sides[0] == 1 and f.core.model.chi_c == chi and f.core.F_contact > 0.0
+    assert f.ifm.resume_contact == 0
+    # no early return: do_step_n bit for bit
+    assert lib.RigidIfmFmu_do_step_until(C.byref(g), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, model(x_o - 1e-6), None, 0,
+                                         C.byref(tr), buf, n) == 0 and tr.value == 1e-3
+    h = pc.RigidIfmFmu()
+    assert lib.RigidIfmFmu_initialize(C.byref(h), C.byref(p), 1e-5, 0.0, x_o - 1e-6, 0.05, 0.0, buf, n) == 0
+    assert lib.RigidIfmFmu_do_step_n(C.byref(h), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, model(x_o - 1e-6), None, buf,
+                                     n) == 0
+    assert _snapshot(g) == _snapshot(h) and g.core.n_onsets == 1
+
+
 def test_interface_state_round_trip_is_exact(lib):
     """memcpy of BistableIfmFmu / RobotIfmFmu is a complete state across a contact onset at 12 ms."""
     h = 12e-3

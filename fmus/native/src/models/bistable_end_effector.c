@@ -4,7 +4,7 @@
  *
  * With EE_INTERFACE_MODEL (variables.h of BistableEndEffectorIfm, fmus/interface_fmus.py) the glue of
  * BistableEndEffectorIfm: the core is BistableIfmFmu of eecosim_interface.h (the robot's ifm_* in, the forced
- * response ifm_dx, ifm_dv, ifm_valid out; obstacle = 1 refused at exitInitializationMode). */
+ * response ifm_dx, ifm_dv, ifm_valid out; FMI 3.0: early return at a contact onset and the sensor trip). */
 #include <string.h>
 
 #include "model.h"
@@ -99,10 +99,9 @@ static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int ea
     {   /* the robot's interface model at the step start (ifm_m = 0: not connected, the parent's step) */
         const double model[IFM_MODEL_SIZE] = {m->v.ifm_m, m->v.ifm_k, m->v.ifm_c, m->v.ifm_x_c, m->v.ifm_v_c,
                                               m->v.ifm_a_c, m->v.ifm_t_next, m->v.ifm_a_next};
-        (void)early;
-        rc = BistableIfmFmu_do_step_n(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, model, &m->v.ifm_n, msg,
-                                      sizeof msg);
-        *t_reached = t + h;
+        /* FMI 3.0 with early return: at a contact onset or the sensor trip inside the step */
+        rc = BistableIfmFmu_do_step_until(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, model, &m->v.ifm_n,
+                                          EE_MIGHT_RETURN_EARLY && early, t_reached, msg, sizeof msg);
     }
 #elif EE_MIGHT_RETURN_EARLY
     rc = BistableFmu_do_step_until(&m->f, t, h, m->v.x_r, m->v.v_r, m->v.a_r, early, t_reached, msg, sizeof msg);

@@ -395,26 +395,30 @@ static void interface_trial(void *ctx, double tau, double *y, double *g)
 }
 
 static int interface_integrate_loop(BistableStepper *s, InterfaceBistableStepper *q, double t, double h, double *y,
-                                    int ny, double h_flange, char *msg, size_t msg_size);
+                                    int ny, double h_flange, int stop_at_events, double *t_reached, char *msg,
+                                    size_t msg_size);
 
 /* _integrate(t, h, y, d1, h_flange, deriv, rk4): the step's loop of either model (y of ny values), the parent's
- * substep floor near a switch h_near_model meanwhile */
+ * substep floor near a switch h_near_model meanwhile. C only: with stop_at_events the step ends at the first
+ * contact onset or sensor trip strictly inside (t, t + h) (early return; *t_reached the time reached). */
 static int interface_integrate(BistableStepper *s, InterfaceBistableStepper *q, double t, double h, double *y,
-                               int ny, double h_flange, char *msg, size_t msg_size)
+                               int ny, double h_flange, int stop_at_events, double *t_reached, char *msg,
+                               size_t msg_size)
 {
     double h_near = s->h_near;
     int rc;
     s->h_near = q->h_near_model;
-    rc = interface_integrate_loop(s, q, t, h, y, ny, h_flange, msg, msg_size);
+    rc = interface_integrate_loop(s, q, t, h, y, ny, h_flange, stop_at_events, t_reached, msg, msg_size);
     s->h_near = h_near;
     return rc;
 }
 
 static int interface_integrate_loop(BistableStepper *s, InterfaceBistableStepper *q, double t, double h, double *y,
-                                    int ny, double h_flange, char *msg, size_t msg_size)
+                                    int ny, double h_flange, int stop_at_events, double *t_reached, char *msg,
+                                    size_t msg_size)
 {
-    double d1[5], dy1[IFM_NY_MAX], g[4], a1, F1, Fc1, ext[6], b, t_cut;
-    int pushing, n_onsets, i;
+    double d1[5], dy1[IFM_NY_MAX], g[4], a1, F1, Fc1, ext[6], b, t_cut, t_start = t;
+    int pushing, n_onsets, i, stopped = 0;
     long long n_sub = 0, n_rhs = 0;
     any_deriv(s, q, t, y, d1, dy1);
     InterfaceBistableStepper_anchor(s, t, y[2], y[3], d1[1]);
@@ -464,7 +468,10 @@ static int interface_integrate_loop(BistableStepper *s, InterfaceBistableStepper
             any_deriv(s, q, t, y, dd, ddy);
             InterfaceBistableStepper_anchor(s, t, y[2], y[3], dd[1]);
             InterfaceBistableStepper_g_y(s, y, ny, g);
-            BistableStepper_fire(s, t, y[0], y[1], g);
+            /* early return: a contact onset (switch 0) or the sensor trip (3) strictly inside the step */
+            if ((BistableStepper_fire(s, t, y[0], y[1], g) & ((1 << 0) | (1 << 3))) && stop_at_events &&
+                t_start < t && t < b)
+                stopped = 1;
         } else {
             int j;
             t = t_end;
@@ -477,13 +484,15 @@ static int interface_integrate_loop(BistableStepper *s, InterfaceBistableStepper
         widen(ext, Fc1, F1, y[1], a1);
         if (Fc1 > 0.0 && !pushing) n_onsets += 1;
         pushing = Fc1 > 0.0;
+        if (stopped) break;
     }
     s->x_t = y[0]; s->v_t = y[1];
     if (s->body) {
         s->x_s = y[ny - 3]; s->v_s = y[ny - 2];
     }
     q->valid = 1.0;
-    s->F_robot_avg = y[ny - 1] / h;
+    s->F_robot_avg = stopped ? y[ny - 1] / (t - t_start) : y[ny - 1] / h;
+    if (t_reached != NULL) *t_reached = stopped ? t : t_start + h;
     for (i = 0; i < 6; i++) s->ext[i] = ext[i];
     s->n_onsets = n_onsets; s->pushing = pushing;
     s->n_substeps += n_sub;
@@ -502,6 +511,14 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
                                        double x_r, double v_r, double a_r, const double *model, const double *lin,
                                        char *msg, size_t msg_size)
 {
+    return InterfaceBistableStepper_advance_until(s, q, t, h, x_r, v_r, a_r, model, lin, 0, NULL, msg, msg_size);
+}
+
+int InterfaceBistableStepper_advance_until(BistableStepper *s, InterfaceBistableStepper *q, double t, double h,
+                                           double x_r, double v_r, double a_r, const double *model,
+                                           const double *lin, int stop_at_events, double *t_reached, char *msg,
+                                           size_t msg_size)
+{
     double in[3 + IFM_MODEL_SIZE + IFM_N_STATE_SIZE], w_r, h_flange, y[IFM_NY_MAX];
     double A[IFM_N_MAX * IFM_N_MAX], B[IFM_N_MAX * 2], bF[IFM_N_MAX], z[IFM_N_MAX];
     int i, n = 0, n_in;
@@ -516,7 +533,9 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
         return EECOSIM_ERROR;
     }
     if (n < 2 && (model == NULL || model[0] == 0.0)) {
-        if (BistableStepper_advance(s, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        if (BistableStepper_advance_until(s, t, h, x_r, v_r, a_r, stop_at_events, t_reached, msg, msg_size)
+            != EECOSIM_OK)
+            return EECOSIM_ERROR;
         q->valid = 0.0; q->dx = 0.0; q->dv = 0.0;
         for (i = 0; i < IFM_N_MAX; i++) q->dz[i] = 0.0;
         return EECOSIM_OK;
@@ -550,7 +569,8 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
             y[ny++] = s->x_s; y[ny++] = s->v_s;
         }
         y[ny++] = 0.0;
-        if (interface_integrate(s, q, t, h, y, ny, h_flange, msg, msg_size) != EECOSIM_OK)
+        if (interface_integrate(s, q, t, h, y, ny, h_flange, stop_at_events, t_reached, msg, msg_size)
+            != EECOSIM_OK)
             return EECOSIM_ERROR;
         for (i = 0; i < n; i++) q->dz[i] = y[2 + n + i];
         q->dx = q->dz[0]; q->dv = q->dz[1];
@@ -565,7 +585,9 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
             y[ny++] = s->x_s; y[ny++] = s->v_s;
         }
         y[ny++] = 0.0;
-        if (interface_integrate(s, q, t, h, y, ny, h_flange, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        if (interface_integrate(s, q, t, h, y, ny, h_flange, stop_at_events, t_reached, msg, msg_size)
+            != EECOSIM_OK)
+            return EECOSIM_ERROR;
         q->dx = y[4]; q->dv = y[5];
     }
     if (msg != NULL && msg_size > 0) msg[0] = '\0';
@@ -708,20 +730,29 @@ static void rigid_ifm_trial(void *ctx, double tau, double *y, double *g)
 
 /* _integrate(t, h, y, m_f, h_flange) */
 static int interface_rigid_integrate(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double *y, int ny,
-                                     double m_f, double h_flange, char *msg, size_t msg_size)
+                                     double m_f, double h_flange, int stop_at_events, double *t_reached, char *msg,
+                                     size_t msg_size)
 {
-    int body = s->body, pushing, n_onsets;
-    double dy1[IFM_RIGID_NY_MAX], g[2], F1, F0, Fmax, b, t_cut;
+    int body = s->body, pushing, n_onsets, stopped = 0, hold;
+    double dy1[IFM_RIGID_NY_MAX], g[2], F1, F0, Fmax, b, t_cut, t_start = t;
     long long n_sub = 0, n_rhs = 0;
     F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
     InterfaceRigidStepper_anchor(s, t, y, dy1);
     InterfaceRigidStepper_g_y(s, y, ny, F1, g);
+    /* C only (early return): after a step stopped at a contact onset the flange input may start a hair short of
+     * the obstacle (the robot's exact propagation plus the forced response against this stepper's RK4, ~1e-9 m
+     * at 12 ms); while it still approaches the contact is held (no falling edge, no second onset or early
+     * return, chi kept, the onset counter going on from "pushing"): its force is 0 until the flange is there, and a
+     * flange that turns back first ends the contact at that substep end */
+    hold = stop_at_events && q->resume_contact && s->sides[0] > 0 && !(g[0] > 0.0) && y[1] > 0.0;
+    if (hold) g[0] = 0x1p-1074;
+    q->resume_contact = 0;
     if (RigidStepper_crossed(s, g)) {
         RigidStepper_fire(s, t, g, body ? y[ny - 3] : s->x_s, body ? y[ny - 2] : s->v_s);
         F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
     }
     F0 = F1;
-    Fmax = F0; pushing = F0 > 0.0; n_onsets = s->n_onsets;
+    Fmax = F0; pushing = hold ? s->pushing : F0 > 0.0; n_onsets = s->n_onsets;
     b = t + h;
     t_cut = q->m.cmd[4];
     while (t < b) {
@@ -741,7 +772,7 @@ static int interface_rigid_integrate(RigidStepper *s, InterfaceRigidStepper *q, 
         InterfaceRigidStepper_g_y(s, yn, ny, Fn, gn);
         if (RigidStepper_crossed(s, gn)) {
             RigidIfmTrial tr;
-            int sd[2];
+            int sd[2], rose;
             double g_lo[2], tau, ye[IFM_RIGID_NY_MAX];
             tr.s = s; tr.q = q; tr.t = t; tr.ny = ny; tr.y = y; tr.dy1 = dy1;
             for (j = 0; j < 2; j++) sd[j] = s->active[j] ? s->sides[j] : 0;
@@ -756,9 +787,14 @@ static int interface_rigid_integrate(RigidStepper *s, InterfaceRigidStepper *q, 
             F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
             InterfaceRigidStepper_anchor(s, t, y, dy1);
             InterfaceRigidStepper_g_y(s, y, ny, F1, g);
-            RigidStepper_fire(s, t, g, body ? y[ny - 3] : s->x_s, body ? y[ny - 2] : s->v_s);
+            rose = RigidStepper_fire(s, t, g, body ? y[ny - 3] : s->x_s, body ? y[ny - 2] : s->v_s);
             F1 = InterfaceRigidStepper_deriv(s, q, t, y, ny, dy1);
             n_rhs += 2;
+            /* early return: a contact onset (switch 0) or the sensor trip (1) strictly inside the step */
+            if ((rose & 3) && stop_at_events && t_start < t && t < b) {
+                stopped = 1;
+                q->resume_contact = rose & 1;
+            }
         } else {
             t = t_end;
             for (j = 0; j < ny; j++) { y[j] = yn[j]; dy1[j] = dyn[j]; }
@@ -773,12 +809,14 @@ static int interface_rigid_integrate(RigidStepper *s, InterfaceRigidStepper *q, 
         } else {
             pushing = 0;
         }
+        if (stopped) break;
     }
     if (body) {
         s->x_s = y[ny - 3]; s->v_s = y[ny - 2];
     }
     q->m.valid = 1.0;
-    s->F_robot_avg = y[ny - 1] / h;
+    s->F_robot_avg = stopped ? y[ny - 1] / (t - t_start) : y[ny - 1] / h;
+    if (t_reached != NULL) *t_reached = stopped ? t : t_start + h;
     s->F_contact_max = Fmax; s->pushing = pushing; s->n_onsets = n_onsets;
     s->n_substeps += n_sub;
     s->n_rhs += n_rhs;
@@ -788,6 +826,13 @@ static int interface_rigid_integrate(RigidStepper *s, InterfaceRigidStepper *q, 
 int InterfaceRigidStepper_advance_n(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double x_r,
                                     double v_r, double a_r, const double *model, const double *lin, char *msg,
                                     size_t msg_size)
+{
+    return InterfaceRigidStepper_advance_until(s, q, t, h, x_r, v_r, a_r, model, lin, 0, NULL, msg, msg_size);
+}
+
+int InterfaceRigidStepper_advance_until(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double x_r,
+                                        double v_r, double a_r, const double *model, const double *lin,
+                                        int stop_at_events, double *t_reached, char *msg, size_t msg_size)
 {
     InterfaceBistableStepper *m;
     double in[3 + IFM_MODEL_SIZE + IFM_N_STATE_SIZE], h_flange, m_f, y[IFM_RIGID_NY_MAX];
@@ -805,7 +850,10 @@ int InterfaceRigidStepper_advance_n(RigidStepper *s, InterfaceRigidStepper *q, d
         return EECOSIM_ERROR;
     }
     if (n < 2 && (model == NULL || model[0] == 0.0)) {
-        if (RigidStepper_advance(s, t, h, x_r, v_r, a_r, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+        q->resume_contact = 0;
+        if (RigidStepper_advance_until(s, t, h, x_r, v_r, a_r, stop_at_events, t_reached, msg, msg_size)
+            != EECOSIM_OK)
+            return EECOSIM_ERROR;
         m->valid = 0.0; m->dx = 0.0; m->dv = 0.0;
         for (i = 0; i < IFM_N_MAX; i++) m->dz[i] = 0.0;
         return EECOSIM_OK;
@@ -846,7 +894,8 @@ int InterfaceRigidStepper_advance_n(RigidStepper *s, InterfaceRigidStepper *q, d
         y[ny++] = s->x_s; y[ny++] = s->v_s;
     }
     y[ny++] = 0.0;
-    if (interface_rigid_integrate(s, q, t, h, y, ny, m_f, h_flange, msg, msg_size) != EECOSIM_OK)
+    if (interface_rigid_integrate(s, q, t, h, y, ny, m_f, h_flange, stop_at_events, t_reached, msg, msg_size)
+        != EECOSIM_OK)
         return EECOSIM_ERROR;
     for (i = 0; i < IFM_N_MAX; i++) m->dz[i] = 0.0;
     if (n >= 2) {
@@ -982,22 +1031,33 @@ int BistableIfmFmu_do_step(BistableIfmFmu *f, double t, double h, double x_r, do
 int BistableIfmFmu_do_step_n(BistableIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
                              const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size)
 {
+    return BistableIfmFmu_do_step_until(f, t, h, x_r, v_r, a_r, model, lin, 0, NULL, msg, msg_size);
+}
+
+int BistableIfmFmu_do_step_until(BistableIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                                 const double model[IFM_MODEL_SIZE], const double *lin, int stop_at_events,
+                                 double *t_reached, char *msg, size_t msg_size)
+{
     int rc, i;
+    double te = t + h;
     if (f == NULL) {
         if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "BistableIfmFmu_do_step: NULL pointer");
         return EECOSIM_ERROR;
     }
     if (lin != NULL && lin[0] != 0.0)      /* the n-state model (the command from model) */
-        rc = InterfaceBistableStepper_advance_n(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r, model, lin, msg,
-                                                msg_size);
+        rc = InterfaceBistableStepper_advance_until(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r, model, lin,
+                                                    stop_at_events, &te, msg, msg_size);
     else
-        rc = InterfaceBistableStepper_advance(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r,
-                                              (model != NULL && model[0] != 0.0) ? model : NULL, msg, msg_size);
+        rc = InterfaceBistableStepper_advance_until(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r,
+                                                    (model != NULL && model[0] != 0.0) ? model : NULL, NULL,
+                                                    stop_at_events, &te, msg, msg_size);
     if (rc != EECOSIM_OK) return EECOSIM_ERROR;
-    BistableFmu_write(&f->core, t + h);
+    if (!stop_at_events) te = t + h;
+    BistableFmu_write(&f->core, te);
     f->core.F_robot_avg = f->core.model.F_robot_avg;
     f->ifm_dx = f->ifm.dx; f->ifm_dv = f->ifm.dv; f->ifm_valid = f->ifm.valid;
     for (i = 0; i < IFM_N_MAX; i++) f->ifm_dz[i] = f->ifm.dz[i];
+    if (t_reached != NULL) *t_reached = te;
     return EECOSIM_OK;
 }
 
@@ -1026,20 +1086,31 @@ int RigidIfmFmu_initialize(RigidIfmFmu *f, const Params *p, double h_max, double
 int RigidIfmFmu_do_step_n(RigidIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
                           const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size)
 {
+    return RigidIfmFmu_do_step_until(f, t, h, x_r, v_r, a_r, model, lin, 0, NULL, msg, msg_size);
+}
+
+int RigidIfmFmu_do_step_until(RigidIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                              const double model[IFM_MODEL_SIZE], const double *lin, int stop_at_events,
+                              double *t_reached, char *msg, size_t msg_size)
+{
     int i;
+    double te = t + h;
     const double *mdl = (model != NULL && model[0] != 0.0) ? model : NULL;
     if (f == NULL) {
         if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "RigidIfmFmu_do_step: NULL pointer");
         return EECOSIM_ERROR;
     }
     if (lin != NULL && lin[0] != 0.0) mdl = model;      /* the n-state model (the command from model) */
-    if (InterfaceRigidStepper_advance_n(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r, mdl,
-                                        (lin != NULL && lin[0] != 0.0) ? lin : NULL, msg, msg_size) != EECOSIM_OK)
+    if (InterfaceRigidStepper_advance_until(&f->core.model, &f->ifm, t, h, x_r, v_r, a_r, mdl,
+                                            (lin != NULL && lin[0] != 0.0) ? lin : NULL, stop_at_events, &te, msg,
+                                            msg_size) != EECOSIM_OK)
         return EECOSIM_ERROR;
-    RigidFmu_write(&f->core, t + h);
+    if (!stop_at_events) te = t + h;
+    RigidFmu_write(&f->core, te);
     f->core.F_robot_avg = f->core.model.F_robot_avg;
     f->ifm_dx = f->ifm.m.dx; f->ifm_dv = f->ifm.m.dv; f->ifm_valid = f->ifm.m.valid;
     for (i = 0; i < IFM_N_MAX; i++) f->ifm_dz[i] = f->ifm.m.dz[i];
+    if (t_reached != NULL) *t_reached = te;
     return EECOSIM_OK;
 }
 

@@ -112,6 +112,14 @@ void InterfaceBistableStepper_rk4_n(const BistableStepper *s, const InterfaceBis
 int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStepper *q, double t, double h,
                                        double x_r, double v_r, double a_r, const double *model, const double *lin,
                                        char *msg, size_t msg_size);
+/* advance with early return (C only, for FMI 3.0; stop_at_events = 0 is advance_n bit for bit): with
+ * stop_at_events != 0 the step ends at the first contact onset or sensor trip located strictly inside (t, t + h)
+ * (the model's flange and its forced response integrated to t_e, F_robot_avg = impulse / (t_e - t), *t_reached =
+ * t_e; else t + h; t_reached may be NULL); without a model BistableStepper_advance_until */
+int InterfaceBistableStepper_advance_until(BistableStepper *s, InterfaceBistableStepper *q, double t, double h,
+                                           double x_r, double v_r, double a_r, const double *model,
+                                           const double *lin, int stop_at_events, double *t_reached, char *msg,
+                                           size_t msg_size);
 
 /* ------------------------------------------------------------------ InterfaceRigidStepper */
 /* The fields InterfaceRigidStepper adds to RigidStepper (its methods take the parent and these, (s, q) = self):
@@ -122,6 +130,10 @@ int InterfaceBistableStepper_advance_n(BistableStepper *s, InterfaceBistableStep
 typedef struct InterfaceRigidStepper {
     InterfaceBistableStepper m;
     double h_near;
+    /* C only (early return, no Python twin; always 0 without stop_at_events): 1 after an advance_until that stopped
+     * at a contact onset, for the next advance's start (the contact held while the flange input, a hair short of
+     * the obstacle, still approaches: RigidStepper's resume_contact) */
+    int resume_contact;
 } InterfaceRigidStepper;
 
 /* __init__: RigidStepper_init, h_near = min(h_max, H_NEAR_EVENT), dx = dv = valid = 0 */
@@ -147,6 +159,13 @@ double InterfaceRigidStepper_bound_y(const RigidStepper *s, const InterfaceRigid
 int InterfaceRigidStepper_advance_n(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double x_r,
                                     double v_r, double a_r, const double *model, const double *lin, char *msg,
                                     size_t msg_size);
+/* advance with early return (C only, for FMI 3.0; stop_at_events = 0 is advance_n bit for bit): with
+ * stop_at_events != 0 the step ends at the first contact onset or force-sensor trip located strictly inside
+ * (t, t + h): the state, the forced response over [t, t_e] and the impulse there, F_robot_avg = impulse / (t_e -
+ * t), *t_reached = t_e (else t + h; t_reached may be NULL) */
+int InterfaceRigidStepper_advance_until(RigidStepper *s, InterfaceRigidStepper *q, double t, double h, double x_r,
+                                        double v_r, double a_r, const double *model, const double *lin,
+                                        int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 
 /* ------------------------------------------------------------------ InterfaceRobotStepper */
 /* interface_n() packed as the IFM_N_STATE_SIZE values (pack_n_state; zeros with ifm_n = 0 for one mass) */
@@ -179,6 +198,11 @@ int BistableIfmFmu_do_step(BistableIfmFmu *f, double t, double h, double x_r, do
 /* do_step with the n-state inputs lin[IFM_N_STATE_SIZE] (NULL: BistableIfmFmu_do_step) */
 int BistableIfmFmu_do_step_n(BistableIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
                              const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size);
+/* do_step_n with early return (FMI 3.0; C only): the outputs written at the time reached *t_reached (see
+ * InterfaceBistableStepper_advance_until); stop_at_events = 0 is do_step_n bit for bit */
+int BistableIfmFmu_do_step_until(BistableIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                                 const double model[IFM_MODEL_SIZE], const double *lin, int stop_at_events,
+                                 double *t_reached, char *msg, size_t msg_size);
 
 /* RigidEndEffectorIfm: RigidEndEffector (RigidFmu, core.model the parent stepper) with the ifm_* inputs and
  * outputs (as BistableIfmFmu) */
@@ -193,6 +217,10 @@ int RigidIfmFmu_initialize(RigidIfmFmu *f, const Params *p, double h_max, double
                            double a_r, char *msg, size_t msg_size);
 int RigidIfmFmu_do_step_n(RigidIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
                           const double model[IFM_MODEL_SIZE], const double *lin, char *msg, size_t msg_size);
+/* do_step_n with early return (FMI 3.0; C only), as BistableIfmFmu_do_step_until */
+int RigidIfmFmu_do_step_until(RigidIfmFmu *f, double t, double h, double x_r, double v_r, double a_r,
+                              const double model[IFM_MODEL_SIZE], const double *lin, int stop_at_events,
+                              double *t_reached, char *msg, size_t msg_size);
 
 /* RobotIfm: Robot (RobotFmu) exporting its interface model; with ifm_valid = 1 a step ends with F = 0 plus the
  * forced response (ifm_dx, ifm_dv) and F_robot is kept as the step's force; ifm_valid neither 0 nor 1 is refused
