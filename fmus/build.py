@@ -46,6 +46,7 @@ FMUS = {
     "BistableEndEffectorIfm": "interface_fmus",
     # a robot arm's n joints at the contact pose (native mirror: fmus/native/, robot_arm.c)
     "RobotArm": "robot_arm",
+    "RigidEndEffectorIfm": "interface_fmus",
 }
 # sources bundled into every FMU (models/reference.py needs scipy and is not bundled)
 FMU_SOURCES = ("_base.py", "stepping.py", "bistable_end_effector.py", "rigid_end_effector.py", "robot.py",

@@ -1,7 +1,8 @@
 """Build the native FMUs: the models as FMI 2.0 and FMI 3.0 co-simulation FMUs in C99 (libm only).
 
-Twelve FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
-RigidEndEffector, Robot, the interface-model FMUs RobotIfm, BistableEndEffectorIfm and the robot arm RobotArm (fmus/interface_fmus.py;
+Fourteen FMUs, ``<Name>_native_fmi2.fmu`` and ``<Name>_native_fmi3.fmu`` for Name in BistableEndEffector,
+RigidEndEffector, Robot, the interface-model FMUs RobotIfm, BistableEndEffectorIfm, RigidEndEffectorIfm
+and the robot arm RobotArm (fmus/interface_fmus.py, fmus/robot_arm.py;
 the same glue compiled with ``EE_INTERFACE_MODEL``); the model identifier (and the binary's name) is the file's stem.
 
 The variable contract is not written twice: :func:`describe` instantiates the pythonfmu class of the model
@@ -61,13 +62,16 @@ MODELS = {
     "BistableEndEffectorIfm": ("eecosim.fmus.interface_fmus", "BistableEndEffectorIfm", "bistable_end_effector.c"),
     # the robot arm's n joints at the contact pose (fmus/robot_arm.py, models/arm_joints.py)
     "RobotArm": ("eecosim.fmus.robot_arm", "RobotArm", "robot_arm.c"),
+    "RigidEndEffectorIfm": ("eecosim.fmus.interface_fmus", "RigidEndEffectorIfm", "rigid_end_effector.c"),
 }
 # models whose glue is compiled with EE_INTERFACE_MODEL 1 (variables.h): the interface model's variables
-INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm"}
-# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip, the robot at
-# its motion law's breakpoints (end of acceleration, t_react, standstill); the interface-model FMUs do not (the
-# end-effector integrates the flange over exactly the robot's step)
-EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot"}
+INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
+# FMI 3.0: the end-effectors return early from fmi3DoStep at a contact onset and at the sensor trip (the
+# interface-model ones too: the flange and its forced response integrated to the event, which the robot is then
+# stepped to), the robot at its motion law's breakpoints (end of acceleration, t_react, standstill); RobotIfm does
+# not (its forced response is the end-effector's over exactly its step, and the end-effector already follows the
+# command's breakpoints inside the step)
+EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
 FMI_VERSIONS = (2, 3)
 
 CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")
@@ -578,7 +582,7 @@ def _up_to_date(out: Path, manifest: dict | None, src: str) -> bool:
 
 def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
                       targets=("linux64", "win64")) -> dict:
-    """Build the twelve native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
+    """Build the fourteen native FMUs into ``out_dir`` (default fmus/build/native/) unless up to date; returns the
     manifest (``fmus``: identifier -> file, sha256, source_hash, fmi, model, platforms, variables; ``notes``:
     targets skipped and why)."""
     targets = tuple(targets)
@@ -633,12 +637,13 @@ def build_native_fmus(out_dir: str | Path | None = None, force: bool = False,
 def early_return_available() -> bool:
     """Whether the stepping API offers the 'advance until event' calls the FMI 3.0 early return needs
     (fmus/native/API_REQUESTS.md, request 1)."""
-    h = SRC / "physics" / "eecosim_stepping.h"
-    return h.is_file() and "BistableFmu_do_step_until" in h.read_text() and "RigidFmu_do_step_until" in h.read_text()
+    h, i = SRC / "physics" / "eecosim_stepping.h", SRC / "physics" / "eecosim_interface.h"
+    return (h.is_file() and "BistableFmu_do_step_until" in h.read_text() and "RigidFmu_do_step_until" in h.read_text()
+            and i.is_file() and "BistableIfmFmu_do_step_until" in i.read_text())
 
 
 def ensure_native_fmus(out_dir: str | Path | None = None, targets=("linux64", "win64")) -> dict[str, Path]:
-    """Paths of the twelve .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
+    """Paths of the fourteen .fmu files by identifier (e.g. ``BistableEndEffector_native_fmi3``), built if stale."""
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     manifest = build_native_fmus(out, targets=targets)
     return {ident: out / e["file"] for ident, e in manifest["fmus"].items()}

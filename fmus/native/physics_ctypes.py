@@ -99,7 +99,8 @@ class InterfaceBistableStepper(C.Structure):
     """The fields InterfaceBistableStepper adds to BistableStepper (eecosim_interface.h)."""
     _fields_ = [("dx", D), ("dv", D), ("valid", D), ("mkc", D * 3), ("cmd", D * 6), ("n", I),
                 ("A", D * (IFM_N_MAX * IFM_N_MAX)), ("B", D * (2 * IFM_N_MAX)), ("bF", D * IFM_N_MAX),
-                ("dz", D * IFM_N_MAX)]
+                ("dz", D * IFM_N_MAX), ("h_impact", D),
+                ("h_near_model", D)]
 
 
 class BistableIfmFmu(C.Structure):
@@ -137,9 +138,19 @@ class RobotArmFmu(C.Structure):
 
 ARM_STRUCTS = (ArmStepper, RobotArmFmu)
 
+class InterfaceRigidStepper(C.Structure):
+    """The fields InterfaceRigidStepper adds to RigidStepper (eecosim_interface.h)."""
+    _fields_ = [("m", InterfaceBistableStepper), ("h_near", D), ("resume_contact", I)]
+
+
+class RigidIfmFmu(C.Structure):
+    _fields_ = [("core", RigidFmu), ("ifm", InterfaceRigidStepper), ("ifm_dx", D), ("ifm_dv", D),
+                ("ifm_valid", D), ("ifm_dz", D * IFM_N_MAX)]
+
+
 STRUCTS = (Params, BistableForces, Command, MotionLaw, BistableRhs, BistableStepper, RigidStepper, RobotStepper,
            BistableFmu, RigidFmu, RobotFmu)
-INTERFACE_STRUCTS = (InterfaceBistableStepper, BistableIfmFmu, RobotIfmFmu)
+INTERFACE_STRUCTS = (InterfaceBistableStepper, BistableIfmFmu, RobotIfmFmu, InterfaceRigidStepper, RigidIfmFmu)
 
 P = C.POINTER
 MSG = (C.c_char_p, C.c_size_t)
@@ -239,10 +250,15 @@ _SIGNATURES = {
     "InterfaceBistableStepper_init": (I, [P(BistableStepper), P(InterfaceBistableStepper), P(Params), D, *MSG]),
     "InterfaceBistableStepper_command": (None, [P(InterfaceBistableStepper), D, P(D), P(D)]),
     "InterfaceBistableStepper_deriv": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, D, D, D, D, D, D,
+                                              D, D, P(D)]),
+    "InterfaceBistableStepper_deriv_b": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D),
+                                                P(D)]),
+    "InterfaceBistableStepper_rk4_b": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D), D,
                                               P(D)]),
+    "InterfaceBistableStepper_striking": (I, [P(BistableStepper), P(D)]),
     "InterfaceBistableStepper_rk4": (None, [P(BistableStepper), P(InterfaceBistableStepper), D, P(D), P(D), D,
                                             P(D)]),
-    "InterfaceBistableStepper_g_y": (None, [P(BistableStepper), P(D), P(D)]),
+    "InterfaceBistableStepper_g_y": (None, [P(BistableStepper), P(D), I, P(D)]),
     "InterfaceBistableStepper_anchor": (None, [P(BistableStepper), D, D, D, D]),
     "InterfaceBistableStepper_advance": (I, [P(BistableStepper), P(InterfaceBistableStepper), D, D, D, D, D, P(D),
                                              *MSG]),
@@ -283,6 +299,20 @@ _SIGNATURES = {
     "RobotArmFmu_do_step": (I, [P(RobotArmFmu), D, D, D, I, D, *MSG]),
     "RobotArmFmu_write": (None, [P(RobotArmFmu), D]),
     "eecosim_arm_sizeof": (C.c_size_t, [C.c_char_p]),
+    "RigidStepper_crossed": (I, [P(RigidStepper), P(D)]),
+    "RigidStepper_fire": (I, [P(RigidStepper), D, P(D), D, D]),
+    "InterfaceRigidStepper_init": (I, [P(RigidStepper), P(InterfaceRigidStepper), P(Params), D, *MSG]),
+    "InterfaceRigidStepper_contact": (D, [P(RigidStepper), D, D, D, D]),
+    "InterfaceRigidStepper_deriv": (D, [P(RigidStepper), P(InterfaceRigidStepper), D, P(D), I, P(D)]),
+    "InterfaceRigidStepper_rk4": (None, [P(RigidStepper), P(InterfaceRigidStepper), D, P(D), I, P(D), D, P(D)]),
+    "InterfaceRigidStepper_g_y": (None, [P(RigidStepper), P(D), I, D, P(D)]),
+    "InterfaceRigidStepper_bound_y": (D, [P(RigidStepper), P(InterfaceRigidStepper), P(D), I, P(D), D, D]),
+    "InterfaceRigidStepper_advance_n": (I, [P(RigidStepper), P(InterfaceRigidStepper), D, D, D, D, D, P(D), P(D),
+                                            *MSG]),
+    "RigidIfmFmu_initialize": (I, [P(RigidIfmFmu), P(Params), D, D, D, D, D, *MSG]),
+    "RigidIfmFmu_do_step_n": (I, [P(RigidIfmFmu), D, D, D, D, D, P(D), P(D), *MSG]),
+    "RigidIfmFmu_do_step_until": (I, [P(RigidIfmFmu), D, D, D, D, D, P(D), P(D), I, P(D), *MSG]),
+    "BistableIfmFmu_do_step_until": (I, [P(BistableIfmFmu), D, D, D, D, D, P(D), P(D), I, P(D), *MSG]),
 }
 OPTIONAL = {"BistableFmu_do_step_until": (I, [P(BistableFmu), D, D, D, D, D, I, P(D), *MSG]),
             "RigidFmu_do_step_until": (I, [P(RigidFmu), D, D, D, D, D, I, P(D), *MSG]),

@@ -56,6 +56,9 @@ CONTRACT["RobotArm"] = {
 CONTRACT["BistableEndEffectorIfm"] = {**CONTRACT["BistableEndEffector"],
                                       "input": CONTRACT["BistableEndEffector"]["input"] | _IFM_ROBOT,
                                       "output": CONTRACT["BistableEndEffector"]["output"] | _IFM_EE}
+for _ee in ("BistableEndEffector", "RigidEndEffector"):
+    CONTRACT[_ee + "Ifm"] = {**CONTRACT[_ee], "input": CONTRACT[_ee]["input"] | _IFM_ROBOT,
+                             "output": CONTRACT[_ee]["output"] | _IFM_EE}
 
 
 @pytest.mark.parametrize("name", sorted(FMUS))

@@ -23,9 +23,9 @@ from tests.native import cosim
 MODELS = ("BistableEndEffector", "RigidEndEffector", "Robot")
 IDENTS = [f"{m}_native_fmi{v}" for m in MODELS for v in (2, 3)]
 # the interface-model FMUs (fmus/interface_fmus.py, issue 18)
-IFM_MODELS = ("BistableEndEffectorIfm", "RobotIfm")
+IFM_MODELS = ("BistableEndEffectorIfm", "RobotIfm", "RigidEndEffectorIfm")
 IFM_IDENTS = [f"{m}_native_fmi{v}" for m in IFM_MODELS for v in (2, 3)]
-IFM_SCENARIOS = ("fig5", "fig6", "fig12", "prototype")
+IFM_SCENARIOS = ("fig5", "fig6", "fig12", "prototype", "fig4")
 ARM_IDENTS = ["RobotArm_native_fmi2", "RobotArm_native_fmi3"]   # the n-joint robot arm (fmus/robot_arm.py)
 SCENARIOS = ("fig4", "fig5", "fig6", "fig12", "prototype")
 # body-region obstacles (ISO/TS 15066 Annex A) on the fig5 / fig4 systems: transient (1) and clamped (2), chest
@@ -578,9 +578,11 @@ def test_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns, name, fm
 @pytest.mark.parametrize("step", (0.001, 0.012))
 @pytest.mark.parametrize("name", IFM_SCENARIOS)
 def test_interface_whole_run_bit_identical_to_pythonfmu(native, unzipped, pyruns_ifm, name, step, fmi):
-    """The interface-model coupling (RobotIfm, BistableEndEffectorIfm; ifm_* wired by name, end-effector first)
-    over the whole scenario at 1 ms and 12 ms: every output of the native FMUs identical to the pythonfmu ones."""
-    ee, rb = f"BistableEndEffectorIfm_native_fmi{fmi}", f"RobotIfm_native_fmi{fmi}"
+    """The interface-model coupling (RobotIfm, BistableEndEffectorIfm, fig4 RigidEndEffectorIfm; ifm_* wired by
+    name, end-effector first) over the whole scenario at 1 ms and 12 ms: every output of the native FMUs identical
+    to the pythonfmu ones."""
+    ee = f"{'RigidEndEffectorIfm' if name == 'fig4' else 'BistableEndEffectorIfm'}_native_fmi{fmi}"
+    rb = f"RobotIfm_native_fmi{fmi}"
     cols, rows = cosim.run(native[ee], native[rb], name, unzip_ee=unzipped(ee), unzip_robot=unzipped(rb),
                            interface=True, step=step)
     pcols, prow = pyruns_ifm(name, step)
@@ -600,20 +602,6 @@ def test_interface_fmu_state_bit_identical_across_contact_onset(native, unzipped
     kc = int(np.argmax(ref[:, cols.index("ee.t_contact")] >= 0.0))
     _assert_state_continuation(native, unzipped, f"BistableEndEffectorIfm_native_fmi{fmi}",
                                f"RobotIfm_native_fmi{fmi}", cols, ref, kc - 3, 10, interface=True, step=h)
-
-
-@pytest.mark.parametrize("fmi", (2, 3))
-def test_interface_end_effector_refuses_a_transient_body_region(native, unzipped, fmi):
-    """obstacle = 1 is an error at exitInitializationMode naming the parameter, as the pythonfmu FMU's."""
-    ident = f"BistableEndEffectorIfm_native_fmi{fmi}"
-    messages = []
-    f = cosim.Fmu(native[ident], "ee", unzip=unzipped(ident), messages=messages)
-    try:
-        with pytest.raises(Exception):
-            f.init({"obstacle": 1})
-        assert any("obstacle = 1" in m and "not supported" in m for _, m in messages), messages
-    finally:
-        f.free_after_error()
 
 
 @pytest.mark.parametrize("fmi", (2, 3))

@@ -1048,27 +1048,30 @@ def _dvec(values):
 class _IfmPair(_Pair):
     """One co-simulation with the interface coupling (Gauss-Seidel, end-effector first, the ifm_* variables
     wired by name as harness/engine/interface.py does) twice: the pythonfmu classes RobotIfm /
-    BistableEndEffectorIfm in-process and the C FMU cores BistableIfmFmu / RobotIfmFmu."""
+    BistableEndEffectorIfm (RigidEndEffectorIfm for the rigid scenario) in-process and the C FMU cores
+    BistableIfmFmu (RigidIfmFmu) / RobotIfmFmu."""
 
     def __init__(self, lib, name, **overrides):
         from eecosim.fmus._base import OBSTACLE_PARAMETERS
         from eecosim.fmus.bistable_end_effector import PARAMETERS as BP
-        from eecosim.fmus.interface_fmus import BistableEndEffectorIfm, RobotIfm
+        from eecosim.fmus.interface_fmus import BistableEndEffectorIfm, RigidEndEffectorIfm, RobotIfm
+        from eecosim.fmus.rigid_end_effector import PARAMETERS as RP
         from eecosim.fmus.robot import PARAMETERS as ROBOT_P
 
-        BP = BP + OBSTACLE_PARAMETERS
         self.lib = lib
         self.sc = sc = scenario(name, **overrides)
-        assert sc.configuration == "bistable"
         p = sc.params
-        self.rigid = False
-        self.py_ee, self.py_robot = BistableEndEffectorIfm(instance_name="ee"), RobotIfm(instance_name="robot")
-        self.c_ee_p = self._c_params("fig5", {k: getattr(p, k) for k in BP})
+        self.rigid = sc.configuration == "rigid"
+        EP = (RP if self.rigid else BP) + OBSTACLE_PARAMETERS
+        self.py_ee = (RigidEndEffectorIfm if self.rigid else BistableEndEffectorIfm)(instance_name="ee")
+        self.py_robot = RobotIfm(instance_name="robot")
+        self.c_ee_p = self._c_params("fig4" if self.rigid else "fig5", {k: getattr(p, k) for k in EP})
         self.c_robot_p = self._c_params("fig5", {k: getattr(p, k) for k in ROBOT_P})
-        for k in BP:
+        for k in EP:
             setattr(self.py_ee, k, int(p.obstacle) if k == "obstacle" else float(getattr(p, k)))
         for k in ROBOT_P:
             setattr(self.py_robot, k, float(getattr(p, k)))
+        self.py_robot.m_t = float(p.m_t) if self.rigid else 0.0
         for s in (self.py_ee, self.py_robot):
             s.setup_experiment(0.0, None, None)
             s.enter_initialization_mode()
@@ -1077,14 +1080,16 @@ class _IfmPair(_Pair):
             setattr(self.py_ee, k, getattr(self.py_robot, k))
         self.py_ee.exit_initialization_mode()
         assert self.py_ee._error is None and self.py_robot._error is None
-        self.c_ee, self.c_robot = pc.BistableIfmFmu(), pc.RobotIfmFmu()
+        self.c_ee = pc.RigidIfmFmu() if self.rigid else pc.BistableIfmFmu()
+        self.c_robot = pc.RobotIfmFmu()
         self.buf, self.n = buf, n = pc.msg_buffer()
         r = self.py_robot
-        assert lib.RobotIfmFmu_initialize(C.byref(self.c_robot), C.byref(self.c_robot_p), 0.0, 0, r.T_scan, 0.0,
+        assert lib.RobotIfmFmu_initialize(C.byref(self.c_robot), C.byref(self.c_robot_p), r.m_t, 0, r.T_scan, 0.0,
                                           r.h_max, 0.0, buf, n) == 0, buf.value
         cr = self.c_robot.core
-        assert lib.BistableIfmFmu_initialize(C.byref(self.c_ee), C.byref(self.c_ee_p), self.py_ee.h_max, 0.0,
-                                             cr.x_r, cr.v_r, cr.a_r, buf, n) == 0, buf.value
+        init = lib.RigidIfmFmu_initialize if self.rigid else lib.BistableIfmFmu_initialize
+        assert init(C.byref(self.c_ee), C.byref(self.c_ee_p), self.py_ee.h_max, 0.0, cr.x_r, cr.v_r, cr.a_r, buf,
+                    n) == 0, buf.value
         self.check(0.0)
 
     def step(self, t, h):
@@ -1094,8 +1099,9 @@ class _IfmPair(_Pair):
             setattr(py_ee, k, getattr(py_r, k))
         assert py_ee.do_step(t, h)
         model = _dvec([getattr(c_r, k) for k in IFM_IN])
-        assert lib.BistableIfmFmu_do_step_n(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model,
-                                            c_r.ifm_lin, buf, n) == 0, buf.value
+        do = lib.RigidIfmFmu_do_step_n if self.rigid else lib.BistableIfmFmu_do_step_n
+        assert do(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model, c_r.ifm_lin, buf, n) == 0, \
+            buf.value
         py_r.F_robot, py_r.sensor, py_r.t_sensor = py_ee.F_robot_avg, py_ee.sensor, py_ee.t_sensor
         for k in IFM_OUT + IFM_N_OUT:
             setattr(py_r, k, getattr(py_ee, k))
@@ -1107,31 +1113,41 @@ class _IfmPair(_Pair):
 
     def check(self, t):
         e, r = self.c_ee, self.c_robot
-        for obj, names, py in ((e.core, pc.BISTABLE_OUTPUTS, self.py_ee), (e, IFM_OUT, self.py_ee),
-                               (r.core, pc.ROBOT_OUTPUTS, self.py_robot), (r, IFM_IN, self.py_robot)):
+        for obj, names, py in ((e.core, pc.RIGID_OUTPUTS if self.rigid else pc.BISTABLE_OUTPUTS, self.py_ee),
+                               (e, IFM_OUT, self.py_ee), (r.core, pc.ROBOT_OUTPUTS, self.py_robot),
+                               (r, IFM_IN, self.py_robot)):
             for name in names:
                 assert same(getattr(obj, name), getattr(py, name)), \
                     f"t = {t!r}: {name}: C {getattr(obj, name)!r} != Python {getattr(py, name)!r}"
         for cvals, names, py in ((r.ifm_lin, IFM_N_IN, self.py_robot), (e.ifm_dz, IFM_N_OUT, self.py_ee)):
             _assert_list_same(list(cvals), [getattr(py, k) for k in names], f"t = {t!r}: n-state variables")
-        _assert_list_same(_c_state_ifm(e.core.model, e.ifm), self.py_ee._model.state(),
-                          f"t = {t!r}: ee hidden state")
+        if self.rigid:
+            q = e.ifm.m
+            c_state = _c_state_rigid(e.core.model) + list(q.dz) + [q.dx, q.dv, q.valid]
+        else:
+            c_state = _c_state_ifm(e.core.model, e.ifm)
+        _assert_list_same(c_state, self.py_ee._model.state(), f"t = {t!r}: ee hidden state")
         _assert_list_same(_c_state_robot(r.core.model), self.py_robot._model.state(),
                           f"t = {t!r}: robot hidden state")
 
 
 @pytest.mark.parametrize("h", [1e-3, 12e-3])
 @pytest.mark.parametrize("name,region", [("fig5", None), ("fig6", None), ("fig12", None), ("prototype", None),
-                                         ("fig5", "chest2"), ("fig6", "hand2")])
+                                         ("fig5", "chest2"), ("fig6", "hand2"), ("fig5", "hand1"),
+                                         ("fig6", "chest1"), ("fig4", None), ("fig4", "chest1"), ("fig4", "hand2")])
 def test_interface_cosimulation_bit_identical(lib, name, region, h):
     """The interface coupling over the whole scenario at 1 ms and 12 ms: every output of both FMUs (the ifm_*
-    included) and the complete hidden state identical at every step (the wall and clamped body regions)."""
+    included) and the complete hidden state identical at every step (the wall, clamped body regions and transient
+    ones, whose surface x_s, v_s the end-effector integrates with the flange)."""
     pair = _IfmPair(lib, name, **(BODY_REGIONS[region] if region else {}))
     for k in range(int(round(pair.sc.stop_time / h))):
         pair.step(k * h, h)
     e = pair.c_ee
-    assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1 and e.core.sensor and pair.c_robot.core.braking
-    assert e.core.model.n_events >= 2
+    assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1
+    assert (e.core.sensor and pair.c_robot.core.braking) == (region != "hand1")
+    assert e.core.model.n_events >= 2 and (e.core.model.chi_c > 0.0) == (region is None)
+    if region and region.endswith("1"):     # the body region was pushed
+        assert e.core.x_obstacle > pair.sc.params.x_o and e.core.model.body == 1
 
 
 @EXAMPLES
@@ -1231,10 +1247,6 @@ def test_widen(lib, ext, new):
     _assert_list_same(list(c), ext, "ext")
 
 
-def _ifm_params(p):
-    return p.replace(obstacle=2) if p.obstacle == 1 else p
-
-
 # the breakpoint (ifm_t_next - t) may be any distance ahead, a subnormal one included (refused by check_model)
 _model_s = st.tuples(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.just(0.0), fl(0.0, 1e3)), fl(-0.1, 0.3), vel,
                      fl(-5.0, 5.0), st.one_of(st.just(-1.0), fl(0.0, 0.02), fl(0.0, 1e-300)), fl(-5.0, 5.0))
@@ -1255,7 +1267,6 @@ def _bind_model(py, c, q, t, h, model):
 def test_interface_command_deriv_rk4_g(lib, p, t, h, model, dt, dx, V, fl4, chi_c, chi_be):
     """_command, _deriv, _rk4, _g_y and _anchor on random states (the command's breakpoint inside the step or
     not, the tool in contact or not)."""
-    p = _ifm_params(p)
     py = IM.InterfaceBistableStepper(p, 1e-3)
     c, q = _c_ifm_bistable(lib, p, 1e-3)
     model = model[:6] + (t + model[6] if model[6] >= 0.0 else -1.0, model[7])
@@ -1269,16 +1280,32 @@ def test_interface_command_deriv_rk4_g(lib, p, t, h, model, dt, dx, V, fl4, chi_
     lib.InterfaceBistableStepper_command(C.byref(q), tt, C.byref(xc), C.byref(vc))
     _assert_list_same([xc.value, vc.value], list(py._command(tt)), "command")
     d = (C.c_double * 5)()
-    lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, d)
-    d_py = py._deriv(tt, X, V, xf, vf, xF, vF)
+    S, W = X - dx * 0.5, fl4[3] * 0.5    # a transient body region's surface (the wall's x_o, 0: the stepper's)
+    lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, S, W, d)
+    d_py = py._deriv(tt, X, V, xf, vf, xF, vF, S, W)
     _assert_list_same(list(d), list(d_py), "deriv")
-    y = (X, V, xf, vf, xF, vF, 0.25)
-    out = (C.c_double * 7)()
-    lib.InterfaceBistableStepper_rk4(C.byref(c), C.byref(q), tt, _dvec(y), d, h, out)
-    _assert_list_same(list(out), list(py._rk4(tt, y, d_py, h)), "rk4")
+    if py.body:
+        y = [X, V, xf, vf, xF, vF, S, W, 0.25]
+        db, dyb = (C.c_double * 5)(), (C.c_double * 9)()
+        lib.InterfaceBistableStepper_deriv_b(C.byref(c), C.byref(q), tt, _dvec(y), db, dyb)
+        db_py = py._deriv_b(tt, y)
+        _assert_list_same(list(db) + list(dyb), list(db_py[:5]) + db_py[5], "deriv_b")
+        out = (C.c_double * 9)()
+        lib.InterfaceBistableStepper_rk4_b(C.byref(c), C.byref(q), tt, _dvec(y), dyb, h, out)
+        _assert_list_same(list(out), py._rk4_b(tt, y, db_py, h), "rk4_b")
+    else:
+        y = (X, V, xf, vf, xF, vF, 0.25)
+        lib.InterfaceBistableStepper_deriv(C.byref(c), C.byref(q), tt, X, V, xf, vf, xF, vF, c.x_s, c.v_s, d)
+        d_py = py._deriv(tt, X, V, xf, vf, xF, vF, py.x_s, py.v_s)
+        out = (C.c_double * 7)()
+        lib.InterfaceBistableStepper_rk4(C.byref(c), C.byref(q), tt, _dvec(y), d, h, out)
+        _assert_list_same(list(out), list(py._rk4(tt, y, d_py, h)), "rk4")
     g = (C.c_double * 4)()
-    lib.InterfaceBistableStepper_g_y(C.byref(c), _dvec(y), g)
+    lib.InterfaceBistableStepper_g_y(C.byref(c), _dvec(y), len(y), g)
     _assert_list_same(list(g), py._g_y(y), "g_y")
+    for sides1 in (1, -1):
+        c.sides[1] = py.sides[1] = sides1
+        assert lib.InterfaceBistableStepper_striking(C.byref(c), _dvec(y)) == py._striking(y)
     lib.InterfaceBistableStepper_anchor(C.byref(c), tt, xf, vf, d[1])
     py._anchor(tt, xf, vf, d_py[1])
     _assert_list_same([c.xr0, c.vr, c.ar, c.t0], [py._xr0, py._vr, py._ar, py._t0], "anchor")
@@ -1296,7 +1323,7 @@ def test_interface_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
     switches crossed at a step start), the obstacle a few mm ahead: the same state, bit for bit, every step; a
     model check_model refuses (a subnormal ifm_t_next) is refused by both with the same message, the state
     unchanged."""
-    p = _ifm_params(p).replace(x_o=gap)
+    p = p.replace(x_o=gap)
     py = IM.InterfaceBistableStepper(p, h_max)
     c, q = _c_ifm_bistable(lib, p, h_max)
     buf, n = pc.msg_buffer()
@@ -1367,7 +1394,7 @@ def test_interface_robot_stepper_random_drive(lib, m, k_r, c_r, a_c, V_c, d_c, D
             _assert_list_same(list(out), list(py.interface(tt)), f"interface({tt!r})")
 
 
-@pytest.mark.parametrize("name,h", [("fig5", 12e-3), ("fig6", 12e-3), ("fig12", 1e-3)])
+@pytest.mark.parametrize("name,h", [("fig5", 12e-3), ("fig6", 12e-3), ("fig12", 1e-3), ("fig4", 12e-3)])
 def test_interface_two_mass_cosimulation_bit_identical(lib, name, h):
     """The n-state contract: the two-mass RobotIfm exporting its exact model (ifm_n = 4, ifm_m = 0), the
     end-effector integrating it and handing back the forced response ifm_dz: every output, the n-state variables
@@ -1378,7 +1405,8 @@ def test_interface_two_mass_cosimulation_bit_identical(lib, name, h):
     for k in range(int(round((pair.sc.t_hit + 0.2) / h))):
         pair.step(k * h, h)
     e = pair.c_ee
-    assert e.ifm_valid == 1.0 and e.ifm.n == 4 and e.core.sensor and pair.c_robot.core.braking
+    n = e.ifm.m.n if pair.rigid else e.ifm.n
+    assert e.ifm_valid == 1.0 and n == 4 and e.core.sensor and pair.c_robot.core.braking
     assert e.ifm_dz[2] != 0.0 and e.ifm_dz[4] == 0.0      # the motor side responds; states beyond n are 0
 
 
@@ -1444,23 +1472,43 @@ def test_interface_takes_a_tiny_breakpoint_bit_for_bit(lib, t_next):
     _assert_list_same(_c_state_ifm(c, q), py.state(), "tiny breakpoint")
 
 
-def test_interface_end_effector_refuses_a_transient_body_region(lib):
-    """obstacle = 1: the Python's ParameterError message, from the stepper and from the FMU core (after the
-    parameter checks); the clamped region (2) and the wall are accepted."""
-    p = scenario("fig5", obstacle=1, k_o=25e3, m_o=40.0).params
-    with pytest.raises(mparams.ParameterError) as exc:
-        IM.InterfaceBistableStepper(p, 1e-3)
-    s, q = pc.BistableStepper(), pc.InterfaceBistableStepper()
+def test_interface_rigid_early_return_holds_the_contact(lib):
+    """RigidIfmFmu_do_step_until (C only, FMI 3.0): a step with the robot's interface model stops at the contact
+    onset (t_reached = t_contact, the forced response over the stopped step); the next step's flange input a hair
+    short of the obstacle while it still approaches (the robot's exact propagation against the end-effector's
+    RK4) is not a separation: no falling edge, no second onset or early return, chi kept. Without early return
+    the same step is do_step_n's, bit for bit."""
     buf, n = pc.msg_buffer()
-    assert lib.InterfaceBistableStepper_init(C.byref(s), C.byref(q), C.byref(pc.params_from(p)), 1e-3, buf, n) == 1
-    assert buf.value.decode() == str(exc.value)
-    f = pc.BistableIfmFmu()
-    assert lib.BistableIfmFmu_initialize(C.byref(f), C.byref(pc.params_from(p)), 1e-3, 0.0, 0.0, 0.0, 0.0, buf,
-                                         n) == 1
-    assert buf.value.decode() == str(exc.value)
-    for ok in (p.replace(obstacle=2), scenario("fig5").params):
-        assert lib.BistableIfmFmu_initialize(C.byref(f), C.byref(pc.params_from(ok)), 1e-3, 0.0, 0.0, 0.0, 0.0,
-                                             buf, n) == 0, buf.value
+    p = pc.Params()
+    assert lib.eecosim_scenario(b"fig4", C.byref(p), None, None, None, buf, n) == 0
+    x_o, tr = p.x_o, C.c_double()
+
+    def model(x):      # fig4's robot (m_r + m_t), commanded at the flange moving at 0.05 m/s
+        return _dvec([9.15, 2.3e5, 71.0, x, 0.05, 0.0, -1.0, 0.0])
+
+    f, g = pc.RigidIfmFmu(), pc.RigidIfmFmu()
+    for fmu in (f, g):
+        assert lib.RigidIfmFmu_initialize(C.byref(fmu), C.byref(p), 1e-5, 0.0, x_o - 1e-6, 0.05, 0.0, buf, n) == 0
+    assert lib.RigidIfmFmu_do_step_until(C.byref(f), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, model(x_o - 1e-6), None, 1,
+                                         C.byref(tr), buf, n) == 0, buf.value
+    t_e = tr.value
+    assert 0.0 < t_e < 1e-3 and t_e == f.core.t_contact and f.core.n_onsets == 1 and f.ifm.resume_contact == 1
+    assert f.ifm_valid == 1.0 and f.ifm_dx != 0.0 and f.core.F_robot_avg > 0.0
+    chi, events = f.core.model.chi_c, f.core.model.n_events
+    x1 = x_o - 1e-10
+    assert lib.RigidIfmFmu_do_step_until(C.byref(f), t_e, 1e-4, x1, 0.05, 0.0, model(x1), None, 1, C.byref(tr), buf,
+                                         n) == 0, buf.value
+    assert tr.value == t_e + 1e-4 and f.core.n_onsets == 1 and f.core.model.n_events == events
+    assert f.core.model.sides[0] == 1 and f.core.model.chi_c == chi and f.core.F_contact > 0.0
+    assert f.ifm.resume_contact == 0
+    # no early return: do_step_n bit for bit
+    assert lib.RigidIfmFmu_do_step_until(C.byref(g), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, model(x_o - 1e-6), None, 0,
+                                         C.byref(tr), buf, n) == 0 and tr.value == 1e-3
+    h = pc.RigidIfmFmu()
+    assert lib.RigidIfmFmu_initialize(C.byref(h), C.byref(p), 1e-5, 0.0, x_o - 1e-6, 0.05, 0.0, buf, n) == 0
+    assert lib.RigidIfmFmu_do_step_n(C.byref(h), 0.0, 1e-3, x_o - 1e-6, 0.05, 0.0, model(x_o - 1e-6), None, buf,
+                                     n) == 0
+    assert _snapshot(g) == _snapshot(h) and g.core.n_onsets == 1
 
 
 def test_interface_state_round_trip_is_exact(lib):
