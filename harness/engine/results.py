@@ -186,6 +186,22 @@ PACKAGES = ("eecosim", "numpy", "scipy", "pandas", "matplotlib", "fmpy", "python
 
 
 _VERSIONS: tuple | None = None   # (found, fingerprint, versions) of the last package_versions() of this process
+_ONCE = threading.local()         # .versions: package_versions()'s answer within a versions_once() block
+
+
+@contextmanager
+def versions_once():
+    """Within the block :func:`package_versions` is read once in this thread and its answer reused: the runs of
+    one study point (a design evaluation's 29 runs) record the versions they started with, without checking the
+    installed packages' folders again for every run. Nested blocks share the outer one's answer."""
+    if getattr(_ONCE, "versions", None) is not None:
+        yield
+        return
+    _ONCE.versions = {}
+    try:
+        yield
+    finally:
+        _ONCE.versions = None
 
 
 def _stat(path: str) -> tuple:
@@ -240,6 +256,16 @@ def package_versions() -> dict[str, str | None]:
     removal changes their modification time --, each distribution's metadata folder -- an upgrade in place --, the
     interpreter, the kernel): within a process, and across processes through a small file in the cache folder
     ``versions`` (:mod:`eecosim.engine.cachedir`; written atomically; a damaged or stale one is read again)."""
+    memo = getattr(_ONCE, "versions", None)
+    if memo:
+        return dict(memo)
+    out = _package_versions()
+    if memo is not None:
+        memo.update(out)
+    return out
+
+
+def _package_versions() -> dict[str, str | None]:
     global _VERSIONS
     if _VERSIONS is None:
         _VERSIONS = _saved_versions()

@@ -24,6 +24,7 @@ import os
 import socket
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
@@ -35,7 +36,7 @@ from eecosim.engine.execution import Execution
 from eecosim.engine.manipulators import ScenarioPlayer
 from eecosim.engine.observers import Progress, Recorder, Table
 from eecosim.engine.preflight import NOTES, check_system
-from eecosim.engine.results import package_versions, read_meta, results_lock, write_json
+from eecosim.engine.results import package_versions, read_meta, results_lock, versions_once, write_json
 from eecosim.engine.slaves import FmuSlave, IsolatedSlave, file_sha256, make_slave
 from eecosim.engine.system import Isolation, System
 from eecosim.engine.units import UnitError, conversion, si_unit, unit_of
@@ -178,6 +179,16 @@ def _trial_write(out: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise OutputError(f"results folder {out} is not writable: {exc.strerror or exc}") from None
+
+
+@contextmanager
+def setup_once():
+    """Within the block the set-up every run repeats and that a study's point does not change is done once in
+    this thread: the ``builtin:`` names resolved (a resolver's build check) and the package versions read (a stat
+    of the installed packages' folders). For the runs of one study point (a design evaluation, an envelope
+    point): they record the files and versions they started with; nothing they compute changes."""
+    with builtins.once(), versions_once():
+        yield
 
 
 def run_system(system: System, *, out_dir: str | Path | None = None, record: list[str] | None = None,

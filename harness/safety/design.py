@@ -162,7 +162,15 @@ def design_task(point: dict, obstacles: Sequence[str] = (), limit_N: float | Non
     """One design evaluation (a sweep task): ``point`` holds the paper symbols of the candidate. Returns
     ``v_max`` (the smallest over the obstacles, m/s), ``feasible``, ``violation`` (0 when feasible), per-obstacle
     ``v_max_each``, ``a_t_max_g``, the ``hold`` check and the ``objective`` the optimiser minimises."""
-    par = dict(point)
+    from eecosim.engine.run import setup_once
+
+    with setup_once():   # its runs resolve the builtin FMUs and read the package versions once
+        return _design(dict(point), obstacles, limit_N, area_cm2, stroke_max, accel_max_g, engine, v_lo, v_hi,
+                       n_scan, rel_tol)
+
+
+def _design(par: dict, obstacles, limit_N, area_cm2, stroke_max, accel_max_g, engine, v_lo, v_hi, n_scan,
+            rel_tol) -> dict:
     geo = violation(par, stroke_max)
     if geo > 0:
         return {"feasible": False, "violation": geo, "v_max": 0.0, "objective": 1.0 + geo, "reason": "geometry"}

@@ -216,9 +216,16 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
     symbols of the end-effector and controller (SI units). Returns ``v_max`` [m/s], ``capped``, ``mode``,
     ``peak_contact_force`` and ``peak_robot_force`` [N] at ``v_max``, ``safe_intervals`` ([[lo, hi], ...] m/s),
     ``samples`` ([[V_c, peak contact, peak robot, mode], ...] sorted by V_c), ``runs``, ``v_annex`` [m/s] and a
-    ``note``.
+    ``note``. Its runs resolve the builtin FMUs and read the package versions once
+    (:func:`eecosim.engine.run.setup_once`).
     """
-    point = dict(point)
+    from eecosim.engine.run import setup_once
+
+    with setup_once():
+        return _envelope(dict(point), engine, step, v_lo, v_hi, n_scan, rel_tol)
+
+
+def _envelope(point: dict, engine: str, step: float, v_lo: float, v_hi: float, n_scan: int, rel_tol: float) -> dict:
     ee = point.pop("end_effector", "bistable")
     spec = point.pop("obstacle")
     limit = float(point.pop("limit_N"))

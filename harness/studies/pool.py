@@ -339,6 +339,16 @@ class WorkerPool:
                 rec["earlier_attempts"] = history[index]
             on_record(rec)
 
+        def hand_out(w):
+            job = queue.popleft()
+            w.progress.value = math.nan
+            try:
+                w.conn.send(("job", *job))
+            except (OSError, EOFError):
+                queue.appendleft(job)  # never reached the worker; its death is handled below
+                return
+            w.job, w.t_job = job, time.monotonic()
+
         try:
             while queue or any(w.job is not None for w in workers):
                 # keep as many workers as there is work for
@@ -350,14 +360,7 @@ class WorkerPool:
                 # hand out points
                 for w in workers:
                     if w.ready and w.job is None and queue:
-                        job = queue.popleft()
-                        w.progress.value = math.nan
-                        try:
-                            w.conn.send(("job", *job))
-                        except (OSError, EOFError):
-                            queue.appendleft(job)  # never reached the worker; its death is handled below
-                            continue
-                        w.job, w.t_job = job, time.monotonic()
+                        hand_out(w)
                 # wait for a message, a death or the next deadline
                 now = time.monotonic()
                 deadlines = [w.t_job + self.timeout_s for w in workers if w.job is not None and self.timeout_s]
@@ -384,6 +387,8 @@ class WorkerPool:
                         elif msg[0] == "record":
                             job, w.job = w.job, None
                             rec = msg[1]
+                            if queue and rec.get("category") not in RETIRE:
+                                hand_out(w)   # its next point first: the worker computes while this one is stored
                             if job is not None:
                                 settle(job, rec)
                             if rec.get("category") in RETIRE:

@@ -220,3 +220,35 @@ def test_package_versions_are_kept_when_a_working_folder_on_sys_path_changes(tmp
     st = os.stat(work)
     os.utime(work, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
     assert results.package_versions() == first and reads == []
+
+
+def test_setup_once_reads_versions_and_builtins_once_for_the_runs_of_a_study_point(tmp_path, monkeypatch):
+    """Within ``setup_once()`` (a design evaluation's 29 runs) the versions and the builtin resolution are those
+    the block started with, even when an install changes; after it they are read again."""
+    from eecosim.engine import builtins
+    from eecosim.engine.run import setup_once
+
+    site = tmp_path / "site"
+    (site / "fmpy-9.9.dist-info").mkdir(parents=True)
+    (site / "fmpy-9.9.dist-info" / "METADATA").write_text("Metadata-Version: 2.1\nName: fmpy\nVersion: 9.9\n")
+    monkeypatch.syspath_prepend(str(site))
+    asked = []
+    builtins.register("setup-once-test", lambda: asked.append(1) or {"setup_once_x": tmp_path / "x.fmu"})
+    try:
+        with setup_once():
+            assert results.package_versions()["fmpy"] == "9.9"
+            os.rename(site / "fmpy-9.9.dist-info", site / "fmpy-9.10.dist-info")
+            (site / "fmpy-9.10.dist-info" / "METADATA").write_text("Metadata-Version: 2.1\nName: fmpy\n"
+                                                                  "Version: 9.10\n")
+            st = os.stat(site)
+            os.utime(site, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+            with setup_once():   # nested: the outer block's answers
+                assert results.package_versions()["fmpy"] == "9.9"
+            for _ in range(3):
+                assert builtins.REGISTRY.resolve("setup_once_x") == tmp_path / "x.fmu"
+            assert len(asked) == 1
+        assert results.package_versions()["fmpy"] == "9.10"
+        builtins.REGISTRY.resolve("setup_once_x")
+        assert len(asked) == 2
+    finally:
+        builtins.unregister("setup-once-test")
