@@ -33,7 +33,13 @@ def cache_root(tmp_path, monkeypatch):
 
 def test_runs_share_one_unpacked_folder_and_give_the_same_bits(cache_root, monkeypatch):
     system = _native_fig5()
+    # binaries loaded from another cache folder first: never lent to a run under this one (its folders are
+    # that cache's, which may be gone)
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", str(cache_root.parent.parent / "another-cache"))
+    run_system(system)
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", str(cache_root.parent))
     first = run_system(system)
+    assert not any(f["reused"] for f in first.meta["fmus"].values())
     folders = sorted(p.name for p in cache_root.iterdir() if not p.name.startswith("."))
     shas = sorted(file_sha256(system.fmu_path(c)) for c in system.components)
     assert folders == shas                      # one folder per archive, named by its sha256

@@ -61,7 +61,7 @@ _LIVE: "weakref.WeakValueDictionary[str, FmuSlave]" = weakref.WeakValueDictionar
 _loaded = 0     # FMU binaries opened in this process
 
 #: loaded FMU binaries whose instance was freed, kept for the next instance of the same file in this process:
-#: (sha256, FMI major, model identifier) -> [(fmpy FMU object, the cache's folder lent to it)]
+#: (sha256, FMI major, model identifier, cache root) -> [(fmpy FMU object, the cache's folder lent to it)]
 _IDLE: dict[tuple, list] = {}
 _IDLE_MAX = 2           # per FMU file: enough for the components of a sweep's runs, one after the other
 _reused = 0             # instances made in a binary loaded for an earlier one (this process)
@@ -240,7 +240,8 @@ class FmuSlave(Slave):
         self._reuse_key = None   # set where this instance's binary may serve a later instance (reusable)
         idle = None
         if cache and extract_dir is None and not Path(path).is_dir() and self.sha256 and fmu_cache.root():
-            key = (self.sha256, major, cs.modelIdentifier)
+            # the cache's root too: a binary is lent the folder it was loaded from, which belongs to that cache
+            key = (self.sha256, major, cs.modelIdentifier, str(fmu_cache.root()))
             if reusable(md, cs, True):
                 self._reuse_key = key
                 idle = _take_idle(key)
