@@ -66,6 +66,9 @@ def section(quick: bool = False, n_points: int = 22) -> str:
             cluster = client = None
             dask_error = f"{type(exc).__name__}: {exc}"
         for task in tasks:
+            # untimed: starts this process's forkserver (the pool's workers fork from it; eecosim.studies.pool),
+            # which the first timed sweep would pay alone
+            timed_sweep(points[:2], task, workers=2)
             w1, f1 = timed_sweep(points, task, workers=1)
             w2, f2 = timed_sweep(points, task, workers=2)
             row = [task, n, f"{w1:.1f}", f"{n / w1:.2f}", f"{w2:.1f}", f"{n / w2:.2f}", f"{w1 / w2:.2f}"]
