@@ -129,11 +129,22 @@ def _temp_entries():
             _GUARD.made.setdefault(n, os.environ.get("PYTEST_CURRENT_TEST", "?").rsplit(" (", 1)[0])
 
 
+_WORKERS_LEFT: list[str] = []   # on the xdist controller: what the workers' tests left
+
+
+def pytest_testnodedown(node, error):
+    """xdist controller: a worker's leftovers (its exit status does not reach the run's)."""
+    _WORKERS_LEFT.extend(getattr(node, "workeroutput", {}).get("eecosim_temp_left", []))
+
+
 def pytest_sessionfinish(session, exitstatus):
     global _GUARD
     if _GUARD is None:
         return
-    left, _GUARD = _GUARD.restore(), None
+    left, _GUARD = _GUARD.restore() + _WORKERS_LEFT, None
+    if hasattr(session.config, "workeroutput"):   # an xdist worker: the controller reports it
+        session.config.workeroutput["eecosim_temp_left"] = left
+        return
     if left:
         tr = session.config.pluginmanager.get_plugin("terminalreporter")
         msg = "the tests left in the temporary folder: " + "; ".join(left)

@@ -71,11 +71,23 @@ _PROGRESS = None  # in a worker: the shared double the parent reads (simulated t
 PRELOAD = ("eecosim.studies.pool", "eecosim.engine.run")
 
 
-def start_method() -> str:
-    """How the pool starts its workers: ``forkserver`` where multiprocessing has it, else ``spawn``."""
-    import multiprocessing
+#: longest path of a Unix socket (sun_path: 108 bytes on Linux, 104 on macOS), with room for multiprocessing's
+#: ``pymp-XXXXXXXX/listener-XXXXXXXX`` under the temporary folder, where the forkserver's socket goes
+_SOCKET_PATH_MAX = 100
+_SOCKET_NAME_LEN = len("/pymp-xxxxxxxx/listener-xxxxxxxx")
 
-    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+
+def start_method() -> str:
+    """How the pool starts its workers: ``forkserver`` where multiprocessing has it and its socket fits in the
+    temporary folder (a deep ``TMPDIR`` makes the socket path too long for the platform), else ``spawn``."""
+    import multiprocessing
+    import tempfile
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    if len(os.fsencode(tempfile.gettempdir())) + _SOCKET_NAME_LEN > _SOCKET_PATH_MAX:
+        return "spawn"
+    return "forkserver"
 
 
 # --------------------------------------------------------------------------------------------------- in a worker
@@ -284,8 +296,17 @@ class WorkerPool:
 
     # ---------------------------------------------------------------- helpers
     def _spawn(self) -> _Worker:
+        import multiprocessing
+
         self.stats["started"] += 1
-        return _Worker(self.ctx, os.getpid(), self.memory_limit_mb, self.warm, self.work_dir)
+        try:
+            return _Worker(self.ctx, os.getpid(), self.memory_limit_mb, self.warm, self.work_dir)
+        except OSError as exc:   # the forkserver could not start (its socket): spawned workers instead
+            if self.ctx.get_start_method() != "forkserver":
+                raise
+            self.stats["forkserver_error"] = f"{type(exc).__name__}: {exc}"
+            self.ctx = multiprocessing.get_context("spawn")
+            return _Worker(self.ctx, os.getpid(), self.memory_limit_mb, self.warm, self.work_dir)
 
     def _dead_record(self, w: _Worker, category: str, error: str) -> dict:
         task, point, index = w.job

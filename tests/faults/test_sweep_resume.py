@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -54,7 +56,11 @@ def test_parent_killed_mid_sweep_resumes_without_duplicates_and_orphans_exit(tmp
     from tests.timing import load_factor
 
     out = tmp_path / "sweep"
-    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    # what a process killed -9 cannot remove (multiprocessing's folder) goes here, a folder short enough for the
+    # forkserver's socket (a deep TMPDIR makes the pool spawn its workers instead: start_method)
+    kill_tmp = tempfile.mkdtemp(prefix="k-")
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+           "TMPDIR": kill_tmp}
     proc = subprocess.Popen(driver(out, 1000.0), cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, start_new_session=True)
     path = out / POINTS_FILE
@@ -82,6 +88,7 @@ def test_parent_killed_mid_sweep_resumes_without_duplicates_and_orphans_exit(tmp
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=30)
         proc.stderr.close()
+        shutil.rmtree(kill_tmp, ignore_errors=True)
     # within 5 s on an idle machine (the workers' check of their parent), longer in proportion to the load
     assert orphan_exit_s < 5 * load, (orphan_exit_s, load)
     before = read_records(out)

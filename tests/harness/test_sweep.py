@@ -4,9 +4,11 @@ import io
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -204,6 +206,19 @@ def test_workers_see_the_parents_environment_and_folder_of_each_sweep(tmp_path, 
     assert start_method() == ("forkserver" if sys.platform.startswith("linux") else start_method())
 
 
+def test_a_temporary_folder_too_deep_for_the_forkservers_socket_makes_the_pool_spawn(tmp_path, monkeypatch):
+    """The forkserver listens on a Unix socket in the temporary folder, whose path the platform limits to about
+    100 bytes: under a deeper TMPDIR the pool spawns its workers (and the sweep runs) instead of failing."""
+    from eecosim.studies.pool import start_method
+
+    deep = tmp_path / ("d" * 60) / ("e" * 60)
+    deep.mkdir(parents=True)
+    monkeypatch.setattr(tempfile, "tempdir", str(deep))
+    assert start_method() == "spawn"
+    monkeypatch.setattr(tempfile, "tempdir", "/tmp")
+    assert start_method() == ("forkserver" if sys.platform.startswith("linux") else start_method())
+
+
 def test_failed_points_are_retried_only_when_asked(tmp_path):
     flag = tmp_path / "flag"
     flag.write_text("")
@@ -245,8 +260,12 @@ def test_killed_sweep_resumes_without_duplicate_or_lost_points(tmp_path):
     out = tmp_path / "map"
     args = ("sweep", "fig5", "--grid", "V_c=0.05:0.3:4", "m_t=0.5,1", "--reference", "--workers", "2",
             "--out", str(out), "--no-progress")
+    # what a process killed -9 cannot remove (multiprocessing's folder) goes here, a folder short enough for the
+    # forkserver's socket (a deep TMPDIR makes the pool spawn its workers instead: start_method)
+    kill_tmp = tempfile.mkdtemp(prefix="k-")
     proc = subprocess.Popen([sys.executable, "-m", "eecosim.cli", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                            stderr=subprocess.PIPE, start_new_session=True,
+                            env={**os.environ, "TMPDIR": kill_tmp})
     path = out / POINTS_FILE
     try:
         deadline = time.monotonic() + 120
@@ -259,6 +278,7 @@ def test_killed_sweep_resumes_without_duplicate_or_lost_points(tmp_path):
     finally:
         proc.wait(timeout=30)
         proc.stderr.close()
+        shutil.rmtree(kill_tmp, ignore_errors=True)
     before = read_records(out)
     assert 3 <= len(before) < 8, "the kill came too late to test resuming"
     with open(path, "ab") as f:  # and as if the kill had hit the writer mid-line
