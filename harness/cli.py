@@ -531,6 +531,9 @@ def entry() -> None:
     code = main()
     fmu = sys.modules.get("eecosim.engine.slaves.fmu")   # not imported: no FMU ran
     if fmu is not None and fmu.fmus_loaded():
+        from eecosim.engine.privatedirs import remove_all
+
+        remove_all()   # the exit handlers that would remove them do not run after os._exit
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -76,8 +76,11 @@ def test_example_runs(page, line, lang, code, why, tmp_path):
     cwd = _folder(tmp_path)
     env = {**os.environ, "MPLBACKEND": "Agg"}
     if lang == "python":
-        r = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, env=env,
-                           timeout=900)
+        # a figure made without a path (Result.plot()) is kept in a new temporary folder for the reader to open:
+        # this example's own, not the run's (whose leftovers the commands below are checked for)
+        (tmp_path / "tmp").mkdir()
+        r = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                           env={**env, "TMPDIR": str(tmp_path / "tmp")}, timeout=900)
         assert r.returncode == 0, f"{page}:{line}\n{r.stdout}\n{r.stderr}"
         return
     commands = [c for c in code.split("\n") if c.strip() and not c.lstrip().startswith("#")]

@@ -1,6 +1,7 @@
 """The eecosim command line, run as a user runs it (a subprocess of the installed console script's module)."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -70,3 +71,15 @@ def test_info_lists_variables():
     r = run("info", str(ensure_fmus()["Robot"]))
     assert r.returncode == 0, r.stderr
     assert "t_react" in r.stdout and "m/s^2" in r.stdout and "FMI 2.0 co-simulation" in r.stdout
+
+
+def test_a_run_of_an_ssp_leaves_nothing_in_the_temporary_folder(tmp_path):
+    """The SSP is extracted into a folder private to the process; ``eecosim`` leaves with os._exit after FMUs ran
+    (entry), so it removes that folder itself: the exit handlers that would have do not run."""
+    ssp, tmp = tmp_path / "fig5.ssp", tmp_path / "tmp"
+    tmp.mkdir()
+    assert run("export-ssp", "fig5", str(ssp)).returncode == 0
+    r = subprocess.run([sys.executable, "-m", "eecosim.cli", "run", str(ssp), "--stop", "0.05", "--json"],
+                       capture_output=True, text=True, timeout=300, env={**os.environ, "TMPDIR": str(tmp)})
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(tmp)) == []

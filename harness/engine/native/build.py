@@ -10,18 +10,17 @@ processes share it safely. No C compiler: :func:`library` says why and the Pytho
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import hashlib
 import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import threading
 from pathlib import Path
 
 from eecosim.engine.loader import cache
+from eecosim.engine.privatedirs import private_dir
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "kernel.c"
@@ -55,8 +54,7 @@ def _folder() -> Path:
         return top.parent / "kernel"
     global _PRIVATE_ROOT
     if _PRIVATE_ROOT is None:
-        _PRIVATE_ROOT = tempfile.mkdtemp(prefix="eecosim-kernel-")
-        atexit.register(shutil.rmtree, _PRIVATE_ROOT, True)
+        _PRIVATE_ROOT = private_dir("eecosim-kernel-")
     return Path(_PRIVATE_ROOT)
 
 

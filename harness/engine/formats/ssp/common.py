@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import atexit
 import hashlib
 import math
 import os
@@ -17,6 +16,7 @@ from typing import Any
 from lxml import etree
 
 from eecosim.engine.errors import SystemFileError
+from eecosim.engine.privatedirs import private_dir
 from eecosim.engine.loader import check_zip, safe_extract
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -76,8 +76,7 @@ def _private_root() -> Path:
     global _PRIVATE_ROOT
     with _ROOT_LOCK:
         if _PRIVATE_ROOT is None or not _PRIVATE_ROOT.is_dir():
-            _PRIVATE_ROOT = Path(tempfile.mkdtemp(prefix="eecosim-ssp-"))
-            atexit.register(shutil.rmtree, str(_PRIVATE_ROOT), True)
+            _PRIVATE_ROOT = Path(private_dir("eecosim-ssp-"))
         return _PRIVATE_ROOT
 
 
