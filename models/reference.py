@@ -80,7 +80,29 @@ class _Switch:
         return f
 
 
-class _Model:
+class _Discrete:
+    """What the reference models share of their discrete state: the log of switches, the sensor trip (detection,
+    reaction after the dead time, braking) and the motion law's time events. Needs ``events``, ``law``, ``p``,
+    ``reading``, ``T_scan``, ``phase``."""
+
+    def _contact_off(self, t, y):
+        self.events.append((t, "contact_off"))
+
+    def _back_off(self, t, y):
+        self.events.append((t, "back_stop_off"))
+
+    def _trip(self, t, y):
+        self.t_sensor = t
+        self.t_detect, self.t_react = controller_times(t, self.p.DT, self.reading, self.T_scan, self.phase)
+        self.law.brake(self.t_react)
+        self.events.append((t, "sensor"))
+
+    def next_time_event(self, t: float) -> float:
+        later = [s for s in self.law.switch_times() if s > t * (1 + 1e-15) + 1e-15]
+        return min(later) if later else math.inf
+
+
+class _Model(_Discrete):
     """Continuous dynamics, switches and discrete state of one configuration."""
 
     def __init__(self, configuration: str, p: Params, reading: str, T_scan: float | None, phase: float,
@@ -209,25 +231,9 @@ class _Model:
             self.chi_c = obstacle_chi(self.p, self._tool_v(y))
         self.events.append((t, "contact_on"))
 
-    def _contact_off(self, t, y):
-        self.events.append((t, "contact_off"))
-
     def _back_on(self, t, y):
         self.chi_be = back_stop_chi(self.p, -(y[3] - y[1]))
         self.events.append((t, "back_stop_on"))
-
-    def _back_off(self, t, y):
-        self.events.append((t, "back_stop_off"))
-
-    def _trip(self, t, y):
-        self.t_sensor = t
-        self.t_detect, self.t_react = controller_times(t, self.p.DT, self.reading, self.T_scan, self.phase)
-        self.law.brake(self.t_react)
-        self.events.append((t, "sensor"))
-
-    def next_time_event(self, t: float) -> float:
-        later = [s for s in self.law.switch_times() if s > t * (1 + 1e-15) + 1e-15]
-        return min(later) if later else math.inf
 
     # -- outputs
     def outputs(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
@@ -365,16 +371,31 @@ def simulate(configuration: str, params: Params, stop_time: float, *, reading: s
     params.validate()
     if not (stop_time > 0 and math.isfinite(stop_time)):
         raise ValueError(f"stop_time must be a finite time > 0 s, got {stop_time!r}")
-    wall0 = time.perf_counter()
     m = _Model(configuration, params, reading, T_scan, scan_phase, initial, drive)
-    t, y = 0.0, m.y0.copy()
+    cols, stats = integrate(m, 0.0, stop_time, rtol=rtol, atol=atol, sample_interval=sample_interval,
+                            fine_interval=fine_interval, max_step=max_step, include_steps=include_steps)
+    return ReferenceResult(configuration, params, cols, m.events, stats)
+
+
+def integrate(m, t_start: float, stop_time: float, *, rtol: float, atol: float, sample_interval: float,
+              fine_interval: float, max_step: float, include_steps: bool) -> tuple[dict[str, np.ndarray], dict]:
+    """Integrate the model ``m`` from ``t_start`` (its state ``m.y0``) to ``stop_time`` [s], stopping and
+    restarting at every switch and time event; the columns of ``m.outputs`` and the solver's counts.
+
+    ``m`` offers ``y0``, ``rhs(t, y)``, ``switches`` (:class:`_Switch`), ``events``, ``law``,
+    ``next_time_event(t)`` and ``outputs(t, Y)`` (:class:`_Model`, or the nonlinear arm of
+    :mod:`eecosim.models.arm_reference`); a handler that sets ``m.stopped`` ends the run at its switch.
+    Samples as :func:`simulate` describes."""
+    wall0 = time.perf_counter()
+    t, y = t_start, m.y0.copy()
     for sw in m.switches:
         g = sw.g(t, y)
         sw.side = 1 if g > 0 else -1
     chunks: list[dict[str, np.ndarray]] = []
     n_segments = n_steps = 0
     last_event_t, repeats = -1.0, 0
-    while t < stop_time:
+    first = True
+    while t < stop_time and not getattr(m, "stopped", False):
         t_next = min(m.next_time_event(t), stop_time)
         active = [sw for sw in m.switches]
         sol = solve_ivp(m.rhs, (t, t_next), y, method="DOP853", rtol=rtol, atol=atol, max_step=max_step,
@@ -391,8 +412,9 @@ def simulate(configuration: str, params: Params, stop_time: float, *, reading: s
             ts = np.concatenate([ts, np.arange(t, t_end, fine_interval)])
         if include_steps:
             ts = np.concatenate([ts, sol.t[1:]])
-        ts = np.unique(np.concatenate([ts, [t_end]] if t > 0 else [[0.0], ts, [t_end]]))
-        ts = ts[(ts >= (t if t == 0 else np.nextafter(t, np.inf))) & (ts <= t_end)]
+        ts = np.unique(np.concatenate([[t], ts, [t_end]] if first else [ts, [t_end]]))
+        ts = ts[(ts >= (t if first else np.nextafter(t, np.inf))) & (ts <= t_end)]
+        first = False
         Y = sol.sol(ts)
         Y[:, -1] = sol.y[:, -1]
         chunks.append(m.outputs(ts, Y))
@@ -424,7 +446,7 @@ def simulate(configuration: str, params: Params, stop_time: float, *, reading: s
     stats = {"segments": n_segments, "steps": n_steps, "samples": len(cols["t"]),
              "wall_time_s": time.perf_counter() - wall0, "rtol": rtol, "atol": atol, "method": "DOP853",
              "t_stop_motion": m.law.t_stop if m.law.t_stop != math.inf else None}
-    return ReferenceResult(configuration, params, cols, m.events, stats)
+    return cols, stats
 
 
 def run_scenario(sc: Scenario, **kwargs) -> ReferenceResult:

@@ -46,7 +46,7 @@ V_RANGE = (0.01, 2.0)   # m/s, default scan range of V_c
 N_SCAN = 14             # default number of scanned speeds
 REL_TOL = 0.005         # default relative width of a refined boundary
 STEP = 1e-3             # s, macro step of the co-simulation (the recommended one)
-ENGINES = ("cosim", "reference")
+ENGINES = ("cosim", "reference", "arm")
 #: paper symbols the envelope sets itself (the scan) or through the obstacle
 RESERVED = ("V_c", "x_o", "obstacle", "k_o", "m_o")
 
@@ -170,14 +170,31 @@ def stop_time(p: Params, t_hit: float) -> float:
     return t_hit + p.DT + p.V_c / p.d_c + T_TAIL
 
 
-def collision(params: dict, end_effector: str = "bistable", engine: str = "cosim", step: float = STEP) -> dict:
+def collision(params: dict, end_effector: str = "bistable", engine: str = "cosim", step: float = STEP,
+              arm: dict | None = None) -> dict:
     """Metrics of one collision (:func:`eecosim.paper.metrics.compute_metrics`) of the end-effector's scenario
-    with the paper-symbol ``params`` (V_c and the obstacle included)."""
+    with the paper-symbol ``params`` (V_c and the obstacle included).
+
+    ``arm``: a robot arm instead of the scenario's robot: ``{"joints": ...}`` (the n joints at the contact pose,
+    :meth:`eecosim.models.arm.Reduction.joint_model`) makes the co-simulation's robot the RobotArm FMU;
+    engine ``"arm"`` integrates the nonlinear arm (:mod:`eecosim.models.arm_reference`) of ``{"robot": NAME|URDF,
+    "pose", "direction", "tcp", "K", "D", "armature"}``; ``params`` still carry the reduced m_r, k_r, c_r that
+    place nothing but are the scenario's robot."""
     from eecosim.paper.metrics import compute_metrics
 
     scen = END_EFFECTORS[end_effector]
     sc = make_scenario(scen, **params)
     t_end = stop_time(sc.params, sc.t_hit)
+    if engine == "arm":
+        from eecosim.models import arm_reference
+
+        if not arm or "robot" not in arm:
+            raise EnvelopeError("engine arm (the nonlinear arm reference) needs the arm: robot, pose, direction, "
+                                "tcp, joint gains K and D")
+        res = arm_reference.simulate_arm(_load_arm(arm["robot"]), _arm_spec(arm), sc.configuration, sc.params,
+                                         sc.t_hit, t_end, reading=sc.controller)
+        m = compute_metrics(res.to_pandas(), C2=sc.params.C2)
+        return {**m, "path_end": res.stats["path_end"]}
     if engine == "reference":
         from eecosim.models.reference import simulate
 
@@ -194,10 +211,43 @@ def collision(params: dict, end_effector: str = "bistable", engine: str = "cosim
 
     sysm = scenario_system(scen, step=step, **params)
     sysm = apply_overrides(sysm, stop_time=round(math.ceil(t_end / step - 1e-9) * step, 9))
+    if arm:
+        sysm = _with_arm(sysm, arm["joints"])
     from eecosim.paper.metrics import SIGNALS
 
     # only what the metrics read; progress: a point whose worker crashes or hangs is recorded with its simulated time
     return completed(run_collision(sysm, observers=progress_observers(), signals=SIGNALS)).metrics()
+
+
+def _with_arm(sysm, joints: dict):
+    """``sysm`` with its robot the n-joint RobotArm FMU of ``joints`` (the force coupling stays averaged:
+    RobotArm exports no interface model)."""
+    from eecosim.safety.robot import ROBOT_SYMBOLS, arm_parameters
+
+    robot = next(c for c in sysm.components if c.name == "robot")
+    keep = {k: v for k, v in robot.parameters.items() if k not in ROBOT_SYMBOLS}
+    robot.fmu = "builtin:RobotArm"
+    robot.parameters = {**keep, **arm_parameters(joints)}
+    return sysm
+
+
+_ARMS: dict = {}
+
+
+def _load_arm(name: str):
+    """The arm ``name`` (pinocchio model), read once per process."""
+    from eecosim.models.arm import load_arm
+
+    if name not in _ARMS:
+        _ARMS[name] = load_arm(name)
+    return _ARMS[name]
+
+
+def _arm_spec(arm: dict):
+    from eecosim.models.arm_reference import ArmSpec
+
+    return ArmSpec(tuple(arm["pose"]), tuple(arm["direction"]), arm.get("tcp"), tuple(arm["K"]), tuple(arm["D"]),
+                   tuple(arm["armature"]) if arm.get("armature") else None, bool(arm.get("coriolis", False)))
 
 
 # -- the search ----------------------------------------------------------------------------------------------------
@@ -213,7 +263,8 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
     """The envelope of one obstacle (a sweep task).
 
     ``point``: ``end_effector`` ("bistable" or "rigid"), ``obstacle`` (spec), ``limit_N`` [N] and any paper
-    symbols of the end-effector and controller (SI units). Returns ``v_max`` [m/s], ``capped``, ``mode``,
+    symbols of the end-effector and controller (SI units); optionally ``arm`` (a robot arm, :func:`collision`)
+    and ``v_lo``, ``v_hi`` (this point's speed range, replacing the options'). Returns ``v_max`` [m/s], ``capped``, ``mode``,
     ``peak_contact_force`` and ``peak_robot_force`` [N] at ``v_max``, ``safe_intervals`` ([[lo, hi], ...] m/s),
     ``samples`` ([[V_c, peak contact, peak robot, mode], ...] sorted by V_c), ``runs``, ``v_annex`` [m/s] and a
     ``note``.
@@ -222,6 +273,9 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
     ee = point.pop("end_effector", "bistable")
     spec = point.pop("obstacle")
     limit = float(point.pop("limit_N"))
+    arm = point.pop("arm", None)
+    v_lo, v_hi = float(point.pop("v_lo", v_lo)), float(point.pop("v_hi", v_hi))
+    check_range(v_lo, v_hi, n_scan, rel_tol)
     ob = obstacle(spec, limit if limit > 0 else None)   # 0: a contact Annex A does not permit
     p = check_sets(point, ee)
     out = {"end_effector": ee, "obstacle": ob.spec, "contact": ob.contact, "limit_N": ob.limit_N,
@@ -235,11 +289,12 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
 
     def run(v: float) -> dict:
         if v not in cache:
-            m = collision({**base, "V_c": v}, ee, engine, step)
+            m = collision({**base, "V_c": v}, ee, engine, step, **({"arm": arm} if arm else {}))
             fc = m.get("peak_contact_force")
             cache[v] = {"v": v, "F_c": fc, "F_r": m.get("peak_robot_force"), "mode": m.get("mode"),
                         "a_max_g": max(abs(m.get("a_t_min_g") or 0.0), abs(m.get("a_t_max_g") or 0.0)),
-                        "safe": fc is not None and fc <= ob.limit_N, "contact": m.get("t_contact") is not None}
+                        "safe": fc is not None and fc <= ob.limit_N, "contact": m.get("t_contact") is not None,
+                        "path_end": m.get("path_end")}
         return cache[v]
 
     speeds = scan_speeds(v_lo, v_hi, n_scan)
@@ -271,12 +326,15 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
     else:
         v_max, at = intervals[0][1], cache[intervals[0][1]]
     samples = [[s["v"], s["F_c"], s["F_r"], s["mode"]] for s in sorted(cache.values(), key=lambda s: s["v"])]
+    ended = sorted(s["v"] for s in cache.values() if s["path_end"] is not None)
     out.update(v_max=v_max, capped=bool(scan[-1]["safe"] and len(intervals) == 1 and intervals[0][0] == speeds[0]),
                mode=None if at is None else at["mode"],
                peak_contact_force=None if at is None else at["F_c"],
                peak_robot_force=None if at is None else at["F_r"],
                a_t_max_g=None if at is None else at["a_max_g"],
                safe_intervals=intervals, samples=samples, runs=len(cache))
+    if ended:      # the nonlinear arm left its reach before the run's end (eecosim.models.arm_reference (N6))
+        out["path_end_speeds"] = ended
     out["note"] = explain(out, ob, p, scan[0])
     return out
 

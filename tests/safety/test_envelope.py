@@ -169,3 +169,17 @@ def test_a_crashed_point_is_a_row_with_its_category_and_simulated_time():
     assert rows[1]["v_max"] is None and rows[1]["category"] == "crash(SIGSEGV)"
     assert rows[1]["error"].startswith("crash(SIGSEGV): worker process 12 died by SIGSEGV")
     assert rows[1]["error"].endswith("(at t = 0.501 s)")
+
+
+def test_a_one_joint_arm_is_table_3s_robot(monkeypatch):
+    """``arm`` = {"joints": ...} puts the RobotArm FMU in the robot's place: one joint of inertia m_r held by
+    k_r, c_r with J_u = s = 1 is eq 11, so the collision's metrics are the one-mass robot's (to the last digits
+    the two FMUs' exact propagations share)."""
+    monkeypatch.setenv("EECOSIM_FMUS", "native")
+    p = env.check_sets({}, "rigid")
+    joints = {"n": 1, "M": [[p.m_r]], "K": [p.k_r], "D": [p.c_r], "J_u": [1.0], "s": [1.0]}
+    params = {**env.obstacle("hand").parameters, "V_c": 0.3}
+    one = env.collision(params, "rigid")
+    arm = env.collision(params, "rigid", arm={"joints": joints})
+    assert arm["peak_contact_force"] == pytest.approx(one["peak_contact_force"], rel=1e-9)
+    assert arm["t_detect"] == pytest.approx(one["t_detect"], abs=1e-9)

@@ -1,0 +1,373 @@
+"""Monolithic reference with the full nonlinear arm: what the linearisation (the RobotArm FMU,
+:mod:`eecosim.models.arm_joints`) and the one-mass reduction (:mod:`eecosim.models.arm`) cost.
+
+The arm of a URDF (its arm joints; the others, e.g. a gripper's, locked at their neutral value) is integrated with
+its full rigid-body dynamics (pinocchio) under a joint impedance controller that tracks the paper's motion law
+along the approach direction u, carrying the end-effector of :mod:`eecosim.models.end_effector` (the bi-stable
+mechanism or the rigid tool) at its TCP against the obstacle of :mod:`eecosim.models.contact` (the paper's wall
+or a body region of ISO/TS 15066, transient or clamped), all in one adaptive integrator with the switches of
+:mod:`eecosim.models.reference` (contact, end-stops, sensor, dead time, braking: the same laws, the same loop).
+
+With q, q' the arm joints (n), M(q) their inertia (+ diag(armature), (A3)), C(q, q') q' the Coriolis and
+centrifugal torques, p(q) the TCP frame's origin and J(q) its 6 x n frame Jacobian in world-aligned axes
+(translational rows J_p), J_u = u^T J_p:
+
+(N1)  the TCP along u:  x_r = x_o + u . (p(q) - p(q0)),  v_r = J_u q',  a_r = J_u q'' + u . (J_p' q')
+      q0 the contact pose: the flange is at the obstacle's x_o when the arm is at q0.
+(N2)  the controller: tau = K (q_d - q) + D (q_d' - q') + g(q), joint impedance with gravity compensation, so
+      gravity cancels (it is left out of the dynamics, as in the 1-D models of models/); with ``coriolis`` it
+      also compensates C(q, q') q' (libfranka's joint impedance example does).
+(N3)  the approach along u mapped to the joints: q_d' = s(q_d) v_c(t), s(q) = J(q)^+ (u, 0) scaled to
+      J_u s = 1 (:func:`eecosim.models.arm.approach_motion`): the TCP command moves along the straight line
+      through p(q0) at fixed orientation, q_d = q0 when x_c = x_o. Linearised at q0, q_d = q0 + s(q0) (x_c - x_o):
+      the RobotArm's command (R1).
+(N4)  the dynamics, the end-effector's force F_robot on the flange along u (positive pushing it back):
+          M(q) q'' + C(q, q') q' = K (q_d - q) + D (q_d' - q') - J_u^T F_robot
+      the rigid tool a point mass m_t moving with the TCP along u (as (R0) of the RobotArm), so
+      F_robot = F_contact + m_t a_r and
+          (M + m_t J_u^T J_u) q'' = K (q_d - q) + D (q_d' - q') - C q' - J_u^T (F_contact + m_t u . (J_p' q'))
+      The bi-stable tool is its own body along u (x_t, v_t; eq 12), F_robot = F_b + F_e + F_f.
+(N5)  the start: in steady cruise T_LEAD before the nominal contact t_hit (the motion law is the scenario's, but a
+      start from rest would need the whole approach, metres at the speeds studied, outside any arm's reach):
+      q_d on the path x_o - x_c(t0) before q0 (N3 integrated backwards), q' = q_d' = s V_c and q = q_d + e* with
+      e* = -K^-1 (M q_d'' + C q_d' + ...), the quasi-static lag of the controller on the curved joint path, so the
+      start excites no transient beyond second order. The linear models start from rest at t = 0 and reach
+      contact in cruise (T_SETTLE after the acceleration, their start-up oscillation decayed; a residue of a few
+      per cent of a_c / omega in velocity, :mod:`eecosim.models.scenarios`).
+(N6)  the arm's reach: the command stops being followed where the path q_d leaves the joint limits or nears a
+      singularity (|s(q_d)| over :data:`S_GROW` x |s(q0)|): the run ends there (``stats["path_end"]``, the
+      event ``path_end``); a transient contact is over by then at the speeds an envelope probes, and the
+      metrics of what was simulated stand.
+(N7)  ``linearised``: M, J_u, s frozen at q0 and no C q' (the RobotArm's R1 integrated by the same loop): the
+      difference to the nonlinear run is what linearisation costs.
+
+:func:`simulate_arm` returns a :class:`eecosim.models.reference.ReferenceResult` with the columns of
+:data:`eecosim.models.reference.COLUMNS` (x_r, v_r, a_r are the TCP along u) and ``q_0`` ... ``q_{n-1}``.
+Needs numpy, scipy and pinocchio (``pip install eecosim[robots]``), imported when first needed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+import numpy as np
+
+from .arm import Arm, ArmError, _pinocchio, configuration, frame_id, unit_vector
+from .contact import body_region_acceleration
+from .controller import MotionLaw
+from .end_effector import (back_stop_chi, bistable_forces, obstacle_chi, preload_slider_position,
+                           rigid_contact_force)
+from .params import OBSTACLE_TRANSIENT, OBSTACLE_WALL, Params
+from .reference import COLUMNS, ReferenceResult, _Discrete, _Switch, integrate
+from .scenarios import CONFIGURATIONS
+
+T_LEAD = 0.1      # s of steady cruise simulated before the nominal contact (N5)
+S_GROW = 20.0     # (N6): the path ends where |s(q_d)| exceeds this many times |s(q0)|
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """The arm at the contact: ``pose`` (the arm joints, URDF order), ``direction`` u (world axes), the TCP frame,
+    the joint gains ``K`` [N m/rad], ``D`` [N m s/rad] (one per joint, K > 0, D >= 0), the ``armature`` [kg m^2]
+    (one per joint, or None) and whether the controller compensates C(q, q') q' (N2)."""
+
+    pose: tuple
+    direction: tuple
+    tcp: str | None
+    K: tuple
+    D: tuple
+    armature: tuple | None = None
+    coriolis: bool = False
+
+
+class ArmPlant:
+    """The arm's rigid-body dynamics (pinocchio, the arm joints alone) at the TCP along u: (N1)-(N4), (N7)."""
+
+    def __init__(self, arm: Arm, spec: ArmSpec, linearised: bool = False):
+        pin = self.pin = _pinocchio()
+        self.u = unit_vector(spec.direction)
+        q_full = configuration(arm, spec.pose)           # checks the pose's length and limits
+        model = arm.model
+        for name in arm.joints:
+            if model.joints[model.getJointId(name)].nq != 1:
+                raise ArmError(f"robot {arm.name}: joint {name} is continuous; the nonlinear reference takes "
+                               "revolute and prismatic joints (one coordinate each)")
+        lock = [j for j in range(1, model.njoints) if model.names[j] not in arm.joints]
+        self.model = pin.buildReducedModel(model, lock, q_full) if lock else model.copy()
+        self.model.gravity.setZero()                    # (N2): gravity compensated
+        self.fid = self.model.getFrameId(arm.model.frames[frame_id(arm, spec.tcp)].name)
+        self.data, self.data_d = self.model.createData(), self.model.createData()
+        n = self.n = self.model.nv
+        self.q0 = np.array(spec.pose, dtype=float)
+        self.K, self.D = (np.array(v, dtype=float) for v in (spec.K, spec.D))
+        for what, v, ok in (("K", self.K, self.K > 0), ("D", self.D, self.D >= 0)):
+            if v.shape != (n,) or not np.all(np.isfinite(v)) or not np.all(ok):
+                raise ArmError(f"robot {arm.name}: joint gains {what} must be {n} finite numbers "
+                               f"{'> 0' if what == 'K' else '>= 0'}, got {list(v)}")
+        self._armature = np.diag(np.zeros(n) if spec.armature is None else np.array(spec.armature, dtype=float))
+        self.coriolis = spec.coriolis
+        self.lo, self.hi = self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
+        self._zero = np.zeros(n)
+        self._cache, self._s_cache = {}, {}
+        self.linearised = False
+        self.M0, _, self.J0, self.p0, _ = self.kinematics(self.q0, self._zero)
+        self.s0 = self.approach(self.q0)
+        self.s0_norm = float(np.linalg.norm(self.s0))
+        self.linearised = linearised
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple:
+        """(M(q) + diag(armature), the uncompensated C(q, q') q' [N m], J(q) (6 x n, world-aligned), p(q) [m],
+        u . J_p'(q, q') q' [m/s^2]) in one pass of pinocchio (``computeAllTerms``; gravity is off), the last few
+        states cached (the integrator's events ask again for the state its step ended on). (N7): M0, 0, J0,
+        p0 + J0_p (q - q0), 0."""
+        if self.linearised:
+            return self.M0, self._zero, self.J0, self.p0 + self.J0[:3] @ (q - self.q0), 0.0
+        key = (q.tobytes(), v.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        pin, m, d = self.pin, self.model, self.data
+        pin.computeAllTerms(m, d, q, v)
+        pin.updateFramePlacement(m, d, self.fid)
+        LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        M = np.array(d.M).reshape(self.n, self.n) + self._armature    # (computeAllTerms fills M symmetric)
+        h = self._zero if self.coriolis else np.array(d.nle).reshape(self.n)
+        J = np.array(pin.getFrameJacobian(m, d, self.fid, LWA)).reshape(6, self.n)
+        b = float(self.u @ np.asarray(pin.getFrameClassicalAcceleration(m, d, self.fid, LWA).linear))
+        out = (M, h, J, d.oMf[self.fid].translation.copy(), b)
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = out
+        return out
+
+    def approach(self, q_d: np.ndarray) -> np.ndarray:
+        """(N3) s(q_d) [rad/m]: J^T (J J^T)^-1 (u, 0) for a Jacobian of full row rank (the minimum-norm
+        solution, :func:`eecosim.models.arm.approach_motion`'s pseudo-inverse), which with fewer than six
+        joints is the least-squares one; scaled to J_u s = 1. (N7): s(q0)."""
+        if self.linearised:
+            return self.s0
+        key = q_d.tobytes()
+        hit = self._s_cache.get(key)
+        if hit is not None:
+            return hit
+        J = np.asarray(self.pin.computeFrameJacobian(self.model, self.data_d, q_d, self.fid,
+                                                     self.pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)).reshape(6, self.n)
+        w = np.concatenate([self.u, np.zeros(3)])
+        s = J.T @ np.linalg.solve(J @ J.T, w) if self.n >= 6 else np.linalg.lstsq(J, w, rcond=None)[0]
+        s = s / float((self.u @ J[:3]) @ s)
+        if len(self._s_cache) > 8:
+            self._s_cache.clear()
+        self._s_cache[key] = s
+        return s
+
+    def accelerations(self, q, v, q_d, qd_d, F: float, m_t: float, F_contact: float = 0.0):
+        """(N4) q'' [rad/s^2] and a_r [m/s^2]: ``F`` the end-effector's force on the flange along u (the
+        bi-stable one's F_robot), or with the rigid tool (``m_t`` > 0) ``F_contact``, the tool's inertia in M."""
+        M, h, J, _, b = self.kinematics(q, v)
+        Ju = self.u @ J[:3]
+        tau = self.K * (q_d - q) + self.D * (qd_d - v) - h - Ju * (F + F_contact + m_t * b)
+        qdd = np.linalg.solve(M + m_t * np.outer(Ju, Ju) if m_t else M, tau)
+        return qdd, float(Ju @ qdd) + b
+
+    def flange(self, q: np.ndarray, v: np.ndarray, x_o: float) -> tuple[float, float]:
+        """(N1) x_r [m], v_r [m/s]."""
+        _, _, J, p, _ = self.kinematics(q, v)
+        return x_o + float(self.u @ (p - self.p0)), float(self.u @ (J[:3] @ v))
+
+    def path(self, q_start: np.ndarray, length: float) -> np.ndarray:
+        """q_d a (signed) ``length`` [m] along the approach path (N3) from ``q_start``."""
+        from scipy.integrate import solve_ivp
+
+        sol = solve_ivp(lambda x, q: self.approach(q), (0.0, length), q_start, method="DOP853", rtol=1e-12,
+                        atol=1e-12)
+        return sol.y[:, -1]
+
+    def path_margin(self, q_d: np.ndarray) -> float:
+        """(N6) > 0 while the command q_d is within the joint limits and away from a singularity along u."""
+        limits = float(min(np.min(q_d - self.lo), np.min(self.hi - q_d)))
+        if self.linearised:
+            return limits
+        return min(limits, S_GROW - float(np.linalg.norm(self.approach(q_d))) / self.s0_norm)
+
+
+class _ArmModel(_Discrete):
+    """The continuous dynamics, switches and discrete state of one configuration with the nonlinear arm, for
+    :func:`eecosim.models.reference.integrate`. State: [x_t, v_t (bi-stable)] [x_s, v_s (transient body)]
+    q (n), q' (n), q_d (n)."""
+
+    def __init__(self, plant: ArmPlant, configuration: str, p: Params, t_hit: float, reading: str,
+                 T_scan: float | None, phase: float, t_lead: float):
+        if configuration not in CONFIGURATIONS:
+            raise ValueError(f"unknown configuration {configuration!r}; expected one of {CONFIGURATIONS}")
+        self.plant, self.cfg, self.p = plant, configuration, p
+        self.bistable = configuration == "bistable"
+        self.body = p.obstacle == OBSTACLE_TRANSIENT
+        self.reading, self.T_scan, self.phase = reading, T_scan, phase
+        self.law = MotionLaw(p.a_c, p.V_c, p.d_c)
+        self.chi_c = self.chi_be = 0.0
+        self.t_sensor = self.t_detect = self.t_react = -1.0
+        self.events: list[tuple[float, str]] = []
+        self.stopped = False
+        self.path_end = None
+        n = plant.n
+        k = 2 * self.bistable + 2 * self.body
+        self.iq, self.iv, self.id = k, k + n, k + 2 * n
+        self.m_t = 0.0 if self.bistable else p.m_t
+        # (N5): steady cruise at t0 = t_hit - t_lead
+        self.t0 = t_hit - t_lead
+        c = self.law.command(self.t0)
+        if not (self.t0 > self.law.t_cruise and c.acc == 0.0):
+            raise ValueError(f"the nonlinear reference starts in cruise: t_hit - t_lead = {self.t0:g} s must come "
+                             f"after the acceleration phase ({self.law.t_cruise:g} s)")
+        q_d = plant.path(plant.q0, c.x_c - p.x_o)
+        s = plant.approach(q_d)
+        h = 1e-6
+        sdd = (plant.approach(q_d + h * s) - plant.approach(q_d - h * s)) / (2 * h)   # ds/dx along the path
+        qd = s * c.v_c
+        M, hq, J, _, b = plant.kinematics(q_d, qd)
+        Ju = plant.u @ J[:3]
+        lag = -(M + self.m_t * np.outer(Ju, Ju)) @ (sdd * c.v_c ** 2) - hq - Ju * self.m_t * b
+        q = q_d + lag / plant.K                       # e* = -K^-1 (M q_d'' + C q_d' + ...)
+        tool = []
+        if self.bistable:
+            x_r, v_r = plant.flange(q, qd, p.x_o)
+            tool = [x_r + preload_slider_position(p) - p.C1, v_r]
+        self.y0 = np.concatenate([tool, [p.x_o, 0.0] if self.body else [], q, qd, q_d])
+        C1, C2, ss = p.C1, p.C2, p.s_sensor
+        path = _Switch("path_end", lambda t, y: plant.path_margin(y[self.id:]), 1, on_fall=self._path_end)
+        if self.bistable:
+            contact = (lambda t, y: y[0] - y[2]) if self.body else (lambda t, y: y[0] - p.x_o)
+            self.switches = [
+                _Switch("contact", contact, -1, self._contact_on, self._contact_off),
+                _Switch("forward_stop", lambda t, y: y[0] - self._x_r(y), +1),
+                _Switch("back_stop", lambda t, y: -C2 - (y[0] - self._x_r(y) + C1), -1, self._back_on,
+                        self._back_off),
+                _Switch("sensor", lambda t, y: (C1 - ss) - (y[0] - self._x_r(y) + C1), -1, self._trip, once=True),
+                path]
+        else:
+            contact = (lambda t, y: self._x_r(y) - y[0]) if self.body else (lambda t, y: self._x_r(y) - p.x_o)
+            self.switches = [
+                _Switch("contact", contact, -1, self._contact_on, self._contact_off),
+                _Switch("sensor", lambda t, y: self._contact_force(t, y) - p.F_threshold, -1, self._trip,
+                        once=True),
+                path]
+
+    # -- kinematics and forces of a state
+    def _x_r(self, y) -> float:
+        return self.plant.flange(y[self.iq:self.iv], y[self.iv:self.id], self.p.x_o)[0]
+
+    def _surface(self, y) -> tuple[float, float]:
+        return (y[2 * self.bistable], y[2 * self.bistable + 1]) if self.body else (self.p.x_o, 0.0)
+
+    def _contact_force(self, t, y) -> float:
+        x_r, v_r = self.plant.flange(y[self.iq:self.iv], y[self.iv:self.id], self.p.x_o)
+        return rigid_contact_force(self.p, x_r, v_r, self.chi_c, *self._surface(y))
+
+    def _forces(self, y) -> dict:
+        """x_r, v_r and the end-effector's forces at state ``y``."""
+        q, v = y[self.iq:self.iv], y[self.iv:self.id]
+        x_r, v_r = self.plant.flange(q, v, self.p.x_o)
+        x_s, v_s = self._surface(y)
+        if self.bistable:
+            f = bistable_forces(self.p, x_r, v_r, y[0], y[1], self.chi_c, self.chi_be, x_s, v_s)
+            return {"x_r": x_r, "v_r": v_r, "F": f.F_robot, "F_c": f.F_contact, "f": f, "x_s": x_s, "v_s": v_s}
+        F_c = rigid_contact_force(self.p, x_r, v_r, self.chi_c, x_s, v_s)
+        return {"x_r": x_r, "v_r": v_r, "F": 0.0, "F_c": F_c, "f": None, "x_s": x_s, "v_s": v_s}
+
+    def rhs(self, t, y):
+        plant = self.plant
+        q, v, q_d = y[self.iq:self.iv], y[self.iv:self.id], y[self.id:]
+        c = self.law.command(t)
+        qd_d = plant.approach(q_d) * c.v_c
+        fr = self._forces(y)
+        qdd, _ = plant.accelerations(q, v, q_d, qd_d, fr["F"], self.m_t, 0.0 if self.bistable else fr["F_c"])
+        out = [y[1], fr["f"].a_t] if self.bistable else []
+        if self.body:
+            out += [fr["v_s"], body_region_acceleration(fr["F_c"], self.p.m_o)]
+        return np.concatenate([out, v, qdd, qd_d])
+
+    # -- switch handlers (t, y at the switch)
+    def _contact_on(self, t, y):
+        if self.p.obstacle == OBSTACLE_WALL:
+            v_t = y[1] if self.bistable else self._forces(y)["v_r"]
+            self.chi_c = obstacle_chi(self.p, v_t)
+        self.events.append((t, "contact_on"))
+
+    def _back_on(self, t, y):
+        self.chi_be = back_stop_chi(self.p, -(y[1] - self._forces(y)["v_r"]))
+        self.events.append((t, "back_stop_on"))
+
+    def _path_end(self, t, y):
+        self.stopped = True
+        self.path_end = t
+        self.events.append((t, "path_end"))
+
+    def outputs(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
+        """The columns of :data:`eecosim.models.reference.COLUMNS` (and q_i) at the samples ``t`` [s]."""
+        n = self.plant.n
+        rows = []
+        for k, tk in enumerate(t):
+            y = Y[:, k]
+            c = self.law.command(float(tk))
+            fr = self._forces(y)
+            q, v, q_d = y[self.iq:self.iv], y[self.iv:self.id], y[self.id:]
+            qdd, a_r = self.plant.accelerations(q, v, q_d, self.plant.approach(q_d) * c.v_c, fr["F"], self.m_t,
+                                                0.0 if self.bistable else fr["F_c"])
+            if self.bistable:
+                f = fr["f"]
+                row = [y[0], y[1], f.a_t, f.x, y[0] - fr["x_s"], f.F_b, f.F_e, f.F_f, f.F_contact, f.F_robot]
+            else:
+                F_r = fr["F_c"] + self.m_t * a_r
+                row = [fr["x_r"], fr["v_r"], a_r, math.nan, fr["x_r"] - fr["x_s"], 0.0, 0.0, 0.0, fr["F_c"], F_r]
+            rows.append([float(tk), c.x_c, c.v_c, c.acc, fr["x_r"], fr["v_r"], a_r] + row
+                        + [fr["x_s"], fr["v_s"]] + list(q))
+        A = np.array(rows, dtype=float).reshape(len(t), -1)
+        names = ["t", "x_c", "v_c", "acc_c", "x_r", "v_r", "a_r", "x_t", "v_t", "a_t", "x", "delta", "F_b", "F_e",
+                 "F_f", "F_contact", "F_robot", "x_obstacle", "v_obstacle"] + [f"q_{i}" for i in range(n)]
+        out = {name: A[:, i] for i, name in enumerate(names)}
+        out["sensor"] = ((self.t_sensor >= 0) & (t >= self.t_sensor)).astype(float)
+        out["braking"] = ((self.t_react >= 0) & (t >= self.t_react)).astype(float)
+        for key in ("t_sensor", "t_detect", "t_react"):
+            val = getattr(self, key)
+            out[key] = np.where((val >= 0) & (t >= val), val, -1.0)
+        return {k: out[k] for k in (*COLUMNS, *(f"q_{i}" for i in range(n)))}
+
+
+def simulate_arm(arm: Arm, spec: ArmSpec, configuration: str, params: Params, t_hit: float, stop_time: float, *,
+                 linearised: bool = False, reading: str = "worst_case", T_scan: float | None = None,
+                 scan_phase: float = 0.0, t_lead: float = T_LEAD, rtol: float = 1e-9, atol: float = 1e-12,
+                 sample_interval: float = 1e-3, fine_interval: float = 2e-5, max_step: float = 1e-3,
+                 include_steps: bool = True) -> ReferenceResult:
+    """The collision of ``configuration`` ('bistable' or 'rigid') with the ``params`` of its scenario
+    (:func:`eecosim.models.scenarios.scenario`: the motion law, the end-effector, the obstacle at x_o) carried by
+    the nonlinear ``arm`` (:func:`eecosim.models.arm.load_arm`) at ``spec``, from ``t_hit - t_lead`` (N5) to
+    ``stop_time`` [s] or the end of the arm's path (N6). ``linearised``: (N7). The other options as for
+    :func:`eecosim.models.reference.simulate`; ``stats`` adds ``path_end`` [s] (None when the run went on to
+    ``stop_time``) and ``t_start``."""
+    params.validate()
+    if not (stop_time > t_hit and math.isfinite(stop_time)):
+        raise ValueError(f"stop_time must be a finite time after t_hit = {t_hit!r} s, got {stop_time!r}")
+    plant = ArmPlant(arm, spec, linearised)
+    m = _ArmModel(plant, configuration, params, t_hit, reading, T_scan, scan_phase, t_lead)
+    cols, stats = integrate(m, m.t0, stop_time, rtol=rtol, atol=atol, sample_interval=sample_interval,
+                            fine_interval=fine_interval, max_step=max_step, include_steps=include_steps)
+    stats.update(path_end=m.path_end, t_start=m.t0, linearised=linearised)
+    return ReferenceResult(configuration, params, cols, m.events, stats)
+
+
+def spec_of(reduction, coriolis: bool = False) -> ArmSpec:
+    """The :class:`ArmSpec` of a :class:`eecosim.models.arm.Reduction` with joint gains (its pose, direction,
+    TCP, K, D and armature)."""
+    if reduction.K is None or reduction.D is None:
+        raise ArmError(f"robot {reduction.robot}: the nonlinear reference needs joint impedance gains "
+                       "(--stiffness and --damping per joint, or --preset-gains)")
+    return ArmSpec(tuple(reduction.pose), tuple(reduction.direction), reduction.tcp, tuple(reduction.K),
+                   tuple(reduction.D), tuple(reduction.armature) if reduction.armature else None, coriolis)
+
+
+def uniform_gains(M0: np.ndarray, omega: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Joint gains that put every joint, alone (the others held), at the angular frequency ``omega`` [rad/s] with
+    damping ratio ``zeta``: K_i = omega^2 M_ii, D_i = 2 zeta omega M_ii (M0 the joint inertia at the pose)."""
+    d = np.diag(np.asarray(M0, dtype=float))
+    return omega ** 2 * d, 2.0 * zeta * omega * d
+

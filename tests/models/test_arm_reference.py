@@ -1,0 +1,111 @@
+"""models/arm_reference.py: the nonlinear arm (pinocchio) carrying the end-effector, against what mechanics gives.
+
+Needs the robots extra (pinocchio, example-robot-data); skipped without it. Each test simulates at most a few tens
+of milliseconds.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from eecosim.models import arm
+from eecosim.models.arm import ArmError
+from eecosim.models.body_regions import obstacle_parameters, region
+from eecosim.models.scenarios import scenario
+
+PANDA_Q = (0, -0.3, 0, -2.2, 0, 2.0, 0.8)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    pytest.importorskip("pinocchio")
+    return arm.load_arm("panda")
+
+
+@pytest.fixture(scope="module")
+def red(panda):
+    return arm.reduce(panda, PANDA_Q, (1, 0, 0), preset_gains=True)
+
+
+def _ar():
+    from eecosim.models import arm_reference
+    return arm_reference
+
+
+@pytest.mark.parametrize("m_t", [0.0, 0.75])
+def test_a_force_at_rest_accelerates_the_tcp_as_the_effective_mass(panda, red, m_t):
+    """(N4) at the contact pose, at rest and commanded to stay: 1 N along u accelerates the TCP by
+    -1 / (m_u + m_t) (the free-joint m_u of models/arm.py; the rigid tool along u as (R0)), nonlinear and
+    linearised alike."""
+    ar = _ar()
+    for lin in (False, True):
+        plant = ar.ArmPlant(panda, ar.spec_of(red), linearised=lin)
+        z = np.zeros(plant.n)
+        _, a_r = plant.accelerations(plant.q0, z, plant.q0, z, 0.0 if m_t else 1.0, m_t, 1.0 if m_t else 0.0)
+        assert a_r == pytest.approx(-1.0 / (red.m_u_free + m_t), rel=1e-10)
+        assert plant.s0 == pytest.approx(red.s, rel=1e-9, abs=1e-12)
+
+
+def test_the_held_arm_without_damping_keeps_its_energy(panda, red):
+    """(N4) D = 0 and a command held still: kinetic plus spring energy 1/2 q'^T M q' + 1/2 e^T K e is conserved by
+    M q'' + C q' = -K e (q'^T (M'/2 - C) q' = 0): the Coriolis and centrifugal torques are the arm's own."""
+    from scipy.integrate import solve_ivp
+
+    ar = _ar()
+    y0 = np.concatenate([np.array(PANDA_Q) + 0.05, np.linspace(-1.0, 1.0, 7)])       # rad, rad/s: a large swing
+    drift = {}
+    for coriolis in (False, True):
+        plant = ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, tuple(red.K), (0.0,) * 7, coriolis=coriolis))
+        n, q_d, z = plant.n, plant.q0, np.zeros(plant.n)
+
+        def rhs(t, y):
+            return np.concatenate([y[n:], plant.accelerations(y[:n], y[n:], q_d, z, 0.0, 0.0)[0]])
+
+        def energy(y):
+            M = plant.kinematics(y[:n], y[n:])[0]
+            e = y[:n] - q_d
+            return 0.5 * y[n:] @ M @ y[n:] + 0.5 * e @ (plant.K * e)
+
+        sol = solve_ivp(rhs, (0.0, 0.1), y0, method="DOP853", rtol=1e-11, atol=1e-12)
+        E = [energy(y) for y in sol.y.T]
+        drift[coriolis] = (max(E) - min(E)) / E[0]
+    assert drift[False] < 1e-7
+    # the controller compensating C q' (coriolis=True) leaves M q'' = -K e, which does not keep it: the test can tell
+    assert drift[True] > 1e-3
+
+
+def test_a_slow_impact_is_the_linearised_arms(panda, red):
+    """The rigid tool against the hand (transient) at V_c = 0.05 m/s: the impact's peak force, nonlinear and
+    linearised at the contact pose (the RobotArm's equations), agree to 0.1 %; both lie near Annex A.3's free
+    collision of m_R = m_u + m_t with the 0.6 kg hand, v sqrt(mu k) (within 5 %: the drive and damping act
+    during the 7 ms impact)."""
+    ar = _ar()
+    hand = region("hand")
+    sc = scenario("fig4", V_c=0.05, **obstacle_parameters(hand, "transient"), **red.params())
+    peaks = {}
+    for lin in (False, True):
+        r = ar.simulate_arm(panda, ar.spec_of(red), "rigid", sc.params, sc.t_hit, sc.t_hit + 0.012, t_lead=0.01,
+                            linearised=lin)
+        assert r.stats["path_end"] is None and r.event_times("contact_on")
+        peaks[lin] = float(np.max(r.columns["F_contact"]))
+        assert r.columns["t"][0] == pytest.approx(sc.t_hit - 0.01)
+        # steady cruise at the start (N5): the TCP moves at V_c along u
+        assert r.columns["v_r"][0] == pytest.approx(0.05, rel=1e-3)
+    assert peaks[False] == pytest.approx(peaks[True], rel=1e-3)
+    mu = 1.0 / (1.0 / hand.m_H + 1.0 / (red.m_u_free + sc.params.m_t))
+    assert peaks[True] == pytest.approx(0.05 * math.sqrt(mu * hand.k), rel=0.05)
+
+
+def test_bad_input_is_refused(panda, red):
+    ar = _ar()
+    with pytest.raises(ArmError, match="joint gains K must be 7"):
+        ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, (600.0,) * 6, tuple(red.D)))
+    with pytest.raises(ArmError, match="outside its limits"):
+        ar.ArmPlant(panda, ar.ArmSpec((0, -0.3, 0, 0.5, 0, 2.0, 0.8), (1, 0, 0), None, tuple(red.K), tuple(red.D)))
+    sc = scenario("fig4", V_c=0.05, **red.params())
+    with pytest.raises(ValueError, match="starts in cruise"):
+        ar.simulate_arm(panda, ar.spec_of(red), "rigid", sc.params, sc.t_hit, sc.t_hit + 0.01, t_lead=0.84)
+    no_gains = arm.reduce(panda, PANDA_Q, (1, 0, 0))
+    with pytest.raises(ArmError, match="needs joint impedance gains"):
+        ar.spec_of(no_gains)
