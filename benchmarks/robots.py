@@ -1,16 +1,26 @@
 """Study: the safe speed of real arms (issue 24): Panda and UR5 of example-robot-data, two poses and two approach
-directions each, reduced to the one-mass robot of Table 3 (:mod:`eecosim.models.arm`), with the rigid tool and the
-paper's bi-stable end-effector against the hand, the chest and the upper arm, transient and clamped.
+directions each, with the rigid tool and the paper's bi-stable end-effector against the hand, the chest and the
+upper arm, transient and clamped; v_max from three models of the arm side by side:
 
-    python benchmarks/robots.py [--out DIR] [--workers N] [--quick]
+* ``n_joint``: the RobotArm FMU, the n joints linearised at the contact pose (:mod:`eecosim.models.arm_joints`),
+  co-simulated (averaged coupling, 1 ms) -- the envelope of :func:`eecosim.safety.envelope.envelope_task`;
+* ``one_mass``: the one-mass reduction m_r = m_u (free joints), k_r = k_u, c_r = c_u (:mod:`eecosim.models.arm`),
+  co-simulated the same way;
+* ``nonlinear``: the full nonlinear arm (pinocchio, :mod:`eecosim.models.arm_reference`), the monolithic
+  reference; its v_max is the safe/unsafe boundary refined from a bracket of +-2 % around the n-joint's (moved
+  until it holds one), not a scan of its own (each run takes seconds).
 
-Per case: m_u (free joints, the operational-space inertia; locked joints, the composite rigid body, shown beside
-it), the envelope (:func:`eecosim.safety.envelope.envelope_task`, co-simulation, 1 ms) of each end-effector and
-obstacle with m_r = m_u and Table 3's servo (k_r, c_r: the URDFs give no controller, and so the arms differ from
-the paper's robot by their inertia alone), and for the rigid tool against the hand the Annex A.3 speed with
-m_R = m_u + m_t. Writes ``robots.md``, ``robots.json``, ``robots_vmax.png`` and ``panda_mu_map.png`` (m_u along x
-over a grid of the Panda's joints 2 and 4) into ``--out`` (default a temporary folder; the reviewed study is
-``--out results/robots``); each case's sweep is kept under ``cases/`` so a rerun resumes. Needs the robots extra.
+    python benchmarks/robots.py [--out DIR] [--workers N] [--quick] [--report]
+
+The joint gains: the Panda's are libfranka's joint impedance example (the only published ones); the UR5 (position
+controlled, no published impedance) gets gains that put each joint alone at Table 3's axis frequency and damping
+ratio at pose A (K_i = omega_r^2 M_ii, D_i = 2 zeta_r omega_r M_ii, omega_r = sqrt(k_r/m_r) = 165 rad/s,
+zeta_r = 0.026; :func:`eecosim.models.arm_reference.uniform_gains`), kept for pose B. No rotor inertia (the URDFs
+carry none). For the rigid tool against the hand, the Annex A.3 speed with m_R = m_u + m_t beside the three.
+Writes ``robots.md``, ``robots.json``, ``robots_vmax.png`` and ``panda_mu_map.png`` (m_u along x over a grid of
+the Panda's joints 2 and 4) into ``--out`` (default a temporary folder; the reviewed study is
+``--out results/robots``); each sweep is kept under ``cases/CASE/MODEL`` so a rerun resumes. Needs the robots
+extra.
 """
 
 from __future__ import annotations
@@ -23,14 +33,13 @@ import time
 from pathlib import Path
 
 import _common as C  # (puts the source tree on sys.path)
-from _common import ROOT
 
 from eecosim.models import arm
 from eecosim.models.body_regions import annex_speed, region
 from eecosim.models.params import simulation_params
 from eecosim.safety import envelope as env
 
-CASES = [   # (robot, pose name, pose [rad], direction name, direction)
+CASES = [   # (robot, pose name, pose [rad])
     ("panda", "A", (0, -0.3, 0, -2.2, 0, 2.0, 0.8)),
     ("panda", "B", (0, -math.pi / 4, 0, -3 * math.pi / 4, 0, math.pi / 2, math.pi / 4)),
     ("ur5", "A", (0, -1.57, 1.57, -1.57, -1.57, 0)),
@@ -39,29 +48,99 @@ CASES = [   # (robot, pose name, pose [rad], direction name, direction)
 DIRECTIONS = {"x": (1.0, 0.0, 0.0), "-z": (0.0, 0.0, -1.0)}
 OBSTACLES = ["hand", "hand:clamped", "chest", "chest:clamped", "upper_arm", "upper_arm:clamped"]
 END_EFFECTORS = ["rigid", "bistable"]
+MODELS = ("n_joint", "one_mass", "nonlinear")
+BRACKET = 1.02          # the nonlinear reference's first bracket: the n-joint's v_max / BRACKET .. * BRACKET
+WIDEN = 1.1             # and where it does not hold the boundary, the next one moves by this factor
+ROUNDS = 4
+
+
+def gains(robot: str) -> tuple[list[float], list[float], str]:
+    """The joint gains of the study (see the module's docstring)."""
+    a = arm.load_arm(robot)
+    if a.gains is not None:
+        return list(a.gains[0]), list(a.gains[1]), f"libfranka joint impedance example ({a.gains[2]})"
+    from eecosim.models.arm_reference import uniform_gains
+
+    p = simulation_params()
+    w, z = math.sqrt(p.k_r / p.m_r), p.c_r / (2 * math.sqrt(p.k_r * p.m_r))
+    pose = next(q for r, n, q in CASES if r == robot and n == "A")
+    K, D = uniform_gains(arm.reduce(a, pose, (1, 0, 0)).M, w, z)
+    return ([float(f"{x:.3g}") for x in K], [float(f"{x:.3g}") for x in D],
+            f"each joint alone at Table 3's {w:.0f} rad/s, damping ratio {z:.3f}, at pose A (our choice)")
 
 
 def reductions() -> list[dict]:
     out = []
     for robot, pose_name, pose in CASES:
         a = arm.load_arm(robot)
+        K, D, source = gains(robot)
         for dname, u in DIRECTIONS.items():
-            r = arm.reduce(a, pose, u)
+            r = arm.reduce(a, pose, u, stiffness=K, damping=D)
             out.append({"case": f"{robot}-{pose_name}-{dname.replace('-', 'm')}", "pose_name": pose_name,
-                        "direction_name": dname, **r.as_dict(),
-                        "urdf": f"example-robot-data robots/{arm.ARMS[robot].urdf}"})
+                        "direction_name": dname, **r.as_dict(), "gains": source, "K": K, "D": D,
+                        "urdf": f"example-robot-data robots/{arm.ARMS[robot].urdf}", "joints": r.joint_model()})
     return out
 
 
-def run_case(red: dict, out: Path, workers: int | None, quick: bool) -> list[dict]:
-    sets = {"m_r": float(f"{red['m_r']:.6g}")}
-    obstacles = OBSTACLES[:2] if quick else OBSTACLES
-    points = env.plan(END_EFFECTORS, obstacles, sets)
-    options = {"engine": "cosim", "v_lo": env.V_RANGE[0], "v_hi": env.V_RANGE[1],
-               "n_scan": 6 if quick else env.N_SCAN, "rel_tol": 0.02 if quick else env.REL_TOL}
-    recs = env.run_envelope(points, out / "cases" / red["case"], workers=workers, progress=False, **options)
+def _points(d: dict, obstacles: list[str]) -> list[dict]:
+    return env.plan(END_EFFECTORS, obstacles, {k: float(f"{d[k]:.6g}") for k in ("m_r", "k_r", "c_r")})
+
+
+def _arm(d: dict, model: str) -> dict | None:
+    """The envelope's ``arm`` option of a model (None: the one-mass robot)."""
+    if model == "n_joint":
+        return {"joints": d["joints"]}
+    if model == "nonlinear":
+        return {"robot": d["robot"], "pose": d["pose"], "direction": d["direction"], "tcp": d["tcp"], "K": d["K"],
+                "D": d["D"]}
+    return None
+
+
+def _rows(recs: list[dict]) -> list[dict]:
     return [r["metrics"] if r["status"] == "ok" else {**r["point"], "v_max": None, "error": r.get("error")}
             for r in recs]
+
+
+def run_case(d: dict, out: Path, workers: int | None, quick: bool) -> list[dict]:
+    """The case's envelopes: the n-joint and one-mass ones scanned, then the nonlinear reference's bracketed."""
+    obstacles = OBSTACLES[:2] if quick else OBSTACLES
+    options = {"engine": "cosim", "v_lo": env.V_RANGE[0], "v_hi": env.V_RANGE[1],
+               "n_scan": 6 if quick else env.N_SCAN, "rel_tol": 0.02 if quick else env.REL_TOL}
+    rows = []
+    for model in MODELS[:2]:
+        recs = env.run_envelope(_points(d, obstacles), out / "cases" / d["case"] / model, workers=workers,
+                                progress=False, **options, **({"arm": _arm(d, model)} if _arm(d, model) else {}))
+        rows += [{"case": d["case"], "model": model, **r} for r in _rows(recs)]
+    ref = {(r["end_effector"], r["obstacle"]): r["v_max"] for r in rows if r["model"] == "n_joint"}
+    todo = {}
+    for pt in _points(d, obstacles):
+        v = ref.get((pt["end_effector"], pt["obstacle"]))
+        if v is None:
+            continue
+        v = min(max(v, env.V_RANGE[0]), env.V_RANGE[1])
+        todo[(pt["end_effector"], pt["obstacle"])] = {**pt, "v_lo": max(env.V_RANGE[0], round(v / BRACKET, 6)),
+                                                      "v_hi": min(env.V_RANGE[1], round(v * BRACKET, 6))}
+    opts = {**options, "engine": "arm", "n_scan": 2, "arm": _arm(d, "nonlinear")}
+    for k in range(1, ROUNDS + 1):
+        if not todo:
+            break
+        recs = env.run_envelope(list(todo.values()), out / "cases" / d["case"] / f"nonlinear-{k}", workers=workers,
+                                progress=False, **opts)
+        again = {}
+        for r in _rows(recs):
+            key = (r["end_effector"], r["obstacle"])
+            pt = todo[key]
+            lo_unsafe = r.get("v_max") == 0.0 and pt["v_lo"] > env.V_RANGE[0]
+            hi_safe = r.get("capped") and pt["v_hi"] < env.V_RANGE[1]
+            if (lo_unsafe or hi_safe) and k < ROUNDS:
+                lo, hi = ((pt["v_lo"] / WIDEN, pt["v_lo"]) if lo_unsafe else (pt["v_hi"], pt["v_hi"] * WIDEN))
+                again[key] = {**pt, "v_lo": max(env.V_RANGE[0], round(lo, 6)),
+                              "v_hi": min(env.V_RANGE[1], round(hi, 6))}
+                continue
+            rows.append({"case": d["case"], "model": "nonlinear", "rounds": k,
+                         "bracket_held": not (lo_unsafe or hi_safe), **r})
+        todo = again
+    return rows
 
 
 def mu_map(path: Path, n: int = 41) -> Path:
@@ -96,96 +175,133 @@ def mu_map(path: Path, n: int = 41) -> Path:
 
 
 def plot_vmax(rows: list[dict], path: Path) -> Path:
+    """v_max of the one-mass reduction and of the nonlinear reference against the n-joint FMU's."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cases = list(dict.fromkeys(r["case"] for r in rows))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
+    v = _table(rows)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     for ax, ee in zip(axes, END_EFFECTORS):
-        w = 0.8 / len(cases)
-        for k, c in enumerate(cases):
-            sel = [r for r in rows if r["case"] == c and r["end_effector"] == ee]
-            ax.bar([i + k * w for i in range(len(sel))], [r["v_max"] or 0.0 for r in sel], w, label=c)
-        ax.set_xticks([i + 0.4 - w / 2 for i in range(len(OBSTACLES))], OBSTACLES, rotation=30, ha="right")
-        ax.set_title(f"{ee} end-effector")
-        ax.grid(axis="y", alpha=0.3)
+        for model, mark in (("one_mass", "o"), ("nonlinear", "x")):
+            pts = [(c["n_joint"], c[model]) for (e, _, _), c in v.items() if e == ee
+                   and c.get("n_joint") and c.get(model)]
+            ax.plot([a for a, _ in pts], [b for _, b in pts], mark, label=model.replace("_", "-"), alpha=0.8)
+        top = max([c["n_joint"] for (e, _, _), c in v.items() if e == ee and c.get("n_joint")] or [1.0]) * 1.1
+        ax.plot([0, top], [0, top], "k-", lw=0.5)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("v_max, n-joint RobotArm FMU [m/s]")
+        ax.set_title(f"{ee} end-effector (8 arm cases x 6 obstacles)")
+        ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("v_max [m/s]")
-    axes[1].legend(fontsize=7, ncol=2)
+    axes[0].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
+def _table(rows: list[dict]) -> dict:
+    """{(end_effector, case, obstacle): {model: v_max, model + "_note": ...}}."""
+    out: dict = {}
+    for r in rows:
+        cell = out.setdefault((r["end_effector"], r["case"], r["obstacle"]), {})
+        cell[r["model"]] = r.get("v_max")
+        if r["model"] == "nonlinear":
+            cell["path_end"] = bool(r.get("path_end_speeds"))
+            cell["held"] = r.get("bracket_held", True)
+    return out
+
+
+def _f(v) -> str:
+    return "-" if v is None else f"{v:.3f}"
+
+
+def _dev(a, b) -> str:
+    return "-" if not a or not b else f"{a / b - 1:+.1%}"
+
+
 def markdown(reds: list[dict], rows: list[dict], wall: float) -> str:
     p = simulation_params()
     hand = region("hand")
     lines = ["# Safe speed of real arms: Panda and UR5 (example-robot-data)", "",
-             "Written by `python benchmarks/robots.py --out results/robots` "
-             f"({wall:.0f} s on {C.cpu_model()}). Each arm is reduced at its hand frame (Panda `panda_hand`, "
-             "UR5 `tool0`) along the approach direction to the one-mass robot of Table 3 with m_r = m_u (free "
-             "joints: m_u = 1/(u^T J M^-1 J^T u), `eecosim robot`), k_r and c_r of Table 3 (the URDFs give no "
-             f"controller; k_r = {p.k_r:g} N/m, c_r = {p.c_r:g} N s/m), no rotor inertia (the URDFs carry none). "
-             "v_max from the envelope (co-simulation, 1 ms, V_c scanned 0.01..2 m/s, boundaries to 0.5 %); "
-             "Table 3's robot (m_r = 8.4 kg) is in `results/envelope/`. See docs/robots.md.", "",
+             f"Written by `python benchmarks/robots.py --out results/robots` ({wall:.0f} s on {C.cpu_model()}). "
+             "Each arm is hit at its hand frame (Panda `panda_hand`, UR5 `tool0`) along the approach direction u, "
+             "in three models: the n joints linearised at the contact pose (the RobotArm FMU, co-simulated), the "
+             "one-mass reduction m_r = m_u (free joints), k_r = k_u, c_r = c_u (`eecosim robot`, co-simulated), and "
+             "the full nonlinear arm (pinocchio forward dynamics, the monolithic reference "
+             "`eecosim.models.arm_reference`). The co-simulations: the envelope (1 ms, averaged coupling, V_c "
+             "scanned 0.01..2 m/s, boundaries to 0.5 %); the nonlinear reference: the first safe/unsafe boundary "
+             "refined to 0.5 % from a +-2 % bracket around the n-joint's v_max (moved by 10 % until it holds one). "
+             "No rotor inertia (the URDFs carry none). See docs/robots.md.", "",
              "## The arms", "",
-             "| case | pose [rad] | u | m_u free [kg] | m_u locked [kg] | m_R = m_u + m_t [kg] |",
-             "|---|---|---|---|---|---|"]
+             "| case | pose [rad] | u | m_u free [kg] | m_u locked [kg] | k_u [N/m] | c_u [N s/m] | f_u [Hz] |",
+             "|---|---|---|---|---|---|---|---|"]
     for d in reds:
         pose = ", ".join(f"{x:.4g}" for x in d["pose"])
         lines.append(f"| {d['case']} | {pose} | {d['direction_name']} | {d['m_u_free']:.3f} | "
-                     f"{d['m_u_locked']:.3f} | {d['m_u_free'] + p.m_t:.3f} |")
-    lines += ["", "m_u locked: the composite rigid body of the moving links (Wang, Dehio, Kheddar, RA-L 2022), shown "
-              "for comparison; the envelopes use m_u free.", "",
-              "## v_max [m/s]", "",
-              "| case | m_r [kg] | end-effector | " + " | ".join(OBSTACLES) + " |",
-              "|---|---|---|" + "---|" * len(OBSTACLES)]
+                     f"{d['m_u_locked']:.3f} | {d['k_u']:.4g} | {d['c_u']:.4g} | {d['f_r_Hz']:.3g} |")
+    seen = {}
+    for d in reds:
+        seen.setdefault(d["robot"], (d["gains"], d["K"], d["D"]))
+    lines += ["", "Joint gains (K [N m/rad]; D [N m s/rad]): " + "; ".join(
+        f"{r}: {src}, K = {', '.join(f'{x:g}' for x in K)}, D = {', '.join(f'{x:g}' for x in D)}"
+        for r, (src, K, D) in seen.items()) + ". m_u locked (the composite rigid body, Wang, Dehio, Kheddar, "
+        "RA-L 2022) for comparison; the models use the joint-space inertia.", "",
+        "## v_max [m/s]: n-joint FMU, one-mass reduction, nonlinear reference", "",
+        "| case | end-effector | obstacle | n-joint | one-mass | nonlinear | one-mass vs nonlinear | "
+        "n-joint vs nonlinear |", "|---|---|---|---|---|---|---|---|"]
+    v = _table(rows)
     for d in reds:
         for ee in END_EFFECTORS:
-            sel = {r["obstacle"]: r for r in rows if r["case"] == d["case"] and r["end_effector"] == ee}
-            cells = [("-" if sel.get(o, {}).get("v_max") is None else f"{sel[o]['v_max']:.3f}") for o in OBSTACLES]
-            lines.append(f"| {d['case']} | {d['m_r']:.3f} | {ee} | " + " | ".join(cells) + " |")
-    table3 = ROOT / "results" / "envelope" / "envelope.json"
-    if table3.is_file():
-        ref = {(r["end_effector"], r["obstacle"]): r.get("v_max") for r in json.loads(table3.read_text())["rows"]}
-        for ee in END_EFFECTORS:
-            cells = [("-" if ref.get((ee, o)) is None else f"{ref[(ee, o)]:.3f}") for o in OBSTACLES]
-            lines.append(f"| Table 3 (results/envelope) | {p.m_r:g} | {ee} | " + " | ".join(cells) + " |")
-    lines += ["", "Spread over the eight arm cases (max / min - 1): "
-              + "; ".join(f"{ee} " + ", ".join(f"{o} {_spread(rows, ee, o):.1%}" for o in OBSTACLES)
-                          for ee in END_EFFECTORS) + ". With Table 3's servo the arm's inertia moves v_max little: "
-              "transient contact with the hand is bounded by the hand's own 0.6 kg (mu = (1/m_H + 1/m_R)^-1), "
-              "the clamped contacts by the drive pushing through k_r until it reacts and brakes, and the bi-stable "
-              "end-effector decouples the tool in the first impact; the upper arm (m_H = 3 kg) feels m_u most."]
+            for o in OBSTACLES:
+                c = v.get((ee, d["case"], o))
+                if c is None:
+                    continue
+                nl = _f(c.get("nonlinear")) + ("*" if c.get("path_end") else "") + ("" if c.get("held", True)
+                                                                                      else " (!)")
+                lines.append(f"| {d['case']} | {ee} | {o} | {_f(c.get('n_joint'))} | {_f(c.get('one_mass'))} | "
+                             f"{nl} | {_dev(c.get('one_mass'), c.get('nonlinear'))} | "
+                             f"{_dev(c.get('n_joint'), c.get('nonlinear'))} |")
+    lines += ["", "\\*: at some speed the nonlinear arm's path left its reach after the contact (joint limit or "
+              "singularity, `eecosim.models.arm_reference` (N6)): that run ended there, its peak force is of what "
+              "was simulated. (!): the bracket did not hold the boundary after its last move.", ""]
+    lines += ["Largest deviation from the nonlinear reference, per end-effector and obstacle (over the eight "
+              "cases; one-mass / n-joint): "]
+    for ee in END_EFFECTORS:
+        parts = []
+        for o in OBSTACLES:
+            dev = {m: [abs(c[m] / c["nonlinear"] - 1) for (e, _, oo), c in v.items() if e == ee and oo == o
+                       and c.get(m) and c.get("nonlinear")] for m in ("one_mass", "n_joint")}
+            if dev["one_mass"]:
+                parts.append(f"{o} {max(dev['one_mass']):.1%} / {max(dev['n_joint']):.1%}")
+        lines.append(f"- {ee}: " + ", ".join(parts))
     lines += ["", "## Rigid tool against the hand (transient) and ISO/TS 15066 Annex A.3", "",
               "Annex A.3: v = F / sqrt(mu k), mu = (1/m_H + 1/m_R)^-1, m_R = m_u + m_t "
-              f"(F = 2 F_s = {hand.limit('transient'):g} N, k = {hand.k / 1e3:g} N/mm, m_H = {hand.m_H:g} kg).", "",
-              "| case | m_R [kg] | v_max simulated [m/s] | v Annex A.3 [m/s] | ratio |", "|---|---|---|---|---|"]
+              f"(F = 2 F_s = {hand.limit('transient'):g} N, k = {hand.k / 1e3:g} N/mm, m_H = {hand.m_H:g} kg, "
+              f"m_t = {p.m_t:g} kg).", "",
+              "| case | m_R [kg] | v Annex A.3 [m/s] | n-joint | one-mass | nonlinear | nonlinear / Annex |",
+              "|---|---|---|---|---|---|---|"]
     for d in reds:
-        r = next((r for r in rows if r["case"] == d["case"] and r["end_effector"] == "rigid"
-                  and r["obstacle"] == "hand"), None)
-        if r is None:
+        c = v.get(("rigid", d["case"], "hand"))
+        if c is None:
             continue
-        m_R = d["m_r"] + p.m_t
+        m_R = d["m_u_free"] + p.m_t
         va = annex_speed(hand.limit("transient"), hand.k, hand.m_H, m_R)
-        vs = r.get("v_max")
-        lines.append(f"| {d['case']} | {m_R:.3f} | {'-' if vs is None else f'{vs:.3f}'} | {va:.3f} | "
-                     f"{'-' if vs is None else f'{vs / va:.2f}'} |")
-    lines += ["", "Figures: `robots_vmax.png` (v_max per case), `panda_mu_map.png` (m_u over two joints)."]
+        nl = c.get("nonlinear")
+        lines.append(f"| {d['case']} | {m_R:.3f} | {va:.3f} | {_f(c.get('n_joint'))} | {_f(c.get('one_mass'))} | "
+                     f"{_f(nl)} | {'-' if nl is None else f'{nl / va:.3f}'} |")
+    lines += ["", "Figures: `robots_vmax.png` (v_max of the one-mass reduction and of the nonlinear reference "
+              "against the n-joint FMU's), `panda_mu_map.png` (m_u over two joints)."]
     return "\n".join(lines) + "\n"
-
-
-def _spread(rows: list[dict], ee: str, obstacle: str) -> float:
-    v = [r["v_max"] for r in rows if r["end_effector"] == ee and r["obstacle"] == obstacle and r.get("v_max")]
-    return max(v) / min(v) - 1.0 if v else math.nan
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", help="output folder (default: a temporary one)")
     ap.add_argument("--workers", type=int)
-    ap.add_argument("--quick", action="store_true", help="two obstacles, a coarse scan (a smoke run)")
+    ap.add_argument("--quick", action="store_true", help="one case, two obstacles, a coarse scan (a smoke run)")
     ap.add_argument("--report", action="store_true", help="rewrite robots.md and the figures from --out's "
                     "robots.json (no simulation)")
     args = ap.parse_args()
@@ -200,16 +316,21 @@ def main() -> None:
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="eecosim-robots-"))
     out.mkdir(parents=True, exist_ok=True)
     wall = time.perf_counter()
-    reds = reductions()
+    reds = reductions()[:1] if args.quick else reductions()
     rows = []
     for d in reds:
-        for r in run_case(d, out, args.workers, args.quick):
-            rows.append({"case": d["case"], **r})
-        print(f"{d['case']}: m_u = {d['m_u_free']:.3f} kg done", flush=True)
+        rows += run_case(d, out, args.workers, args.quick)
+        # written after every case: a long study can be read (and --report rewritten) while it runs
+        arms = [{k: v for k, v in x.items() if k != "joints"} for x in reds]
+        (out / "robots.json").write_text(json.dumps({"arms": arms, "rows": rows,
+                                                     "wall_s": time.perf_counter() - wall}, indent=1,
+                                                    allow_nan=False, default=float) + "\n")
+        print(f"{d['case']}: m_u = {d['m_u_free']:.3f} kg done ({time.perf_counter() - wall:.0f} s)", flush=True)
     wall = time.perf_counter() - wall
-    (out / "robots.json").write_text(json.dumps({"arms": reds, "rows": rows, "wall_s": wall}, indent=1,
+    arms = [{k: v for k, v in x.items() if k != "joints"} for x in reds]
+    (out / "robots.json").write_text(json.dumps({"arms": arms, "rows": rows, "wall_s": wall}, indent=1,
                                                 allow_nan=False, default=float) + "\n")
-    (out / "robots.md").write_text(markdown(reds, rows, wall))
+    (out / "robots.md").write_text(markdown(arms, rows, wall))
     plot_vmax(rows, out / "robots_vmax.png")
     mu_map(out / "panda_mu_map.png")
     print(f"wrote {out}/robots.md, robots.json, robots_vmax.png, panda_mu_map.png ({wall:.0f} s)")

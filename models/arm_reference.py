@@ -23,8 +23,8 @@ centrifugal torques, p(q) the TCP frame's origin and J(q) its 6 x n frame Jacobi
       the RobotArm's command (R1).
 (N4)  the dynamics, the end-effector's force F_robot on the flange along u (positive pushing it back):
           M(q) q'' + C(q, q') q' = K (q_d - q) + D (q_d' - q') - J_u^T F_robot
-      the rigid tool a point mass m_t moving with the TCP along u (as (R0) of the RobotArm), so
-      F_robot = F_contact + m_t a_r and
+      the rigid tool a point mass m_t moving with the TCP along u (as (R0) of the RobotArm; its inertia is the
+      robot's and its output F_robot the contact force, as for :func:`eecosim.models.end_effector.rigid_contact_force`):
           (M + m_t J_u^T J_u) q'' = K (q_d - q) + D (q_d' - q') - C q' - J_u^T (F_contact + m_t u . (J_p' q'))
       The bi-stable tool is its own body along u (x_t, v_t; eq 12), F_robot = F_b + F_e + F_f.
 (N5)  the start: in steady cruise T_LEAD before the nominal contact t_hit (the motion law is the scenario's, but a
@@ -317,8 +317,8 @@ class _ArmModel(_Discrete):
                 f = fr["f"]
                 row = [y[0], y[1], f.a_t, f.x, y[0] - fr["x_s"], f.F_b, f.F_e, f.F_f, f.F_contact, f.F_robot]
             else:
-                F_r = fr["F_c"] + self.m_t * a_r
-                row = [fr["x_r"], fr["v_r"], a_r, math.nan, fr["x_r"] - fr["x_s"], 0.0, 0.0, 0.0, fr["F_c"], F_r]
+                # F_robot = F_contact, the tool's inertia is the robot's (as models/end_effector.py's rigid tool)
+                row = [fr["x_r"], fr["v_r"], a_r, math.nan, fr["x_r"] - fr["x_s"], 0.0, 0.0, 0.0, fr["F_c"], fr["F_c"]]
             rows.append([float(tk), c.x_c, c.v_c, c.acc, fr["x_r"], fr["v_r"], a_r] + row
                         + [fr["x_s"], fr["v_s"]] + list(q))
         A = np.array(rows, dtype=float).reshape(len(t), -1)

@@ -259,12 +259,13 @@ def scan_speeds(v_lo: float, v_hi: float, n: int) -> list[float]:
 
 
 def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: float = V_RANGE[0],
-                  v_hi: float = V_RANGE[1], n_scan: int = N_SCAN, rel_tol: float = REL_TOL) -> dict:
+                  v_hi: float = V_RANGE[1], n_scan: int = N_SCAN, rel_tol: float = REL_TOL,
+                  arm: dict | None = None) -> dict:
     """The envelope of one obstacle (a sweep task).
 
     ``point``: ``end_effector`` ("bistable" or "rigid"), ``obstacle`` (spec), ``limit_N`` [N] and any paper
-    symbols of the end-effector and controller (SI units); optionally ``arm`` (a robot arm, :func:`collision`)
-    and ``v_lo``, ``v_hi`` (this point's speed range, replacing the options'). Returns ``v_max`` [m/s], ``capped``, ``mode``,
+    symbols of the end-effector and controller (SI units); optionally ``v_lo``, ``v_hi`` (this point's speed
+    range, replacing the options'). ``arm``: a robot arm in the robot's place (:func:`collision`). Returns ``v_max`` [m/s], ``capped``, ``mode``,
     ``peak_contact_force`` and ``peak_robot_force`` [N] at ``v_max``, ``safe_intervals`` ([[lo, hi], ...] m/s),
     ``samples`` ([[V_c, peak contact, peak robot, mode], ...] sorted by V_c), ``runs``, ``v_annex`` [m/s] and a
     ``note``.
@@ -273,7 +274,6 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
     ee = point.pop("end_effector", "bistable")
     spec = point.pop("obstacle")
     limit = float(point.pop("limit_N"))
-    arm = point.pop("arm", None)
     v_lo, v_hi = float(point.pop("v_lo", v_lo)), float(point.pop("v_hi", v_hi))
     check_range(v_lo, v_hi, n_scan, rel_tol)
     ob = obstacle(spec, limit if limit > 0 else None)   # 0: a contact Annex A does not permit
