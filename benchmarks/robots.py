@@ -7,7 +7,7 @@ upper arm, transient and clamped; v_max from three models of the arm side by sid
 * ``one_mass``: the one-mass reduction m_r = m_u (free joints), k_r = k_u, c_r = c_u (:mod:`eecosim.models.arm`),
   co-simulated the same way;
 * ``nonlinear``: the full nonlinear arm (pinocchio, :mod:`eecosim.models.arm_reference`), the monolithic
-  reference; its v_max is the safe/unsafe boundary refined from a bracket of +-2 % around the n-joint's (moved
+  reference; its v_max is the safe/unsafe boundary refined from a bracket of +-0.5 % around the n-joint's (moved
   until it holds one), not a scan of its own (each run takes seconds).
 
     python benchmarks/robots.py [--out DIR] [--workers N] [--quick] [--report]
@@ -49,8 +49,8 @@ DIRECTIONS = {"x": (1.0, 0.0, 0.0), "-z": (0.0, 0.0, -1.0)}
 OBSTACLES = ["hand", "hand:clamped", "chest", "chest:clamped", "upper_arm", "upper_arm:clamped"]
 END_EFFECTORS = ["rigid", "bistable"]
 MODELS = ("n_joint", "one_mass", "nonlinear")
-BRACKET = 1.02          # the nonlinear reference's first bracket: the n-joint's v_max / BRACKET .. * BRACKET
-WIDEN = 1.1             # and where it does not hold the boundary, the next one moves by this factor
+BRACKET = 1.005         # the nonlinear reference's first bracket: the n-joint's v_max / BRACKET .. * BRACKET
+WIDEN = 1.05            # and where it does not hold the boundary, the next one moves by this factor
 ROUNDS = 4
 
 
@@ -233,7 +233,7 @@ def markdown(reds: list[dict], rows: list[dict], wall: float) -> str:
              "the full nonlinear arm (pinocchio forward dynamics, the monolithic reference "
              "`eecosim.models.arm_reference`). The co-simulations: the envelope (1 ms, averaged coupling, V_c "
              "scanned 0.01..2 m/s, boundaries to 0.5 %); the nonlinear reference: the first safe/unsafe boundary "
-             "refined to 0.5 % from a +-2 % bracket around the n-joint's v_max (moved by 10 % until it holds one). "
+             "refined to 0.5 % from a +-0.5 % bracket around the n-joint's v_max (moved by 5 % until it holds one). "
              "No rotor inertia (the URDFs carry none). See docs/robots.md.", "",
              "## The arms", "",
              "| case | pose [rad] | u | m_u free [kg] | m_u locked [kg] | k_u [N/m] | c_u [N s/m] | f_u [Hz] |",

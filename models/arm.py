@@ -33,6 +33,17 @@ pinocchio's ``LOCAL_WORLD_ALIGNED``). With J_u = u^T J (1 x n) the TCP's speed a
       k_r and c_r are kept (and said so).
 (A6)  the approach mapped to the joints (for the n-joint robot, :mod:`eecosim.models.arm_joints`): the controller
       tracks x_c(t) along u at fixed orientation, q_d = q0 + s x_c with s = J6^+ (u, 0) (:func:`approach_motion`).
+(A7)  elastic drives, the two-mass robot of :mod:`eecosim.models.robot` (T1-T3; Spong's flexible joints: the links
+      q under M(q), the rotors theta under B = diag(a) (A3), each joint's transmission a spring k_g,i with damping
+      c_g,i between them, the controller acting on the rotors), seen along u through the same J_u:
+          m_f = 1 / (J_u M^-1 J_u^T)           the flange side: the links alone, what an impulse short against the
+                                               transmission's mode meets ((A1) without armature)
+          m_r = 1 / (J_u (M + B)^-1 J_u^T)     links and rotors moving together, (A3): the slow motion's mass
+          m_m = m_r - m_f                      the motor side (> 0 when a joint moving the TCP along u has a rotor)
+          k_g = 1 / (sum_i J_u,i^2 / k_g,i),  c_g = 1 / (sum_i J_u,i^2 / c_g,i)   the transmissions in series (A4)
+      with the drive k_r = k_u, c_r = c_u (A4): the impulse response at the flange (m_f), the rigid limit (m_r) and
+      the static stiffness (k_u and k_g in series, J_u (K^-1 + K_g^-1) J_u^T) are the arm's exactly; one joint is
+      the two-mass robot exactly, several have more modes than the one transmission mode kept.
 
 :func:`effective_mass`, :func:`locked_effective_mass`, :func:`along` and :func:`reflected_inertia` are the formulas
 on arrays (numpy only); :func:`load_arm`, :func:`configuration` and :func:`reduce` read a URDF with pinocchio
@@ -148,13 +159,29 @@ def along(gains: np.ndarray, J: np.ndarray, u: Sequence[float]) -> float:
     """(A4) 1 / (u^T J G^-1 J^T u): joint gains G (n, a diagonal, >= 0) seen at the TCP along u -- the stiffness
     k_u of joint stiffnesses K, the damping c_u of joint dampings D. A zero gain on a joint that moves the TCP
     along u makes the path free: 0."""
-    u = unit_vector(u)
-    Ju = u @ J
-    g = np.asarray(gains, float)
+    return _series(np.asarray(gains, float), unit_vector(u) @ J)
+
+
+def two_mass(M: np.ndarray, J_u: np.ndarray, armature: Sequence[float], gear_stiffness: Sequence[float],
+             gear_damping: Sequence[float]) -> dict[str, float]:
+    """(A7) the two-mass reduction of elastic drives along u: m_f, m_m [kg] (the flange and motor sides),
+    k_g [N/m], c_g [N s/m] (the transmission); ``M`` the links' joint-space inertia (no armature), ``J_u`` = u^T J
+    (n), per joint the rotor inertia ``armature`` [kg m^2] and the transmission's stiffness [N m/rad] and
+    damping [N m s/rad]. No rotor on the joints that move the TCP along u gives m_m = 0, a joint there without a
+    transmission stiffness k_g = 0 (the caller refuses them)."""
+    Ju = np.asarray(J_u, float)
+    m_f = 1.0 / float(Ju @ np.linalg.solve(M, Ju))
+    m_r = 1.0 / float(Ju @ np.linalg.solve(M + np.diag(np.asarray(armature, float)), Ju))
+    return {"m_f": m_f, "m_m": m_r - m_f, "k_g": _series(np.asarray(gear_stiffness, float), Ju),
+            "c_g": _series(np.asarray(gear_damping, float), Ju)}
+
+
+def _series(gains: np.ndarray, Ju: np.ndarray) -> float:
+    """1 / (sum_i J_u,i^2 / g_i) over the joints that move the TCP along u; 0 when one of them has g_i = 0."""
     moving = np.abs(Ju) > 1e-12 * max(1.0, float(np.abs(Ju).max()))
-    if np.any(g[moving] == 0.0):
+    if np.any(gains[moving] == 0.0):
         return 0.0
-    return 1.0 / float(np.sum(Ju[moving] ** 2 / g[moving]))
+    return 1.0 / float(np.sum(Ju[moving] ** 2 / gains[moving]))
 
 
 def reflected_inertia(gear_ratio: Sequence[float], rotor_inertia: Sequence[float]) -> np.ndarray:
@@ -327,13 +354,20 @@ class Reduction:
     #: the joint impedance gains (None: Table 3's k_r, c_r or a Cartesian impedance were used)
     K: np.ndarray | None = field(default=None, repr=False)
     D: np.ndarray | None = field(default=None, repr=False)
+    #: (A7) with elastic drives: m_f, m_m [kg], k_g [N/m], c_g [N s/m] (None: rigid drives, one mass)
+    two_mass: dict | None = None
 
     @property
     def m_r(self) -> float:
         return self.m_u_free if self.inertia == "free" else self.m_u_locked
 
     def params(self) -> dict[str, float]:
-        """The reduced robot of Table 3: m_r, k_r, c_r."""
+        """The reduced robot of Table 3: m_r, k_r, c_r; with elastic drives (A7) the two-mass robot's m_r =
+        m_f + m_m, k_r, c_r, m_m, k_g, c_g."""
+        if self.two_mass:
+            t = self.two_mass
+            return {"m_r": t["m_f"] + t["m_m"], "k_r": self.k_u, "c_r": self.c_u, "m_m": t["m_m"], "k_g": t["k_g"],
+                    "c_g": t["c_g"]}
         return {"m_r": self.m_r, "k_r": self.k_u, "c_r": self.c_u}
 
     def joint_model(self) -> dict:
@@ -353,7 +387,8 @@ class Reduction:
                 "direction": self.direction, "inertia": self.inertia, "m_u_free": self.m_u_free,
                 "m_u_locked": self.m_u_locked, "m_moving": self.m_moving, "k_u": self.k_u, "c_u": self.c_u,
                 "armature": self.armature, "gains": self.gains_source, **self.params(),
-                "f_r_Hz": math.sqrt(self.k_u / self.m_r) / (2 * math.pi), "notes": self.notes}
+                "f_r_Hz": math.sqrt(self.k_u / self.params()["m_r"]) / (2 * math.pi), "notes": self.notes,
+                **({"m_f": self.two_mass["m_f"]} if self.two_mass else {})}
 
 
 def _check_masses(arm: Arm, q: np.ndarray, M: np.ndarray) -> None:
@@ -378,14 +413,15 @@ def _check_masses(arm: Arm, q: np.ndarray, M: np.ndarray) -> None:
 
 def reduce(arm: Arm, pose: Sequence[float], direction: Sequence[float], tcp: str | None = None, *,
            inertia: str = "free", stiffness=None, damping=None, armature=None, cartesian: bool = False,
-           preset_gains: bool = False) -> Reduction:
+           preset_gains: bool = False, gear_stiffness=None, gear_damping=None) -> Reduction:
     """The arm at ``pose`` hit at frame ``tcp`` along ``direction`` (world axes), reduced to Table 3's robot.
 
     ``inertia``: "free" (A1) or "locked" (A2) gives m_r. ``armature`` [kg m^2] (one, or one per arm joint) adds
     the drives' reflected inertia (A3). ``stiffness`` / ``damping``: joint gains [N m/rad, N m s/rad] (one, or one
     per joint), or with ``cartesian`` the Cartesian impedance's translational gains [N/m, N s/m] (one, isotropic,
     or three on the world axes) (A4). Without gains: the preset's published gains when ``preset_gains`` (Panda),
-    else Table 3's k_r and c_r.
+    else Table 3's k_r and c_r. ``gear_stiffness`` [N m/rad] (and ``gear_damping`` [N m s/rad], default 0), one
+    or one per joint: elastic drives, the two-mass reduction (A7), which needs the rotors' ``armature``.
     """
     if inertia not in INERTIAS:
         raise ArmError(f"inertia must be one of {', '.join(INERTIAS)}, got {inertia!r}")
@@ -406,6 +442,7 @@ def reduce(arm: Arm, pose: Sequence[float], direction: Sequence[float], tcp: str
     Mfull = np.triu(Mfull) + np.triu(Mfull, 1).T         # crba fills the upper triangle
     idx = [model.joints[model.getJointId(n)].idx_v for n in arm.joints]
     M, J = Mfull[np.ix_(idx, idx)], Jfull[:, idx]     # the other joints locked at their neutral value
+    M_links = M
     arm_a = _per_joint(armature, arm, "--armature", "kg m^2")
     if arm_a is not None:
         M = M + np.diag(arm_a)
@@ -452,10 +489,39 @@ def reduce(arm: Arm, pose: Sequence[float], direction: Sequence[float], tcp: str
     if (stiffness is None) != (damping is None):
         notes.append(f"{'damping' if damping is None else 'stiffness'} not given: Table 3's "
                      f"{'c_r' if damping is None else 'k_r'}")
+    tm = None
+    if gear_stiffness is not None or gear_damping is not None:
+        if inertia != "free":
+            raise ArmError(f"robot {arm.name}: elastic drives give the two-mass robot, whose flange side is the "
+                           "links' free-joint m_u: --inertia locked does not apply")
+        tm = _elastic_drives(arm, where, M_links, u @ J, arm_a, gear_stiffness, gear_damping, cartesian)
     return Reduction(arm.name, str(arm.urdf), tcp_name, [float(x) for x in pose], [float(x) for x in u], inertia,
                      m_free, m_locked, float(Y.mass), float(k_u), float(c_u),
                      [] if arm_a is None else [float(x) for x in arm_a], source, M, u @ J, notes,
-                     approach_motion(J6full[:, idx], u), K, D)
+                     approach_motion(J6full[:, idx], u), K, D, tm)
+
+
+def _elastic_drives(arm: Arm, where: str, M_links: np.ndarray, Ju: np.ndarray, armature, gear_stiffness,
+                    gear_damping, cartesian: bool) -> dict:
+    """(A7) checked: rotors and transmission stiffness on every joint that moves the TCP along u."""
+    if gear_stiffness is None:
+        raise ArmError(f"robot {arm.name}: --gear-damping needs --gear-stiffness (the elastic drives' springs)")
+    if cartesian:
+        raise ArmError(f"robot {arm.name}: elastic drives (--gear-stiffness) act per joint; a Cartesian impedance "
+                       "does not say how the controller meets them")
+    if armature is None:
+        raise ArmError(f"robot {arm.name}: elastic drives need the rotors' inertia (--armature, or --gear-ratio "
+                       "with --rotor-inertia): the motor side of the two-mass robot")
+    k_g = _per_joint(gear_stiffness, arm, "--gear-stiffness", "N m/rad")
+    c_g = np.zeros(arm.n) if gear_damping is None else _per_joint(gear_damping, arm, "--gear-damping", "N m s/rad")
+    t = two_mass(M_links, Ju, armature, k_g, c_g)
+    if not t["m_m"] > 1e-12 * t["m_f"]:
+        raise ArmError(f"{where}: no joint that moves the TCP along u has a rotor inertia (--armature): the "
+                       "two-mass robot's motor side m_m along u would be 0")
+    if not t["k_g"] > 0:
+        raise ArmError(f"{where}: a joint that moves the TCP along u has no gear stiffness: the two-mass robot's "
+                       "k_g along u would be 0 (the joint is not held)")
+    return {k: float(v) for k, v in t.items()}
 
 
 def approach_motion(J6: np.ndarray, u: np.ndarray) -> np.ndarray:

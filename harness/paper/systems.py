@@ -31,6 +31,7 @@ EE_PARAMETERS = ("N", "k_b", "L0", "H", "C1", "C2", "m_t", "k_c", "e_c", "k_be",
                  "v0", "x_o", "s_sensor", "obstacle", "k_o", "c_o", "m_o")
 RIGID_PARAMETERS = ("k_c", "e_c", "x_o", "F_threshold", "obstacle", "k_o", "c_o", "m_o")
 ROBOT_PARAMETERS = ("m_r", "k_r", "c_r", "a_c", "d_c", "V_c", "DT")
+TRANSMISSION_PARAMETERS = ("m_m", "k_g", "c_g")   # the two-mass robot's, written when k_g > 0
 
 
 def file_coupling(name: str) -> str:
@@ -49,6 +50,8 @@ def scenario_system(name: str, step: float = RECOMMENDED_STEP, coupling: str = "
         raise ValueError(f"coupling {coupling!r}: expected 'averaged' or, for a bi-stable scenario, 'interface'")
     ifm = "Ifm" if coupling == "interface" else ""
     robot_par = {k: getattr(p, k) for k in ROBOT_PARAMETERS}
+    if p.k_g > 0:      # the two-mass robot (models/robot.py T1-T3): its transmission
+        robot_par.update({k: getattr(p, k) for k in TRANSMISSION_PARAMETERS})
     ee_par = {k: getattr(p, k) for k in (RIGID_PARAMETERS if rigid else EE_PARAMETERS)}
     ee_par["obstacle"] = int(p.obstacle)      # an Integer parameter of the FMUs
     if rigid:

@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 ROBOT_SYMBOLS = ("m_r", "k_r", "c_r")
+TRANSMISSION = ("m_m", "k_g", "c_g")    # the two-mass robot of elastic drives (eecosim.models.arm (A7))
 #: the arms by name (eecosim.models.arm.ARMS; a test holds the two equal: this module imports no numpy at start-up)
 ARM_NAMES = ("panda", "ur3", "ur5", "ur10", "xarm7", "kinova", "z1")
 
@@ -62,6 +63,11 @@ def add_arguments(p, positional: bool) -> None:
                    "per joint; the URDFs of example-robot-data have none)")
     p.add_argument("--gear-ratio", metavar="N[,...]", help="gear ratios (with --rotor-inertia: armature N^2 I_m)")
     p.add_argument("--rotor-inertia", metavar="I[,...]", help="rotor inertias [kg m^2] (with --gear-ratio)")
+    p.add_argument("--gear-stiffness", metavar="K_G[,...]", help="elastic drives: the transmissions' stiffness "
+                   "[N m/rad] (one, or one per joint; with the rotors' --armature): the two-mass robot (m_m, k_g, "
+                   "c_g) instead of one mass")
+    p.add_argument("--gear-damping", metavar="C_G[,...]", help="the transmissions' damping [N m s/rad] (with "
+                   "--gear-stiffness; default 0)")
 
 
 def reduction(args):
@@ -88,7 +94,9 @@ def reduction(args):
     return arm.reduce(a, _numbers(args, args.pose, "--pose"), _numbers(args, args.direction, "--direction"),
                       args.tcp, inertia=args.inertia, stiffness=_numbers(args, args.stiffness, "--stiffness"),
                       damping=_numbers(args, args.damping, "--damping"), armature=armature,
-                      cartesian=args.cartesian, preset_gains=args.preset_gains)
+                      cartesian=args.cartesian, preset_gains=args.preset_gains,
+                      gear_stiffness=_numbers(args, args.gear_stiffness, "--gear-stiffness"),
+                      gear_damping=_numbers(args, args.gear_damping, "--gear-damping"))
 
 
 def robot_sets(args, sets: dict) -> tuple[dict, dict | None]:
@@ -97,7 +105,7 @@ def robot_sets(args, sets: dict) -> tuple[dict, dict | None]:
     red = reduction(args)
     if red is None:
         return sets, None
-    clash = [k for k in ROBOT_SYMBOLS if k in sets]
+    clash = [k for k in (*ROBOT_SYMBOLS, *TRANSMISSION) if k in sets and (k in ROBOT_SYMBOLS or red.two_mass)]
     if clash:
         raise args.usage_error(f"--set {', '.join(clash)}: given by --robot (the arm's reduction); drop one")
     return {**sets, **{k: float(f"{v:.6g}") for k, v in red.params().items()}}, red.as_dict()
@@ -118,6 +126,9 @@ def describe(d: dict) -> str:
                      + ", ".join(f"{x:.3g}" for x in d["armature"]) + " kg m^2")
     lines.append(f"reduced robot (Table 3, {d['inertia']} joints): m_r = {d['m_r']:.4g} kg, k_r = {d['k_r']:.4g} N/m, "
                  f"c_r = {d['c_r']:.4g} N s/m (natural frequency {d['f_r_Hz']:.3g} Hz)")
+    if "k_g" in d:
+        lines.append(f"elastic drives, the two-mass robot: flange side m_f = {d['m_f']:.4g} kg, motor side "
+                     f"m_m = {d['m_m']:.4g} kg, transmission k_g = {d['k_g']:.4g} N/m, c_g = {d['c_g']:.4g} N s/m")
     lines += [f"note: {n}" for n in d["notes"]]
     return "\n".join(lines) + "\n"
 
@@ -149,14 +160,17 @@ def system_text(d: dict, end_effector: str = "bistable", joints: dict | None = N
     from eecosim.paper.systems import file_coupling, scenario_system
 
     name = {"bistable": "fig5", "rigid": "fig4"}[end_effector]
-    par = {k: d[k] for k in ROBOT_SYMBOLS}
+    par = {k: d[k] for k in (*ROBOT_SYMBOLS, *TRANSMISSION) if k in d}
     sysm = scenario_system(name, coupling="averaged" if joints else file_coupling(name), **par)
     sysm.name = f"{name}-{d['robot']}"
     pose = ",".join(f"{x:g}" for x in d["pose"])
     u = ",".join(f"{x:.6g}" for x in d["direction"])
     head = (f"# The collision of scenario {name} with the robot {d['robot']} reduced at frame {d['tcp']}, pose {pose},\n"
             f"# direction {u} ({d['inertia']} joints): m_r = {d['m_r']:.6g} kg, k_r = {d['k_r']:.6g} N/m, "
-            f"c_r = {d['c_r']:.6g} N s/m.\n# Written by eecosim robot (eecosim.models.arm); {d['gains']}.\n")
+            f"c_r = {d['c_r']:.6g} N s/m"
+            + (f"; elastic drives: m_m = {d['m_m']:.6g} kg, k_g = {d['k_g']:.6g} N/m, c_g = {d['c_g']:.6g} N s/m"
+               if "k_g" in d else "")
+            + f".\n# Written by eecosim robot (eecosim.models.arm); {d['gains']}.\n")
     if joints:
         robot = next(c for c in sysm.components if c.name == "robot")
         keep = {k: v for k, v in robot.parameters.items() if k not in ROBOT_SYMBOLS}
@@ -170,6 +184,9 @@ def system_text(d: dict, end_effector: str = "bistable", joints: dict | None = N
 def cmd_robot(args) -> int:
     if args.n_joint and not args.write_system:
         raise args.usage_error("--n-joint goes with --write-system FILE.toml (the system's robot)")
+    if args.n_joint and args.gear_stiffness:
+        raise args.usage_error("--n-joint: the RobotArm FMU's drives are rigid; elastic ones (--gear-stiffness) "
+                               "reduce to the two-mass robot (drop --n-joint)")
     red = reduction(args)
     d = red.as_dict()
     if args.write_system:

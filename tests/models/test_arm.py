@@ -157,3 +157,25 @@ def test_bad_input_is_refused_naming_it(panda, ur5, tmp_path):
       <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>""")
     with pytest.raises(ArmError, match="joint j1 moves no mass.*massless.urdf"):
         arm.reduce(arm.load_arm(str(urdf)), [0.0], [1, 0, 0], "l1")
+
+
+def test_elastic_drives_reduce_to_the_two_mass_robot(ur5):
+    """(A7) UR5 with rotors (0.4 kg m^2 per joint) behind elastic gears: the flange side is the links alone (the
+    free-joint m_u without armature), links and rotors together (the rigid limit) the m_u with armature (A3),
+    and the drive and the transmission in series hold the TCP as the joint springs K and K_g in series do."""
+    q, u = UR5_Q, [1, 0, 0]
+    r = arm.reduce(ur5, q, u, stiffness=2e4, damping=20.0, armature=0.4, gear_stiffness=3e4, gear_damping=25.0)
+    P = r.params()
+    assert P["m_r"] - P["m_m"] == pytest.approx(arm.reduce(ur5, q, u).m_u_free, rel=1e-12)
+    assert P["m_r"] == pytest.approx(arm.reduce(ur5, q, u, armature=0.4).m_u_free, rel=1e-12)
+    assert 1 / P["k_r"] + 1 / P["k_g"] == pytest.approx(float(np.sum(r.J_u ** 2)) * (1 / 2e4 + 1 / 3e4), rel=1e-12)
+    assert P["c_g"] == pytest.approx(25.0 / float(np.sum(r.J_u ** 2)), rel=1e-12)
+    assert r.as_dict()["m_f"] == pytest.approx(P["m_r"] - P["m_m"], rel=1e-15)
+    with pytest.raises(ArmError, match="rotors' inertia"):
+        arm.reduce(ur5, q, u, gear_stiffness=3e4)
+    with pytest.raises(ArmError, match="needs --gear-stiffness"):
+        arm.reduce(ur5, q, u, armature=0.4, gear_damping=25.0)
+    with pytest.raises(ArmError, match="no gear stiffness"):
+        arm.reduce(ur5, q, u, armature=0.4, gear_stiffness=[3e4, 0, 0, 3e4, 3e4, 3e4])
+    with pytest.raises(ArmError, match="locked does not apply"):
+        arm.reduce(ur5, q, u, inertia="locked", armature=0.4, gear_stiffness=3e4)

@@ -94,3 +94,34 @@ def test_envelope_studies_the_reduced_robot(ur5, monkeypatch, tmp_path):
     monkeypatch.setattr(env, "collision", lambda params, *a, **kw: {"peak_contact_force": 1.0, "t_contact": 1.0})
     row = env.envelope_task(point, n_scan=2)
     assert row["v_annex"] == pytest.approx(annex_speed(280.0, 75e3, 0.6, point["m_r"] + 0.75), rel=1e-12)
+
+
+def test_robot_writes_the_two_mass_system_of_elastic_drives(ur5, tmp_path, capsys):
+    """--gear-stiffness (with the rotors' --armature): the system's robot is the two-mass robot, its m_m, k_g,
+    c_g the reduction's (models/arm.py (A7)); with --n-joint it is refused (RobotArm's drives are rigid)."""
+    from eecosim.engine.formats.toml import load_toml
+
+    out = tmp_path / "ur5.toml"
+    assert main(["robot", *UR5, "--stiffness", "2e4", "--damping", "20", "--armature", "0.4", "--gear-stiffness",
+                 "3e4", "--gear-damping", "25", "--write-system", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    robot = next(c for c in load_toml(out).components if c.name == "robot")
+    for k in ("m_r", "m_m", "k_g", "c_g"):
+        assert robot.parameters[k] == pytest.approx(d[k], rel=1e-12)
+    assert d["m_r"] - d["m_m"] == pytest.approx(ur5.m_u_free, rel=1e-12)
+    assert main(["robot", *UR5, "--stiffness", "2e4", "--damping", "20", "--armature", "0.4", "--gear-stiffness",
+                 "3e4", "--write-system", str(out), "--n-joint"]) == 2
+    assert "drives are rigid" in capsys.readouterr().err
+
+
+def test_the_collision_system_carries_the_two_mass_robot():
+    """A study's --set k_g (or an arm's elastic drives) reaches the co-simulation's robot, not only the
+    reference solver's parameters; k_g = 0 (one mass) writes no transmission."""
+    from eecosim.paper.systems import scenario_system
+
+    def robot(**kw):
+        return next(c for c in scenario_system("fig4", **kw).components if c.name == "robot").parameters
+
+    assert {k: robot(k_g=3.3e6, m_m=4.2, c_g=263.0)[k] for k in ("m_m", "k_g", "c_g")} == {
+        "m_m": 4.2, "k_g": 3.3e6, "c_g": 263.0}
+    assert "k_g" not in robot()
