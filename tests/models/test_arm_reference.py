@@ -97,6 +97,24 @@ def test_a_slow_impact_is_the_linearised_arms(panda, red):
     assert peaks[True] == pytest.approx(0.05 * math.sqrt(mu * hand.k), rel=0.05)
 
 
+def test_the_run_ends_where_the_path_leaves_the_joint_limits(panda):
+    """(N6) the Panda nearly stretched (joint 4 at -0.09 rad, its limit -0.0698 rad) hits the hand at 0.2 m/s and
+    keeps moving along x while it brakes (DT V_c + V_c^2 / (2 d_c) = 13 mm): the command reaches joint 4's
+    limit after the 5.4 mm that s_4 = 3.7 rad/m allows, 30 ms after the contact (27 ms at V_c throughout), and the
+    run ends there."""
+    ar = _ar()
+    q = (0, -0.3, 0, -0.09, 0, 2.0, 0.8)
+    red = arm.reduce(panda, q, (1, 0, 0), preset_gains=True)
+    sc = scenario("fig4", V_c=0.2, **obstacle_parameters(region("hand"), "transient"), **red.params())
+    r = ar.simulate_arm(panda, ar.spec_of(red), "rigid", sc.params, sc.t_hit, sc.t_hit + 0.05, t_lead=0.01)
+    names = [e for _, e in r.events]
+    assert names[-1] == "path_end" and "sensor" in names
+    t_end = r.stats["path_end"]
+    assert r.columns["t"][-1] == t_end
+    limit = panda.model.upperPositionLimit[3]
+    assert (limit - q[3]) / red.s[3] / 0.2 < t_end - sc.t_hit < 0.05     # later than at V_c throughout: it brakes
+
+
 def test_bad_input_is_refused(panda, red):
     ar = _ar()
     with pytest.raises(ArmError, match="joint gains K must be 7"):
