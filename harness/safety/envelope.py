@@ -274,10 +274,11 @@ def envelope_task(point: dict, engine: str = "cosim", step: float = STEP, v_lo: 
     from eecosim.engine.run import setup_once
 
     with setup_once():
-        return _envelope(dict(point), engine, step, v_lo, v_hi, n_scan, rel_tol)
+        return _envelope(dict(point), engine, step, v_lo, v_hi, n_scan, rel_tol, arm)
 
 
-def _envelope(point: dict, engine: str, step: float, v_lo: float, v_hi: float, n_scan: int, rel_tol: float) -> dict:
+def _envelope(point: dict, engine: str, step: float, v_lo: float, v_hi: float, n_scan: int, rel_tol: float,
+              arm: dict | None) -> dict:
     ee = point.pop("end_effector", "bistable")
     spec = point.pop("obstacle")
     limit = float(point.pop("limit_N"))
