@@ -101,8 +101,9 @@ def _rows(recs: list[dict]) -> list[dict]:
             for r in recs]
 
 
-def run_case(d: dict, out: Path, workers: int | None, quick: bool) -> list[dict]:
-    """The case's envelopes: the n-joint and one-mass ones scanned, then the nonlinear reference's bracketed."""
+def run_case(d: dict, out: Path, workers: int | None, quick: bool, nonlinear: bool = True) -> list[dict]:
+    """The case's envelopes: the n-joint and one-mass ones scanned, then (``nonlinear``) the nonlinear
+    reference's bracketed."""
     obstacles = OBSTACLES[:2] if quick else OBSTACLES
     options = {"engine": "cosim", "v_lo": env.V_RANGE[0], "v_hi": env.V_RANGE[1],
                "n_scan": 6 if quick else env.N_SCAN, "rel_tol": 0.02 if quick else env.REL_TOL}
@@ -111,6 +112,8 @@ def run_case(d: dict, out: Path, workers: int | None, quick: bool) -> list[dict]
         recs = env.run_envelope(_points(d, obstacles), out / "cases" / d["case"] / model, workers=workers,
                                 progress=False, **options, **({"arm": _arm(d, model)} if _arm(d, model) else {}))
         rows += [{"case": d["case"], "model": model, **r} for r in _rows(recs)]
+    if not nonlinear:
+        return rows
     ref = {(r["end_effector"], r["obstacle"]): r["v_max"] for r in rows if r["model"] == "n_joint"}
     todo = {}
     for pt in _points(d, obstacles):
@@ -211,6 +214,10 @@ def _table(rows: list[dict]) -> dict:
         if r["model"] == "nonlinear":
             cell["path_end"] = bool(r.get("path_end_speeds"))
             cell["held"] = r.get("bracket_held", True)
+            speeds = [x[0] for x in r.get("samples") or []]
+            if not cell["held"] and speeds:       # the last bracket was all unsafe or all safe
+                cell["bound"] = f"< {min(speeds):.3f}" if r.get("v_max") == 0.0 else f"> {max(speeds):.3f}"
+                cell["nonlinear"] = None
     return out
 
 
@@ -226,7 +233,9 @@ def markdown(reds: list[dict], rows: list[dict], wall: float) -> str:
     p = simulation_params()
     hand = region("hand")
     lines = ["# Safe speed of real arms: Panda and UR5 (example-robot-data)", "",
-             f"Written by `python benchmarks/robots.py --out results/robots` ({wall:.0f} s on {C.cpu_model()}). "
+             "Written by `python benchmarks/robots.py --out results/robots --no-nonlinear ur5-B-x,ur5-B-mz` "
+             f"(the last invocation {wall:.0f} s on {C.cpu_model()}, resuming the sweeps under `cases/`; the first "
+             "six cases' nonlinear references took about 35 min on 2 shared cores). "
              "Each arm is hit at its hand frame (Panda `panda_hand`, UR5 `tool0`) along the approach direction u, "
              "in three models: the n joints linearised at the contact pose (the RobotArm FMU, co-simulated), the "
              "one-mass reduction m_r = m_u (free joints), k_r = k_u, c_r = c_u (`eecosim robot`, co-simulated), and "
@@ -259,16 +268,19 @@ def markdown(reds: list[dict], rows: list[dict], wall: float) -> str:
                 c = v.get((ee, d["case"], o))
                 if c is None:
                     continue
-                nl = _f(c.get("nonlinear")) + ("*" if c.get("path_end") else "") + ("" if c.get("held", True)
-                                                                                      else " (!)")
+                nl = (_f(c.get("nonlinear")) if c.get("held", True) else c["bound"]) + ("*" if c.get("path_end")
+                                                                                        else "")
                 lines.append(f"| {d['case']} | {ee} | {o} | {_f(c.get('n_joint'))} | {_f(c.get('one_mass'))} | "
                              f"{nl} | {_dev(c.get('one_mass'), c.get('nonlinear'))} | "
                              f"{_dev(c.get('n_joint'), c.get('nonlinear'))} |")
     lines += ["", "\\*: at some speed the nonlinear arm's path left its reach after the contact (joint limit or "
               "singularity, `eecosim.models.arm_reference` (N6)): that run ended there, its peak force is of what "
-              "was simulated. (!): the bracket did not hold the boundary after its last move.", ""]
-    lines += ["Largest deviation from the nonlinear reference, per end-effector and obstacle (over the eight "
-              "cases; one-mass / n-joint): "]
+              "was simulated. < v (> v): the brackets, moved 5 % at a time, found the nonlinear arm still unsafe (safe) "
+              "at v, where their search stopped. -: not run.", ""]
+    lines += ["Each v_max is the last safe speed its search found: the boundary lies within 0.5 % above it (the "
+              "envelope's tolerance), so two models within 0.5 % (1 % at most) agree to the searches' resolution.",
+              "", "Largest deviation from the nonlinear reference, per end-effector and obstacle (over the cases that have "
+              "one; one-mass / n-joint): "]
     for ee in END_EFFECTORS:
         parts = []
         for o in OBSTACLES:
@@ -302,6 +314,8 @@ def main() -> None:
     ap.add_argument("--out", help="output folder (default: a temporary one)")
     ap.add_argument("--workers", type=int)
     ap.add_argument("--quick", action="store_true", help="one case, two obstacles, a coarse scan (a smoke run)")
+    ap.add_argument("--no-nonlinear", metavar="CASE[,...]", default="", help="cases whose nonlinear reference is "
+                    "not run (e.g. ur5-B-x,ur5-B-mz: see docs/robots.md)")
     ap.add_argument("--report", action="store_true", help="rewrite robots.md and the figures from --out's "
                     "robots.json (no simulation)")
     args = ap.parse_args()
@@ -319,7 +333,7 @@ def main() -> None:
     reds = reductions()[:1] if args.quick else reductions()
     rows = []
     for d in reds:
-        rows += run_case(d, out, args.workers, args.quick)
+        rows += run_case(d, out, args.workers, args.quick, d["case"] not in args.no_nonlinear.split(","))
         # written after every case: a long study can be read (and --report rewritten) while it runs
         arms = [{k: v for k, v in x.items() if k != "joints"} for x in reds]
         (out / "robots.json").write_text(json.dumps({"arms": arms, "rows": rows,

@@ -104,7 +104,12 @@ class ArmPlant:
             if v.shape != (n,) or not np.all(np.isfinite(v)) or not np.all(ok):
                 raise ArmError(f"robot {arm.name}: joint gains {what} must be {n} finite numbers "
                                f"{'> 0' if what == 'K' else '>= 0'}, got {list(v)}")
-        self._armature = np.diag(np.zeros(n) if spec.armature is None else np.array(spec.armature, dtype=float))
+        if [self.model.names[j] for j in range(1, self.model.njoints)] != list(arm.joints):
+            raise ArmError(f"robot {arm.name}: the arm's joints {', '.join(arm.joints)} are not in the URDF's order")
+        a = np.zeros(n) if spec.armature is None else np.array(spec.armature, dtype=float).reshape(-1)
+        if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+            raise ArmError(f"robot {arm.name}: the armature must be {n} finite numbers >= 0 [kg m^2], got {list(a)}")
+        self._armature = np.diag(a)
         self.coriolis = spec.coriolis
         self.lo, self.hi = self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
         self._zero = np.zeros(n)

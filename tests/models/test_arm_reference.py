@@ -119,6 +119,8 @@ def test_bad_input_is_refused(panda, red):
     ar = _ar()
     with pytest.raises(ArmError, match="joint gains K must be 7"):
         ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, (600.0,) * 6, tuple(red.D)))
+    with pytest.raises(ArmError, match="armature must be 7"):
+        ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, tuple(red.K), tuple(red.D), (0.1,) * 6))
     with pytest.raises(ArmError, match="outside its limits"):
         ar.ArmPlant(panda, ar.ArmSpec((0, -0.3, 0, 0.5, 0, 2.0, 0.8), (1, 0, 0), None, tuple(red.K), tuple(red.D)))
     sc = scenario("fig4", V_c=0.05, **red.params())
