@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import hashlib
 import importlib.util
 import json
@@ -86,25 +87,38 @@ def _write_bundle(staging: Path, bundle: str) -> None:
         d.mkdir(parents=True)
         (d / "__init__.py").write_text(f'"""eecosim {sub} modules bundled into an FMU."""\n')
         for name in names:
-            text = (src_dir / name).read_text()
-            text = _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {bundle}.{m.group(3)}", text)
-            _check_imports(text, f"{sub}/{name}", bundle)
-            (d / name).write_text(text)
+            source = (src_dir / name).read_text()
+            _check_imports(_rewrite(source, _ANY_BUNDLE), f"{sub}/{name}", bundle)
+            (d / name).write_text(_rewrite(source, bundle))
     (staging / bundle / "__init__.py").write_text(f'"""eecosim FMU bundle {bundle}."""\n')
 
 
+_ANY_BUNDLE = "_bundle_"   # the bundle's name while the imports are checked: one parse per source, not per FMU
+
+
+def _rewrite(text: str, bundle: str) -> str:
+    return _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {bundle}.{m.group(3)}", text)
+
+
 def _check_imports(text: str, where: str, bundle: str) -> None:
-    allowed = {"math", "dataclasses", "typing", "abc", "xml", "__future__", "pythonfmu", bundle}
+    """``text`` (rewritten for the bundle ``_ANY_BUNDLE``) imports only what an FMU can carry."""
+    allowed = {"math", "dataclasses", "typing", "abc", "xml", "__future__", "pythonfmu", _ANY_BUNDLE}
+    for n in _imported(text):
+        if n.split(".")[0] not in allowed:
+            allowed = sorted((allowed - {_ANY_BUNDLE}) | {bundle})
+            raise BuildError(f"{where}: import of {n!r} cannot be bundled (allowed: {allowed})")
+
+
+@functools.lru_cache(maxsize=256)
+def _imported(text: str) -> tuple[str, ...]:
+    """The absolute module names ``text`` imports (parsed once per distinct source in a process)."""
+    out: list[str] = []
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            names = [] if node.level else [node.module or ""]
-        else:
-            continue
-        for n in names:
-            if n.split(".")[0] not in allowed:
-                raise BuildError(f"{where}: import of {n!r} cannot be bundled (allowed: {sorted(allowed)})")
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            out.append(node.module or "")
+    return tuple(out)
 
 
 # The FMU's entry script. pythonfmu 0.7's native loader (PySlaveInstance.cpp, findClass) re-executes this file in

@@ -183,3 +183,18 @@ def test_concurrent_builds_into_one_folder_are_serialised(tmp_path):
     for name, entry in manifest["fmus"].items():
         assert _sha256(out / entry["file"]) == entry["sha256"], name
     assert not list(out.glob(".*.part"))
+
+
+def test_a_bundled_module_importing_outside_what_an_fmu_carries_is_refused():
+    """The sources bundled into a pythonfmu FMU import only the standard library's pure modules, pythonfmu and the
+    bundle itself (the rewritten ``eecosim.models`` / ``eecosim.fmus``); anything else is a build error naming the
+    module and the file."""
+    from eecosim.fmus import build
+
+    ok = build._rewrite("import math\nfrom eecosim.models.params import P\nfrom . import stepping\n", build._ANY_BUNDLE)
+    build._check_imports(ok, "fmus/ok.py", "eecosim_X_1")
+    bad = build._rewrite("from eecosim.models import params\nimport numpy as np\n", build._ANY_BUNDLE)
+    with pytest.raises(build.BuildError, match=r"^fmus/x\.py: import of 'numpy' cannot be bundled .*'eecosim_X_1'"):
+        build._check_imports(bad, "fmus/x.py", "eecosim_X_1")
+    with pytest.raises(build.BuildError, match="import of 'eecosim.engine'"):
+        build._check_imports(build._rewrite("import eecosim.engine\n", build._ANY_BUNDLE), "fmus/y.py", "b")
