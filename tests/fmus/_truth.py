@@ -41,7 +41,9 @@ def bistable_truth(p, V, stop_time, sample_dt=1e-6):
             f.terminal = True
             f.direction = -side[k]
             evs.append(f)
-        sol = solve_ivp(rhs, (t, stop_time), y, method="DOP853", rtol=1e-12, atol=1e-15, max_step=2e-5,
+        # max_step: a contact lasts 2.6 ms or more, so no contact, end-stop or sensor crossing fits between two steps
+        # (with 2e-5 the same events, peak and impulse to 1e-11, at 4x the cost)
+        sol = solve_ivp(rhs, (t, stop_time), y, method="DOP853", rtol=1e-12, atol=1e-15, max_step=2e-4,
                         events=evs, dense_output=True)
         t_end = float(sol.t[-1])
         # contact force samples every sample_dt while in contact (it is 0 elsewhere), the segment end always
