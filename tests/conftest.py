@@ -20,6 +20,13 @@ import pytest
 
 os.environ.setdefault("EECOSIM_FMUS", "pythonfmu")
 
+# Bytecode as Python writes it by default (__pycache__ beside the sources, ignored by git), even where the
+# environment says not to (PYTHONDONTWRITEBYTECODE, set on some CI images): the suite starts a few hundred Python
+# processes (the commands, sweep and Dask workers, FMU builds) and rewrites every test module in each xdist worker,
+# and without it each of them compiles from source every module it imports (about 30 CPU s of a run).
+if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
+    sys.dont_write_bytecode = False
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
