@@ -29,9 +29,9 @@ from eecosim.engine.run import apply_overrides
 from eecosim.models.params import TWO_MASS
 from eecosim.models.reference import run_scenario
 from eecosim.models.scenarios import scenario
-from eecosim.paper.collision import run_system
+from eecosim.paper.collision import run_collision
 from eecosim.paper.metrics import compute_metrics
-from eecosim.paper.scenarios import find_system, scenario_system
+from eecosim.paper.systems import find_system, scenario_system
 
 NAMES = ("fig5", "fig6", "fig12")
 
@@ -47,7 +47,7 @@ def run(name: str, step: float, two_mass: bool, coupling: str, repeat: int) -> t
     stop = stop_for(name, step)
     best, metrics = math.inf, None
     for _ in range(repeat):
-        res = run_system(apply_overrides(base, step=step, stop_time=stop, sets=sets))
+        res = run_collision(apply_overrides(base, step=step, stop_time=stop, sets=sets))
         metrics = res.metrics()
         best = min(best, res.meta["wall_time_s"] / stop)
     return metrics, best
