@@ -13,16 +13,30 @@ import sysconfig
 import threading
 from pathlib import Path
 
-from fmpy import platform, platform_tuple, sharedLibraryExtension
-
 from eecosim.engine.errors import FmuLoadError, UnsupportedFmu
 import eecosim.engine.loader.archive as archive
 import eecosim.engine.loader.description as description
 import eecosim.engine.loader.packages as packages
 
+# the platform folder names of fmpy (fmpy/__init__.py): FMI 2.0 binaries/<platform>, FMI 3.0 binaries/<tuple>
+if sys.platform.startswith("win"):
+    _OS, _SYSTEM, SHARED_LIBRARY_EXTENSION = "win", "windows", ".dll"
+elif sys.platform.startswith("darwin"):
+    _OS, _SYSTEM, SHARED_LIBRARY_EXTENSION = "darwin", "darwin", ".dylib"
+else:
+    _OS, _SYSTEM, SHARED_LIBRARY_EXTENSION = "linux", "linux", ".so"
+_MACHINE = _host.machine().lower()
+if _MACHINE in {"aarch64", "arm64"}:
+    PLATFORM, _ARCH = _OS + "64", "aarch64"
+elif sys.maxsize > 2 ** 32:
+    PLATFORM, _ARCH = _OS + "64", "x86_64"
+else:
+    PLATFORM, _ARCH = _OS + "32", "x86"
+PLATFORM_TUPLE = f"{_ARCH}-{_SYSTEM}"
+
 
 def _platform(fmi3: bool) -> tuple[str, str]:
-    return (platform_tuple if fmi3 else platform), sharedLibraryExtension
+    return (PLATFORM_TUPLE if fmi3 else PLATFORM), SHARED_LIBRARY_EXTENSION
 
 
 def _binary_problem(path, names: list[str], plat: str, model_identifier: str, ext: str, has_sources: bool):

@@ -16,11 +16,21 @@ a library once per path, so a second instance alive at the same time (two compon
 interpreter state) gets a private extraction of its own, as without the cache.
 
 **Model descriptions.** :func:`description` is :func:`eecosim.engine.loader.read_description` memoized by the
-file's resolved path, size and modification time (a changed file is read again; failures are not memoized).
+file's resolved path, size and modification time (a changed file is read again; failures are not memoized), and
+kept across processes: a description that passed every check is written to ``<cache>/descriptions/<key>.json``
+(:mod:`eecosim.engine.loader.records`), the key the SHA-256 of the ``modelDescription.xml`` bytes, of the names
+of the FMU's entries (what the bundle and PythonFMU fields are read from) and of the versions of the code that
+checked it (this package's reader, fmpy's reader and checks: size and modification time of their files). The
+next process reads that file instead of parsing and validating the XML again (lxml, the XSD schemas, fmpy and
+with it NumPy not imported); the archive checks of :func:`eecosim.engine.loader.archive.check_archive` run every
+time. The description is the same in both cases: the rebuilt objects of :func:`~.records.from_plain` (also in
+the process that checked it, and with the cache off), the values bit for bit those fmpy read.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import shutil
 import tempfile
@@ -29,6 +39,8 @@ from pathlib import Path
 
 from eecosim.engine.cachedir import cache_dir
 from eecosim.engine.loader import archive
+from eecosim.engine.loader import description as _description
+from eecosim.engine.loader import records
 from eecosim.engine.loader.description import read_description
 
 _LOCK = threading.Lock()
@@ -87,7 +99,8 @@ def release(folder: str) -> None:
 
 
 def description(path: str | Path):
-    """:func:`read_description` of ``path``, parsed once per file version (path, size, mtime)."""
+    """The checked model description of ``path``: parsed once per file version (path, size, mtime) in this
+    process, once per content across processes (see the module docstring)."""
     p = Path(path)
     try:
         st = p.stat()
@@ -98,5 +111,69 @@ def description(path: str | Path):
     key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
     md = _DESCRIPTIONS.get(key)
     if md is None:
-        md = _DESCRIPTIONS[key] = read_description(path)
+        md = _DESCRIPTIONS[key] = _checked_description(p)
     return md
+
+
+_STAMP: str | None = None
+
+
+def _stamp() -> str:
+    """The versions of the code a cached description depends on: size and mtime of our reader's files and of
+    fmpy's reader and checks (found without importing fmpy)."""
+    global _STAMP
+    if _STAMP is None:
+        files = [Path(_description.__file__), Path(records.__file__)]
+        import importlib.util
+
+        try:
+            spec = importlib.util.find_spec("fmpy")
+        except (ImportError, ValueError):
+            spec = None
+        if spec is not None and spec.origin:
+            top = Path(spec.origin).parent
+            files += [top / "__init__.py", top / "model_description.py", top / "validation.py"]
+        parts = [f"format {records.FORMAT}"]
+        for f in files:
+            try:
+                fs = f.stat()
+                parts.append(f"{f.name}:{fs.st_size}:{fs.st_mtime_ns}")
+            except OSError:
+                parts.append(f"{f.name}:-")
+        _STAMP = ";".join(parts)
+    return _STAMP
+
+
+def _checked_description(path: Path):
+    """read_description's result for the file ``path``, from the descriptions cache where it holds it."""
+    xml, infos = _description._xml_bytes(path)     # the archive's checks, every time
+    names = [i.filename for i in infos] if infos is not None else _description._folder_names(path)
+    h = hashlib.sha256(_stamp().encode())
+    h.update(b"\0xml\0" + xml)
+    h.update(b"\0names\0" + "\0".join(names).encode("utf-8", "surrogateescape"))
+    top = cache_dir("descriptions")
+    file = top / f"{h.hexdigest()}.json" if top is not None else None
+    if file is not None:
+        try:
+            md = records.from_plain(json.loads(file.read_text()))
+            md.source = str(path)
+            return md
+        except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError):
+            pass                   # not there (or unreadable): checked again and written
+    md = _description._describe(path, xml, infos)
+    try:
+        text = json.dumps(records.to_plain(md))
+    except records.NotPlain:
+        return md                  # not representable: used as fmpy read it
+    if file is not None:
+        try:
+            top.mkdir(parents=True, exist_ok=True, mode=0o700)
+            fd, tmp = tempfile.mkstemp(prefix=".staging-", suffix=".json", dir=top)
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            os.replace(tmp, file)
+        except OSError:
+            pass                   # a cache that cannot be written: the next process checks it again
+    out = records.from_plain(json.loads(text))
+    out.source = str(path)
+    return out

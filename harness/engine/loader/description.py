@@ -10,13 +10,6 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-import attrs
-import fmpy
-from fmpy import read_model_description
-from fmpy.model_description import ModelDescription
-from fmpy.validation import validate_model_description
-from lxml import etree
-
 from eecosim.engine.errors import FmuLoadError, FmuValidationError, UnsupportedFmu
 import eecosim.engine.loader.archive as archive
 
@@ -25,6 +18,8 @@ _DOCTYPE_NEEDLES = tuple((tag, tag.encode(enc)) for tag in ("<!DOCTYPE", "<!ENTI
 
 
 def _hardened_parser():
+    from lxml import etree
+
     return etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False,
                            huge_tree=False, collect_ids=False)
 
@@ -33,6 +28,8 @@ def parse_xml(data: bytes, where: str):
     """Parse untrusted XML bytes: refused (FmuValidationError) if it has a DOCTYPE or ENTITY declaration
     (XXE, billion laughs), before the parser sees it; parsed with entity expansion, DTD loading and network
     access off; not well-formed XML is reported with line and column. Returns the root element."""
+    from lxml import etree
+
     for tag, needle in _DOCTYPE_NEEDLES:
         i = data.find(needle)
         if i >= 0:
@@ -63,6 +60,9 @@ _SCHEMA_LOCK = threading.Lock()
 
 
 def _schema(major: str):
+    import fmpy
+    from lxml import etree
+
     with _SCHEMA_LOCK:
         if major not in _SCHEMAS:
             f = Path(fmpy.__file__).parent / "schema" / f"fmi{major}" / f"fmi{major}ModelDescription.xsd"
@@ -151,6 +151,8 @@ def _under(path: str, prefixes: set) -> bool:
 def _shell(el):
     """(root, empty copy of ``el``) of a new document of ``el``'s ancestors with their attributes, the other
     children of each as empty elements of the same tags."""
+    from lxml import etree
+
     chain = list(el.iterancestors())[::-1] + [el]
     top = etree.Element(chain[0].tag, dict(chain[0].attrib), nsmap=chain[0].nsmap)
     cur = top
@@ -281,6 +283,8 @@ def _unsigned_bounds(root, md) -> None:
 
 def _fmpy_read(xml: bytes):
     """fmpy's ModelDescription of exactly these (checked) bytes."""
+    from fmpy import read_model_description
+
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as z:
         z.writestr(archive.MODEL_DESCRIPTION, xml)
@@ -292,6 +296,8 @@ def _semantic_problems(md) -> list[str]:
     """fmpy's semantic checks (start values, causality x variability x initial, units, ...), as warnings: PythonFMU
     0.7 itself writes FMUs that fail some (Integer outputs with variability "continuous", outputs with
     initial="exact" but no start value). The duplicate-name check is left out (ours reports both lines)."""
+    from fmpy.validation import validate_model_description
+
     try:
         found = validate_model_description(md, validate_variable_names=False, validate_model_structure=False)
     except Exception as exc:  # pragma: no cover - fmpy's checks trip over what the schema already reported
@@ -372,6 +378,8 @@ _DESCRIPTION_CLASS = None
 
 
 def _attrs_fields(md):
+    import attrs
+
     return [a for a in attrs.fields(type(md)) if a.init]
 
 
@@ -380,6 +388,9 @@ def _description_class():
     ``bundle_hash``, ``pythonfmu`` and ``warnings``."""
     global _DESCRIPTION_CLASS
     if _DESCRIPTION_CLASS is None:
+        import attrs
+        from fmpy.model_description import ModelDescription
+
         @attrs.define(eq=False)
         class Description(ModelDescription):
             fmi_major: int = attrs.field(default=2, repr=False)

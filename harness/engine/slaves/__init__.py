@@ -11,10 +11,17 @@ from eecosim.engine.loader import read_description
 from eecosim.engine.slaves.base import Accessor, MockSlave, Slave, Variable
 from eecosim.engine.slaves.fmu import STATUS, FmuSlave, Status, file_sha256, fmus_loaded
 from eecosim.engine.slaves.isolated import IsolatedSlave
-from eecosim.engine.slaves.me import MeSlave
 
 __all__ = ["Accessor", "FmuSlave", "IsolatedSlave", "MeSlave", "MockSlave", "STATUS", "Slave", "Status", "Variable",
            "file_sha256", "fmus_loaded", "make_slave"]
+
+
+def __getattr__(name: str):
+    if name == "MeSlave":     # imported on first use: it imports fmpy's Model Exchange class and NumPy
+        from eecosim.engine.slaves.me import MeSlave
+
+        return MeSlave
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def make_slave(path: str | Path, name: str, isolation=None, *, cache: bool = False) -> Slave:
@@ -28,5 +35,7 @@ def make_slave(path: str | Path, name: str, isolation=None, *, cache: bool = Fal
         return IsolatedSlave(path, name, model_description=md, step_timeout=isolation.step_timeout,
                              memory_limit_mb=isolation.memory_limit_mb, cpu_time_limit_s=isolation.cpu_time_limit_s)
     if md.coSimulation is None and md.modelExchange is not None:
+        from eecosim.engine.slaves.me import MeSlave   # imported for a Model Exchange FMU (fmpy and NumPy)
+
         return MeSlave(path, name, model_description=md)
     return FmuSlave(path, name, model_description=md, cache=cache)

@@ -1,7 +1,8 @@
 """The FMI 2.0 co-simulation adapter of :class:`eecosim.engine.slaves.fmu.FmuSlave`: what differs from FMI 3.0.
 
-An adapter maps the slave's version-independent operations onto one FMI version's functions (through fmpy's
-wrappers and its ctypes function table): the type names, instantiation with its callback struct, entering
+An adapter maps the slave's version-independent operations onto one FMI version's functions (FMI 2.0
+co-simulation: through :class:`eecosim.engine.slaves.capi.Fmi2CoSimulation`, a ctypes function table of our own,
+without fmpy; Model Exchange: fmpy's FMU2Model): the type names, instantiation with its callback struct, entering
 initialisation, the array get/set signatures, doStep and its Discard status inquiries, the FMU state functions.
 """
 
@@ -10,8 +11,9 @@ from __future__ import annotations
 import ctypes
 import math
 
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
+from eecosim.engine.slaves.capi import (Fmi2CoSimulation, calloc, fmi2CallbackAllocateMemoryTYPE,
+                                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+                                        free, logger_proxy)
 
 from eecosim.engine.errors import FmuLoadError
 
@@ -52,8 +54,8 @@ class Fmi2Adapter:
         slave._call("FreeInstance", slave.fmu.fmi2FreeInstance, slave.fmu.component)
 
     def open(self, md, cs, unzipdir: str, name: str):
-        return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
-                         instanceName=name)
+        return Fmi2CoSimulation(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
+                                instanceName=name)
 
     def function(self, op: str, type_: str) -> str:
         """The FMI function that does ``op`` ("Get"/"Set") on values of the modelDescription type ``type_``."""
@@ -69,16 +71,21 @@ class Fmi2Adapter:
         return int(v > 0.5)
 
     def instantiate(self, slave) -> None:
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(slave._logger2)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
+        if isinstance(slave.fmu, Fmi2CoSimulation):
+            types = (fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE,
+                     fmi2CallbackFreeMemoryTYPE)
+        else:    # fmpy's FMU2Model (eecosim.engine.slaves.me): its argument types are fmpy's
+            from fmpy import fmi2 as f2
 
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # pragma: no cover - the proxy only formats printf arguments
-            pass
+            types = (f2.fmi2CallbackFunctions, f2.fmi2CallbackLoggerTYPE, f2.fmi2CallbackAllocateMemoryTYPE,
+                     f2.fmi2CallbackFreeMemoryTYPE)
+        cb = types[0]()
+        cb.logger = types[1](slave._logger2)
+        cb.allocateMemory = types[2](calloc)
+        cb.freeMemory = types[3](free)
+        proxy = logger_proxy()
+        if proxy is not None:   # formats the printf arguments of the FMU's messages
+            proxy(ctypes.byref(cb))
         slave._callbacks = cb   # kept alive as long as the instance
         try:
             slave.fmu.instantiate(callbacks=cb, loggingOn=True)

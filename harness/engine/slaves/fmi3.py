@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import ctypes
 
-from fmpy.fmi3 import FMU3Slave
-
 from eecosim.engine.errors import FmuStepError
 
 MAX_EVENT_ITERATIONS = 100   # fmi3UpdateDiscreteStates calls for one event (a bound on a non-ending iteration)
@@ -53,6 +51,8 @@ class Fmi3Adapter:
         slave._call("FreeInstance", slave.fmu.fmi3FreeInstance, slave.fmu.component)
 
     def open(self, md, cs, unzipdir: str, name: str):
+        from fmpy.fmi3 import FMU3Slave   # imported when an FMI 3.0 FMU is loaded (it imports fmpy and NumPy)
+
         return FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzipdir, modelIdentifier=cs.modelIdentifier,
                          instanceName=name)
 

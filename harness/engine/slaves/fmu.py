@@ -1,4 +1,5 @@
-"""FMI 2.0 and 3.0 co-simulation FMUs loaded with fmpy, as slaves: :class:`FmuSlave`.
+"""FMI 2.0 and 3.0 co-simulation FMUs as slaves: :class:`FmuSlave` (FMI 2.0 binaries loaded by our own ctypes
+table, :mod:`.capi`; FMI 3.0 ones by fmpy).
 
 One class for both versions: what differs (type names, instantiation, initialisation, array call signatures,
 doStep and its status inquiries, state functions) lives in the version adapters :mod:`.fmi2` and :mod:`.fmi3`.
@@ -16,17 +17,17 @@ import logging
 import math
 import os
 import shutil
+import sys
 import weakref
 from pathlib import Path
 from typing import Callable
-
-from fmpy.fmi1 import FMICallException
 
 from eecosim.engine.errors import (ConnectionSpecError, FmuCallError, FmuFatalError, FmuLoadError, FmuStepError,
                                    FmuWarningError, ParameterRejected, UnsupportedFmu)
 from eecosim.engine.loader import archive, description
 from eecosim.engine.loader import binary as binaries
 from eecosim.engine.loader import cache as fmu_cache
+from eecosim.engine.slaves.capi import FmiCallFailed
 from eecosim.engine.slaves.base import LOG_LINES, MAX_WARNINGS_KEPT, Accessor, Slave, Variable
 from eecosim.engine.slaves.fmi2 import Fmi2Adapter
 from eecosim.engine.slaves.fmi3 import Fmi3Adapter
@@ -187,6 +188,13 @@ def _variables_of(md, api, path) -> tuple[dict, dict, object]:
         _FROM_MD.clear()
     _FROM_MD[id(md)] = (md, type(api), (variables, arrays, units))
     return variables, arrays, units
+
+
+def _call_failed() -> tuple:
+    """The exceptions of a wrapper whose FMI call returned a status above Warning: ours (FMI 2.0) and, once fmpy is
+    imported (FMI 3.0), fmpy's FMICallException."""
+    fmi1 = sys.modules.get("fmpy.fmi1")
+    return (FmiCallFailed, fmi1.FMICallException) if fmi1 is not None else (FmiCallFailed,)
 
 
 class FmuSlave(Slave):
@@ -375,7 +383,7 @@ class FmuSlave(Slave):
             self._blocked(function, time)
         try:
             res = fn(*args)
-        except FMICallException as exc:
+        except _call_failed() as exc:
             return self._status(exc.status, function, variable=variable, time=time, step=step,
                                 discard_ok=discard_ok)
         except (OSError, ValueError, TypeError, ctypes.ArgumentError) as exc:

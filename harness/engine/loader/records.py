@@ -1,0 +1,130 @@
+"""A checked model description as plain data, and back as objects of our own (issue 25: a run without fmpy).
+
+:func:`eecosim.engine.loader.read_description` gives fmpy's ModelDescription (an attrs class) after every check
+of :mod:`.description`; reading it needs lxml, the XSD schemas and fmpy (whose package import brings NumPy). The
+set-up cache (:func:`eecosim.engine.loader.cache.description`) keeps what it found, by the SHA-256 of the
+``modelDescription.xml`` bytes, as JSON (:func:`to_plain`): every object of the description with its fields, by
+class name, shared objects (a variable's declared type, the variable an output names) and cycles kept as
+references. :func:`from_plain` rebuilds the graph as :class:`Record` objects: the same attribute names and
+values, bit for bit (JSON writes floats as ``repr``), ``guid``/``modelIdentifier``/``fmiMajorVersion`` as fmpy's
+ModelDescription has them, and the fields our reader adds (``fmi_major``, ``bundle``, ``bundle_hash``,
+``pythonfmu``, ``warnings``). The objects are not fmpy's classes: nothing of the harness asks for those.
+"""
+
+from __future__ import annotations
+
+import builtins
+
+FORMAT = 1      # of the plain data (part of the cache key)
+
+_PY_TYPES = {"float": float, "int": int, "bool": bool, "str": str, "bytes": bytes}
+
+
+class NotPlain(TypeError):
+    """A value :func:`to_plain` cannot write (the description is then used as it is, not cached)."""
+
+
+def to_plain(md) -> dict:
+    """The description ``md`` (fmpy's attrs objects) as JSON-able data: ``{"objects": [[class, {field: value}],
+    ...], "root": 0}``; values are None, bool, int, float, str, lists, ``{"$o": i}`` (the i-th object),
+    ``{"$t": [...]}`` (a tuple) or ``{"$py": name}`` (a Python type); NotPlain for anything else."""
+    import attrs
+
+    objects: list = []
+    index: dict[int, int] = {}
+    keep = []          # the objects seen, alive while their ids are keys
+
+    def value(v):
+        if v is None or isinstance(v, (bool, int, float, str)):
+            return v
+        if isinstance(v, list):
+            return [value(x) for x in v]
+        if isinstance(v, tuple):
+            return {"$t": [value(x) for x in v]}
+        if isinstance(v, type) and v.__name__ in _PY_TYPES and _PY_TYPES[v.__name__] is v:
+            return {"$py": v.__name__}
+        if attrs.has(type(v)):
+            i = index.get(id(v))
+            if i is None:
+                i = index[id(v)] = len(objects)
+                keep.append(v)
+                entry: list = [type(v).__name__, None]
+                objects.append(entry)
+                entry[1] = {a.name: value(getattr(v, a.name)) for a in attrs.fields(type(v))}
+            return {"$o": i}
+        raise NotPlain(f"{type(v).__name__} value {v!r}")
+
+    value(md)
+    return {"format": FORMAT, "objects": objects, "root": 0}
+
+
+class Record:
+    """One object of a model description rebuilt from plain data: its fields as attributes."""
+
+    def __repr__(self) -> str:
+        name = self.__dict__.get("name") or self.__dict__.get("modelName")
+        return f"{type(self).__name__}({name!r})" if name is not None else f"{type(self).__name__}()"
+
+
+class Description(Record):
+    """The model description (fmpy's ModelDescription's fields and properties, and ours)."""
+
+    @property
+    def guid(self):
+        return self.instantiationToken
+
+    @guid.setter
+    def guid(self, value):
+        self.instantiationToken = value
+
+    @property
+    def fmiMajorVersion(self) -> int:
+        return int(self.fmiVersion.split(".")[0])
+
+    @property
+    def modelIdentifier(self) -> str:
+        ids = [i.modelIdentifier for i in (self.modelExchange, self.coSimulation,
+                                           getattr(self, "scheduledExecution", None)) if i]
+        if not ids:
+            raise Exception("Model description does not define any model identifiers.")
+        if not all(ids[0] == i for i in ids):
+            raise Exception("Model description defines different model identifiers.")
+        return ids[0]
+
+
+_CLASSES: dict[str, type] = {}
+
+
+def _class(name: str) -> type:
+    if name in ("ModelDescription", "Description"):
+        return Description
+    cls = _CLASSES.get(name)
+    if cls is None:
+        cls = _CLASSES[name] = type(name, (Record,), {"__module__": __name__})
+    return cls
+
+
+def from_plain(data: dict):
+    """The description of :func:`to_plain`'s ``data`` as :class:`Record` objects (ValueError if it is not such
+    data)."""
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError("not a model description of this format")
+    entries = data["objects"]
+    made = [object.__new__(_class(name)) for name, _ in entries]
+
+    def value(v):
+        if isinstance(v, list):
+            return [value(x) for x in v]
+        if isinstance(v, dict):
+            if "$o" in v:
+                return made[v["$o"]]
+            if "$t" in v:
+                return tuple(value(x) for x in v["$t"])
+            if "$py" in v:
+                return getattr(builtins, v["$py"])
+            raise ValueError(f"unknown value {v!r}")
+        return v
+
+    for obj, (_, fields) in zip(made, entries):
+        obj.__dict__.update({k: value(x) for k, x in fields.items()})
+    return made[data["root"]]
