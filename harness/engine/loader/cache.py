@@ -162,18 +162,23 @@ def _checked_description(path: Path):
             pass                   # not there (or unreadable): checked again and written
     md = _description._describe(path, xml, infos)
     try:
-        text = json.dumps(records.to_plain(md))
+        text = json.dumps(records.to_plain(md), separators=(",", ":"))
     except records.NotPlain:
         return md                  # not representable: used as fmpy read it
     if file is not None:
-        try:
+        tmp = None
+        try:                       # written whole and renamed into place: a reader sees no half-written file
             top.mkdir(parents=True, exist_ok=True, mode=0o700)
             fd, tmp = tempfile.mkstemp(prefix=".staging-", suffix=".json", dir=top)
             with os.fdopen(fd, "w") as f:
                 f.write(text)
             os.replace(tmp, file)
-        except OSError:
-            pass                   # a cache that cannot be written: the next process checks it again
+        except OSError:            # a cache that cannot be written: the next process checks it again
+            if tmp is not None:
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
     out = records.from_plain(json.loads(text))
     out.source = str(path)
     return out

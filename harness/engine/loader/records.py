@@ -13,9 +13,7 @@ ModelDescription has them, and the fields our reader adds (``fmi_major``, ``bund
 
 from __future__ import annotations
 
-import builtins
-
-FORMAT = 1      # of the plain data (part of the cache key)
+FORMAT = 2      # of the plain data (part of the cache key)
 
 _PY_TYPES = {"float": float, "int": int, "bool": bool, "str": str, "bytes": bytes}
 
@@ -25,11 +23,13 @@ class NotPlain(TypeError):
 
 
 def to_plain(md) -> dict:
-    """The description ``md`` (fmpy's attrs objects) as JSON-able data: ``{"objects": [[class, {field: value}],
-    ...], "root": 0}``; values are None, bool, int, float, str, lists, ``{"$o": i}`` (the i-th object),
-    ``{"$t": [...]}`` (a tuple) or ``{"$py": name}`` (a Python type); NotPlain for anything else."""
+    """The description ``md`` (fmpy's attrs objects) as JSON-able data: ``{"classes": {class: [field, ...]},
+    "objects": [[class, [value, ...]], ...], "root": 0}``, each object's values in its class's field order; a
+    value is None, bool, int, float, str, a list of values, ``{"$o": i}`` (the i-th object), ``{"$t": [...]}`` (a
+    tuple) or ``{"$py": name}`` (a Python type); NotPlain for anything else."""
     import attrs
 
+    classes: dict[str, list[str]] = {}
     objects: list = []
     index: dict[int, int] = {}
     keep = []          # the objects seen, alive while their ids are keys
@@ -41,21 +41,25 @@ def to_plain(md) -> dict:
             return [value(x) for x in v]
         if isinstance(v, tuple):
             return {"$t": [value(x) for x in v]}
-        if isinstance(v, type) and v.__name__ in _PY_TYPES and _PY_TYPES[v.__name__] is v:
+        if isinstance(v, type) and _PY_TYPES.get(v.__name__) is v:
             return {"$py": v.__name__}
         if attrs.has(type(v)):
             i = index.get(id(v))
             if i is None:
                 i = index[id(v)] = len(objects)
                 keep.append(v)
-                entry: list = [type(v).__name__, None]
+                name = type(v).__name__
+                fields = [a.name for a in attrs.fields(type(v))]
+                if classes.setdefault(name, fields) != fields:
+                    raise NotPlain(f"two classes named {name}")
+                entry: list = [name, None]
                 objects.append(entry)
-                entry[1] = {a.name: value(getattr(v, a.name)) for a in attrs.fields(type(v))}
+                entry[1] = [value(getattr(v, f)) for f in fields]
             return {"$o": i}
         raise NotPlain(f"{type(v).__name__} value {v!r}")
 
     value(md)
-    return {"format": FORMAT, "objects": objects, "root": 0}
+    return {"format": FORMAT, "classes": classes, "objects": objects, "root": 0}
 
 
 class Record:
@@ -109,22 +113,23 @@ def from_plain(data: dict):
     data)."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValueError("not a model description of this format")
-    entries = data["objects"]
+    classes, entries = data["classes"], data["objects"]
     made = [object.__new__(_class(name)) for name, _ in entries]
 
     def value(v):
-        if isinstance(v, list):
-            return [value(x) for x in v]
-        if isinstance(v, dict):
-            if "$o" in v:
-                return made[v["$o"]]
-            if "$t" in v:
-                return tuple(value(x) for x in v["$t"])
-            if "$py" in v:
-                return getattr(builtins, v["$py"])
-            raise ValueError(f"unknown value {v!r}")
-        return v
+        if type(v) is list:
+            return [value(x) if type(x) in (list, dict) else x for x in v]
+        if "$o" in v:
+            return made[v["$o"]]
+        if "$t" in v:
+            return tuple(value(x) if type(x) in (list, dict) else x for x in v["$t"])
+        if "$py" in v:
+            return _PY_TYPES[v["$py"]]
+        raise ValueError(f"unknown value {v!r}")
 
-    for obj, (_, fields) in zip(made, entries):
-        obj.__dict__.update({k: value(x) for k, x in fields.items()})
+    for obj, (name, values) in zip(made, entries):
+        fields = classes[name]
+        if len(fields) != len(values):
+            raise ValueError(f"{name}: {len(values)} values for {len(fields)} fields")
+        obj.__dict__.update(zip(fields, [value(x) if type(x) in (list, dict) else x for x in values]))
     return made[data["root"]]
