@@ -290,6 +290,17 @@ class Rows:
             return np.array([r[i] for r in self])
         return np.concatenate(pieces) if pieces else np.array([])
 
+    def column_floats(self, i: int) -> list[float]:
+        """Column ``i`` as Python floats (``np.asarray(self.column(i), dtype=float).tolist()``), without NumPy."""
+        out: list[float] = []
+        for p in self._parts:
+            if isinstance(p, list):
+                out += [float(r[i]) for r in p]
+            else:
+                flat, _, c = p
+                out += flat[i::c].tolist()
+        return out
+
     def matrix(self):
         """All rows as one 2-D float64 NumPy array, or None where a row holds anything but floats."""
         import numpy as np
@@ -308,8 +319,9 @@ class Rows:
 class Table:
     """Recorded rows by column name without pandas: a read-only mapping of column name to a NumPy array (made on
     first use; the values a DataFrame column of the same rows holds, bit for bit), with the ``derived`` columns
-    (name, source column's position, a, b: ``a * value + b``) after the recorded ones. What a run's metrics read;
-    :meth:`to_pandas` makes the DataFrame (:attr:`eecosim.engine.run.CosimResult.frame`)."""
+    (name, source column's position, a, b: ``a * value + b``) after the recorded ones; :meth:`floats` gives a
+    column as Python floats without NumPy (what a run's metrics read); :meth:`to_pandas` makes the DataFrame
+    (:attr:`eecosim.engine.run.CosimResult.frame`)."""
 
     def __init__(self, columns: list[str], rows: list[list], derived=()):
         self.recorded = list(columns)
@@ -345,6 +357,20 @@ class Table:
             raise KeyError(name)
         self._cache[name] = col
         return col
+
+    def floats(self, name: str) -> list[float]:
+        """Column ``name`` as Python floats, what ``np.asarray(self[name], dtype=float).tolist()`` gives, without
+        NumPy (what the metrics read: eecosim.paper.metrics)."""
+        if name in self._where:
+            i = self._where[name]
+            if isinstance(self.rows, Rows):
+                return self.rows.column_floats(i)
+            return [float(r[i]) for r in self.rows]
+        if name in self._derived:
+            i, a, b = self._derived[name]
+            col = self.floats(self.recorded[i])
+            return col if (a, b) == (1.0, 0.0) else [a * v + b for v in col]
+        raise KeyError(name)
 
     def renamed(self, names: dict[str, str]) -> "Table":
         """The same rows with columns renamed (``names``: old -> new; the others kept)."""

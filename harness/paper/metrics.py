@@ -28,14 +28,20 @@ those as bounces too.
 Working modes (section 4.2): 1 -- the slider never reaches the back end-stop; 2 -- it reaches it after the robot
 stands still (commanded velocity back to zero after braking); 3 -- before. ``mode`` is None for the rigid
 end-effector (no slider).
+
+Computed on Python floats, without NumPy (issue 25: ``eecosim run`` does not import it): a run's
+:class:`eecosim.engine.observers.Table` hands over its recorded doubles as they are (:meth:`~.Table.floats`), any
+other input is read as ``numpy.asarray(column, dtype=float)``. The values are those of the NumPy formulation this
+module had before (tests/harness/test_metrics_python.py compares them bit for bit on the paper's runs and on
+series with NaN, infinities and empty columns): comparisons and the interpolation are the same IEEE operations,
+a maximum or minimum is NaN where a value is NaN, as NumPy's; only the sign of an extreme that is zero may differ
+where a column holds both 0.0 and -0.0 (NumPy's reduction picks either, Python's ``max`` the first).
 """
 
 from __future__ import annotations
 
 import math
 from typing import Mapping
-
-import numpy as np
 
 G = 9.80665  # m/s^2, standard gravity (accelerations in g)
 
@@ -56,23 +62,51 @@ def signal_hint(name: str) -> str:
     return f'add {name} = "<variable>" to the signals table of the component that has it'
 
 
-def _col(ts, name: str, required: bool = True):
+def _col(ts, name: str, required: bool = True) -> list[float] | None:
+    """Column ``name`` as a list of Python floats (None, or MetricsError if ``required``, where it is absent)."""
     if name in ts:
-        a = np.asarray(ts[name], dtype=float)
-        return a
+        if isinstance(ts, _table_class()):
+            return ts.floats(name)      # the run's recorded doubles, NumPy not imported
+        import numpy as np
+
+        return np.asarray(ts[name], dtype=float).tolist()
     if required:
         raise MetricsError(f"time series has no column {name!r} (columns: {', '.join(map(str, ts))}); "
                            f"{signal_hint(name)}")
     return None
 
 
-def _first_crossing(t: np.ndarray, s: np.ndarray) -> float | None:
+def _table_class():
+    from eecosim.engine.observers import Table
+
+    return Table
+
+
+def _max(a: list[float]) -> float:
+    """NumPy's ``max`` of ``a``: NaN where a value is NaN; ValueError for an empty list."""
+    if not a:
+        raise ValueError("zero-size array to reduction operation maximum which has no identity")
+    s = sum(a)
+    if s != s and any(v != v for v in a):    # a NaN makes the sum NaN (as do inf and -inf: then look)
+        return math.nan
+    return max(a)
+
+
+def _min(a: list[float]) -> float:
+    """NumPy's ``min`` of ``a`` (see :func:`_max`)."""
+    if not a:
+        raise ValueError("zero-size array to reduction operation minimum which has no identity")
+    s = sum(a)
+    if s != s and any(v != v for v in a):
+        return math.nan
+    return min(a)
+
+
+def _first_crossing(t: list[float], s: list[float]) -> float | None:
     """Time the signal ``s`` first goes from <= 0 to > 0, linearly interpolated between samples."""
-    pos = s > 0
-    idx = np.flatnonzero(pos)
-    if idx.size == 0:
+    i = next((j for j, v in enumerate(s) if v > 0), None)
+    if i is None:
         return None
-    i = int(idx[0])
     if i == 0:
         return float(t[0])
     s0, s1 = s[i - 1], s[i]
@@ -82,14 +116,14 @@ def _first_crossing(t: np.ndarray, s: np.ndarray) -> float | None:
 def _event_time(t, ts, time_col: str, flag_col: str) -> float | None:
     ev = _col(ts, time_col, required=False)
     if ev is not None:
-        valid = ev[ev >= 0]
-        if valid.size:
-            return float(valid[-1])
+        last = next((v for v in reversed(ev) if v >= 0), None)
+        if last is not None:
+            return float(last)
     flag = _col(ts, flag_col, required=False)
     if flag is not None:
-        idx = np.flatnonzero(flag > 0.5)
-        if idx.size:
-            return float(t[idx[0]])
+        i = next((j for j, v in enumerate(flag) if v > 0.5), None)
+        if i is not None:
+            return float(t[i])
     return None
 
 
@@ -107,16 +141,18 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     F_c = _col(ts, "F_contact")
     F_r = _col(ts, "F_robot", required=False)
     for name, a in (("t", t), ("F_contact", F_c), ("F_robot", F_r)):
-        if a is None:
+        if a is None or math.isfinite(sum(a)):     # a NaN or an infinity makes the sum not finite
             continue
-        bad = np.flatnonzero(~np.isfinite(a))
-        if bad.size:
-            raise MetricsError(f"column {name!r} is not finite at t = {float(t[bad[0]]):.9g} s (row {int(bad[0])})")
+        bad = next((i for i, v in enumerate(a) if not math.isfinite(v)), None)
+        if bad is not None:
+            raise MetricsError(f"column {name!r} is not finite at t = {float(t[bad]):.9g} s (row {bad})")
     delta = _col(ts, "delta", required=False)
-    touching = delta > 0 if delta is not None else F_c > 0
-    pushing = F_c > 0
-    onsets = np.flatnonzero(pushing[1:] & ~pushing[:-1]) + 1
-    n_onsets = int(onsets.size + (1 if pushing[0] else 0))
+    touching = [v > 0 for v in delta] if delta is not None else [v > 0 for v in F_c]
+    pushing = [v > 0 for v in F_c]
+    onsets = sum(1 for i in range(1, len(pushing)) if pushing[i] and not pushing[i - 1])
+    if not pushing:
+        raise IndexError("index 0 is out of bounds for axis 0 with size 0")
+    n_onsets = int(onsets + (1 if pushing[0] else 0))
     t_contact = _first_crossing(t, delta if delta is not None else F_c)
     ev = _event_time(t, ts, "t_contact", "__none__")
     if ev is not None:
@@ -130,17 +166,17 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     t_react = _event_time(t, ts, "t_react", "braking")
 
     x = _col(ts, "x", required=False)
-    bistable = x is not None and np.isfinite(x).any()
+    bistable = x is not None and any(math.isfinite(v) for v in x)
     mode = t_backstop = stroke = None
     if bistable:
         if C2 is None:
             raise MetricsError("metrics of a bi-stable run need the back end-stop distance C2")
-        back = x < -C2
-        t_backstop = _first_crossing(t, -C2 - x) if back.any() else None
+        back = [v < -C2 for v in x]
+        t_backstop = _first_crossing(t, [-C2 - v for v in x]) if any(back) else None
         ev = _event_time(t, ts, "t_backstop", "__none__")
         if ev is not None:
             t_backstop = ev
-        stroke = bool(np.any(back & touching))
+        stroke = any(b and c for b, c in zip(back, touching))
         if t_backstop is None:
             mode = 1
         else:
@@ -159,15 +195,15 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
         v_t = _col(ts, "v_r", required=False)
     a_t = _col(ts, "a_t", required=False)
     if a_t is None:
-        a_t = np.array([math.nan])
-    peak_c = max(float(np.max(F_c)), _extreme(ts, "F_contact_max", np.max))
+        a_t = [math.nan]
+    peak_c = max(_max(F_c), _extreme(ts, "F_contact_max", _max))
     if F_r is None and _col(ts, "F_robot_max", required=False) is None:
         peak_r = None
         incomplete["peak_robot_force"] = "needs the force on the robot F_robot: " + signal_hint("F_robot")
     else:
-        peak_r = max(0.0 if F_r is None else float(np.max(np.abs(F_r))), abs(_extreme(ts, "F_robot_max", np.max)),
-                     abs(_extreme(ts, "F_robot_min", np.min)))
-    v_t_min = min(math.inf if v_t is None else float(np.min(v_t)), _extreme(ts, "v_t_min", np.min))
+        peak_r = max(0.0 if F_r is None else _max([abs(v) for v in F_r]), abs(_extreme(ts, "F_robot_max", _max)),
+                     abs(_extreme(ts, "F_robot_min", _min)))
+    v_t_min = min(math.inf if v_t is None else _min(v_t), _extreme(ts, "v_t_min", _min))
     if v_t is None and not math.isfinite(v_t_min):
         v_t_min = None
         incomplete["v_t_min"] = ("needs the tool velocity v_t (rigid end-effector: the flange velocity v_r): "
@@ -188,11 +224,11 @@ def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
         "mode": mode,
         "t_backstop": rel(t_backstop),
         "v_t_min": v_t_min,
-        "a_t_min_g": finite(min(float(np.min(a_t)), _extreme(ts, "a_t_min", np.min)) / G),
-        "a_t_max_g": finite(max(float(np.max(a_t)), _extreme(ts, "a_t_max", np.max)) / G),
+        "a_t_min_g": finite(min(_min(a_t), _extreme(ts, "a_t_min", _min)) / G),
+        "a_t_max_g": finite(max(_max(a_t), _extreme(ts, "a_t_max", _max)) / G),
         "stroke_exceeded": stroke,
         # deepest penetration of the obstacle at the recorded points [m] (None without a delta signal)
-        "delta_max": float(np.max(delta)) if touched and delta is not None and delta.size else None,
+        "delta_max": _max(delta) if touched and delta is not None and delta else None,
     }
     if not touched:
         out["note"] = NO_CONTACT
@@ -205,19 +241,20 @@ NO_CONTACT = "no contact happened in the run: no working mode, no penetration"
 
 
 def _extreme(ts, name: str, fn) -> float:
-    """fn (np.max or np.min) of an optional per-step extreme column; 0 when absent (|peaks| are >= 0 anyway)."""
+    """fn (:func:`_max` or :func:`_min`) of an optional per-step extreme column; 0 when absent (|peaks| are >= 0
+    anyway)."""
     a = _col(ts, name, required=False)
-    if a is None or a.size == 0:
+    if not a:
         return math.nan if name in ("v_t_min", "a_t_min", "a_t_max") else 0.0
-    return float(fn(a))
+    return fn(a)
 
 
-def _standstill_time(t: np.ndarray, v_c: np.ndarray, t_react: float | None) -> float | None:
+def _standstill_time(t: list[float], v_c: list[float], t_react: float | None) -> float | None:
     """First time after the reaction at which the commanded velocity is back to zero [s]."""
     if t_react is None:
         return None
-    idx = np.flatnonzero((t > t_react) & (np.abs(v_c) <= 1e-12))
-    return float(t[idx[0]]) if idx.size else None
+    i = next((j for j, (tj, v) in enumerate(zip(t, v_c)) if tj > t_react and abs(v) <= 1e-12), None)
+    return float(t[i]) if i is not None else None
 
 
 def format_table(metrics: dict) -> str:

@@ -1,6 +1,6 @@
 """`eecosim run` without fmpy (issue 25): our FMI 2.0 ctypes table is fmpy's, the platform names are fmpy's, a
 checked model description kept across processes is rebuilt with every value fmpy read, and a run of native FMI
-2.0 FMUs imports neither fmpy nor pandas once its descriptions are cached."""
+2.0 FMUs imports neither fmpy, NumPy nor pandas once its descriptions are cached."""
 
 from __future__ import annotations
 
@@ -139,13 +139,13 @@ def test_records_refuse_other_data():
         records.to_plain(X(v=object()))
 
 
-def test_run_imports_neither_fmpy_nor_pandas_once_its_descriptions_are_cached():
+def test_run_imports_neither_fmpy_numpy_nor_pandas_once_its_descriptions_are_cached():
     code = ("import contextlib, io, json, sys\n"
             "from eecosim.cli import main\n"
             "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
             "    rc = main(['run', 'fig5', '--json'])\n"
             "print(json.dumps({'rc': rc, 'metrics': json.loads(out.getvalue().splitlines()[-1]),\n"
-            "                  'loaded': [m for m in ('fmpy', 'pandas', 'lxml', 'attrs') if m in sys.modules]}))\n")
+            "                  'loaded': [m for m in ('fmpy', 'numpy', 'pandas', 'lxml', 'attrs') if m in sys.modules]}))\n")
     got = []
     for _ in range(2):      # the first may check the descriptions (fmpy), the second reads them from the cache
         p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
