@@ -29,18 +29,23 @@ Working modes (section 4.2): 1 -- the slider never reaches the back end-stop; 2 
 stands still (commanded velocity back to zero after braking); 3 -- before. ``mode`` is None for the rigid
 end-effector (no slider).
 
-Computed on Python floats, without NumPy (issue 25: ``eecosim run`` does not import it): a run's
-:class:`eecosim.engine.observers.Table` hands over its recorded doubles as they are (:meth:`~.Table.floats`), any
-other input is read as ``numpy.asarray(column, dtype=float)``. The values are those of the NumPy formulation this
-module had before (tests/harness/test_metrics_python.py compares them bit for bit on the paper's runs and on
-series with NaN, infinities and empty columns): comparisons and the interpolation are the same IEEE operations,
-a maximum or minimum is NaN where a value is NaN, as NumPy's; only the sign of an extreme that is zero may differ
-where a column holds both 0.0 and -0.0 (NumPy's reduction picks either, Python's ``max`` the first).
+One algorithm, two formulations: with NumPy (any input: a DataFrame, a mapping of arrays, a run's
+:class:`eecosim.engine.observers.Table`) where the process has imported NumPy, and on Python floats for a run's
+Table where it has not (issue 25: ``eecosim run`` does not import NumPy, ~0.1-0.2 s of its process; the Table
+hands over its recorded doubles as they are, :meth:`~eecosim.engine.observers.Table.floats`). NumPy is the faster
+of the two on long series (1.2 against 65 ms on the reference solver's 74k samples of fig5; 0.4 against 1.7 ms on
+a 1451-row run), hence used wherever it is loaded anyway. They give the same values bit for bit
+(tests/harness/test_metrics_python.py: the paper's runs, the reference solver's series, series with NaN,
+infinities, overflowing sums, empty and missing columns; errors of the same type and message): comparisons and
+the interpolation are the same IEEE operations, a maximum or minimum is NaN where a value is NaN as NumPy's; only
+the sign of an extreme that is zero may differ where a column holds both 0.0 and -0.0 (NumPy's reduction picks
+either, Python's ``max`` the first).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from typing import Mapping
 
 G = 9.80665  # m/s^2, standard gravity (accelerations in g)
@@ -136,6 +141,13 @@ SIGNALS = ("F_contact", "F_robot", "delta", "t_contact", "n_onsets", "t_sensor",
 
 def compute_metrics(ts: Mapping, C2: float | None = None) -> dict:
     """Metrics of a collision run (see module docstring). ``C2`` [m]: back end-stop distance (bi-stable only)."""
+    if "numpy" in sys.modules or not isinstance(ts, _table_class()):
+        return _numpy_metrics(ts, C2)
+    return _python_metrics(ts, C2)
+
+
+def _python_metrics(ts: Mapping, C2: float | None = None) -> dict:
+    """:func:`compute_metrics` on Python floats."""
     incomplete: dict[str, str] = {}
     t = _col(ts, "t")
     F_c = _col(ts, "F_contact")
@@ -255,6 +267,171 @@ def _standstill_time(t: list[float], v_c: list[float], t_react: float | None) ->
         return None
     i = next((j for j, (tj, v) in enumerate(zip(t, v_c)) if tj > t_react and abs(v) <= 1e-12), None)
     return float(t[i]) if i is not None else None
+
+
+# ---------------------------------------------------------------- the NumPy formulation
+def _col_np(ts, name: str, required: bool = True):
+    import numpy as np
+
+    if name in ts:
+        a = np.asarray(ts[name], dtype=float)
+        return a
+    if required:
+        raise MetricsError(f"time series has no column {name!r} (columns: {', '.join(map(str, ts))}); "
+                           f"{signal_hint(name)}")
+    return None
+
+
+def _first_crossing_np(t, s) -> float | None:
+    """:func:`_first_crossing` of NumPy arrays."""
+    import numpy as np
+
+    pos = s > 0
+    idx = np.flatnonzero(pos)
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    if i == 0:
+        return float(t[0])
+    s0, s1 = s[i - 1], s[i]
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (-s0) / (s1 - s0)) if s1 != s0 else float(t[i])
+
+
+def _event_time_np(t, ts, time_col: str, flag_col: str) -> float | None:
+    import numpy as np
+
+    ev = _col_np(ts, time_col, required=False)
+    if ev is not None:
+        valid = ev[ev >= 0]
+        if valid.size:
+            return float(valid[-1])
+    flag = _col_np(ts, flag_col, required=False)
+    if flag is not None:
+        idx = np.flatnonzero(flag > 0.5)
+        if idx.size:
+            return float(t[idx[0]])
+    return None
+
+
+def _numpy_metrics(ts: Mapping, C2: float | None = None) -> dict:
+    """:func:`compute_metrics` with NumPy (the formulation this module had first)."""
+    import numpy as np
+
+    incomplete: dict[str, str] = {}
+    t = _col_np(ts, "t")
+    F_c = _col_np(ts, "F_contact")
+    F_r = _col_np(ts, "F_robot", required=False)
+    for name, a in (("t", t), ("F_contact", F_c), ("F_robot", F_r)):
+        if a is None:
+            continue
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise MetricsError(f"column {name!r} is not finite at t = {float(t[bad[0]]):.9g} s (row {int(bad[0])})")
+    delta = _col_np(ts, "delta", required=False)
+    touching = delta > 0 if delta is not None else F_c > 0
+    pushing = F_c > 0
+    onsets = np.flatnonzero(pushing[1:] & ~pushing[:-1]) + 1
+    n_onsets = int(onsets.size + (1 if pushing[0] else 0))
+    t_contact = _first_crossing_np(t, delta if delta is not None else F_c)
+    ev = _event_time_np(t, ts, "t_contact", "__none__")
+    if ev is not None:
+        t_contact = ev
+    n_col = _col_np(ts, "n_onsets", required=False)
+    if n_col is not None:
+        n_onsets = int(round(n_col[-1]))
+    rel = (lambda v: None if v is None or t_contact is None else v - t_contact)
+
+    t_sensor = _event_time_np(t, ts, "t_sensor", "sensor")
+    t_react = _event_time_np(t, ts, "t_react", "braking")
+
+    x = _col_np(ts, "x", required=False)
+    bistable = x is not None and np.isfinite(x).any()
+    mode = t_backstop = stroke = None
+    if bistable:
+        if C2 is None:
+            raise MetricsError("metrics of a bi-stable run need the back end-stop distance C2")
+        back = x < -C2
+        t_backstop = _first_crossing_np(t, -C2 - x) if back.any() else None
+        ev = _event_time_np(t, ts, "t_backstop", "__none__")
+        if ev is not None:
+            t_backstop = ev
+        stroke = bool(np.any(back & touching))
+        if t_backstop is None:
+            mode = 1
+        else:
+            t_still = _event_time_np(t, ts, "t_standstill", "__none__")
+            v_c = _col_np(ts, "v_c", required=False)
+            if t_still is None and t_react is not None and v_c is None:
+                mode = None   # braked before the back end-stop or after: only the standstill time tells
+                incomplete["mode"] = ("needs the commanded velocity v_c (or the standstill time t_standstill) to "
+                                      "tell mode 2 from 3: " + signal_hint("v_c") + " (or t_standstill)")
+            else:
+                if t_still is None:
+                    t_still = _standstill_time_np(t, v_c, t_react)
+                mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
+    v_t = _col_np(ts, "v_t", required=False)
+    if v_t is None:  # rigid end-effector: the tool is the flange
+        v_t = _col_np(ts, "v_r", required=False)
+    a_t = _col_np(ts, "a_t", required=False)
+    if a_t is None:
+        a_t = np.array([math.nan])
+    peak_c = max(float(np.max(F_c)), _extreme_np(ts, "F_contact_max", np.max))
+    if F_r is None and _col_np(ts, "F_robot_max", required=False) is None:
+        peak_r = None
+        incomplete["peak_robot_force"] = "needs the force on the robot F_robot: " + signal_hint("F_robot")
+    else:
+        peak_r = max(0.0 if F_r is None else float(np.max(np.abs(F_r))), abs(_extreme_np(ts, "F_robot_max", np.max)),
+                     abs(_extreme_np(ts, "F_robot_min", np.min)))
+    v_t_min = min(math.inf if v_t is None else float(np.min(v_t)), _extreme_np(ts, "v_t_min", np.min))
+    if v_t is None and not math.isfinite(v_t_min):
+        v_t_min = None
+        incomplete["v_t_min"] = ("needs the tool velocity v_t (rigid end-effector: the flange velocity v_r): "
+                                 + signal_hint("v_t") + " (or v_r)")
+    def finite(v):
+        return v if math.isfinite(v) else None
+
+    touched = t_contact is not None or n_onsets > 0 or peak_c > 0
+    if not touched:   # a run that ends before the collision: no working mode, no penetration to report
+        mode = stroke = None
+    out = {
+        "peak_contact_force": peak_c,
+        "peak_robot_force": peak_r,
+        "t_contact": t_contact,
+        "t_detect": rel(t_sensor),
+        "t_react": rel(t_react),
+        "n_onsets": n_onsets,
+        "mode": mode,
+        "t_backstop": rel(t_backstop),
+        "v_t_min": v_t_min,
+        "a_t_min_g": finite(min(float(np.min(a_t)), _extreme_np(ts, "a_t_min", np.min)) / G),
+        "a_t_max_g": finite(max(float(np.max(a_t)), _extreme_np(ts, "a_t_max", np.max)) / G),
+        "stroke_exceeded": stroke,
+        # deepest penetration of the obstacle at the recorded points [m] (None without a delta signal)
+        "delta_max": float(np.max(delta)) if touched and delta is not None and delta.size else None,
+    }
+    if not touched:
+        out["note"] = NO_CONTACT
+    if incomplete:
+        out["incomplete"] = incomplete
+    return out
+
+
+def _extreme_np(ts, name: str, fn) -> float:
+    """:func:`_extreme` of NumPy arrays (``fn``: np.max or np.min)."""
+    a = _col_np(ts, name, required=False)
+    if a is None or a.size == 0:
+        return math.nan if name in ("v_t_min", "a_t_min", "a_t_max") else 0.0
+    return float(fn(a))
+
+
+def _standstill_time_np(t, v_c, t_react: float | None) -> float | None:
+    """:func:`_standstill_time` of NumPy arrays."""
+    import numpy as np
+
+    if t_react is None:
+        return None
+    idx = np.flatnonzero((t > t_react) & (np.abs(v_c) <= 1e-12))
+    return float(t[idx[0]]) if idx.size else None
 
 
 def format_table(metrics: dict) -> str:

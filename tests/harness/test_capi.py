@@ -153,4 +153,8 @@ def test_run_imports_neither_fmpy_numpy_nor_pandas_once_its_descriptions_are_cac
         got.append(json.loads(p.stdout.splitlines()[-1]))
     assert got[1]["rc"] == 0 and got[1]["loaded"] == []
     assert got[0]["metrics"] == got[1]["metrics"]
+    from eecosim.paper.collision import run_collision
+
+    here = run_collision(find_system("fig5")).metrics()     # NumPy loaded here: its formulation of the metrics
+    assert json.loads(json.dumps(here)) == got[1]["metrics"]
     assert got[1]["metrics"]["n_onsets"] == 3 and got[1]["metrics"]["mode"] == 1
