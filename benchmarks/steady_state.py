@@ -12,7 +12,8 @@
 2. **The command.** ``eecosim run fig5 --json`` against ``eecosim reference fig5 --json``, each a fresh process,
    wall time from the parent, median and best of ``--repeat``; with the interpreter's bytecode cache on
    (``PYTHONPYCACHEPREFIX`` in a temporary folder: what an installed package has; ``PYTHONDONTWRITEBYTECODE``
-   removed from the child's environment).
+   removed from the child's environment); beside it the child's CPU time (user + system, from the parent's
+   ``RUSAGE_CHILDREN``), which other processes on the machine disturb less than the wall time.
 3. **The CLI's import.** ``python -c "import eecosim.cli"``'s import time measured inside the child (best and
    median of ``--repeat``), bytecode cache as in 2.
 4. ``--profile``: cProfile of one steady-state fig5 ``run_system``, the 25 largest cumulative entries.
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -67,15 +69,23 @@ def steady(repeat: int, name: str = "fig5") -> dict:
             "fmus": {k: os.path.basename(v["path"] or "") for k, v in r.meta["fmus"].items()}}
 
 
-def command(args: list[str]) -> float:
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def command(args: list[str]) -> tuple[float, float]:
+    """(wall time from the parent, CPU time of the child: user + system) of ``eecosim ARGS`` [s]."""
+    c0 = _children_cpu()
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "eecosim.cli", *args], capture_output=True, text=True,
                        env=_child_env(), cwd=str(C.SRC))
     wall = time.perf_counter() - t0
+    cpu = _children_cpu() - c0
     if p.returncode:
         raise RuntimeError(f"eecosim {' '.join(args)} failed: {p.stderr[-2000:]}")
     json.loads(p.stdout.strip().splitlines()[-1])
-    return wall
+    return wall, cpu
 
 
 def import_time() -> float:
@@ -91,13 +101,18 @@ def commands(repeat: int) -> dict:
         command(args)   # warm-up: the bytecode cache, the OS's file cache
     import_time()
     ts = {label: [] for label in cases}
+    cpu = {label: [] for label in cases}
     imp = []
     for _ in range(repeat):
         for label, args in cases.items():
-            ts[label].append(command(args))
+            w, c = command(args)
+            ts[label].append(w)
+            cpu[label].append(c)
         imp.append(import_time())
     ts["import eecosim.cli (in the child)"] = imp
-    return {label: (statistics.median(v), min(v)) for label, v in ts.items()}
+    out = {label: (statistics.median(v), min(v)) for label, v in ts.items()}
+    out["cpu"] = {label: (statistics.median(v), min(v)) for label, v in cpu.items()}
+    return out
 
 
 def profile(name: str = "fig5") -> str:
@@ -142,13 +157,18 @@ def section(quick: bool = False, repeat: int = 7, with_profile: bool = False) ->
                         ["fig5 reference (run_scenario)", f"{rm * 1e3:.1f}", f"{rb * 1e3:.1f}"]]), "",
            f"- Steady state against the reference: **{rb / cb:.1f}x** on the best runs ({rm / cm:.1f}x on medians): "
            f"{_verdict(rb / cb, 20)} (target >= 20x).", "",
-           C.table(["command (fresh process, bytecode cache on)", "median [s]", "best [s]"],
-                   [[k, f"{m:.3f}", f"{b:.3f}"] for k, (m, b) in cmd.items()]), ""]
+           C.table(["command (fresh process, bytecode cache on)", "median [s]", "best [s]", "CPU median [s]",
+                    "CPU best [s]"],
+                   [[k, f"{m:.3f}", f"{b:.3f}"] + ([f"{cmd['cpu'][k][0]:.3f}", f"{cmd['cpu'][k][1]:.3f}"]
+                                                   if k in cmd["cpu"] else ["", ""])
+                    for k, (m, b) in cmd.items() if k != "cpu"]), ""]
     rm_, rb_ = cmd["eecosim run fig5"]
     fm_, fb_ = cmd["eecosim reference fig5"]
     im, ib = cmd["import eecosim.cli (in the child)"]
+    (rcm, rcb), (fcm, fcb) = cmd["cpu"]["eecosim run fig5"], cmd["cpu"]["eecosim reference fig5"]
     out += [f"- `eecosim run fig5` against `eecosim reference fig5`: **{fm_ / rm_:.1f}x** on medians "
-            f"({fb_ / rb_:.1f}x best): {_verdict(fm_ / rm_, 5)} (target >= 5x).",
+            f"({fb_ / rb_:.1f}x best): {_verdict(fm_ / rm_, 5)} (target >= 5x); in CPU time (user + system "
+            f"of the child, less disturbed by other processes) {fcm / rcm:.1f}x on medians ({fcb / rcb:.1f}x best).",
             f"- `import eecosim.cli`: {im * 1e3:.0f} ms median ({ib * 1e3:.0f} ms best): "
             f"{_verdict(im, 0.1, above=False)} (target <= 0.1 s).", "", C.load_note(l0), ""]
     if with_profile:

@@ -1,7 +1,8 @@
 """The folder of eecosim's caches shared by processes: ``$EECOSIM_CACHE_DIR``, else ``$XDG_CACHE_HOME/eecosim``,
 else ``~/.cache/eecosim``; ``EECOSIM_CACHE_DIR=off`` (also 0, no, false or empty) turns every cache off. Each cache
-has a subfolder: ``fmus`` (unpacked FMU archives, :mod:`eecosim.engine.loader.cache`), ``versions`` (the installed
-package versions, :func:`eecosim.engine.results.package_versions`), ``objects`` (the native FMUs' compiled objects,
+has a subfolder: ``fmus`` (unpacked FMU archives, :mod:`eecosim.engine.loader.cache`), ``descriptions`` (checked
+model descriptions, the same module), ``versions`` (the installed package versions,
+:func:`eecosim.engine.results.package_versions`), ``objects`` (the native FMUs' compiled objects,
 :func:`eecosim.fmus.native.build.compile_object`)."""
 
 from __future__ import annotations

@@ -17,7 +17,9 @@ target stays inside the folder, never writes more bytes than an entry declares a
 corrupt (bad CRC, truncated). :func:`extract_fmu` extracts into a new private folder (``eecosim-fmu-*``, mode 0700)
 and removes it again when extraction fails; :class:`eecosim.engine.slaves.FmuSlave` removes it in ``free()``.
 
-``modelDescription.xml`` (:func:`read_description`) is parsed by a hardened lxml parser (no entity expansion, no
+``modelDescription.xml`` (:func:`read_description`; :func:`eecosim.engine.loader.cache.description` keeps what it
+found across processes, :mod:`.records`, so a run whose FMUs were checked before imports neither lxml nor fmpy)
+is parsed by a hardened lxml parser (no entity expansion, no
 DTD, no network) and refused if it has a DOCTYPE; ``fmiVersion`` must be 2.0 or 3.x; the XML is then validated
 against fmpy's XSD schema, checked for duplicate variable names and value references and by fmpy's semantic
 checks, and every problem is reported at once with its line (and column) and variable name (fmpy's semantic
