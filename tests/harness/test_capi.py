@@ -158,3 +158,27 @@ def test_run_imports_neither_fmpy_numpy_nor_pandas_once_its_descriptions_are_cac
     here = run_collision(find_system("fig5")).metrics()     # NumPy loaded here: its formulation of the metrics
     assert json.loads(json.dumps(here)) == got[1]["metrics"]
     assert got[1]["metrics"]["n_onsets"] == 3 and got[1]["metrics"]["mode"] == 1
+
+
+def test_a_corrupt_or_missing_cache_entry_is_checked_again(tmp_path, monkeypatch):
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(cache, "_DESCRIPTIONS", {})
+    path = _paths()[0]
+    good = cache.description(path)
+    [entry] = (tmp_path / "cache" / "descriptions").glob("*.json")
+    text = entry.read_text()
+    entry.write_text(text[: len(text) // 2])              # cut off: not JSON
+    monkeypatch.setattr(cache, "_DESCRIPTIONS", {})
+    again = cache.description(path)
+    assert entry.read_text() == text                      # checked again and written whole
+    _same(description.read_description(path), again, {}, "md")
+    assert [v.name for v in again.modelVariables] == [v.name for v in good.modelVariables]
+
+
+def test_with_the_cache_off_the_description_is_the_same_objects(monkeypatch):
+    monkeypatch.setenv("EECOSIM_CACHE_DIR", "off")
+    monkeypatch.setattr(cache, "_DESCRIPTIONS", {})
+    path = _paths()[1]
+    md = cache.description(path)
+    assert isinstance(md, records.Description)
+    _same(description.read_description(path), md, {}, "md")
