@@ -182,3 +182,44 @@ def test_with_the_cache_off_the_description_is_the_same_objects(monkeypatch):
     md = cache.description(path)
     assert isinstance(md, records.Description)
     _same(description.read_description(path), md, {}, "md")
+
+
+def test_the_wrappers_step_an_fmu_as_fmpys_do(tmp_path):
+    """fmpy's FMU2Slave and ours, each on its own extraction of the robot FMU, default callbacks: the same outputs
+    bit for bit after the same calls; an FMI call above Warning raises our FmiCallFailed with fmpy's message."""
+    from eecosim.engine.loader import archive
+
+    path = _paths()[0]
+    md = description.read_description(path)
+    reals = [v.valueReference for v in md.modelVariables if v.type == "Real" and v.causality == "output"]
+    got = []
+    for cls, where in ((capi.Fmi2CoSimulation, "ours"), (FMU2Slave, "fmpy")):
+        (tmp_path / where).mkdir()
+        d = archive.extract_fmu(path, str(tmp_path / where))
+        f = cls(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=where)
+        f.instantiate()
+        f.setupExperiment(startTime=0.0, stopTime=0.05)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        values = [f.getReal(reals)]
+        for k in range(20):
+            f.doStep(k * 1e-3, 1e-3)
+            values.append(f.getReal(reals))
+        f.terminate()
+        f.freeInstance()
+        got.append([[x.hex() for x in row] for row in values])
+    assert reals and got[0] == got[1]
+    (tmp_path / "bad").mkdir()
+    d = archive.extract_fmu(path, str(tmp_path / "bad"))
+    f = capi.Fmi2CoSimulation(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier)
+    try:
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        with pytest.raises(capi.FmiCallFailed) as exc:
+            f.doStep(0.5, 1e-3)             # not the current communication point
+        assert str(exc.value) == str(FMICallException("fmi2DoStep", exc.value.status)) and exc.value.status >= 2
+        f.fmi2FreeInstance(f.component)
+    finally:
+        f.freeLibrary()

@@ -19,8 +19,8 @@ interpreter state) gets a private extraction of its own, as without the cache.
 file's resolved path, size and modification time (a changed file is read again; failures are not memoized), and
 kept across processes: a description that passed every check is written to ``<cache>/descriptions/<key>.json``
 (:mod:`eecosim.engine.loader.records`), the key the SHA-256 of the ``modelDescription.xml`` bytes, of the names
-of the FMU's entries (what the bundle and PythonFMU fields are read from) and of the versions of the code that
-checked it (this package's reader, fmpy's reader and checks: size and modification time of their files). The
+of the FMU's entries (what the bundle and PythonFMU fields are read from) and of the code that checked it (the
+contents of this package's reader and of fmpy's reader and checks). The
 next process reads that file instead of parsing and validating the XML again (lxml, the XSD schemas, fmpy and
 with it NumPy not imported); the archive checks of :func:`eecosim.engine.loader.archive.check_archive` run every
 time. The description is the same in both cases: the rebuilt objects of :func:`~.records.from_plain` (also in
@@ -119,8 +119,8 @@ _STAMP: str | None = None
 
 
 def _stamp() -> str:
-    """The versions of the code a cached description depends on: size and mtime of our reader's files and of
-    fmpy's reader and checks (found without importing fmpy)."""
+    """The versions of the code a cached description depends on: the SHA-256 of our reader's files and of fmpy's
+    reader and checks (found without importing fmpy)."""
     global _STAMP
     if _STAMP is None:
         files = [Path(_description.__file__), Path(records.__file__)]
@@ -136,8 +136,7 @@ def _stamp() -> str:
         parts = [f"format {records.FORMAT}"]
         for f in files:
             try:
-                fs = f.stat()
-                parts.append(f"{f.name}:{fs.st_size}:{fs.st_mtime_ns}")
+                parts.append(f"{f.name}:{hashlib.sha256(f.read_bytes()).hexdigest()}")
             except OSError:
                 parts.append(f"{f.name}:-")
         _STAMP = ";".join(parts)

@@ -130,6 +130,29 @@ def logger_proxy():
     return _PROXY or None
 
 
+def _print_message(env, instance, status, category, message) -> None:
+    label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status < 6 else str(status)
+    print(f"[{label}] {(message or b'').decode('utf-8', 'replace')}")
+
+
+_DEFAULT_CALLBACKS = None
+
+
+def default_callbacks() -> fmi2CallbackFunctions:
+    """fmpy's default callbacks: each message printed as ``[STATUS] text``, calloc and free of the C library."""
+    global _DEFAULT_CALLBACKS
+    if _DEFAULT_CALLBACKS is None:
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(_print_message)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        proxy = logger_proxy()
+        if proxy is not None:
+            proxy(byref(cb))
+        _DEFAULT_CALLBACKS = cb
+    return _DEFAULT_CALLBACKS
+
+
 class Fmi2CoSimulation:
     """One FMI 2.0 co-simulation binary, loaded, and its instance (fmpy's FMU2Slave's interface, the part the
     harness uses)."""
@@ -177,8 +200,9 @@ class Fmi2CoSimulation:
         self._functions["fmi2FreeInstance"](c)
 
     def instantiate(self, visible: bool = False, callbacks=None, loggingOn: bool = False) -> None:
+        """fmi2Instantiate; ``callbacks`` default: fmpy's (messages printed, calloc/free of the C library)."""
         if callbacks is None:
-            raise ValueError("the callbacks are required")
+            callbacks = default_callbacks()
         location = pathlib.Path(self.unzipDirectory, "resources").as_uri()
         self.callbacks = callbacks
         self.component = self._call("fmi2Instantiate", self.instanceName.encode("utf-8"), FMI2_CO_SIMULATION,
