@@ -19,6 +19,8 @@ import eecosim.engine.loader.description as description
 import eecosim.engine.loader.packages as packages
 
 # the platform folder names of fmpy (fmpy/__init__.py): FMI 2.0 binaries/<platform>, FMI 3.0 binaries/<tuple>
+# (fmpy refuses to import on a machine other than x86 and ARM; here such a 64-bit machine looks in the x86_64
+# folders, and binary_mismatch names the architecture of a library that is not its own)
 if sys.platform.startswith("win"):
     _OS, _SYSTEM, SHARED_LIBRARY_EXTENSION = "win", "windows", ".dll"
 elif sys.platform.startswith("darwin"):

@@ -198,7 +198,7 @@ def _call_failed() -> tuple:
 
 
 class FmuSlave(Slave):
-    """An FMI 2.0 or 3.0 co-simulation FMU loaded with fmpy, one instance.
+    """An FMI 2.0 or 3.0 co-simulation FMU, one instance (FMI 2.0: :class:`.capi.Fmi2CoSimulation`; FMI 3.0: fmpy).
 
     ``path``: the .fmu file (or an extracted folder); ``name``: the instance name. Every FMI call goes through
     :meth:`_call`, which maps statuses: OK/Warning pass, Discard from doStep returns False, Error raises
