@@ -176,6 +176,28 @@ def reference():
 
 
 @pytest.fixture(scope="session")
+def zygote(tmp_path_factory):
+    """zygote(env=None) -> a :class:`tests.zygote.Zygote` started with ``env`` (default: this process's
+    environment), one per environment for the session: a command run through it is a child forked from a
+    pre-imported interpreter, what ``python -c`` / ``python -m`` gives without its imports."""
+    from tests.zygote import Zygote
+
+    made = []
+
+    def get(env=None):
+        env = dict(os.environ) if env is None else env
+        for z in made:
+            if z.serves(env):
+                return z
+        made.append(Zygote(env, tmp_path_factory.mktemp("zygote")))
+        return made[-1]
+
+    yield get
+    for z in made:
+        z.close()
+
+
+@pytest.fixture(scope="session")
 def run_shared_dir(tmp_path_factory):
     """shared(name) -> a folder every process of this test run uses (the xdist workers' common base folder, else
     the session's own): for builds that lock and reuse what is fresh (native and pythonfmu FMUs), so each is built

@@ -3,7 +3,9 @@
 * ``mkdocs build --strict`` (skipped only when mkdocs is not installed: the ``docs`` extra, part of ``test``);
 * every ``python`` block runs as a script, every ``bash`` block's ``eecosim ...`` lines run as commands (in
   order, in one fresh folder that links the repository's ``fmus/`` and ``harness/``, so relative paths of the
-  examples resolve and nothing is written into the repository) and must exit 0;
+  examples resolve and nothing is written into the repository) and must exit 0; each command and each python
+  block is a child forked from a pre-imported interpreter (tests/zygote.py: what ``python -c`` gives, without
+  its 1-2 CPU s of imports);
 * a block that is not run says why, on the line before it: ``<!-- not run: REASON -->``; a bash block with any
   other command (pip, ecos, a pipe) must be marked so;
 * the model page's table of the ISO/TS 15066 body regions is the code's.
@@ -72,15 +74,15 @@ def test_every_block_has_a_language_and_every_unrun_one_a_reason():
 
 
 @pytest.mark.parametrize("page, line, lang, code, why", RUN, ids=[f"{b[0]}:{b[1]}" for b in RUN])
-def test_example_runs(page, line, lang, code, why, tmp_path):
+def test_example_runs(page, line, lang, code, why, tmp_path, zygote):
     cwd = _folder(tmp_path)
     env = {**os.environ, "MPLBACKEND": "Agg"}
     if lang == "python":
         # a figure made without a path (Result.plot()) is kept in a new temporary folder for the reader to open:
         # this example's own, not the run's (whose leftovers the commands below are checked for)
         (tmp_path / "tmp").mkdir()
-        r = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
-                           env={**env, "TMPDIR": str(tmp_path / "tmp")}, timeout=900)
+        env = {**env, "TMPDIR": str(tmp_path / "tmp")}
+        r = zygote(env).run([], cwd=cwd, env=env, code=code)
         assert r.returncode == 0, f"{page}:{line}\n{r.stdout}\n{r.stderr}"
         return
     commands = [c for c in code.split("\n") if c.strip() and not c.lstrip().startswith("#")]
@@ -89,8 +91,8 @@ def test_example_runs(page, line, lang, code, why, tmp_path):
         args = shlex.split(c, comments=True)
         assert args[0] == "eecosim" and not set(args) & {"&&", "|", ";", ">"}, \
             f"{page}:{line}: {c!r} is not an eecosim command: mark the block '<!-- not run: REASON -->'"
-        r = subprocess.run([sys.executable, "-c", "from eecosim.cli import entry; entry()", *args[1:]], cwd=cwd,
-                           capture_output=True, text=True, env=env, timeout=900)
+        # python -c "from eecosim.cli import entry; entry()" ARGS, as the console script runs it
+        r = zygote(env).run(args[1:], cwd=cwd, env=env, code="from eecosim.cli import entry; entry()")
         assert r.returncode == 0, f"{page}:{line}: {c}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
 
 

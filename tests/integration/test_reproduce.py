@@ -1,13 +1,30 @@
-"""eecosim reproduce on one figure, and the statements table it writes."""
+"""eecosim reproduce on one figure, and the statements table it writes.
+
+One ``reproduce(["fig5"])`` (the reference, the co-simulation and the figure) serves the tests of what it writes:
+it runs into a folder holding an older summary.md, as the README's main job does."""
 
 import json
+
+import pytest
 
 from eecosim.paper.reproduce import reproduce
 from eecosim.paper.statements import STATEMENTS
 
+# summary.md of an earlier run: another figure's row, and rows of this one that must be refreshed
+OLD_SUMMARY = ("# old\n\n## Wall time of this run (2 cores)\n\n| run | s |\n|---|---|\n"
+               "| fig6 reference | 0.9 |\n| fig5 reference | 99.0 |\n| total | 72.2 |\n")
 
-def test_reproduce_fig5_writes_figure_metrics_and_summary(tmp_path):
-    ctx = reproduce(["fig5"], out_root=tmp_path)
+
+@pytest.fixture(scope="module")
+def fig5(tmp_path_factory):
+    """(the run's context, its folder): reproduce fig5 into a folder holding :data:`OLD_SUMMARY`."""
+    root = tmp_path_factory.mktemp("reproduce")
+    (root / "summary.md").write_text(OLD_SUMMARY)
+    return reproduce(["fig5"], out_root=root), root
+
+
+def test_reproduce_fig5_writes_figure_metrics_and_summary(fig5):
+    ctx, tmp_path = fig5
     out = tmp_path / "fig5"
     assert (out / "fig5.png").stat().st_size > 10_000
     m = json.loads((out / "metrics.json").read_text())
@@ -54,11 +71,9 @@ def test_failed_map_points_are_reported_not_hidden(tmp_path, monkeypatch, capsys
     assert rows["S17"].rstrip(" |").endswith("co-simulation missing")
 
 
-def test_reproducing_one_figure_keeps_the_wall_times_of_the_others(tmp_path):
+def test_reproducing_one_figure_keeps_the_wall_times_of_the_others(fig5):
     """The README's main job (reproduce fig5) refreshes its rows of the summary's wall-time table only."""
-    (tmp_path / "summary.md").write_text("# old\n\n## Wall time of this run (2 cores)\n\n| run | s |\n|---|---|\n"
-                                         "| fig6 reference | 0.9 |\n| fig5 reference | 99.0 |\n| total | 72.2 |\n")
-    reproduce(["fig5"], out_root=tmp_path)
+    _, tmp_path = fig5
     text = (tmp_path / "summary.md").read_text()
     rows = dict(line.strip("|").replace(" ", "").split("|")[:2] for line in text.split("## Wall time", 1)[1].splitlines()
                 if line.startswith("| ") and not line.startswith("| run"))
