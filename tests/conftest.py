@@ -157,8 +157,43 @@ def pytest_sessionfinish(session, exitstatus):
             session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
+_ONCE: dict[str, object] = {}
+
+
+def once_per_run(key: str, compute):
+    """``compute()`` once per test run, by whichever process asks first: the other xdist workers load its pickle
+    from the run's shared cache folder (waiting for it under a file lock, not a timer); memoised in the process.
+    ``key`` names everything the result depends on; for deterministic computations only (the result is what the
+    other processes would have computed, bit for bit)."""
+    if key in _ONCE:
+        return _ONCE[key]
+    import fcntl
+    import hashlib
+    import pickle
+
+    folder = os.path.join(_GUARD.cache if _GUARD else tempfile.gettempdir(), "once-per-run")
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, hashlib.sha256(key.encode()).hexdigest()[:32])
+    with open(path + ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            with open(path + ".pickle", "rb") as f:
+                value = pickle.load(f)
+        except FileNotFoundError:
+            value = compute()
+            with open(path + ".part", "wb") as f:
+                pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
+            os.replace(path + ".part", path + ".pickle")
+    _ONCE[key] = value
+    return value
+
+
 @functools.lru_cache(maxsize=None)
 def _reference(name: str):
+    return once_per_run(f"reference {name}", lambda: _solve_reference(name))
+
+
+def _solve_reference(name: str):
     from eecosim.paper.metrics import compute_metrics
     from eecosim.models.reference import run_scenario
     from eecosim.models.scenarios import scenario
@@ -170,16 +205,24 @@ def _reference(name: str):
 
 
 @pytest.fixture(scope="session")
+def once():
+    """once(key, compute) -> :func:`once_per_run`: a deterministic result computed once per test run."""
+    return once_per_run
+
+
+@pytest.fixture(scope="session")
 def reference():
     """reference(name) -> (scenario, ReferenceResult, DataFrame, metrics), cached per session."""
     return _reference
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def zygote(tmp_path_factory):
     """zygote(env=None) -> a :class:`tests.zygote.Zygote` started with ``env`` (default: this process's
-    environment), one per environment for the session: a command run through it is a child forked from a
-    pre-imported interpreter, what ``python -c`` / ``python -m`` gives without its imports."""
+    environment), one per environment for the module: a command run through it is a child forked from a
+    pre-imported interpreter, what ``python -c`` / ``python -m`` gives without its imports. Module-scoped so
+    that the CPU time of the zygote and its children (counted for this process when the zygote exits, at the
+    module's last test) stays with the module's tests in benchmarks/suite_cost.py."""
     from tests.zygote import Zygote
 
     made = []
