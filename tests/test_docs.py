@@ -83,6 +83,7 @@ def test_example_runs(page, line, lang, code, why, tmp_path, zygote):
         (tmp_path / "tmp").mkdir()
         env = {**env, "TMPDIR": str(tmp_path / "tmp")}
         r = zygote(env).run([], cwd=cwd, env=env, code=code)
+        print(f"CPU {r.cpu:.2f} s: the python block")
         assert r.returncode == 0, f"{page}:{line}\n{r.stdout}\n{r.stderr}"
         return
     commands = [c for c in code.split("\n") if c.strip() and not c.lstrip().startswith("#")]
@@ -93,6 +94,7 @@ def test_example_runs(page, line, lang, code, why, tmp_path, zygote):
             f"{page}:{line}: {c!r} is not an eecosim command: mark the block '<!-- not run: REASON -->'"
         # python -c "from eecosim.cli import entry; entry()" ARGS, as the console script runs it
         r = zygote(env).run(args[1:], cwd=cwd, env=env, code="from eecosim.cli import entry; entry()")
+        print(f"CPU {r.cpu:.2f} s: {c}")
         assert r.returncode == 0, f"{page}:{line}: {c}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
 
 

@@ -56,8 +56,9 @@ def _serve(preload):
         req = json.loads(line)
         pid = os.fork()
         if pid:
-            _, status = os.waitpid(pid, 0)
-            ctl_out.write(json.dumps({"returncode": os.waitstatus_to_exitcode(status)}) + "\n")
+            _, status, use = os.wait4(pid, 0)
+            ctl_out.write(json.dumps({"returncode": os.waitstatus_to_exitcode(status),
+                                      "cpu": use.ru_utime + use.ru_stime}) + "\n")
             ctl_out.flush()
             continue
         # the child: the fresh interpreter the request describes
@@ -95,11 +96,12 @@ exec(_serve(sys.argv[1:]))
 
 @dataclass
 class Completed:
-    """What :func:`subprocess.run` with ``capture_output=True, text=True`` gives."""
+    """What :func:`subprocess.run` with ``capture_output=True, text=True`` gives, and the child's CPU seconds."""
     args: list[str]
     returncode: int
     stdout: str
     stderr: str
+    cpu: float = 0.0
 
 
 class Zygote:
@@ -146,8 +148,9 @@ class Zygote:
         reply = self._read(timeout)
         if not reply:
             raise RuntimeError(f"the zygote died: {(self.scratch / 'zygote.err').read_text()[-2000:]}")
-        rc = json.loads(reply)["returncode"]
-        text = Completed(list(args), rc, out.read_text(errors="replace"), err.read_text(errors="replace"))
+        reply = json.loads(reply)
+        text = Completed(list(args), reply["returncode"], out.read_text(errors="replace"),
+                         err.read_text(errors="replace"), reply["cpu"])
         out.unlink()
         err.unlink()
         return text

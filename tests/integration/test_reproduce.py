@@ -16,15 +16,20 @@ OLD_SUMMARY = ("# old\n\n## Wall time of this run (2 cores)\n\n| run | s |\n|---
 
 
 @pytest.fixture(scope="module")
-def fig5(tmp_path_factory):
-    """(the run's context, its folder): reproduce fig5 into a folder holding :data:`OLD_SUMMARY`."""
-    root = tmp_path_factory.mktemp("reproduce")
-    (root / "summary.md").write_text(OLD_SUMMARY)
-    return reproduce(["fig5"], out_root=root), root
+def fig5(run_shared_dir, once):
+    """(the run's wall times, its folder): reproduce fig5 into a folder holding :data:`OLD_SUMMARY`, once per test
+    run (the xdist workers share the folder)."""
+    root = run_shared_dir("reproduce-fig5")
+
+    def make():
+        (root / "summary.md").write_text(OLD_SUMMARY)
+        return reproduce(["fig5"], out_root=root).wall
+
+    return once(f"reproduce fig5 into {root}", make), root
 
 
 def test_reproduce_fig5_writes_figure_metrics_and_summary(fig5):
-    ctx, tmp_path = fig5
+    wall, tmp_path = fig5
     out = tmp_path / "fig5"
     assert (out / "fig5.png").stat().st_size > 10_000
     m = json.loads((out / "metrics.json").read_text())
@@ -37,7 +42,7 @@ def test_reproduce_fig5_writes_figure_metrics_and_summary(fig5):
     not_run = [line for line in summary.splitlines() if line.startswith("| S") and line.endswith("| not run |")]
     assert len(not_run) == sum(1 for s in STATEMENTS if not set(s.needs) <= {"fig5"})
     assert "timeseries.cosim.csv" in {p.name for p in out.iterdir()}
-    assert ctx.wall["fig5 co-simulation"] > 0
+    assert wall["fig5 co-simulation"] > 0
 
 
 def test_failed_map_points_are_reported_not_hidden(tmp_path, monkeypatch, capsys):
