@@ -71,3 +71,11 @@ def test_a_preloaded_module_runs_with_dash_m_as_if_not_imported(tmp_path):
                            stdin=subprocess.DEVNULL)
     assert (child.returncode, child.stdout, child.stderr) == (fresh.returncode, fresh.stdout, fresh.stderr)
     assert "RuntimeWarning" not in child.stderr
+
+
+def test_a_command_over_its_time_is_killed_as_subprocess_run_does(zyg, tmp_path):
+    """The timeout is the caller's wait (as subprocess.run's); the child, stopped for good here (so it never
+    ends however idle the machine), is killed and the zygote serves on."""
+    with pytest.raises(subprocess.TimeoutExpired):
+        zyg.run([], cwd=tmp_path, code="import os, signal\nos.kill(os.getpid(), signal.SIGSTOP)", timeout=2)
+    assert zyg.run(["5"], cwd=tmp_path, code=PROBE).returncode == 5

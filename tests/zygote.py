@@ -24,7 +24,9 @@ zygote or the next child (each is a fork of the same pre-imported, never-run sta
 from __future__ import annotations
 
 import json
+import os
 import select
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -56,6 +58,8 @@ def _serve(preload):
         req = json.loads(line)
         pid = os.fork()
         if pid:
+            ctl_out.write(f"{pid}\n")
+            ctl_out.flush()
             _, status, use = os.wait4(pid, 0)
             ctl_out.write(json.dumps({"returncode": os.waitstatus_to_exitcode(status),
                                       "cpu": use.ru_utime + use.ru_stime}) + "\n")
@@ -117,12 +121,12 @@ class Zygote:
                                      env=self.env, cwd=self.scratch, text=True)
         ready = self._read(300)
         if ready != "ready":
+            self.close()
             raise RuntimeError(f"the zygote did not start: {(self.scratch / 'zygote.err').read_text()[-2000:]}")
 
-    def _read(self, timeout: float) -> str:
-        if not select.select([self.proc.stdout], [], [], timeout)[0]:
-            self.close()
-            raise TimeoutError(f"the zygote's command gave no answer within {timeout} s")
+    def _read(self, timeout: float | None = None) -> str:
+        if timeout is not None and not select.select([self.proc.stdout], [], [], timeout)[0]:
+            return ""
         return self.proc.stdout.readline().strip()
 
     def serves(self, env: dict[str, str]) -> bool:
@@ -145,9 +149,14 @@ class Zygote:
         self.proc.stdin.write(json.dumps({"args": list(args), "cwd": str(cwd), "env": dict(env), "code": code,
                                           "module": module, "stdout": str(out), "stderr": str(err)}) + "\n")
         self.proc.stdin.flush()
-        reply = self._read(timeout)
-        if not reply:
+        pid = self._read()
+        if not pid:
             raise RuntimeError(f"the zygote died: {(self.scratch / 'zygote.err').read_text()[-2000:]}")
+        reply = self._read(timeout)
+        if not reply:   # as subprocess.run(timeout=...): the child killed, TimeoutExpired
+            os.kill(int(pid), signal.SIGKILL)
+            self._read()
+            raise subprocess.TimeoutExpired(list(args), timeout)
         reply = json.loads(reply)
         text = Completed(list(args), reply["returncode"], out.read_text(errors="replace"),
                          err.read_text(errors="replace"), reply["cpu"])
