@@ -11,14 +11,19 @@ child per command. The child becomes what the fresh interpreter would have been 
   (``''`` for ``-c``, the working folder for ``-m``) are the request's; stdin is /dev/null, stdout and stderr are
   files (what ``capture_output`` gives: not a terminal);
 * ``tempfile.tempdir`` is reset, so the request's ``TMPDIR`` counts; ``__main__`` holds only the interpreter's own
-  dunder names; a module run with ``-m`` is not imported yet (taken out of ``sys.modules`` where preloaded); the code or module then runs as ``__main__`` and the interpreter exits as it would (exit handlers,
-  flushing, ``os._exit`` where the command uses it); the exit status is the child's.
+  dunder names; a module run with ``-m`` is not imported yet (taken out of ``sys.modules`` where preloaded); the
+  code or module then runs as ``__main__`` and the interpreter exits as it would (exit handlers, flushing,
+  ``os._exit`` where the command uses it); the exit status is the child's.
 
 What a fresh interpreter would do differently: modules read the environment when they are first imported. So a
 zygote serves only requests whose environment is exactly the one it was started with (:meth:`Zygote.run` refuses
 any other), except the variables listed in :data:`LATE` that are read when used, not at import (``TMPDIR`` & co.:
-tempfile reads them at its first ``gettempdir()``, reset in the child; pytest's ``PYTEST_CURRENT_TEST``). Nothing of a child's run reaches the
-zygote or the next child (each is a fork of the same pre-imported, never-run state).
+tempfile reads them at its first ``gettempdir()`` -- the zygote refuses to start if an import made that call --
+and pytest's ``PYTEST_CURRENT_TEST``). Nothing of a child's run reaches the zygote or the next child (each is a
+fork of the same pre-imported, never-run state).
+
+CPU accounting: the children's CPU time counts for the zygote, and the zygote's for its parent when it exits
+(getrusage's children); :attr:`Completed.cpu` is each child's own.
 """
 
 from __future__ import annotations
@@ -48,6 +53,8 @@ def _serve(preload):
         __import__(m)
     if threading.active_count() != 1:
         raise SystemExit(f"zygote: {threading.active_count()} threads after the imports: cannot fork safely")
+    if sys.modules.get("tempfile") is not None and sys.modules["tempfile"].tempdir is not None:
+        raise SystemExit("zygote: an import asked for the temporary folder: a child would not see its own TMPDIR")
     ctl_in, ctl_out = sys.stdin.buffer, sys.stdout
     ctl_out.write("ready\n")
     ctl_out.flush()
