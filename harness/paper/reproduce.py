@@ -24,7 +24,7 @@ from eecosim.models.scenarios import scenario
 from eecosim.paper.grids import GRIDS, V_C, V_C_COSIM  # noqa: F401  (V_C, V_C_COSIM: part of this module's API)
 from eecosim.paper.metrics import compute_metrics
 from eecosim.fmus import builtin
-from eecosim.engine.results import write_json
+from eecosim.engine.results import write_csv, write_json
 
 TIME_HISTORIES = {
     "fig4": ("fig4", ("velocity", "contact"), "Fig. 4 - rigid end-effector, V_c = 0.05 m/s"),
@@ -78,7 +78,7 @@ def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True
     ctx.wall[f"{name} reference"] = time.perf_counter() - t0
     rm = compute_metrics(rdf, C2=sc.params.C2)
     ctx.ref[name] = (rdf, rm)
-    rdf.to_csv(out / "timeseries.reference.csv", index=False, float_format="%.10g")
+    write_csv(out / "timeseries.reference.csv", rdf)
     metrics = {"reference": rm}
     if cosim:
         t0 = time.perf_counter()
@@ -87,7 +87,7 @@ def run_time_history(name: str, ctx: Context, out_root: Path, cosim: bool = True
         cdf = res.signals()
         cm = res.metrics()
         ctx.cos[name] = (cdf, cm)
-        cdf.to_csv(out / "timeseries.cosim.csv", index=False, float_format="%.10g")
+        write_csv(out / "timeseries.cosim.csv", cdf)
         metrics["cosim"] = cm
         metrics["cosim_settings"] = {k: res.meta[k] for k in ("step", "algorithm", "order", "coupling")}
     write_json(out / "metrics.json", metrics)
@@ -182,7 +182,7 @@ def reproduce(names=("all",), out_root: str | Path = "results", workers: int | N
             out.mkdir(parents=True, exist_ok=True)
             cols = ["source", "V_c", par, metric] + (["mode", "t_backstop"] if modes else []) + ["stroke_exceeded"]
             ok = table[table["status"] == "ok"]
-            ok[[c for c in cols if c in ok]].to_csv(out / "map.csv", index=False, float_format="%.6g")
+            write_csv(out / "map.csv", ok[[c for c in cols if c in ok]], float_format="%.6g")
             sl, scale, unit = SERIES_LABELS[par]
             figures.parameter_map(ok, "V_c", par, metric, out / f"{name}.png",
                                   f"{name.replace('fig', 'Fig. ')} - {label} vs V_c and {sl}",
