@@ -6,14 +6,21 @@ force F_robot is held) the joints' tracking error is a linear oscillator about a
 :mod:`eecosim.models.arm_joints`), one 2n x 2n transition matrix exp(A span) per piece, cached per piece length.
 The flange outputs are the TCP's motion along u, x_r = J_u dq, v_r = J_u dq' (R2). The C port is
 ``ArmStepper`` of ``fmus/native/src/physics/eecosim_arm.c``, bit for bit.
+
+Being linear, the arm exports its exact interface model (the n-state contract of
+:mod:`eecosim.fmus.interface_model`, 2n states, (R7)-(R9)): :meth:`ArmStepper.interface` (the command, ifm_m = 0)
+and :meth:`ArmStepper.interface_n`, and ends a step with the end-effector's forced response
+(:meth:`ArmStepper.advance_response_n`): its own exact propagation with F = 0 plus T^-1 dz on the joints.
 """
 
 from __future__ import annotations
 
+from eecosim.fmus.interface_model import interface_command
 from eecosim.fmus.stepping import RobotStepper, expm
 from eecosim.models.arm_joints import (ARM_N_MAX, arm_acceleration, arm_along, arm_check, arm_cholesky, arm_dot,
-                                       arm_effective_mass, arm_equilibrium, arm_frequency_scale, arm_inverse,
-                                       arm_propagate, arm_state_matrix, arm_tool_inertia)
+                                       arm_effective_mass, arm_equilibrium, arm_frequency_scale, arm_from_flange,
+                                       arm_interface_model, arm_inverse, arm_pivot, arm_propagate, arm_state_matrix,
+                                       arm_to_flange, arm_tool_inertia)
 from eecosim.models.controller import MotionLaw
 
 
@@ -46,6 +53,10 @@ class ArmStepper(RobotStepper):
         self.A = arm_state_matrix(n, self.Minv, self.K, self.D, self.W)
         self.dq, self.dqd = [0.0] * n, [0.0] * n
         self._P_cache: dict[float, list] = {}
+        # the interface model (R7)-(R9): the pivot joint and the 2n-state A, B, b (flat), fixed by the parameters
+        self.pivot = arm_pivot(n, self.Ju)
+        self.ifm_A, self.ifm_B, self.ifm_b = arm_interface_model(n, self.Minv, self.K, self.D, self.Ju, self.s,
+                                                                 self.pivot)
 
     def _P(self, h: float) -> list:
         """exp(A h) (flat, 2n x 2n), cached per piece length."""
@@ -85,6 +96,36 @@ class ArmStepper(RobotStepper):
             c = self.law.command(t)
         return arm_acceleration(self.n, self.Minv, self.K, self.D, self.Ju, self.s, self.dq, self.dqd, c.x_c,
                                 c.v_c, self.F)
+
+    def interface(self, t: float) -> tuple:
+        """(m, k, c, x_c, v_c, a_c, t_next, a_next) at ``t`` [s] (the ifm_* outputs): no one-mass model (m = k = c =
+        0: the n-state one, :meth:`interface_n`) and the motion law's command."""
+        return (0.0, 0.0, 0.0) + interface_command(self.law, t)
+
+    def interface_n(self) -> tuple:
+        """(n, A, B, b, z) of the n-state contract: the arm's exact model of 2n states (R9), A, B as lists of rows, z
+        = (p_0, p_0', ..., p_{n-1}, p_{n-1}') with p = T dq, p' = T dq' (R7)."""
+        n, m = self.n, 2 * self.n
+        p, pd = arm_to_flange(n, self.Ju, self.pivot, self.dq), arm_to_flange(n, self.Ju, self.pivot, self.dqd)
+        z = [0.0] * m
+        for k in range(n):
+            z[2 * k], z[2 * k + 1] = p[k], pd[k]
+        A = [self.ifm_A[i * m:(i + 1) * m] for i in range(m)]
+        B = [self.ifm_B[2 * i:2 * i + 2] for i in range(m)]
+        return m, A, B, list(self.ifm_b), z
+
+    def advance_response_n(self, t: float, h: float, dz, F_avg: float, sensor: bool, t_sensor: float) -> None:
+        """Over [t, t + h]: the arm with F = 0 (exact, :meth:`advance`) plus the end-effector's forced response
+        ``dz`` (2n values, (R7)'s coordinates) on the joints, dq += T^-1 (dz_0, dz_2, ...), dq' += T^-1 (dz_1, dz_3,
+        ...); ``F_avg`` [N] is kept as the step's force for :meth:`acceleration`."""
+        n = self.n
+        self.advance(t, h, 0.0, sensor, t_sensor)
+        ddq = arm_from_flange(n, self.Ju, self.pivot, [dz[2 * k] for k in range(n)])
+        ddqd = arm_from_flange(n, self.Ju, self.pivot, [dz[2 * k + 1] for k in range(n)])
+        self.dq = [self.dq[i] + ddq[i] for i in range(n)]
+        self.dqd = [self.dqd[i] + ddqd[i] for i in range(n)]
+        self.x_r, self.v_r = arm_dot(n, self.Ju, self.dq), arm_dot(n, self.Ju, self.dqd)
+        self.F = F_avg
 
     def state(self) -> list:
         return super().state() + list(self.dq) + list(self.dqd)

@@ -127,18 +127,19 @@ def check_n_state_model(t: float, model, w: float) -> None:
 
 
 
-# The n-state contract (the two-mass robot, or any linear plant at the flange): with ifm_n = n >= 2 (and
-# ifm_m = 0) the robot exports the linear model
+# The n-state contract (the two-mass robot, the n-joint RobotArm, or any linear plant at the flange): with
+# ifm_n = n >= 2 (and ifm_m = 0) the robot exports the linear model
 #
 #     z' = A z + B (x_c(t), v_c(t)) + b F_robot,   z_0 = the flange position x_r, z_1 its velocity v_r,
 #
 # A n x n [SI], B n x 2, b n [1/kg for a velocity row], z at the communication point, with the command of the
 # one-mass contract (ifm_x_c ... ifm_a_next); the end-effector integrates z with its tool and returns the forced
 # response dz (the same model from z = 0 with no command, driven by F_robot) at the step end, which the robot adds to
-# its whole state after its own exact propagation with F = 0. Up to IFM_N_MAX states (three masses); the variables
-# are named with 0-based indices, their units declared for states in pairs (z_{2k} a position [m], z_{2k+1} its
-# velocity [m/s]), as a chain of masses has them.
-IFM_N_MAX = 6
+# its whole state after its own exact propagation with F = 0. Up to IFM_N_MAX states: the 2n joint states of a
+# 7-joint arm (:mod:`eecosim.models.arm_joints` (R7)-(R9)); the loops over the states run to the model's n. The
+# variables are named with 0-based indices, their units declared for states in pairs (z_{2k} a position [m],
+# z_{2k+1} its velocity [m/s]), as a chain of masses (and the arm's coordinates (R7)) have them.
+IFM_N_MAX = 14
 
 
 def _zu(i: int) -> str:
@@ -741,26 +742,32 @@ class InterfaceRigidStepper(RigidStepper):
         self.dx, self.dv, self.valid = s[-3:]
 
 
+def interface_command(law, t: float) -> tuple:
+    """(x_c, v_c, a_c, t_next, a_next) of the motion law ``law`` at ``t`` [s]: the command part of the interface
+    model (ifm_x_c ... ifm_a_next), the acceleration up to the next breakpoint t_next (-1: none) and after it."""
+    cmd = law.command(t)
+    later = sorted(b for b in law.switch_times() if b > t)
+    t_next = later[0] if later else -1.0
+    if later:
+        a_c = law.command(0.5 * (t + t_next)).acc
+        after = later[1] if len(later) > 1 else t_next + 1.0
+        a_next = law.command(0.5 * (t_next + after)).acc
+    else:
+        a_c = law.command(t + 1.0).acc
+        a_next = a_c
+    return cmd.x_c, cmd.v_c, a_c, t_next, a_next
+
+
 class InterfaceRobotStepper(RobotStepper):
     """:class:`eecosim.fmus.stepping.RobotStepper` that exports its interface model (:meth:`interface`) and ends a step
     with the end-effector's forced response (:meth:`advance_response`)."""
 
     def interface(self, t: float) -> tuple:
         """(m, k, c, x_c, v_c, a_c, t_next, a_next) at ``t`` [s] (the ifm_* outputs)."""
-        law = self.law
-        cmd = law.command(t)
-        later = sorted(b for b in law.switch_times() if b > t)
-        t_next = later[0] if later else -1.0
-        if later:
-            a_c = law.command(0.5 * (t + t_next)).acc
-            after = later[1] if len(later) > 1 else t_next + 1.0
-            a_next = law.command(0.5 * (t_next + after)).acc
-        else:
-            a_c = law.command(t + 1.0).acc
-            a_next = a_c
+        cmd = interface_command(self.law, t)
         if self.two:      # no one-mass model: the n-state one (interface_n)
-            return 0.0, 0.0, 0.0, cmd.x_c, cmd.v_c, a_c, t_next, a_next
-        return self.m, self.k_r, self.c_r, cmd.x_c, cmd.v_c, a_c, t_next, a_next
+            return (0.0, 0.0, 0.0) + cmd
+        return (self.m, self.k_r, self.c_r) + cmd
 
     def interface_n(self) -> tuple:
         """(n, A, B, b, z) of the n-state contract: the two-mass robot's exact model, z = (x_r, v_r, x_m, v_m)

@@ -12,6 +12,12 @@ ignored. Units are those of revolute joints (a prismatic joint's are kg, N/m, N.
 --write-system FILE --n-joint`` writes them from a URDF. The defaults are Table 3's robot as a one-joint arm
 (n = 1, M_0_0 = m_r, K_0 = k_r, D_0 = c_r, J_u_0 = s_0 = 1: eq 11). Outputs m_u, k_u, c_u: the arm seen along u
 (R3), with the tool. Stepping: :class:`eecosim.fmus.arm_stepping.ArmStepper` (exact).
+
+Being linear, it exports its exact interface model as RobotIfm does (:mod:`eecosim.fmus.interface_fmus`): the
+``ifm_*`` outputs with ifm_m = 0 and the n-state model of its 2n joint states (ifm_n = 2n, (R7)-(R9) of
+:mod:`eecosim.models.arm_joints`), and the inputs ``ifm_dx``, ``ifm_dv``, ``ifm_valid``, ``ifm_dz_*``: with
+ifm_valid = 1 a step ends with the arm's propagation at F = 0 plus the forced response ifm_dz (``coupling =
+"interface"`` with BistableEndEffectorIfm or RigidEndEffectorIfm), else it holds F_robot.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ from pythonfmu.variables import Integer
 
 from eecosim.fmus._base import GuardedSlave
 from eecosim.fmus.arm_stepping import ArmStepper
+from eecosim.fmus.interface_fmus import _MODEL_INPUTS, _N_MODEL, _N_RESPONSE, _STARTS
+from eecosim.fmus.interface_model import EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_OUTPUTS, pack_n_state
 from eecosim.fmus.robot import Robot
 from eecosim.models.arm_joints import ARM_N_MAX
 from eecosim.models.controller import READINGS, MotionLaw
@@ -74,6 +82,15 @@ class RobotArm(Robot):
                     discrete=True)
         self.output("c_u", float(p.c_r), "N.s/m", "joint damping seen along u, 1 / sum(J_u,i^2 / D_i)",
                     discrete=True)
+        # the interface model (registered after the arm's own variables: their value references stay)
+        for name, u, what in ROBOT_OUTPUTS:
+            self.output(name, _STARTS.get(name, 0.0), u, what)
+        for name, u, what in EE_OUTPUTS:
+            self.input(name, 0.0, u, what + "; from the end-effector")
+        for name, u, what in N_STATE_OUTPUTS:
+            self.output(name, 0.0, u, what)
+        for name, u, what in N_STATE_RESPONSE:
+            self.input(name, 0.0, u, what + "; from the end-effector")
         self._model = self._make(p)
         self._write(0.0)
 
@@ -98,7 +115,23 @@ class RobotArm(Robot):
             self._fail(str(exc))
         self._write(start_time)
 
+    def _step(self, t: float, h: float) -> None:
+        valid = self.ifm_valid
+        if not (valid == 0.0 or valid == 1.0):
+            self._fail(f"Variable ifm_valid at t = {t!r} s: expected 1 (the end-effector's forced response "
+                       f"ifm_dz_* over the step) or 0 (none) but was {valid!r}")
+        if valid > 0.5:      # the end-effector integrated the arm's n-state model over the step
+            self._model.advance_response_n(t, h, [getattr(self, n) for n in _N_RESPONSE[:2 * self._model.n]],
+                                           self.F_robot, bool(self.sensor), self.t_sensor)
+            self._write(t + h)
+        else:
+            super()._step(t, h)
+
     def _write(self, t: float) -> None:
         super()._write(t)
         m = self._model
         self.m_u, self.k_u, self.c_u = m.m_u, m.k_u, m.c_u
+        for name, v in zip(_MODEL_INPUTS, m.interface(t)):
+            setattr(self, name, v)
+        for name, v in zip(_N_MODEL, pack_n_state(*m.interface_n())):
+            setattr(self, name, v)

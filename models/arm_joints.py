@@ -43,6 +43,27 @@ exp(A span) (:func:`eecosim.fmus.stepping.expm`):
 
     dq(b) = s x_c(b) + e* + y_pos(b),   dq'(b) = s v_c(b) + W y_vel(b)                                (R6)
 
+The interface model (the n-state contract of :mod:`eecosim.fmus.interface_model`). Being linear, the arm is its own
+exact interface model, written in coordinates whose first position is the TCP along u: with r the pivot joint (the
+largest |J_u,r|, the first of equals) and the others j_1 < ... < j_{n-1},
+
+    p = T dq,   p_0 = J_u dq = x_r,   p_k = J_u,r dq_{j_k}  (k >= 1)                                    (R7)
+    dq_{j_k} = p_k / J_u,r,   dq_r = (p_0 - sum_k J_u,j_k dq_{j_k}) / J_u,r                            (T^-1)
+
+(every p_k a length [m], p_k' a speed [m/s]; T is J_u,r times the identity with row r replaced by J_u / J_u,r,
+entries of at most 1, so it is well conditioned), and (R1) becomes, with G tau = T M^-1 tau,
+
+    p'' = -G K T^-1 p - G D T^-1 p' + G K s x_c + G D s v_c - G J_u^T F                               (R8)
+
+The 2n states z = (p_0, p_0', p_1, p_1', ..., p_{n-1}, p_{n-1}') (pairs of a position and its speed, z_0 = x_r,
+z_1 = v_r, as the contract has them) obey z' = A z + B (x_c, v_c) + b F with
+
+    A[2k][2k+1] = 1,  A[2k+1][2j] = -(G K T^-1 e_j)_k,  A[2k+1][2j+1] = -(G D T^-1 e_j)_k,
+    B[2k+1] = ((G K s)_k, (G D s)_k),  b[2k+1] = -(G J_u^T)_k   (b_1 = -1 / m_u),  the other entries 0   (R9)
+
+The robot adds the end-effector's forced response dz to its joints through T^-1: dq += T^-1 (dz_0, dz_2, ...),
+dq' += T^-1 (dz_1, dz_3, ...).
+
 Every function here is plain ``math`` on flat row-major lists, loops in a fixed order, so the C port
 (``fmus/native/src/physics/eecosim_arm.c``, the same names) gives the same bits; the stepper around them is
 :class:`eecosim.fmus.arm_stepping.ArmStepper`. Bad parameters are refused by :func:`arm_check` with a message
@@ -239,3 +260,75 @@ def arm_check(n: float, M: list, K: list, D: list, Ju: list, s: list, m_t: float
         return (f"Variables s_*, J_u_*: expected a joint motion s that moves the TCP 1 m along u per metre (J_u s = "
                 f"1 within {ARM_S_TOL!r}) but J_u s = {js!r}")
     return None
+
+
+# ---------------------------------------------------------------------------------- the interface model (R7)-(R9)
+def arm_pivot(n: int, Ju: list) -> int:
+    """(R7) r: the joint with the largest |J_u,r| (the first of equals)."""
+    r = 0
+    for i in range(1, n):
+        if abs(Ju[i]) > abs(Ju[r]):
+            r = i
+    return r
+
+
+def arm_to_flange(n: int, Ju: list, r: int, dq: list) -> list:
+    """(R7) p = T dq [m]: p_0 = J_u dq, then J_u,r dq_j for the joints j != r in order."""
+    p = [arm_dot(n, Ju, dq)]
+    for j in range(n):
+        if j != r:
+            p.append(Ju[r] * dq[j])
+    return p
+
+
+def arm_from_flange(n: int, Ju: list, r: int, p: list) -> list:
+    """(R7) dq = T^-1 p [rad]."""
+    dq = [0.0] * n
+    acc = p[0]
+    k = 1
+    for j in range(n):
+        if j != r:
+            dq[j] = p[k] / Ju[r]
+            acc -= Ju[j] * dq[j]
+            k += 1
+    dq[r] = acc / Ju[r]
+    return dq
+
+
+def arm_flange_rate(n: int, Minv: list, Ju: list, r: int, tau: list) -> list:
+    """(R8) G tau = T M^-1 tau: the acceleration of p under the joint torques ``tau``."""
+    a = [0.0] * n
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += Minv[i * n + j] * tau[j]
+        a[i] = acc
+    return arm_to_flange(n, Ju, r, a)
+
+
+def arm_interface_model(n: int, Minv: list, K: list, D: list, Ju: list, s: list, r: int) -> tuple[list, list, list]:
+    """(R9) (A, B, b) of the 2n states z = (p_0, p_0', ..., p_{n-1}, p_{n-1}'): A flat 2n x 2n, B flat 2n x 2 (column
+    0: x_c, 1: v_c), b 2n (per N of F_robot), row-major."""
+    m = 2 * n
+    A = [0.0] * (m * m)
+    B = [0.0] * (m * 2)
+    b = [0.0] * m
+    for k in range(n):
+        A[2 * k * m + 2 * k + 1] = 1.0
+    for j in range(n):
+        e = [0.0] * n
+        e[j] = 1.0
+        u = arm_from_flange(n, Ju, r, e)           # column j of T^-1
+        gk = arm_flange_rate(n, Minv, Ju, r, [K[i] * u[i] for i in range(n)])
+        gd = arm_flange_rate(n, Minv, Ju, r, [D[i] * u[i] for i in range(n)])
+        for k in range(n):
+            A[(2 * k + 1) * m + 2 * j] = -gk[k]
+            A[(2 * k + 1) * m + 2 * j + 1] = -gd[k]
+    gk = arm_flange_rate(n, Minv, Ju, r, [K[i] * s[i] for i in range(n)])
+    gd = arm_flange_rate(n, Minv, Ju, r, [D[i] * s[i] for i in range(n)])
+    gf = arm_flange_rate(n, Minv, Ju, r, Ju)
+    for k in range(n):
+        B[(2 * k + 1) * 2] = gk[k]
+        B[(2 * k + 1) * 2 + 1] = gd[k]
+        b[2 * k + 1] = -gf[k]
+    return A, B, b

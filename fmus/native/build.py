@@ -70,8 +70,10 @@ INTERFACE_MODELS = {"RobotIfm", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
 # interface-model ones too: the flange and its forced response integrated to the event, which the robot is then
 # stepped to), the robot at its motion law's breakpoints (end of acceleration, t_react, standstill); RobotIfm does
 # not (its forced response is the end-effector's over exactly its step, and the end-effector already follows the
-# command's breakpoints inside the step)
-EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RigidEndEffectorIfm"}
+# command's breakpoints inside the step); RobotArm as Robot on a step without the forced response (ifm_valid = 0),
+# never on one with it (as RobotIfm)
+EARLY_RETURN = {"BistableEndEffector", "RigidEndEffector", "Robot", "BistableEndEffectorIfm", "RigidEndEffectorIfm",
+                "RobotArm"}
 FMI_VERSIONS = (2, 3)
 
 CORE = ("fmi/model.h", "fmi/core.h", "fmi/core.c")

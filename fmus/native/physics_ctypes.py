@@ -91,7 +91,7 @@ class RobotFmu(C.Structure):
 
 
 IFM_MODEL_SIZE = 8
-IFM_N_MAX = 6
+IFM_N_MAX = 14
 IFM_N_STATE_SIZE = 1 + IFM_N_MAX * IFM_N_MAX + 2 * IFM_N_MAX + 2 * IFM_N_MAX
 
 
@@ -125,7 +125,8 @@ class ArmStepper(C.Structure):
                 ("Ms", D * ARM_N_MAX), ("m_u", D), ("k_u", D), ("c_u", D), ("W", D),
                 ("A", D * (ARM_NS_MAX * ARM_NS_MAX)), ("dq", D * ARM_N_MAX), ("dqd", D * ARM_N_MAX),
                 ("P_h", D * PHI_CACHE), ("P", (D * (ARM_NS_MAX * ARM_NS_MAX)) * PHI_CACHE), ("P_n", I),
-                ("P_next", I)]
+                ("P_next", I), ("pivot", I), ("ifm_A", D * (ARM_NS_MAX * ARM_NS_MAX)), ("ifm_B", D * (2 * ARM_NS_MAX)),
+                ("ifm_b", D * ARM_NS_MAX)]
 
 
 ARM_OUTPUTS = ROBOT_OUTPUTS + ("m_u", "k_u", "c_u")
@@ -133,7 +134,7 @@ ARM_OUTPUTS = ROBOT_OUTPUTS + ("m_u", "k_u", "c_u")
 
 class RobotArmFmu(C.Structure):
     _fields_ = [("model", ArmStepper)] + [(n, I if n in _INTS else D) for n in ARM_OUTPUTS] + \
-        [("warning", C.c_char * NOTE_SIZE)]
+        [("warning", C.c_char * NOTE_SIZE), ("ifm_model", D * IFM_MODEL_SIZE), ("ifm_lin", D * IFM_N_STATE_SIZE)]
 
 
 ARM_STRUCTS = (ArmStepper, RobotArmFmu)
@@ -297,6 +298,17 @@ _SIGNATURES = {
     "RobotArmFmu_initialize": (I, [P(RobotArmFmu), P(Params), I, P(D), P(D), P(D), P(D), P(D), D, I, D, D, D, D,
                                    *MSG]),
     "RobotArmFmu_do_step": (I, [P(RobotArmFmu), D, D, D, I, D, *MSG]),
+    "RobotArmFmu_do_step_until": (I, [P(RobotArmFmu), D, D, D, I, D, D, P(D), I, P(D), *MSG]),
+    "ArmStepper_advance_until": (I, [P(ArmStepper), D, D, D, I, D, I, P(D), *MSG]),
+    "ArmStepper_interface": (None, [P(ArmStepper), D, P(D)]),
+    "ArmStepper_interface_n": (None, [P(ArmStepper), P(D)]),
+    "ArmStepper_advance_response_n": (I, [P(ArmStepper), D, D, P(D), D, I, D, *MSG]),
+    "arm_pivot": (I, [I, P(D)]),
+    "arm_to_flange": (None, [I, P(D), I, P(D), P(D)]),
+    "arm_from_flange": (None, [I, P(D), I, P(D), P(D)]),
+    "arm_flange_rate": (None, [I, P(D), P(D), I, P(D), P(D)]),
+    "arm_interface_model": (None, [I, P(D), P(D), P(D), P(D), P(D), I, P(D), P(D), P(D)]),
+    "interface_command": (None, [P(MotionLaw), D, P(D)]),
     "RobotArmFmu_write": (None, [P(RobotArmFmu), D]),
     "eecosim_arm_sizeof": (C.c_size_t, [C.c_char_p]),
     "RigidStepper_crossed": (I, [P(RigidStepper), P(D)]),

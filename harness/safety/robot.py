@@ -154,14 +154,14 @@ def arm_parameters(joints: dict) -> dict:
 def system_text(d: dict, end_effector: str = "bistable", joints: dict | None = None) -> str:
     """The paper's collision system (fig5 bi-stable, fig4 rigid) with the reduced robot, as a TOML system file;
     with ``joints`` (:meth:`eecosim.models.arm.Reduction.joint_model`) the robot is the n-joint RobotArm FMU
-    (the obstacle placed as for the reduced robot, the force coupling averaged: RobotArm exports no interface
-    model)."""
+    (the obstacle placed as for the reduced robot) and the force coupling the interface model, which RobotArm
+    exports exactly (its 2n joint states) and both end-effectors take (their ``Ifm`` FMUs)."""
     from eecosim.engine.formats.toml import dump_toml
     from eecosim.paper.systems import file_coupling, scenario_system
 
     name = {"bistable": "fig5", "rigid": "fig4"}[end_effector]
     par = {k: d[k] for k in (*ROBOT_SYMBOLS, *TRANSMISSION) if k in d}
-    sysm = scenario_system(name, coupling="averaged" if joints else file_coupling(name), **par)
+    sysm = scenario_system(name, coupling="interface" if joints else file_coupling(name), **par)
     sysm.name = f"{name}-{d['robot']}"
     pose = ",".join(f"{x:g}" for x in d["pose"])
     u = ",".join(f"{x:.6g}" for x in d["direction"])
@@ -177,7 +177,9 @@ def system_text(d: dict, end_effector: str = "bistable", joints: dict | None = N
         robot.fmu = "builtin:RobotArm"
         robot.parameters = {**keep, **arm_parameters(joints)}
         head += (f"# The robot is the n-joint arm at that pose (builtin:RobotArm, {joints['n']} joints linearised, "
-                 "eecosim.models.arm_joints); the reduction above placed the obstacle.\n")
+                 "eecosim.models.arm_joints); the reduction above placed the obstacle.\n"
+                 f"# The force coupling is the interface model: RobotArm exports its exact model of "
+                 f"{2 * joints['n']} joint states.\n")
     return head + dump_toml(sysm)
 
 

@@ -40,11 +40,11 @@ CONTRACT = {
 # the interface-model FMUs (fmus/interface_fmus.py): the parents' variables plus the ifm_* ones
 _IFM_ROBOT = {"ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c", "ifm_t_next", "ifm_a_next"}
 _IFM_EE = {"ifm_dx", "ifm_dv", "ifm_valid"}
-# the n-state contract: up to 6 states (0-based indices)
-_IFM_ROBOT |= {"ifm_n"} | {f"ifm_A_{i}_{j}" for i in range(6) for j in range(6)} | \
-    {f"ifm_B_{i}_{j}" for i in range(6) for j in range(2)} | {f"ifm_b_{i}" for i in range(6)} | \
-    {f"ifm_z_{i}" for i in range(6)}
-_IFM_EE |= {f"ifm_dz_{i}" for i in range(6)}
+# the n-state contract: up to 14 states (0-based indices; the 2n joint states of a 7-joint RobotArm)
+_IFM_ROBOT |= {"ifm_n"} | {f"ifm_A_{i}_{j}" for i in range(14) for j in range(14)} | \
+    {f"ifm_B_{i}_{j}" for i in range(14) for j in range(2)} | {f"ifm_b_{i}" for i in range(14)} | \
+    {f"ifm_z_{i}" for i in range(14)}
+_IFM_EE |= {f"ifm_dz_{i}" for i in range(14)}
 CONTRACT["RobotIfm"] = {**CONTRACT["Robot"], "input": CONTRACT["Robot"]["input"] | _IFM_EE,
                         "output": CONTRACT["Robot"]["output"] | _IFM_ROBOT}
 # the robot arm (fmus/robot_arm.py): Robot's contract, the arm's joints instead of m_r, k_r, c_r (and no two-mass)
@@ -52,7 +52,8 @@ _N = 7
 CONTRACT["RobotArm"] = {
     "parameter": (CONTRACT["Robot"]["parameter"] - {"m_r", "k_r", "c_r", "m_m", "k_g", "c_g"}) | {"n"} |
     {f"M_{i}_{j}" for i in range(_N) for j in range(_N)} | {f"{s}_{i}" for s in ("K", "D", "J_u", "s") for i in range(_N)},
-    "input": CONTRACT["Robot"]["input"], "output": CONTRACT["Robot"]["output"] | {"m_u", "k_u", "c_u"}}
+    "input": CONTRACT["Robot"]["input"] | _IFM_EE,
+    "output": CONTRACT["Robot"]["output"] | {"m_u", "k_u", "c_u"} | _IFM_ROBOT}     # and RobotIfm's interface model
 CONTRACT["BistableEndEffectorIfm"] = {**CONTRACT["BistableEndEffector"],
                                       "input": CONTRACT["BistableEndEffector"]["input"] | _IFM_ROBOT,
                                       "output": CONTRACT["BistableEndEffector"]["output"] | _IFM_EE}

@@ -97,3 +97,32 @@ def test_n_state_contract_with_one_mass_is_the_one_mass_contract():
         runs.append((peak, r.x_r, ee.t_sensor))
     assert runs[1][0] == pytest.approx(runs[0][0], rel=1e-9)
     assert runs[1][1] == pytest.approx(runs[0][1], abs=1e-8) and runs[1][2] == pytest.approx(runs[0][2], abs=1e-9)
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_n_state_contract_n_joint_arm_ends_where_the_end_effector_put_it(rigid):
+    """The n-joint arm's exact model of 2n states (models/arm_joints.py (R7)-(R9); the Panda's 7 joints: 14
+    states, the contract's maximum): the arm's F = 0 propagation plus the forced response T^-1 dz is the state
+    the end-effector integrated, every joint coordinate, 12 ms steps through the contact, the sensor trip and
+    braking (the rigid tool's Hertz contact as the tool m_t of (R0))."""
+    from eecosim.fmus.arm_stepping import ArmStepper
+    from eecosim.fmus.interface_model import InterfaceRigidStepper
+    from tests import panda_arm as P
+
+    p = scenario("fig4" if rigid else "fig5", **P.REDUCED).params
+    r = ArmStepper(7, list(P.M), P.K, P.D, P.J_U, P.S, p.m_t if rigid else 0.0, MotionLaw(p.a_c, p.V_c, p.d_c),
+                   p.DT, READINGS[0], p.DT, 0.0, 1e-4)
+    ee = InterfaceRigidStepper(p, 1e-4) if rigid else InterfaceBistableStepper(p, BISTABLE_H_MAX)
+    assert r.interface(0.0)[0] == 0.0 and r.interface_n()[0] == 14
+    ee.start(0.0, 0.0, 0.0, 0.0)
+    h, worst = 0.012, 0.0
+    for i in range(int(1.2 / h)):
+        t = i * h
+        ee.advance(t, h, r.x_r, r.v_r, r.acceleration(t), r.interface(t), r.interface_n())
+        z_end = ee._y[:14] if rigid else ee._y[2:16]
+        r.advance_response_n(t, h, ee.dz, ee.F_robot_avg, ee.sensor, ee.t_sensor)
+        assert ee.valid == 1.0
+        z = r.interface_n()[4]
+        worst = max([worst] + [abs(a - b) * (1e-2 if k % 2 else 1.0) for k, (a, b) in enumerate(zip(z, z_end))])
+    assert r.t_react > 0 and ee.n_onsets >= 1
+    assert worst < 1e-8        # m (and 1e-6 m/s): what the two-mass robot's test asks

@@ -41,8 +41,8 @@ def test_within_one_percent_at_a_12_ms_step(name, reference):
     *_, ref = reference(name)
     res = _run(name, 0.012)
     # every variable of the contract wired: the one-mass model and command (8), the response (3), the n-state
-    # model (ifm_n, A 6x6, B 6x2, b, z: 61) and its response (dz: 6)
-    assert res.meta["interface"][0]["used"] and len(res.meta["interface"][0]["variables"]) == len(CONTRACT) == 78
+    # model (ifm_n, A 14x14, B 14x2, b, z: 253) and its response (dz: 14)
+    assert res.meta["interface"][0]["used"] and len(res.meta["interface"][0]["variables"]) == len(CONTRACT) == 278
     m = res.metrics()
     dc, dr = _errors(m, ref)
     assert dc < 0.01 and dr < 0.01, (dc, dr)

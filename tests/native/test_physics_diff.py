@@ -1411,13 +1411,13 @@ def test_interface_two_mass_cosimulation_bit_identical(lib, name, h):
 
 
 @EXAMPLES
-@given(st.integers(2, 6).flatmap(lambda n: st.lists(fl(-1e6, 1e6), min_size=n * n, max_size=n * n)))
+@given(st.integers(2, 14).flatmap(lambda n: st.lists(fl(-1e6, 1e6), min_size=n * n, max_size=n * n)))
 def test_fastest_rate(lib, flat):
     n = int(round(math.sqrt(len(flat))))
     assert_same(lib.fastest_rate(n, _dvec(flat)), IM.fastest_rate([flat[i * n:(i + 1) * n] for i in range(n)]))
 
 
-@pytest.mark.parametrize("v", [1.0, 2.5, 7.0, -2.0, math.nan, math.inf])
+@pytest.mark.parametrize("v", [1.0, 2.5, 15.0, -2.0, math.nan, math.inf])
 def test_n_state_refuses_a_bad_ifm_n(lib, v):
     values = [v] + [0.0] * (pc.IFM_N_STATE_SIZE - 1)
     with pytest.raises(mparams.ParameterError) as exc:

@@ -49,9 +49,13 @@ def test_robot_writes_the_n_joint_system(ur5, tmp_path):
     out = tmp_path / "ur5.toml"
     assert main(["robot", *UR5, "--stiffness", "2e3", "--damping", "20", "--write-system", str(out),
                  "--n-joint"]) == 0
-    robot = next(c for c in load_toml(out).components if c.name == "robot")
+    system = load_toml(out)
+    robot = next(c for c in system.components if c.name == "robot")
     par = robot.parameters
     assert robot.fmu == "builtin:RobotArm" and par["n"] == 6 and "m_r" not in par and par["DT"] == 0.016
+    # RobotArm exports its exact interface model (12 joint states): the force coupling is the interface model's
+    assert next(c for c in system.components if c.name == "ee").fmu == "builtin:BistableEndEffectorIfm"
+    assert [c.coupling for c in system.connections if c.dst_var == "F_robot"] == ["interface"]
     M = [par[f"M_{i}_{j}"] for i in range(7) for j in range(7)]
     a = ArmStepper(par["n"], M, *([par[f"{s}_{i}"] for i in range(7)] for s in ("K", "D", "J_u", "s")), 0.0,
                    MotionLaw(1.0, 0.05, 2.0), 0.016, "worst_case", 0.016, 0.0, 1e-4)

@@ -2,7 +2,9 @@
  * from the pythonfmu class) and calls into the FMU core RobotArmFmu of eecosim_arm.h. Parameters a_c, d_c, V_c, DT
  * over the fig5 scenario's Params, as the pythonfmu class does; the arm's M_i_j, K_i, D_i, J_u_i, s_i are read as
  * arrays of the variable struct (registered in that order, checked contiguous below). A late sensor (the reaction
- * instant had passed) is logged as a warning and the step returns Warning. */
+ * instant had passed) is logged as a warning and the step returns Warning. The interface model (the ifm_* outputs,
+ * the n-state model of the 2n joint states; the forced response ifm_dz_* and ifm_valid in) as RobotIfm's glue
+ * (robot.c); FMI 3.0: a step without the forced response returns early at the motion law's breakpoints, as Robot's. */
 #include <string.h>
 
 #include "model.h"
@@ -20,6 +22,8 @@ typedef struct {
 typedef char arm_arrays_contiguous[(ARM_RUN(M_0_0, M_6_6, 49) && ARM_RUN(K_0, K_6, 7) && ARM_RUN(D_0, D_6, 7) &&
                                     ARM_RUN(J_u_0, J_u_6, 7) && ARM_RUN(s_0, s_6, 7) && ARM_N_MAX == 7) ? 1 : -1];
 
+EE_N_STATE_CONTIGUOUS;
+
 static const ee_variable VARIABLES[] = {EE_VARIABLE_TABLE};
 
 static void outputs(Model *m) {
@@ -36,6 +40,15 @@ static void outputs(Model *m) {
     m->v.m_u = f->m_u;
     m->v.k_u = f->k_u;
     m->v.c_u = f->c_u;
+    m->v.ifm_m = f->ifm_model[0];
+    m->v.ifm_k = f->ifm_model[1];
+    m->v.ifm_c = f->ifm_model[2];
+    m->v.ifm_x_c = f->ifm_model[3];
+    m->v.ifm_v_c = f->ifm_model[4];
+    m->v.ifm_a_c = f->ifm_model[5];
+    m->v.ifm_t_next = f->ifm_model[6];
+    m->v.ifm_a_next = f->ifm_model[7];
+    memcpy(&m->v.ifm_n, f->ifm_lin, sizeof f->ifm_lin);
 }
 
 static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
@@ -61,12 +74,14 @@ static ee_status exit_init(ee_instance *inst, void *mp, double t0) {
 static ee_status do_step(ee_instance *inst, void *mp, double t, double h, int early, double *t_reached) {
     Model *m = (Model *)mp;
     char msg[512];
-    (void)early;
-    if (RobotArmFmu_do_step(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, msg, sizeof msg) != EECOSIM_OK) {
+#if !EE_MIGHT_RETURN_EARLY
+    early = 0;
+#endif
+    if (RobotArmFmu_do_step_until(&m->f, t, h, m->v.F_robot, m->v.sensor, m->v.t_sensor, m->v.ifm_valid,
+                                  &m->v.ifm_dz_0, early, t_reached, msg, sizeof msg) != EECOSIM_OK) {
         ee_log(inst, EE_ERROR, "step from t = %.17g s: %s", t, msg);
         return EE_ERROR;
     }
-    *t_reached = t + h;
     outputs(m);
     if (m->f.warning[0]) {
         ee_log(inst, EE_WARNING, "%s", m->f.warning);

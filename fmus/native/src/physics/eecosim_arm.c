@@ -174,6 +174,85 @@ double arm_acceleration(int n, const double *Minv, const double *K, const double
     return a;
 }
 
+/* (R7)-(R9): the interface model */
+typedef char arm_ifm_fits[(IFM_N_MAX >= ARM_NS_MAX) ? 1 : -1];   /* the contract carries the 2n joint states */
+
+int arm_pivot(int n, const double *Ju)
+{
+    int r = 0, i;
+    for (i = 1; i < n; i++)
+        if (fabs(Ju[i]) > fabs(Ju[r])) r = i;
+    return r;
+}
+
+void arm_to_flange(int n, const double *Ju, int r, const double *dq, double *p)
+{
+    int j, k = 1;
+    p[0] = arm_dot(n, Ju, dq);
+    for (j = 0; j < n; j++)
+        if (j != r) p[k++] = Ju[r] * dq[j];
+}
+
+void arm_from_flange(int n, const double *Ju, int r, const double *p, double *dq)
+{
+    double acc = p[0];
+    int j, k = 1;
+    for (j = 0; j < n; j++) dq[j] = 0.0;
+    for (j = 0; j < n; j++) {
+        if (j != r) {
+            dq[j] = p[k] / Ju[r];
+            acc -= Ju[j] * dq[j];
+            k++;
+        }
+    }
+    dq[r] = acc / Ju[r];
+}
+
+void arm_flange_rate(int n, const double *Minv, const double *Ju, int r, const double *tau, double *out)
+{
+    double a[ARM_N_MAX];
+    int i, j;
+    for (i = 0; i < n; i++) {
+        double acc = 0.0;
+        for (j = 0; j < n; j++) acc += Minv[i * n + j] * tau[j];
+        a[i] = acc;
+    }
+    arm_to_flange(n, Ju, r, a, out);
+}
+
+void arm_interface_model(int n, const double *Minv, const double *K, const double *D, const double *Ju,
+                         const double *s, int r, double *A, double *B, double *b)
+{
+    double e[ARM_N_MAX] = {0.0}, u[ARM_N_MAX] = {0.0}, tk[ARM_N_MAX] = {0.0}, td[ARM_N_MAX] = {0.0};
+    double gk[ARM_N_MAX], gd[ARM_N_MAX], gf[ARM_N_MAX];
+    int m = 2 * n, i, j, k;
+    for (i = 0; i < m * m; i++) A[i] = 0.0;
+    for (i = 0; i < m * 2; i++) B[i] = 0.0;
+    for (i = 0; i < m; i++) b[i] = 0.0;
+    for (k = 0; k < n; k++) A[2 * k * m + 2 * k + 1] = 1.0;
+    for (j = 0; j < n; j++) {
+        for (i = 0; i < n; i++) e[i] = 0.0;
+        e[j] = 1.0;
+        arm_from_flange(n, Ju, r, e, u);           /* column j of T^-1 */
+        for (i = 0; i < n; i++) { tk[i] = K[i] * u[i]; td[i] = D[i] * u[i]; }
+        arm_flange_rate(n, Minv, Ju, r, tk, gk);
+        arm_flange_rate(n, Minv, Ju, r, td, gd);
+        for (k = 0; k < n; k++) {
+            A[(2 * k + 1) * m + 2 * j] = -gk[k];
+            A[(2 * k + 1) * m + 2 * j + 1] = -gd[k];
+        }
+    }
+    for (i = 0; i < n; i++) { tk[i] = K[i] * s[i]; td[i] = D[i] * s[i]; }
+    arm_flange_rate(n, Minv, Ju, r, tk, gk);
+    arm_flange_rate(n, Minv, Ju, r, td, gd);
+    arm_flange_rate(n, Minv, Ju, r, Ju, gf);
+    for (k = 0; k < n; k++) {
+        B[(2 * k + 1) * 2] = gk[k];
+        B[(2 * k + 1) * 2 + 1] = gd[k];
+        b[2 * k + 1] = -gf[k];
+    }
+}
+
 int arm_check(int n, const double *M, const double *K, const double *D, const double *Ju, const double *s,
               double m_t, char *msg, size_t msg_size)
 {
@@ -272,6 +351,8 @@ int ArmStepper_init(ArmStepper *a, int n, const double *M, const double *K, cons
     x.W = arm_frequency_scale(n, x.Minv, x.K);
     arm_state_matrix(n, x.Minv, x.K, x.D, x.W, x.A);
     x.P_n = x.P_next = 0;
+    x.pivot = arm_pivot(n, x.Ju);
+    arm_interface_model(n, x.Minv, x.K, x.D, x.Ju, x.s, x.pivot, x.ifm_A, x.ifm_B, x.ifm_b);
     *a = x;
     clear_msg(msg, msg_size);
     return EECOSIM_OK;
@@ -298,6 +379,12 @@ static void arm_P(ArmStepper *a, double h, double *P)
 int ArmStepper_advance(ArmStepper *a, double t, double h, double F_robot, int sensor, double t_sensor, char *msg,
                        size_t msg_size)
 {
+    return ArmStepper_advance_until(a, t, h, F_robot, sensor, t_sensor, 0, NULL, msg, msg_size);
+}
+
+int ArmStepper_advance_until(ArmStepper *a, double t, double h, double F_robot, int sensor, double t_sensor,
+                             int stop_at_events, double *t_reached, char *msg, size_t msg_size)
+{
     double in[2], cuts[5], e_star[ARM_N_MAX], P[ARM_NS_MAX * ARM_NS_MAX], at;
     RobotStepper *r;
     Command c0;
@@ -311,6 +398,7 @@ int ArmStepper_advance(ArmStepper *a, double t, double h, double F_robot, int se
     if (RobotStepper_react(r, t, h, sensor, t_sensor, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
     r->F = F_robot;
     nc = RobotStepper_cuts(r, t, t + h, cuts);
+    if (stop_at_events && nc > 1) nc = 1;   /* (early return, C only) end at the first breakpoint inside */
     at = t;
     c0 = MotionLaw_command(&r->law, at);
     for (i = 0; i < nc; i++) {
@@ -328,6 +416,7 @@ int ArmStepper_advance(ArmStepper *a, double t, double h, double F_robot, int se
     }
     r->x_r = arm_dot(n, a->Ju, a->dq);
     r->v_r = arm_dot(n, a->Ju, a->dqd);
+    if (t_reached != NULL) *t_reached = cuts[nc - 1];
     clear_msg(msg, msg_size);
     return EECOSIM_OK;
 }
@@ -340,6 +429,58 @@ double ArmStepper_acceleration(const ArmStepper *a, double t, const Command *c)
         c = &cc;
     }
     return arm_acceleration(a->n, a->Minv, a->K, a->D, a->Ju, a->s, a->dq, a->dqd, c->x_c, c->v_c, a->r.F);
+}
+
+void ArmStepper_interface(const ArmStepper *a, double t, double out[IFM_MODEL_SIZE])
+{
+    out[0] = 0.0; out[1] = 0.0; out[2] = 0.0;
+    interface_command(&a->r.law, t, out + 3);
+}
+
+void ArmStepper_interface_n(const ArmStepper *a, double out[IFM_N_STATE_SIZE])
+{
+    const int N = IFM_N_MAX;
+    double p[ARM_N_MAX], pd[ARM_N_MAX], z[ARM_NS_MAX];
+    int n = a->n, m = 2 * a->n, i, j, k, o;
+    for (i = 0; i < IFM_N_STATE_SIZE; i++) out[i] = 0.0;
+    arm_to_flange(n, a->Ju, a->pivot, a->dq, p);
+    arm_to_flange(n, a->Ju, a->pivot, a->dqd, pd);
+    for (k = 0; k < n; k++) { z[2 * k] = p[k]; z[2 * k + 1] = pd[k]; }
+    out[0] = (double)m;
+    o = 1;
+    for (i = 0; i < m; i++)
+        for (j = 0; j < m; j++) out[o + i * N + j] = a->ifm_A[i * m + j];
+    o += N * N;
+    for (i = 0; i < m; i++) { out[o + 2 * i] = a->ifm_B[2 * i]; out[o + 2 * i + 1] = a->ifm_B[2 * i + 1]; }
+    o += 2 * N;
+    for (i = 0; i < m; i++) out[o + i] = a->ifm_b[i];
+    o += N;
+    for (i = 0; i < m; i++) out[o + i] = z[i];
+}
+
+int ArmStepper_advance_response_n(ArmStepper *a, double t, double h, const double *dz, double F_avg, int sensor,
+                                  double t_sensor, char *msg, size_t msg_size)
+{
+    double in[ARM_NS_MAX + 1], dp[ARM_N_MAX] = {0.0}, dpd[ARM_N_MAX] = {0.0}, ddq[ARM_N_MAX], ddqd[ARM_N_MAX];
+    int n, i, k;
+    if (a == NULL || dz == NULL) {
+        put_msg(msg, msg_size, "ArmStepper_advance_response_n: NULL pointer");
+        return EECOSIM_ERROR;
+    }
+    n = a->n;
+    for (i = 0; i < 2 * n; i++) in[i] = dz[i];
+    in[2 * n] = F_avg;
+    if (check_step("ArmStepper_advance_response", t, h, in, 2 * n + 1, msg, msg_size) != EECOSIM_OK)
+        return EECOSIM_ERROR;
+    if (ArmStepper_advance(a, t, h, 0.0, sensor, t_sensor, msg, msg_size) != EECOSIM_OK) return EECOSIM_ERROR;
+    for (k = 0; k < n; k++) { dp[k] = dz[2 * k]; dpd[k] = dz[2 * k + 1]; }
+    arm_from_flange(n, a->Ju, a->pivot, dp, ddq);
+    arm_from_flange(n, a->Ju, a->pivot, dpd, ddqd);
+    for (i = 0; i < n; i++) { a->dq[i] = a->dq[i] + ddq[i]; a->dqd[i] = a->dqd[i] + ddqd[i]; }
+    a->r.x_r = arm_dot(n, a->Ju, a->dq);
+    a->r.v_r = arm_dot(n, a->Ju, a->dqd);
+    a->r.F = F_avg;
+    return EECOSIM_OK;
 }
 
 /* ------------------------------------------------------------------ RobotArm (fmus/robot_arm.py) */
@@ -357,6 +498,8 @@ void RobotArmFmu_write(RobotArmFmu *f, double t)
     t_stop = m->law.t_stop;
     f->t_standstill = t_stop <= t ? t_stop : -1.0;
     f->m_u = a->m_u; f->k_u = a->k_u; f->c_u = a->c_u;
+    ArmStepper_interface(a, t, f->ifm_model);
+    ArmStepper_interface_n(a, f->ifm_lin);
 }
 
 int RobotArmFmu_initialize(RobotArmFmu *f, const Params *p, int n, const double *M, const double *K,
@@ -394,6 +537,40 @@ int RobotArmFmu_do_step(RobotArmFmu *f, double t, double h, double F_robot, int 
         f->model.r.note[0] = '\0';      /* m.notes.clear() */
     }
     RobotArmFmu_write(f, t + h);
+    return EECOSIM_OK;
+}
+
+int RobotArmFmu_do_step_until(RobotArmFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
+                              double ifm_valid, const double *ifm_dz, int stop_at_events, double *t_reached,
+                              char *msg, size_t msg_size)
+{
+    double te = t + h;
+    if (f == NULL) { put_msg(msg, msg_size, "RobotArmFmu_do_step: NULL pointer"); return EECOSIM_ERROR; }
+    if (!(ifm_valid == 0.0 || ifm_valid == 1.0)) {
+        char r1[40], r2[40];
+        put_msg(msg, msg_size, "Variable ifm_valid at t = %s s: expected 1 (the end-effector's forced response "
+                "ifm_dz_* over the step) or 0 (none) but was %s", eecosim_repr(t, r1, sizeof r1),
+                eecosim_repr(ifm_valid, r2, sizeof r2));
+        return EECOSIM_ERROR;
+    }
+    f->warning[0] = '\0';
+    if (ifm_valid > 0.5) {      /* the end-effector integrated the arm's n-state model over the step */
+        if (ifm_dz == NULL) { put_msg(msg, msg_size, "RobotArmFmu_do_step: NULL pointer"); return EECOSIM_ERROR; }
+        if (ArmStepper_advance_response_n(&f->model, t, h, ifm_dz, F_robot, sensor != 0, t_sensor, msg, msg_size)
+            != EECOSIM_OK)
+            return EECOSIM_ERROR;
+    } else if (ArmStepper_advance_until(&f->model, t, h, F_robot, sensor != 0, t_sensor, stop_at_events, &te, msg,
+                                        msg_size) != EECOSIM_OK) {
+        return EECOSIM_ERROR;
+    }
+    if (!stop_at_events) te = t + h;
+    if (f->model.r.note[0] != '\0') {
+        memcpy(f->warning, f->model.r.note, sizeof f->warning);
+        f->model.r.note[0] = '\0';      /* m.notes.clear() */
+    }
+    RobotArmFmu_write(f, te);
+    if (t_reached != NULL) *t_reached = te;
+    clear_msg(msg, msg_size);
     return EECOSIM_OK;
 }
 

@@ -7,6 +7,8 @@
 #include <stdio.h>
 #include <string.h>
 
+typedef char ifm_ny_fits_locate[(IFM_NY_MAX <= LOCATE_MAX) ? 1 : -1];   /* locate carries the whole y */
+
 static const char *const IFM_NAMES[IFM_MODEL_SIZE] = {"ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c",
                                                        "ifm_t_next", "ifm_a_next"};
 
@@ -909,9 +911,8 @@ int InterfaceRigidStepper_advance_until(RigidStepper *s, InterfaceRigidStepper *
 }
 
 /* ------------------------------------------------------------------ InterfaceRobotStepper */
-void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE])
+void interface_command(const MotionLaw *law, double t, double out[5])
 {
-    const MotionLaw *law = &s->law;
     Command cmd = MotionLaw_command(law, t);
     double st[4], later[4], t_next, a_c, a_next;
     int ns = MotionLaw_switch_times(law, st), nl = 0, i, k;
@@ -933,13 +934,18 @@ void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out
         a_c = MotionLaw_command(law, t + 1.0).acc;
         a_next = a_c;
     }
+    out[0] = cmd.x_c; out[1] = cmd.v_c; out[2] = a_c;
+    out[3] = t_next; out[4] = a_next;
+}
+
+void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE])
+{
     if (s->two) {      /* no one-mass model: the n-state one (interface_n) */
         out[0] = 0.0; out[1] = 0.0; out[2] = 0.0;
     } else {
         out[0] = s->m; out[1] = s->k_r; out[2] = s->c_r;
     }
-    out[3] = cmd.x_c; out[4] = cmd.v_c; out[5] = a_c;
-    out[6] = t_next; out[7] = a_next;
+    interface_command(&s->law, t, out + 3);
 }
 
 void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_N_STATE_SIZE])

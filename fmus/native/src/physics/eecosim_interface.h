@@ -24,17 +24,18 @@ extern "C" {
 #define REST_REL 0.02        /* ... resting on it: the penetration changes by less than this part per h_stop */
 #define H_NEAR_EVENT 5e-6    /* substep floor of a free slider near a switching surface (interface_model.py) */
 #define IFM_MODEL_SIZE 8  /* (m, k, c, x_c, v_c, a_c, t_next, a_next): the ifm_* outputs of the robot */
-/* the n-state contract (interface_model.py N_STATE_OUTPUTS): ifm_n, A (N x N), B (N x 2), b (N), z (N) */
-#define IFM_N_MAX 6
+/* the n-state contract (interface_model.py N_STATE_OUTPUTS): ifm_n, A (N x N), B (N x 2), b (N), z (N); N = 14,
+ * the 2n joint states of a 7-joint arm (RobotArm, eecosim_arm.h); every loop over the states runs to the model's n */
+#define IFM_N_MAX 14
 #define IFM_N_STATE_SIZE (1 + IFM_N_MAX * IFM_N_MAX + 2 * IFM_N_MAX + IFM_N_MAX + IFM_N_MAX)
 #define IFM_NY_MAX (2 + 2 * IFM_N_MAX + 2 + 1)   /* y = (x_t, v_t, z, dz, [x_s, v_s,] J) */
 /* for the model glue (after variables.h): the n-state variables are registered one after the other
  * (fmus/interface_fmus.py), all Float64, so they are contiguous doubles in ee_vars, read and written as arrays; this
  * declaration has a negative array size if not */
 #define EE_N_STATE_CONTIGUOUS \
-    typedef char ee_n_state_contiguous[(offsetof(ee_vars, ifm_z_5) - offsetof(ee_vars, ifm_n) == \
+    typedef char ee_n_state_contiguous[(offsetof(ee_vars, ifm_z_13) - offsetof(ee_vars, ifm_n) == \
                                         (IFM_N_STATE_SIZE - 1) * sizeof(double) && \
-                                        offsetof(ee_vars, ifm_dz_5) - offsetof(ee_vars, ifm_dz_0) == \
+                                        offsetof(ee_vars, ifm_dz_13) - offsetof(ee_vars, ifm_dz_0) == \
                                         (IFM_N_MAX - 1) * sizeof(double)) ? 1 : -1]
 
 /* fastest_rate(A) of an n x n matrix (row-major) */
@@ -173,6 +174,8 @@ void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_N_S
 /* advance_response_n(t, h, dz[4], F_avg, sensor, t_sensor) (the two-mass robot) */
 int InterfaceRobotStepper_advance_response_n(RobotStepper *s, double t, double h, const double dz[4], double F_avg,
                                              int sensor, double t_sensor, char *msg, size_t msg_size);
+/* interface_command(law, t) -> out[5] = (x_c, v_c, a_c, t_next, a_next): the command part of the interface model */
+void interface_command(const MotionLaw *law, double t, double out[5]);
 /* interface(t) -> out[IFM_MODEL_SIZE] = (m, k, c, x_c, v_c, a_c, t_next, a_next) */
 void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE]);
 /* advance_response(t, h, dx, dv, F_avg, sensor, t_sensor) */

@@ -182,8 +182,8 @@ int eecosim_scenario(const char *name, Params *p, double *t_hit, double *stop_ti
                      char *msg, size_t msg_size);
 
 /* ------------------------------------------------------------------ models/integrate.py: locate */
-#define LOCATE_MAX 17  /* most switches / state components (17: the interface end-effector with 6 model states
-                        * and a transient body region) */
+#define LOCATE_MAX 33  /* most switches / state components (33: the interface end-effector with the 14 model
+                        * states of a 7-joint arm, their forced response and a transient body region) */
 /* trial(ctx, tau, y_out[ny], g_out[n]): one integration step of length tau from the substep start */
 typedef void (*LocateTrial)(void *ctx, double tau, double *y, double *g);
 /* locate(trial, sides, g_lo, g_hi, y_hi, width, tol) -> (tau, y): *tau_out, y_out[ny]. n, ny <= LOCATE_MAX.
