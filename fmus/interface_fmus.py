@@ -18,9 +18,10 @@ the flange with v_r, a_r as BistableEndEffector does and outputs ``ifm_valid`` =
 from __future__ import annotations
 
 from eecosim.fmus.bistable_end_effector import BistableEndEffector
-from eecosim.fmus.interface_model import (EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_OUTPUTS,
-                                          InterfaceBistableStepper, InterfaceRigidStepper, InterfaceRobotStepper,
-                                          pack_n_state, unpack_n_state)
+from eecosim.fmus.interface_model import (EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_IFM_N,
+                                          ROBOT_OUTPUTS, InterfaceBistableStepper, InterfaceRigidStepper,
+                                          InterfaceRobotStepper, n_state_outputs, n_state_response, pack_n_state,
+                                          unpack_n_state)
 from eecosim.fmus.rigid_end_effector import RigidEndEffector
 from eecosim.models.params import ParameterError
 from eecosim.fmus.robot import Robot
@@ -29,6 +30,11 @@ _MODEL_INPUTS = tuple(n for n, _, _ in ROBOT_OUTPUTS)
 _RESPONSE = tuple(n for n, _, _ in EE_OUTPUTS)
 _N_MODEL = tuple(n for n, _, _ in N_STATE_OUTPUTS)
 _N_RESPONSE = tuple(n for n, _, _ in N_STATE_RESPONSE)
+# RobotIfm's n-state variables: models of up to ROBOT_IFM_N states
+ROBOT_N_STATE_OUTPUTS = n_state_outputs(ROBOT_IFM_N)
+ROBOT_N_STATE_RESPONSE = n_state_response(ROBOT_IFM_N)
+_ROBOT_N_MODEL = tuple(n for n, _, _ in ROBOT_N_STATE_OUTPUTS)
+_ROBOT_N_RESPONSE = tuple(n for n, _, _ in ROBOT_N_STATE_RESPONSE)
 _STARTS = {"ifm_t_next": -1.0}
 
 
@@ -44,9 +50,9 @@ class RobotIfm(Robot):
             self.output(name, _STARTS.get(name, 0.0), u, what)
         for name, u, what in EE_OUTPUTS:
             self.input(name, 0.0, u, what + "; from the end-effector")
-        for name, u, what in N_STATE_OUTPUTS:
+        for name, u, what in ROBOT_N_STATE_OUTPUTS:
             self.output(name, 0.0, u, what)
-        for name, u, what in N_STATE_RESPONSE:
+        for name, u, what in ROBOT_N_STATE_RESPONSE:
             self.input(name, 0.0, u, what + "; from the end-effector")
         self._write(0.0)
 
@@ -59,7 +65,7 @@ class RobotIfm(Robot):
             self._fail(f"Variable ifm_valid at t = {t!r} s: expected 1 (the end-effector's forced response "
                        f"ifm_dx, ifm_dv over the step) or 0 (none) but was {valid!r}")
         if valid > 0.5 and self._model.two:   # the end-effector used the n-state model
-            self._model.advance_response_n(t, h, [getattr(self, n) for n in _N_RESPONSE], self.F_robot,
+            self._model.advance_response_n(t, h, [getattr(self, n) for n in _ROBOT_N_RESPONSE], self.F_robot,
                                            bool(self.sensor), self.t_sensor)
             self._write(t + h)
         elif valid > 0.5:
@@ -73,8 +79,8 @@ class RobotIfm(Robot):
         super()._write(t)
         for name, v in zip(_MODEL_INPUTS, self._model.interface(t)):
             setattr(self, name, v)
-        if hasattr(self, _N_MODEL[0]):      # (the parent's constructor writes before these variables exist)
-            for name, v in zip(_N_MODEL, pack_n_state(*self._model.interface_n())):
+        if hasattr(self, _ROBOT_N_MODEL[0]):   # (the parent's constructor writes before these variables exist)
+            for name, v in zip(_ROBOT_N_MODEL, pack_n_state(*self._model.interface_n(), N=ROBOT_IFM_N)):
                 setattr(self, name, v)
 
 
@@ -94,7 +100,8 @@ class _EndEffectorIfm:
     def _step(self, t: float, h: float) -> None:
         model = tuple(getattr(self, n) for n in _MODEL_INPUTS)
         try:
-            linear = unpack_n_state([getattr(self, n) for n in _N_MODEL])
+            # (ifm_n = 0, the one-mass model or none: the n-state variables are not read)
+            linear = unpack_n_state([getattr(self, n) for n in _N_MODEL] if self.ifm_n != 0.0 else [0.0])
         except ParameterError as exc:
             self._fail(f"step from t = {t!r} s: {exc}")
         try:

@@ -154,24 +154,39 @@ def _per(num: str, den: str) -> str:
             ("m/s", "N"): "s/kg", ("m/s^2", "N"): "1/kg"}[(rate, den)]
 
 
-N_STATE_OUTPUTS = ((("ifm_n", "1", "number of states of the n-state interface model (0: none; 2 to "
-                     f"{IFM_N_MAX}: z_0 = flange position, z_1 = flange velocity)"),) +
-                   tuple((f"ifm_A_{i}_{j}", _per(_zu(i), _zu(j)), f"state matrix A[{i}][{j}] of the n-state "
-                          "interface model") for i in range(IFM_N_MAX) for j in range(IFM_N_MAX)) +
-                   tuple((f"ifm_B_{i}_{j}", _per(_zu(i), ("m", "m/s")[j]), f"command input matrix B[{i}][{j}] of the "
-                          f"n-state interface model (column 0: x_c, 1: v_c)") for i in range(IFM_N_MAX)
-                         for j in range(2)) +
-                   tuple((f"ifm_b_{i}", _per(_zu(i), "N"), f"force input b[{i}] of the n-state interface model (per "
-                          "N of F_robot)") for i in range(IFM_N_MAX)) +
-                   tuple((f"ifm_z_{i}", _zu(i), f"state z[{i}] of the n-state interface model at the communication "
-                          "point") for i in range(IFM_N_MAX)))
-N_STATE_RESPONSE = tuple((f"ifm_dz_{i}", _zu(i), f"forced response dz[{i}] of the n-state interface model at the "
-                          "step end (from z = 0, no command, driven by F_robot)") for i in range(IFM_N_MAX))
+def n_state_outputs(N: int) -> tuple:
+    """The robot's n-state variables (name, unit, description) for models of up to ``N`` states: ifm_n, A (N x N),
+    B (N x 2), b (N), z (N), in that order."""
+    return ((("ifm_n", "1", "number of states of the n-state interface model (0: none; 2 to "
+              f"{N}: z_0 = flange position, z_1 = flange velocity)"),) +
+            tuple((f"ifm_A_{i}_{j}", _per(_zu(i), _zu(j)), f"state matrix A[{i}][{j}] of the n-state "
+                   "interface model") for i in range(N) for j in range(N)) +
+            tuple((f"ifm_B_{i}_{j}", _per(_zu(i), ("m", "m/s")[j]), f"command input matrix B[{i}][{j}] of the "
+                   f"n-state interface model (column 0: x_c, 1: v_c)") for i in range(N) for j in range(2)) +
+            tuple((f"ifm_b_{i}", _per(_zu(i), "N"), f"force input b[{i}] of the n-state interface model (per "
+                   "N of F_robot)") for i in range(N)) +
+            tuple((f"ifm_z_{i}", _zu(i), f"state z[{i}] of the n-state interface model at the communication "
+                   "point") for i in range(N)))
 
 
-def pack_n_state(n: int, A, B, b, z) -> list:
-    """The values of :data:`N_STATE_OUTPUTS` for a model of ``n`` states (lists of rows; unused entries 0)."""
-    N = IFM_N_MAX
+def n_state_response(N: int) -> tuple:
+    """The end-effector's forced response dz_0 .. dz_{N-1} (name, unit, description)."""
+    return tuple((f"ifm_dz_{i}", _zu(i), f"forced response dz[{i}] of the n-state interface model at the step end "
+                  "(from z = 0, no command, driven by F_robot)") for i in range(N))
+
+
+# what the end-effectors take (and RobotArm exports): models of up to IFM_N_MAX states
+N_STATE_OUTPUTS = n_state_outputs(IFM_N_MAX)
+N_STATE_RESPONSE = n_state_response(IFM_N_MAX)
+# what RobotIfm declares: up to 6 states (its two-mass model has 4), its variables as before the contract grew, so
+# the master moves no more of them per step with the one-mass robot (it wires the names both FMUs declare; the
+# end-effector's inputs beyond them stay 0, unused with ifm_n <= 6)
+ROBOT_IFM_N = 6
+
+
+def pack_n_state(n: int, A, B, b, z, N: int = IFM_N_MAX) -> list:
+    """The values of :func:`n_state_outputs` (``N``) for a model of ``n`` <= N states (lists of rows; unused
+    entries 0)."""
     out = [float(n)]
     out += [float(A[i][j]) if i < n and j < n else 0.0 for i in range(N) for j in range(N)]
     out += [float(B[i][j]) if i < n else 0.0 for i in range(N) for j in range(2)]

@@ -23,12 +23,14 @@ ifm_valid = 1 a step ends with the arm's propagation at F = 0 plus the forced re
 from __future__ import annotations
 
 from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Integer
 
 from eecosim.fmus._base import GuardedSlave
 from eecosim.fmus.arm_stepping import ArmStepper
 from eecosim.fmus.interface_fmus import _MODEL_INPUTS, _N_MODEL, _N_RESPONSE, _STARTS
-from eecosim.fmus.interface_model import EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_OUTPUTS, pack_n_state
+from eecosim.fmus.interface_model import (EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_OUTPUTS,
+                                          pack_n_state)
 from eecosim.fmus.robot import Robot
 from eecosim.models.arm_joints import ARM_N_MAX
 from eecosim.models.controller import READINGS, MotionLaw
@@ -121,8 +123,12 @@ class RobotArm(Robot):
             self._fail(f"Variable ifm_valid at t = {t!r} s: expected 1 (the end-effector's forced response "
                        f"ifm_dz_* over the step) or 0 (none) but was {valid!r}")
         if valid > 0.5:      # the end-effector integrated the arm's n-state model over the step
-            self._model.advance_response_n(t, h, [getattr(self, n) for n in _N_RESPONSE[:2 * self._model.n]],
-                                           self.F_robot, bool(self.sensor), self.t_sensor)
+            m = self._model
+            m.advance_response_n(t, h, [getattr(self, n) for n in _N_RESPONSE[:2 * m.n]], self.F_robot,
+                                 bool(self.sensor), self.t_sensor)
+            for note in m.notes:      # a late sensor, as Robot's step logs it
+                self.log(note, Fmi2Status.warning)
+            m.notes.clear()
             self._write(t + h)
         else:
             super()._step(t, h)

@@ -93,6 +93,26 @@ class RobotFmu(C.Structure):
 IFM_MODEL_SIZE = 8
 IFM_N_MAX = 14
 IFM_N_STATE_SIZE = 1 + IFM_N_MAX * IFM_N_MAX + 2 * IFM_N_MAX + 2 * IFM_N_MAX
+ROBOT_IFM_N = 6          # RobotIfm's n-state variables (eecosim_interface.h)
+IFM_ROBOT_N_STATE_SIZE = 1 + ROBOT_IFM_N * ROBOT_IFM_N + 4 * ROBOT_IFM_N
+
+
+def widen_n_state(values, N_from: int = ROBOT_IFM_N, N_to: int = IFM_N_MAX) -> list:
+    """The n-state values (ifm_n, A, B, b, z) of models of up to ``N_from`` states laid out for ``N_to`` >= N_from,
+    the entries beyond N_from 0: what the master's wiring by name gives an end-effector of a robot declaring
+    fewer states."""
+    v, out = list(values), [0.0] * (1 + N_to * N_to + 4 * N_to)
+    out[0] = v[0]
+    for i in range(N_from):
+        for j in range(N_from):
+            out[1 + i * N_to + j] = v[1 + i * N_from + j]
+    o, p = 1 + N_to * N_to, 1 + N_from * N_from
+    for i in range(2 * N_from):
+        out[o + i] = v[p + i]
+    o, p = o + 2 * N_to, p + 2 * N_from
+    for i in range(N_from):
+        out[o + i], out[o + N_to + i] = v[p + i], v[p + N_from + i]
+    return out
 
 
 class InterfaceBistableStepper(C.Structure):
@@ -111,7 +131,7 @@ class BistableIfmFmu(C.Structure):
 class RobotIfmFmu(C.Structure):
     _fields_ = [("core", RobotFmu)] + [(n, D) for n in ("ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c",
                                                          "ifm_t_next", "ifm_a_next")] + \
-        [("ifm_lin", D * IFM_N_STATE_SIZE)]
+        [("ifm_lin", D * IFM_ROBOT_N_STATE_SIZE)]
 
 
 ARM_N_MAX = 7

@@ -40,13 +40,24 @@ CONTRACT = {
 # the interface-model FMUs (fmus/interface_fmus.py): the parents' variables plus the ifm_* ones
 _IFM_ROBOT = {"ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c", "ifm_t_next", "ifm_a_next"}
 _IFM_EE = {"ifm_dx", "ifm_dv", "ifm_valid"}
-# the n-state contract: up to 14 states (0-based indices; the 2n joint states of a 7-joint RobotArm)
-_IFM_ROBOT |= {"ifm_n"} | {f"ifm_A_{i}_{j}" for i in range(14) for j in range(14)} | \
-    {f"ifm_B_{i}_{j}" for i in range(14) for j in range(2)} | {f"ifm_b_{i}" for i in range(14)} | \
-    {f"ifm_z_{i}" for i in range(14)}
-_IFM_EE |= {f"ifm_dz_{i}" for i in range(14)}
-CONTRACT["RobotIfm"] = {**CONTRACT["Robot"], "input": CONTRACT["Robot"]["input"] | _IFM_EE,
-                        "output": CONTRACT["Robot"]["output"] | _IFM_ROBOT}
+
+
+def _n_state(N):
+    """The n-state contract's variables for models of up to N states (0-based indices): the robot's, the
+    end-effector's."""
+    return ({"ifm_n"} | {f"ifm_A_{i}_{j}" for i in range(N) for j in range(N)} |
+            {f"ifm_B_{i}_{j}" for i in range(N) for j in range(2)} | {f"ifm_b_{i}" for i in range(N)} |
+            {f"ifm_z_{i}" for i in range(N)}), {f"ifm_dz_{i}" for i in range(N)}
+
+
+# RobotIfm declares up to 6 states (its variables as before the contract grew); the end-effectors and RobotArm up to
+# 14 (the 2n joint states of a 7-joint arm)
+_R6, _E6 = _n_state(6)
+CONTRACT["RobotIfm"] = {**CONTRACT["Robot"], "input": CONTRACT["Robot"]["input"] | _IFM_EE | _E6,
+                        "output": CONTRACT["Robot"]["output"] | _IFM_ROBOT | _R6}
+_R14, _E14 = _n_state(14)
+_IFM_ROBOT |= _R14
+_IFM_EE |= _E14
 # the robot arm (fmus/robot_arm.py): Robot's contract, the arm's joints instead of m_r, k_r, c_r (and no two-mass)
 _N = 7
 CONTRACT["RobotArm"] = {

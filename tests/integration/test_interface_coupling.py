@@ -23,7 +23,8 @@ from eecosim.paper.systems import find_system, scenario_system
 from eecosim.models.scenarios import scenario
 
 
-CONTRACT = [*IM.ROBOT_OUTPUTS, *IM.EE_OUTPUTS, *IM.N_STATE_OUTPUTS, *IM.N_STATE_RESPONSE]
+# what RobotIfm and the end-effector both declare (RobotIfm: the n-state model of up to 6 states)
+CONTRACT = [*IM.ROBOT_OUTPUTS, *IM.EE_OUTPUTS, *IM.n_state_outputs(IM.ROBOT_IFM_N), *IM.n_state_response(IM.ROBOT_IFM_N)]
 
 
 def _run(name: str, step: float):
@@ -41,8 +42,9 @@ def test_within_one_percent_at_a_12_ms_step(name, reference):
     *_, ref = reference(name)
     res = _run(name, 0.012)
     # every variable of the contract wired: the one-mass model and command (8), the response (3), the n-state
-    # model (ifm_n, A 14x14, B 14x2, b, z: 253) and its response (dz: 14)
-    assert res.meta["interface"][0]["used"] and len(res.meta["interface"][0]["variables"]) == len(CONTRACT) == 278
+    # model (ifm_n, A 6x6, B 6x2, b, z: 61) and its response (dz: 6): RobotIfm's, though the end-effector takes up
+    # to 14 states, so the master moves no more of them per step than before the contract grew
+    assert res.meta["interface"][0]["used"] and len(res.meta["interface"][0]["variables"]) == len(CONTRACT) == 78
     m = res.metrics()
     dc, dr = _errors(m, ref)
     assert dc < 0.01 and dr < 0.01, (dc, dr)

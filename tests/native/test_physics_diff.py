@@ -1027,6 +1027,9 @@ IFM_IN = tuple(n for n, _, _ in IM.ROBOT_OUTPUTS)
 IFM_OUT = tuple(n for n, _, _ in IM.EE_OUTPUTS)
 IFM_N_IN = tuple(n for n, _, _ in IM.N_STATE_OUTPUTS)       # robot -> end-effector, the n-state contract
 IFM_N_OUT = tuple(n for n, _, _ in IM.N_STATE_RESPONSE)     # end-effector -> robot
+# RobotIfm declares the n-state variables of up to IM.ROBOT_IFM_N states (the master wires the names both declare)
+IFM_N_IN_ROBOT = tuple(n for n, _, _ in IM.n_state_outputs(IM.ROBOT_IFM_N))
+IFM_N_OUT_ROBOT = tuple(n for n, _, _ in IM.n_state_response(IM.ROBOT_IFM_N))
 
 
 def _c_ifm_bistable(lib, p, h_max):
@@ -1076,7 +1079,7 @@ class _IfmPair(_Pair):
             s.setup_experiment(0.0, None, None)
             s.enter_initialization_mode()
         self.py_robot.exit_initialization_mode()
-        for k in ("x_r", "v_r", "a_r") + IFM_IN + IFM_N_IN:
+        for k in ("x_r", "v_r", "a_r") + IFM_IN + IFM_N_IN_ROBOT:
             setattr(self.py_ee, k, getattr(self.py_robot, k))
         self.py_ee.exit_initialization_mode()
         assert self.py_ee._error is None and self.py_robot._error is None
@@ -1095,15 +1098,16 @@ class _IfmPair(_Pair):
     def step(self, t, h):
         lib, buf, n = self.lib, self.buf, self.n
         py_ee, py_r, c_ee, c_r = self.py_ee, self.py_robot, self.c_ee, self.c_robot
-        for k in ("x_r", "v_r", "a_r") + IFM_IN + IFM_N_IN:
+        for k in ("x_r", "v_r", "a_r") + IFM_IN + IFM_N_IN_ROBOT:
             setattr(py_ee, k, getattr(py_r, k))
         assert py_ee.do_step(t, h)
         model = _dvec([getattr(c_r, k) for k in IFM_IN])
         do = lib.RigidIfmFmu_do_step_n if self.rigid else lib.BistableIfmFmu_do_step_n
-        assert do(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model, c_r.ifm_lin, buf, n) == 0, \
+        lin = _dvec(pc.widen_n_state(c_r.ifm_lin))      # the end-effector's layout (IFM_N_MAX), wired by name
+        assert do(C.byref(c_ee), t, h, c_r.core.x_r, c_r.core.v_r, c_r.core.a_r, model, lin, buf, n) == 0, \
             buf.value
         py_r.F_robot, py_r.sensor, py_r.t_sensor = py_ee.F_robot_avg, py_ee.sensor, py_ee.t_sensor
-        for k in IFM_OUT + IFM_N_OUT:
+        for k in IFM_OUT + IFM_N_OUT_ROBOT:
             setattr(py_r, k, getattr(py_ee, k))
         assert py_r.do_step(t, h)
         e = c_ee.core
@@ -1119,7 +1123,7 @@ class _IfmPair(_Pair):
             for name in names:
                 assert same(getattr(obj, name), getattr(py, name)), \
                     f"t = {t!r}: {name}: C {getattr(obj, name)!r} != Python {getattr(py, name)!r}"
-        for cvals, names, py in ((r.ifm_lin, IFM_N_IN, self.py_robot), (e.ifm_dz, IFM_N_OUT, self.py_ee)):
+        for cvals, names, py in ((r.ifm_lin, IFM_N_IN_ROBOT, self.py_robot), (e.ifm_dz, IFM_N_OUT, self.py_ee)):
             _assert_list_same(list(cvals), [getattr(py, k) for k in names], f"t = {t!r}: n-state variables")
         if self.rigid:
             q = e.ifm.m

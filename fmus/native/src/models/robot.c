@@ -26,7 +26,7 @@ typedef struct {
 
 #define EE_MODEL_STRUCT Model
 #if EE_INTERFACE_MODEL
-EE_N_STATE_CONTIGUOUS;
+EE_ROBOT_N_STATE_CONTIGUOUS;
 #endif
 
 static const ee_variable VARIABLES[] = {EE_VARIABLE_TABLE};

@@ -948,12 +948,12 @@ void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out
     interface_command(&s->law, t, out + 3);
 }
 
-void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_N_STATE_SIZE])
+void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_ROBOT_N_STATE_SIZE])
 {
-    const int N = IFM_N_MAX;
+    const int N = ROBOT_IFM_N;
     double mf, mm, kg, cg, kr, cr, A[16], B[8], b[4], z[4];
     int i, j, o;
-    for (i = 0; i < IFM_N_STATE_SIZE; i++) out[i] = 0.0;
+    for (i = 0; i < IFM_ROBOT_N_STATE_SIZE; i++) out[i] = 0.0;
     if (!s->two) return;
     mf = s->m_f; mm = s->m_m; kg = s->k_g; cg = s->c_g; kr = s->k_r; cr = s->c_r;
     A[0] = 0.0;       A[1] = 1.0;       A[2] = 0.0;                A[3] = 0.0;
@@ -1156,7 +1156,7 @@ int RobotIfmFmu_do_step_n(RobotIfmFmu *f, double t, double h, double F_robot, in
                           double ifm_dx, double ifm_dv, double ifm_valid, const double *ifm_dz, char *msg,
                           size_t msg_size)
 {
-    static const double zero[IFM_N_MAX] = {0.0};
+    static const double zero[ROBOT_IFM_N] = {0.0};
     int rc;
     if (f == NULL) {
         if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "RobotIfmFmu_do_step: NULL pointer");

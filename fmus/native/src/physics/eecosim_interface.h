@@ -25,18 +25,27 @@ extern "C" {
 #define H_NEAR_EVENT 5e-6    /* substep floor of a free slider near a switching surface (interface_model.py) */
 #define IFM_MODEL_SIZE 8  /* (m, k, c, x_c, v_c, a_c, t_next, a_next): the ifm_* outputs of the robot */
 /* the n-state contract (interface_model.py N_STATE_OUTPUTS): ifm_n, A (N x N), B (N x 2), b (N), z (N); N = 14,
- * the 2n joint states of a 7-joint arm (RobotArm, eecosim_arm.h); every loop over the states runs to the model's n */
+ * the 2n joint states of a 7-joint arm (RobotArm, eecosim_arm.h), what the end-effectors take; every loop over the
+ * states runs to the model's n. RobotIfm declares them for N = ROBOT_IFM_N = 6 (interface_model.py ROBOT_IFM_N: its
+ * variables as before the contract grew; the master wires the names both FMUs declare) */
 #define IFM_N_MAX 14
-#define IFM_N_STATE_SIZE (1 + IFM_N_MAX * IFM_N_MAX + 2 * IFM_N_MAX + IFM_N_MAX + IFM_N_MAX)
+#define ROBOT_IFM_N 6
+#define IFM_N_STATE_SIZE_OF(N) (1 + (N) * (N) + 2 * (N) + (N) + (N))
+#define IFM_N_STATE_SIZE IFM_N_STATE_SIZE_OF(IFM_N_MAX)
+#define IFM_ROBOT_N_STATE_SIZE IFM_N_STATE_SIZE_OF(ROBOT_IFM_N)
 #define IFM_NY_MAX (2 + 2 * IFM_N_MAX + 2 + 1)   /* y = (x_t, v_t, z, dz, [x_s, v_s,] J) */
 /* for the model glue (after variables.h): the n-state variables are registered one after the other
- * (fmus/interface_fmus.py), all Float64, so they are contiguous doubles in ee_vars, read and written as arrays; this
- * declaration has a negative array size if not */
-#define EE_N_STATE_CONTIGUOUS \
-    typedef char ee_n_state_contiguous[(offsetof(ee_vars, ifm_z_13) - offsetof(ee_vars, ifm_n) == \
-                                        (IFM_N_STATE_SIZE - 1) * sizeof(double) && \
-                                        offsetof(ee_vars, ifm_dz_13) - offsetof(ee_vars, ifm_dz_0) == \
-                                        (IFM_N_MAX - 1) * sizeof(double)) ? 1 : -1]
+ * (fmus/interface_fmus.py), all Float64, so they are contiguous doubles in ee_vars, read and written as arrays; these
+ * declarations have a negative array size if not (EE_N_STATE_CONTIGUOUS: N = IFM_N_MAX, the end-effectors and
+ * RobotArm; EE_ROBOT_N_STATE_CONTIGUOUS: N = ROBOT_IFM_N, RobotIfm) */
+#define EE_N_STATE_CONTIGUOUS_OF(name, N, z_last, dz_last) \
+    typedef char name[(offsetof(ee_vars, z_last) - offsetof(ee_vars, ifm_n) == \
+                       (IFM_N_STATE_SIZE_OF(N) - 1) * sizeof(double) && \
+                       offsetof(ee_vars, dz_last) - offsetof(ee_vars, ifm_dz_0) == \
+                       ((N) - 1) * sizeof(double)) ? 1 : -1]
+#define EE_N_STATE_CONTIGUOUS EE_N_STATE_CONTIGUOUS_OF(ee_n_state_contiguous, IFM_N_MAX, ifm_z_13, ifm_dz_13)
+#define EE_ROBOT_N_STATE_CONTIGUOUS \
+    EE_N_STATE_CONTIGUOUS_OF(ee_robot_n_state_contiguous, ROBOT_IFM_N, ifm_z_5, ifm_dz_5)
 
 /* fastest_rate(A) of an n x n matrix (row-major) */
 double fastest_rate(int n, const double *A);
@@ -169,8 +178,9 @@ int InterfaceRigidStepper_advance_until(RigidStepper *s, InterfaceRigidStepper *
                                         int stop_at_events, double *t_reached, char *msg, size_t msg_size);
 
 /* ------------------------------------------------------------------ InterfaceRobotStepper */
-/* interface_n() packed as the IFM_N_STATE_SIZE values (pack_n_state; zeros with ifm_n = 0 for one mass) */
-void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_N_STATE_SIZE]);
+/* interface_n() packed as the IFM_ROBOT_N_STATE_SIZE values (pack_n_state with N = ROBOT_IFM_N; zeros with ifm_n = 0
+ * for one mass) */
+void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_ROBOT_N_STATE_SIZE]);
 /* advance_response_n(t, h, dz[4], F_avg, sensor, t_sensor) (the two-mass robot) */
 int InterfaceRobotStepper_advance_response_n(RobotStepper *s, double t, double h, const double dz[4], double F_avg,
                                              int sensor, double t_sensor, char *msg, size_t msg_size);
@@ -231,7 +241,7 @@ int RigidIfmFmu_do_step_until(RigidIfmFmu *f, double t, double h, double x_r, do
 typedef struct RobotIfmFmu {
     RobotFmu core;
     double ifm_m, ifm_k, ifm_c, ifm_x_c, ifm_v_c, ifm_a_c, ifm_t_next, ifm_a_next;   /* outputs */
-    double ifm_lin[IFM_N_STATE_SIZE];     /* outputs: the n-state model (ifm_n, A, B, b, z) */
+    double ifm_lin[IFM_ROBOT_N_STATE_SIZE];   /* outputs: the n-state model (ifm_n, A, B, b, z; N = ROBOT_IFM_N) */
 } RobotIfmFmu;
 
 int RobotIfmFmu_initialize(RobotIfmFmu *f, const Params *p, double m_t, int reading, double T_scan,
@@ -239,7 +249,7 @@ int RobotIfmFmu_initialize(RobotIfmFmu *f, const Params *p, double m_t, int read
 /* core.warning: the note of a late sensor (also on the response path, where the Python keeps it unlogged) */
 int RobotIfmFmu_do_step(RobotIfmFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
                         double ifm_dx, double ifm_dv, double ifm_valid, char *msg, size_t msg_size);
-/* do_step with the n-state response ifm_dz[IFM_N_MAX] (used by the two-mass robot; NULL: RobotIfmFmu_do_step) */
+/* do_step with the n-state response ifm_dz[ROBOT_IFM_N] (used by the two-mass robot; NULL: RobotIfmFmu_do_step) */
 int RobotIfmFmu_do_step_n(RobotIfmFmu *f, double t, double h, double F_robot, int sensor, double t_sensor,
                           double ifm_dx, double ifm_dv, double ifm_valid, const double *ifm_dz, char *msg,
                           size_t msg_size);
