@@ -76,6 +76,7 @@ import math
 
 ARM_N_MAX = 7          # joints (the Panda, xArm7 have 7)
 ARM_S_TOL = 1e-9       # |J_u s - 1| allowed: s must move the TCP 1 m along u per metre
+DBL_MIN = 2.0 ** -1022   # the smallest normal double (C's DBL_MIN): a divisor is refused below it
 
 
 def arm_cholesky(n: int, M: list) -> tuple[list, int]:
@@ -224,7 +225,8 @@ def arm_check(n: float, M: list, K: list, D: list, Ju: list, s: list, m_t: float
     entries beyond n are ignored): None, or the message naming the first bad variable. Refused: n not a whole
     number in 1..ARM_N_MAX, an M that is not symmetric or (with the tool, (R0)) not positive definite, a
     stiffness K_i <= 0 (every joint must be held: K^-1 in (R4)), a damping D_i < 0, a tool mass < 0, J_u = 0 (the
-    TCP cannot move along u: a singular direction), J_u s != 1 (s does not move the TCP along u)."""
+    TCP cannot move along u: a singular direction) or so small that the largest J_u_i or J_u M^-1 J_u^T is
+    subnormal (they divide: (R3), (R7)), J_u s != 1 (s does not move the TCP along u)."""
     N = ARM_N_MAX
     if not (n == int(n) and 1 <= n <= N):
         return f"Variable n: expected the number of joints, a whole number from 1 to {N}, but was {n!r}"
@@ -251,10 +253,16 @@ def arm_check(n: float, M: list, K: list, D: list, Ju: list, s: list, m_t: float
         return ("Variables J_u_*: expected the TCP to move along u with some joint but J_u = 0 (a singular "
                 "direction: the mount, not the arm, takes the impact)")
     Mn = [M[i * N + j] for i in range(n) for j in range(n)]
-    _, k = arm_cholesky(n, arm_tool_inertia(n, Mn, Ju, m_t))
+    L, k = arm_cholesky(n, arm_tool_inertia(n, Mn, Ju, m_t))
     if k >= 0:
         return (f"Variables M_*: expected a positive definite joint-space inertia but its pivot at joint {k} is not "
                 f"> 0 (zero or missing inertia, or M_{k}_{k} = {M[k * N + k]!r} too small)")
+    r = arm_pivot(n, Ju)                       # the divisors of m_u (R3) and of T^-1 (R7)
+    g = arm_dot(n, Ju, arm_solve(n, L, Ju))
+    if not (abs(Ju[r]) >= DBL_MIN and DBL_MIN <= g < math.inf):
+        return (f"Variable J_u_{r}: expected the TCP to move along u (its largest J_u_i and J_u M^-1 J_u^T = 1 / m_u "
+                f"normal numbers > 0) but J_u_{r} = {Ju[r]!r} and J_u M^-1 J_u^T = {g!r} (a nearly singular "
+                "direction)")
     js = arm_dot(n, Ju, s)
     if not abs(js - 1.0) <= ARM_S_TOL:
         return (f"Variables s_*, J_u_*: expected a joint motion s that moves the TCP 1 m along u per metre (J_u s = "

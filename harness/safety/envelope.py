@@ -220,8 +220,9 @@ def collision(params: dict, end_effector: str = "bistable", engine: str = "cosim
 
 
 def _with_arm(sysm, joints: dict):
-    """``sysm`` with its robot the n-joint RobotArm FMU of ``joints`` (the force coupling stays averaged:
-    RobotArm exports no interface model)."""
+    """``sysm`` with its robot the n-joint RobotArm FMU of ``joints`` (the force coupling stays the averaged one of
+    the envelope's systems, with the plain end-effector; RobotArm exports its interface model, which the system
+    files of ``eecosim robot --n-joint`` use)."""
     from eecosim.safety.robot import ROBOT_SYMBOLS, arm_parameters
 
     robot = next(c for c in sysm.components if c.name == "robot")

@@ -130,6 +130,10 @@ def _bad_arms():
     Mz[2 * N + 2] = -5.0
     cases["indefinite"] = (3, Mz, K, D, Ju, s, 0.0)
     cases["s"] = (3, M, K, D, Ju, [2.0 * x for x in s], 0.0)
+    tiny = [0.0, 5e-324, 0.0] + [0.0] * (N - 3)            # a subnormal J_u (the divisor of T^-1, R7)
+    cases["J_u subnormal"] = (3, M, K, D, tiny, [0.0, 1.0, 0.0] + [0.0] * (N - 3), 0.0)
+    small = [1e-170, -2e-170, 0.0] + [0.0] * (N - 3)        # normal, but J_u M^-1 J_u^T underflows
+    cases["J_u M^-1 J_u^T subnormal"] = (3, M, K, D, small, [0.0] * N, 0.0)
     return cases
 
 

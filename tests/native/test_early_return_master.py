@@ -225,3 +225,40 @@ def test_interface_fmus_return_early_and_the_master_uses_it(native, name, ee):
     assert off.meta["early_return"]["count"] == 0 and fmi2.meta["early_return"]["components"] == []
     cols = [c for c in fmi2.frame.columns if c in off.frame.columns]
     assert np.array_equal(off.frame[cols].to_numpy(), fmi2.frame[cols].to_numpy())
+
+
+@pytest.mark.parametrize("coupling", ["averaged", "interface"])
+def test_the_robot_arm_returns_early_in_the_master(native, coupling):
+    """The n-joint RobotArm (the Panda's 7 joints, tests/panda_arm.py) in fig5 through our master with the native
+    FMI 3.0 FMUs at 12 ms. Averaged coupling: it returns early at its breakpoints as the Robot does (the end of
+    acceleration 0.05 s, the braking start t_react, the standstill), the end-effector at the contact onsets and
+    the sensor trip. Interface coupling: the end-effector returns early and the arm, stepped to there with the
+    forced response, does not; the peaks those of the FMI 2.0 grid run (0.01 %)."""
+    from eecosim.paper.collision import run_collision
+    from eecosim.paper.systems import scenario_system
+    from tests import panda_arm
+
+    runs = {}
+    for fmi in (2, 3):
+        s = scenario_system("fig5", step=0.012, coupling=coupling, **panda_arm.REDUCED)
+        ee = "BistableEndEffectorIfm" if coupling == "interface" else "BistableEndEffector"
+        for c in s.components:
+            if c.name == "robot":
+                c.parameters = {**{k: v for k, v in c.parameters.items() if k not in ("m_r", "k_r", "c_r")},
+                                **panda_arm.parameters()}
+            c.fmu = str(native[f"{ee if c.name == 'ee' else 'RobotArm'}_native_fmi{fmi}"])
+        s.early_return = True
+        runs[fmi] = run_collision(s)
+    on = runs[3].frame
+    info = runs[3].meta["early_return"]
+    robot_points = [p["time"] for p in info["points"] if p["component"] == "robot"]
+    t_react, t_stop = on["robot.t_react"].iloc[-1], on["robot.t_standstill"].iloc[-1]
+    assert t_react > 0.0 and t_stop > t_react
+    assert robot_points == ([0.05, t_react, t_stop] if coupling == "averaged" else [])
+    ee_points = [p["time"] for p in info["points"] if p["component"] == "ee"]
+    assert ee_points[0] == on["ee.t_contact"].iloc[-1] and ee_points[-1] == on["ee.t_sensor"].iloc[-1]
+    if coupling == "interface":
+        assert runs[3].meta["interface"][0]["used"]
+        m3, m2 = runs[3].metrics(), runs[2].metrics()
+        for k in ("peak_contact_force", "peak_robot_force"):
+            assert m3[k] == pytest.approx(m2[k], rel=1e-4), k

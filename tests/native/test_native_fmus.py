@@ -1158,3 +1158,51 @@ def test_fmi3_robot_returns_early_at_its_breakpoints(native_build, native, unzip
     assert runs[False][0] == []
     # the state at a grid point before the first breakpoint is the same; after it the steps differ (other pieces)
     assert rows[0] == runs[False][1][0]
+
+
+def test_fmi3_robot_arm_returns_early_at_its_breakpoints(native_build, native, unzipped):
+    """The FMI 3.0 RobotArm (the Panda's 7 joints, tests/panda_arm.py) returns early as the Robot does: with
+    earlyReturnAllowed a step without the forced response ends at the motion law's breakpoints inside it (the end
+    of acceleration V_c / a_c, t_react, standstill), lastSuccessfulTime exactly there, the outputs there; without
+    earlyReturnAllowed it steps over them; a step with the forced response (ifm_valid = 1) is never cut."""
+    from tests import panda_arm
+
+    out, manifest = native_build
+    assert manifest["fmus"]["RobotArm_native_fmi3"]["mightReturnEarlyFromDoStep"] is True
+    assert manifest["fmus"]["RobotArm_native_fmi2"]["mightReturnEarlyFromDoStep"] is False
+    params = {**panda_arm.parameters(), "a_c": 1.0, "d_c": 2.0, "V_c": 0.05, "DT": 0.016}
+    runs = {}
+    for allowed in (True, False):
+        r = cosim.Fmu(native["RobotArm_native_fmi3"], "robot", unzip=unzipped("RobotArm_native_fmi3"),
+                      early_return=allowed)
+        r.init(params, stop=1.45)
+        t, early, tripped, rows = 0.0, [], False, []
+        try:
+            while t < 0.5:
+                if not tripped and t >= 0.3:
+                    r.set({"sensor": True, "t_sensor": 0.3005})
+                    tripped = True
+                reached = r.step(t, min(0.003, 0.5 - t))     # 3 ms: 0.05 s is inside a step
+                if r.early:
+                    early.append((reached, *r.get(["t_react", "t_standstill", "braking", "x_c"])))
+                rows.append((reached, *r.get(["x_r", "v_r"])))
+                t = reached
+        finally:
+            r.free()
+        runs[allowed] = early, rows
+    r = cosim.Fmu(native["RobotArm_native_fmi3"], "robot", unzip=unzipped("RobotArm_native_fmi3"), early_return=True)
+    r.init(params, stop=1.45)
+    try:                   # the forced response (here 0) over a step across the end of acceleration: not cut
+        assert r.step(0.0, 0.048) == 0.048 and not r.early
+        r.set({"ifm_valid": 1.0})
+        assert r.step(0.048, 0.003) == 0.048 + 0.003 and not r.early
+    finally:
+        r.free()
+    early, rows = runs[True]
+    t_react = 0.3005 + 0.016                                          # worst-case reading
+    t_stop = t_react + 0.05 / 2.0
+    assert [e[0] for e in early] == [0.05, t_react, t_stop]
+    assert early[0][4] == pytest.approx(0.5 * 1.0 * 0.05 ** 2, rel=1e-12)   # x_c at the end of acceleration
+    assert early[1][1] == t_react and early[1][3] == 1.0 and early[2][2] == t_stop
+    assert runs[False][0] == []
+    assert rows[0] == runs[False][1][0]

@@ -2,6 +2,7 @@
  * operation by operation (bit-identical results). */
 #include "eecosim_arm.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -310,6 +311,19 @@ int arm_check(int n, const double *M, const double *K, const double *D, const do
                 "joint %d is not > 0 (zero or missing inertia, or M_%d_%d = %s too small)", k, k, k,
                 eecosim_repr(M[k * N + k], r1, sizeof r1));
         return EECOSIM_ERROR;
+    }
+    {   /* the divisors of m_u (R3) and of T^-1 (R7) */
+        double x[ARM_N_MAX], g;
+        int r = arm_pivot(n, Ju);
+        arm_solve(n, L, Ju, x);
+        g = arm_dot(n, Ju, x);
+        if (!(fabs(Ju[r]) >= DBL_MIN && g >= DBL_MIN && g < INFINITY)) {
+            char r3[40];
+            put_msg(msg, msg_size, "Variable J_u_%d: expected the TCP to move along u (its largest J_u_i and "
+                    "J_u M^-1 J_u^T = 1 / m_u normal numbers > 0) but J_u_%d = %s and J_u M^-1 J_u^T = %s (a nearly "
+                    "singular direction)", r, r, eecosim_repr(Ju[r], r1, sizeof r1), eecosim_repr(g, r3, sizeof r3));
+            return EECOSIM_ERROR;
+        }
     }
     js = arm_dot(n, Ju, s);
     if (!(fabs(js - 1.0) <= ARM_S_TOL)) {
