@@ -7,6 +7,8 @@
 #include <stdio.h>
 #include <string.h>
 
+typedef char ifm_ny_fits_locate[(IFM_NY_MAX <= LOCATE_MAX) ? 1 : -1];   /* locate carries the whole y */
+
 static const char *const IFM_NAMES[IFM_MODEL_SIZE] = {"ifm_m", "ifm_k", "ifm_c", "ifm_x_c", "ifm_v_c", "ifm_a_c",
                                                        "ifm_t_next", "ifm_a_next"};
 
@@ -909,9 +911,8 @@ int InterfaceRigidStepper_advance_until(RigidStepper *s, InterfaceRigidStepper *
 }
 
 /* ------------------------------------------------------------------ InterfaceRobotStepper */
-void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE])
+void interface_command(const MotionLaw *law, double t, double out[5])
 {
-    const MotionLaw *law = &s->law;
     Command cmd = MotionLaw_command(law, t);
     double st[4], later[4], t_next, a_c, a_next;
     int ns = MotionLaw_switch_times(law, st), nl = 0, i, k;
@@ -933,21 +934,26 @@ void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out
         a_c = MotionLaw_command(law, t + 1.0).acc;
         a_next = a_c;
     }
+    out[0] = cmd.x_c; out[1] = cmd.v_c; out[2] = a_c;
+    out[3] = t_next; out[4] = a_next;
+}
+
+void InterfaceRobotStepper_interface(const RobotStepper *s, double t, double out[IFM_MODEL_SIZE])
+{
     if (s->two) {      /* no one-mass model: the n-state one (interface_n) */
         out[0] = 0.0; out[1] = 0.0; out[2] = 0.0;
     } else {
         out[0] = s->m; out[1] = s->k_r; out[2] = s->c_r;
     }
-    out[3] = cmd.x_c; out[4] = cmd.v_c; out[5] = a_c;
-    out[6] = t_next; out[7] = a_next;
+    interface_command(&s->law, t, out + 3);
 }
 
-void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_N_STATE_SIZE])
+void InterfaceRobotStepper_interface_n(const RobotStepper *s, double out[IFM_ROBOT_N_STATE_SIZE])
 {
-    const int N = IFM_N_MAX;
+    const int N = ROBOT_IFM_N;
     double mf, mm, kg, cg, kr, cr, A[16], B[8], b[4], z[4];
     int i, j, o;
-    for (i = 0; i < IFM_N_STATE_SIZE; i++) out[i] = 0.0;
+    for (i = 0; i < IFM_ROBOT_N_STATE_SIZE; i++) out[i] = 0.0;
     if (!s->two) return;
     mf = s->m_f; mm = s->m_m; kg = s->k_g; cg = s->c_g; kr = s->k_r; cr = s->c_r;
     A[0] = 0.0;       A[1] = 1.0;       A[2] = 0.0;                A[3] = 0.0;
@@ -1150,7 +1156,7 @@ int RobotIfmFmu_do_step_n(RobotIfmFmu *f, double t, double h, double F_robot, in
                           double ifm_dx, double ifm_dv, double ifm_valid, const double *ifm_dz, char *msg,
                           size_t msg_size)
 {
-    static const double zero[IFM_N_MAX] = {0.0};
+    static const double zero[ROBOT_IFM_N] = {0.0};
     int rc;
     if (f == NULL) {
         if (msg != NULL && msg_size > 0) snprintf(msg, msg_size, "RobotIfmFmu_do_step: NULL pointer");
