@@ -63,7 +63,9 @@ class Execution:
         self.tick = system.start_ticks()
         self.wall_time = None
         self.steps_done = 0
-        self.loop: dict = {"kind": None, "fallbacks": []}   # which loop ran the steps, and why not the kernel
+        # which loop ran the steps (why not the kernel: fallbacks, in algorithm.late_fallbacks) and how many steps
+        # the kernel handed to the Python loop (not plain: an early return, an FMI 3.0 event, ...)
+        self.loop: dict = {"kind": None, "handed_back": 0}
 
     # ---------------------------------------------------------------- observable / manipulable
     @property
@@ -160,8 +162,9 @@ class Execution:
             for o in self.observers:
                 o.simulation_initialized(self, t0)
             n_steps = (t_end - t0) // h
-            fast, self.loop["fallbacks"] = kernel.plan(self)   # the compiled loop where it covers the run
+            fast, why = kernel.plan(self)   # the compiled loop where it covers the run
             self.loop["kind"] = "kernel" if fast is not None else "python"
+            self.algorithm.late_fallbacks += why   # meta.json "fallbacks": run time only, not warnings
             for n in range(n_steps) if fast is None else ():
                 t = t0 + n * h
                 for m in self.manipulators:
@@ -172,7 +175,10 @@ class Execution:
                     raise Interrupted(f"interrupted (SIGINT) after the step to t = {seconds(t + h):.9g} "
                                       f"s; results up to there were kept")
             if fast is not None:
-                fast.run(t0, h, n_steps)
+                try:
+                    fast.run(t0, h, n_steps)
+                finally:
+                    self.loop["handed_back"] = fast.handed_back
             if self.algorithm.retries:
                 self.outcome = "recovered"
             else:

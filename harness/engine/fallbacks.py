@@ -11,6 +11,11 @@ that step; the caller's :meth:`eecosim.engine.run.RunHooks.fallback_cost` knows 
 records them in ``meta.json`` (``fallbacks``, and as warnings: the run is ``complete_with_warnings``), and under
 ``strict`` (``[system] strict = true`` or ``--strict``) the run is refused before any FMU is initialised
 (:class:`FallbackRefused`, a configuration error: exit code 2).
+
+One kind of fallback costs run time only: the steps run in the Python loop where the compiled kernel
+(:mod:`eecosim.engine.kernel`) does not cover the run (``where = "loop"``, :func:`loop_fallback`). Both loops give
+the same bits, so it is recorded in ``meta.json`` ``fallbacks`` with its reason like every other, but it is not a
+warning (``warning = False``: not printed, not counted, the run stays ``complete``) and ``strict`` does not refuse it.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ class Fallback:
     coupling: str | None = None     # the coupling it falls back to (whose measured cost the caller may know)
     step: float | None = None       # s, the step the fallback coupling runs at
     cost: str | None = None         # what it costs, where known (filled in by run_system from its hooks)
+    warning: bool = True            # False: run time only, the same results (the Python loop for the kernel)
 
     def message(self) -> str:
         cost = f"; cost: {self.cost}" if self.cost else ""
@@ -38,8 +44,18 @@ class Fallback:
         return {**asdict(self), "message": self.message()}
 
 
+LOOP = "loop"    # the ``where`` of the Python loop run for the compiled kernel
+
+
+def loop_fallback(reason: str) -> Fallback:
+    """The steps run in the Python loop, not the compiled kernel, because of ``reason`` (run time only)."""
+    return Fallback(LOOP, "the compiled fixed-step loop (eecosim.engine.kernel)", "the Python loop", reason,
+                    cost="run time only: both loops give the same bits (tests/harness/test_kernel.py)", warning=False)
+
+
 def refuse(fallbacks: list[Fallback], where: str = "") -> None:
-    """Raise :class:`FallbackRefused` listing ``fallbacks`` (nothing when empty)."""
+    """Raise :class:`FallbackRefused` listing ``fallbacks`` that change results (nothing when there are none)."""
+    fallbacks = [f for f in fallbacks if f.warning]
     if not fallbacks:
         return
     problems = [f.message() for f in fallbacks]

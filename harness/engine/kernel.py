@@ -17,7 +17,8 @@ Everything else runs in the Python loop of :mod:`eecosim.engine.algorithm` -- FM
 multi-rate, adaptive stepping, retries, early return, identification, input derivatives, declared bounds,
 Integer/String/Binary values, manipulators that do not say when they act (scenario events do: the kernel runs
 the steps between them, ``next_tick``), strict mode, observers that want every point,
-``EECOSIM_KERNEL=off`` -- and :func:`plan` says why (``meta.json`` ``loop``). Both loops give the same bits
+``EECOSIM_KERNEL=off`` -- and :func:`plan` says why: a fallback per reason (eecosim.engine.fallbacks,
+``where = "loop"``; ``meta.json`` ``fallbacks``, run time only: not a warning). Both loops give the same bits
 (tests/harness/test_kernel.py).
 """
 
@@ -30,13 +31,23 @@ from array import array
 
 from eecosim.engine.algorithm.grid import _Discarded
 from eecosim.engine.errors import Interrupted
+from eecosim.engine.fallbacks import Fallback, loop_fallback
 from eecosim.engine.time import TICKS_PER_SECOND, seconds
 
 CHUNK = 2048        # steps per kernel call at most: Ctrl-C, progress and the CSV's flushes are served between calls
 
-EK_DONE, EK_STATUS, EK_WARNING, EK_NONFINITE, EK_NONFINITE_ROW, EK_BAD_ARGS = range(6)
-EK_OP_SET, EK_OP_STEP, EK_OP_GET, EK_OP_RECORD = range(4)
-_KIND = {"fmi2GetReal": 0, "fmi2SetReal": 0, "fmi2GetBoolean": 1, "fmi2SetBoolean": 1, "fmi2GetInteger": 2}
+EK_DONE, EK_STATUS, EK_WARNING, EK_NONFINITE, EK_NONFINITE_ROW, EK_BAD_ARGS, EK_HANDBACK = range(7)
+EK_OP_SET, EK_OP_STEP, EK_OP_GET, EK_OP_RECORD, EK_OP_GET_STATE, EK_OP_SET_STATE = range(6)
+#: the FMI functions the kernel calls to get and set values, and its kind of each (kernel.c): FMI 2.0 Real, Boolean
+#: and (read only) Integer; FMI 3.0 Float64, Boolean and (read only) the integer types up to 32 bits
+_KIND = {"fmi2GetReal": 0, "fmi2SetReal": 0, "fmi2GetBoolean": 1, "fmi2SetBoolean": 1, "fmi2GetInteger": 2,
+         "fmi3GetFloat64": 10, "fmi3SetFloat64": 10, "fmi3GetBoolean": 11, "fmi3SetBoolean": 11,
+         "fmi3GetInt8": 12, "fmi3GetUInt8": 13, "fmi3GetInt16": 14, "fmi3GetUInt16": 15, "fmi3GetInt32": 16,
+         "fmi3GetUInt32": 17}
+_SET_KINDS = {"fmi2SetReal", "fmi2SetBoolean", "fmi3SetFloat64", "fmi3SetBoolean"}
+#: the state functions of each FMI version (get, set, free)
+_STATE_FNS = {2: ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"),
+              3: ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState")}
 
 _p = ctypes.c_void_p
 _n = ctypes.c_size_t
@@ -45,7 +56,7 @@ _n = ctypes.c_size_t
 class _Group(ctypes.Structure):
     _fields_ = [("kind", ctypes.c_int), ("n", _n), ("vr", ctypes.POINTER(ctypes.c_uint32)),
                 ("pos", ctypes.POINTER(_n)), ("fn", _p), ("rbuf", ctypes.POINTER(ctypes.c_double)),
-                ("ibuf", ctypes.POINTER(ctypes.c_int))]
+                ("ibuf", ctypes.POINTER(ctypes.c_int)), ("buf", _p)]
 
 
 class _Link(ctypes.Structure):
@@ -57,7 +68,9 @@ class _Slave(ctypes.Structure):
     _fields_ = [("component", _p), ("do_step", _p), ("n_out", _n), ("out", ctypes.POINTER(ctypes.c_double)),
                 ("n_get", _n), ("get", ctypes.POINTER(_Group)), ("n_in", _n),
                 ("in_", ctypes.POINTER(ctypes.c_double)), ("n_set", _n), ("set", ctypes.POINTER(_Group)),
-                ("n_links", _n), ("links", ctypes.POINTER(_Link)), ("t_now", ctypes.POINTER(ctypes.c_double))]
+                ("n_links", _n), ("links", ctypes.POINTER(_Link)), ("t_now", ctypes.POINTER(ctypes.c_double)),
+                ("fmi", ctypes.c_int), ("get_state", _p), ("set_state", _p), ("state", _p),
+                ("saved_out", ctypes.POINTER(ctypes.c_double)), ("saved_t", ctypes.c_double)]
 
 
 class _Record(ctypes.Structure):
@@ -71,7 +84,8 @@ class _Run(ctypes.Structure):
                 ("every", ctypes.c_int64), ("n_record", _n), ("record", ctypes.POINTER(_Record)), ("n_cols", _n),
                 ("rows", ctypes.POINTER(ctypes.c_double)), ("rows_cap", _n), ("n_rows", _n),
                 ("code", ctypes.c_int), ("op", ctypes.c_int), ("status", ctypes.c_int), ("who", _n),
-                ("group", _n), ("rec", _n), ("tick", ctypes.c_int64), ("progress", ctypes.POINTER(ctypes.c_double))]
+                ("group", _n), ("rec", _n), ("tick", ctypes.c_int64), ("progress", ctypes.POINTER(ctypes.c_double)),
+                ("step_order", ctypes.POINTER(_n)), ("snapshot", ctypes.c_int)]
 
 
 def _address(fn) -> int:
@@ -85,8 +99,6 @@ def _why_not_algorithm(alg) -> str | None:
         return "adaptive stepping"
     if alg.retry:
         return "retries of discarded steps (max_retries)"
-    if alg.any_early:
-        return "FMI 3.0 early return"
     if alg.identifiers:
         return "identification of an interface model"
     if any(alg.interp):
@@ -107,19 +119,40 @@ def _why_not_slave(s) -> str | None:
 
     if not isinstance(s, FmuSlave):
         return f"component {s.name!r} is not an FMI co-simulation FMU ({type(s).__name__})"
-    if s.api.major != 2:
-        return f"component {s.name!r} is an FMI {s.api.major}.0 FMU (the kernel calls FMI 2.0 functions)"
+    if s.api.major not in _STATE_FNS:
+        return f"component {s.name!r} is an FMI {s.api.major}.0 FMU (the kernel calls FMI 2.0 and 3.0 functions)"
     if s.strict:
         return "strict mode (a Warning must fail the run at once)"
     if s._fatal or s._errored or s._key in _FATAL_FMUS or s._strict_hit is not None:
         return f"component {s.name!r} cannot be called as usual (an earlier Error or Fatal)"
-    if "fmi2DoStep" not in s._fns:
-        return f"component {s.name!r} has no fmi2DoStep"
+    step = f"fmi{s.api.major}DoStep"
+    if step not in s._fns:
+        return f"component {s.name!r} has no {step}"
     return None
 
 
-def plan(ex) -> tuple["Kernel | None", list[str]]:
-    """(a Kernel for the execution ``ex`` -- set up and initialised --, []) or (None, why the Python loop runs)."""
+def _why_no_snapshot(slaves) -> str | None:
+    """With an FMI 3.0 FMU the kernel saves every FMU's state at each step's start (a step that is not plain --
+    an early return, an event, a termination, a Discard -- is undone and run by the Python loop): why it cannot."""
+    if not any(s.api.major == 3 for s in slaves):
+        return None
+    for s in slaves:
+        missing = [f for f in _STATE_FNS[s.api.major][:3] if f not in s._fns]
+        if not s.can_save_state or missing:
+            return (f"component {s.name!r} cannot get and set its FMU state (with an FMI 3.0 FMU the kernel saves "
+                    f"every state at each step's start, to hand a step with an event, an early return, a Discard "
+                    f"or a termination to the Python loop)")
+    return None
+
+
+def plan(ex) -> tuple["Kernel | None", list[Fallback]]:
+    """(a Kernel for the execution ``ex`` -- set up and initialised --, []) or (None, why the Python loop runs:
+    one :class:`~eecosim.engine.fallbacks.Fallback` per reason, ``where = "loop"``, for meta.json ``fallbacks``)."""
+    k, why = _plan(ex)
+    return k, [loop_fallback(w) for w in dict.fromkeys(why)]    # each reason once (strict: of every slave)
+
+
+def _plan(ex) -> tuple["Kernel | None", list[str]]:
     from eecosim.engine.native.build import library
     from eecosim.engine.observers import Recorder
 
@@ -127,9 +160,9 @@ def plan(ex) -> tuple["Kernel | None", list[str]]:
         return None, ["EECOSIM_KERNEL=off"]
     alg = ex.algorithm
     why = [w for w in (_why_not_slave(s) for s in alg.slaves) if w]
-    w = _why_not_algorithm(alg)
-    if w:
-        why.append(w)
+    for w in (_why_not_algorithm(alg), None if why else _why_no_snapshot(alg.slaves)):
+        if w:
+            why.append(w)
     blind = [m for m in ex.manipulators if not callable(getattr(m, "next_tick", None))]
     if blind:
         why.append(f"manipulator {type(blind[0]).__name__} acts between steps without saying when (next_tick)")
@@ -165,13 +198,25 @@ class Kernel:
         alg = self.alg
         self._keep: list = []
         self.t_start = [s._t for s in alg.slaves]
+        self.snapshot = any(s.api.major == 3 for s in alg.slaves)
         n = len(alg.slaves)
         self.slaves = (_Slave * n)()
         self.outs, self.clocks = [], []
         for i, s in enumerate(alg.slaves):
             cs = self.slaves[i]
             cs.component = s.fmu.component
-            cs.do_step = _address(s._fns["fmi2DoStep"])
+            major = s.api.major
+            cs.fmi = major
+            cs.do_step = _address(s._fns[f"fmi{major}DoStep"])
+            if self.snapshot:
+                get_state, set_state, _ = _STATE_FNS[major]
+                cs.get_state, cs.set_state = _address(s._fns[get_state]), _address(s._fns[set_state])
+                saved = (ctypes.c_double * max(1, len(alg.out_names[i])))()
+                cs.saved_out = saved
+                self._keep.append(saved)
+                # the kernel may set a state saved at a step's start: doStep's noSetFMUStatePriorToCurrentPoint is
+                # false, in the kernel and in the steps the Python loop runs for it
+                s.may_restore_state = True
             out = (ctypes.c_double * max(1, len(alg.out_names[i])))(*alg.out[i])
             self.outs.append(out)
             cs.n_out, cs.out = len(alg.out_names[i]), out
@@ -188,9 +233,12 @@ class Kernel:
             self._keep += [cs.in_, links, clock]
             self.clocks.append(clock)
         order = (_n * n)(*alg.order)
+        # Jacobi with early return steps the slaves that may return early first (the early-return pass's order)
+        step_order = (_n * n)(*(alg.jacobi_order if alg.any_early else alg.order))
         self.run_ = r = _Run(n_slaves=n, slaves=self.slaves, order=order, jacobi=int(alg.algorithm == "jacobi"),
-                             t0=alg.t0, base=alg.base_ticks)
-        self._keep.append(order)
+                             t0=alg.t0, base=alg.base_ticks, step_order=step_order, snapshot=int(self.snapshot))
+        self._keep += [order, step_order]
+        self.handed_back = 0     # steps the Python loop ran for the kernel (not plain: an event, an early return)
         # an observer's shared heartbeat (a ctypes double, ``shared_time``) gets every step's end time from the
         # compiled loop itself, so a crash inside a chunk leaves the time of the last completed step there
         beats = [o.shared_time for o in ex.observers if getattr(o, "shared_time", None) is not None]
@@ -221,7 +269,8 @@ class Kernel:
         groups = (_Group * max(1, len(fns)))()
         for g, entry in enumerate(fns):
             vr_arr, pos, fname = entry[1], entry[3], entry[4]
-            if fname not in _KIND or (not get and entry[6][1] is not None):
+            if fname not in _KIND or (not get and (fname not in _SET_KINDS or entry[6][1] is not None)) or (
+                    get and entry[0] not in ("real", "float")):
                 raise _Uncovered(f"component {slave.name!r}: {fname} (the kernel reads Real, Boolean and Integer "
                                  f"values and sets Real and Boolean ones)")
             if fname not in slave._fns:
@@ -230,9 +279,10 @@ class Kernel:
             pos_arr = (_n * len(pos))(*pos)
             rbuf = (ctypes.c_double * len(pos))()
             ibuf = (ctypes.c_int * len(pos))()
+            buf = (ctypes.c_double * len(pos))()     # FMI 3.0: the values of the group's type (8 bytes at most)
             groups[g] = _Group(kind, len(pos), ctypes.cast(vr_arr, ctypes.POINTER(ctypes.c_uint32)), pos_arr,
-                               _address(slave._fns[fname]), rbuf, ibuf)
-            self._keep += [vr_arr, pos_arr, rbuf, ibuf]
+                               _address(slave._fns[fname]), rbuf, ibuf, ctypes.cast(buf, _p))
+            self._keep += [vr_arr, pos_arr, rbuf, ibuf, buf]
         self._keep.append(groups)
         return len(fns), groups
 
@@ -249,6 +299,18 @@ class Kernel:
         finally:
             for s in alg.slaves:
                 s._clock = None
+            self._free_states()
+
+    def _free_states(self) -> None:
+        """The states the kernel saved, freed (fmiNFreeFMUState), except where the FMU may not be called."""
+        from eecosim.engine.slaves.fmu import _FATAL_FMUS
+
+        for s, cs in zip(self.alg.slaves, self.slaves):
+            if not cs.state:
+                continue
+            state, cs.state = ctypes.c_void_p(cs.state), None
+            if not (s._fatal or s._errored or s._key in _FATAL_FMUS):
+                s._call("FreeFMUState", s._fns[_STATE_FNS[s.api.major][2]], s.fmu.component, ctypes.byref(state))
 
     def _chunk_steps(self, remaining: int, per_step: float) -> int:
         """Steps of the next kernel call: at most :data:`CHUNK`, and when the recorder writes a file, no more than
@@ -299,11 +361,32 @@ class Kernel:
                 ex.tick = t0 + k * h
                 for o in point_observers:
                     o.step_complete(ex, ex.tick)
-            if r.code != EK_DONE:
+            if r.code == EK_HANDBACK:
+                self._python_step(t0, h, k)
+                k += 1
+            elif r.code != EK_DONE:
                 self._stopped(t0, h, k)
             if ex._interrupt:
                 raise Interrupted(f"interrupted (SIGINT) after the step to t = {seconds(t0 + k * h):.9g} s; results "
                                   f"up to there were kept")
+
+    def _python_step(self, t0: int, h: int, k: int) -> None:
+        """Step ``k``, which the kernel undid (not plain: an early return, an event, a termination or a Discard),
+        run by the Python loop as it runs every step -- the manipulators told, the algorithm's step, the observers
+        told at each point it reaches --, then the kernel's values made the algorithm's again."""
+        ex, alg = self.ex, self.alg
+        t = t0 + k * h
+        ex.tick = t
+        self.handed_back += 1
+        for man in ex.manipulators:
+            man.step_commencing(ex, t)
+        alg.do_step(t, h)          # observers (the recorder too) are told at each accepted point (ex._point_reached)
+        ex.steps_done += 1
+        for i, s in enumerate(alg.slaves):
+            out = self.outs[i]
+            for j, v in enumerate(alg.out[i]):
+                out[j] = v
+            self.clocks[i][0] = s._t
 
     def _rows(self, n: int) -> array:
         """The first ``n`` rows of the buffer, copied as they are (a flat array of doubles, row after row)."""
@@ -338,7 +421,7 @@ class Kernel:
         t = r.tick
         if r.op == EK_OP_STEP:
             ts, hs = t / TICKS_PER_SECOND, h / TICKS_PER_SECOND
-            ok = s._status(r.status, "fmi2DoStep", time=ts, step=hs, discard_ok=True)
+            ok = s._status(r.status, f"fmi{s.api.major}DoStep", time=ts, step=hs, discard_ok=True)
             if r.code == EK_WARNING:
                 return
             s.discard = s.early = None
@@ -347,6 +430,10 @@ class Kernel:
             except _Discarded as d:
                 raise alg._discard_error(d, alg._why_not_redone()) from None
             raise RuntimeError("a Discard the algorithm did not act on")  # pragma: no cover
+        if r.op in (EK_OP_GET_STATE, EK_OP_SET_STATE):
+            fname = _STATE_FNS[s.api.major][r.op - EK_OP_GET_STATE]
+            s._status(r.status, fname.replace("FMUstate", "FMUState"), time=self.clocks[i][0])
+            return
         if r.op == EK_OP_SET:
             fns = alg.in_acc[i].set_fns
             names = alg.in_names[i]

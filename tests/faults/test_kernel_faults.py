@@ -28,7 +28,8 @@ def _run(monkeypatch, tmp_path, fx, mode, algorithm, kernel: bool):
     keep = {k: meta[k] for k in ("status", "steps", "rows", "last_time", "retries")}
     keep["warnings"] = {k: v for k, v in meta["warnings"].items() if k != "kept"}
     keep["warnings"] = json.loads(json.dumps(keep["warnings"]).replace(str(f), "F").replace(str(c), "C"))
-    return err, keep, rows(out), meta["loop"]
+    return err, keep, rows(out), {"kind": meta["loop"]["kind"],
+                                  "fallbacks": [f["reason"] for f in meta["fallbacks"] if f["where"] == "loop"]}
 
 
 @pytest.fixture

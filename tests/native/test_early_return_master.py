@@ -203,7 +203,7 @@ def test_interface_fmus_return_early_and_the_master_uses_it(native, name, ee):
         return run_collision(s, record=_record(s, ["ee.time", "robot.time"]) if fmi == 3 and early_return else None)
 
     on = run(3, True)
-    assert on.meta["interface"][0]["used"] and on.meta["fallbacks"] == []
+    assert on.meta["interface"][0]["used"] and not [f for f in on.meta["fallbacks"] if f["warning"]]
     info, df = on.meta["early_return"], on.frame
     assert info["enabled"] and info["components"] == ["ee"]
     t_contact, t_sensor = df["ee.t_contact"].iloc[-1], df["ee.t_sensor"].iloc[-1]
