@@ -16,6 +16,10 @@
 3. **The CLI's import.** ``python -c "import eecosim.cli"``'s import time measured inside the child (best and
    median of ``--repeat``), bytecode cache as in 2.
 4. ``--profile``: cProfile of one steady-state fig5 ``run_system``, the 25 largest cumulative entries.
+5. ``--fmi3``: 1. with fig5's FMUs replaced by the native FMI 3.0 ones (early return at the contact events and
+   event mode: the steps the kernel hands to the Python loop), the compiled kernel against the Python loop
+   (``EECOSIM_KERNEL=off``: what every FMI 3.0 run used before the kernel covered FMI 3.0) and the reference,
+   round-robin in one process; the same bits checked. ``--fmi3-only``: that section alone.
 
 Targets (issue 25): 1. >= 20x the reference; 2. >= 5x; 3. <= 0.1 s.
 """
@@ -63,8 +67,73 @@ def steady(repeat: int, name: str = "fig5") -> dict:
         run_scenario(scenario(name))
         ref.append(time.perf_counter() - t0)
     return {"cosim": (statistics.median(cos), min(cos)), "reference": (statistics.median(ref), min(ref)),
-            "loop": r.meta.get("loop"), "rows": len(r.frame), "columns": len(r.frame.columns),
+            "loop": r.meta.get("loop"), "reasons": _loop_reasons(r.meta), "rows": len(r.frame),
+            "columns": len(r.frame.columns),
             "fmus": {k: os.path.basename(v["path"] or "") for k, v in r.meta["fmus"].items()}}
+
+
+def _loop_reasons(meta: dict) -> list[str]:
+    return [f["reason"] for f in meta.get("fallbacks", []) if f.get("where") == "loop"]
+
+
+def steady_fmi3(repeat: int, name: str = "fig5") -> dict:
+    """fig5 on the native FMI 3.0 FMUs: the kernel, the Python loop (EECOSIM_KERNEL=off), the reference."""
+    from dataclasses import replace
+
+    from eecosim.engine.run import run_system
+    from eecosim.models.reference import run_scenario
+    from eecosim.models.scenarios import scenario
+    from eecosim.paper.systems import find_system
+
+    base = find_system(name)
+    system = replace(base, components=[replace(c, fmu=f"{c.fmu}_native_fmi3") for c in base.components])
+    old = os.environ.get("EECOSIM_KERNEL")
+    times = {"kernel": [], "python": [], "reference": []}
+    res = {}
+    try:
+        for mode in ("on", "off"):       # warm-up
+            os.environ["EECOSIM_KERNEL"] = mode
+            run_system(system)
+        run_scenario(scenario(name))
+        for _ in range(repeat):
+            for label, mode in (("kernel", "on"), ("python", "off")):
+                os.environ["EECOSIM_KERNEL"] = mode
+                t0 = time.perf_counter()
+                res[label] = run_system(system)
+                times[label].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            run_scenario(scenario(name))
+            times["reference"].append(time.perf_counter() - t0)
+    finally:
+        if old is None:
+            os.environ.pop("EECOSIM_KERNEL", None)
+        else:
+            os.environ["EECOSIM_KERNEL"] = old
+    k, p = res["kernel"], res["python"]
+    return {"times": {x: (statistics.median(v), min(v)) for x, v in times.items()},
+            "same": bool(k.frame.equals(p.frame)), "loop": k.meta["loop"], "reasons": _loop_reasons(k.meta),
+            "early": k.meta["early_return"]["count"], "events": k.meta["event_mode"], "rows": len(k.frame),
+            "fmus": {c: os.path.basename(v["path"] or "") for c, v in k.meta["fmus"].items()}}
+
+
+def section_fmi3(repeat: int = 7) -> str:
+    l0 = C.load()
+    s = steady_fmi3(repeat)
+    (km, kb), (pm, pb), (rm, rb) = (s["times"][x] for x in ("kernel", "python", "reference"))
+    return "\n".join([
+        "### Issue 25: fig5 on the native FMI 3.0 FMUs, steady state in one process", "",
+        f"Script `benchmarks/steady_state.py --fmi3`; {repeat} runs of each, round-robin; FMUs "
+        f"{', '.join(f'{k}: `{v}`' for k, v in s['fmus'].items())}; {s['rows']} rows; {s['early']} early returns, "
+        f"events in event mode {s['events']}; the kernel handed {s['loop'].get('handed_back')} steps to the Python "
+        f"loop; loop: {s['loop'].get('kind')}{' (' + '; '.join(s['reasons']) + ')' if s['reasons'] else ''}; "
+        f"the kernel's rows equal the Python loop's bit for bit: {s['same']}.", "",
+        C.table(["what", "median [ms]", "best [ms]"],
+                [["fig5 FMI 3.0, compiled kernel (after)", f"{km * 1e3:.1f}", f"{kb * 1e3:.1f}"],
+                 ["fig5 FMI 3.0, Python loop (before: EECOSIM_KERNEL=off)", f"{pm * 1e3:.1f}", f"{pb * 1e3:.1f}"],
+                 ["fig5 reference (run_scenario)", f"{rm * 1e3:.1f}", f"{rb * 1e3:.1f}"]]), "",
+        f"- The kernel against the Python loop: **{pb / kb:.1f}x** best ({pm / km:.1f}x medians); against the "
+        f"reference: **{rb / kb:.1f}x** best ({rm / km:.1f}x medians; before {rb / pb:.1f}x / {rm / pm:.1f}x): "
+        f"{_verdict(rb / kb, 20)} (target >= 20x).", "", C.load_note(l0), ""])
 
 
 def command(args: list[str]) -> float:
@@ -131,7 +200,7 @@ def section(quick: bool = False, repeat: int = 7, with_profile: bool = False) ->
     cmd = commands(repeat)
     cm, cb = s["cosim"]
     rm, rb = s["reference"]
-    loop = s["loop"] or {}
+    loop = {"kind": (s["loop"] or {}).get("kind", "?"), "fallbacks": s["reasons"]}
     out = ["### Issue 25: fig5 in one process, the command, the CLI's import", "",
            f"Script `benchmarks/steady_state.py` (its docstring defines every figure); {repeat} runs of each, "
            f"round-robin; FMUs {', '.join(f'{k}: `{v}`' for k, v in s['fmus'].items())}; "
@@ -161,8 +230,14 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--fmi3", action="store_true", help="also fig5 on the native FMI 3.0 FMUs: kernel vs Python loop")
+    ap.add_argument("--fmi3-only", action="store_true", help="only the FMI 3.0 section")
     a = ap.parse_args(argv)
-    print(section(quick=a.quick, repeat=a.repeat, with_profile=a.profile))
+    repeat = 2 if a.quick else a.repeat
+    if not a.fmi3_only:
+        print(section(quick=a.quick, repeat=a.repeat, with_profile=a.profile))
+    if a.fmi3 or a.fmi3_only:
+        print(section_fmi3(repeat))
 
 
 if __name__ == "__main__":
