@@ -1,12 +1,17 @@
 """Benchmark 4: sweep throughput with 1 and 2 local workers and on a Dask LocalCluster (2 workers).
 
-    python benchmarks/sweep_throughput.py [--points 22] [--quick]
+    python benchmarks/sweep_throughput.py [--points 22] [--cosim-points 400] [--quick]
 
 Runs ``eecosim.studies.runner.run_sweep`` (its public API only) over points of the Fig. 7/11 map grid (V_c x m_t of Fig. 5)
 for the co-simulation task and the reference task, each into a fresh folder (nothing resumed), and reports points per
-second and the speed-up from 1 to 2 workers (target of issue 9: >= 1.8). The Dask cluster is started once,
-before its timing (processes, one thread each); the sweep's own start-up (pool creation, FMU build check) is
+second and the speed-up from 1 to 2 workers (targets: issue 9 >= 1.8, issue 25 >= 1.9). The Dask cluster is started
+once, before its timing (processes, one thread each); the sweep's own start-up (pool creation, FMU build check) is
 inside the timing, as a user sees it.
+
+Points: the reference task ``--points`` (22; a point takes ~1.5 s); the co-simulation task ``--cosim-points`` (400):
+a fig5 co-simulation point takes ~15-20 ms in the compiled loop, so 22 of them (~0.4 s) measure mostly the sweep's
+fixed start (the pool, a worker's fork and its first point's set-up, ~0.1-0.2 s), not a user's sweep of many points.
+More than the map's 44 points: the same m_t values with V_c on a 1 mm/s grid (0.05 to 0.3 m/s).
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ def grid(n: int) -> list[dict]:
     if n <= 11:   # spread over V_c
         ks = sorted({round(10 * i / max(n - 1, 1)) for i in range(n)})
         return [pts[k] for k in ks]
+    if n > len(pts):   # many points: V_c every 1 mm/s
+        fine = [{"V_c": round(0.05 + 0.001 * k, 3), "m_t": m} for m in (0.25, 0.5, 0.75, 1.0) for k in range(251)]
+        return fine[:n]
     return pts[:n]
 
 
@@ -45,14 +53,13 @@ def timed_sweep(points, task, workers=None, scheduler=None) -> tuple[float, int]
     return wall, failed
 
 
-def section(quick: bool = False, n_points: int = 22) -> str:
+def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, only: str | None = None) -> str:
     from eecosim.fmus.build import ensure_fmus
 
     ensure_fmus()
     load0 = C.load()
-    n = 4 if quick else n_points
-    points = grid(n)
-    tasks = ("cosim",) if quick else ("cosim", "reference")
+    counts = {"cosim": 4 if quick else cosim_points, "reference": n_points}
+    tasks = ("cosim",) if quick else (only,) if only else ("cosim", "reference")
     rows = []
     cluster = client = None
     dask_error = None
@@ -66,6 +73,8 @@ def section(quick: bool = False, n_points: int = 22) -> str:
             cluster = client = None
             dask_error = f"{type(exc).__name__}: {exc}"
         for task in tasks:
+            n = counts[task]
+            points = grid(n)
             # untimed: starts this process's forkserver (the pool's workers fork from it; eecosim.studies.pool),
             # which the first timed sweep would pay alone
             timed_sweep(points[:2], task, workers=2)
@@ -89,20 +98,24 @@ def section(quick: bool = False, n_points: int = 22) -> str:
                  "Dask 2 workers [s]", "points/s", "speed-up vs 1", "failed points"], rows)
     su = min(float(r[6]) for r in rows)
     verdict = "met" if su >= 1.8 else "missed"
+    verdict25 = "met" if su >= 1.9 else "missed"
     note = f"\n\nDask not run: {dask_error}" if dask_error else ""
-    return (f"### 4. Sweep throughput\n\n`eecosim.studies.runner.run_sweep` over {n} points of the Fig. 7/11 grid (V_c x "
-            f"m_t of Fig. 5), fresh output folders; the pool's start-up is inside the timing.\n\n{t}\n\n"
-            f"Target (issue 9): speed-up >= 1.8 from 1 to 2 workers: "
-            f"{su:.2f}, **{verdict}** (on 2 cores shared with other work the speed-up is bounded by the free "
-            f"cores).{note}\n\n{C.load_note(load0)}\n")
+    sizes = ", ".join(f"{task} {counts[task]}" for task in tasks)
+    return (f"### 4. Sweep throughput\n\n`eecosim.studies.runner.run_sweep` over points of the Fig. 7/11 grid (V_c x "
+            f"m_t of Fig. 5; points: {sizes}), fresh output folders; the pool's start-up is inside the timing.\n\n"
+            f"{t}\n\nTargets: speed-up from 1 to 2 workers >= 1.8 (issue 9), >= 1.9 (issue 25): {su:.2f} (the lower "
+            f"of the tasks), **{verdict}** / **{verdict25}** (on 2 cores shared with other work the speed-up is "
+            f"bounded by the free cores).{note}\n\n{C.load_note(load0)}\n")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--points", type=int, default=22)
+    ap.add_argument("--points", type=int, default=22, help="points of the reference task")
+    ap.add_argument("--cosim-points", type=int, default=400, help="points of the co-simulation task")
+    ap.add_argument("--only", choices=("cosim", "reference"), help="one task only")
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)
-    print(section(quick=a.quick, n_points=a.points))
+    print(section(quick=a.quick, n_points=a.points, cosim_points=a.cosim_points, only=a.only))
 
 
 if __name__ == "__main__":
