@@ -258,7 +258,9 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
                                   "sha256": file_sha256(str(getattr(slaves[c.name], "source", ""))),
                                   "bundle_hash": getattr(getattr(slaves[c.name], "md", None), "bundle_hash", None),
                                   "pythonfmu": getattr(getattr(slaves[c.name], "md", None), "pythonfmu", None),
-                                  # instantiated in a binary an earlier instance of this process loaded
+                                  # instantiated in a binary an earlier instance of this process loaded (True),
+                                  # or the instance an earlier run reset ("reset"; set again at the end: an FMI
+                                  # 3.0 instance made with other flags is instantiated anew)
                                   "reused": getattr(slaves[c.name], "reused", False)}
                          for c in system.components},
                 "step": system.step, "component_steps": {c.name: c.step or system.step for c in system.components},
@@ -304,6 +306,8 @@ def _run_system(system: System, *, out_dir, record, record_interval, progress, o
         finally:
             warns = ex.warnings()
             term = ex.terminated
+            for n, f in meta["fmus"].items():
+                f["reused"] = getattr(slaves[n], "reused", False)
             meta.update({"status": ex.outcome if error is None else outcome_of(error),
                          "error": _error_info(error),
                          "wall_time_s": time.perf_counter() - wall0, "steps": ex.steps_done,

@@ -29,4 +29,5 @@ def make_slave(path: str | Path, name: str, isolation=None, *, cache: bool = Fal
                              memory_limit_mb=isolation.memory_limit_mb, cpu_time_limit_s=isolation.cpu_time_limit_s)
     if md.coSimulation is None and md.modelExchange is not None:
         return MeSlave(path, name, model_description=md)
-    return FmuSlave(path, name, model_description=md, cache=cache)
+    # with the cache: an instance an earlier run of this file under this name left reset (FmuSlave.unpark)
+    return (cache and FmuSlave.unpark(path, name, md)) or FmuSlave(path, name, model_description=md, cache=cache)

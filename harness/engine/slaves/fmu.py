@@ -98,6 +98,20 @@ def _keep_idle(key: tuple, fmu, folder: str) -> bool:
         return True
 
 
+#: instances kept after a run for the next run of the same FMU file under the same instance name: reset
+#: (fmi2Reset / fmi3Reset: the FMU is as fmiNInstantiate leaves it, FMI 2.0.4 §2.1.6, FMI 3.0 §2.3.1) rather than
+#: freed and instantiated again -- no new slave object, no new instance; only where the binary may be kept
+#: (:func:`reusable`) and the run ended with fmiNTerminate; ``EECOSIM_REUSE=off`` turns it off. Measured on a
+#: design evaluation's 30 short runs (results/benchmarks.md, issue 25 notes): the same bits, less CPU per run.
+#: (_reuse_key + instance name) -> [FmuSlave]
+_PARKED: dict[tuple, list] = {}
+_PARKED_MAX = 2
+
+
+def _reuse_on() -> bool:
+    return os.environ.get("EECOSIM_REUSE", "").strip().lower() not in ("off", "0", "no", "false")
+
+
 def fmus_loaded() -> bool:
     """Whether this process has opened an FMU's binary (see eecosim.cli.entry)."""
     return _loaded > 0
@@ -303,6 +317,60 @@ class FmuSlave(Slave):
     def _open(self, md, cs, name):
         self.fmu = self.api.open(md, cs, self.unzipdir, name)
 
+    @classmethod
+    def unpark(cls, path, name: str, md) -> "FmuSlave | None":
+        """An instance of the FMU file ``path`` named ``name`` that an earlier run reset (see :data:`_PARKED`),
+        as a slave fresh from its constructor -- or None."""
+        if not _PARKED or md.coSimulation is None or not _reuse_on():
+            return None
+        sha = file_sha256(path)
+        key = (sha, md.fmi_major, md.coSimulation.modelIdentifier, str(fmu_cache.root()), name)
+        with fmu_cache._LOCK:
+            parked = _PARKED.get(key)
+            self = parked.pop() if parked else None
+        if self is None:
+            return None
+        if self.md is not md or self._key in _FATAL_FMUS:   # a new description of the file; a Fatal since
+            self._freed = False
+            self.free()
+            return None
+        self.source = str(path)
+        self.log.clear()
+        self.warnings, self.n_warnings, self._strict_hit = [], 0, None
+        self._error_logged, self._init_error = None, None
+        self._errored = self._fatal = self._terminated = self._freed = False
+        self.discard = self.early = self._t = self._clock = None
+        self.early_return_allowed = False
+        self.n_events, self.terminate_requested = 0, False
+        self.reused, self._was_reset = "reset", True
+        return self
+
+    def _park(self) -> bool:
+        """After a run that ended with fmiNTerminate: fmiNReset and keep this instance for the next run of the same
+        file under the same name (:meth:`unpark`); False where it may not or the FMU refused (then it is freed)."""
+        if not (self._instantiated and getattr(self, "_terminated", False) and self._reuse_key is not None
+                and self._cached_dir and not self._fatal and not self._errored and self._key not in _FATAL_FMUS
+                and self._strict_hit is None and _reuse_on()):
+            return False
+        key = (*self._reuse_key, self.name)
+        with fmu_cache._LOCK:
+            if len(_PARKED.get(key, ())) >= _PARKED_MAX:
+                return False
+        reset = f"fmi{self.api.major}Reset"
+        if reset not in self._fns:
+            return False
+        try:
+            st = self._fns[reset](self.fmu.component)
+        except (OSError, ValueError, TypeError, ctypes.ArgumentError):
+            st = -1
+        if st not in (Status.OK, Status.WARNING):
+            self._errored = True    # only fmiNFreeInstance from here on
+            return False
+        with fmu_cache._LOCK:
+            _PARKED.setdefault(key, []).append(self)
+        self._freed = True
+        return True
+
     # -- status handling: the single place where FMI statuses become exceptions (docs/faults.md §1)
     def _blocked(self, function: str, time: float | None):
         """FmuFatalError if this FMU (any instance of its file, in this process) returned Fatal earlier."""
@@ -406,7 +474,18 @@ class FmuSlave(Slave):
     def initialize(self, start_time, stop_time, parameters):
         if self._fatal or self._key in _FATAL_FMUS:
             self._blocked("Instantiate", start_time)
-        self.api.instantiate(self)
+        # what fmi3InstantiateCoSimulation fixes: an instance reset after an earlier run (unpark) is used as it is
+        # where it was instantiated with the same, else freed and instantiated anew
+        flags = (bool(self.event_mode_used), bool(self.early_return_allowed and self.might_return_early))
+        if getattr(self, "_was_reset", False):
+            self._was_reset = False
+            if flags != getattr(self, "_flags", None):
+                self._instantiated = False
+                self.api.free_instance(self)
+                self.reused = True
+        if not self._instantiated:
+            self.api.instantiate(self)
+        self._flags = flags
         self._instantiated = True
         _LIVE[self.name] = self
         for name, value in parameters.items():
@@ -650,12 +729,15 @@ class FmuSlave(Slave):
         """fmi2Terminate, except after Error (only free/reset are allowed then) or Fatal (nothing is)."""
         if self._instantiated and not self._fatal and not self._errored and self._key not in _FATAL_FMUS:
             self._call("Terminate", self.fmu.terminate, time=self._t)
+            self._terminated = True
 
     def free(self):
         """fmi2FreeInstance and unload, except after Fatal of any instance of this FMU (then nothing is called,
         the library stays loaded: docs/faults.md §1 and §6); the extracted folder is removed in every case. A second
         call does nothing."""
         if getattr(self, "_freed", False):
+            return
+        if self._park():    # reset, kept for the next run of this file under this name
             return
         self._freed = True
         try:
