@@ -67,8 +67,10 @@ MAX_START_FAILURES = 3
 _PROGRESS = None  # in a worker: the shared double the parent reads (simulated time reached, NaN: none)
 #: what the forkserver imports before it forks workers (the engine and its numerical packages; never an FMU), and
 #: the task's module too when it is one of eecosim's (a user's own task module is imported by each worker, so an
-#: edited one is seen by the next sweep)
-PRELOAD = ("eecosim.studies.pool", "eecosim.engine.run")
+#: edited one is seen by the next sweep). The runner too: every worker imports the parent's main module again
+#: (multiprocessing passes the forkserver no main path, so '__main__' in a preload does nothing), and a sweep script
+#: imports the runner at its top -- with pandas, 0.35 s per worker when not preloaded
+PRELOAD = ("eecosim.studies.pool", "eecosim.engine.run", "eecosim.studies.runner")
 
 
 #: longest path of a Unix socket (sun_path: 108 bytes on Linux, 104 on macOS), with room for multiprocessing's

@@ -81,6 +81,7 @@ def _no_state(monkeypatch):
     from eecosim.engine.slaves.fmu import FmuSlave
 
     init = FmuSlave.__init__
+    monkeypatch.setenv("EECOSIM_REUSE", "off")     # new slaves only: an instance reset by an earlier run says it can
 
     def patched(self, *a, **kw):
         init(self, *a, **kw)
