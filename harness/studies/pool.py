@@ -33,8 +33,11 @@ fresh worker; deterministic ones (model errors, Fatal, bad input) never. Every r
 Orphans: a worker waits for work by reading its pipe and exits on EOF (the parent died), and on Linux it also
 asks the kernel for SIGKILL when the process that started it dies (``prctl(PR_SET_PDEATHSIG)``), which reaches a
 worker stuck in native code: the parent itself, or the forkserver, which ends when the parent does
-(:func:`_leave_forkserver`). Each point runs with ``tempfile.tempdir`` set to ``work_dir/<point id>`` (FMU extraction folders
-land there): removed after a successful point, kept after a failed one (``record["work_dir"]``).
+(:func:`_leave_forkserver`). Each point runs with ``tempfile.tempdir`` set to its worker's scratch folder
+``work_dir/.worker-<pid>`` (FMU extraction folders land there; made once per worker, not once per point: creating
+and removing a folder per point cost 2.5-4 ms of a 10-15 ms point on a busy disk); what a successful point left
+there is removed, what a failed one left is moved to ``work_dir/<point id>`` (``record["work_dir"]``), by the
+worker, or by the parent when the worker died; the parent removes a gone worker's scratch folder.
 """
 
 from __future__ import annotations
@@ -197,10 +200,9 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
         progress.value = math.nan
         work = None
         if work_root:
-            work = Path(work_root).resolve() / point_id(task, point)  # absolute: FMU resource URIs need it
-            shutil.rmtree(work, ignore_errors=True)  # left by an earlier, interrupted attempt
+            work = scratch_dir(work_root, os.getpid())   # absolute: FMU resource URIs need it
             try:
-                work.mkdir(parents=True, exist_ok=True)
+                work.mkdir(parents=True, exist_ok=True)   # the first point's, or after a failed point's files moved
                 tempfile.tempdir = str(work)
             except OSError:
                 work, tempfile.tempdir = None, None
@@ -218,10 +220,9 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
                                     f"{limit / 2**20:.0f} MB memory limit]")
             if work is not None:
                 tempfile.tempdir = None
-                if rec["status"] == "ok" or not any(work.iterdir()):
-                    shutil.rmtree(work, ignore_errors=True)
-                else:
-                    rec["work_dir"] = str(work)
+                kept = keep_scratch(work, work_root, point_id(task, point), rec["status"] == "ok")
+                if kept is not None:
+                    rec["work_dir"] = kept
             conn.send(("record", rec))
         except MemoryError:
             os._exit(EXIT_OOM)
@@ -229,6 +230,39 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
             os._exit(0)
         if rec.get("category") in RETIRE:
             os._exit(0)  # no teardown: after Fatal nothing more is called on that FMU, not even at exit
+
+
+def scratch_dir(work_root: str, pid: int) -> Path:
+    """The scratch folder of the worker ``pid`` under ``work_root`` (its points' ``tempfile.tempdir``)."""
+    return Path(work_root).resolve() / f".worker-{pid}"
+
+
+def keep_scratch(work: Path, work_root: str, point: str, ok: bool) -> str | None:
+    """After a point: what it left in the scratch folder ``work`` removed (``ok``) or moved to
+    ``work_root/<point>`` (returned); None when it left nothing or it was removed."""
+    try:
+        left = list(work.iterdir())
+    except OSError:
+        return None
+    if not left:
+        return None
+    if ok:
+        for p in left:
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                try:
+                    p.unlink()
+                except OSError:
+                    pass
+        return None
+    dest = Path(work_root).resolve() / point
+    shutil.rmtree(dest, ignore_errors=True)   # left by an earlier, interrupted attempt
+    try:
+        os.replace(work, dest)
+    except OSError:
+        return str(work)
+    return str(dest)
 
 
 # --------------------------------------------------------------------------------------------------- the parent
@@ -316,14 +350,16 @@ class WorkerPool:
                "category": category, "metrics": None, "error": error, "traceback": None,
                "wall_s": time.monotonic() - w.t_job, "pid": w.pid, "host": socket.gethostname(),
                "finished": _now_iso(), "last_t": w.last_t()}
-        if self.work_dir:
-            work = Path(self.work_dir) / rec["id"]
-            if work.is_dir():
-                if any(work.iterdir()):
-                    rec["work_dir"] = str(work)
-                else:
-                    shutil.rmtree(work, ignore_errors=True)
+        if self.work_dir:   # what the dead worker's point left in its scratch folder, moved to work_dir/<id>
+            kept = keep_scratch(scratch_dir(self.work_dir, w.pid), self.work_dir, rec["id"], False)
+            if kept is not None:
+                rec["work_dir"] = kept
         return rec
+
+    def _drop_scratch(self, w: _Worker) -> None:
+        """A gone worker's scratch folder removed (what a failed point left was moved out of it before)."""
+        if self.work_dir and w.pid is not None:
+            shutil.rmtree(scratch_dir(self.work_dir, w.pid), ignore_errors=True)
 
     def _death_record(self, w: _Worker) -> dict:
         code = w.proc.exitcode
@@ -448,11 +484,13 @@ class WorkerPool:
                                 raise SweepError(f"sweep worker processes fail to start ({start_failures} in a "
                                                  f"row; the last exited with status {w.proc.exitcode})")
                         w.close()
+                        self._drop_scratch(w)
                         workers.remove(w)
         except BaseException:
             for w in workers:  # Ctrl-C or a failing writer: the points in flight are redone on resume
                 w.kill()
                 w.close()
+                self._drop_scratch(w)
             workers.clear()
             raise
         finally:
@@ -465,3 +503,4 @@ class WorkerPool:
                 w.proc.join(5)
                 w.kill()
                 w.close()
+                self._drop_scratch(w)

@@ -109,3 +109,19 @@ def pid_task(point: dict, flag_dir: str, delay: float = 0.4) -> dict:
         time.sleep(0.01)
     x = float(point["x"])
     return {"y": math.sin(x) * math.exp(-x / 7.0), "x2": x * x}
+
+
+def tempfile_task(point: dict) -> dict:
+    """Leaves a file named by ``point["name"]`` in the temporary folder (the sweep worker's scratch folder), then
+    fails when ``point["fail"]`` (a ValueError: a model error, not retried), dies when ``point["die"]``
+    (``os._exit(3)``: a crash), else y = x."""
+    import os
+    import tempfile
+
+    with open(os.path.join(tempfile.gettempdir(), point["name"]), "w") as f:
+        f.write("left by the point\n")
+    if point.get("die"):
+        os._exit(3)
+    if point.get("fail"):
+        raise ValueError("this point fails")
+    return {"y": float(point.get("x", 1.0))}
