@@ -38,4 +38,5 @@ def make_slave(path: str | Path, name: str, isolation=None, *, cache: bool = Fal
         from eecosim.engine.slaves.me import MeSlave   # imported for a Model Exchange FMU (fmpy and NumPy)
 
         return MeSlave(path, name, model_description=md)
-    return FmuSlave(path, name, model_description=md, cache=cache)
+    # with the cache: an instance an earlier run of this file under this name left reset (FmuSlave.unpark)
+    return (cache and FmuSlave.unpark(path, name, md)) or FmuSlave(path, name, model_description=md, cache=cache)
