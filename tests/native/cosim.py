@@ -68,6 +68,7 @@ class Fmu:
         self._owned_dir = unzip is None
         self.dir = unzip or extract(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
+        self._plans: dict = {}
         kw = dict(guid=self.md.guid, unzipDirectory=self.dir,
                   modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
         if self.fmi == 2:
@@ -97,28 +98,48 @@ class Fmu:
             assert not self.s.updateDiscreteStates()[0]
             self.s.enterStepMode()
 
+    def _plan(self, names: tuple) -> list:
+        """[(kind, value references, positions in ``names``)]: one fmi?Get/Set call per type for a list of names
+        (kind "real", "int" or "bool"), in the order of the names within each type."""
+        plan = self._plans.get(names)
+        if plan is None:
+            groups: dict = {}
+            for i, name in enumerate(names):
+                v = self.vars[name]
+                kind = "real" if v.type in ("Real", "Float64") else "int" if v.type in ("Integer", "Int32") else "bool"
+                refs, where = groups.setdefault(kind, ([], []))
+                refs.append(v.valueReference)
+                where.append(i)
+            plan = self._plans[names] = [(k, refs, where) for k, (refs, where) in groups.items()]
+        return plan
+
     def set(self, values: dict) -> None:
-        for name, x in values.items():
-            v = self.vars[name]
-            t = v.type
-            if t in ("Real", "Float64"):
-                (self.s.setReal if self.fmi == 2 else self.s.setFloat64)([v.valueReference], [float(x)])
-            elif t in ("Integer", "Int32"):
-                (self.s.setInteger if self.fmi == 2 else self.s.setInt32)([v.valueReference], [int(x)])
+        """Set the variables by name: one fmi?Set<Type> call per type (the values in the order given)."""
+        names = tuple(values)
+        xs = list(values.values())
+        s, fmi2 = self.s, self.fmi == 2
+        for kind, refs, where in self._plan(names):
+            if kind == "real":
+                (s.setReal if fmi2 else s.setFloat64)(refs, [float(xs[i]) for i in where])
+            elif kind == "int":
+                (s.setInteger if fmi2 else s.setInt32)(refs, [int(xs[i]) for i in where])
             else:
-                self.s.setBoolean([v.valueReference], [bool(x)])
+                s.setBoolean(refs, [bool(xs[i]) for i in where])
 
     def get(self, names) -> list:
-        out = []
-        for name in names:
-            v = self.vars[name]
-            t = v.type
-            if t in ("Real", "Float64"):
-                out.append((self.s.getReal if self.fmi == 2 else self.s.getFloat64)([v.valueReference])[0])
-            elif t in ("Integer", "Int32"):
-                out.append(float((self.s.getInteger if self.fmi == 2 else self.s.getInt32)([v.valueReference])[0]))
+        """The variables' values by name (floats; Booleans as 0.0 / 1.0): one fmi?Get<Type> call per type."""
+        names = tuple(names)
+        out = [0.0] * len(names)
+        s, fmi2 = self.s, self.fmi == 2
+        for kind, refs, where in self._plan(names):
+            if kind == "real":
+                got = (s.getReal if fmi2 else s.getFloat64)(refs)
+            elif kind == "int":
+                got = [float(x) for x in (s.getInteger if fmi2 else s.getInt32)(refs)]
             else:
-                out.append(float(bool(self.s.getBoolean([v.valueReference])[0])))
+                got = [float(bool(x)) for x in s.getBoolean(refs)]
+            for i, x in zip(where, got):
+                out[i] = x
         return out
 
     def step(self, t: float, h: float) -> float:
