@@ -34,10 +34,13 @@ def main(path: str, unzip: str) -> int:
     R = "Real" if fmi == 2 else "Float64"
     I = "Integer" if fmi == 2 else "Int32"
 
+    # the library loaded once (fmpy's FMU?Slave binds every API function of it); each case on a fresh instance
+    cls = FMU2Slave if fmi == 2 else FMU3Slave
+    lib = cls(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="matrix")
+
     def new():
-        cls = FMU2Slave if fmi == 2 else FMU3Slave
-        s = cls(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                instanceName="matrix")
+        s = lib
         if fmi == 2:
             from tests.native.cosim import _callbacks2
 
@@ -121,7 +124,8 @@ def main(path: str, unzip: str) -> int:
                         status = f"python: {type(exc).__name__}: {exc}"
                 result[f"{state} {name}"] = status
             finally:
-                s.freeInstance()
+                (s.fmi2FreeInstance if fmi == 2 else s.fmi3FreeInstance)(s.component)   # the library stays loaded
+    lib.freeLibrary()
     print("\n" + json.dumps(result))   # the last line
     return 0
 
