@@ -106,10 +106,11 @@ def test_binaries_and_sources_inside(native, tmp_path):
                 bd = ElementTree.fromstring(z.read("sources/buildDescription.xml"))
                 listed = sorted(f.get("name") for f in bd.iter("SourceFile"))
             assert listed == c_files, ident
-    # the sources alone build the FMU (any platform with a C99 compiler): compile one FMU of each version
+    # the sources alone build the FMU (any platform with a C99 compiler): compile one FMU of each version (the
+    # two test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical does not build with CMake)
     from eecosim.fmus.native.build import c_compiler
 
-    for ident in ("BistableEndEffector_native_fmi2", "Robot_native_fmi3"):
+    for ident in ("Robot_native_fmi2", "BistableEndEffector_native_fmi3"):
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:
             z.extractall(d)
@@ -189,27 +190,28 @@ def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
     assert checked >= 90
 
 
-@pytest.mark.parametrize("fmi", (2, 3))
-def test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical(native, pyruns, tmp_path, fmi):
+@pytest.mark.parametrize("fmi, model", ((2, "BistableEndEffector"), (3, "Robot")))
+def test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical(native, pyruns, tmp_path, fmi, model):
     """A third-party build from the FMU's sources alone (fmpy's build_platform_binary: CMake from <SourceFiles> /
-    buildDescription.xml) gives binaries whose fig5 run is the pythonfmu run bit for bit."""
+    buildDescription.xml) gives a binary whose fig5 run, beside the native binary of the other FMU, is the
+    pythonfmu run bit for bit. One CMake build per FMI version: the end-effector's through FMI 2.0's
+    <SourceFiles>, the robot's through FMI 3.0's buildDescription.xml (test_binaries_and_sources_inside compiles
+    the other two from their sources alone)."""
     if not shutil.which("cmake"):
         pytest.skip("cmake not installed")
     from fmpy.build import build_platform_binary
 
-    dirs = {}
-    for model in ("BistableEndEffector", "Robot"):
-        ident = f"{model}_native_fmi{fmi}"
-        d = tmp_path / ident
-        with zipfile.ZipFile(native[ident]) as z:
-            z.extractall(d)
-        shutil.rmtree(d / "binaries")
-        build_platform_binary(str(d), build_dir=None)
-        assert list((d / "binaries").rglob(f"{ident}.so"))
-        dirs[model] = str(d)
+    ident = f"{model}_native_fmi{fmi}"
+    d = tmp_path / ident
+    with zipfile.ZipFile(native[ident]) as z:
+        z.extractall(d)
+    shutil.rmtree(d / "binaries")
+    build_platform_binary(str(d), build_dir=None)
+    assert list((d / "binaries").rglob(f"{ident}.so"))
+    unzip = {"unzip_ee" if model == "BistableEndEffector" else "unzip_robot": str(d)}
     cols, rows = cosim.run(native[f"BistableEndEffector_native_fmi{fmi}"], native[f"Robot_native_fmi{fmi}"], "fig5",
-                           unzip_ee=dirs["BistableEndEffector"], unzip_robot=dirs["Robot"])
-    _assert_identical(*pyruns("fig5"), cols, rows, f"fmpy-built FMI {fmi}.0 binaries on fig5")
+                           **unzip)
+    _assert_identical(*pyruns("fig5"), cols, rows, f"fmpy-built FMI {fmi}.0 {model} binary on fig5")
 
 
 def test_build_description_is_schema_valid(native):
