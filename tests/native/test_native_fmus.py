@@ -970,6 +970,25 @@ def test_robot_late_sensor_is_a_warning_and_start_time_checked(native, unzipped,
 
 
 # ---------------------------------------------------------------------------------------------------- sanitizers
+def _translation_unit(c_file: Path) -> str:
+    """SHA-256 of a C file and of the local headers it includes (#include "...", transitively, from its folder):
+    equal for two files that compile to the same object with the same flags."""
+    import hashlib
+    import re
+
+    h, seen, todo = hashlib.sha256(), set(), [c_file.name]
+    while todo:
+        name = todo.pop(0)
+        f = c_file.parent / name
+        if name in seen or not f.is_file():
+            continue
+        seen.add(name)
+        text = f.read_bytes()
+        h.update(name.encode() + b"\0" + text + b"\0")
+        todo += [m.decode() for m in re.findall(rb'^\s*#\s*include\s*"([^"]+)"', text, re.M)]
+    return h.hexdigest()
+
+
 def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each of
     the ten FMUs (the interface-model ones included; tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong
@@ -994,9 +1013,9 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
                                 str(HERE / "host" / f"{prog}.c"), "-ldl", "-lm", "-lpthread"])
     from concurrent.futures import ThreadPoolExecutor
 
-    from eecosim.fmus.native.build import MODELS as GLUE
-
-    # the shared sources (FMI layer, physics) compiled once per FMI version, each model's glue with its variables.h
+    # each translation unit compiled once: FMUs whose sources/ hold the same C file with the same local headers
+    # (the FMI layer, the physics: the same for every FMU of an FMI version, most of them for both) share its
+    # object; a model's glue includes its own variables.h
     objects, links = {}, []
     for model, fmi in [(m, v) for m in MODELS + IFM_MODELS for v in (2, 3)]:
         ident = f"{model}_native_fmi{fmi}"
@@ -1007,10 +1026,9 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
         mds[ident] = read_model_description(str(native[ident]))
         objs = []
         for c_file in sorted((d / "sources").glob("*.c")):
-            own = c_file.name == GLUE[model][2]
-            key = (ident if own else fmi, c_file.name)
+            key = (c_file.name, _translation_unit(c_file))
             if key not in objects:
-                objects[key] = tmp_path / f"{key[0]}_{c_file.stem}.o"
+                objects[key] = tmp_path / f"{ident}_{c_file.stem}.o"
                 jobs.append(cc + san + ["-std=c99", "-fPIC", "-ffp-contract=off", "-c", f"-I{d / 'sources'}", "-o",
                                         str(objects[key]), str(c_file)])
             objs.append(str(objects[key]))
