@@ -323,8 +323,9 @@ def _compiler_version(cc: str) -> str:
 
 class ObjectCache:
     """Object files of the sources every FMU of one build shares (the FMI layer, the physics), compiled once per
-    target and FMI version instead of once per FMU; only the model glue (which includes the FMU's variables.h) is
-    compiled per FMU. Thread-safe; lives as long as its folder (one build_native_fmus call)."""
+    target and translation unit (the preprocessed source, :func:`_object_key`: the physics and the FMI layer's core
+    once for both FMI versions) instead of once per FMU; only the model glue (which includes the FMU's variables.h)
+    is compiled per FMU. Thread-safe; lives as long as its folder (one build_native_fmus call)."""
 
     def __init__(self, folder: Path):
         import threading
@@ -332,12 +333,20 @@ class ObjectCache:
         self.folder = folder
         self._lock = threading.Lock()
         self._entries: dict = {}
+        self._content: dict = {}   # (cc, target, fmi, c_file) -> _object_key ('' when the preprocessor failed)
 
     def get(self, cc: str, target: str, fmi: int, src_dir: Path, c_file: str) -> tuple[Path, str]:
         """(object, compiler warnings) of ``src_dir/c_file``, compiled on first use."""
         import threading
 
-        key = (cc, target, fmi, c_file)
+        where = (cc, target, fmi, c_file)
+        with self._lock:
+            content = self._content.get(where)
+        if content is None:   # the FMUs of one FMI version have the same shared sources: preprocessed once
+            content = _object_key(cc, _flags(target), src_dir, c_file) or ""
+            with self._lock:
+                self._content[where] = content
+        key = (cc, target, content) if content else where
         with self._lock:
             entry = self._entries.get(key)
             if entry is None:
@@ -347,8 +356,8 @@ class ObjectCache:
                 mine = False
         if mine:
             try:
-                obj = self.folder / f"{target}_fmi{fmi}_{Path(c_file).stem}.o"
-                entry["result"] = (obj, compile_object(cc, target, src_dir, c_file, obj))
+                obj = self.folder / f"{target}_{(content or f'fmi{fmi}')[:16]}_{Path(c_file).stem}.o"
+                entry["result"] = (obj, compile_object(cc, target, src_dir, c_file, obj, key=content or None))
             except BaseException as exc:  # noqa: BLE001 - handed to every waiter
                 entry["error"] = exc
             finally:
@@ -398,17 +407,24 @@ def _compiler_machine(cc: str) -> str:
         return "?"
 
 
-def compile_object(cc: str, target: str, src_dir: Path, c_file: str, out: Path) -> str:
+def _flags(target: str) -> list[str]:
+    return list(CFLAGS) + list(TARGETS[target][4])
+
+
+def compile_object(cc: str, target: str, src_dir: Path, c_file: str, out: Path, key: str | None = None) -> str:
     """Compile ``src_dir/c_file`` into the object ``out``; returns the compiler's warnings ('' when none).
 
     The object comes from :func:`object_store` when the same compiler compiled the same preprocessed source with
     the same flags before (a build after a change recompiles only what the change reaches); it is stored there
     after a compilation (written to a temporary name and renamed, so processes building at once never see half
-    an object)."""
-    flags = list(CFLAGS) + list(TARGETS[target][4])
+    an object). ``key``: its :func:`_object_key` when the caller has it already."""
+    flags = _flags(target)
     cmd = cc.split() + flags + ["-c", f"-I{src_dir}", "-o", str(out), str(src_dir / c_file)]
     store = object_store()
-    key = _object_key(cc, flags, src_dir, c_file) if store is not None else None
+    if store is None:
+        key = None
+    elif key is None:
+        key = _object_key(cc, flags, src_dir, c_file)
     if key is not None:
         obj, log = store / f"{key}.o", store / f"{key}.warnings"
         try:
