@@ -4,14 +4,13 @@ TOML tables and text, scenario event tables, SSP files, ``--points`` CSVs and ``
 
 The promise, for every case: the loader returns, or raises one of our error types
 (eecosim.engine.errors.CosimError; the studies' SweepError is one) with a message naming the file; never another
-exception, a hang or a leftover temporary folder. A few hundred cases here (``FUZZ_EXAMPLES`` scales them);
-benchmarks/fuzz.py runs the same generators 10,000 times per kind. The regression tests at the end pin down the
-failures the fuzzing found.
+exception, a hang or a leftover temporary folder. A few hundred cases here (``EECOSIM_TEST_VOLUME``, tests/volume.py,
+or its old name ``FUZZ_EXAMPLES`` scales them); benchmarks/fuzz.py runs the same generators 10,000 times per kind.
+The regression tests at the end pin down the failures the fuzzing found.
 """
 
 from __future__ import annotations
 
-import os
 import re
 import tempfile
 import zipfile
@@ -20,8 +19,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from tests.faults import fuzz_cases as fc
+from tests.volume import examples
 
-SCALE = float(os.environ.get("FUZZ_EXAMPLES", "1"))
 
 EXAMPLES = {"xml": 120, "archive": 120, "toml": 100, "toml_text": 100, "events": 100, "ssp": 100, "points": 100,
             "grid": 100}
@@ -53,7 +52,7 @@ def fuzz_tmp(tmp_path_factory):
 def _fuzz(kind):
     strategy, _ = fc.KINDS[kind]
 
-    @settings(max_examples=max(1, int(EXAMPLES[kind] * SCALE)), deadline=None, database=None,
+    @settings(max_examples=examples(EXAMPLES[kind]), deadline=None, database=None,
               suppress_health_check=list(HealthCheck))
     @given(case=strategy)
     def test(case, seeds, fuzz_tmp):

@@ -18,9 +18,10 @@ from eecosim.fmus import stepping as S
 from eecosim.fmus.native import physics_ctypes as pc
 from eecosim.models import arm_joints as aj
 from tests.native.test_physics_diff import bits
+from tests.volume import examples
 
 N = aj.ARM_N_MAX
-EXAMPLES = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+EXAMPLES = settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @pytest.fixture(scope="module")

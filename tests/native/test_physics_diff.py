@@ -19,7 +19,7 @@ import struct
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 import eecosim.fmus
@@ -29,9 +29,11 @@ from eecosim.fmus.native import physics_ctypes as pc
 from eecosim.models import contact, controller, end_effector, mechanism, params as mparams, robot as mrobot
 from eecosim.models.integrate import locate
 from eecosim.models.scenarios import SCENARIO_NAMES, commanded_position, scenario
+from tests.volume import examples
 
 ROOT = Path(__file__).resolve().parents[2]
-EXAMPLES = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# hypothesis examples per property at EECOSIM_TEST_VOLUME=1 (tests/volume.py; benchmarks/properties.py runs more)
+EXAMPLES = settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @pytest.fixture(scope="module")
@@ -118,6 +120,10 @@ bad_value = st.one_of(st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0,
 @EXAMPLES
 @given(st.sampled_from(["simulation", "prototype"]), st.lists(st.tuples(st.sampled_from(mparams.PARAMETER_NAMES),
                                                                         bad_value), min_size=1, max_size=3))
+# the checks the random overrides reach least often (tests/README.md: C lines only the old volume reached)
+@example("simulation", [("L0", 0.01)])
+@example("prototype", [("s_sensor", 1.0)])
+@example("simulation", [("N", 1.5)])
 def test_params_validate_gives_the_python_message(lib, preset, overrides):
     py = dataclasses.replace(mparams.PRESETS[preset](), **dict(overrides))
     try:
@@ -248,7 +254,7 @@ def test_bistable_forces(lib, p, x_r, v_r, dx, v_t, chi_c, chi_be, near_obstacle
     assert_same(lib.rigid_robot_mass(C.byref(cp)), end_effector.rigid_robot_mass(p))
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(varied_params())
 def test_preload_slider_position(lib, p):
     assert_same(lib.preload_slider_position(C.byref(pc.params_from(p))), end_effector.preload_slider_position(p))
@@ -316,6 +322,7 @@ def test_motion_law(lib, a_c, V_c, d_c, t_brake, ts):
 @EXAMPLES
 @given(fl(0.0, 2.0), fl(0.0, 0.1), st.sampled_from([0, 1]), st.one_of(st.none(), fl(1e-3, 0.1), st.just(0.0)),
        fl(0.0, 0.05))
+@example(1.0, 5e-324, 1, None, 0.0)      # a subnormal scan period: the scan count is infinite (OverflowError)
 def test_controller_times(lib, t_trip, DT, reading, T_scan, phase):
     assume(reading == 1 or T_scan != 0.0)
     td, tr = C.c_double(), C.c_double()
@@ -931,7 +938,7 @@ _cruise = st.lists(st.tuples(_h_s, fl(0.02, 0.5), fl(-5.0, 5.0), st.just(0.0)), 
 flange_steps = st.one_of(_cruise, _wild, st.tuples(_cruise, _wild).map(lambda ab: ab[0] + ab[1][:10]))
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(varied_params(), st.sampled_from([1e-3, 1e-4, 3e-4]), fl(-2e-3, 3e-3), flange_steps)
 def test_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
     """Random flange motion (jumps between steps included: switches crossed at a step start), the obstacle a
@@ -957,7 +964,7 @@ def test_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
                                                  ("sensor", py.sensor), ("re-contact", py.n_onsets > 1)) if v))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(50), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario_params, st.sampled_from([1e-5, 1e-4, 1e-3]), fl(-1e-3, 1e-3), fl(1.0, 100.0), flange_steps)
 def test_rigid_stepper_random_drive(lib, p, h_max, gap, F_thr, steps):
     p = p.replace(x_o=gap, F_threshold=F_thr)
@@ -982,11 +989,14 @@ def test_rigid_stepper_random_drive(lib, p, h_max, gap, F_thr, steps):
                                               ("re-contact", py.n_onsets > 1)) if v))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.sampled_from([0.0, 71.0, 1e5]), fl(0.0, 2e5)), fl(0.1, 3.0),
        fl(0.01, 0.5), fl(0.1, 5.0), fl(0.0, 0.08), st.sampled_from([0, 1]), fl(1e-3, 0.05), fl(0.0, 0.02),
        st.lists(st.tuples(st.sampled_from([1e-3, 5e-4, 2e-3, 0.02]), fl(-50.0, 50.0), st.booleans(),
                           fl(-0.01, 0.2)), min_size=3, max_size=30))
+# a trip at t = 0 reported at t = 0.1 s, long after the reaction instant: the late note (both readings)
+@example(8.4, 2.3e5, 71.0, 1.0, 0.1, 2.0, 0.016, 0, 0.016, 0.0, [(0.02, 0.0, False, 0.0)] * 5 + [(0.02, 10.0, True, 0.0)] * 3)
+@example(8.4, 2.3e5, 71.0, 1.0, 0.1, 2.0, 0.016, 1, 0.016, 0.0, [(0.02, 0.0, False, 0.0)] * 5 + [(0.02, 10.0, True, 0.0)] * 3)
 def test_robot_stepper_random_drive(lib, m, k_r, c_r, a_c, V_c, d_c, DT, reading, T_scan, phase, steps):
     """Any damping (under-, critically, over-damped), both readings, braking inside a step, trips reported
     late (notes)."""
@@ -1153,6 +1163,7 @@ def test_interface_cosimulation_bit_identical(lib, name, region, h):
 @EXAMPLES
 @given(st.one_of(fl(0.0, 1.0), st.just(0.0)), fl(0.0, 0.02),
        st.one_of(fl(1e-7, 0.05), st.sampled_from([1e-3, 1e-4, math.inf, 3e-3]), fl(5e-324, 1e-300)))
+@example(0.0, 1e-3, 2.2e-313)   # issue 22: the substep count overflowed a double
 def test_substep_end(lib, t, left, hb):
     """The substep's end, also where hb is a subnormal or tiny distance to a breakpoint and the substep count
     overflows a double (then t + hb: the Python raised OverflowError, the C looped for ever)."""
@@ -1316,8 +1327,20 @@ _ifm_steps = st.lists(st.tuples(st.sampled_from([1e-3, 12e-3, 5e-3, 2e-4]), fl(-
                       min_size=3, max_size=15)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# issue 22: hypothesis's ifm_t_next 2.2e-313 s ahead at t = 0 (a subnormal breakpoint: refused by both) and a tiny
+# normal one (taken, the substep count beyond a double), then steps on
+_IFM_MODEL = (8.4, 2.3e5, 71.0, 0.0, 0.1, 0.0, 0.05, 0.0)
+
+
+@settings(max_examples=examples(50), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(varied_params(), st.sampled_from([1e-3, 1e-4]), fl(-2e-3, 3e-3), _ifm_steps)
+@example(scenario("fig5").params, 1e-3, 1e-3,
+         [(1e-3, 0.1, 0.0, 0.0, True, _IFM_MODEL[:6] + (2.2e-313, 0.0))] + [(1e-3, 0.1, 0.0, 0.0, True, _IFM_MODEL)] * 2)
+@example(scenario("fig5").params, 1e-3, 1e-3,
+         [(1e-3, 0.1, 0.0, 0.0, True, _IFM_MODEL[:6] + (1.1173140054799742e-302, 0.0))] +
+         [(1e-3, 0.1, 0.0, 0.0, True, _IFM_MODEL)] * 2)
+# a light stiff plant (its flange substep 0.2 / omega = 2e-4 s bounds the substeps) driven into the obstacle
+@example(scenario("fig5").params, 1e-3, 1e-4, [(2e-3, 0.5, 0.0, 0.0, True, (1.0, 1e6, 71.0, 0.0, 0.5, 0.0, -1.0, 0.0))] * 6)
 def test_interface_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
     """advance with and without the interface model (random models, breakpoints inside a step, flange jumps:
     switches crossed at a step start), the obstacle a few mm ahead: the same state, bit for bit, every step; a
@@ -1357,7 +1380,7 @@ def test_interface_bistable_stepper_random_drive(lib, p, h_max, gap, steps):
                                                    ("sensor", py.sensor)) if v))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(fl(1.0, 20.0), fl(1e4, 1e6), st.one_of(st.sampled_from([0.0, 71.0]), fl(0.0, 2e5)), fl(0.1, 3.0),
        fl(0.01, 0.5), fl(0.1, 5.0), fl(0.0, 0.08), st.sampled_from([0, 1]),
        st.lists(st.tuples(st.sampled_from([1e-3, 12e-3, 0.02]), fl(-50.0, 50.0), st.booleans(), fl(-0.01, 0.2),
