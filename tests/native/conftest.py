@@ -4,6 +4,7 @@ into a temporary folder; the pythonfmu runs of the scenarios cached per session.
 from __future__ import annotations
 
 import functools
+import os
 import shutil
 from pathlib import Path
 
@@ -51,29 +52,64 @@ def pyfmus(run_shared_dir):
     return ensure_fmus(run_shared_dir("pythonfmu_fmus"))
 
 
+def _shared_run(folder: Path, key: str, compute):
+    """(columns, rows) of ``compute()``, computed once per test run: the first process to need it (xdist workers
+    share ``folder``) computes it under a lock and stores it (.npy: the float64 bits as computed), the others load
+    it."""
+    import hashlib
+    import json
+
+    import numpy as np
+
+    try:
+        import fcntl
+    except ImportError:  # Windows: no lock (a worker may compute what another one computes too)
+        fcntl = None
+
+    stem = folder / hashlib.sha256(key.encode()).hexdigest()[:24]
+    with open(f"{stem}.lock", "w") as lock:
+        if fcntl:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        if not Path(f"{stem}.json").exists():
+            cols, rows = compute()
+            np.save(f"{stem}.part.npy", rows)
+            os.replace(f"{stem}.part.npy", f"{stem}.npy")
+            Path(f"{stem}.part.json").write_text(json.dumps({"key": key, "columns": cols}))
+            os.replace(f"{stem}.part.json", f"{stem}.json")   # last: an entry counts once its columns are there
+        meta = json.loads(Path(f"{stem}.json").read_text())
+        assert meta["key"] == key, (meta["key"], key)
+        return meta["columns"], np.load(f"{stem}.npy")
+
+
 @pytest.fixture(scope="session")
-def pyruns(pyfmus):
-    """scenario -> (columns, rows) of the Gauss-Seidel run of the pythonfmu FMUs (cached)."""
+def pyruns(pyfmus, run_shared_dir):
+    """scenario -> (columns, rows) of the Gauss-Seidel run of the pythonfmu FMUs (cached; run once per test run,
+    shared by the xdist workers)."""
     from tests.native import cosim
+
+    folder = run_shared_dir("pyruns")
 
     @functools.lru_cache(maxsize=None)
     def run(name: str):
         ee = "RigidEndEffector" if name.partition("+")[0] == "fig4" else "BistableEndEffector"
-        return cosim.run(pyfmus[ee], pyfmus["Robot"], name)
+        return _shared_run(folder, f"gauss-seidel {name}", lambda: cosim.run(pyfmus[ee], pyfmus["Robot"], name))
 
     return run
 
 
 @pytest.fixture(scope="session")
-def pyruns_ifm(pyfmus):
+def pyruns_ifm(pyfmus, run_shared_dir):
     """(scenario, step) -> (columns, rows) of the interface-model run (RobotIfm, BistableEndEffectorIfm; fig4:
-    RigidEndEffectorIfm) of the pythonfmu FMUs (cached)."""
+    RigidEndEffectorIfm) of the pythonfmu FMUs (cached; run once per test run, shared by the xdist workers)."""
     from tests.native import cosim
+
+    folder = run_shared_dir("pyruns")
 
     @functools.lru_cache(maxsize=None)
     def run(name: str, step: float):
         ee = "RigidEndEffectorIfm" if name == "fig4" else "BistableEndEffectorIfm"
-        return cosim.run(pyfmus[ee], pyfmus["RobotIfm"], name, interface=True, step=step)
+        return _shared_run(folder, f"interface {name} {step!r}",
+                           lambda: cosim.run(pyfmus[ee], pyfmus["RobotIfm"], name, interface=True, step=step))
 
     return run
 
