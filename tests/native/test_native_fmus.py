@@ -108,18 +108,28 @@ def test_binaries_and_sources_inside(native, tmp_path):
             assert listed == c_files, ident
     # the sources alone build the FMU (any platform with a C99 compiler): compile one FMU of each version (the
     # two test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical does not build with CMake)
+    # (each C file compiled with -Werror, then linked; a file with the same text and local headers in both FMUs,
+    # the physics and the FMI layer's core, compiled once)
     from eecosim.fmus.native.build import c_compiler
 
+    cc = c_compiler().split() + ["-std=c99", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror"]
+    objects = {}
     for ident in ("Robot_native_fmi2", "BistableEndEffector_native_fmi3"):
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:
             z.extractall(d)
         src = d / "sources"
-        out = d / "rebuilt.so"
-        cmd = c_compiler().split() + ["-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall",
-                                      "-Wextra", "-Werror", f"-I{src}", "-o", str(out)] + \
-            sorted(str(p) for p in src.glob("*.c")) + ["-lm"]
-        p = subprocess.run(cmd, capture_output=True, text=True)
+        objs = []
+        for c_file in sorted(src.glob("*.c")):
+            key = (c_file.name, _translation_unit(c_file))
+            if key not in objects:
+                objects[key] = d / f"{c_file.stem}.o"
+                p = subprocess.run(cc + ["-c", f"-I{src}", "-o", str(objects[key]), str(c_file)], capture_output=True,
+                                   text=True)
+                assert p.returncode == 0, f"{ident} {c_file.name}: {p.stderr}"
+            objs.append(str(objects[key]))
+        p = subprocess.run(cc + ["-shared", "-o", str(d / "rebuilt.so")] + objs + ["-lm"], capture_output=True,
+                           text=True)
         assert p.returncode == 0, p.stderr
 
 
