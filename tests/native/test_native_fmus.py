@@ -1099,8 +1099,17 @@ def test_concurrent_builds_share_the_lock(tmp_path):
     assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
     manifests = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
     assert manifests[0] == manifests[1]
-    for e in manifests[0]["fmus"].values():
-        assert validate_fmu(str(tmp_path / e["file"])) == []
+    from eecosim.fmus.native.build import _sha256
+
+    # every FMU whole (the bytes the builder recorded, a sound archive); one of each FMI version validated (the
+    # same build code as the session's FMUs, which test_native_fmus_validate validates, only Linux binaries)
+    for ident, e in manifests[0]["fmus"].items():
+        fmu = tmp_path / e["file"]
+        assert _sha256(fmu) == e["sha256"], ident
+        with zipfile.ZipFile(fmu) as z:
+            assert z.testzip() is None, ident
+    for ident in ("BistableEndEffectorIfm_native_fmi2", "Robot_native_fmi3"):
+        assert validate_fmu(str(tmp_path / manifests[0]["fmus"][ident]["file"])) == [], ident
     assert not list(tmp_path.glob(".*.part"))
 
 
