@@ -106,19 +106,30 @@ def test_binaries_and_sources_inside(native, tmp_path):
                 bd = ElementTree.fromstring(z.read("sources/buildDescription.xml"))
                 listed = sorted(f.get("name") for f in bd.iter("SourceFile"))
             assert listed == c_files, ident
-    # the sources alone build the FMU (any platform with a C99 compiler): compile one FMU of each version
+    # the sources alone build the FMU (any platform with a C99 compiler): compile one FMU of each version (the
+    # two test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical does not build with CMake)
+    # (each C file compiled with -Werror, then linked; a file with the same text and local headers in both FMUs,
+    # the physics and the FMI layer's core, compiled once)
     from eecosim.fmus.native.build import c_compiler
 
-    for ident in ("BistableEndEffector_native_fmi2", "Robot_native_fmi3"):
+    cc = c_compiler().split() + ["-std=c99", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror"]
+    objects = {}
+    for ident in ("Robot_native_fmi2", "BistableEndEffector_native_fmi3"):
         d = tmp_path / ident
         with zipfile.ZipFile(native[ident]) as z:
             z.extractall(d)
         src = d / "sources"
-        out = d / "rebuilt.so"
-        cmd = c_compiler().split() + ["-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall",
-                                      "-Wextra", "-Werror", f"-I{src}", "-o", str(out)] + \
-            sorted(str(p) for p in src.glob("*.c")) + ["-lm"]
-        p = subprocess.run(cmd, capture_output=True, text=True)
+        objs = []
+        for c_file in sorted(src.glob("*.c")):
+            key = (c_file.name, _translation_unit(c_file))
+            if key not in objects:
+                objects[key] = d / f"{c_file.stem}.o"
+                p = subprocess.run(cc + ["-c", f"-I{src}", "-o", str(objects[key]), str(c_file)], capture_output=True,
+                                   text=True)
+                assert p.returncode == 0, f"{ident} {c_file.name}: {p.stderr}"
+            objs.append(str(objects[key]))
+        p = subprocess.run(cc + ["-shared", "-o", str(d / "rebuilt.so")] + objs + ["-lm"], capture_output=True,
+                           text=True)
         assert p.returncode == 0, p.stderr
 
 
@@ -189,27 +200,28 @@ def test_every_call_in_every_state_returns_a_status(native, unzipped, ident):
     assert checked >= 90
 
 
-@pytest.mark.parametrize("fmi", (2, 3))
-def test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical(native, pyruns, tmp_path, fmi):
+@pytest.mark.parametrize("fmi, model", ((2, "BistableEndEffector"), (3, "Robot")))
+def test_fmpy_builds_the_sources_and_they_run_fig5_bit_identical(native, pyruns, tmp_path, fmi, model):
     """A third-party build from the FMU's sources alone (fmpy's build_platform_binary: CMake from <SourceFiles> /
-    buildDescription.xml) gives binaries whose fig5 run is the pythonfmu run bit for bit."""
+    buildDescription.xml) gives a binary whose fig5 run, beside the native binary of the other FMU, is the
+    pythonfmu run bit for bit. One CMake build per FMI version: the end-effector's through FMI 2.0's
+    <SourceFiles>, the robot's through FMI 3.0's buildDescription.xml (test_binaries_and_sources_inside compiles
+    the other two from their sources alone)."""
     if not shutil.which("cmake"):
         pytest.skip("cmake not installed")
     from fmpy.build import build_platform_binary
 
-    dirs = {}
-    for model in ("BistableEndEffector", "Robot"):
-        ident = f"{model}_native_fmi{fmi}"
-        d = tmp_path / ident
-        with zipfile.ZipFile(native[ident]) as z:
-            z.extractall(d)
-        shutil.rmtree(d / "binaries")
-        build_platform_binary(str(d), build_dir=None)
-        assert list((d / "binaries").rglob(f"{ident}.so"))
-        dirs[model] = str(d)
+    ident = f"{model}_native_fmi{fmi}"
+    d = tmp_path / ident
+    with zipfile.ZipFile(native[ident]) as z:
+        z.extractall(d)
+    shutil.rmtree(d / "binaries")
+    build_platform_binary(str(d), build_dir=None)
+    assert list((d / "binaries").rglob(f"{ident}.so"))
+    unzip = {"unzip_ee" if model == "BistableEndEffector" else "unzip_robot": str(d)}
     cols, rows = cosim.run(native[f"BistableEndEffector_native_fmi{fmi}"], native[f"Robot_native_fmi{fmi}"], "fig5",
-                           unzip_ee=dirs["BistableEndEffector"], unzip_robot=dirs["Robot"])
-    _assert_identical(*pyruns("fig5"), cols, rows, f"fmpy-built FMI {fmi}.0 binaries on fig5")
+                           **unzip)
+    _assert_identical(*pyruns("fig5"), cols, rows, f"fmpy-built FMI {fmi}.0 {model} binary on fig5")
 
 
 def test_build_description_is_schema_valid(native):
@@ -968,6 +980,25 @@ def test_robot_late_sensor_is_a_warning_and_start_time_checked(native, unzipped,
 
 
 # ---------------------------------------------------------------------------------------------------- sanitizers
+def _translation_unit(c_file: Path) -> str:
+    """SHA-256 of a C file and of the local headers it includes (#include "...", transitively, from its folder):
+    equal for two files that compile to the same object with the same flags."""
+    import hashlib
+    import re
+
+    h, seen, todo = hashlib.sha256(), set(), [c_file.name]
+    while todo:
+        name = todo.pop(0)
+        f = c_file.parent / name
+        if name in seen or not f.is_file():
+            continue
+        seen.add(name)
+        text = f.read_bytes()
+        h.update(name.encode() + b"\0" + text + b"\0")
+        todo += [m.decode() for m in re.findall(rb'^\s*#\s*include\s*"([^"]+)"', text, re.M)]
+    return h.hexdigest()
+
+
 def test_sanitized_build_abuse_and_fig5(native, tmp_path):
     """The FMUs' sources built with AddressSanitizer and UndefinedBehaviorSanitizer: a C driver's misuse of each of
     the ten FMUs (the interface-model ones included; tests/native/host/abuse.c, abuse3.c: NULL pointers, wrong
@@ -992,9 +1023,9 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
                                 str(HERE / "host" / f"{prog}.c"), "-ldl", "-lm", "-lpthread"])
     from concurrent.futures import ThreadPoolExecutor
 
-    from eecosim.fmus.native.build import MODELS as GLUE
-
-    # the shared sources (FMI layer, physics) compiled once per FMI version, each model's glue with its variables.h
+    # each translation unit compiled once: FMUs whose sources/ hold the same C file with the same local headers
+    # (the FMI layer, the physics: the same for every FMU of an FMI version, most of them for both) share its
+    # object; a model's glue includes its own variables.h
     objects, links = {}, []
     for model, fmi in [(m, v) for m in MODELS + IFM_MODELS for v in (2, 3)]:
         ident = f"{model}_native_fmi{fmi}"
@@ -1005,10 +1036,9 @@ def test_sanitized_build_abuse_and_fig5(native, tmp_path):
         mds[ident] = read_model_description(str(native[ident]))
         objs = []
         for c_file in sorted((d / "sources").glob("*.c")):
-            own = c_file.name == GLUE[model][2]
-            key = (ident if own else fmi, c_file.name)
+            key = (c_file.name, _translation_unit(c_file))
             if key not in objects:
-                objects[key] = tmp_path / f"{key[0]}_{c_file.stem}.o"
+                objects[key] = tmp_path / f"{ident}_{c_file.stem}.o"
                 jobs.append(cc + san + ["-std=c99", "-fPIC", "-ffp-contract=off", "-c", f"-I{d / 'sources'}", "-o",
                                         str(objects[key]), str(c_file)])
             objs.append(str(objects[key]))
@@ -1069,8 +1099,17 @@ def test_concurrent_builds_share_the_lock(tmp_path):
     assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
     manifests = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
     assert manifests[0] == manifests[1]
-    for e in manifests[0]["fmus"].values():
-        assert validate_fmu(str(tmp_path / e["file"])) == []
+    from eecosim.fmus.native.build import _sha256
+
+    # every FMU whole (the bytes the builder recorded, a sound archive); one of each FMI version validated (the
+    # same build code as the session's FMUs, which test_native_fmus_validate validates, only Linux binaries)
+    for ident, e in manifests[0]["fmus"].items():
+        fmu = tmp_path / e["file"]
+        assert _sha256(fmu) == e["sha256"], ident
+        with zipfile.ZipFile(fmu) as z:
+            assert z.testzip() is None, ident
+    for ident in ("BistableEndEffectorIfm_native_fmi2", "Robot_native_fmi3"):
+        assert validate_fmu(str(tmp_path / manifests[0]["fmus"][ident]["file"])) == [], ident
     assert not list(tmp_path.glob(".*.part"))
 
 
