@@ -62,7 +62,11 @@ from .reference import COLUMNS, ReferenceResult, _Discrete, _Switch, integrate
 from .scenarios import CONFIGURATIONS
 
 T_LEAD = 0.1      # s of steady cruise simulated before the nominal contact (N5)
+PATH_STEP = 1e-3  # m between the nodes of the command path (N3)
+STARTS = ("settled", "quasi_static")   # (N5)
+SETTLE_SPAN, SETTLE_NODES, SETTLE_DEGREE, SETTLE_PASSES = 0.03, 12, 5, 16   # (N5): m either side, nodes, passes
 S_GROW = 20.0     # (N6): the path ends where |s(q_d)| exceeds this many times |s(q0)|
+S_START = 2.0     # (N5): the start (and its settling window) lies behind the pose where |s| < S_START |s0|
 
 
 @dataclass(frozen=True)
@@ -116,6 +120,7 @@ class ArmPlant:
         self._cache, self._s_cache = {}, {}
         self.linearised = False
         self.M0, _, self.J0, self.p0, _ = self.kinematics(self.q0, self._zero)
+        self.R0 = self.data.oMf[self.fid].rotation.copy()
         self.s0 = self.approach(self.q0)
         self.s0_norm = float(np.linalg.norm(self.s0))
         self.linearised = linearised
@@ -180,30 +185,135 @@ class ArmPlant:
         return x_o + float(self.u @ (p - self.p0)), float(self.u @ (J[:3] @ v))
 
     def path(self, q_start: np.ndarray, length: float) -> np.ndarray:
-        """q_d a (signed) ``length`` [m] along the approach path (N3) from ``q_start``."""
+        """q_d a (signed) ``length`` [m] along the approach path (N3) from ``q_start``, by the velocity form
+        q_d' = s(q_d) (an ODE in the arc length; kept for comparison: :class:`CommandPath` is the command)."""
         from scipy.integrate import solve_ivp
 
         sol = solve_ivp(lambda x, q: self.approach(q), (0.0, length), q_start, method="DOP853", rtol=1e-12,
                         atol=1e-12)
         return sol.y[:, -1]
 
-    def path_margin(self, q_d: np.ndarray) -> float:
-        """(N6) > 0 while the command q_d is within the joint limits and away from a singularity along u."""
+    def pose_error(self, q: np.ndarray, xi: float) -> np.ndarray:
+        """(N3) the 6 pose errors [m, rad] of q against the straight line's point xi [m] at fixed orientation:
+        (p(q) - p(q0) - xi u, log3(R(q) R(q0)^T)), world axes."""
+        pin, m, d = self.pin, self.model, self.data_d
+        pin.framesForwardKinematics(m, d, q)
+        f = d.oMf[self.fid]
+        return np.concatenate([f.translation - self.p0 - xi * self.u, pin.log3(f.rotation @ self.R0.T)])
+
+    def on_line(self, q: np.ndarray, xi: float) -> np.ndarray:
+        """(N3) Newton's corrector: q moved onto the line's point xi (minimum-norm steps J^+ e; six or more
+        joints). Quadratic convergence off a singularity; at one that the line crosses with u in the range of J,
+        the steps stay bounded (the pose error has no component along the lost direction to first order)."""
+        pin = self.pin
+        for _ in range(20):
+            e = self.pose_error(q, xi)
+            if float(np.max(np.abs(e))) < 1e-14:
+                break
+            J = np.asarray(pin.computeFrameJacobian(self.model, self.data_d, q, self.fid,
+                                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)).reshape(6, self.n)
+            q = q - np.linalg.lstsq(J, e, rcond=1e-12)[0]
+        return q
+
+    def command_path(self, xi_lo: float, xi_hi: float, step: float = PATH_STEP) -> CommandPath:
+        """(N3) the command path q_d = P(xi) over [xi_lo, xi_hi] [m] (xi_lo <= 0 <= xi_hi); forward it ends
+        (N6) a few nodes past where it leaves the joint limits or nears a singularity."""
+        return CommandPath(self, xi_lo, xi_hi, step)
+
+    def path_margin(self, q_d: np.ndarray, s: np.ndarray | None = None, s_grow: float | None = None) -> float:
+        """(N6) > 0 while the command q_d is within the joint limits and away from a singularity along u:
+        |s(q_d)| under ``s_grow`` (default :data:`S_GROW`) x |s(q0)| (``s`` = s(q_d) when known)."""
         limits = float(min(np.min(q_d - self.lo), np.min(self.hi - q_d)))
         if self.linearised:
             return limits
-        return min(limits, S_GROW - float(np.linalg.norm(self.approach(q_d))) / self.s0_norm)
+        s = self.approach(q_d) if s is None else s
+        return min(limits, (S_GROW if s_grow is None else s_grow) - float(np.linalg.norm(s)) / self.s0_norm)
+
+
+class CommandPath:
+    """(N3) the command q_d = P(xi) of the straight line through p(q0) along u at fixed orientation, xi [m] the
+    commanded distance along u from the contact pose (x_c - x_o), with P(0) = q0 and P'(xi) = s(P(xi)).
+
+    Nodes every ``step`` [m] from 0 both ways: a classical Runge-Kutta step of the velocity form q' = s(q) (error
+    O(step^5)) predicts the next node and, with six or more joints, Newton's corrector
+    (:meth:`ArmPlant.on_line`) puts it on the line (position and orientation to 1e-14). The corrector is what
+    makes the command the line's: integrated alone, q' = s(q) amplifies any error across the lost direction of a
+    singularity that the line crosses with u in the range of J (the UR5's shoulder singularity, the wrist point
+    passing the base axis, on pose B's approach along x: the velocity form's linearisation has an eigenvalue of
+    +1.4e5 /s there at 1.7 m/s, and the command, integrated by the simulation, ran away within microseconds).
+    Between the nodes a quintic interpolating spline (C4; P', P'' its derivatives). With fewer than six joints the
+    line cannot be kept at fixed orientation and the nodes are the velocity form's (the least-squares s).
+    ``linearised`` (N7): P = q0 + s0 xi."""
+
+    def __init__(self, plant: ArmPlant, xi_lo: float, xi_hi: float, step: float = PATH_STEP):
+        from scipy.interpolate import make_interp_spline
+
+        self.plant = plant
+        self.linear = plant.linearised
+        self.xi_back = -math.inf      # (N5): behind the pose, the first xi where the path leaves the start's reach
+        if self.linear:
+            return
+        nodes = {0.0: plant.q0.copy()}
+        for sign, length in ((-1.0, -min(xi_lo, 0.0)), (1.0, max(xi_hi, 0.0))):
+            q, xi, k_out = plant.q0.copy(), 0.0, None
+            n_nodes = int(math.ceil(length / step)) + 3
+            for k in range(1, n_nodes + 1):
+                h = sign * step
+                f = plant.approach
+                k1 = f(q)
+                k2 = f(q + 0.5 * h * k1)
+                k3 = f(q + 0.5 * h * k2)
+                k4 = f(q + h * k3)
+                q = q + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+                xi = k * h
+                if plant.n >= 6:
+                    q = plant.on_line(q, xi)
+                if not np.all(np.isfinite(q)):
+                    break
+                nodes[xi] = q
+                if k_out is None and (plant.path_margin(q) <= 0.0 if sign > 0 else
+                                      plant.path_margin(q, s_grow=S_START) <= 0.0):
+                    k_out = k
+                    if sign < 0:
+                        self.xi_back = xi
+                if k_out is not None and k >= k_out + 3:      # a few nodes past the end, for the spline
+                    break
+        xs = np.array(sorted(nodes))
+        self.xi_lo, self.xi_hi = float(xs[0]), float(xs[-1])
+        self.spline = make_interp_spline(xs, np.array([nodes[x] for x in xs]), k=5, axis=0)
+        self.d1, self.d2 = self.spline.derivative(1), self.spline.derivative(2)
+        self.nodes = xs
+
+    def __call__(self, xi: float) -> tuple[np.ndarray, np.ndarray]:
+        """(P(xi) [rad], P'(xi) [rad/m])."""
+        if self.linear:
+            return self.plant.q0 + self.plant.s0 * xi, self.plant.s0
+        return self.spline(xi), self.d1(xi)
+
+    def curvature(self, xi: float) -> np.ndarray:
+        """P''(xi) [rad/m^2]."""
+        return np.zeros(self.plant.n) if self.linear else self.d2(xi)
+
+    def margin(self, xi: float) -> float:
+        """(N6) > 0 while P(xi) is within the joint limits and away from a singularity along u."""
+        if not self.linear and not (self.xi_lo <= xi <= self.xi_hi):
+            return -1.0
+        q, s = self(xi)
+        return self.plant.path_margin(q, s)
 
 
 class _ArmModel(_Discrete):
     """The continuous dynamics, switches and discrete state of one configuration with the nonlinear arm, for
     :func:`eecosim.models.reference.integrate`. State: [x_t, v_t (bi-stable)] [x_s, v_s (transient body)]
-    q (n), q' (n), q_d (n)."""
+    q (n), q' (n); the command q_d = P(x_c(t) - x_o) is a function of time (N3)."""
 
     def __init__(self, plant: ArmPlant, configuration: str, p: Params, t_hit: float, reading: str,
-                 T_scan: float | None, phase: float, t_lead: float):
+                 T_scan: float | None, phase: float, t_lead: float, stop_time: float | None = None,
+                 start: str = "settled"):
         if configuration not in CONFIGURATIONS:
             raise ValueError(f"unknown configuration {configuration!r}; expected one of {CONFIGURATIONS}")
+        if start not in STARTS:
+            raise ValueError(f"start must be one of {STARTS}, got {start!r}")
         self.plant, self.cfg, self.p = plant, configuration, p
         self.bistable = configuration == "bistable"
         self.body = p.obstacle == OBSTACLE_TRANSIENT
@@ -216,7 +326,7 @@ class _ArmModel(_Discrete):
         self.path_end = None
         n = plant.n
         k = 2 * self.bistable + 2 * self.body
-        self.iq, self.iv, self.id = k, k + n, k + 2 * n
+        self.iq, self.iv = k, k + n
         self.m_t = 0.0 if self.bistable else p.m_t
         # (N5): steady cruise at t0 = t_hit - t_lead
         self.t0 = t_hit - t_lead
@@ -224,22 +334,34 @@ class _ArmModel(_Discrete):
         if not (self.t0 > self.law.t_cruise and c.acc == 0.0):
             raise ValueError(f"the nonlinear reference starts in cruise: t_hit - t_lead = {self.t0:g} s must come "
                              f"after the acceleration phase ({self.law.t_cruise:g} s)")
-        q_d = plant.path(plant.q0, c.x_c - p.x_o)
-        s = plant.approach(q_d)
-        h = 1e-6
-        sdd = (plant.approach(q_d + h * s) - plant.approach(q_d - h * s)) / (2 * h)   # ds/dx along the path
-        qd = s * c.v_c
-        M, hq, J, _, b = plant.kinematics(q_d, qd)
-        Ju = plant.u @ J[:3]
-        lag = -(M + self.m_t * np.outer(Ju, Ju)) @ (sdd * c.v_c ** 2) - hq - Ju * self.m_t * b
-        q = q_d + lag / plant.K                       # e* = -K^-1 (M q_d'' + C q_d' + ...)
+        xi0 = c.x_c - p.x_o
+        t_end = t_hit + 1.0 if stop_time is None else stop_time
+        self.path = plant.command_path(xi0 - SETTLE_SPAN, self.law.command(t_end).x_c - p.x_o)
+        reach = self.path.xi_back + SETTLE_SPAN
+        if xi0 < reach:           # the line behind the pose leaves the arm's reach: start later, still in cruise
+            if reach > -0.5 * SETTLE_SPAN:
+                raise ArmError(f"the arm cannot approach its contact pose along u in cruise: {-self.path.xi_back:.4g} m "
+                               "behind the pose its path nears a singularity or leaves the joint limits "
+                               f"(|s| over {S_START:g} x its value at the pose)")
+            self.t0 += (reach - xi0) / c.v_c
+            c = self.law.command(self.t0)
+            xi0 = c.x_c - p.x_o
+        self.start = start
+        q = None
+        if start == "settled":
+            q, qd = self.settled(xi0, c.v_c)
+            if q is None:
+                self.start = "quasi_static (settled: no convergence)"
+        if q is None:
+            q, qd = self.quasi_static(xi0, c.v_c)
         tool = []
         if self.bistable:
             x_r, v_r = plant.flange(q, qd, p.x_o)
             tool = [x_r + preload_slider_position(p) - p.C1, v_r]
-        self.y0 = np.concatenate([tool, [p.x_o, 0.0] if self.body else [], q, qd, q_d])
+        self.y0 = np.concatenate([tool, [p.x_o, 0.0] if self.body else [], q, qd])
         C1, C2, ss = p.C1, p.C2, p.s_sensor
-        path = _Switch("path_end", lambda t, y: plant.path_margin(y[self.id:]), 1, on_fall=self._path_end)
+        path = _Switch("path_end", lambda t, y: self.path.margin(self.law.command(t).x_c - p.x_o), 1,
+                       on_fall=self._path_end)
         if self.bistable:
             contact = (lambda t, y: y[0] - y[2]) if self.body else (lambda t, y: y[0] - p.x_o)
             self.switches = [
@@ -257,20 +379,71 @@ class _ArmModel(_Discrete):
                         once=True),
                 path]
 
+    # -- (N5) the start in cruise at speed V along the path, xi0 the command's place on it
+    def _lag(self, xi: float, V: float, e1: np.ndarray, e2: np.ndarray, e0: np.ndarray) -> np.ndarray:
+        """e = -K^-1 (M (q_d'' + e'') + C q' + D e' + m_t J_u^T (J_u q'' + u . J_p' q')) at q = q_d + e0,
+        q' = q_d' + e1, q'' = q_d'' + e2 (the tool riding on the flange, bi-stable on its forward end-stop)."""
+        plant = self.plant
+        q_d, s = self.path(xi)
+        qdd_d = self.path.curvature(xi) * V ** 2
+        q, v, a = q_d + e0, s * V + e1, qdd_d + e2
+        M, h, J, _, b = plant.kinematics(q, v)
+        Ju = plant.u @ J[:3]
+        m_t = self.p.m_t
+        return -(M @ a + h + plant.D * e1 + m_t * Ju * (Ju @ a + b)) / plant.K
+
+    def quasi_static(self, xi0: float, V: float) -> tuple[np.ndarray, np.ndarray]:
+        """The quasi-static start (``start="quasi_static"``, the first version of (N5)): q = q_d + e with
+        e = -K^-1 (M q_d'' + C q_d'), q' = q_d' (the lag's own rate left out)."""
+        z = np.zeros(self.plant.n)
+        q_d, s = self.path(xi0)
+        return q_d + self._lag(xi0, V, z, z, z), s * V
+
+    def settled(self, xi0: float, V: float) -> tuple[np.ndarray, np.ndarray]:
+        """(N5) the settled cruise: e(t) the lag that follows the path with no free oscillation, the fixed point of
+        e = -K^-1 (M (q_d'' + e'') + C(q, q') q' + D e' + ...) with e a polynomial of degree SETTLE_DEGREE in
+        xi (least squares on nodes xi0 + k h, |k| <= SETTLE_NODES; d/dt = V d/dxi): on polynomials d/dt is
+        nilpotent, so the passes converge to the forced (particular) solution of the tracking error equation
+        for the path's command -- what a start from rest leaves once its free oscillation has decayed, whatever
+        the gains' frequencies against the path's rate. Returns q(t0), q'(t0)."""
+        P = np.polynomial.polynomial
+        h = SETTLE_SPAN / SETTLE_NODES
+        dx = h * np.arange(-SETTLE_NODES, SETTLE_NODES + 1)
+        n = self.plant.n
+        e = d1 = d2 = np.zeros((len(dx), n))
+        last = None
+        for _ in range(SETTLE_PASSES):
+            e = np.array([self._lag(xi0 + x, V, d1[k], d2[k], e[k]) for k, x in enumerate(dx)])
+            c = P.polyfit(dx, e, SETTLE_DEGREE)                  # (degree + 1) x n
+            c1 = P.polyder(c) * V
+            d1, d2 = P.polyval(dx, c1).T, P.polyval(dx, P.polyder(c1) * V).T
+            now = np.concatenate([c[0], c1[0] / V])
+            if last is not None and np.max(np.abs(now - last)) <= 1e-9 * max(np.max(np.abs(now)), 1e-9):
+                q_d, s = self.path(xi0)
+                return q_d + c[0], s * V + c1[0]
+            last = now
+        return None, None     # no convergence: the path's rate is not slow against the joints' dynamics
+
+    def _command(self, t: float):
+        """q_d [rad], q_d' [rad/s] at t (N3)."""
+        c = self.law.command(t)
+        q_d, s = self.path(c.x_c - self.p.x_o)
+        return q_d, s * c.v_c
+
     # -- kinematics and forces of a state
     def _x_r(self, y) -> float:
-        return self.plant.flange(y[self.iq:self.iv], y[self.iv:self.id], self.p.x_o)[0]
+        return self.plant.flange(y[self.iq:self.iv], y[self.iv:], self.p.x_o)[0]
 
     def _surface(self, y) -> tuple[float, float]:
         return (y[2 * self.bistable], y[2 * self.bistable + 1]) if self.body else (self.p.x_o, 0.0)
 
     def _contact_force(self, t, y) -> float:
-        x_r, v_r = self.plant.flange(y[self.iq:self.iv], y[self.iv:self.id], self.p.x_o)
+        x_r, v_r = self.plant.flange(y[self.iq:self.iv], y[self.iv:], self.p.x_o)
         return rigid_contact_force(self.p, x_r, v_r, self.chi_c, *self._surface(y))
 
     def _forces(self, y) -> dict:
         """x_r, v_r and the end-effector's forces at state ``y``."""
-        q, v = y[self.iq:self.iv], y[self.iv:self.id]
+        q, v = y[self.iq:self.iv], y[self.iv:]
         x_r, v_r = self.plant.flange(q, v, self.p.x_o)
         x_s, v_s = self._surface(y)
         if self.bistable:
@@ -281,15 +454,14 @@ class _ArmModel(_Discrete):
 
     def rhs(self, t, y):
         plant = self.plant
-        q, v, q_d = y[self.iq:self.iv], y[self.iv:self.id], y[self.id:]
-        c = self.law.command(t)
-        qd_d = plant.approach(q_d) * c.v_c
+        q, v = y[self.iq:self.iv], y[self.iv:]
+        q_d, qd_d = self._command(t)
         fr = self._forces(y)
         qdd, _ = plant.accelerations(q, v, q_d, qd_d, fr["F"], self.m_t, 0.0 if self.bistable else fr["F_c"])
         out = [y[1], fr["f"].a_t] if self.bistable else []
         if self.body:
             out += [fr["v_s"], body_region_acceleration(fr["F_c"], self.p.m_o)]
-        return np.concatenate([out, v, qdd, qd_d])
+        return np.concatenate([out, v, qdd])
 
     # -- switch handlers (t, y at the switch)
     def _contact_on(self, t, y):
@@ -315,8 +487,8 @@ class _ArmModel(_Discrete):
             y = Y[:, k]
             c = self.law.command(float(tk))
             fr = self._forces(y)
-            q, v, q_d = y[self.iq:self.iv], y[self.iv:self.id], y[self.id:]
-            qdd, a_r = self.plant.accelerations(q, v, q_d, self.plant.approach(q_d) * c.v_c, fr["F"], self.m_t,
+            q, v = y[self.iq:self.iv], y[self.iv:]
+            qdd, a_r = self.plant.accelerations(q, v, *self._command(float(tk)), fr["F"], self.m_t,
                                                 0.0 if self.bistable else fr["F_c"])
             if self.bistable:
                 f = fr["f"]
@@ -340,23 +512,25 @@ class _ArmModel(_Discrete):
 
 def simulate_arm(arm: Arm, spec: ArmSpec, configuration: str, params: Params, t_hit: float, stop_time: float, *,
                  linearised: bool = False, reading: str = "worst_case", T_scan: float | None = None,
-                 scan_phase: float = 0.0, t_lead: float = T_LEAD, rtol: float = 1e-9, atol: float = 1e-12,
+                 scan_phase: float = 0.0, t_lead: float = T_LEAD, start: str = "settled", rtol: float = 1e-9,
+                 atol: float = 1e-12,
                  sample_interval: float = 1e-3, fine_interval: float = 2e-5, max_step: float = 1e-3,
                  include_steps: bool = True) -> ReferenceResult:
     """The collision of ``configuration`` ('bistable' or 'rigid') with the ``params`` of its scenario
     (:func:`eecosim.models.scenarios.scenario`: the motion law, the end-effector, the obstacle at x_o) carried by
     the nonlinear ``arm`` (:func:`eecosim.models.arm.load_arm`) at ``spec``, from ``t_hit - t_lead`` (N5) to
-    ``stop_time`` [s] or the end of the arm's path (N6). ``linearised``: (N7). The other options as for
+    ``stop_time`` [s] or the end of the arm's path (N6). ``linearised``: (N7). ``start``: "settled" (N5) or
+    "quasi_static" (the lag without its rate, the first version; for comparison). The other options as for
     :func:`eecosim.models.reference.simulate`; ``stats`` adds ``path_end`` [s] (None when the run went on to
     ``stop_time``) and ``t_start``."""
     params.validate()
     if not (stop_time > t_hit and math.isfinite(stop_time)):
         raise ValueError(f"stop_time must be a finite time after t_hit = {t_hit!r} s, got {stop_time!r}")
     plant = ArmPlant(arm, spec, linearised)
-    m = _ArmModel(plant, configuration, params, t_hit, reading, T_scan, scan_phase, t_lead)
+    m = _ArmModel(plant, configuration, params, t_hit, reading, T_scan, scan_phase, t_lead, stop_time, start)
     cols, stats = integrate(m, m.t0, stop_time, rtol=rtol, atol=atol, sample_interval=sample_interval,
                             fine_interval=fine_interval, max_step=max_step, include_steps=include_steps)
-    stats.update(path_end=m.path_end, t_start=m.t0, linearised=linearised)
+    stats.update(path_end=m.path_end, t_start=m.t0, t_lead=t_hit - m.t0, start=m.start, linearised=linearised)
     return ReferenceResult(configuration, params, cols, m.events, stats)
 
 

@@ -129,3 +129,111 @@ def test_bad_input_is_refused(panda, red):
     no_gains = arm.reduce(panda, PANDA_Q, (1, 0, 0))
     with pytest.raises(ArmError, match="needs joint impedance gains"):
         ar.spec_of(no_gains)
+
+
+# -- UR5 pose B (benchmarks/robots.py): a path across the shoulder singularity, the settled start (N3, N5)
+
+UR5_B = (0, -2.0, 1.0, -0.6, -1.57, 0)
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    pytest.importorskip("pinocchio")
+    return arm.load_arm("ur5")
+
+
+def _ur5_spec(ur5, direction):
+    """The study's UR5 gains (each joint alone at Table 3's 165 rad/s, damping ratio 0.026, at pose A)."""
+    from eecosim.models.params import simulation_params
+
+    ar = _ar()
+    p = simulation_params()
+    w, z = math.sqrt(p.k_r / p.m_r), p.c_r / (2 * math.sqrt(p.k_r * p.m_r))
+    K, D = ar.uniform_gains(arm.reduce(ur5, (0, -1.57, 1.57, -1.57, -1.57, 0), (1, 0, 0)).M, w, z)
+    red = arm.reduce(ur5, UR5_B, direction, stiffness=K, damping=D)
+    return red, ar.ArmSpec(UR5_B, direction, None, tuple(K), tuple(D))
+
+
+def test_the_command_path_crosses_the_ur5_shoulder_singularity_on_the_line(ur5):
+    """(N3) UR5 pose B along x: 0.11 to 0.15 m before the contact pose the straight line takes the wrist point
+    past the base axis (the shoulder singularity: J's smallest singular value falls to under 1e-3 of its value at
+    the pose, while u stays in J's range and |s| under 1.2 |s0|). The velocity form q' = s(q) is unstable across
+    it; the command path's nodes, corrected onto the line, and its spline between them stay on the line to 1e-10
+    (position [m] and orientation [rad]) with q_1 = q_6 = 0 (the motion stays in the arm's plane)."""
+    ar = _ar()
+    _, spec = _ur5_spec(ur5, (1, 0, 0))
+    plant = ar.ArmPlant(ur5, spec)
+    path = plant.command_path(-0.2, 0.0)
+    LWA = plant.pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    sig0 = np.linalg.svd(plant.J0, compute_uv=False)[-1]
+    sig, worst = [], 0.0
+    for xi in np.arange(-0.15, -0.11, 0.0005) + 0.00025:           # between the nodes
+        q, s = path(xi)
+        J = np.asarray(plant.pin.computeFrameJacobian(plant.model, plant.data_d, q, plant.fid, LWA))
+        sig.append(np.linalg.svd(J, compute_uv=False)[-1])
+        worst = max(worst, float(np.max(np.abs(plant.pose_error(q, xi)))), abs(q[0]), abs(q[5]))
+        assert np.linalg.norm(s) < 1.2 * plant.s0_norm
+    assert min(sig) < 1e-3 * sig0
+    assert worst < 1e-10
+
+
+def test_the_ur5_at_1_7_m_s_trips_at_the_contact_as_the_linearised_arm(ur5):
+    """UR5 pose B along x, bi-stable end-effector against the hand at 1.7 m/s (the case the first command, the
+    velocity form integrated with the run, tripped 57 ms early at 516 N): the sensor trips after the contact and the
+    first impact's peak is the linearised arm's to 0.5 %."""
+    ar = _ar()
+    red, spec = _ur5_spec(ur5, (1, 0, 0))
+    sc = scenario("fig5", V_c=1.7, **obstacle_parameters(region("hand"), "transient"), **red.params())
+    peaks = {}
+    for lin in (False, True):
+        r = ar.simulate_arm(ur5, spec, "bistable", sc.params, sc.t_hit, sc.t_hit + 0.008, linearised=lin,
+                            include_steps=False)
+        t_on, t_trip = r.event_times("contact_on"), r.event_times("sensor")
+        assert t_on and t_trip and t_trip[0] > t_on[0]
+        peaks[lin] = float(np.max(r.columns["F_contact"]))
+    assert peaks[False] == pytest.approx(peaks[True], rel=5e-3)
+
+
+def test_a_settled_start_is_in_the_cruise_a_longer_lead_reaches(ur5):
+    """(N5) UR5 pose B along x at 1.7 m/s, rigid tool, the lightly damped gains (its slowest joint mode decays
+    at 1.9 /s: a start's transient outlives any lead the arm's reach allows): the runs started 60 and 30 ms before
+    the contact agree on the TCP's velocity to 1e-6 m/s (the settled cruise is one trajectory, whatever its
+    start), where the quasi-static start (the lag without its rate, q' = q_d') leaves a free oscillation that
+    makes them differ by over 1e-4 m/s."""
+    ar = _ar()
+    red, spec = _ur5_spec(ur5, (1, 0, 0))
+    sc = scenario("fig4", V_c=1.7, **obstacle_parameters(region("hand"), "transient"), **red.params())
+    gap = {}
+    for start in ("settled", "quasi_static"):
+        v = []
+        for lead in (0.06, 0.03):
+            r = ar.simulate_arm(ur5, spec, "rigid", sc.params, sc.t_hit, sc.t_hit + 1e-3, t_lead=lead, start=start,
+                                include_steps=False)
+            assert r.stats["start"] == start
+            t = np.round(r.columns["t"], 9)
+            v.append({tk: vk for tk, vk in zip(t, r.columns["v_r"]) if tk < sc.t_hit})
+        common = sorted(set(v[0]) & set(v[1]))
+        assert len(common) >= 25
+        gap[start] = max(abs(v[0][t] - v[1][t]) for t in common)
+    assert gap["settled"] < 1e-6 < 1e-4 < gap["quasi_static"]
+
+
+def test_the_start_moves_into_the_arms_reach(ur5):
+    """(N5) UR5 pose B along -z: 77 mm above the contact pose the arm is nearly stretched (|s| over 2 |s0|, the
+    elbow singularity at about 0.1 m), so at 1.66 m/s the run starts later than t_lead asks, its settling window
+    (30 mm) within reach, still in cruise; a pose whose line leaves reach right behind it is refused."""
+    ar = _ar()
+    red, spec = _ur5_spec(ur5, (0, 0, -1))
+    sc = scenario("fig4", V_c=1.66, **obstacle_parameters(region("hand"), "transient"), **red.params())
+    r = ar.simulate_arm(ur5, spec, "rigid", sc.params, sc.t_hit, sc.t_hit + 1e-3, include_steps=False)
+    assert 0.02 < r.stats["t_lead"] < 0.05 and r.stats["start"] == "settled"
+    xi0 = -1.66 * r.stats["t_lead"]        # the command's place at the start, in cruise
+    plant = ar.ArmPlant(ur5, spec)
+    q_d, s = plant.command_path(xi0 - ar.SETTLE_SPAN, 0.0)(xi0 - ar.SETTLE_SPAN)
+    assert np.linalg.norm(s) == pytest.approx(ar.S_START * plant.s0_norm, rel=0.05)   # the window's edge
+    stretched = (0, -1.2, 0.05, -0.4, -1.57, 0)
+    red2 = arm.reduce(ur5, stretched, (0, 0, -1), stiffness=spec.K, damping=spec.D)
+    sc2 = scenario("fig4", V_c=0.5, **obstacle_parameters(region("hand"), "transient"), **red2.params())
+    with pytest.raises(ArmError, match="cannot approach its contact pose"):
+        ar.simulate_arm(ur5, ar.ArmSpec(stretched, (0, 0, -1), None, spec.K, spec.D), "rigid", sc2.params,
+                        sc2.t_hit, sc2.t_hit + 1e-3)
