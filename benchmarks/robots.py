@@ -101,34 +101,44 @@ def _rows(recs: list[dict]) -> list[dict]:
             for r in recs]
 
 
-def run_case(d: dict, out: Path, workers: int | None, quick: bool, nonlinear: bool = True) -> list[dict]:
-    """The case's envelopes: the n-joint and one-mass ones scanned, then (``nonlinear``) the nonlinear
-    reference's bracketed."""
+def run_case(d: dict, out: Path, workers: int | None, quick: bool, nonlinear: bool = True,
+             cosim_rows: list[dict] | None = None) -> list[dict]:
+    """The case's envelopes: the n-joint and one-mass ones scanned (or ``cosim_rows``, kept from an earlier
+    run), then (``nonlinear``) the nonlinear reference's bracketed."""
     obstacles = OBSTACLES[:2] if quick else OBSTACLES
     options = {"engine": "cosim", "v_lo": env.V_RANGE[0], "v_hi": env.V_RANGE[1],
                "n_scan": 6 if quick else env.N_SCAN, "rel_tol": 0.02 if quick else env.REL_TOL}
-    rows = []
-    for model in MODELS[:2]:
+    rows = list(cosim_rows or [])
+    for model in MODELS[:2] if cosim_rows is None else ():
         recs = env.run_envelope(_points(d, obstacles), out / "cases" / d["case"] / model, workers=workers,
                                 progress=False, **options, **({"arm": _arm(d, model)} if _arm(d, model) else {}))
         rows += [{"case": d["case"], "model": model, **r} for r in _rows(recs)]
     if not nonlinear:
         return rows
-    ref = {(r["end_effector"], r["obstacle"]): r["v_max"] for r in rows if r["model"] == "n_joint"}
+    return rows + _bracketed(d, _points(d, obstacles), rows, "n_joint", out / "cases" / d["case"], workers,
+                             options, _arm(d, "nonlinear"))
+
+
+def _bracketed(d: dict, points: list[dict], rows: list[dict], ref_model: str, where: Path, workers: int | None,
+               options: dict, arm_option: dict, model: str = "nonlinear") -> list[dict]:
+    """The nonlinear reference's v_max of each point: the safe/unsafe boundary refined from a +-0.5 % bracket
+    around ``ref_model``'s v_max (moved by 5 % until it holds one)."""
+    ref = {(r["end_effector"], r["obstacle"]): r["v_max"] for r in rows if r["model"] == ref_model}
+    rows = []
     todo = {}
-    for pt in _points(d, obstacles):
+    for pt in points:
         v = ref.get((pt["end_effector"], pt["obstacle"]))
         if v is None:
             continue
         v = min(max(v, env.V_RANGE[0]), env.V_RANGE[1])
         todo[(pt["end_effector"], pt["obstacle"])] = {**pt, "v_lo": max(env.V_RANGE[0], round(v / BRACKET, 6)),
                                                       "v_hi": min(env.V_RANGE[1], round(v * BRACKET, 6))}
-    opts = {**options, "engine": "arm", "n_scan": 2, "arm": _arm(d, "nonlinear")}
+    opts = {**options, "engine": "arm", "n_scan": 2, "arm": arm_option}
     for k in range(1, ROUNDS + 1):
         if not todo:
             break
-        recs = env.run_envelope(list(todo.values()), out / "cases" / d["case"] / f"nonlinear-{k}", workers=workers,
-                                progress=False, **opts)
+        recs = env.run_envelope(list(todo.values()), where / f"{model}-{k}", workers=workers, progress=False,
+                                **opts)
         again = {}
         for r in _rows(recs):
             key = (r["end_effector"], r["obstacle"])
@@ -140,10 +150,80 @@ def run_case(d: dict, out: Path, workers: int | None, quick: bool, nonlinear: bo
                 again[key] = {**pt, "v_lo": max(env.V_RANGE[0], round(lo, 6)),
                               "v_hi": min(env.V_RANGE[1], round(hi, 6))}
                 continue
-            rows.append({"case": d["case"], "model": "nonlinear", "rounds": k,
+            rows.append({"case": d["case"], "model": model, "rounds": k,
                          "bracket_held": not (lo_unsafe or hi_safe), **r})
         todo = again
     return rows
+
+
+#: (N8) the elastic-drive row: illustrative drives of a harmonic-drive arm of the Panda's size, not Panda
+#: measurements (Franka publishes neither its rotor inertia nor its gear stiffness): rotors N^2 I_m [kg m^2] (gear
+#: ratio about 100, rotor inertia 1e-5..3e-5 kg m^2), gear stiffness [N m/rad] and damping [N m s/rad] of the order
+#: reported for harmonic drives of lightweight arms (1e4 N m/rad)
+ELASTIC = {"case": "panda-A-x", "armature": [0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1],
+           "gear_stiffness": [1e4, 1e4, 1e4, 1e4, 5e3, 5e3, 5e3], "gear_damping": [10.0, 10.0, 10.0, 10.0, 5.0, 5.0, 5.0],
+           "obstacles": ["hand", "hand:clamped"]}
+
+
+def run_elastic(out: Path, workers: int | None) -> dict:
+    """The elastic-drive row: v_max of the two-mass reduction (A7, co-simulated), of the one-mass reduction with
+    the rotors rigidly coupled (m_r = m_f + m_m, A3) and of the nonlinear arm with elastic drives (N8), bracketed
+    around the two-mass one's."""
+    robot, pose_name, _ = ELASTIC["case"].split("-")
+    pose = next(q for r, n, q in CASES if r == robot and n == pose_name)
+    K, D, source = gains(robot)
+    a = arm.load_arm(robot)
+    u = DIRECTIONS["x"]
+    red = arm.reduce(a, pose, u, stiffness=K, damping=D, armature=ELASTIC["armature"],
+                     gear_stiffness=ELASTIC["gear_stiffness"], gear_damping=ELASTIC["gear_damping"])
+    rigid = arm.reduce(a, pose, u, stiffness=K, damping=D, armature=ELASTIC["armature"])
+    d = {"case": ELASTIC["case"] + "-elastic", **red.as_dict(), "K": K, "D": D, "gains": source,
+         **{k: ELASTIC[k] for k in ("armature", "gear_stiffness", "gear_damping")}}
+    options = {"engine": "cosim", "v_lo": env.V_RANGE[0], "v_hi": env.V_RANGE[1], "n_scan": env.N_SCAN,
+               "rel_tol": env.REL_TOL}
+    where = out / "cases" / d["case"]
+    rows = []
+    for model, r in (("two_mass", red), ("one_mass_rigid_drives", rigid)):
+        pts = env.plan(END_EFFECTORS, ELASTIC["obstacles"], {k: float(f"{v:.6g}") for k, v in r.params().items()})
+        recs = env.run_envelope(pts, where / model, workers=workers, progress=False, **options)
+        rows += [{"case": d["case"], "model": model, **x} for x in _rows(recs)]
+    pts = env.plan(END_EFFECTORS, ELASTIC["obstacles"], {k: float(f"{v:.6g}") for k, v in red.params().items()})
+    arm_option = {"robot": robot, "pose": list(pose), "direction": list(u), "tcp": red.tcp, "K": K, "D": D,
+                  **{k: ELASTIC[k] for k in ("armature", "gear_stiffness", "gear_damping")}}
+    rows += _bracketed(d, pts, rows, "two_mass", where, workers, options, arm_option, "nonlinear_elastic")
+    return {"arm": d, "rigid_drives": rigid.as_dict(), "rows": rows}
+
+
+def elastic_markdown(e: dict, wall: float) -> str:
+    d, rd = e["arm"], e["rigid_drives"]
+    v = {}
+    for r in e["rows"]:
+        v.setdefault((r["end_effector"], r["obstacle"]), {})[r["model"]] = r.get("v_max")
+        if r["model"] == "nonlinear_elastic" and not r.get("bracket_held", True):
+            v[(r["end_effector"], r["obstacle"])]["nonlinear_elastic"] = None
+    lines = ["# Elastic drives: the two-mass reduction (A7) against the nonlinear arm with elastic joints (N8)", "",
+             f"Written by `python benchmarks/robots.py --elastic --out results/robots` ({wall:.0f} s on "
+             f"{C.cpu_model()}). {d['case']}: the Panda in pose A, hit at its hand along x, libfranka's joint gains "
+             "on the rotors; illustrative drives, not Panda measurements (Franka publishes neither its rotor inertia "
+             "nor its gear stiffness): rotors N^2 I_m = " + ", ".join(f"{x:g}" for x in d["armature"]) +
+             " kg m^2, gears K_g = " + ", ".join(f"{x:g}" for x in d["gear_stiffness"]) + " N m/rad, C_g = " +
+             ", ".join(f"{x:g}" for x in d["gear_damping"]) + " N m s/rad. See docs/robots.md (A7), "
+             "`eecosim.models.arm_reference` (N8).", "",
+             f"Two-mass reduction along u: m_f = {d['m_f']:.3f} kg (the links), m_m = {d['m_m']:.3f} kg (the rotors), "
+             f"k_g = {d['k_g']:.4g} N/m, c_g = {d['c_g']:.4g} N s/m, k_r = {d['k_r']:.4g} N/m, "
+             f"c_r = {d['c_r']:.4g} N s/m; rigid drives: m_r = {rd['m_r']:.3f} kg.", "",
+             "| end-effector | obstacle | two-mass (A7) | one mass, rigid drives (A3) | nonlinear, elastic (N8) | "
+             "two-mass vs nonlinear | rigid drives vs nonlinear |", "|---|---|---|---|---|---|---|"]
+    for ee in END_EFFECTORS:
+        for o in ELASTIC["obstacles"]:
+            c = v.get((ee, o), {})
+            lines.append(f"| {ee} | {o} | {_f(c.get('two_mass'))} | {_f(c.get('one_mass_rigid_drives'))} | "
+                         f"{_f(c.get('nonlinear_elastic'))} | {_dev(c.get('two_mass'), c.get('nonlinear_elastic'))} | "
+                         f"{_dev(c.get('one_mass_rigid_drives'), c.get('nonlinear_elastic'))} |")
+    lines += ["", "v_max [m/s]: the co-simulations' envelope (1 ms, averaged coupling, boundaries to 0.5 %); the "
+              "nonlinear arm's boundary refined to 0.5 % from a +-0.5 % bracket around the two-mass v_max. -: no "
+              "boundary found in the brackets."]
+    return "\n".join(lines) + "\n"
 
 
 def mu_map(path: Path, n: int = 41) -> Path:
@@ -229,13 +309,17 @@ def _dev(a, b) -> str:
     return "-" if not a or not b else f"{a / b - 1:+.1%}"
 
 
-def markdown(reds: list[dict], rows: list[dict], wall: float) -> str:
+def markdown(reds: list[dict], rows: list[dict], wall: float, nonlinear_only: dict | None = None) -> str:
     p = simulation_params()
     hand = region("hand")
-    lines = ["# Safe speed of real arms: Panda and UR5 (example-robot-data)", "",
-             "Written by `python benchmarks/robots.py --out results/robots --no-nonlinear ur5-B-x,ur5-B-mz` "
-             f"(the last invocation {wall:.0f} s on {C.cpu_model()}, resuming the sweeps under `cases/`; the first "
-             "six cases' nonlinear references took about 35 min on 2 shared cores). "
+    how = ("Written by `python benchmarks/robots.py --out results/robots --no-nonlinear ur5-B-x,ur5-B-mz` "
+           f"(the last invocation {wall:.0f} s on {C.cpu_model()}, resuming the sweeps under `cases/`; the first "
+           "six cases' nonlinear references took about 35 min on 2 shared cores)")
+    if nonlinear_only:
+        how += (f", then `--nonlinear-only {','.join(nonlinear_only['cases'])}` "
+                f"({nonlinear_only['wall_s']:.0f} s), the nonlinear references of those cases with the command path "
+                "and start of `eecosim.models.arm_reference` (N3, N5) as they are now; the other rows as reviewed")
+    lines = ["# Safe speed of real arms: Panda and UR5 (example-robot-data)", "", how + ". "
              "Each arm is hit at its hand frame (Panda `panda_hand`, UR5 `tool0`) along the approach direction u, "
              "in three models: the n joints linearised at the contact pose (the RobotArm FMU, co-simulated), the "
              "one-mass reduction m_r = m_u (free joints), k_r = k_u, c_r = c_u (`eecosim robot`, co-simulated), and "
@@ -316,13 +400,49 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="one case, two obstacles, a coarse scan (a smoke run)")
     ap.add_argument("--no-nonlinear", metavar="CASE[,...]", default="", help="cases whose nonlinear reference is "
                     "not run (e.g. ur5-B-x,ur5-B-mz: see docs/robots.md)")
+    ap.add_argument("--nonlinear-only", metavar="CASE[,...]", default="", help="run only these cases' nonlinear "
+                    "references (bracketed around the n-joint v_max of --out's robots.json); every other row kept "
+                    "from robots.json")
     ap.add_argument("--report", action="store_true", help="rewrite robots.md and the figures from --out's "
                     "robots.json (no simulation)")
+    ap.add_argument("--elastic", action="store_true", help="the elastic-drive row only (elastic.json, elastic.md in "
+                    "--out)")
     args = ap.parse_args()
+    if args.elastic:
+        out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="eecosim-robots-"))
+        out.mkdir(parents=True, exist_ok=True)
+        wall = time.perf_counter()
+        e = run_elastic(out, args.workers)
+        wall = time.perf_counter() - wall
+        (out / "elastic.json").write_text(json.dumps({**e, "wall_s": wall}, indent=1, allow_nan=False,
+                                                     default=float) + "\n")
+        (out / "elastic.md").write_text(elastic_markdown(e, wall))
+        print(f"wrote {out}/elastic.md, elastic.json ({wall:.0f} s)")
+        return
+    if args.nonlinear_only:
+        out = Path(args.out)
+        d = json.loads((out / "robots.json").read_text())
+        only = args.nonlinear_only.split(",")
+        wall = time.perf_counter()
+        rows = [r for r in d["rows"] if r["case"] not in only or r["model"] != "nonlinear"]
+        reds = {x["case"]: x for x in reductions()}
+        for case in only:
+            kept = [r for r in rows if r["case"] == case]
+            rows = [r for r in rows if r["case"] != case] + run_case(reds[case], out, args.workers, False, True, kept)
+            (out / "robots.json").write_text(json.dumps({**d, "rows": rows}, indent=1, allow_nan=False,
+                                                        default=float) + "\n")
+            print(f"{case}: nonlinear done ({time.perf_counter() - wall:.0f} s)", flush=True)
+        d["rows"] = rows
+        d["nonlinear_only"] = {"cases": only, "wall_s": time.perf_counter() - wall}
+        (out / "robots.json").write_text(json.dumps(d, indent=1, allow_nan=False, default=float) + "\n")
+        (out / "robots.md").write_text(markdown(d["arms"], rows, d["wall_s"], d["nonlinear_only"]))
+        plot_vmax(rows, out / "robots_vmax.png")
+        print(f"wrote {out}/robots.md, robots.json, robots_vmax.png")
+        return
     if args.report:
         out = Path(args.out)
         d = json.loads((out / "robots.json").read_text())
-        (out / "robots.md").write_text(markdown(d["arms"], d["rows"], d["wall_s"]))
+        (out / "robots.md").write_text(markdown(d["arms"], d["rows"], d["wall_s"], d.get("nonlinear_only")))
         plot_vmax(d["rows"], out / "robots_vmax.png")
         mu_map(out / "panda_mu_map.png")
         print(f"wrote {out}/robots.md, robots_vmax.png, panda_mu_map.png")

@@ -82,6 +82,10 @@ class ArmSpec:
     D: tuple
     armature: tuple | None = None
     coriolis: bool = False
+    #: (N8) elastic drives: each joint's gear stiffness [N m/rad] (> 0) and damping [N m s/rad] (>= 0; None: 0);
+    #: the armature is then the rotors' inertia B (> 0 on every joint), no longer added to the links' M
+    gear_stiffness: tuple | None = None
+    gear_damping: tuple | None = None
 
 
 class ArmPlant:
@@ -113,7 +117,20 @@ class ArmPlant:
         a = np.zeros(n) if spec.armature is None else np.array(spec.armature, dtype=float).reshape(-1)
         if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
             raise ArmError(f"robot {arm.name}: the armature must be {n} finite numbers >= 0 [kg m^2], got {list(a)}")
-        self._armature = np.diag(a)
+        self.elastic = spec.gear_stiffness is not None
+        if spec.gear_damping is not None and not self.elastic:
+            raise ArmError(f"robot {arm.name}: a gear damping needs the gear stiffness (elastic drives, N8)")
+        if self.elastic:
+            kg = np.array(spec.gear_stiffness, dtype=float).reshape(-1)
+            cg = np.zeros(n) if spec.gear_damping is None else np.array(spec.gear_damping, dtype=float).reshape(-1)
+            for what, v, ok, sign in (("gear stiffness", kg, kg > 0, "> 0"), ("gear damping", cg, cg >= 0, ">= 0")):
+                if v.shape != (n,) or not np.all(np.isfinite(v)) or not np.all(ok):
+                    raise ArmError(f"robot {arm.name}: the {what} must be {n} finite numbers {sign}, got {list(v)}")
+            if not np.all(a > 0):
+                raise ArmError(f"robot {arm.name}: elastic drives need every rotor's inertia (armature > 0 on each "
+                               f"of the {n} joints), got {list(a)}")
+            self.Kg, self.Cg, self.B = kg, cg, a
+        self._armature = np.zeros((n, n)) if self.elastic else np.diag(a)
         self.coriolis = spec.coriolis
         self.lo, self.hi = self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
         self._zero = np.zeros(n)
@@ -178,6 +195,18 @@ class ArmPlant:
         tau = self.K * (q_d - q) + self.D * (qd_d - v) - h - Ju * (F + F_contact + m_t * b)
         qdd = np.linalg.solve(M + m_t * np.outer(Ju, Ju) if m_t else M, tau)
         return qdd, float(Ju @ qdd) + b
+
+    def elastic_accelerations(self, q, v, th, dth, q_d, qd_d, F: float, m_t: float, F_contact: float = 0.0):
+        """(N8) the links' q'', the rotors' theta'' [rad/s^2] and a_r [m/s^2] with elastic drives: the gears'
+        torque tau_g = K_g (theta - q) + C_g (theta' - q') drives the links (N4 with tau_g for the controller's
+        torque), the controller drives the rotors."""
+        M, h, J, _, b = self.kinematics(q, v)
+        Ju = self.u @ J[:3]
+        tau_g = self.Kg * (th - q) + self.Cg * (dth - v)
+        tau = tau_g - h - Ju * (F + F_contact + m_t * b)
+        qdd = np.linalg.solve(M + m_t * np.outer(Ju, Ju) if m_t else M, tau)
+        thdd = (self.K * (q_d - th) + self.D * (qd_d - dth) - tau_g) / self.B
+        return qdd, thdd, float(Ju @ qdd) + b
 
     def flange(self, q: np.ndarray, v: np.ndarray, x_o: float) -> tuple[float, float]:
         """(N1) x_r [m], v_r [m/s]."""
@@ -327,6 +356,9 @@ class _ArmModel(_Discrete):
         n = plant.n
         k = 2 * self.bistable + 2 * self.body
         self.iq, self.iv = k, k + n
+        self.elastic = plant.elastic
+        self.ith, self.idth = k + 2 * n, k + 3 * n        # (N8) rotors: theta, theta'
+        self.nq = k + 2 * n
         self.m_t = 0.0 if self.bistable else p.m_t
         # (N5): steady cruise at t0 = t_hit - t_lead
         self.t0 = t_hit - t_lead
@@ -359,6 +391,8 @@ class _ArmModel(_Discrete):
             x_r, v_r = plant.flange(q, qd, p.x_o)
             tool = [x_r + preload_slider_position(p) - p.C1, v_r]
         self.y0 = np.concatenate([tool, [p.x_o, 0.0] if self.body else [], q, qd])
+        if self.elastic:
+            self.y0 = np.concatenate([self.y0, self._rotors0])
         C1, C2, ss = p.C1, p.C2, p.s_sensor
         path = _Switch("path_end", lambda t, y: self.path.margin(self.law.command(t).x_c - p.x_o), 1,
                        on_fall=self._path_end)
@@ -384,20 +418,33 @@ class _ArmModel(_Discrete):
         """e = -K^-1 (M (q_d'' + e'') + C q' + D e' + m_t J_u^T (J_u q'' + u . J_p' q')) at q = q_d + e0,
         q' = q_d' + e1, q'' = q_d'' + e2 (the tool riding on the flange, bi-stable on its forward end-stop)."""
         plant = self.plant
+        n = plant.n
         q_d, s = self.path(xi)
         qdd_d = self.path.curvature(xi) * V ** 2
-        q, v, a = q_d + e0, s * V + e1, qdd_d + e2
+        q, v, a = q_d + e0[:n], s * V + e1[:n], qdd_d + e2[:n]
         M, h, J, _, b = plant.kinematics(q, v)
         Ju = plant.u @ J[:3]
         m_t = self.p.m_t
-        return -(M @ a + h + plant.D * e1 + m_t * Ju * (Ju @ a + b)) / plant.K
+        tau = M @ a + h + m_t * Ju * (Ju @ a + b)       # the links' torque
+        if not self.elastic:
+            return -(tau + plant.D * e1) / plant.K
+        # (N8) z = (e, g), g = theta - q the gears' deflection: K_g g + C_g g' = tau, and on the rotors
+        # K (q_d - theta) + D (q_d' - theta') = B theta'' + tau
+        n = plant.n
+        g1, g2 = e1[n:], e2[n:]
+        g_new = (tau - plant.Cg * g1) / plant.Kg
+        total = -(plant.B * (a + g2) + tau + plant.D * (e1[:n] + g1)) / plant.K
+        return np.concatenate([total - g_new, g_new])
 
     def quasi_static(self, xi0: float, V: float) -> tuple[np.ndarray, np.ndarray]:
         """The quasi-static start (``start="quasi_static"``, the first version of (N5)): q = q_d + e with
         e = -K^-1 (M q_d'' + C q_d'), q' = q_d' (the lag's own rate left out)."""
-        z = np.zeros(self.plant.n)
+        z = np.zeros(self.plant.n * (2 if self.elastic else 1))
         q_d, s = self.path(xi0)
-        return q_d + self._lag(xi0, V, z, z, z), s * V
+        e = self._lag(xi0, V, z, z, z)
+        if self.elastic:
+            e = self._lag(xi0, V, z, z, e)      # the gears' deflection at q = q_d + e
+        return self._state(q_d, s * V, e, z)
 
     def settled(self, xi0: float, V: float) -> tuple[np.ndarray, np.ndarray]:
         """(N5) the settled cruise: e(t) the lag that follows the path with no free oscillation, the fixed point of
@@ -409,7 +456,7 @@ class _ArmModel(_Discrete):
         P = np.polynomial.polynomial
         h = SETTLE_SPAN / SETTLE_NODES
         dx = h * np.arange(-SETTLE_NODES, SETTLE_NODES + 1)
-        n = self.plant.n
+        n = self.plant.n * (2 if self.elastic else 1)
         e = d1 = d2 = np.zeros((len(dx), n))
         last = None
         for _ in range(SETTLE_PASSES):
@@ -420,9 +467,18 @@ class _ArmModel(_Discrete):
             now = np.concatenate([c[0], c1[0] / V])
             if last is not None and np.max(np.abs(now - last)) <= 1e-9 * max(np.max(np.abs(now)), 1e-9):
                 q_d, s = self.path(xi0)
-                return q_d + c[0], s * V + c1[0]
+                return self._state(q_d, s * V, c[0], c1[0])
             last = now
         return None, None     # no convergence: the path's rate is not slow against the joints' dynamics
+
+    def _state(self, q_d, qd_d, e, e1):
+        """q, q' = q_d + e, q_d' + e'; with elastic drives (e = (e, g)) the rotors' theta = q + g, theta' = q' + g'
+        kept for y0."""
+        n = self.plant.n
+        q, qd = q_d + e[:n], qd_d + e1[:n]
+        if self.elastic:
+            self._rotors0 = np.concatenate([q + e[n:], qd + e1[n:]])
+        return q, qd
 
     def _command(self, t: float):
         """q_d [rad], q_d' [rad/s] at t (N3)."""
@@ -432,18 +488,18 @@ class _ArmModel(_Discrete):
 
     # -- kinematics and forces of a state
     def _x_r(self, y) -> float:
-        return self.plant.flange(y[self.iq:self.iv], y[self.iv:], self.p.x_o)[0]
+        return self.plant.flange(y[self.iq:self.iv], y[self.iv:self.nq], self.p.x_o)[0]
 
     def _surface(self, y) -> tuple[float, float]:
         return (y[2 * self.bistable], y[2 * self.bistable + 1]) if self.body else (self.p.x_o, 0.0)
 
     def _contact_force(self, t, y) -> float:
-        x_r, v_r = self.plant.flange(y[self.iq:self.iv], y[self.iv:], self.p.x_o)
+        x_r, v_r = self.plant.flange(y[self.iq:self.iv], y[self.iv:self.nq], self.p.x_o)
         return rigid_contact_force(self.p, x_r, v_r, self.chi_c, *self._surface(y))
 
     def _forces(self, y) -> dict:
         """x_r, v_r and the end-effector's forces at state ``y``."""
-        q, v = y[self.iq:self.iv], y[self.iv:]
+        q, v = y[self.iq:self.iv], y[self.iv:self.nq]
         x_r, v_r = self.plant.flange(q, v, self.p.x_o)
         x_s, v_s = self._surface(y)
         if self.bistable:
@@ -454,13 +510,18 @@ class _ArmModel(_Discrete):
 
     def rhs(self, t, y):
         plant = self.plant
-        q, v = y[self.iq:self.iv], y[self.iv:]
+        q, v = y[self.iq:self.iv], y[self.iv:self.nq]
         q_d, qd_d = self._command(t)
         fr = self._forces(y)
-        qdd, _ = plant.accelerations(q, v, q_d, qd_d, fr["F"], self.m_t, 0.0 if self.bistable else fr["F_c"])
+        F_c = 0.0 if self.bistable else fr["F_c"]
         out = [y[1], fr["f"].a_t] if self.bistable else []
         if self.body:
             out += [fr["v_s"], body_region_acceleration(fr["F_c"], self.p.m_o)]
+        if self.elastic:
+            th, dth = y[self.ith:self.idth], y[self.idth:]
+            qdd, thdd, _ = plant.elastic_accelerations(q, v, th, dth, q_d, qd_d, fr["F"], self.m_t, F_c)
+            return np.concatenate([out, v, qdd, dth, thdd])
+        qdd, _ = plant.accelerations(q, v, q_d, qd_d, fr["F"], self.m_t, F_c)
         return np.concatenate([out, v, qdd])
 
     # -- switch handlers (t, y at the switch)
@@ -487,9 +548,13 @@ class _ArmModel(_Discrete):
             y = Y[:, k]
             c = self.law.command(float(tk))
             fr = self._forces(y)
-            q, v = y[self.iq:self.iv], y[self.iv:]
-            qdd, a_r = self.plant.accelerations(q, v, *self._command(float(tk)), fr["F"], self.m_t,
-                                                0.0 if self.bistable else fr["F_c"])
+            q, v = y[self.iq:self.iv], y[self.iv:self.nq]
+            F_c = 0.0 if self.bistable else fr["F_c"]
+            if self.elastic:
+                a_r = self.plant.elastic_accelerations(q, v, y[self.ith:self.idth], y[self.idth:],
+                                                       *self._command(float(tk)), fr["F"], self.m_t, F_c)[2]
+            else:
+                a_r = self.plant.accelerations(q, v, *self._command(float(tk)), fr["F"], self.m_t, F_c)[1]
             if self.bistable:
                 f = fr["f"]
                 row = [y[0], y[1], f.a_t, f.x, y[0] - fr["x_s"], f.F_b, f.F_e, f.F_f, f.F_contact, f.F_robot]

@@ -178,7 +178,8 @@ def collision(params: dict, end_effector: str = "bistable", engine: str = "cosim
     ``arm``: a robot arm instead of the scenario's robot: ``{"joints": ...}`` (the n joints at the contact pose,
     :meth:`eecosim.models.arm.Reduction.joint_model`) makes the co-simulation's robot the RobotArm FMU;
     engine ``"arm"`` integrates the nonlinear arm (:mod:`eecosim.models.arm_reference`) of ``{"robot": NAME|URDF,
-    "pose", "direction", "tcp", "K", "D", "armature"}``; ``params`` still carry the reduced m_r, k_r, c_r that
+    "pose", "direction", "tcp", "K", "D", "armature"}`` (and, for elastic drives (N8), "gear_stiffness",
+    "gear_damping"); ``params`` still carry the reduced m_r, k_r, c_r that
     place nothing but are the scenario's robot."""
     from eecosim.paper.metrics import compute_metrics
 
@@ -246,8 +247,9 @@ def _load_arm(name: str):
 def _arm_spec(arm: dict):
     from eecosim.models.arm_reference import ArmSpec
 
+    gears = {k: tuple(arm[k]) for k in ("gear_stiffness", "gear_damping") if arm.get(k) is not None}
     return ArmSpec(tuple(arm["pose"]), tuple(arm["direction"]), arm.get("tcp"), tuple(arm["K"]), tuple(arm["D"]),
-                   tuple(arm["armature"]) if arm.get("armature") else None, bool(arm.get("coriolis", False)))
+                   tuple(arm["armature"]) if arm.get("armature") else None, bool(arm.get("coriolis", False)), **gears)
 
 
 # -- the search ----------------------------------------------------------------------------------------------------

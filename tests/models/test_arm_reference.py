@@ -237,3 +237,71 @@ def test_the_start_moves_into_the_arms_reach(ur5):
     with pytest.raises(ArmError, match="cannot approach its contact pose"):
         ar.simulate_arm(ur5, ar.ArmSpec(stretched, (0, 0, -1), None, spec.K, spec.D), "rigid", sc2.params,
                         sc2.t_hit, sc2.t_hit + 1e-3)
+
+
+# -- (N8) elastic drives (Spong's flexible joints) against the two-mass reduction (A7)
+
+#: illustrative drives (not Panda measurements): rotors N^2 I_m [kg m^2], gears [N m/rad], [N m s/rad]
+ROTORS = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1)
+GEARS = (1e4, 1e4, 1e4, 1e4, 5e3, 5e3, 5e3)
+GEAR_DAMPING = (10.0, 10.0, 10.0, 10.0, 5.0, 5.0, 5.0)
+
+
+def _elastic(panda, direction=(1, 0, 0)):
+    ar = _ar()
+    red = arm.reduce(panda, PANDA_Q, direction, preset_gains=True, armature=ROTORS, gear_stiffness=GEARS,
+                     gear_damping=GEAR_DAMPING)
+    spec = ar.ArmSpec(PANDA_Q, direction, None, tuple(red.K), tuple(red.D), ROTORS, gear_stiffness=GEARS,
+                      gear_damping=GEAR_DAMPING)
+    return red, ar.ArmPlant(panda, spec)
+
+
+@pytest.mark.parametrize("m_t", [0.0, 0.75])
+def test_elastic_drives_an_impact_first_meets_the_links_alone(panda, m_t):
+    """(N8) at rest at the contact pose, gears relaxed: 1 N along u accelerates the TCP by -1 / (m_f + m_t),
+    m_f the two-mass reduction's flange side (A7: the links without the rotors, 1 / (J_u M^-1 J_u^T)), and the
+    rotors not at all -- where the rigid drives' arm meets the rotors too, 1 / (m_u + m_t) with M + B."""
+    red, plant = _elastic(panda)
+    z = np.zeros(plant.n)
+    q0 = plant.q0
+    qdd, thdd, a_r = plant.elastic_accelerations(q0, z, q0, z, q0, z, 0.0 if m_t else 1.0, m_t, 1.0 if m_t else 0.0)
+    assert a_r == pytest.approx(-1.0 / (red.two_mass["m_f"] + m_t), rel=1e-10)
+    assert np.max(np.abs(thdd)) == 0.0
+    rigid = arm.reduce(panda, PANDA_Q, (1, 0, 0), preset_gains=True, armature=ROTORS)
+    assert red.two_mass["m_f"] + red.two_mass["m_m"] == pytest.approx(rigid.m_u_free, rel=1e-10)
+    assert red.two_mass["m_f"] < 0.5 * rigid.m_u_free       # the rotors are the larger part with these drives
+
+
+def test_elastic_drives_hold_the_tcp_as_drive_and_gears_in_series(panda):
+    """(N8) the static stiffness along u: under 0.01 N along u the arm settles where the controller's joint
+    springs and the gears, in series (J_u (K^-1 + K_g^-1) J_u^T), hold it, 1 / (1/k_u + 1/k_g) of the two-mass
+    reduction (A4, A7); found as the rest state of the nonlinear equations (links and rotors at rest, q'' =
+    theta'' = 0), to 1e-4 (the pose moves by micrometres)."""
+    from scipy.optimize import fsolve
+
+    red, plant = _elastic(panda)
+    n, q0, z = plant.n, plant.q0, np.zeros(plant.n)
+    F = 0.01
+
+    def rest(x):
+        qdd, thdd, _ = plant.elastic_accelerations(x[:n], z, x[n:], z, q0, z, F, 0.0)
+        return np.concatenate([qdd, thdd])
+
+    x = fsolve(rest, np.concatenate([q0, q0]), xtol=1e-12)
+    assert np.max(np.abs(rest(x))) < 1e-9
+    dx = plant.u @ (plant.kinematics(x[:n], z)[3] - plant.p0)
+    k_series = 1.0 / (1.0 / red.k_u + 1.0 / red.two_mass["k_g"])
+    assert -F / dx == pytest.approx(k_series, rel=1e-4)
+    assert k_series < 0.97 * red.k_u                # the gears soften it measurably (by 4.5 %)
+
+
+def test_elastic_drives_are_refused_without_rotors_or_with_bad_gears(panda, red):
+    ar = _ar()
+    with pytest.raises(ArmError, match="every rotor's inertia"):
+        ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, tuple(red.K), tuple(red.D), gear_stiffness=GEARS))
+    with pytest.raises(ArmError, match="gear stiffness must be 7"):
+        ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, tuple(red.K), tuple(red.D), ROTORS,
+                                      gear_stiffness=GEARS[:6]))
+    with pytest.raises(ArmError, match="needs the gear stiffness"):
+        ar.ArmPlant(panda, ar.ArmSpec(PANDA_Q, (1, 0, 0), None, tuple(red.K), tuple(red.D), ROTORS,
+                                      gear_damping=GEAR_DAMPING))
