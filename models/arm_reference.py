@@ -17,9 +17,15 @@ centrifugal torques, p(q) the TCP frame's origin and J(q) its 6 x n frame Jacobi
 (N2)  the controller: tau = K (q_d - q) + D (q_d' - q') + g(q), joint impedance with gravity compensation, so
       gravity cancels (it is left out of the dynamics, as in the 1-D models of models/); with ``coriolis`` it
       also compensates C(q, q') q' (libfranka's joint impedance example does).
-(N3)  the approach along u mapped to the joints: q_d' = s(q_d) v_c(t), s(q) = J(q)^+ (u, 0) scaled to
-      J_u s = 1 (:func:`eecosim.models.arm.approach_motion`): the TCP command moves along the straight line
-      through p(q0) at fixed orientation, q_d = q0 when x_c = x_o. Linearised at q0, q_d = q0 + s(q0) (x_c - x_o):
+(N3)  the approach along u mapped to the joints: the TCP command moves along the straight line through p(q0) at
+      fixed orientation, q_d = P(x_c(t) - x_o) with P(xi) the joints that put the TCP xi along u from p(q0)
+      (P(0) = q0) and P'(xi) = s(P(xi)), s(q) = J(q)^+ (u, 0) scaled to J_u s = 1
+      (:func:`eecosim.models.arm.approach_motion`), so q_d' = s(q_d) v_c. P is solved once per run on nodes 1 mm
+      apart, each predicted by a Runge-Kutta step of P' = s(P) and corrected onto the line by Newton
+      (:class:`CommandPath`): integrated alone (the first version of this reference made q_d a state with
+      q_d' = s(q_d) v_c), the velocity form is unstable across a singularity the line crosses with u in the range
+      of J -- UR5 pose B along x passes the shoulder singularity 0.13 m before the contact, where it ran away
+      within microseconds and shook the tool off its end-stop. Linearised at q0, q_d = q0 + s(q0) (x_c - x_o):
       the RobotArm's command (R1).
 (N4)  the dynamics, the end-effector's force F_robot on the flange along u (positive pushing it back):
           M(q) q'' + C(q, q') q' = K (q_d - q) + D (q_d' - q') - J_u^T F_robot
@@ -28,18 +34,33 @@ centrifugal torques, p(q) the TCP frame's origin and J(q) its 6 x n frame Jacobi
           (M + m_t J_u^T J_u) q'' = K (q_d - q) + D (q_d' - q') - C q' - J_u^T (F_contact + m_t u . (J_p' q'))
       The bi-stable tool is its own body along u (x_t, v_t; eq 12), F_robot = F_b + F_e + F_f.
 (N5)  the start: in steady cruise T_LEAD before the nominal contact t_hit (the motion law is the scenario's, but a
-      start from rest would need the whole approach, metres at the speeds studied, outside any arm's reach):
-      q_d on the path x_o - x_c(t0) before q0 (N3 integrated backwards), q' = q_d' = s V_c and q = q_d + e* with
-      e* = -K^-1 (M q_d'' + C q_d' + ...), the quasi-static lag of the controller on the curved joint path, so the
-      start excites no transient beyond second order. The linear models start from rest at t = 0 and reach
-      contact in cruise (T_SETTLE after the acceleration, their start-up oscillation decayed; a residue of a few
-      per cent of a_c / omega in velocity, :mod:`eecosim.models.scenarios`).
+      start from rest would need the whole approach, metres at the speeds studied, outside any arm's reach),
+      q_d = P(x_c(t0) - x_o), in the settled cruise: q = q_d + e, q' = q_d' + e' with e(t) the forced solution of
+      the tracking error equation M (q_d'' + e'') + C q' + ... = -K e - D e' along the path, no free oscillation
+      (:meth:`_ArmModel.settled`: a fixed point over polynomials in the path coordinate, which converges when the
+      path's rate is slow against the joints' dynamics -- the stiff UR5 gains). Where it does not converge (the
+      soft Panda gains at speed) the start is quasi-static, e = -K^-1 (M q_d'' + C q_d' + ...) with q' = q_d'
+      (``stats["start"]`` says which), whose free oscillation the Panda's overdamped joints damp. A start
+      in settled cruise matters for a lightly damped arm: the UR5's slowest joint mode decays at 1.9 /s, so a
+      transient outlives any lead within reach (and the linear models' start-up oscillation, from rest at t = 0,
+      keeps e^(-1.9 x 0.8) = 22 % of its amplitude at the contact). Where the line behind the pose nears a
+      singularity or leaves the joint limits (|s| over S_START x |s(q0)|, e.g. UR5 pose B along -z, nearly
+      stretched 0.08 m above the contact pose) the start moves later, still in cruise (``stats["t_lead"]``).
 (N6)  the arm's reach: the command stops being followed where the path q_d leaves the joint limits or nears a
       singularity (|s(q_d)| over :data:`S_GROW` x |s(q0)|): the run ends there (``stats["path_end"]``, the
       event ``path_end``); a transient contact is over by then at the speeds an envelope probes, and the
       metrics of what was simulated stand.
 (N7)  ``linearised``: M, J_u, s frozen at q0 and no C q' (the RobotArm's R1 integrated by the same loop): the
       difference to the nonlinear run is what linearisation costs.
+(N8)  elastic drives (``gear_stiffness`` K_g, ``gear_damping`` C_g; Spong's flexible joints, the model the
+      two-mass reduction (A7) of :mod:`eecosim.models.arm` reduces): the links q under M(q) (no armature), the
+      rotors theta under B = diag(armature), each joint's gear a spring and damper between them, the controller
+      acting on the rotors:
+          M(q) q'' + C q' = K_g (theta - q) + C_g (theta' - q') - J_u^T F_robot        (the tool as in N4)
+          B theta''       = K (q_d - theta) + D (q_d' - theta') - K_g (theta - q) - C_g (theta' - q')
+      (the rotors' gyroscopic coupling to the links left out, as in Spong's reduced model). At rest an impact
+      first meets the links alone, 1 / (J_u M^-1 J_u^T) = m_f; statically the controller's springs and the gears
+      hold the TCP in series, J_u (K^-1 + K_g^-1) J_u^T. State: the rotors' theta, theta' after q, q'.
 
 :func:`simulate_arm` returns a :class:`eecosim.models.reference.ReferenceResult` with the columns of
 :data:`eecosim.models.reference.COLUMNS` (x_r, v_r, a_r are the TCP along u) and ``q_0`` ... ``q_{n-1}``.
