@@ -85,7 +85,8 @@ from .scenarios import CONFIGURATIONS
 T_LEAD = 0.1      # s of steady cruise simulated before the nominal contact (N5)
 PATH_STEP = 1e-3  # m between the nodes of the command path (N3)
 STARTS = ("settled", "quasi_static")   # (N5)
-SETTLE_SPAN, SETTLE_NODES, SETTLE_DEGREE, SETTLE_PASSES = 0.03, 12, 5, 16   # (N5): m either side, nodes, passes
+SETTLE_SPAN, SETTLE_NODES, SETTLE_DEGREE, SETTLE_PASSES = 0.03, 12, 5, 16
+SETTLE_FIT, SETTLE_STEP = 2e-4, 0.0025   # (N5): the polynomial's largest relative miss of the lag; m the start moves   # (N5): m either side, nodes, passes
 S_GROW = 20.0     # (N6): the path ends where |s(q_d)| exceeds this many times |s(q0)|
 S_START = 2.0     # (N5): the start (and its settling window) lies behind the pose where |s| < S_START |s0|
 
@@ -402,9 +403,18 @@ class _ArmModel(_Discrete):
         self.start = start
         q = None
         if start == "settled":
-            q, qd = self.settled(xi0, c.v_c)
+            q, qd, fit = self.settled(xi0, c.v_c)
+            # a lag the polynomial does not follow (it changes fast near a singularity behind the pose): the
+            # fixed point is no forced solution; start later, where it does, still in cruise
+            while q is not None and fit > SETTLE_FIT and xi0 + SETTLE_STEP < -0.5 * SETTLE_SPAN:
+                self.t0 += SETTLE_STEP / c.v_c
+                c = self.law.command(self.t0)
+                xi0 = c.x_c - p.x_o
+                q, qd, fit = self.settled(xi0, c.v_c)
             if q is None:
                 self.start = "quasi_static (settled: no convergence)"
+            elif fit > SETTLE_FIT:
+                self.start = f"settled (the lag's polynomial misses it by {fit:.1e})"
         if q is None:
             q, qd = self.quasi_static(xi0, c.v_c)
         tool = []
@@ -473,7 +483,8 @@ class _ArmModel(_Discrete):
         xi (least squares on nodes xi0 + k h, |k| <= SETTLE_NODES; d/dt = V d/dxi): on polynomials d/dt is
         nilpotent, so the passes converge to the forced (particular) solution of the tracking error equation
         for the path's command -- what a start from rest leaves once its free oscillation has decayed, whatever
-        the gains' frequencies against the path's rate. Returns q(t0), q'(t0)."""
+        the gains' frequencies against the path's rate. Returns q(t0), q'(t0) and how far the lag on the nodes
+        is from its polynomial (relative; over SETTLE_FIT the polynomial does not follow it and the start moves)."""
         P = np.polynomial.polynomial
         h = SETTLE_SPAN / SETTLE_NODES
         dx = h * np.arange(-SETTLE_NODES, SETTLE_NODES + 1)
@@ -488,9 +499,10 @@ class _ArmModel(_Discrete):
             now = np.concatenate([c[0], c1[0] / V])
             if last is not None and np.max(np.abs(now - last)) <= 1e-9 * max(np.max(np.abs(now)), 1e-9):
                 q_d, s = self.path(xi0)
-                return self._state(q_d, s * V, c[0], c1[0])
+                fit = float(np.max(np.abs(e - P.polyval(dx, c).T))) / max(float(np.max(np.abs(e))), 1e-300)
+                return (*self._state(q_d, s * V, c[0], c1[0]), fit)
             last = now
-        return None, None     # no convergence: the path's rate is not slow against the joints' dynamics
+        return None, None, math.inf    # no convergence: the path's rate is not slow against the joints' dynamics
 
     def _state(self, q_d, qd_d, e, e1):
         """q, q' = q_d + e, q_d' + e'; with elastic drives (e = (e, g)) the rotors' theta = q + g, theta' = q' + g'

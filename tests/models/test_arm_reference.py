@@ -220,17 +220,22 @@ def test_a_settled_start_is_in_the_cruise_a_longer_lead_reaches(ur5):
 
 def test_the_start_moves_into_the_arms_reach(ur5):
     """(N5) UR5 pose B along -z: 77 mm above the contact pose the arm is nearly stretched (|s| over 2 |s0|, the
-    elbow singularity at about 0.1 m), so at 1.66 m/s the run starts later than t_lead asks, its settling window
-    (30 mm) within reach, still in cruise; a pose whose line leaves reach right behind it is refused."""
+    elbow singularity at about 0.1 m), and nearer the lag changes faster than the settling polynomial follows, so
+    at 1.66 m/s the run starts later than t_lead asks (about 10 ms before the contact), its settling window
+    (30 mm) within reach, still in cruise, and settled; a pose whose line leaves reach right behind it is
+    refused."""
     ar = _ar()
     red, spec = _ur5_spec(ur5, (0, 0, -1))
     sc = scenario("fig4", V_c=1.66, **obstacle_parameters(region("hand"), "transient"), **red.params())
     r = ar.simulate_arm(ur5, spec, "rigid", sc.params, sc.t_hit, sc.t_hit + 1e-3, include_steps=False)
-    assert 0.02 < r.stats["t_lead"] < 0.05 and r.stats["start"] == "settled"
+    assert 0.005 < r.stats["t_lead"] < 0.03 and r.stats["start"].startswith("settled")
     xi0 = -1.66 * r.stats["t_lead"]        # the command's place at the start, in cruise
     plant = ar.ArmPlant(ur5, spec)
     q_d, s = plant.command_path(xi0 - ar.SETTLE_SPAN, 0.0)(xi0 - ar.SETTLE_SPAN)
-    assert np.linalg.norm(s) == pytest.approx(ar.S_START * plant.s0_norm, rel=0.05)   # the window's edge
+    assert np.linalg.norm(s) < ar.S_START * plant.s0_norm          # the settling window within reach
+    # and settled there: the TCP's velocity stays within 5e-4 m/s over the lead (the lag's rate, no oscillation)
+    v = r.columns["v_r"][r.columns["t"] < sc.t_hit]
+    assert np.ptp(v) < 5e-4
     stretched = (0, -1.2, 0.05, -0.4, -1.57, 0)
     red2 = arm.reduce(ur5, stretched, (0, 0, -1), stiffness=spec.K, damping=spec.D)
     sc2 = scenario("fig4", V_c=0.5, **obstacle_parameters(region("hand"), "transient"), **red2.params())
