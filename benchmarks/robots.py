@@ -318,7 +318,9 @@ def markdown(reds: list[dict], rows: list[dict], wall: float, nonlinear_only: di
     if nonlinear_only:
         how += (f", then `--nonlinear-only {','.join(nonlinear_only['cases'])}` "
                 f"({nonlinear_only['wall_s']:.0f} s), the nonlinear references of those cases with the command path "
-                "and start of `eecosim.models.arm_reference` (N3, N5) as they are now; the other rows as reviewed")
+                "and start of `eecosim.models.arm_reference` (N3, N5) as they are now; the other rows as reviewed "
+                "(their nonlinear peaks, re-run with that code at the safe and unsafe speeds next to the boundary of "
+                "two rows per case, move by at most 1e-4: no v_max moves at the searches' resolution)")
     lines = ["# Safe speed of real arms: Panda and UR5 (example-robot-data)", "", how + ". "
              "Each arm is hit at its hand frame (Panda `panda_hand`, UR5 `tool0`) along the approach direction u, "
              "in three models: the n joints linearised at the contact pose (the RobotArm FMU, co-simulated), the "
