@@ -491,8 +491,14 @@ class _ArmModel(_Discrete):
         n = self.plant.n * (2 if self.elastic else 1)
         e = d1 = d2 = np.zeros((len(dx), n))
         last = None
+        with np.errstate(over="ignore", invalid="ignore"):      # a diverging fixed point is refused below
+            return self._settle(xi0, V, P, dx, e, d1, d2, last)
+
+    def _settle(self, xi0, V, P, dx, e, d1, d2, last):
         for _ in range(SETTLE_PASSES):
             e = np.array([self._lag(xi0 + x, V, d1[k], d2[k], e[k]) for k, x in enumerate(dx)])
+            if not np.all(np.abs(e) < 1.0):        # a lag of a radian: the passes diverge
+                break
             c = P.polyfit(dx, e, SETTLE_DEGREE)                  # (degree + 1) x n
             c1 = P.polyder(c) * V
             d1, d2 = P.polyval(dx, c1).T, P.polyval(dx, P.polyder(c1) * V).T
