@@ -61,6 +61,16 @@ def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, on
     counts = {"cosim": 4 if quick else cosim_points, "reference": n_points}
     tasks = ("cosim",) if quick else (only,) if only else ("cosim", "reference")
     rows = []
+    for task in tasks:   # the local pool first, with no Dask cluster alive (its processes' heartbeats take CPU)
+        n = counts[task]
+        points = grid(n)
+        # untimed: starts this process's forkserver (the pool's workers fork from it; eecosim.studies.pool),
+        # which the first timed sweep would pay alone
+        timed_sweep(points[:2], task, workers=2)
+        w1, f1 = timed_sweep(points, task, workers=1)
+        w2, f2 = timed_sweep(points, task, workers=2)
+        rows.append([task, n, f"{w1:.1f}", f"{n / w1:.2f}", f"{w2:.1f}", f"{n / w2:.2f}", f"{w1 / w2:.2f}",
+                     "-", "-", "-", f1 + f2])
     cluster = client = None
     dask_error = None
     try:
@@ -72,28 +82,18 @@ def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, on
         except Exception as exc:  # no dask: the local rows only
             cluster = client = None
             dask_error = f"{type(exc).__name__}: {exc}"
-        for task in tasks:
-            n = counts[task]
-            points = grid(n)
-            # untimed: starts this process's forkserver (the pool's workers fork from it; eecosim.studies.pool),
-            # which the first timed sweep would pay alone
-            timed_sweep(points[:2], task, workers=2)
-            w1, f1 = timed_sweep(points, task, workers=1)
-            w2, f2 = timed_sweep(points, task, workers=2)
-            row = [task, n, f"{w1:.1f}", f"{n / w1:.2f}", f"{w2:.1f}", f"{n / w2:.2f}", f"{w1 / w2:.2f}"]
-            if client is not None:
-                wd, fd = timed_sweep(points, task, scheduler=client)
-                row += [f"{wd:.1f}", f"{n / wd:.2f}", f"{w1 / wd:.2f}"]
-            else:
-                row += ["-", "-", "-"]
-            fails = f1 + f2 + (fd if client is not None else 0)
-            row.append(str(fails))
-            rows.append(row)
+        if client is not None:
+            for row in rows:
+                n, w1 = row[1], float(row[2])
+                wd, fd = timed_sweep(grid(n), row[0], scheduler=client)
+                row[7:11] = [f"{wd:.1f}", f"{n / wd:.2f}", f"{w1 / wd:.2f}", row[10] + fd]
     finally:
         if client is not None:
             client.close()
         if cluster is not None:
             cluster.close()
+    for row in rows:
+        row[10] = str(row[10])
     t = C.table(["task", "points", "1 worker [s]", "points/s", "2 workers [s]", "points/s", "speed-up 1 -> 2",
                  "Dask 2 workers [s]", "points/s", "speed-up vs 1", "failed points"], rows)
     su = min(float(r[6]) for r in rows)

@@ -298,10 +298,21 @@ def fmi_headers() -> Path:
     return d
 
 
+#: (CC, PATH) -> (the compiler found, its path): c_compiler is asked per sweep point (a point's id names the FMU
+#: kind), and shutil.which stats every PATH entry; a hit is kept while its file is still executable
+_FOUND: dict = {}
+
+
 def c_compiler() -> str:
     """The C compiler for Linux: $CC, else cc, gcc or clang on PATH; BuildError if there is none."""
+    key = (os.environ.get("CC"), os.environ.get("PATH"))
+    hit = _FOUND.get(key)
+    if hit is not None and os.access(hit[1], os.X_OK):
+        return hit[0]
     for cand in ([os.environ["CC"]] if os.environ.get("CC") else []) + ["cc", "gcc", "clang"]:
-        if shutil.which(cand.split()[0]):
+        found = shutil.which(cand.split()[0])
+        if found:
+            _FOUND[key] = (cand, found)
             return cand
     raise BuildError("no C compiler found ($CC, cc, gcc, clang): install one (Debian: apt-get install gcc) to "
                      "build the native FMUs; the pythonfmu FMUs (fmus/build.py) need none")

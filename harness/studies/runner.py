@@ -39,8 +39,9 @@ Storage in ``out_dir``:
 
 * ``sweep.json`` -- written (atomically) at the start of every run: task, options, grid, scenario/system, the
   point list, package versions, start time, isolation settings.
-* ``points.jsonl`` -- one JSON object per finished point, appended, flushed and fsynced as soon as the point
-  finishes: ``id`` (stable hash of task + options + point), ``index`` (position in the point list of the run that
+* ``points.jsonl`` -- one JSON object per finished point, written as soon as the point finishes (fsynced with
+  it, or with a later one where the last fsync was under :data:`eecosim.studies.store.SYNC_EVERY_S` ago, and at the
+  end): ``id`` (stable hash of task + options + point), ``index`` (position in the point list of the run that
   produced it), ``point``, ``status`` ("ok" or "failed"), ``category`` (None or a failure category),
   ``metrics`` (or None), ``error`` and ``traceback`` (tail) for a failed point, ``wall_s`` [s] of the
   evaluation, ``pid`` and ``host`` of the worker, ``finished`` (UTC ISO time), ``attempts``; ``last_t`` [s]

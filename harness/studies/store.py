@@ -1,10 +1,12 @@
-"""The result store of a study folder: ``points.jsonl`` (one record per finished point, appended and fsynced)
+"""The result store of a study folder: ``points.jsonl`` (one record per finished point, written as it
+arrives; fsynced no more often than every :data:`SYNC_EVERY_S`, and at the end)
 and ``sweep.json``; reading them back, repaired and compacted, as records or a DataFrame."""
 
 from __future__ import annotations
 
 import json
 import os
+import time
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -16,6 +18,13 @@ from eecosim.studies.task import Task, _jsonable, point_id
 POINTS_FILE = "points.jsonl"
 
 SWEEP_FILE = "sweep.json"
+
+#: the shortest time between two fsyncs of points.jsonl [s]. A record is written (in the file, whatever happens to
+#: the process) as it arrives; it is fsynced then, or, when the last fsync was less than SYNC_EVERY_S ago, with the
+#: next record or at the end of the run: an fsync per record (~1 ms) kept the parent from handing the next point to
+#: the other worker. A crash of the machine itself may lose the records not yet synced, which a resumed sweep
+#: computes again
+SYNC_EVERY_S = 0.05
 
 
 def read_records(out_dir: str | Path, repair: bool = False) -> list[dict]:
@@ -83,10 +92,13 @@ def _rewrite_records(path: Path, records: list[dict]) -> None:
 
 
 class _Store:
-    """Appends records to points.jsonl, one line each, written and fsynced before the next point is stored.
+    """Appends records to points.jsonl, one line each, written before the next point is stored; fsynced when the
+    last fsync is :data:`SYNC_EVERY_S` old, else with a later record, and when closed.
 
     A write that fails (ENOSPC, EIO, ...) is cut back off the file, so no torn line is left behind, and raises
-    :class:`SweepStorageError` naming the file; the records before it stay as they were.
+    :class:`SweepStorageError` naming the file; the records before it stay as they were. An fsync that fails cuts
+    the file back to its last synced length (what the disk may not hold is not trusted) and says how many records
+    that removed.
     """
 
     def __init__(self, path: Path):
@@ -97,10 +109,27 @@ class _Store:
             raise SweepStorageError(exc.errno, f"cannot open {path} to store sweep results: {exc.strerror}",
                                     str(path)) from None
         self.count = 0
+        self.synced = os.lseek(self.fd, 0, os.SEEK_END)   # bytes known to be on disk (what was there before)
+        self.synced_count = 0
+        self.t_sync = time.monotonic()
 
     @staticmethod
     def _write(fd: int, data: bytes) -> int:
         return os.write(fd, data)
+
+    @staticmethod
+    def _fsync(fd: int) -> None:
+        os.fsync(fd)
+
+    def _error(self, exc: OSError, what: str, cut: int) -> SweepStorageError:
+        try:
+            os.ftruncate(self.fd, cut)  # no torn record: shrinking needs no free space
+        except OSError:
+            pass  # read_records cuts a torn last line off on resume
+        why = exc.strerror or str(exc)
+        return SweepStorageError(exc.errno, f"{what} {self.path}: [Errno {exc.errno}] {why}; the sweep stopped, the "
+                                 f"{self.count} record(s) stored by this run before it are intact; free space (or "
+                                 f"fix the folder) and run the sweep again to resume", str(self.path))
 
     def append(self, rec: dict) -> None:
         data = (json.dumps(rec, allow_nan=False) + "\n").encode()
@@ -110,21 +139,29 @@ class _Store:
             while view:
                 n = self._write(self.fd, view)
                 view = view[n:]
-            os.fsync(self.fd)
         except OSError as exc:
-            try:
-                os.ftruncate(self.fd, start)  # no torn record: shrinking needs no free space
-            except OSError:
-                pass  # read_records cuts a torn last line off on resume
-            why = exc.strerror or str(exc)
-            raise SweepStorageError(exc.errno, f"cannot append the record of point {rec.get('id')} to "
-                                    f"{self.path}: [Errno {exc.errno}] {why}; the sweep stopped, the {self.count} "
-                                    f"record(s) stored by this run before it are intact; free space (or fix "
-                                    f"the folder) and run the sweep again to resume", str(self.path)) from None
+            raise self._error(exc, f"cannot append the record of point {rec.get('id')} to", start) from None
         self.count += 1
+        if time.monotonic() - self.t_sync >= SYNC_EVERY_S:
+            self.sync()
+
+    def sync(self) -> None:
+        """fsync what was written; on failure the file is cut back to its last synced length (SweepStorageError)."""
+        try:
+            self._fsync(self.fd)
+        except OSError as exc:
+            lost = self.count - self.synced_count
+            self.count = self.synced_count
+            raise self._error(exc, f"cannot sync {lost} record(s) to", self.synced) from None
+        self.synced, self.synced_count = os.lseek(self.fd, 0, os.SEEK_END), self.count
+        self.t_sync = time.monotonic()
 
     def close(self) -> None:
-        os.close(self.fd)
+        try:
+            if self.count != self.synced_count:
+                self.sync()
+        finally:
+            os.close(self.fd)
 
 
 def load_results(out_dir: str | Path):

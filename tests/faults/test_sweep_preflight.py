@@ -112,6 +112,34 @@ def test_enospc_while_appending_names_the_file_and_keeps_earlier_records(tmp_pat
     assert read_records(tmp_path)[:2] == stored
 
 
+def test_records_are_synced_together_and_a_failed_sync_cuts_them_off(tmp_path, monkeypatch):
+    """Records arriving within SYNC_EVERY_S of the last fsync share the next one (here: the one at the end); an
+    fsync that fails (EIO) cuts points.jsonl back to what was synced, says how many records that removed, and
+    the sweep resumes from there."""
+    task = Task(SLEEP, {"delay": 0.0})
+    pts = [{"x": float(i)} for i in range(6)]
+    syncs = []
+
+    def failing(fd):
+        syncs.append(fd)
+        raise OSError(errno.EIO, os.strerror(errno.EIO))
+
+    monkeypatch.setattr(store, "SYNC_EVERY_S", 1e9)
+    monkeypatch.setattr(store._Store, "_fsync", staticmethod(failing))
+    with pytest.raises(SweepStorageError) as e:
+        run_sweep(pts, task, tmp_path, workers=1, progress=False)
+    assert len(syncs) == 1 and e.value.errno == errno.EIO
+    assert f"cannot sync 6 record(s) to {tmp_path / POINTS_FILE}: [Errno 5]" in str(e.value)
+    assert "the 0 record(s) stored by this run before it are intact" in str(e.value)
+    assert (tmp_path / POINTS_FILE).read_bytes() == b""
+    monkeypatch.setattr(store._Store, "_fsync", staticmethod(lambda fd: syncs.append(fd)))
+    recs = run_sweep(pts, task, tmp_path, workers=1, progress=False)
+    assert [r["metrics"]["y"] for r in recs] == [2.0 * i for i in range(6)] and len(syncs) == 2
+    monkeypatch.setattr(store, "SYNC_EVERY_S", 0.0)   # every record its own fsync
+    recs = run_sweep([{"x": 10.0 + i} for i in range(3)], task, tmp_path / "b", workers=1, progress=False)
+    assert len(syncs) == 5 and len(read_records(tmp_path / "b")) == 3
+
+
 # ---------------------------------------------------------------- broken FMUs, caught at preflight
 @pytest.fixture(scope="module")
 def counter(fault_fmu):

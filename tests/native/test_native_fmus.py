@@ -86,6 +86,28 @@ def test_no_c_compiler_is_a_clear_error(monkeypatch, tmp_path):
         build_native_fmus(tmp_path / "out")
 
 
+def test_the_compiler_found_is_kept_only_while_it_is_there(monkeypatch, tmp_path):
+    """c_compiler is asked once per sweep point; it remembers what it found under the same $CC and $PATH, and
+    forgets it when the file is gone (or another $PATH is set)."""
+    from eecosim.fmus.native.build import BuildError, c_compiler
+
+    cc = tmp_path / "cc"
+    cc.write_text("#!/bin/sh\n")
+    cc.chmod(0o755)
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert c_compiler() == "cc" and c_compiler() == "cc"
+    cc.unlink()
+    with pytest.raises(BuildError, match="no C compiler found"):
+        c_compiler()
+    cc.write_text("#!/bin/sh\n")
+    cc.chmod(0o755)
+    assert c_compiler() == "cc"
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    with pytest.raises(BuildError, match="no C compiler found"):
+        c_compiler()
+
+
 def test_binaries_and_sources_inside(native, tmp_path):
     mingw = shutil.which("x86_64-w64-mingw32-gcc")
     for ident, path in native.items():
