@@ -1,7 +1,10 @@
 """Windows smoke run of the native FMUs under wine: the win64 binaries (mingw-w64 cross build) co-simulated by the
 C host of the tests (tests/native/host/cosim_host.c, cross-built too) against the Linux binaries in the fmpy loop.
 
-    python benchmarks/native_wine_smoke.py [--scenarios fig5,fig4,...] [--out-dir DIR]
+    python benchmarks/native_wine_smoke.py [--scenarios fig5,fig4,...,fig5@panda] [--out-dir DIR]
+
+``NAME@panda``: scenario NAME with the n-joint RobotArm FMU as its robot, the Franka Panda's 7 joints at its contact
+pose (tests/panda_arm.py), instead of the Robot FMU.
 
 Needs x86_64-w64-mingw32-gcc and wine (Debian: apt-get install gcc-mingw-w64-x86-64 wine64; wine64 may live in
 /usr/lib/wine). Prints, per scenario, whether every recorded output of the Windows run is bit-identical to the
@@ -26,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from eecosim.fmus.native.build import build_native_fmus, fmi_headers  # noqa: E402
+from tests import panda_arm  # noqa: E402
 from tests.native import cosim  # noqa: E402
 
 
@@ -43,7 +47,7 @@ def _win_path(p: Path) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scenarios", default="fig5,fig4,fig6,fig12,prototype")
+    ap.add_argument("--scenarios", default="fig5,fig4,fig6,fig12,prototype,fig5@panda,fig4@panda")
     ap.add_argument("--out-dir", default=None, help="where the native FMUs are (built if stale); default a temp dir")
     args = ap.parse_args(argv)
     mingw, wine = shutil.which("x86_64-w64-mingw32-gcc"), _wine()
@@ -59,30 +63,36 @@ def main(argv=None) -> int:
         subprocess.run([mingw, "-std=c99", "-O2", "-D__USE_MINGW_ANSI_STDIO=1", f"-I{fmi_headers()}", "-o", str(exe),
                         str(ROOT / "tests" / "native" / "host" / "cosim_host.c")], check=True)
         ok = True
-        for name in args.scenarios.split(","):
+        for label in args.scenarios.split(","):
+            name, _, arm = label.partition("@")
+            if arm not in ("", "panda"):
+                print(f"{label}: unknown arm {arm!r} (panda)")
+                return 2
             ee = f"{'RigidEndEffector' if name == 'fig4' else 'BistableEndEffector'}_native_fmi2"
-            rb = "Robot_native_fmi2"
+            rb = "RobotArm_native_fmi2" if arm else "Robot_native_fmi2"
+            robot_params = panda_arm.parameters() if arm else None
             dll = {}
             for ident in (ee, rb):
                 d = tmp / ident
                 with zipfile.ZipFile(fmus[ident]) as z:
                     z.extractall(d)
                 dll[ident] = d / "binaries" / "win64" / f"{ident}.dll"
-            text, cols = cosim.host_config(fmus[ee], fmus[rb], _win_path(dll[ee]), _win_path(dll[rb]), name)
-            cfg = tmp / f"{name}.cfg"
+            text, cols = cosim.host_config(fmus[ee], fmus[rb], _win_path(dll[ee]), _win_path(dll[rb]), name,
+                                           robot_params=robot_params)
+            cfg = tmp / f"{label}.cfg"
             cfg.write_text(text)
             p = subprocess.run([wine, str(exe), _win_path(cfg)], capture_output=True, text=True, timeout=600,
                                env={**os.environ, "WINEDEBUG": "-all"})
             if p.returncode:
-                print(f"{name}: the Windows run failed ({p.returncode}): {p.stderr[-2000:]}")
+                print(f"{label}: the Windows run failed ({p.returncode}): {p.stderr[-2000:]}")
                 ok = False
                 continue
             rows = cosim.parse_host_csv(p.stdout.replace("\r", ""))
-            ref_cols, ref = cosim.run(fmus[ee], fmus[rb], name)
+            ref_cols, ref = cosim.run(fmus[ee], fmus[rb], name, robot_params=robot_params)
             assert ref_cols == cols
             same = rows.shape == ref.shape and bool((rows.view(np.uint64) == ref.view(np.uint64)).all())
             if same:
-                print(f"{name}: win64 under wine bit-identical to linux64 ({rows.shape[0]} points x "
+                print(f"{label}: win64 under wine bit-identical to linux64 ({rows.shape[0]} points x "
                       f"{rows.shape[1] - 1} outputs)")
             else:
                 ok = False
@@ -92,7 +102,7 @@ def main(argv=None) -> int:
                 j = int(np.nanargmax(np.nanmax(rel, axis=0)))
                 diff = rows[:n].view(np.uint64) != ref[:n].view(np.uint64)
                 i0, j0 = np.argwhere(diff)[0]
-                print(f"{name}: differs from t = {float(ref[i0, 0])!r} s ({cols[j0]} first), {int(diff.sum())} values; largest "
+                print(f"{label}: differs from t = {float(ref[i0, 0])!r} s ({cols[j0]} first), {int(diff.sum())} values; largest "
                       f"relative difference {np.nanmax(rel):.3g} (in {cols[j]})")
         return 0 if ok else 1
 

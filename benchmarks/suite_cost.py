@@ -1,6 +1,6 @@
 """What the test suite costs in CPU seconds, per test and per file, independent of the machine's load.
 
-    python benchmarks/suite_cost.py [--top 30] [pytest args...]
+    python benchmarks/suite_cost.py [--top 30] [--json FILE] [pytest args...]
 
 Runs the suite (or the given pytest arguments) with a plugin that records each test's CPU time (setup, call and
 teardown; the process and the children it waited for; session fixtures count towards the first test that needs
@@ -26,6 +26,7 @@ HERE = Path(__file__).resolve().parent
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--top", type=int, default=30)
+    ap.add_argument("--json", help="also write every test's CPU seconds to this file")
     args, rest = ap.parse_known_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         stem = os.path.join(tmp, "cost")
@@ -35,12 +36,18 @@ def main(argv=None) -> int:
         costs: dict[str, float] = {}
         for f in glob.glob(stem + ".*.json"):
             costs.update(json.loads(Path(f).read_text()))
-    files = defaultdict(float)
+    files, functions = defaultdict(float), defaultdict(float)
     for k, v in costs.items():
         files[k.split("::")[0]] += v
+        functions[k.split("[")[0]] += v
+    if args.json:
+        Path(args.json).write_text(json.dumps(costs, indent=1, sort_keys=True) + "\n")
     print(f"\n{len(costs)} tests, {sum(costs.values()):.0f} CPU s in all (pytest exit {r.returncode})")
     print(f"\nslowest {args.top} tests [CPU s]:")
     for k, v in sorted(costs.items(), key=lambda kv: -kv[1])[:args.top]:
+        print(f"{v:8.2f}  {k}")
+    print(f"\nslowest {args.top} test functions, their parameters together [CPU s]:")
+    for k, v in sorted(functions.items(), key=lambda kv: -kv[1])[:args.top]:
         print(f"{v:8.2f}  {k}")
     print(f"\nslowest {args.top} files [CPU s]:")
     for k, v in sorted(files.items(), key=lambda kv: -kv[1])[:args.top]:

@@ -172,7 +172,9 @@ class System:
 
     def __init__(self, ee_path, robot_path, name: str, early_return: bool = False, unzip_ee: str | None = None,
                  unzip_robot: str | None = None, suffix: str = "", interface: bool = False,
-                 step: float | None = None):
+                 step: float | None = None, robot_params: dict | None = None):
+        """``robot_params``: parameters of another robot FMU (the RobotArm's joints): the scenario's robot
+        parameters that FMU has, then these."""
         sc = scenario(name)
         self.sysd = sc["system"]
         self.h_ticks = round((self.sysd["step"] if step is None else step) * TICKS)
@@ -182,7 +184,7 @@ class System:
         self.ee = Fmu(ee_path, "ee" + suffix, early_return=early_return, unzip=unzip_ee)
         self.robot = Fmu(robot_path, "robot" + suffix, unzip=unzip_robot)
         self.ee.init(sc["components"]["ee"]["parameters"], stop=self.stop)
-        self.robot.init(sc["components"]["robot"]["parameters"], stop=self.stop)
+        self.robot.init(robot_parameters(sc, self.robot.vars, robot_params), stop=self.stop)
         self.columns = ["time"] + [f"ee.{n}" for n in self.ee.outputs] + [f"robot.{n}" for n in self.robot.outputs]
         # interface model: robot -> ee and ee -> robot, the ifm_* variables by name
         self.to_ee = [n for n in self.robot.outputs if n.startswith("ifm_") and n in self.ee.vars] if interface \
@@ -263,13 +265,25 @@ def run_early(ee_path, robot_path, name: str, **kw) -> tuple[list[str], np.ndarr
         s.free()
 
 
+def robot_parameters(sc: dict, variables, extra: dict | None) -> dict:
+    """The robot's parameters of scenario ``sc``: all of them, or with ``extra`` (another robot FMU's own) the
+    ones among ``variables`` and then ``extra``."""
+    params = sc["components"]["robot"]["parameters"]
+    if extra is None:
+        return params
+    return {**{k: v for k, v in params.items() if k in variables}, **extra}
+
+
 def host_config(ee_path, robot_path, ee_binary: str, robot_binary: str, name: str = "fig5",
-                early_return: bool = False) -> tuple[str, list[str]]:
+                early_return: bool = False, robot_params: dict | None = None) -> tuple[str, list[str]]:
     """The configuration of tests/native/host/cosim_host.c for scenario ``name`` (FMI 2.0 or 3.0 FMUs; the
-    binaries' paths as the host sees them) and the recorded columns (time first), in the order of :func:`run`."""
+    binaries' paths as the host sees them) and the recorded columns (time first), in the order of :func:`run`;
+    ``robot_params`` as for :class:`System`."""
     sc = scenario(name)
     mds = {"ee": read_model_description(str(ee_path)), "robot": read_model_description(str(robot_path))}
     vr = {c: {v.name: (v.valueReference, v.type) for v in md.modelVariables} for c, md in mds.items()}
+    sc = {**sc, "components": {**sc["components"], "robot": {
+        **sc["components"]["robot"], "parameters": robot_parameters(sc, vr["robot"], robot_params)}}}
     kinds = {"Real": "real", "Integer": "int", "Boolean": "bool", "Float64": "real", "Int32": "int"}
     fmi = 3 if mds["ee"].fmiVersion.startswith("3") else 2
     lines = [f"ee {ee_binary} {mds['ee'].guid}", f"robot {robot_binary} {mds['robot'].guid}",

@@ -37,7 +37,7 @@ static const char *lib_error(void) { return dlerror(); }
 #include "fmi2Functions.h"
 #include "fmi3Functions.h"
 
-#define MAXN 128
+#define MAXN 1024
 
 typedef struct {
     void *lib;
