@@ -5,9 +5,10 @@ The suite leaves nothing in the temporary folder: the session runs with its own 
 entries there are noted, and the session fails naming every entry still there at its end with the test that made
 it (:class:`TempGuard`). Other processes sharing /tmp cannot trip it.
 
-The suite runs ``builtin:Robot`` & co. as the pythonfmu FMUs (the design card's FMUs, whose FMI behaviour many
-tests pin down); tests/native/ and tests/fmus/test_builtin_kinds.py run the native ones by name or with
-``EECOSIM_FMUS=native``. Subprocesses inherit the setting.
+``builtin:Robot`` & co. are what a user gets: the native FMUs where a C compiler is found (else the pythonfmu ones),
+or what ``EECOSIM_FMUS`` names. The pythonfmu FMUs (the design card's) are held to the native ones bit for bit by
+tests/native/ and run by name in tests/fmus/ and wherever a test is about them (``EECOSIM_FMUS=pythonfmu`` set by
+the test); subprocesses inherit the setting.
 """
 
 import functools
@@ -18,7 +19,6 @@ import tempfile
 
 import pytest
 
-os.environ.setdefault("EECOSIM_FMUS", "pythonfmu")
 
 # Bytecode as Python writes it by default (__pycache__ beside the sources, ignored by git), even where the
 # environment says not to (PYTHONDONTWRITEBYTECODE, set on some CI images): the suite starts a few hundred Python

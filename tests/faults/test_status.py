@@ -109,16 +109,29 @@ def test_20_do_step_returning_none_is_terminated_with_a_hint(fault_fmu, tmp_path
     assert w["count"] == 1 and "did you forget `return True`?" in w["first"]["message"]
 
 
-def test_21_an_fmu_that_refuses_a_bad_parameter_gives_a_config_error_and_others_terminate(tmp_path):
-    """Our Robot FMU refuses a negative mass (logged at status Error; pythonfmu can only return Discard)."""
+@pytest.mark.parametrize("kind, status", [("native", "Error"), ("pythonfmu", "Error (reported as Discard)")])
+def test_21_an_fmu_that_refuses_a_bad_parameter_gives_a_config_error_and_others_terminate(kind, status, tmp_path,
+                                                                                          monkeypatch):
+    """Our Robot FMU refuses a negative mass: the native one returns fmi2Error, the pythonfmu one logs at status
+    Error and can only return Discard."""
     from eecosim.paper.systems import scenario_system
     from eecosim.engine.slaves import FmuSlave
 
+    if kind == "native":
+        from eecosim.fmus.builtin import native_available
+
+        if native_available() is not None:
+            pytest.skip(native_available())
+    monkeypatch.setenv("EECOSIM_FMUS", kind)
     sysm = scenario_system("fig5")
     sysm.component("robot").parameters["m_r"] = -1.0
     calls = []
 
     class Spy(FmuSlave):
+        def initialize(self, *args):
+            calls.append((self.name, "initialize"))
+            super().initialize(*args)
+
         def terminate(self):
             calls.append((self.name, "terminate"))
             super().terminate()
@@ -134,14 +147,20 @@ def test_21_an_fmu_that_refuses_a_bad_parameter_gives_a_config_error_and_others_
     e = ei.value
     assert isinstance(e, ConfigError) and EXIT_CODES[outcome_of(e)] == 2
     assert e.instance == "robot" and "m_r" in str(e) and "-1" in str(e)
-    assert e.status == "Error (reported as Discard)" and e.time == 0.0
-    # the refusing instance is only freed (fmi2Error rule); the others are terminated normally and freed
-    assert ("ee", "terminate") in calls and ("ee", "free") in calls and ("robot", "free") in calls
+    assert e.status == status and e.time == 0.0
+    # the refusing instance is only freed (fmi2Error rule); the others are terminated normally if they were
+    # initialized, and freed. The native Robot refuses at fmi2ExitInitializationMode, before the end-effector is
+    # initialized; pythonfmu reports the Error it logged there only at the first step, when both are
+    assert ("ee", "free") in calls and ("robot", "free") in calls
+    assert (("ee", "terminate") in calls) == (("ee", "initialize") in calls) == (kind == "pythonfmu")
     assert slaves["robot"]._errored is True and slaves["ee"]._errored is False  # robot: fmi2Terminate skipped
     assert not slaves["robot"]._instantiated and not slaves["ee"]._instantiated
     m = meta(out)
     assert m["status"] == "config_error" and "m_r" in m["error"]["message"]
-    assert rows(out)[0][0] == 0.0  # the initial row is kept
+    if kind == "pythonfmu":
+        assert rows(out)[0][0] == 0.0  # the initial row is kept
+    else:
+        assert not (out / "timeseries.csv").exists()   # refused before the first row
 
 
 def test_21_logged_error_then_discard_names_the_variable(fx, tmp_path):
