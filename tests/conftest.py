@@ -5,10 +5,10 @@ The suite leaves nothing in the temporary folder: the session runs with its own 
 entries there are noted, and the session fails naming every entry still there at its end with the test that made
 it (:class:`TempGuard`). Other processes sharing /tmp cannot trip it.
 
-``builtin:Robot`` & co. are what a user gets: the native FMUs where a C compiler is found (else the pythonfmu ones),
-or what ``EECOSIM_FMUS`` names. The pythonfmu FMUs (the design card's) are held to the native ones bit for bit by
-tests/native/ and run by name in tests/fmus/ and wherever a test is about them (``EECOSIM_FMUS=pythonfmu`` set by
-the test); subprocesses inherit the setting.
+The suite runs ``builtin:Robot`` & co. as the pythonfmu FMUs (the design card's FMUs, whose FMI behaviour many
+tests pin down); tests/native/ and tests/fmus/test_builtin_kinds.py run the native ones by name or with
+``EECOSIM_FMUS=native``; the docs examples and the vendor-robot identification run what a user gets (native where a
+C compiler is found: :func:`user_fmus`). Subprocesses inherit the setting.
 """
 
 import functools
@@ -18,6 +18,8 @@ import sys
 import tempfile
 
 import pytest
+
+os.environ.setdefault("EECOSIM_FMUS", "pythonfmu")
 
 
 # Bytecode as Python writes it by default (__pycache__ beside the sources, ignored by git), even where the
@@ -262,3 +264,14 @@ def run_shared_dir(tmp_path_factory):
         return d
 
     return shared
+
+
+@pytest.fixture
+def user_fmus(monkeypatch):
+    """In this test (and the commands it starts) ``builtin:`` names what a user gets: the native FMUs where they can
+    be built here, else the pythonfmu ones; returns the kind."""
+    from eecosim.fmus.builtin import native_available
+
+    kind = "native" if native_available() is None else "pythonfmu"
+    monkeypatch.setenv("EECOSIM_FMUS", kind)
+    return kind

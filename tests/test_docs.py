@@ -74,7 +74,8 @@ def test_every_block_has_a_language_and_every_unrun_one_a_reason():
 
 
 @pytest.mark.parametrize("page, line, lang, code, why", RUN, ids=[f"{b[0]}:{b[1]}" for b in RUN])
-def test_example_runs(page, line, lang, code, why, tmp_path, zygote):
+def test_example_runs(page, line, lang, code, why, tmp_path, zygote, user_fmus):
+    """The example as a reader runs it: with the FMUs a user gets (native where a C compiler is found)."""
     cwd = _folder(tmp_path)
     env = {**os.environ, "MPLBACKEND": "Agg"}
     if lang == "python":
