@@ -101,8 +101,6 @@ def _import(spec: str):
 
 TRACEBACK_LINES = 12
 
-TRACEBACK_LINES = 12
-
 
 @dataclass(frozen=True)
 class Task:
