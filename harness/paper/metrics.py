@@ -172,8 +172,6 @@ def _python_metrics(ts: Mapping, C2: float | None = None) -> dict:
     n_col = _col(ts, "n_onsets", required=False)
     if n_col is not None:
         n_onsets = int(round(n_col[-1]))
-    rel = (lambda v: None if v is None or t_contact is None else v - t_contact)
-
     t_sensor = _event_time(t, ts, "t_sensor", "sensor")
     t_react = _event_time(t, ts, "t_react", "braking")
 
@@ -189,19 +187,9 @@ def _python_metrics(ts: Mapping, C2: float | None = None) -> dict:
         if ev is not None:
             t_backstop = ev
         stroke = any(b and c for b, c in zip(back, touching))
-        if t_backstop is None:
-            mode = 1
-        else:
-            t_still = _event_time(t, ts, "t_standstill", "__none__")
-            v_c = _col(ts, "v_c", required=False)
-            if t_still is None and t_react is not None and v_c is None:
-                mode = None   # braked before the back end-stop or after: only the standstill time tells
-                incomplete["mode"] = ("needs the commanded velocity v_c (or the standstill time t_standstill) to "
-                                      "tell mode 2 from 3: " + signal_hint("v_c") + " (or t_standstill)")
-            else:
-                if t_still is None:
-                    t_still = _standstill_time(t, v_c, t_react)
-                mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
+        mode = _mode(t_backstop, t_react, lambda: _event_time(t, ts, "t_standstill", "__none__"),
+                     lambda: _col(ts, "v_c", required=False), lambda v_c: _standstill_time(t, v_c, t_react),
+                     incomplete)
     v_t = _col(ts, "v_t", required=False)
     if v_t is None:  # rigid end-effector: the tool is the flange
         v_t = _col(ts, "v_r", required=False)
@@ -220,8 +208,37 @@ def _python_metrics(ts: Mapping, C2: float | None = None) -> dict:
         v_t_min = None
         incomplete["v_t_min"] = ("needs the tool velocity v_t (rigid end-effector: the flange velocity v_r): "
                                  + signal_hint("v_t") + " (or v_r)")
+    return _record(peak_c, peak_r, t_contact, t_sensor, t_react, n_onsets, mode, t_backstop, v_t_min,
+                   min(_min(a_t), _extreme(ts, "a_t_min", _min)), max(_max(a_t), _extreme(ts, "a_t_max", _max)),
+                   stroke, _max(delta) if delta is not None and delta else None, incomplete)
+
+
+def _mode(t_backstop, t_react, standstill_event, commanded, standstill_of, incomplete) -> int | None:
+    """The working mode of a bi-stable run (1: never on the back end-stop; 2: on it after the robot stood still; 3:
+    before), both formulations: ``standstill_event()`` the recorded standstill time, ``commanded()`` the v_c column,
+    ``standstill_of(v_c)`` the standstill time from it; None (and why, in ``incomplete``) where neither is there."""
+    if t_backstop is None:
+        return 1
+    t_still = standstill_event()
+    v_c = commanded()
+    if t_still is None and t_react is not None and v_c is None:
+        # braked before the back end-stop or after: only the standstill time tells
+        incomplete["mode"] = ("needs the commanded velocity v_c (or the standstill time t_standstill) to "
+                              "tell mode 2 from 3: " + signal_hint("v_c") + " (or t_standstill)")
+        return None
+    if t_still is None:
+        t_still = standstill_of(v_c)
+    return 2 if (t_still is not None and t_backstop >= t_still) else 3
+
+
+def _record(peak_c, peak_r, t_contact, t_sensor, t_react, n_onsets, mode, t_backstop, v_t_min, a_t_min, a_t_max,
+            stroke, delta_max, incomplete) -> dict:
+    """The metrics record of both formulations from the quantities they computed (accelerations in m/s^2)."""
     def finite(v):
         return v if math.isfinite(v) else None
+
+    def rel(v):
+        return None if v is None or t_contact is None else v - t_contact
 
     touched = t_contact is not None or n_onsets > 0 or peak_c > 0
     if not touched:   # a run that ends before the collision: no working mode, no penetration to report
@@ -236,11 +253,11 @@ def _python_metrics(ts: Mapping, C2: float | None = None) -> dict:
         "mode": mode,
         "t_backstop": rel(t_backstop),
         "v_t_min": v_t_min,
-        "a_t_min_g": finite(min(_min(a_t), _extreme(ts, "a_t_min", _min)) / G),
-        "a_t_max_g": finite(max(_max(a_t), _extreme(ts, "a_t_max", _max)) / G),
+        "a_t_min_g": finite(a_t_min / G),
+        "a_t_max_g": finite(a_t_max / G),
         "stroke_exceeded": stroke,
         # deepest penetration of the obstacle at the recorded points [m] (None without a delta signal)
-        "delta_max": _max(delta) if touched and delta is not None and delta else None,
+        "delta_max": delta_max if touched else None,
     }
     if not touched:
         out["note"] = NO_CONTACT
@@ -339,8 +356,6 @@ def _numpy_metrics(ts: Mapping, C2: float | None = None) -> dict:
     n_col = _col_np(ts, "n_onsets", required=False)
     if n_col is not None:
         n_onsets = int(round(n_col[-1]))
-    rel = (lambda v: None if v is None or t_contact is None else v - t_contact)
-
     t_sensor = _event_time_np(t, ts, "t_sensor", "sensor")
     t_react = _event_time_np(t, ts, "t_react", "braking")
 
@@ -356,19 +371,9 @@ def _numpy_metrics(ts: Mapping, C2: float | None = None) -> dict:
         if ev is not None:
             t_backstop = ev
         stroke = bool(np.any(back & touching))
-        if t_backstop is None:
-            mode = 1
-        else:
-            t_still = _event_time_np(t, ts, "t_standstill", "__none__")
-            v_c = _col_np(ts, "v_c", required=False)
-            if t_still is None and t_react is not None and v_c is None:
-                mode = None   # braked before the back end-stop or after: only the standstill time tells
-                incomplete["mode"] = ("needs the commanded velocity v_c (or the standstill time t_standstill) to "
-                                      "tell mode 2 from 3: " + signal_hint("v_c") + " (or t_standstill)")
-            else:
-                if t_still is None:
-                    t_still = _standstill_time_np(t, v_c, t_react)
-                mode = 2 if (t_still is not None and t_backstop >= t_still) else 3
+        mode = _mode(t_backstop, t_react, lambda: _event_time_np(t, ts, "t_standstill", "__none__"),
+                     lambda: _col_np(ts, "v_c", required=False), lambda v_c: _standstill_time_np(t, v_c, t_react),
+                     incomplete)
     v_t = _col_np(ts, "v_t", required=False)
     if v_t is None:  # rigid end-effector: the tool is the flange
         v_t = _col_np(ts, "v_r", required=False)
@@ -387,33 +392,10 @@ def _numpy_metrics(ts: Mapping, C2: float | None = None) -> dict:
         v_t_min = None
         incomplete["v_t_min"] = ("needs the tool velocity v_t (rigid end-effector: the flange velocity v_r): "
                                  + signal_hint("v_t") + " (or v_r)")
-    def finite(v):
-        return v if math.isfinite(v) else None
-
-    touched = t_contact is not None or n_onsets > 0 or peak_c > 0
-    if not touched:   # a run that ends before the collision: no working mode, no penetration to report
-        mode = stroke = None
-    out = {
-        "peak_contact_force": peak_c,
-        "peak_robot_force": peak_r,
-        "t_contact": t_contact,
-        "t_detect": rel(t_sensor),
-        "t_react": rel(t_react),
-        "n_onsets": n_onsets,
-        "mode": mode,
-        "t_backstop": rel(t_backstop),
-        "v_t_min": v_t_min,
-        "a_t_min_g": finite(min(float(np.min(a_t)), _extreme_np(ts, "a_t_min", np.min)) / G),
-        "a_t_max_g": finite(max(float(np.max(a_t)), _extreme_np(ts, "a_t_max", np.max)) / G),
-        "stroke_exceeded": stroke,
-        # deepest penetration of the obstacle at the recorded points [m] (None without a delta signal)
-        "delta_max": float(np.max(delta)) if touched and delta is not None and delta.size else None,
-    }
-    if not touched:
-        out["note"] = NO_CONTACT
-    if incomplete:
-        out["incomplete"] = incomplete
-    return out
+    return _record(peak_c, peak_r, t_contact, t_sensor, t_react, n_onsets, mode, t_backstop, v_t_min,
+                   min(float(np.min(a_t)), _extreme_np(ts, "a_t_min", np.min)),
+                   max(float(np.max(a_t)), _extreme_np(ts, "a_t_max", np.max)),
+                   stroke, float(np.max(delta)) if delta is not None and delta.size else None, incomplete)
 
 
 def _extreme_np(ts, name: str, fn) -> float:

@@ -9,8 +9,9 @@ from eecosim.paper.metrics import G, METRIC_KEYS, MetricsError, compute_metrics,
 C2 = 0.015
 
 
-def series(x_of_t, contact_windows=((1.0, 1.003),), t_react=1.05, t_still=1.10):
-    t = np.linspace(0.9, 1.5, 6001)
+def series(x_of_t, contact_windows=((1.0, 1.003),), t_react=1.05, t_still=1.10, n=6001):
+    """A synthetic run: contact pulses in ``contact_windows``, the slider at x_of_t(t), braking from t_react."""
+    t = np.linspace(0.9, 1.5, n)
     F_c = np.zeros_like(t)
     for a, b in contact_windows:
         w = (t > a) & (t < b)

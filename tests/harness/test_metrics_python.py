@@ -9,13 +9,13 @@ import math
 from dataclasses import replace
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from eecosim.paper import metrics
 from eecosim.paper.metrics import G, NO_CONTACT
 from eecosim.paper.collision import run_collision
 from eecosim.paper.systems import find_system
+from tests.harness.test_metrics import C2, series
 
 
 # ---------------------------------------------------------------- the comparison
@@ -74,22 +74,6 @@ def test_a_run_that_ends_before_the_collision():
     res = run_collision(apply_overrides(_native("fig5"), stop_time=0.5))
     got = _same(res.signal_columns(), res.meta["C2"])
     assert got["note"] == ("str", NO_CONTACT)
-
-
-C2 = 0.015
-
-
-def series(x_of_t, contact_windows=((1.0, 1.003),), t_react=1.05, t_still=1.10, n=6001):
-    t = np.linspace(0.9, 1.5, n)
-    F_c = np.zeros_like(t)
-    for a, b in contact_windows:
-        w = (t > a) & (t < b)
-        F_c[w] = 100 * np.sin(np.pi * (t[w] - a) / (b - a))
-    v_c = np.where(t < t_react, 0.2, np.clip(0.2 - 2 * (t - t_react), 0, None))
-    v_c[t >= t_still] = 0.0
-    return pd.DataFrame({"t": t, "F_contact": F_c, "F_robot": np.cos(t), "v_t": -t, "a_t": 3 * G * np.sin(t),
-                         "x": x_of_t(t), "v_c": v_c, "t_react": np.where(t >= t_react, t_react, -1.0),
-                         "t_sensor": np.where(t >= 1.02, 1.02, -1.0)})
 
 
 def _cases():
