@@ -1182,6 +1182,27 @@ def test_random_call_sequences_never_crash(native, unzipped, ident):
     assert counts.get("step: status 0", 0) >= 300 and counts.get("step: status 3", 0) >= 300, counts
 
 
+def _early_return_drive(native, unzipped, ident, params, allowed: bool, at_early: list) -> tuple[list, list]:
+    """The FMI 3.0 robot ``ident`` stepped over 0.5 s in 3 ms steps (0.05 s lies inside a step), the sensor
+    tripped at 0.3005 s: (each early return's time and ``at_early`` values, (time, x_r, v_r) of every step)."""
+    r = cosim.Fmu(native[ident], "robot", unzip=unzipped(ident), early_return=allowed)
+    r.init(params, stop=1.45)
+    t, early, tripped, rows = 0.0, [], False, []
+    try:
+        while t < 0.5:
+            if not tripped and t >= 0.3:
+                r.set({"sensor": True, "t_sensor": 0.3005})
+                tripped = True
+            reached = r.step(t, min(0.003, 0.5 - t))
+            if r.early:
+                early.append((reached, *r.get(at_early)))
+            rows.append((reached, *r.get(["x_r", "v_r"])))
+            t = reached
+    finally:
+        r.free()
+    return early, rows
+
+
 def test_fmi3_robot_returns_early_at_its_breakpoints(native_build, native, unzipped):
     """The FMI 3.0 robot declares mightReturnEarlyFromDoStep and, with earlyReturnAllowed, ends a step at the
     motion law's breakpoints inside it: the end of acceleration V_c / a_c, the reaction instant t_react and the
@@ -1191,25 +1212,8 @@ def test_fmi3_robot_returns_early_at_its_breakpoints(native_build, native, unzip
     assert manifest["fmus"]["Robot_native_fmi2"]["mightReturnEarlyFromDoStep"] is False
     assert read_model_description(str(native["Robot_native_fmi3"])).coSimulation.mightReturnEarlyFromDoStep
     params = cosim.scenario("fig5")["components"]["robot"]["parameters"]
-    runs = {}
-    for allowed in (True, False):
-        r = cosim.Fmu(native["Robot_native_fmi3"], "robot", unzip=unzipped("Robot_native_fmi3"),
-                      early_return=allowed)
-        r.init(params, stop=1.45)
-        t, early, tripped, rows = 0.0, [], False, []
-        try:
-            while t < 0.5:
-                if not tripped and t >= 0.3:
-                    r.set({"sensor": True, "t_sensor": 0.3005})
-                    tripped = True
-                reached = r.step(t, min(0.003, 0.5 - t))     # 3 ms: 0.05 s is inside a step
-                if r.early:
-                    early.append((reached, *r.get(["t_react", "t_standstill", "braking"])))
-                rows.append((reached, *r.get(["x_r", "v_r"])))
-                t = reached
-        finally:
-            r.free()
-        runs[allowed] = early, rows
+    runs = {allowed: _early_return_drive(native, unzipped, "Robot_native_fmi3", params, allowed,
+                                         ["t_react", "t_standstill", "braking"]) for allowed in (True, False)}
     early, rows = runs[True]
     t_cruise = params["V_c"] / params["a_c"]
     t_react = 0.3005 + params["DT"]                                   # worst-case reading
@@ -1232,25 +1236,8 @@ def test_fmi3_robot_arm_returns_early_at_its_breakpoints(native_build, native, u
     assert manifest["fmus"]["RobotArm_native_fmi3"]["mightReturnEarlyFromDoStep"] is True
     assert manifest["fmus"]["RobotArm_native_fmi2"]["mightReturnEarlyFromDoStep"] is False
     params = {**panda_arm.parameters(), "a_c": 1.0, "d_c": 2.0, "V_c": 0.05, "DT": 0.016}
-    runs = {}
-    for allowed in (True, False):
-        r = cosim.Fmu(native["RobotArm_native_fmi3"], "robot", unzip=unzipped("RobotArm_native_fmi3"),
-                      early_return=allowed)
-        r.init(params, stop=1.45)
-        t, early, tripped, rows = 0.0, [], False, []
-        try:
-            while t < 0.5:
-                if not tripped and t >= 0.3:
-                    r.set({"sensor": True, "t_sensor": 0.3005})
-                    tripped = True
-                reached = r.step(t, min(0.003, 0.5 - t))     # 3 ms: 0.05 s is inside a step
-                if r.early:
-                    early.append((reached, *r.get(["t_react", "t_standstill", "braking", "x_c"])))
-                rows.append((reached, *r.get(["x_r", "v_r"])))
-                t = reached
-        finally:
-            r.free()
-        runs[allowed] = early, rows
+    runs = {allowed: _early_return_drive(native, unzipped, "RobotArm_native_fmi3", params, allowed,
+                                         ["t_react", "t_standstill", "braking", "x_c"]) for allowed in (True, False)}
     r = cosim.Fmu(native["RobotArm_native_fmi3"], "robot", unzip=unzipped("RobotArm_native_fmi3"), early_return=True)
     r.init(params, stop=1.45)
     try:                   # the forced response (here 0) over a step across the end of acceleration: not cut
