@@ -35,6 +35,20 @@ ROBOT_N_STATE_OUTPUTS = n_state_outputs(ROBOT_IFM_N)
 ROBOT_N_STATE_RESPONSE = n_state_response(ROBOT_IFM_N)
 _ROBOT_N_MODEL = tuple(n for n, _, _ in ROBOT_N_STATE_OUTPUTS)
 _ROBOT_N_RESPONSE = tuple(n for n, _, _ in ROBOT_N_STATE_RESPONSE)
+
+
+def register_robot_interface(fmu, n_outputs, n_response) -> None:
+    """A robot FMU's interface-model variables: its model (outputs), the end-effector's answer (inputs), then the
+    n-state model ``n_outputs`` and its forced response ``n_response``; registered after the robot's own variables,
+    whose value references stay."""
+    for name, u, what in ROBOT_OUTPUTS:
+        fmu.output(name, _STARTS.get(name, 0.0), u, what)
+    for name, u, what in EE_OUTPUTS:
+        fmu.input(name, 0.0, u, what + "; from the end-effector")
+    for name, u, what in n_outputs:
+        fmu.output(name, 0.0, u, what)
+    for name, u, what in n_response:
+        fmu.input(name, 0.0, u, what + "; from the end-effector")
 _STARTS = {"ifm_t_next": -1.0}
 
 
@@ -46,14 +60,7 @@ class RobotIfm(Robot):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, u, what in ROBOT_OUTPUTS:
-            self.output(name, _STARTS.get(name, 0.0), u, what)
-        for name, u, what in EE_OUTPUTS:
-            self.input(name, 0.0, u, what + "; from the end-effector")
-        for name, u, what in ROBOT_N_STATE_OUTPUTS:
-            self.output(name, 0.0, u, what)
-        for name, u, what in ROBOT_N_STATE_RESPONSE:
-            self.input(name, 0.0, u, what + "; from the end-effector")
+        register_robot_interface(self, ROBOT_N_STATE_OUTPUTS, ROBOT_N_STATE_RESPONSE)
         self._write(0.0)
 
     def _make(self, p, cls=InterfaceRobotStepper) -> InterfaceRobotStepper:

@@ -28,9 +28,8 @@ from pythonfmu.variables import Integer
 
 from eecosim.fmus._base import GuardedSlave
 from eecosim.fmus.arm_stepping import ArmStepper
-from eecosim.fmus.interface_fmus import _MODEL_INPUTS, _N_MODEL, _N_RESPONSE, _STARTS
-from eecosim.fmus.interface_model import (EE_OUTPUTS, N_STATE_OUTPUTS, N_STATE_RESPONSE, ROBOT_OUTPUTS,
-                                          pack_n_state)
+from eecosim.fmus.interface_fmus import _MODEL_INPUTS, _N_MODEL, _N_RESPONSE, register_robot_interface
+from eecosim.fmus.interface_model import N_STATE_OUTPUTS, N_STATE_RESPONSE, pack_n_state
 from eecosim.fmus.robot import Robot
 from eecosim.models.arm_joints import ARM_N_MAX
 from eecosim.models.controller import READINGS, MotionLaw
@@ -84,15 +83,7 @@ class RobotArm(Robot):
                     discrete=True)
         self.output("c_u", float(p.c_r), "N.s/m", "joint damping seen along u, 1 / sum(J_u,i^2 / D_i)",
                     discrete=True)
-        # the interface model (registered after the arm's own variables: their value references stay)
-        for name, u, what in ROBOT_OUTPUTS:
-            self.output(name, _STARTS.get(name, 0.0), u, what)
-        for name, u, what in EE_OUTPUTS:
-            self.input(name, 0.0, u, what + "; from the end-effector")
-        for name, u, what in N_STATE_OUTPUTS:
-            self.output(name, 0.0, u, what)
-        for name, u, what in N_STATE_RESPONSE:
-            self.input(name, 0.0, u, what + "; from the end-effector")
+        register_robot_interface(self, N_STATE_OUTPUTS, N_STATE_RESPONSE)   # the interface model
         self._model = self._make(p)
         self._write(0.0)
 
