@@ -169,28 +169,8 @@ def test_robot_arm_run_bit_identical(lib, n, reading, h, m_t, late):
     """The RobotArm FMU class and the C core over a run with a force pulse, the sensor trip (tripped at 0.3 s and
     seen at the next step: late for the sampled reading's scan at 0.304 s and for the 0.02 s step), braking and
     standstill: every output and the hidden state identical at every step."""
-    from eecosim.fmus.robot_arm import RobotArm
-
-    M, K, D, Ju, s = padded(n, *arm(11 + n, n))
-    py = RobotArm(instance_name="arm")
-    py.n, py.m_t, py.reading = n, m_t, reading
-    for name, v in zip(("M", "K", "D", "J_u", "s"), (M, K, D, Ju, s)):
-        count = N * N if name == "M" else N
-        names = [f"M_{i}_{j}" for i in range(N) for j in range(N)] if name == "M" else \
-            [f"{name}_{i}" for i in range(count)]
-        for k, x in zip(names, v):
-            setattr(py, k, x)
-    py.setup_experiment(0.0, None, None)
-    py.enter_initialization_mode()
-    py.exit_initialization_mode()
-    assert py._error is None, py._error
-    p = pc.Params()
+    py, f = _arm_fmus(lib, n, m_t, reading)
     buf, size = pc.msg_buffer()
-    assert lib.eecosim_scenario(b"fig5", C.byref(p), None, None, None, buf, size) == 0
-    f = pc.RobotArmFmu()
-    d = pc.doubles
-    assert lib.RobotArmFmu_initialize(C.byref(f), C.byref(p), n, d(M), d(K), d(D), d(Ju), d(s), m_t, reading,
-                                      py.T_scan, py.scan_phase, py.h_max, 0.0, buf, size) == 0, buf.value
 
     def check(t):
         for name in pc.ARM_OUTPUTS:
