@@ -1,4 +1,5 @@
-"""The sweep's local worker pool: one point at a time per worker process, each failure confined to its point.
+"""The sweep's local worker pool: one point at a time per worker process (short points: the next one waiting in
+its pipe), each failure confined to its point.
 
 Design (docs/faults.md §7): the parent schedules and is the only writer of the index; workers are separate
 processes (never forked from the parent: a pythonfmu FMU has started an interpreter thread there; never threads:
@@ -8,7 +9,8 @@ per parent process, that has imported the engine (:data:`PRELOAD`) and never loa
 milliseconds instead of a fresh interpreter's second of imports (a sweep's first pool, a pool per generation of a
 design search, a worker replacing one that crashed). A worker takes the parent's environment variables as they are
 when it starts (the forkserver's are those of its own start); elsewhere workers are ``spawn``-ed. The parent keeps,
-per worker, the point it is evaluating and the time it was sent, and watches the worker's pipe and process sentinel:
+per worker, the point it is evaluating and the time that point's clock started (see prefetch below), and watches the
+worker's pipe and process sentinel:
 
 * a result arrives: stored; a worker whose point ended ``fatal`` or ``oom`` exits after reporting (docs/faults.md §1:
   nothing more may be called on an FMU that returned Fatal, in that process) and a new one takes its place;
@@ -17,6 +19,29 @@ per worker, the point it is evaluating and the time it was sent, and watches the
   touched (no ``BrokenProcessPool`` cascade) and a replacement worker is started;
 * the point runs longer than ``timeout_s`` [s] wall clock: the worker is killed (SIGKILL) and the point recorded
   ``timeout`` with the last simulated time it reported (``last_t``; None for tasks that do not report).
+
+Prefetch: for short points the round trip through the parent (the record received, the next point sent) is a
+noticeable part of a point (0.35-0.65 ms of a 5 ms fig5 co-simulation point, more when the parent waits for a core
+the workers use), so the parent sends a worker its next point while it still evaluates the current one (depth 2:
+the current point and one in its pipe), and the worker starts it the moment it has sent its record. The policy: a
+point is sent ahead to a busy worker only when (a) that worker's last completed point took less than
+:data:`PREFETCH_BELOW_S` wall clock (a worker's first point is never followed by one sent ahead; a long point gains
+nothing from the saved round trip, and a point sent ahead waits for the whole current point), (b) the queue holds at
+least as many points as the pool has workers (at the tail the last points go to whichever worker is free first,
+not to one already busy), and (c) the message (task and point, pickled) is at most :data:`PREFETCH_MAX_BYTES` (a
+busy worker does not read its pipe: a send that does not fit its buffer would block the parent). An idle worker is
+always handed its point first, the busy ones are sent ahead after. What it changes:
+
+* the per-point timeout: a point sent ahead starts when its worker sends the previous record; its clock starts when
+  the parent receives that record, at most the parent's latency in reading it late (the point may run that much
+  longer than ``timeout_s``);
+* progress: the parent resets a worker's heartbeat to NaN only when it hands a point to an idle worker; a worker
+  resets it itself as it starts each point, so the current point's progress is never cleared by a point sent ahead;
+* failures: the point a dead, killed (timeout) or retiring (``fatal``, ``oom``) worker was evaluating is recorded
+  as before; the point sent ahead, never started, goes back to the front of the queue without counting an attempt.
+  Ctrl-C kills every worker: the points in flight, those sent ahead too, are redone on resume.
+
+``stats["prefetched"]`` counts the points sent ahead, ``stats["prefetch_returned"]`` those put back unstarted.
 
 Progress (the heartbeat): a task reports the simulated time it reached with :func:`report_progress` or by
 passing :func:`progress_observers` to :func:`eecosim.engine.run.run_system` (``cosim_task`` does); it is one store into
@@ -66,6 +91,13 @@ RETIRE = ("fatal", "oom")
 START_TIMEOUT_S = 120.0
 #: consecutive worker start failures after which the sweep gives up
 MAX_START_FAILURES = 3
+#: a worker is sent its next point while it still evaluates the current one (prefetch) only when its last point
+#: took less than this [s] wall clock: a short point gains the parent's round trip, a long one nothing
+PREFETCH_BELOW_S = 0.05
+#: largest prefetch message [bytes] (task and point, pickled): a busy worker does not read its pipe, so a message
+#: must fit in the pipe's buffer (8 KiB for a Unix socket pair on macOS) beside another one, or the parent's send
+#: would block until the worker's current point ends (no timeouts enforced meanwhile); larger jobs are not prefetched
+PREFETCH_MAX_BYTES = 2048
 
 _PROGRESS = None  # in a worker: the shared double the parent reads (simulated time reached, NaN: none)
 #: what the forkserver imports before it forks workers (the engine and its numerical packages; never an FMU), and
@@ -283,8 +315,10 @@ class _Worker:
         child.close()
         self.ready = False
         self.t_ready = None
-        self.job = None
-        self.t_job = None
+        self.job = None       # the point it evaluates (or was sent last when idle)
+        self.t_job = None     # when that point's clock started (the per-point timeout)
+        self.next = None      # the point sent ahead, waiting in its pipe (prefetch); only while job is not None
+        self.last_wall = None  # how long its last completed point took, by the parent's clock [s]
         self.pid = self.proc.pid
 
     def last_t(self) -> float | None:
@@ -309,15 +343,20 @@ class WorkerPool:
     ``timeout_s``: wall-clock limit per point [s] (None: none). ``memory_limit_mb``: RLIMIT_AS of each worker
     [MB] (None: none). ``retries``: how often a point that ended in crash/timeout/oom is tried again.
     ``work_dir``: folder for the points' temporary files (None: the system's). ``warm``: a task spec the
-    workers import before they report ready. After :meth:`run`, ``stats`` holds counts and times.
+    workers import before they report ready. ``prefetch_below_s`` [s]: a worker whose last point took less is
+    sent its next point ahead (see the module docstring; 0: never). After :meth:`run`, ``stats`` holds counts
+    and times (``prefetched``: points sent ahead; ``prefetch_returned``: of those, points put back in the queue
+    unstarted because their worker died, retired or was killed).
     """
 
     def __init__(self, workers: int, *, timeout_s: float | None = None, memory_limit_mb: float | None = None,
-                 retries: int = 1, work_dir: str | Path | None = None, warm: str | None = None):
+                 retries: int = 1, work_dir: str | Path | None = None, warm: str | None = None,
+                 prefetch_below_s: float = PREFETCH_BELOW_S):
         import multiprocessing
 
         self.n = max(1, int(workers))
         self.timeout_s, self.memory_limit_mb, self.retries = timeout_s, memory_limit_mb, max(0, int(retries))
+        self.prefetch_below_s = prefetch_below_s
         self.work_dir = None if work_dir is None else str(work_dir)
         self.warm = warm
         self.ctx = multiprocessing.get_context(start_method())
@@ -328,7 +367,7 @@ class WorkerPool:
                 mod = ""
             self.ctx.set_forkserver_preload(list(PRELOAD) + ([mod] if mod.startswith("eecosim.") else []))
         self.stats = {"started": 0, "replaced": 0, "killed_timeout": 0, "died": 0, "retired": 0,
-                      "start_s": [], "retried": 0}
+                      "start_s": [], "retried": 0, "prefetched": 0, "prefetch_returned": 0}
 
     # ---------------------------------------------------------------- helpers
     def _spawn(self) -> _Worker:
@@ -376,6 +415,7 @@ class WorkerPool:
     def run(self, jobs, on_record) -> None:
         """Evaluate every job; call ``on_record(rec)`` in this process as each point is settled."""
         from multiprocessing.connection import wait
+        from multiprocessing.reduction import ForkingPickler
 
         queue = collections.deque(jobs)
         attempts: dict[int, int] = collections.Counter()
@@ -399,6 +439,7 @@ class WorkerPool:
             on_record(rec)
 
         def hand_out(w):
+            """Send an idle worker its point; its clock starts now."""
             job = queue.popleft()
             w.progress.value = math.nan
             try:
@@ -408,6 +449,33 @@ class WorkerPool:
                 return
             w.job, w.t_job = job, time.monotonic()
 
+        def prefetch(w):
+            """Send a busy worker its next point ahead when the policy allows (module docstring). Its progress is
+            left alone: it is the current point's until the worker starts the next one and resets it."""
+            if not (w.ready and w.job is not None and w.next is None and w.last_wall is not None
+                    and w.last_wall < self.prefetch_below_s and len(queue) >= self.n):
+                return
+            job = queue.popleft()
+            buf = ForkingPickler.dumps(("job", *job))   # what Connection.send sends
+            if len(buf) > PREFETCH_MAX_BYTES:
+                queue.appendleft(job)
+                return
+            try:
+                w.conn.send_bytes(buf)
+            except (OSError, EOFError):
+                queue.appendleft(job)  # never reached the worker; its death is handled below
+                return
+            w.next = job
+            self.stats["prefetched"] += 1
+
+        def give_back(w):
+            """The point sent ahead to a worker that will never start it (dead, retired, killed) back to the
+            front of the queue; no attempt counted."""
+            if w.next is not None:
+                queue.appendleft(w.next)
+                w.next = None
+                self.stats["prefetch_returned"] += 1
+
         try:
             while queue or any(w.job is not None for w in workers):
                 # keep as many workers as there is work for
@@ -416,10 +484,12 @@ class WorkerPool:
                     if self.stats["started"] >= self.n:
                         self.stats["replaced"] += 1
                     workers.append(self._spawn())
-                # hand out points
+                # hand out points: to the idle workers first, then ahead to the busy ones
                 for w in workers:
                     if w.ready and w.job is None and queue:
                         hand_out(w)
+                for w in workers:
+                    prefetch(w)
                 # wait for a message, a death or the next deadline
                 now = time.monotonic()
                 deadlines = [w.t_job + self.timeout_s for w in workers if w.job is not None and self.timeout_s]
@@ -444,10 +514,19 @@ class WorkerPool:
                             self.stats["start_s"].append(w.t_ready - w.t_spawn)
                             start_failures = 0
                         elif msg[0] == "record":
+                            t_rec = time.monotonic()
                             job, w.job = w.job, None
                             rec = msg[1]
-                            if queue and rec.get("category") not in RETIRE:
-                                hand_out(w)   # its next point first: the worker computes while this one is stored
+                            if w.t_job is not None:
+                                w.last_wall = t_rec - w.t_job
+                            if rec.get("category") in RETIRE:
+                                give_back(w)   # it exits after reporting, its pipe unread
+                            else:   # its next point first: the worker computes while this one is stored
+                                if w.next is not None:   # started as the record was sent; the clock from here
+                                    w.job, w.t_job, w.next = w.next, t_rec, None
+                                elif queue:
+                                    hand_out(w)
+                                prefetch(w)
                             if job is not None:
                                 settle(job, rec)
                             if rec.get("category") in RETIRE:
@@ -462,6 +541,7 @@ class WorkerPool:
                             f"last simulated time reached t = {w.last_t():.9g} s"
                         rec = self._dead_record(w, "timeout", f"timeout: no result after {self.timeout_s:g} s of "
                                                 f"wall time; worker {w.pid} killed ({at})")
+                        give_back(w)
                         job, w.job = w.job, None
                         settle(job, rec)
                         gone = True
@@ -472,6 +552,7 @@ class WorkerPool:
                         if w.proc.is_alive():  # retiring, or its pipe closed as it exits: let it finish dying
                             w.proc.join(5)
                         w.kill()
+                        give_back(w)   # before the point it died in (retried at the very front)
                         if w.job is not None:
                             self.stats["died"] += 1
                             job = w.job
