@@ -125,3 +125,37 @@ def tempfile_task(point: dict) -> dict:
     if point.get("fail"):
         raise ValueError("this point fails")
     return {"y": float(point.get("x", 1.0))}
+
+
+
+def fault_task(point: dict, flag_dir: str) -> dict:
+    """Notes each run (the file ``flag_dir/<x>.<n>``, n = 1, 2, ... the attempt); y = 2 x at once, unless
+    ``point["fault"]``: then it reports progress (t = 0.25 s) before it notes the run, waits for the file
+    ``flag_dir/go`` (the prefetch tests write it when the parent has sent the point after this one ahead) and ends
+    by "abort" (SIGABRT), "hang" (sleeps 60 s: a timeout kills it) or "fatal" (an FMU Fatal: the worker retires)."""
+    import os
+
+    from eecosim.studies.pool import report_progress
+
+    fault = point.get("fault")
+    if fault:
+        report_progress(0.25)
+    n = 1
+    while True:
+        try:
+            os.close(os.open(f"{flag_dir}/{point['x']}.{n}", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+            break
+        except FileExistsError:
+            n += 1
+    if not fault:
+        return {"y": 2.0 * point["x"]}
+    deadline = time.monotonic() + 120
+    while not os.path.exists(f"{flag_dir}/go") and time.monotonic() < deadline:
+        time.sleep(0.005)
+    if fault == "abort":
+        os.abort()
+    if fault == "hang":
+        time.sleep(60)
+    from eecosim.engine.errors import FmuFatalError
+
+    raise FmuFatalError("fixture Fatal")

@@ -4,6 +4,7 @@ its category, and every other point completes with the right values (docs/faults
 from __future__ import annotations
 
 import os
+import time
 
 import pytest
 
@@ -197,3 +198,98 @@ def test_fatal_restarts_its_dask_worker(fmus, tmp_path):
     assert recs[0]["category"] == "fatal"
     check_ok(recs[1:], [1.0, 2.0])
     assert recs[0]["pid"] not in {recs[1]["pid"], recs[2]["pid"]}
+
+
+
+# ---------------------------------------------------------------- a failure with a point sent ahead (prefetch)
+def prefetch_run(tmp_path, fault, **options):
+    """One worker, points x = 0..5, x = 2 failing by ``fault`` (sweep_tasks.fault_task). The worker's first point
+    (x = 0) is never followed by one sent ahead; as its record arrives the worker is handed x = 1 and sent x = 2
+    ahead, and the parent, storing x = 0, waits until x = 2 has started and reported its progress; then it
+    receives x = 1's record and sends x = 3 ahead (which must not clear x = 2's progress), stores x = 1, and only
+    then (the file ``go``) x = 2 fails: x = 3 waits in the pipe of the worker that fails. The threshold is far
+    above any point's time, so that what is sent ahead does not depend on the load. Returns the records by x, the
+    pool's stats and the attempts each x was run (its flag files)."""
+    from eecosim.studies.pool import WorkerPool
+
+    flags = tmp_path / "flags"
+    flags.mkdir()
+    task = Task(f"{TASKS}:fault_task", {"flag_dir": str(flags)})
+    pts = [{"x": float(i), **({"fault": fault} if i == 2 else {})} for i in range(6)]
+    recs = {}
+
+    def on_record(rec):
+        assert rec["point"]["x"] not in recs, "a point recorded twice"
+        recs[rec["point"]["x"]] = rec
+        if rec["point"]["x"] == 0.0:
+            deadline = time.monotonic() + 120
+            while not (flags / "2.0.1").exists() and time.monotonic() < deadline:
+                time.sleep(0.005)
+        if rec["point"]["x"] == 1.0:
+            (flags / "go").touch()
+
+    pool = WorkerPool(1, work_dir=tmp_path / "work", prefetch_below_s=1e6, **options)
+    pool.run([(task, p, i) for i, p in enumerate(pts)], on_record)
+    runs = {}
+    for f in flags.iterdir():
+        if f.name != "go":
+            x, _, n = f.name.rpartition(".")
+            runs.setdefault(float(x), []).append(int(n))
+    return recs, pool.stats, {x: sorted(n) for x, n in runs.items()}
+
+
+def check_point_sent_ahead_redone_once(recs, stats, runs, failed_runs):
+    """x = 3 (sent ahead to the failing worker) put back unstarted and run once, later, on another worker; the
+    other points ok once. Sent ahead: x = 2, x = 3, and x = 5 on the worker after."""
+    bad = recs[2.0]
+    assert bad["status"] == "failed" and bad["last_t"] == 0.25   # the failed point's progress, not cleared
+    assert sorted(recs) == [float(i) for i in range(6)]
+    assert stats["prefetched"] == 3 and stats["prefetch_returned"] == 1
+    assert runs == {0.0: [1], 1.0: [1], 2.0: list(range(1, failed_runs + 1)), 3.0: [1], 4.0: [1], 5.0: [1]}
+    for x in (0.0, 1.0, 3.0, 4.0, 5.0):
+        r = recs[x]
+        assert r["status"] == "ok" and r["metrics"] == {"y": 2 * x} and r["attempts"] == 1, r
+        assert "earlier_attempts" not in r
+    assert recs[3.0]["pid"] != bad["pid"] and recs[1.0]["pid"] == recs[0.0]["pid"]
+
+
+def test_a_crash_with_a_point_sent_ahead_puts_that_point_back_unstarted(tmp_path):
+    recs, stats, runs = prefetch_run(tmp_path, "abort")
+    bad = recs[2.0]
+    assert bad["category"] == "crash(SIGABRT)" and bad["attempts"] == 2 and "died by SIGABRT" in bad["error"]
+    assert len(bad["earlier_attempts"]) == 1 and bad["earlier_attempts"][0].startswith("crash(SIGABRT)")
+    assert stats["died"] == 2 and stats["retried"] == 1
+    check_point_sent_ahead_redone_once(recs, stats, runs, failed_runs=2)
+
+
+def test_a_timeout_with_a_point_sent_ahead_puts_that_point_back_unstarted(tmp_path):
+    """The point that times out was itself sent ahead: its clock started as the previous record arrived."""
+    recs, stats, runs = prefetch_run(tmp_path, "hang", timeout_s=2.0, retries=0)
+    bad = recs[2.0]
+    assert bad["category"] == "timeout" and bad["attempts"] == 1
+    assert "no result after 2 s" in bad["error"] and "t = 0.25 s" in bad["error"]
+    assert stats["killed_timeout"] == 1 and stats["died"] == 0
+    check_point_sent_ahead_redone_once(recs, stats, runs, failed_runs=1)
+
+
+def test_a_retiring_worker_with_a_point_sent_ahead_puts_that_point_back_unstarted(tmp_path):
+    recs, stats, runs = prefetch_run(tmp_path, "fatal")
+    bad = recs[2.0]
+    assert bad["category"] == "fatal" and bad["attempts"] == 1 and "fixture Fatal" in bad["error"]
+    assert stats["retired"] == 1 and stats["died"] == 0
+    check_point_sent_ahead_redone_once(recs, stats, runs, failed_runs=1)
+
+
+def test_long_points_are_never_sent_ahead(tmp_path):
+    """Points of 80 ms (a sleep: never shorter under load) are above the 50 ms threshold: each worker is handed its
+    next point only when it is idle."""
+    from eecosim.studies.pool import PREFETCH_BELOW_S, WorkerPool
+
+    assert PREFETCH_BELOW_S < 0.08
+    task = Task(f"{TASKS}:sleep_task", {"delay": 0.08})
+    recs = []
+    pool = WorkerPool(2, work_dir=tmp_path / "work")
+    pool.run([(task, {"x": float(i)}, i) for i in range(8)], recs.append)
+    assert sorted(r["metrics"]["y"] for r in recs) == [2.0 * i for i in range(8)]
+    assert all(r["status"] == "ok" and r["attempts"] == 1 for r in recs)
+    assert pool.stats["prefetched"] == 0
