@@ -158,6 +158,40 @@ def test_3x3_map_identical_on_process_pool_and_dask(tmp_path):
     assert df["peak_contact_force"].tolist() == [r["metrics"]["peak_contact_force"] for r in pool]
 
 
+def test_short_points_are_sent_ahead_and_give_the_records_of_one_worker(tmp_path):
+    """The local pool sends a worker whose last point was short its next point while it still evaluates the
+    current one (eecosim.studies.pool, prefetch): the records are those of one worker handed one point at a time.
+    One worker always sending ahead (threshold far above any point's time) sends every point but its first two
+    (the first point is never followed by one sent ahead; the second is handed to it idle)."""
+    from eecosim.studies.pool import WorkerPool
+
+    task = Task(f"{__name__}:square_task", {"scale": 3.0})
+    jobs = [(task, {"x": float(x)}, x) for x in range(40)]
+
+    def sweep(workers, **options):
+        recs = {}
+
+        def on_record(rec):
+            assert rec["index"] not in recs, "a point recorded twice"
+            recs[rec["index"]] = rec
+
+        pool = WorkerPool(workers, work_dir=tmp_path / "work", **options)
+        pool.run(jobs, on_record)
+        assert sorted(recs) == list(range(40))
+        assert pool.stats["prefetch_returned"] == 0 and pool.stats["started"] == workers
+        drop = ("pid", "host", "finished", "wall_s")
+        return [{k: v for k, v in recs[i].items() if k not in drop} for i in range(40)], pool.stats
+
+    ref, stats = sweep(1, prefetch_below_s=0.0)
+    assert stats["prefetched"] == 0
+    assert all(r["status"] == "ok" and r["attempts"] == 1 for r in ref)
+    assert [r["metrics"]["y"] for r in ref] == [3.0 * x * x for x in range(40)]
+    one, stats = sweep(1, prefetch_below_s=1e6)
+    assert one == ref and stats["prefetched"] == 38
+    two, stats = sweep(2)   # the default threshold, 50 ms: points here take about 1 ms
+    assert two == ref and stats["prefetched"] > 0
+
+
 def test_cosim_task_on_a_system_file_agrees_with_the_reference(tmp_path, reference):
     from eecosim.paper.systems import SYSTEMS_DIR
 
