@@ -1,6 +1,6 @@
 """Benchmark 4: sweep throughput with 1 and 2 local workers and on a Dask LocalCluster (2 workers).
 
-    python benchmarks/sweep_throughput.py [--points 22] [--cosim-points 400] [--quick]
+    python benchmarks/sweep_throughput.py [--points 22] [--cosim-points 400] [--repeat 1] [--quick]
 
 Runs ``eecosim.studies.runner.run_sweep`` (its public API only) over points of the Fig. 7/11 map grid (V_c x m_t of Fig. 5)
 for the co-simulation task and the reference task, each into a fresh folder (nothing resumed), and reports points per
@@ -12,12 +12,17 @@ Points: the reference task ``--points`` (22; a point takes ~1.5 s); the co-simul
 a fig5 co-simulation point takes ~15-20 ms in the compiled loop, so 22 of them (~0.4 s) measure mostly the sweep's
 fixed start (the pool, a worker's fork and its first point's set-up, ~0.1-0.2 s), not a user's sweep of many points.
 More than the map's 44 points: the same m_t values with V_c on a 1 mm/s grid (0.05 to 0.3 m/s).
+
+``--repeat N``: the 1- and 2-worker sweeps of each task run N times, alternately, and the table gives their medians
+and the median of the N speed-ups (a 2-core virtual machine's speed drifts by 20-30 % between two sweeps of a few
+seconds; alternating pairs keep the drift out of the ratio).
 """
 
 from __future__ import annotations
 
 import argparse
 import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -53,7 +58,8 @@ def timed_sweep(points, task, workers=None, scheduler=None) -> tuple[float, int]
     return wall, failed
 
 
-def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, only: str | None = None) -> str:
+def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, only: str | None = None,
+            repeat: int = 1) -> str:
     from eecosim.fmus.build import ensure_fmus
 
     ensure_fmus()
@@ -67,10 +73,17 @@ def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, on
         # untimed: starts this process's forkserver (the pool's workers fork from it; eecosim.studies.pool),
         # which the first timed sweep would pay alone
         timed_sweep(points[:2], task, workers=2)
-        w1, f1 = timed_sweep(points, task, workers=1)
-        w2, f2 = timed_sweep(points, task, workers=2)
-        rows.append([task, n, f"{w1:.1f}", f"{n / w1:.2f}", f"{w2:.1f}", f"{n / w2:.2f}", f"{w1 / w2:.2f}",
-                     "-", "-", "-", f1 + f2])
+        runs = []
+        for _ in range(max(1, repeat)):
+            runs.append((timed_sweep(points, task, workers=1), timed_sweep(points, task, workers=2)))
+        w1 = statistics.median(r[0][0] for r in runs)
+        w2 = statistics.median(r[1][0] for r in runs)
+        su = statistics.median(r[0][0] / r[1][0] for r in runs)
+        failed = sum(r[0][1] + r[1][1] for r in runs)
+        rows.append([task, n, f"{w1:.2f}", f"{n / w1:.2f}", f"{w2:.2f}", f"{n / w2:.2f}", f"{su:.2f}",
+                     "-", "-", "-", failed])
+        if repeat > 1:
+            rows[-1][6] += " (" + ", ".join(f"{a[0] / b[0]:.2f}" for a, b in runs) + ")"
     cluster = client = None
     dask_error = None
     try:
@@ -96,7 +109,7 @@ def section(quick: bool = False, n_points: int = 22, cosim_points: int = 400, on
         row[10] = str(row[10])
     t = C.table(["task", "points", "1 worker [s]", "points/s", "2 workers [s]", "points/s", "speed-up 1 -> 2",
                  "Dask 2 workers [s]", "points/s", "speed-up vs 1", "failed points"], rows)
-    su = min(float(r[6]) for r in rows)
+    su = min(float(r[6].split()[0]) for r in rows)
     verdict = "met" if su >= 1.8 else "missed"
     verdict25 = "met" if su >= 1.9 else "missed"
     note = f"\n\nDask not run: {dask_error}" if dask_error else ""
@@ -113,9 +126,10 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=22, help="points of the reference task")
     ap.add_argument("--cosim-points", type=int, default=400, help="points of the co-simulation task")
     ap.add_argument("--only", choices=("cosim", "reference"), help="one task only")
+    ap.add_argument("--repeat", type=int, default=1, help="1- and 2-worker sweeps of each task, alternately")
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)
-    print(section(quick=a.quick, n_points=a.points, cosim_points=a.cosim_points, only=a.only))
+    print(section(quick=a.quick, n_points=a.points, cosim_points=a.cosim_points, only=a.only, repeat=a.repeat))
 
 
 if __name__ == "__main__":

@@ -127,7 +127,6 @@ def tempfile_task(point: dict) -> dict:
     return {"y": float(point.get("x", 1.0))}
 
 
-
 def fault_task(point: dict, flag_dir: str) -> dict:
     """Notes each run (the file ``flag_dir/<x>.<n>``, n = 1, 2, ... the attempt); y = 2 x at once, unless
     ``point["fault"]``: then it reports progress (t = 0.25 s) before it notes the run, waits for the file

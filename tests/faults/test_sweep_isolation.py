@@ -200,7 +200,6 @@ def test_fatal_restarts_its_dask_worker(fmus, tmp_path):
     assert recs[0]["pid"] not in {recs[1]["pid"], recs[2]["pid"]}
 
 
-
 # ---------------------------------------------------------------- a failure with a point sent ahead (prefetch)
 def prefetch_run(tmp_path, fault, **options):
     """One worker, points x = 0..5, x = 2 failing by ``fault`` (sweep_tasks.fault_task). The worker's first point
