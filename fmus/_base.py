@@ -9,7 +9,11 @@ What it adds to :class:`pythonfmu.Fmi2Slave`:
   non-finite inputs, parameters set after initialisation, outputs set at all;
 * a full FMU state (``canGetAndSetFMUstate``): every registered variable plus the subclass' hidden state
   (integrator, latched sensor, captured hysteresis coefficients, brake times, step accumulators);
-* no Python exception ever leaves an FMI entry point.
+* no Python exception ever leaves an FMI entry point;
+* fast get/set/input checks: a master asks for the same value references at every step, so the attribute names of
+  a list of value references are looked up once (an ``operator.attrgetter`` per list) and the checks run over the
+  whole list at C speed; anything the fast path does not take (an unknown reference, a wrong type, a parameter after
+  initialisation, a non-finite value) goes the checked way, which sets, refuses and words it exactly as before.
 
 Status mapping of pythonfmu 0.7 (read from ``src/pythonfmu/fmi2.cpp`` and ``PySlaveInstance.cpp``): ``do_step``
 returning True gives fmi2OK, False gives **fmi2Discard** (and the shim sets lastSuccessfulTime to the step start
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import math
 from abc import abstractmethod
+from operator import attrgetter
 from typing import Any, Dict, List, Optional
 from xml.etree.ElementTree import Element, SubElement
 
@@ -51,6 +56,19 @@ _ORDER = ("CoSimulation", "ModelExchange", "UnitDefinitions", "TypeDefinitions",
 OBSTACLE_PARAMETERS = ("obstacle", "k_o", "c_o", "m_o")
 
 _INSTANTIATED, _INITIALIZATION, _STEP, _TERMINATED = ("Instantiated", "Initialization", "Step", "Terminated")
+#: most value-reference lists a slave remembers per kind of access (a master uses a handful; a caller that asks
+#: for ever new lists empties the memory instead of growing it)
+_FAST_LISTS = 256
+
+
+def _values_of(names):
+    """A function object -> tuple of the attributes ``names`` (one C call: operator.attrgetter)."""
+    if len(names) == 1:
+        one = attrgetter(names[0])
+        return lambda obj: (one(obj),)
+    if not names:
+        return lambda obj: ()
+    return attrgetter(*names)
 
 
 class Refused(Exception):
@@ -71,6 +89,14 @@ class GuardedSlave(Fmi2Slave):
         self._stop_time: Optional[float] = None
         self._t_next = 0.0
         self._error: Optional[str] = None
+        self._forget_fast_paths()
+
+    def _forget_fast_paths(self) -> None:
+        # (kind, vr, ...) -> tuple getter; (kind, settable parameters, vr, ...) -> attribute names or None (checked
+        # way); the Real inputs' tuple getter (False: the checked way)
+        self._fast_get: Dict[tuple, Any] = {}
+        self._fast_set: Dict[tuple, Any] = {}
+        self._fast_inputs: Any = None
 
     # ------------------------------------------------------------------ declaration helpers
     def _register(self, cls, name: str, start: Any, unit: Optional[str], description: str, **kw) -> None:
@@ -79,6 +105,7 @@ class GuardedSlave(Fmi2Slave):
         setattr(self, name, start)
         var = cls(name, description=description, **kw)
         self.register_variable(var)
+        self._forget_fast_paths()
         if unit is not None and cls is Real:
             self._units[name] = unit
         return var
@@ -236,6 +263,13 @@ class GuardedSlave(Fmi2Slave):
             return False
 
     def _check_inputs(self) -> None:
+        values = self._fast_inputs
+        if values is None:
+            reals = [v for v in self._inputs if isinstance(v, Real)]
+            values = self._fast_inputs = False if any("." in v.name for v in reals) else \
+                _values_of([v.local_name for v in reals])
+        if values and all(map(math.isfinite, values(self))):
+            return
         for var in self._inputs:
             if isinstance(var, Real):
                 value = getattr(self, var.local_name)
@@ -244,7 +278,40 @@ class GuardedSlave(Fmi2Slave):
                                f"value but was {value!r}")
 
     # ------------------------------------------------------------------ setters / getters
+    def _fast_names(self, vrs, kind, parameters: bool):
+        """Attribute names of the variables ``vrs`` if each is a ``kind`` variable this call may set (an input, or
+        a parameter when ``parameters``), else None."""
+        names = []
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if var is None or not isinstance(var, kind) or "." in var.name:
+                return None
+            if not (var.causality == Fmi2Causality.input or (parameters and var.causality == Fmi2Causality.parameter)):
+                return None
+            names.append(var.local_name)
+        return names
+
     def _set(self, vrs, values, kind, convert, type_name: str) -> None:
+        parameters = self._mode in (_INSTANTIATED, _INITIALIZATION)
+        key = (kind, parameters, *vrs)
+        try:
+            names = self._fast_set[key]
+        except KeyError:
+            if len(self._fast_set) >= _FAST_LISTS:
+                self._fast_set.clear()
+            names = self._fast_set[key] = self._fast_names(vrs, kind, parameters)
+        if names is not None and len(values) == len(names):
+            try:
+                converted = [convert(v) for v in values]
+            except Exception:   # noqa: BLE001 - the checked way below reports it where it happens
+                converted = None
+            if converted is not None and (kind is not Real or all(map(math.isfinite, converted))):
+                for name, value in zip(names, converted):
+                    setattr(self, name, value)
+                return
+        self._set_checked(vrs, values, kind, convert, type_name)
+
+    def _set_checked(self, vrs, values, kind, convert, type_name: str) -> None:
         if len(vrs) != len(values):
             self._fail(f"set{type_name}: expected {len(vrs)} values but was {len(values)}")
         for vr, value in zip(vrs, values):
@@ -276,15 +343,45 @@ class GuardedSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         self._guard("setString", self._fail, "this FMU has no String variables")
 
+    def _get(self, vrs, kind):
+        """The values of ``vrs`` (a tuple) if each is a ``kind`` variable of this slave, else None (which the
+        callers' conversion refuses: they then go the checked way)."""
+        key = (kind, *vrs)
+        try:
+            values = self._fast_get[key]
+        except KeyError:
+            names = []
+            for vr in vrs:
+                var = self.vars.get(vr)
+                if var is None or not isinstance(var, kind) or "." in var.name:
+                    return None
+                names.append(var.local_name)
+            if len(self._fast_get) >= _FAST_LISTS:
+                self._fast_get.clear()
+            values = self._fast_get[key] = _values_of(names)
+        return values(self)
+
     def get_real(self, vrs):
+        try:
+            return list(map(float, self._get(vrs, Real)))
+        except Exception:   # noqa: BLE001 - not a list of Real variables: the checked way says what is wrong
+            pass
         r = self._guard("getReal", super().get_real, vrs)
         return r if r is not None else [math.nan] * len(vrs)
 
     def get_integer(self, vrs):
+        try:
+            return list(map(int, self._get(vrs, Integer)))
+        except Exception:   # noqa: BLE001
+            pass
         r = self._guard("getInteger", super().get_integer, vrs)
         return r if r is not None else [0] * len(vrs)
 
     def get_boolean(self, vrs):
+        try:
+            return list(map(bool, self._get(vrs, Boolean)))
+        except Exception:   # noqa: BLE001
+            pass
         r = self._guard("getBoolean", super().get_boolean, vrs)
         return r if r is not None else [False] * len(vrs)
 

@@ -27,9 +27,11 @@ def fmu_paths(built):
 class Slave:
     """An FMU instance driven by hand through fmpy's FMU2Slave, recording every logged message.
 
-    ``messages`` holds (status, category, text) tuples; ``vr`` maps variable names to value references."""
+    ``messages`` holds (status, category, text) tuples; ``vr`` maps variable names to value references;
+    ``in_initialization`` is called with the Slave in Initialization Mode, after the start values."""
 
-    def __init__(self, path, start_values=None, start_time=0.0, stop_time=None, logging_on=True):
+    def __init__(self, path, start_values=None, start_time=0.0, stop_time=None, logging_on=True,
+                 in_initialization=None):
         self.md = read_model_description(str(path))
         self.unzipdir = extract(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
@@ -50,6 +52,8 @@ class Slave:
         self.fmu.enterInitializationMode()
         for name, value in (start_values or {}).items():
             self.set(name, value)
+        if in_initialization is not None:
+            in_initialization(self)
         self.fmu.exitInitializationMode()
 
     def set(self, name, value):

@@ -107,3 +107,44 @@ def test_nan_body_mass_is_refused(slave):
     assert s.get("m_o") == [40.0]                  # the NaN is not taken ...
     refused_step(s, 0.0, 1e-4)                     # ... and the step reports it
     assert any("Variable m_o" in m and "expected a finite value but was nan" in m for m in s.errors()), s.messages
+
+
+def test_a_list_taken_in_initialization_mode_is_checked_again_in_step_mode(slave):
+    """The slave remembers each list of value references it was asked for (fmus/_base.py, fast get/set): a list
+    with a parameter that Initialization Mode took is refused in Step Mode, and as before the values ahead of the
+    refused one are taken (the input x_r) and those from it on are not."""
+    s = slave("BistableEndEffector", in_initialization=lambda s: s.fmu.setReal([s.vr["x_r"], s.vr["k_c"]],
+                                                                              [0.0, 2e8]))
+    vrs = [s.vr["x_r"], s.vr["k_c"]]
+    assert s.get("k_c") == [2e8]
+    s.fmu.doStep(0.0, 1e-4)
+    s.fmu.setReal(vrs, [1e-3, 3e8])
+    assert s.get("x_r", "k_c") == [1e-3, 2e8]
+    refused_step(s, 1e-4, 1e-4)
+    assert any("Variable k_c" in m and "expected Instantiated or Initialization Mode but was Step Mode" in m
+               for m in s.errors()), s.messages
+
+
+def test_a_list_that_got_values_is_refused_when_one_of_them_is_not_finite(slave):
+    """The same list of inputs set twice: finite values taken, then a NaN in the second place refused by name
+    with the first value taken as before."""
+    s = slave("RigidEndEffector")
+    vrs = [s.vr["x_r"], s.vr["v_r"]]
+    s.fmu.setReal(vrs, [1e-3, 0.5])
+    assert s.get("x_r", "v_r") == [1e-3, 0.5]
+    s.fmu.setReal(vrs, [2e-3, math.nan])
+    assert s.get("x_r", "v_r") == [2e-3, 0.5]
+    refused_step(s, 0.0, 1e-4)
+    assert any(f"Variable v_r (value reference {s.vr['v_r']}): expected a finite value but was nan" in m
+               for m in s.errors()), s.messages
+
+
+def test_reals_asked_with_an_integer_among_them_are_an_error_naming_it(slave):
+    """getReal of a list that a fast read took before, with an Integer variable added: an error naming the value
+    reference, NaN for every value asked."""
+    s = slave("BistableEndEffector")
+    assert s.fmu.getReal([s.vr["x_t"], s.vr["F_robot"]]) == s.fmu.getReal([s.vr["x_t"], s.vr["F_robot"]])
+    assert s.errors() == []
+    values = s.fmu.getReal([s.vr["x_t"], s.vr["obstacle"]])
+    assert all(math.isnan(v) for v in values)
+    assert any(f"valueReference={s.vr['obstacle']} is not of type Real" in m for m in s.errors()), s.messages
