@@ -41,6 +41,7 @@ flange then deviates inside the step.
 
 from __future__ import annotations
 
+import functools
 import math
 
 from eecosim.fmus.stepping import (H_MIN, RIGID_H_REST, T_TOL, BistableStepper, RigidStepper, RobotStepper,
@@ -219,7 +220,13 @@ def unpack_n_state(values) -> tuple:
 
 def fastest_rate(A) -> float:
     """An upper bound [1/s] of the spectral radius of ``A`` (its fastest mode): ||A^8||_inf^(1/8) (any induced norm
-    of a power bounds it; the 8th power brings a unit-mixed matrix within a factor ~2 of it)."""
+    of a power bounds it; the 8th power brings a unit-mixed matrix within a factor ~2 of it). Remembered per matrix:
+    a robot exports the same A at every step (three 2n x 2n products a step otherwise)."""
+    return _fastest_rate(tuple(map(tuple, A)))
+
+
+@functools.lru_cache(maxsize=64)
+def _fastest_rate(A: tuple) -> float:
     from eecosim.fmus.stepping import matmul
 
     P = A
