@@ -464,16 +464,20 @@ def test_robot_arm_interface_cosimulation_bit_identical(lib, name, which, h, reg
     """The interface coupling with the n-joint RobotArm (its 2n-state model: the Panda's 14 states, the contract's
     maximum; Table 3's robot as one joint): every output of both FMUs, the ifm_* variables and the complete hidden
     state identical at every step, through the contact (the wall, a transient body region), the sensor trip and
-    braking."""
+    braking. The obstacle stands where the command is 0.1 s into the cruise, not the scenarios' 0.8 s: 0.1 s of
+    cruise covers the free flight, and 700 more steps of it at 1 ms would triple the cost of the Python side."""
+    from eecosim.models.scenarios import commanded_position, scenario
     from tests.native.test_physics_diff import BODY_REGIONS
 
     from tests.panda_arm import REDUCED
 
     n = 1 if which == "table3" else 7
     over = {**(BODY_REGIONS[region] if region else {}), **(REDUCED if which == "panda" else {})}
-    pair = _ArmIfmPair(lib, name, n, which, **over)      # the obstacle placed for the arm's one-mass reduction
+    p = scenario(name, **over).params
+    t_hit = p.V_c / p.a_c + 0.1
+    pair = _ArmIfmPair(lib, name, n, which, **over, x_o=commanded_position(p, t_hit))
     assert pair.c_robot.ifm_lin[0] == 2 * n and pair.c_robot.ifm_model[0] == 0.0
-    for k in range(int(round((pair.sc.t_hit + 0.25) / h))):
+    for k in range(int(round((t_hit + 0.25) / h))):
         pair.step(k * h, h)
     e = pair.c_ee
     assert e.ifm_valid == 1.0 and e.core.n_onsets >= 1 and (e.ifm.m.n if pair.rigid else e.ifm.n) == 2 * n
