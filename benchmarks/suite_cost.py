@@ -34,20 +34,28 @@ def main(argv=None) -> int:
                    PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
         r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "_suite_cost", *rest], cwd=HERE.parent, env=env)
         costs: dict[str, float] = {}
+        walls: dict[str, float] = {}
         for f in glob.glob(stem + ".*.json"):
-            costs.update(json.loads(Path(f).read_text()))
+            data = json.loads(Path(f).read_text())
+            costs.update(data["cpu"])
+            walls.update(data["wall"])
     files, functions = defaultdict(float), defaultdict(float)
     for k, v in costs.items():
         files[k.split("::")[0]] += v
         functions[k.split("[")[0]] += v
     if args.json:
-        Path(args.json).write_text(json.dumps(costs, indent=1, sort_keys=True) + "\n")
+        Path(args.json).write_text(json.dumps({"cpu": costs, "wall": walls}, indent=1, sort_keys=True) + "\n")
     print(f"\n{len(costs)} tests, {sum(costs.values()):.0f} CPU s in all (pytest exit {r.returncode})")
     print(f"\nslowest {args.top} tests [CPU s]:")
     for k, v in sorted(costs.items(), key=lambda kv: -kv[1])[:args.top]:
         print(f"{v:8.2f}  {k}")
     print(f"\nslowest {args.top} test functions, their parameters together [CPU s]:")
     for k, v in sorted(functions.items(), key=lambda kv: -kv[1])[:args.top]:
+        print(f"{v:8.2f}  {k}")
+    waits = {k: walls[k] - costs[k] for k in costs if k in walls}
+    print(f"\nwaiting: {sum(max(v, 0) for v in waits.values()):.0f} s of wall time in all beyond the tests' CPU "
+          f"time; the {args.top} tests that wait longest [wall - CPU s]:")
+    for k, v in sorted(waits.items(), key=lambda kv: -kv[1])[:args.top]:
         print(f"{v:8.2f}  {k}")
     print(f"\nslowest {args.top} files [CPU s]:")
     for k, v in sorted(files.items(), key=lambda kv: -kv[1])[:args.top]:
