@@ -40,13 +40,14 @@ def check_ok(recs, gains):
 
 
 def test_hang_is_killed_at_the_timeout_with_the_last_time_reached(fmus, tmp_path):
-    """#32: an FMU looping forever in do_step at t = 0.3 s; timeout 4 s (on an idle machine; in proportion to
-    the load, measured in two processes like the sweep's two workers, on a busy one); the sweep completes."""
+    """#32: an FMU looping forever in do_step at t = 0.3 s; timeout 1.5 s (on an idle machine, five times the
+    slowest good point, a worker's first at 0.3 s; in proportion to the load, measured in two processes like the
+    sweep's two workers, on a busy one); the sweep completes."""
     from tests.timing import load_factor
 
     pts = ok_points(1.0, 2.0) + [{"fmu": "hang", "hang_at": 0.3}] + ok_points(3.0, 4.0)
     load = load_factor(0.2, processes=2)
-    timeout = 4.0 * load
+    timeout = 1.5 * load
     recs = run_sweep(pts, fmu_task(fmus), tmp_path, workers=2, progress=False, timeout_s=timeout, retries=0)
     load = max(load, load_factor())
     bad = recs[2]
@@ -262,11 +263,15 @@ def test_a_crash_with_a_point_sent_ahead_puts_that_point_back_unstarted(tmp_path
 
 
 def test_a_timeout_with_a_point_sent_ahead_puts_that_point_back_unstarted(tmp_path):
-    """The point that times out was itself sent ahead: its clock started as the previous record arrived."""
-    recs, stats, runs = prefetch_run(tmp_path, "hang", timeout_s=2.0, retries=0)
+    """The point that times out was itself sent ahead: its clock started as the previous record arrived. The
+    timeout, 1 s on an idle machine (the good points take milliseconds), follows the load."""
+    from tests.timing import load_factor
+
+    timeout = 1.0 * load_factor(0.2, processes=2)
+    recs, stats, runs = prefetch_run(tmp_path, "hang", timeout_s=timeout, retries=0)
     bad = recs[2.0]
     assert bad["category"] == "timeout" and bad["attempts"] == 1
-    assert "no result after 2 s" in bad["error"] and "t = 0.25 s" in bad["error"]
+    assert f"no result after {timeout:g} s" in bad["error"] and "t = 0.25 s" in bad["error"]
     assert stats["killed_timeout"] == 1 and stats["died"] == 0
     check_point_sent_ahead_redone_once(recs, stats, runs, failed_runs=1)
 

@@ -61,8 +61,10 @@ class Killer(threading.Thread):
             (self.flag_dir / "HOLD").unlink(missing_ok=True)
 
 
-def task(flag_dir: Path) -> Task:
-    return Task(f"{TASKS}:pid_task", {"flag_dir": str(flag_dir), "delay": 0.4})
+def task(flag_dir: Path, delay: float = 0.02) -> Task:
+    """The points: a worker is killed while its task waits for its release (Killer), so a point need not last
+    long to be killed mid-point; ``delay`` [s] keeps points in flight where a test needs that."""
+    return Task(f"{TASKS}:pid_task", {"flag_dir": str(flag_dir), "delay": delay})
 
 
 def undisturbed(tmp_path: Path) -> list[dict]:
@@ -170,7 +172,8 @@ def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
     try:
         with pytest.raises(SweepError, match=r"lost the connection to the Dask scheduler .*: \d+ point\(s\) not "
                                              r"finished and not recorded"):
-            run_sweep(POINTS, task(flags), out, scheduler=cluster.scheduler_address, progress=False)
+            # points of 0.4 s: the scheduler closes (after three records) while seven are still to come
+            run_sweep(POINTS, task(flags, delay=0.4), out, scheduler=cluster.scheduler_address, progress=False)
     finally:
         stopper.join()
         cluster.close()
@@ -178,7 +181,7 @@ def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
     assert 3 <= len(first) < len(POINTS) and all(r["status"] == "ok" for r in first)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as second:
-        resumed = run_sweep(POINTS, task(flags), out, scheduler=second.scheduler_address, progress=False)
+        resumed = run_sweep(POINTS, task(flags, delay=0.4), out, scheduler=second.scheduler_address, progress=False)
     done_first = {r["point"]["x"] for r in first}
     assert not [p for p in flags.iterdir() if float(p.name.rsplit(".", 1)[0]) in done_first
                 and p.name.endswith(".2")]           # the stored points were not run again
