@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes as C
 import math
 import random
+import struct
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -38,6 +39,11 @@ def lib():
 def assert_bits(c, py, what):
     c, py = list(c), list(py)
     assert len(c) == len(py), what
+    try:
+        if struct.pack(f"<{len(c)}d", *c) == struct.pack(f"<{len(py)}d", *py):
+            return
+    except (struct.error, TypeError):
+        pass
     for i, (a, b) in enumerate(zip(c, py)):
         assert bits(a) == bits(b), f"{what}[{i}]: C {a!r} != Python {b!r}"
 
@@ -442,9 +448,7 @@ class _ArmIfmPair:
         e, r = self.c_ee, self.c_robot
         for obj, names, py in ((e.core, pc.RIGID_OUTPUTS if self.rigid else pc.BISTABLE_OUTPUTS, self.py_ee),
                                (e, PD.IFM_OUT, self.py_ee), (r, pc.ARM_OUTPUTS, self.py_robot)):
-            for name in names:
-                assert PD.same(getattr(obj, name), getattr(py, name)), \
-                    f"t = {t!r}: {name}: C {getattr(obj, name)!r} != Python {getattr(py, name)!r}"
+            PD.assert_named_same(obj, py, names, f"t = {t!r}: ")
         for cvals, names, py in ((r.ifm_model, PD.IFM_IN, self.py_robot), (r.ifm_lin, PD.IFM_N_IN, self.py_robot),
                                  (e.ifm_dz, PD.IFM_N_OUT, self.py_ee)):
             PD._assert_list_same(list(cvals), [getattr(py, k) for k in names], f"t = {t!r}: ifm variables")

@@ -512,8 +512,31 @@ def _c_state_robot(s):
             s.n_substeps, s.n_rhs, s.n_events] + ([s.x_m, s.v_m] if s.two else [])
 
 
+def all_same(c: list, py: list) -> bool:
+    """True if every pair is :func:`same` by one comparison of the packed doubles (bit for bit; the ints among
+    them compared as ints too); False means "compare them one by one" (a difference, NaNs of other payloads)."""
+    try:
+        if struct.pack(f"<{len(c)}d", *c) != struct.pack(f"<{len(py)}d", *py):
+            return False
+    except (struct.error, TypeError):
+        return False
+    return all(int(a) == int(b) for a, b in zip(c, py) if isinstance(b, int))
+
+
+def assert_named_same(obj, py, names, what: str) -> None:
+    """The attributes ``names`` of the C ``obj`` and the Python ``py``: :func:`same` each (one bulk comparison
+    first), the first that is not named in the failure."""
+    cv, pv = [getattr(obj, n) for n in names], [getattr(py, n) for n in names]
+    if all_same(cv, pv):
+        return
+    for name, a, b in zip(names, cv, pv):
+        assert same(a, b), f"{what}{name}: C {a!r} != Python {b!r}"
+
+
 def _assert_list_same(c, py, what):
     assert len(c) == len(py), what
+    if all_same(c, py):
+        return
     for i, (a, b) in enumerate(zip(c, py)):
         assert same(a, b), f"{what}[{i}]: C {a!r} != Python {b!r}"
 
@@ -591,13 +614,8 @@ class _Pair:
         self.check(t + h)
 
     def check(self, t):
-        for name in self.ee_outputs:
-            assert same(getattr(self.c_ee, name), getattr(self.py_ee, name)), \
-                f"t = {t!r}: ee.{name}: C {getattr(self.c_ee, name)!r} != Python {getattr(self.py_ee, name)!r}"
-        for name in pc.ROBOT_OUTPUTS:
-            assert same(getattr(self.c_robot, name), getattr(self.py_robot, name)), \
-                f"t = {t!r}: robot.{name}: C {getattr(self.c_robot, name)!r} != Python " \
-                f"{getattr(self.py_robot, name)!r}"
+        assert_named_same(self.c_ee, self.py_ee, self.ee_outputs, f"t = {t!r}: ee.")
+        assert_named_same(self.c_robot, self.py_robot, pc.ROBOT_OUTPUTS, f"t = {t!r}: robot.")
         c_state = _c_state_rigid(self.c_ee.model) if self.rigid else _c_state_bistable(self.c_ee.model)
         _assert_list_same(c_state, self.py_ee._model.state(), f"t = {t!r}: ee hidden state")
         _assert_list_same(_c_state_robot(self.c_robot.model), self.py_robot._model.state(),
@@ -1130,9 +1148,7 @@ class _IfmPair(_Pair):
         for obj, names, py in ((e.core, pc.RIGID_OUTPUTS if self.rigid else pc.BISTABLE_OUTPUTS, self.py_ee),
                                (e, IFM_OUT, self.py_ee), (r.core, pc.ROBOT_OUTPUTS, self.py_robot),
                                (r, IFM_IN, self.py_robot)):
-            for name in names:
-                assert same(getattr(obj, name), getattr(py, name)), \
-                    f"t = {t!r}: {name}: C {getattr(obj, name)!r} != Python {getattr(py, name)!r}"
+            assert_named_same(obj, py, names, f"t = {t!r}: ")
         for cvals, names, py in ((r.ifm_lin, IFM_N_IN_ROBOT, self.py_robot), (e.ifm_dz, IFM_N_OUT, self.py_ee)):
             _assert_list_same(list(cvals), [getattr(py, k) for k in names], f"t = {t!r}: n-state variables")
         if self.rigid:
