@@ -12,10 +12,12 @@ from eecosim.fmus.build import build_all
 
 
 @pytest.fixture(scope="session")
-def built(tmp_path_factory):
-    """(out_dir, manifest) of a fresh build."""
-    out = tmp_path_factory.mktemp("fmus")
-    return out, build_all(out, force=True)
+def built(run_shared_dir):
+    """(out_dir, manifest) of a fresh build: this test run's own folder, built once by the first process that
+    needs it (the xdist workers share it, as tests/native does: the build locks its folder and reuses what is
+    fresh)."""
+    out = run_shared_dir("pythonfmu_fmus")
+    return out, build_all(out)
 
 
 @pytest.fixture(scope="session")

@@ -22,18 +22,19 @@ def _check_imports() -> None:
 
 
 @pytest.fixture(scope="session")
-def native_build(run_shared_dir):
-    """(out_dir, manifest) of the native FMUs (Linux, and Windows when mingw-w64 is installed), built once per test
-    run (the build locks its folder and reuses what is fresh)."""
+def native_build():
+    """(out_dir, manifest) of the native FMUs (Linux, and Windows when mingw-w64 is installed) in the checkout's
+    fmus/build/native/, where a user's ``builtin:`` FMUs come from (the tests that run what a user gets use them
+    too): built once, by the first process that needs them (the build locks its folder and rebuilds only what is
+    stale)."""
     _check_imports()
-    from eecosim.fmus.native.build import BuildError, build_native_fmus, c_compiler
+    from eecosim.fmus.native.build import DEFAULT_OUT, BuildError, build_native_fmus, c_compiler
 
     try:
         c_compiler()
     except BuildError as exc:
         pytest.skip(str(exc))
-    out = run_shared_dir("native_fmus")
-    return out, build_native_fmus(out)
+    return DEFAULT_OUT, build_native_fmus(DEFAULT_OUT)
 
 
 @pytest.fixture(scope="session")
