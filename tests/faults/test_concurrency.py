@@ -150,14 +150,26 @@ def _sha256(p: Path) -> str:
 
 
 def test_two_forced_builds_at_once_take_turns(tmp_path):
-    """``eecosim build-fmus --force`` twice at once into one folder: both succeed, and afterwards every FMU (the
-    pythonfmu ones and, where a C compiler is found, the native ones) is a whole archive matching its manifest."""
+    """``eecosim build-fmus --out-dir X --force`` twice at once into one folder: both succeed, and afterwards every
+    FMU -- each pythonfmu one and, where a C compiler is found, each native one for both FMI versions -- is there, a
+    whole archive matching its manifest."""
+    from eecosim.fmus import builtin
+    from eecosim.fmus.native.build import BuildError, c_compiler
+    from tests.fmus.test_builtin_kinds import MODELS
+
     out = tmp_path / "build"
     procs = [eecosim("build-fmus", "--out-dir", out, "--force") for _ in range(2)]
     results = [p.communicate(timeout=600) for p in procs]
     for p, (o, e) in zip(procs, results):
         assert p.returncode == 0, e
-    folders = [out] + ([out / "native"] if (out / "native" / "manifest.json").exists() else [])
+    assert {p.name for p in out.glob("*.fmu")} == {f"{m}.fmu" for m in MODELS + builtin.PYTHONFMU_ONLY}
+    try:
+        c_compiler()
+        native = {f"{m}_native_fmi{v}.fmu" for m in MODELS for v in (2, 3)}
+    except BuildError:
+        native = set()
+    assert {p.name for p in (out / "native").glob("*.fmu")} == native
+    folders = [out] + ([out / "native"] if native else [])
     for folder in folders:
         manifest = json.loads((folder / "manifest.json").read_text())
         assert manifest["fmus"]

@@ -128,16 +128,14 @@ def test_the_interface_system_runs_the_native_ifm_fmus_with_the_same_numbers(mon
 
 
 def test_eecosim_build_fmus_takes_its_options(tmp_path):
+    """--help names the options and a wrong one is exit 2. What ``--out-dir`` builds there (every FMU of both kinds,
+    whole, matching its manifest) is tests/faults/test_concurrency.py's two forced builds into one folder."""
     cli = [sys.executable, "-m", "eecosim.cli", "build-fmus"]
     r = subprocess.run(cli + ["--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--out-dir" in r.stdout and "--force" in r.stdout
-    r = subprocess.run(cli + ["--out-dir", str(tmp_path)], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    assert {p.name for p in tmp_path.glob("*.fmu")} == {f"{m}.fmu" for m in MODELS + builtin.PYTHONFMU_ONLY}
-    assert {p.name for p in (tmp_path / "native").glob("*.fmu")} == {f"{m}_native_fmi{v}.fmu" for m in MODELS
-                                                                       for v in (2, 3)}
     r = subprocess.run(cli + ["--out-dir", str(tmp_path), "--bogus"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "unrecognized arguments: --bogus" in r.stderr
+    assert not list(tmp_path.iterdir())     # refused before anything was built
 
 
 def test_the_dependency_note_blames_pythonfmu_only_for_its_own_fmus(monkeypatch):
