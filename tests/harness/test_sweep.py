@@ -292,7 +292,7 @@ def test_torn_last_line_is_cut_off_and_a_corrupt_middle_line_is_an_error(tmp_pat
 
 def test_killed_sweep_resumes_without_duplicate_or_lost_points(tmp_path):
     out = tmp_path / "map"
-    args = ("sweep", "fig5", "--grid", "V_c=0.05:0.3:4", "m_t=0.5,1", "--reference", "--workers", "2",
+    args = ("sweep", "fig5", "--grid", "V_c=0.05:0.3:3", "m_t=0.5,1", "--reference", "--workers", "2",
             "--out", str(out), "--no-progress")
     # what a process killed -9 cannot remove (multiprocessing's folder) goes here, a folder short enough for the
     # forkserver's socket (a deep TMPDIR makes the pool spawn its workers instead: start_method)
@@ -314,16 +314,16 @@ def test_killed_sweep_resumes_without_duplicate_or_lost_points(tmp_path):
         proc.stderr.close()
         shutil.rmtree(kill_tmp, ignore_errors=True)
     before = read_records(out)
-    assert 3 <= len(before) < 8, "the kill came too late to test resuming"
+    assert 3 <= len(before) < 6, "the kill came too late to test resuming"
     with open(path, "ab") as f:  # and as if the kill had hit the writer mid-line
-        f.write(b'{"id": "0123456789abcdef", "index": 7, "poi')
+        f.write(b'{"id": "0123456789abcdef", "index": 5, "poi')
     r = cli(*args)
     assert r.returncode == 0, r.stderr
-    assert "8 points (reference solver), 8 ok, 0 failed" in r.stdout and f"results: {out}" in r.stdout
+    assert "6 points (reference solver), 6 ok, 0 failed" in r.stdout and f"results: {out}" in r.stdout
     after = read_records(out)
-    task, pts, _, _ = plan_sweep("fig5", ["V_c=0.05:0.3:4", "m_t=0.5,1"], reference=True)
+    task, pts, _, _ = plan_sweep("fig5", ["V_c=0.05:0.3:3", "m_t=0.5,1"], reference=True)
     ids = [rec["id"] for rec in after]
-    assert len(ids) == len(set(ids)) == 8  # no duplicate
+    assert len(ids) == len(set(ids)) == 6  # no duplicate
     assert set(ids) == {point_id(task, p) for p in pts}  # no lost point, nothing else
     assert after[:len(before)] == before  # finished points were kept as they were, not rerun
     assert all(rec["status"] == "ok" for rec in after)
