@@ -56,6 +56,8 @@ _ORDER = ("CoSimulation", "ModelExchange", "UnitDefinitions", "TypeDefinitions",
 OBSTACLE_PARAMETERS = ("obstacle", "k_o", "c_o", "m_o")
 
 _INSTANTIATED, _INITIALIZATION, _STEP, _TERMINATED = ("Instantiated", "Initialization", "Step", "Terminated")
+#: the causalities a set call may write, by whether parameters still may be set (Instantiated, Initialization Mode)
+_SETTABLE = {True: (Fmi2Causality.input, Fmi2Causality.parameter), False: (Fmi2Causality.input,)}
 #: most value-reference lists a slave remembers per kind of access (a master uses a handful; a caller that asks
 #: for ever new lists empties the memory instead of growing it)
 _FAST_LISTS = 256
@@ -93,7 +95,7 @@ class GuardedSlave(Fmi2Slave):
 
     def _forget_fast_paths(self) -> None:
         # (kind, vr, ...) -> tuple getter; (kind, settable parameters, vr, ...) -> attribute names or None (checked
-        # way); the Real inputs' tuple getter (False: the checked way)
+        # way); the Real inputs' tuple getter
         self._fast_get: Dict[tuple, Any] = {}
         self._fast_set: Dict[tuple, Any] = {}
         self._fast_inputs: Any = None
@@ -264,11 +266,9 @@ class GuardedSlave(Fmi2Slave):
 
     def _check_inputs(self) -> None:
         values = self._fast_inputs
-        if values is None:
-            reals = [v for v in self._inputs if isinstance(v, Real)]
-            values = self._fast_inputs = False if any("." in v.name for v in reals) else \
-                _values_of([v.local_name for v in reals])
-        if values and all(map(math.isfinite, values(self))):
+        if values is None:   # the attributes the loop below reads
+            values = self._fast_inputs = _values_of([v.local_name for v in self._inputs if isinstance(v, Real)])
+        if all(map(math.isfinite, values(self))):
             return
         for var in self._inputs:
             if isinstance(var, Real):
@@ -278,15 +278,15 @@ class GuardedSlave(Fmi2Slave):
                                f"value but was {value!r}")
 
     # ------------------------------------------------------------------ setters / getters
-    def _fast_names(self, vrs, kind, parameters: bool):
-        """Attribute names of the variables ``vrs`` if each is a ``kind`` variable this call may set (an input, or
-        a parameter when ``parameters``), else None."""
+    def _fast_names(self, vrs, kind, settable=None):
+        """Attribute names of the variables ``vrs`` if each is a ``kind`` variable of this slave (with ``settable``
+        a tuple of causalities: one of those), else None: the checked way then says what is wrong."""
         names = []
         for vr in vrs:
             var = self.vars.get(vr)
-            if var is None or not isinstance(var, kind) or "." in var.name:
+            if var is None or not isinstance(var, kind) or "." in var.name:   # "a.b": pythonfmu's nested owner
                 return None
-            if not (var.causality == Fmi2Causality.input or (parameters and var.causality == Fmi2Causality.parameter)):
+            if settable is not None and var.causality not in settable:
                 return None
             names.append(var.local_name)
         return names
@@ -299,7 +299,7 @@ class GuardedSlave(Fmi2Slave):
         except KeyError:
             if len(self._fast_set) >= _FAST_LISTS:
                 self._fast_set.clear()
-            names = self._fast_set[key] = self._fast_names(vrs, kind, parameters)
+            names = self._fast_set[key] = self._fast_names(vrs, kind, _SETTABLE[parameters])
         if names is not None and len(values) == len(names):
             try:
                 converted = [convert(v) for v in values]
@@ -350,12 +350,9 @@ class GuardedSlave(Fmi2Slave):
         try:
             values = self._fast_get[key]
         except KeyError:
-            names = []
-            for vr in vrs:
-                var = self.vars.get(vr)
-                if var is None or not isinstance(var, kind) or "." in var.name:
-                    return None
-                names.append(var.local_name)
+            names = self._fast_names(vrs, kind)
+            if names is None:
+                return None
             if len(self._fast_get) >= _FAST_LISTS:
                 self._fast_get.clear()
             values = self._fast_get[key] = _values_of(names)

@@ -102,7 +102,8 @@ def _rewrite(text: str, bundle: str) -> str:
 
 def _check_imports(text: str, where: str, bundle: str) -> None:
     """``text`` (rewritten for the bundle ``_ANY_BUNDLE``) imports only what an FMU can carry."""
-    allowed = {"math", "operator", "functools", "dataclasses", "typing", "abc", "xml", "__future__", "pythonfmu", _ANY_BUNDLE}
+    allowed = {"math", "operator", "functools", "dataclasses", "typing", "abc", "xml", "__future__", "pythonfmu",
+               _ANY_BUNDLE}
     for n in _imported(text):
         if n.split(".")[0] not in allowed:
             allowed = sorted((allowed - {_ANY_BUNDLE}) | {bundle})

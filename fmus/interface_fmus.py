@@ -35,6 +35,7 @@ ROBOT_N_STATE_OUTPUTS = n_state_outputs(ROBOT_IFM_N)
 ROBOT_N_STATE_RESPONSE = n_state_response(ROBOT_IFM_N)
 _ROBOT_N_MODEL = tuple(n for n, _, _ in ROBOT_N_STATE_OUTPUTS)
 _ROBOT_N_RESPONSE = tuple(n for n, _, _ in ROBOT_N_STATE_RESPONSE)
+_STARTS = {"ifm_t_next": -1.0}
 
 
 def register_robot_interface(fmu, n_outputs, n_response) -> None:
@@ -49,7 +50,6 @@ def register_robot_interface(fmu, n_outputs, n_response) -> None:
         fmu.output(name, 0.0, u, what)
     for name, u, what in n_response:
         fmu.input(name, 0.0, u, what + "; from the end-effector")
-_STARTS = {"ifm_t_next": -1.0}
 
 
 class RobotIfm(Robot):
