@@ -26,7 +26,7 @@ HERE = Path(__file__).resolve().parent
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--top", type=int, default=30)
-    ap.add_argument("--json", help="also write every test's CPU seconds to this file")
+    ap.add_argument("--json", help="also write every test's CPU and wall seconds to this file")
     args, rest = ap.parse_known_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         stem = os.path.join(tmp, "cost")

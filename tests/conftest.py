@@ -21,7 +21,6 @@ import pytest
 
 os.environ.setdefault("EECOSIM_FMUS", "pythonfmu")
 
-
 # Bytecode as Python writes it by default (__pycache__ beside the sources, ignored by git), even where the
 # environment says not to (PYTHONDONTWRITEBYTECODE, set on some CI images): the suite starts a few hundred Python
 # processes (the commands, sweep and Dask workers, FMU builds) and rewrites every test module in each xdist worker,

@@ -9,7 +9,6 @@ from __future__ import annotations
 import ctypes as C
 import math
 import random
-import struct
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -39,11 +38,8 @@ def lib():
 def assert_bits(c, py, what):
     c, py = list(c), list(py)
     assert len(c) == len(py), what
-    try:
-        if struct.pack(f"<{len(c)}d", *c) == struct.pack(f"<{len(py)}d", *py):
-            return
-    except (struct.error, TypeError):
-        pass
+    if PD.packed_equal(c, py):
+        return
     for i, (a, b) in enumerate(zip(c, py)):
         assert bits(a) == bits(b), f"{what}[{i}]: C {a!r} != Python {b!r}"
 

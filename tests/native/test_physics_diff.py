@@ -512,15 +512,19 @@ def _c_state_robot(s):
             s.n_substeps, s.n_rhs, s.n_events] + ([s.x_m, s.v_m] if s.two else [])
 
 
-def all_same(c: list, py: list) -> bool:
-    """True if every pair is :func:`same` by one comparison of the packed doubles (bit for bit; the ints among
-    them compared as ints too); False means "compare them one by one" (a difference, NaNs of other payloads)."""
+def packed_equal(c: list, py: list) -> bool:
+    """Whether the two lists are the same doubles bit for bit, by one comparison of their packed bytes (False too
+    where a value is no number)."""
     try:
-        if struct.pack(f"<{len(c)}d", *c) != struct.pack(f"<{len(py)}d", *py):
-            return False
+        return struct.pack(f"<{len(c)}d", *c) == struct.pack(f"<{len(py)}d", *py)
     except (struct.error, TypeError):
         return False
-    return all(int(a) == int(b) for a, b in zip(c, py) if isinstance(b, int))
+
+
+def all_same(c: list, py: list) -> bool:
+    """True if every pair is :func:`same` by :func:`packed_equal` (the ints among them compared as ints too);
+    False means "compare them one by one" (a difference, NaNs of other payloads)."""
+    return packed_equal(c, py) and all(int(a) == int(b) for a, b in zip(c, py) if isinstance(b, int))
 
 
 def assert_named_same(obj, py, names, what: str) -> None:
