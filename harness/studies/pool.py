@@ -14,7 +14,8 @@ worker's pipe and process sentinel:
 
 * a result arrives: stored; a worker whose point ended ``fatal`` or ``oom`` exits after reporting (docs/faults.md §1:
   nothing more may be called on an FMU that returned Fatal, in that process) and a new one takes its place;
-* the worker dies (a signal, or an exit without a result): the point is recorded ``crash(SIGSEGV)``,
+* the worker dies (a signal, or an exit without a result; a result it sent before it exited is read even when the
+  parent sees the death first): the point is recorded ``crash(SIGSEGV)``,
   ``crash(SIGABRT)``, ``crash(exit N)``, or ``oom`` when it died of the memory limit; the other points are not
   touched (no ``BrokenProcessPool`` cascade) and a replacement worker is started;
 * the point runs longer than ``timeout_s`` [s] wall clock: the worker is killed (SIGKILL) and the point recorded
@@ -476,6 +477,49 @@ class WorkerPool:
                 w.next = None
                 self.stats["prefetch_returned"] += 1
 
+        def receive(w, alive=True):
+            """Take what a worker sent (ready, records); True when it is gone (its pipe closed or torn, or it
+            retires). ``alive=False``: its process has ended, and what it sent before is read after its death was
+            seen (a record sent just before it exited is its point's result, not a crash); nothing is sent to it."""
+            nonlocal start_failures
+            gone = False
+            while True:  # messages first: a retiring worker sends its result, then exits
+                try:
+                    if not w.conn.poll():
+                        break
+                    msg = w.conn.recv()
+                except (EOFError, OSError, ValueError):
+                    gone = True
+                    break
+                except Exception:  # a message torn by the worker's death
+                    gone = True
+                    break
+                if msg[0] == "ready":
+                    w.ready, w.t_ready = True, time.monotonic()
+                    self.stats["start_s"].append(w.t_ready - w.t_spawn)
+                    start_failures = 0
+                elif msg[0] == "record":
+                    t_rec = time.monotonic()
+                    job, w.job = w.job, None
+                    rec = msg[1]
+                    if w.t_job is not None:
+                        w.last_wall = t_rec - w.t_job
+                    if rec.get("category") in RETIRE:
+                        give_back(w)   # it exits after reporting, its pipe unread
+                    else:   # its next point first: the worker computes while this one is stored
+                        if w.next is not None:   # started as the record was sent; the clock from here
+                            w.job, w.t_job, w.next = w.next, t_rec, None
+                        elif queue and alive:
+                            hand_out(w)
+                        if alive:
+                            prefetch(w)
+                    if job is not None:
+                        settle(job, rec)
+                    if rec.get("category") in RETIRE:
+                        self.stats["retired"] += 1
+                        gone = True
+            return gone
+
         try:
             while queue or any(w.job is not None for w in workers):
                 # keep as many workers as there is work for
@@ -497,41 +541,7 @@ class WorkerPool:
                 timeout = max(0.0, min(deadlines) - now) if deadlines else None
                 wait([w.conn for w in workers] + [w.proc.sentinel for w in workers], timeout)
                 for w in list(workers):
-                    gone = False
-                    while True:  # messages first: a retiring worker sends its result, then exits
-                        try:
-                            if not w.conn.poll():
-                                break
-                            msg = w.conn.recv()
-                        except (EOFError, OSError, ValueError):
-                            gone = True
-                            break
-                        except Exception:  # a message torn by the worker's death
-                            gone = True
-                            break
-                        if msg[0] == "ready":
-                            w.ready, w.t_ready = True, time.monotonic()
-                            self.stats["start_s"].append(w.t_ready - w.t_spawn)
-                            start_failures = 0
-                        elif msg[0] == "record":
-                            t_rec = time.monotonic()
-                            job, w.job = w.job, None
-                            rec = msg[1]
-                            if w.t_job is not None:
-                                w.last_wall = t_rec - w.t_job
-                            if rec.get("category") in RETIRE:
-                                give_back(w)   # it exits after reporting, its pipe unread
-                            else:   # its next point first: the worker computes while this one is stored
-                                if w.next is not None:   # started as the record was sent; the clock from here
-                                    w.job, w.t_job, w.next = w.next, t_rec, None
-                                elif queue:
-                                    hand_out(w)
-                                prefetch(w)
-                            if job is not None:
-                                settle(job, rec)
-                            if rec.get("category") in RETIRE:
-                                self.stats["retired"] += 1
-                                gone = True
+                    gone = receive(w)
                     now = time.monotonic()
                     if w.job is not None and self.timeout_s and now - w.t_job > self.timeout_s \
                             and w.proc.is_alive():
@@ -552,6 +562,7 @@ class WorkerPool:
                         if w.proc.is_alive():  # retiring, or its pipe closed as it exits: let it finish dying
                             w.proc.join(5)
                         w.kill()
+                        receive(w, alive=False)   # a record it sent between our poll and its death
                         give_back(w)   # before the point it died in (retried at the very front)
                         if w.job is not None:
                             self.stats["died"] += 1

@@ -297,3 +297,50 @@ def test_long_points_are_never_sent_ahead(tmp_path):
     assert sorted(r["metrics"]["y"] for r in recs) == [2.0 * i for i in range(8)]
     assert all(r["status"] == "ok" and r["attempts"] == 1 for r in recs)
     assert pool.stats["prefetched"] == 0
+
+
+# ---------------------------------------------------------------- a record the parent reads after the death
+class _PollMissesTheRecord:
+    """A worker's pipe as the parent sees it in a race: its poll finds the pipe empty, and in that instant the
+    worker sends its record and exits (a retiring worker does, after an FMU Fatal). Only the first poll while the
+    worker evaluates a faulty point is held up, until that worker is dead; every other call goes to the pipe."""
+
+    def __init__(self, conn, worker):
+        self._conn, self._worker, self.missed = conn, worker, False
+
+    def poll(self, *args):
+        job = self._worker.job
+        if not self.missed and job is not None and job[1].get("fault"):
+            self._worker.proc.join(120)
+            self.missed = True
+            return False
+        return self._conn.poll(*args)
+
+    def __getattr__(self, name):
+        return getattr(self._conn, name)
+
+
+def test_a_record_sent_as_the_worker_exits_is_its_result_not_a_crash(tmp_path, monkeypatch):
+    """The parent sees the retired worker dead before it has read the record it sent: the point is its record
+    (fatal, one attempt), not ``crash(exit 0)`` retried on a fresh worker."""
+    from eecosim.studies import pool as pool_module
+
+    class LateReader(pool_module._Worker):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.conn = _PollMissesTheRecord(self.conn, self)
+
+    monkeypatch.setattr(pool_module, "_Worker", LateReader)
+    flags = tmp_path / "flags"
+    flags.mkdir()
+    (flags / "go").touch()
+    task = Task(f"{TASKS}:fault_task", {"flag_dir": str(flags)})
+    recs = []
+    pool = pool_module.WorkerPool(1, work_dir=tmp_path / "work", prefetch_below_s=0)
+    pool.run([(task, {"x": 0.0, "fault": "fatal"}, 0), (task, {"x": 1.0}, 1)], recs.append)
+    bad, good = sorted(recs, key=lambda r: r["index"])
+    assert bad["category"] == "fatal" and "fixture Fatal" in bad["error"], bad
+    assert bad["attempts"] == 1 and "earlier_attempts" not in bad
+    assert good["status"] == "ok" and good["metrics"] == {"y": 2.0} and good["pid"] != bad["pid"]
+    assert pool.stats["retired"] == 1 and pool.stats["died"] == 0 and pool.stats["retried"] == 0
+    assert sorted(f.name for f in flags.iterdir()) == ["0.0.1", "1.0.1", "go"]
