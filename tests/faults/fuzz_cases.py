@@ -343,11 +343,24 @@ archive_case = st.tuples(st.integers(0, 10 ** 6), st.lists(archive_mutation, min
 _ENTRY_LEVEL = ("rename", "dup_entry", "drop_entry", "mode", "encrypt_flag", "add_entry", "xml", "stored")
 
 
+_ENTRIES: dict = {}   # (path, size, mtime) -> the seed archive's (ZipInfo, data) entries, read once per process
+
+
+def _seed_entries(fmu: Path) -> list:
+    """The entries of the seed archive ``fmu``, each ZipInfo a fresh copy (the mutations change them)."""
+    st = os.stat(fmu)
+    key = (str(fmu), st.st_size, st.st_mtime_ns)
+    if key not in _ENTRIES:
+        with zipfile.ZipFile(fmu) as zf:
+            _ENTRIES[key] = [(i, zf.read(i)) for i in zf.infolist()]
+    return [(copy.copy(i), data) for i, data in _ENTRIES[key]]
+
+
 def mutate_archive(fmu: Path, mutations, out: Path) -> Path:
     """Write the FMU ``fmu`` after ``mutations`` to ``out``: entry-level ones rewrite the zip, byte-level ones
-    then change its bytes."""
-    with zipfile.ZipFile(fmu) as zf:
-        entries = [(copy.copy(i), zf.read(i)) for i in zf.infolist()]
+    then change its bytes. Deflated entries are written at compression level 1: the same format as the builders'
+    level 6 (the loader's inflate cannot tell), several times faster on the native FMUs' 1 MB of binaries."""
+    entries = _seed_entries(fmu)
     compress = zipfile.ZIP_DEFLATED
     for m in mutations:
         kind = m[0]
@@ -379,11 +392,11 @@ def mutate_archive(fmu: Path, mutations, out: Path) -> Path:
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")                 # zipfile warns about duplicate names
-        with zipfile.ZipFile(buf, "w", compress) as zf:
+        with zipfile.ZipFile(buf, "w", compress, compresslevel=1) as zf:
             for info, data in entries:
                 info.compress_type = compress
                 try:
-                    zf.writestr(info, data)
+                    zf.writestr(info, data, compresslevel=1)
                 except (ValueError, UnicodeEncodeError):
                     continue
     data = bytearray(buf.getvalue())
