@@ -71,6 +71,7 @@ from __future__ import annotations
 import collections
 import math
 import os
+import select
 import shutil
 import signal
 import socket
@@ -253,7 +254,7 @@ def _worker_main(conn, progress, parent_pid: int, memory_limit_mb: float | None,
                                     f"{limit / 2**20:.0f} MB memory limit]")
             if work is not None:
                 tempfile.tempdir = None
-                kept = keep_scratch(work, work_root, point_id(task, point), rec["status"] == "ok")
+                kept = keep_scratch(work, work_root, rec["id"], rec["status"] == "ok")
                 if kept is not None:
                     rec["work_dir"] = kept
             conn.send(("record", rec))
@@ -321,10 +322,22 @@ class _Worker:
         self.next = None      # the point sent ahead, waiting in its pipe (prefetch); only while job is not None
         self.last_wall = None  # how long its last completed point took, by the parent's clock [s]
         self.pid = self.proc.pid
+        self._poller = None
+        if hasattr(select, "poll") and os.name == "posix":
+            self._poller = select.poll()
+            self._poller.register(self.conn.fileno(), select.POLLIN)
 
     def last_t(self) -> float | None:
         v = self.progress.value
         return None if math.isnan(v) else v
+
+    def readable(self) -> bool:
+        """Whether a message (or the end of the pipe) waits to be read: one poll(2) on the pipe where the platform has
+        it (``Connection.poll`` builds and closes a selector on every call: half of the parent's CPU in a sweep of
+        short points), ``Connection.poll`` elsewhere."""
+        if self._poller is None:
+            return self.conn.poll()
+        return bool(self._poller.poll(0))
 
     def kill(self) -> None:
         if self.proc.is_alive():
@@ -485,7 +498,7 @@ class WorkerPool:
             gone = False
             while True:  # messages first: a retiring worker sends its result, then exits
                 try:
-                    if not w.conn.poll():
+                    if not w.readable():
                         break
                     msg = w.conn.recv()
                 except (EOFError, OSError, ValueError):

@@ -300,35 +300,23 @@ def test_long_points_are_never_sent_ahead(tmp_path):
 
 
 # ---------------------------------------------------------------- a record the parent reads after the death
-class _PollMissesTheRecord:
-    """A worker's pipe as the parent sees it in a race: its poll finds the pipe empty, and in that instant the
-    worker sends its record and exits (a retiring worker does, after an FMU Fatal). Only the first poll while the
-    worker evaluates a faulty point is held up, until that worker is dead; every other call goes to the pipe."""
-
-    def __init__(self, conn, worker):
-        self._conn, self._worker, self.missed = conn, worker, False
-
-    def poll(self, *args):
-        job = self._worker.job
-        if not self.missed and job is not None and job[1].get("fault"):
-            self._worker.proc.join(120)
-            self.missed = True
-            return False
-        return self._conn.poll(*args)
-
-    def __getattr__(self, name):
-        return getattr(self._conn, name)
-
-
 def test_a_record_sent_as_the_worker_exits_is_its_result_not_a_crash(tmp_path, monkeypatch):
     """The parent sees the retired worker dead before it has read the record it sent: the point is its record
     (fatal, one attempt), not ``crash(exit 0)`` retried on a fresh worker."""
     from eecosim.studies import pool as pool_module
 
     class LateReader(pool_module._Worker):
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            self.conn = _PollMissesTheRecord(self.conn, self)
+        """The parent's race, forced: its first look at the pipe while the worker evaluates the faulty point finds
+        it empty, and in that instant the worker sends its record and exits (a retiring worker does, after an FMU
+        Fatal): the look returns only once the worker is dead."""
+        missed = False
+
+        def readable(self):
+            if not self.missed and self.job is not None and self.job[1].get("fault"):
+                self.proc.join(120)
+                self.missed = True
+                return False
+            return super().readable()
 
     monkeypatch.setattr(pool_module, "_Worker", LateReader)
     flags = tmp_path / "flags"
