@@ -76,7 +76,7 @@ from eecosim.studies.pool import WorkerPool
 from eecosim.studies.progress import ProgressBar
 from eecosim.studies.store import (POINTS_FILE, SWEEP_FILE, _latest, _rewrite_records, _Store, _write_json_atomic,
                                    read_records)
-from eecosim.studies.task import DEFAULT_RETRIES, Task, _jsonable, point_id
+from eecosim.studies.task import DEFAULT_RETRIES, Task, _jsonable, point_ids
 
 WORK_DIR = "work"
 
@@ -125,7 +125,7 @@ def run_sweep(points: Sequence[dict], task, out_dir: str | Path, workers: int | 
         meta = {"points_file": str(points), **(meta or {})}
         points = points_from_csv(points)
     points = check_points(points)
-    ids = [point_id(task, p) for p in points]
+    ids = point_ids(task, points)
     if len(set(ids)) != len(ids):
         dup = next(p for p, i in zip(points, ids) if ids.count(i) > 1)
         raise SweepError(f"point {dup!r} appears more than once in the sweep")

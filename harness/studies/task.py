@@ -187,8 +187,14 @@ code_version.cache_clear = _module_digest.cache_clear
 
 def point_id(task: Task, point: dict) -> str:
     """Stable id of a point under a task: 16 hex digits of SHA-256 of the canonical JSON of task, options, point."""
-    text = json.dumps({**task.key(), "point": point}, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return point_ids(task, [point])[0]
+
+
+def point_ids(task: Task, points) -> list[str]:
+    """:func:`point_id` of each of ``points``, the task's key (its code version) asked once for all of them."""
+    key = task.key()
+    return [hashlib.sha256(json.dumps({**key, "point": p}, sort_keys=True, separators=(",", ":")).encode())
+            .hexdigest()[:16] for p in points]
 
 
 def completed(result):

@@ -459,6 +459,17 @@ def test_point_ids_change_with_the_task_code(tmp_path, monkeypatch):
     assert code_version("eecosim.paper.tasks:reference_task") != code_version("eecosim.paper.tasks:cosim_task")
 
 
+def test_point_ids_of_a_sweep_are_its_points_ids_one_by_one():
+    """The runner names a sweep's points with the task's key asked once (point_ids): the same ids as point_id."""
+    from eecosim.studies.task import Task, point_id, point_ids
+
+    task = Task("eecosim.paper.tasks:cosim_task", {"system": "fig5"})
+    points = [{"V_c": 0.05, "m_t": m} for m in (0.25, 0.5)] + [{"V_c": 0.1}]
+    ids = point_ids(task, points)
+    assert ids == [point_id(task, p) for p in points] and len(set(ids)) == 3
+    assert point_ids(task, []) == []
+
+
 def test_cosim_sweep_into_a_relative_folder(tmp_path, monkeypatch):
     """`eecosim reproduce` sweeps into results/_sweeps/ (relative): the FMUs' extraction folders must still be
     absolute (fmpy makes a file URI of them; every co-simulation point had failed)."""
