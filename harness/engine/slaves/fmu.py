@@ -211,6 +211,17 @@ def _call_failed() -> tuple:
     return (FmiCallFailed, fmi1.FMICallException) if fmi1 is not None else (FmiCallFailed,)
 
 
+
+def _drop_repeated_paths() -> None:
+    """``sys.path`` without the entries an FMU's instantiation repeated (pythonfmu's binary adds its resources
+    folder on every instance: a sweep worker's path would grow by one copy per point, and every import that is not
+    in ``sys.modules`` yet scans them all). The first occurrence of each entry stays where it is, so every import
+    resolves as before."""
+    seen: set = set()
+    kept = [p for p in sys.path if not (p in seen or seen.add(p))]
+    if len(kept) != len(sys.path):
+        sys.path[:] = kept
+
 class FmuSlave(Slave):
     """An FMI 2.0 or 3.0 co-simulation FMU, one instance (FMI 2.0: :class:`.capi.Fmi2CoSimulation`; FMI 3.0: fmpy).
 
@@ -492,7 +503,10 @@ class FmuSlave(Slave):
                 self.api.free_instance(self)
                 self.reused = True
         if not self._instantiated:
+            paths = len(sys.path)
             self.api.instantiate(self)
+            if len(sys.path) != paths:
+                _drop_repeated_paths()
         self._flags = flags
         self._instantiated = True
         _LIVE[self.name] = self
