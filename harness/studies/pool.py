@@ -89,6 +89,9 @@ from eecosim.studies.task import Task, evaluate, point_id
 EXIT_OOM = 86
 #: categories after which the worker process exits (its FMUs, or its heap, cannot be trusted any more)
 RETIRE = ("fatal", "oom")
+#: the parent waits on its workers' pipes and sentinels with poll(2) objects it keeps (where the platform has them;
+#: multiprocessing's ``wait`` and ``Connection.poll`` build a selector on every call, elsewhere)
+POLL = hasattr(select, "poll") and os.name == "posix"
 #: how long a new worker may take to start (import the task) before it is killed [s]
 START_TIMEOUT_S = 120.0
 #: consecutive worker start failures after which the sweep gives up
@@ -322,10 +325,12 @@ class _Worker:
         self.next = None      # the point sent ahead, waiting in its pipe (prefetch); only while job is not None
         self.last_wall = None  # how long its last completed point took, by the parent's clock [s]
         self.pid = self.proc.pid
-        self._poller = None
-        if hasattr(select, "poll") and os.name == "posix":
-            self._poller = select.poll()
-            self._poller.register(self.conn.fileno(), select.POLLIN)
+        self._pipe_poll = self._end_poll = None
+        if POLL:
+            self._pipe_poll = select.poll()
+            self._pipe_poll.register(self.conn.fileno(), select.POLLIN)
+            self._end_poll = select.poll()   # the sentinel: readable once the process has ended
+            self._end_poll.register(self.proc.sentinel, select.POLLIN)
 
     def last_t(self) -> float | None:
         v = self.progress.value
@@ -335,9 +340,16 @@ class _Worker:
         """Whether a message (or the end of the pipe) waits to be read: one poll(2) on the pipe where the platform has
         it (``Connection.poll`` builds and closes a selector on every call: half of the parent's CPU in a sweep of
         short points), ``Connection.poll`` elsewhere."""
-        if self._poller is None:
+        if self._pipe_poll is None:
             return self.conn.poll()
-        return bool(self._poller.poll(0))
+        return bool(self._pipe_poll.poll(0))
+
+    def alive(self) -> bool:
+        """Whether the process still runs: its sentinel asked with one poll(2) where the platform has it
+        (``Process.is_alive`` asks it through a new selector under forkserver), ``is_alive`` once it has ended."""
+        if self._end_poll is not None and not self._end_poll.poll(0):
+            return True
+        return self.proc.is_alive()
 
     def kill(self) -> None:
         if self.proc.is_alive():
@@ -436,6 +448,20 @@ class WorkerPool:
         history: dict[int, list] = collections.defaultdict(list)
         workers: list[_Worker] = []
         start_failures = 0
+        polled: list = [None, None]   # (the fds it watches, the poll object) of wait_any
+
+        def wait_any(timeout):
+            """Until a worker sends something or ends, or ``timeout`` [s] (None: no limit)."""
+            if not POLL:
+                wait([w.conn for w in workers] + [w.proc.sentinel for w in workers], timeout)
+                return
+            fds = tuple(fd for w in workers for fd in (w.conn.fileno(), w.proc.sentinel))
+            if fds != polled[0]:
+                poller = select.poll()
+                for fd in fds:
+                    poller.register(fd, select.POLLIN)
+                polled[:] = [fds, poller]
+            polled[1].poll(None if timeout is None else math.ceil(timeout * 1000))
 
         def settle(job, rec):
             index = job[2]
@@ -552,12 +578,12 @@ class WorkerPool:
                 deadlines = [w.t_job + self.timeout_s for w in workers if w.job is not None and self.timeout_s]
                 deadlines += [w.t_spawn + START_TIMEOUT_S for w in workers if not w.ready]
                 timeout = max(0.0, min(deadlines) - now) if deadlines else None
-                wait([w.conn for w in workers] + [w.proc.sentinel for w in workers], timeout)
+                wait_any(timeout)
                 for w in list(workers):
                     gone = receive(w)
                     now = time.monotonic()
                     if w.job is not None and self.timeout_s and now - w.t_job > self.timeout_s \
-                            and w.proc.is_alive():
+                            and w.alive():
                         w.kill()
                         self.stats["killed_timeout"] += 1
                         at = "no progress reported" if w.last_t() is None else \
@@ -571,7 +597,7 @@ class WorkerPool:
                     elif not w.ready and now - w.t_spawn > START_TIMEOUT_S:
                         w.kill()
                         gone = True
-                    if gone or not w.proc.is_alive():
+                    if gone or not w.alive():
                         if w.proc.is_alive():  # retiring, or its pipe closed as it exits: let it finish dying
                             w.proc.join(5)
                         w.kill()
