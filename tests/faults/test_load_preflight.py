@@ -55,6 +55,25 @@ def test_preflight_lint_warns_about_do_step_returning_none(fault_fmu):
     assert not [w for w in preflight_fmu(fault_fmu("counter")).warnings if "do_step" in w]
 
 
+def test_the_lint_of_a_module_follows_its_source_not_its_name(tmp_path):
+    """The lint remembers a module by name and source: the same name with another source is linted anew."""
+    import zipfile
+
+    from eecosim.engine.loader.packages import _lint_pythonfmu
+
+    def lint(body):
+        path = tmp_path / "lint.zip"
+        with zipfile.ZipFile(path, "w") as z:
+            z.writestr("resources/slave.py", f"class S:\n    def do_step(self, t, h):\n        {body}\n")
+        with zipfile.ZipFile(path) as z:
+            return _lint_pythonfmu(z, z.namelist())
+
+    for _ in range(2):
+        assert lint("return True") == []
+        warned = lint("return None")
+        assert len(warned) == 1 and warned[0].startswith("resources/slave.py line 2: S.do_step returns None (line 3)")
+
+
 @pytest.mark.parametrize("body, falls", [
     ("return True", False),
     ("if x:\n        return True", True),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import platform as _host
 import re
@@ -171,22 +172,30 @@ def _lint_pythonfmu(zf: zipfile.ZipFile, names: list[str]) -> list[str]:
     for n in sorted(names):
         if not (n.startswith("resources/") and n.endswith(".py")) or n.startswith("resources/pythonfmu/"):
             continue
-        try:
-            tree = ast.parse(zf.read(n), filename=n)
-        except (SyntaxError, ValueError) as exc:
-            out.append(f"{n}: cannot be parsed by this Python ({_host.python_version()}): {exc}")
-            continue
-        for cls in (c for c in ast.walk(tree) if isinstance(c, ast.ClassDef)):
-            for fn in cls.body:
-                if not (isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)) and fn.name == "do_step"):
-                    continue
-                where = f"{n} line {fn.lineno}: {cls.name}.do_step"
-                bare = [r.lineno for r in ast.walk(fn) if isinstance(r, ast.Return) and (
-                    r.value is None or (isinstance(r.value, ast.Constant) and r.value.value is None))]
-                if bare:
-                    out.append(f"{where} returns None (line {', '.join(map(str, bare))}); PythonFMU treats that "
-                               f"as 'terminate the simulation' - did you forget `return True`?")
-                if _falls_through(fn.body):
-                    out.append(f"{where} can end without a return statement (returns None: PythonFMU treats "
-                               f"that as 'terminate the simulation') - did you forget `return True`?")
+        out += _lint_module(n, zf.read(n))
     return out
+
+
+@functools.lru_cache(maxsize=256)
+def _lint_module(n: str, source: bytes) -> tuple[str, ...]:
+    """:func:`_lint_pythonfmu`'s warnings about the bundled module ``n`` with this ``source``: the same file in
+    several FMUs, and in every preflight of a process, is parsed once."""
+    try:
+        tree = ast.parse(source, filename=n)
+    except (SyntaxError, ValueError) as exc:
+        return (f"{n}: cannot be parsed by this Python ({_host.python_version()}): {exc}",)
+    out = []
+    for cls in (c for c in ast.walk(tree) if isinstance(c, ast.ClassDef)):
+        for fn in cls.body:
+            if not (isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)) and fn.name == "do_step"):
+                continue
+            where = f"{n} line {fn.lineno}: {cls.name}.do_step"
+            bare = [r.lineno for r in ast.walk(fn) if isinstance(r, ast.Return) and (
+                r.value is None or (isinstance(r.value, ast.Constant) and r.value.value is None))]
+            if bare:
+                out.append(f"{where} returns None (line {', '.join(map(str, bare))}); PythonFMU treats that "
+                           f"as 'terminate the simulation' - did you forget `return True`?")
+            if _falls_through(fn.body):
+                out.append(f"{where} can end without a return statement (returns None: PythonFMU treats "
+                           f"that as 'terminate the simulation') - did you forget `return True`?")
+    return tuple(out)
