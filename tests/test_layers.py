@@ -17,6 +17,7 @@ project modules, and checked:
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -53,7 +54,14 @@ def project_modules() -> dict[str, Path]:
 
 def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
     """Every module ``name`` imports (absolute names; a ``from pkg import mod`` of a submodule names it)."""
-    tree = ast.parse(path.read_text(), str(path))
+    return set(_imports_of(name, str(path), path.read_text(), frozenset(known)))
+
+
+@functools.lru_cache(maxsize=None)
+def _imports_of(name: str, filename: str, text: str, known: frozenset) -> frozenset:
+    """:func:`imports_of` of a source, worked out once for the tests of this file."""
+    tree = ast.parse(text, filename)
+    path = Path(filename)
     is_pkg = path.name == "__init__.py"
     here = name if is_pkg else name.rpartition(".")[0]
     out = set()
@@ -71,7 +79,7 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
             for a in node.names:
                 if f"{mod}.{a.name}" in known:
                     out.add(f"{mod}.{a.name}")
-    return out
+    return frozenset(out)
 
 
 def graph() -> dict[str, set[str]]:
