@@ -10,7 +10,7 @@ import zipfile
 from xml.etree import ElementTree
 
 import pytest
-from fmpy.validation import validate_fmu
+from tests.validation import validate_fmu
 
 from eecosim.fmus.build import FMUS, build_all, ensure_fmus, source_hash
 
