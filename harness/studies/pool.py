@@ -89,8 +89,8 @@ from eecosim.studies.task import Task, evaluate, point_id
 EXIT_OOM = 86
 #: categories after which the worker process exits (its FMUs, or its heap, cannot be trusted any more)
 RETIRE = ("fatal", "oom")
-#: the parent waits on its workers' pipes and sentinels with poll(2) objects it keeps (where the platform has them;
-#: multiprocessing's ``wait`` and ``Connection.poll`` build a selector on every call, elsewhere)
+#: whether the parent waits on its workers' pipes and sentinels with poll(2) objects it keeps (POSIX); elsewhere it
+#: uses multiprocessing's ``wait`` and ``Connection.poll``, which build a selector on every call
 POLL = hasattr(select, "poll") and os.name == "posix"
 #: how long a new worker may take to start (import the task) before it is killed [s]
 START_TIMEOUT_S = 120.0
@@ -338,8 +338,7 @@ class _Worker:
 
     def readable(self) -> bool:
         """Whether a message (or the end of the pipe) waits to be read: one poll(2) on the pipe where the platform has
-        it (``Connection.poll`` builds and closes a selector on every call: half of the parent's CPU in a sweep of
-        short points), ``Connection.poll`` elsewhere."""
+        it (``Connection.poll`` builds and closes a selector on every call), ``Connection.poll`` elsewhere."""
         if self._pipe_poll is None:
             return self.conn.poll()
         return bool(self._pipe_poll.poll(0))

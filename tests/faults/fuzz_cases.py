@@ -392,11 +392,11 @@ def mutate_archive(fmu: Path, mutations, out: Path) -> Path:
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")                 # zipfile warns about duplicate names
-        with zipfile.ZipFile(buf, "w", compress, compresslevel=1) as zf:
+        with zipfile.ZipFile(buf, "w", compress) as zf:
             for info, data in entries:
                 info.compress_type = compress
                 try:
-                    zf.writestr(info, data, compresslevel=1)
+                    zf.writestr(info, data, compresslevel=1)   # a ZipInfo keeps its own level, not the file's
                 except (ValueError, UnicodeEncodeError):
                     continue
     data = bytearray(buf.getvalue())

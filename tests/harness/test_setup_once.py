@@ -78,17 +78,19 @@ def test_instances_of_a_pythonfmu_fmu_do_not_grow_sys_path(cache_root):
     path = builtins.resolve("Robot_pythonfmu")
     before = list(sys.path)
     added = None
-    for k in range(10):
-        s = FmuSlave(path, f"r{k}", cache=True)
-        try:
-            s.initialize(0.0, 1.0, {})
-        finally:
-            s.free()
-        if added is None:
-            added = [p for p in sys.path if p not in before]
-            assert added, "the pythonfmu binary no longer adds its resources folder: this test tests nothing"
-        assert len(sys.path) == len(set(sys.path)) and set(sys.path) == set(before) | set(added), sys.path
-    sys.path[:] = before
+    try:
+        for k in range(10):
+            s = FmuSlave(path, f"r{k}", cache=True)
+            try:
+                s.initialize(0.0, 1.0, {})
+            finally:
+                s.free()
+            if added is None:
+                added = [p for p in sys.path if p not in before]
+                assert added, "the pythonfmu binary no longer adds its resources folder: this test tests nothing"
+            assert len(sys.path) == len(set(sys.path)) and set(sys.path) == set(before) | set(added), sys.path
+    finally:
+        sys.path[:] = before
 
 
 def test_a_second_live_instance_gets_a_private_folder(cache_root):

@@ -211,7 +211,6 @@ def _call_failed() -> tuple:
     return (FmiCallFailed, fmi1.FMICallException) if fmi1 is not None else (FmiCallFailed,)
 
 
-
 def _drop_repeated_paths() -> None:
     """``sys.path`` without the entries an FMU's instantiation repeated (pythonfmu's binary adds its resources
     folder on every instance: a sweep worker's path would grow by one copy per point, and every import that is not
@@ -221,6 +220,7 @@ def _drop_repeated_paths() -> None:
     kept = [p for p in sys.path if not (p in seen or seen.add(p))]
     if len(kept) != len(sys.path):
         sys.path[:] = kept
+
 
 class FmuSlave(Slave):
     """An FMI 2.0 or 3.0 co-simulation FMU, one instance (FMI 2.0: :class:`.capi.Fmi2CoSimulation`; FMI 3.0: fmpy).
