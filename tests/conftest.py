@@ -11,7 +11,6 @@ tests pin down); tests/native/ and tests/fmus/test_builtin_kinds.py run the nati
 C compiler is found: :func:`user_fmus`). Subprocesses inherit the setting.
 """
 
-import functools
 import os
 import shutil
 import sys
@@ -196,17 +195,21 @@ def once_per_run(key: str, compute):
     return value
 
 
-@functools.lru_cache(maxsize=None)
-def _reference(name: str):
-    return once_per_run(f"reference {name}", lambda: _solve_reference(name))
+def _reference(name: str, **overrides):
+    from eecosim.models.scenarios import scenario
+
+    sc = scenario(name, **overrides)
+    # keyed by what the solver is given (a region spelt by its parameters or by its name is one solution)
+    key = repr((sc.configuration, sorted(sc.params.as_dict().items()), sc.stop_time, sc.controller))
+    return once_per_run(f"reference {key}", lambda: _solve_reference(name, overrides))
 
 
-def _solve_reference(name: str):
+def _solve_reference(name: str, overrides: dict):
     from eecosim.paper.metrics import compute_metrics
     from eecosim.models.reference import run_scenario
     from eecosim.models.scenarios import scenario
 
-    sc = scenario(name)
+    sc = scenario(name, **overrides)
     res = run_scenario(sc)
     df = res.to_pandas()
     return sc, res, df, compute_metrics(df, C2=sc.params.C2)
@@ -220,7 +223,8 @@ def once():
 
 @pytest.fixture(scope="session")
 def reference():
-    """reference(name) -> (scenario, ReferenceResult, DataFrame, metrics), cached per session."""
+    """reference(name, **overrides) -> (scenario, ReferenceResult, DataFrame, metrics) of the reference solver's
+    run of ``scenario(name, **overrides)``, solved once per test run (:func:`once_per_run`)."""
     return _reference
 
 

@@ -57,7 +57,7 @@ def test_the_robot_adds_the_forced_response_only_when_it_is_valid(slave):
 
 @pytest.mark.parametrize("region", [{"obstacle": 2, "k_o": 25e3, "m_o": 40.0}, {"obstacle": 1, "k_o": 75e3, "m_o": 0.6}],
                          ids=["chest-clamped", "hand-transient"])
-def test_body_regions_with_the_interface_coupling(region):
+def test_body_regions_with_the_interface_coupling(region, reference):
     """A clamped body region (the surface stays at x_o) and a transient one (the hand's 0.6 kg pushed away, the
     tool rebounding onto its forward end-stop: the peak robot force) run through the interface-model FMUs at 12 ms
     within 1 % of the reference on both peaks."""
@@ -65,17 +65,12 @@ def test_body_regions_with_the_interface_coupling(region):
     import subprocess
     import sys
 
-    from eecosim.paper.metrics import compute_metrics
-    from eecosim.models.reference import run_scenario
-    from eecosim.models.scenarios import scenario
-
     cmd = [sys.executable, "-m", "eecosim.cli", "run", "fig5", "--step", "0.012", "--stop", "1.452", "--json"]
     sets = [a for k, v in region.items() for a in ("--set", f"ee.{k}={v}")]
     out = subprocess.run(cmd + sets, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout)
-    sc = scenario("fig5", **region)
-    ref = compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
+    *_, ref = reference("fig5", **region)
     for key in ("peak_contact_force", "peak_robot_force"):
         assert got[key] == pytest.approx(ref[key], rel=0.01), key
     assert got["mode"] == ref["mode"]

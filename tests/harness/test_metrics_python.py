@@ -59,12 +59,9 @@ def test_runs_of_the_paper(name):
         assert [x.hex() for x in table.floats(col)] == [float(x).hex() for x in table[col]]
 
 
-def test_the_reference_solvers_series():
-    from eecosim.models.reference import run_scenario
-    from eecosim.models.scenarios import scenario
-
-    sc = scenario("fig5")
-    got = _same(run_scenario(sc).to_pandas(), sc.params.C2)
+def test_the_reference_solvers_series(reference):
+    sc, _, df, _ = reference("fig5")
+    got = _same(df, sc.params.C2)
     assert got["mode"] == ("int", 1)
 
 

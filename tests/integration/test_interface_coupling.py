@@ -76,17 +76,13 @@ def test_the_rigid_end_effector_at_12_ms_and_1_ms(reference, step, tol):
 
 
 @pytest.mark.parametrize("name,region", [("fig5", "hand"), ("fig6", "chest")])
-def test_a_transient_body_region_at_12_ms(name, region):
+def test_a_transient_body_region_at_12_ms(name, region, reference):
     """Issue 23 item 5: the paper's end-effector against a transient body region of ISO/TS 15066 (the hand's
     0.6 kg on 75e3 N/m, the chest's 40 kg on 25e3 N/m, free to move) through the interface coupling at 12 ms:
     both peaks within 1 % of the reference, the working mode right (measured: within 0.01 % and 0.23 %)."""
     from eecosim.models.body_regions import obstacle_parameters, region as body_region
-    from eecosim.models.reference import run_scenario
-    from eecosim.paper.metrics import compute_metrics
-
     over = obstacle_parameters(body_region(region), "transient")
-    sc = scenario(name, **over)
-    ref = compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
+    *_, ref = reference(name, **over)
     res = run_collision(scenario_system(name, step=0.012, coupling="interface", **over))
     assert res.meta["interface"][0]["used"]
     m = res.metrics()

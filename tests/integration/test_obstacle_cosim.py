@@ -3,13 +3,11 @@ the pythonfmu FMUs at the recommended settings (1 ms, the fig5 / fig4 systems wi
 the monolithic reference: the peak contact force within 1 %."""
 
 import dataclasses
-import functools
 
 import pytest
 
 from eecosim.paper.collision import run_collision
 from eecosim.paper.systems import scenario_system
-from eecosim.models.reference import run_scenario
 from eecosim.models.scenarios import scenario
 
 REGIONS = {"chest": dict(k_o=25e3, m_o=40.0), "hand": dict(k_o=75e3, m_o=0.6)}
@@ -20,21 +18,16 @@ def _pythonfmu(system):
     return dataclasses.replace(system, components=comps)
 
 
-@functools.lru_cache(maxsize=None)
-def _reference(name, obstacle, region):
-    r = run_scenario(scenario(name, obstacle=obstacle, **REGIONS[region]))
-    return r.columns["F_contact"].max(), r
-
-
 @pytest.mark.parametrize("name", ["fig5", "fig4"])
 @pytest.mark.parametrize("obstacle", [1, 2])
 @pytest.mark.parametrize("region", ["chest", "hand"])
-def test_body_region_peak_contact_force_matches_the_reference(name, obstacle, region):
+def test_body_region_peak_contact_force_matches_the_reference(name, obstacle, region, reference):
     system = _pythonfmu(scenario_system(name, obstacle=obstacle, **REGIONS[region]))
     assert system.component("ee").parameters["obstacle"] == obstacle
     res = run_collision(system)
     m = res.metrics()
-    F_ref, ref = _reference(name, obstacle, region)
+    _, ref, _, _ = reference(name, obstacle=obstacle, **REGIONS[region])
+    F_ref = ref.columns["F_contact"].max()
     assert F_ref > 5.0                       # a real contact (fig5 chest: 9.4 N, fig4 hand clamped: 110 N)
     assert m["peak_contact_force"] == pytest.approx(F_ref, rel=0.01)
     df = res.to_pandas()

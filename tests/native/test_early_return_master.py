@@ -7,7 +7,6 @@ off the run is the grid run (bit-identical to the FMI 2.0 native FMUs); the phys
 
 from __future__ import annotations
 
-import functools
 
 import numpy as np
 import pytest
@@ -47,17 +46,6 @@ def _run(native, fmi, step, early_return, algorithm="gauss-seidel", extra=()):
 
     s = _system(native, fmi, step, early_return, algorithm)
     return run_collision(s, record=_record(s, extra) if fmi == 3 and extra else None)
-
-
-@functools.lru_cache(maxsize=None)
-def _reference(name="fig5"):
-    from eecosim.models.reference import run_scenario
-    from eecosim.models.scenarios import scenario
-
-    from eecosim.paper.metrics import compute_metrics
-
-    sc = scenario(name)
-    return compute_metrics(run_scenario(sc).to_pandas(), C2=sc.params.C2)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
@@ -121,8 +109,8 @@ def test_fig5_early_return_off_is_the_grid_run(native):
 
 
 @pytest.mark.parametrize("step", [0.005, 0.01])
-def test_fig5_early_return_peaks_against_the_reference(native, step):
-    ref = _reference()
+def test_fig5_early_return_peaks_against_the_reference(native, step, reference):
+    *_, ref = reference("fig5")
     m_on = _run(native, 3, step, True).metrics()
     m_off = _run(native, 3, step, False).metrics()
 
@@ -185,7 +173,7 @@ def test_isolated_fmi3_fmus_give_the_in_process_run_bit_for_bit(native):
 
 
 @pytest.mark.parametrize("name,ee", [("fig5", "BistableEndEffectorIfm"), ("fig4", "RigidEndEffectorIfm")])
-def test_interface_fmus_return_early_and_the_master_uses_it(native, name, ee):
+def test_interface_fmus_return_early_and_the_master_uses_it(native, name, ee, reference):
     """Issue 23 item 5: the FMI 3.0 interface-model end-effectors return early at each contact onset and at the
     sensor trip (the flange and its forced response integrated to the event); our master, with coupling =
     "interface" at 12 ms, steps RobotIfm to that time with that response. The located times are rows of the
@@ -208,7 +196,7 @@ def test_interface_fmus_return_early_and_the_master_uses_it(native, name, ee):
     assert info["enabled"] and info["components"] == ["ee"]
     t_contact, t_sensor = df["ee.t_contact"].iloc[-1], df["ee.t_sensor"].iloc[-1]
     points = [p["time"] for p in info["points"]]
-    ref = _reference(name)
+    *_, ref = reference(name)
     assert len(points) == ref["n_onsets"] + 1 == int(df["ee.n_onsets"].iloc[-1]) + 1   # every onset, and the trip
     assert points[0] == t_contact and points[-1] == t_sensor
     t = df["time"].to_numpy()
