@@ -107,6 +107,26 @@ class TempGuard:
 _GUARD: TempGuard | None = None
 
 
+#: the workers of ``-n auto`` beyond one per core. Many tests wait on other processes (the commands, FMU builds,
+#: sweep and Dask workers, timeouts) while their worker's core could run another test, and beside another CPU-bound
+#: process the cores are shared among the runnable processes, so more workers get more of them. Measured on fresh
+#: clones, 2 cores (tests/README.md): 2 workers 232 s idle, 335 s with a CPU-bound process beside; 4 workers
+#: 248 s and 279 s.
+EXTRA_WORKERS = 2
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto`` (and ``logical``): the usable cores + :data:`EXTRA_WORKERS`; ``PYTEST_XDIST_AUTO_NUM_WORKERS``
+    still sets the count (pytest-xdist's own rule answers then)."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return cores + EXTRA_WORKERS
+
+
 @pytest.hookimpl(trylast=True)
 def pytest_configure(config):
     global _GUARD
