@@ -13,6 +13,8 @@ from eecosim.studies.task import Task
 from eecosim.studies.store import read_records
 from eecosim.studies.runner import run_sweep
 
+from tests.dask_cluster import local_cluster
+
 TASKS = "tests.faults.sweep_tasks"
 MEMORY_MB = 1500  # a worker with fmpy, pandas and one pythonfmu FMU loaded peaks near 400 MB of address space
 
@@ -153,15 +155,14 @@ def test_dask_worker_death_is_a_failed_record_of_that_point_only(tmp_path):
     """Dask blames every task on a dying worker; with its own retries off (allowed-failures 0) the sweep's one
     retry, run alone, clears the neighbours and only the culprit fails."""
     import dask
-    import distributed
+    import distributed  # noqa: F401 - before dask.config.set, which on exit restores the config it found: its
+    #                     defaults join dask's config when it is first imported
 
     pts = [{"x": 1.0}, {"x": 2.0}, {"x": 3.0, "code": -11}, {"x": 4.0}, {"x": 5.0}]
     # the worker restarted after the crash takes the temporary folder from the config, not from local_directory
     with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                           "temporary-directory": str(tmp_path / "dask-scratch")}):
-        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None,
-                                      local_directory=str(tmp_path / "dask-scratch")) as cluster:
+        with local_cluster(tmp_path) as cluster:
             recs = run_sweep(pts, f"{TASKS}:exit_task", tmp_path, scheduler=cluster.scheduler_address,
                              progress=False)
     bad = recs[2]
@@ -190,11 +191,8 @@ def test_failure_categories_of_task_exceptions():
 
 def test_fatal_restarts_its_dask_worker(fmus, tmp_path):
     """On Dask too: the worker process that saw a Fatal is restarted; the next point runs in a new process."""
-    import distributed
-
     pts = [{"fmu": "crash", "crash_at": 0.5, "how": 2}] + ok_points(1.0, 2.0)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:
+    with local_cluster(tmp_path, n_workers=1) as cluster:
         recs = run_sweep(pts, fmu_task(fmus), tmp_path, scheduler=cluster.scheduler_address, progress=False)
     assert recs[0]["category"] == "fatal"
     check_ok(recs[1:], [1.0, 2.0])

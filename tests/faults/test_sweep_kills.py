@@ -20,6 +20,8 @@ from eecosim.studies.runner import run_sweep
 from eecosim.studies.store import read_records
 from eecosim.studies.task import Task
 
+from tests.dask_cluster import local_cluster
+
 TASKS = "tests.faults.sweep_tasks"
 POINTS = [{"x": float(i)} for i in range(1, 11)]
 
@@ -116,14 +118,11 @@ def test_pool_survives_several_sigkilled_workers(tmp_path):
 def test_dask_survives_several_sigkilled_workers(tmp_path):
     """A LocalCluster of two worker processes (restarted by their nannies): three workers SIGKILLed mid-point;
     Dask reschedules (or the sweep retries) the points; whatever failed is filled in by resuming."""
-    import distributed
-
     ref = undisturbed(tmp_path)
     flags = tmp_path / "flags"
     flags.mkdir()
     killer = Killer(flags, {(3.0, 1), (6.0, 1), (9.0, 1)})
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:
+    with local_cluster(tmp_path) as cluster:
         killer.start()
         try:
             recs = run_sweep(POINTS, task(flags), tmp_path / "out", scheduler=cluster.scheduler_address,
@@ -144,8 +143,6 @@ def test_dask_survives_several_sigkilled_workers(tmp_path):
 def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
     """The scheduler goes away after three points: the sweep stops with a SweepError saying how many points were
     not finished (none of them recorded as failed); a plain rerun on a new scheduler evaluates just those."""
-    import distributed
-
     from eecosim.studies.errors import SweepError
     from eecosim.studies.store import POINTS_FILE
 
@@ -153,8 +150,7 @@ def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
     flags = tmp_path / "flags"
     flags.mkdir()
     out = tmp_path / "out"
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                       dashboard_address=None, local_directory=str(tmp_path / "dask-scratch"))
+    cluster = local_cluster(tmp_path)
 
     def stop_after_three():
         deadline = time.monotonic() + 120
@@ -179,8 +175,7 @@ def test_dask_scheduler_stopped_mid_sweep_then_a_new_one_resumes(tmp_path):
         cluster.close()
     first = read_records(out)
     assert 3 <= len(first) < len(POINTS) and all(r["status"] == "ok" for r in first)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as second:
+    with local_cluster(tmp_path) as second:
         resumed = run_sweep(POINTS, task(flags, delay=0.4), out, scheduler=second.scheduler_address, progress=False)
     done_first = {r["point"]["x"] for r in first}
     assert not [p for p in flags.iterdir() if float(p.name.rsplit(".", 1)[0]) in done_first

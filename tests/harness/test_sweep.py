@@ -22,6 +22,8 @@ from eecosim.studies.grid import grid_points, parse_grid, parse_grid_item
 from eecosim.paper.tasks import plan_sweep
 from eecosim.studies.runner import run_sweep
 
+from tests.dask_cluster import local_cluster
+
 
 # ---------------------------------------------------------------- cheap module-level tasks (picklable by name)
 def square_task(point, scale=1.0, fail_flag=None):
@@ -128,13 +130,10 @@ MAP = parse_grid(["V_c=0.05,0.2,0.3", "m_t=0.25,0.5,1"])
 
 
 def test_3x3_map_identical_on_process_pool_and_dask(tmp_path):
-    import distributed
-
     pts = grid_points(MAP)
     task = Task("cosim", {"system": "fig5"})   # the co-simulation: 20x cheaper than the reference
     pool = run_sweep(pts, task, tmp_path / "pool", workers=2, progress=False, meta={"grid": MAP})
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:
+    with local_cluster(tmp_path) as cluster:
         dask = run_sweep(pts, task, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
     for recs in (pool, dask):
         assert [r["point"] for r in recs] == pts
