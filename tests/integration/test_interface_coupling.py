@@ -81,6 +81,7 @@ def test_a_transient_body_region_at_12_ms(name, region, reference):
     0.6 kg on 75e3 N/m, the chest's 40 kg on 25e3 N/m, free to move) through the interface coupling at 12 ms:
     both peaks within 1 % of the reference, the working mode right (measured: within 0.01 % and 0.23 %)."""
     from eecosim.models.body_regions import obstacle_parameters, region as body_region
+
     over = obstacle_parameters(body_region(region), "transient")
     *_, ref = reference(name, **over)
     res = run_collision(scenario_system(name, step=0.012, coupling="interface", **over))
