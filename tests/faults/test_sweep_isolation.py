@@ -155,8 +155,9 @@ def test_dask_worker_death_is_a_failed_record_of_that_point_only(tmp_path):
     """Dask blames every task on a dying worker; with its own retries off (allowed-failures 0) the sweep's one
     retry, run alone, clears the neighbours and only the culprit fails."""
     import dask
-    import distributed  # noqa: F401 - before dask.config.set, which on exit restores the config it found: its
-    #                     defaults join dask's config when it is first imported
+    # distributed's defaults join dask's config when it is first imported: before dask.config.set, which on exit
+    # restores the config it found
+    import distributed  # noqa: F401
 
     pts = [{"x": 1.0}, {"x": 2.0}, {"x": 3.0, "code": -11}, {"x": 4.0}, {"x": 5.0}]
     # the worker restarted after the crash takes the temporary folder from the config, not from local_directory

@@ -7,7 +7,6 @@ off the run is the grid run (bit-identical to the FMI 2.0 native FMUs); the phys
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
